@@ -1,0 +1,26 @@
+"""The command line as a user meets it: the installed console script in a subprocess."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from tpi_logs import __version__
+
+
+def tpi(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "tpi_logs", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_version_prints_the_package_version() -> None:
+    result = tpi("--version")
+    assert result.returncode == 0
+    assert result.stdout.strip() == f"tpi-logs {__version__}"
+
+
+def test_help_lists_the_program() -> None:
+    result = tpi("--help")
+    assert result.returncode == 0
+    assert "Template path imitation" in result.stdout

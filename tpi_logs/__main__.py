@@ -1,0 +1,5 @@
+"""``python -m tpi_logs`` runs the command line."""
+
+from tpi_logs.cli import run
+
+run()

@@ -1,0 +1,1 @@
+"""The planner of the paper: warp, candidate cloud, minimum-energy route, plan adjustment."""

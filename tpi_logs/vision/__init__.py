@@ -1,0 +1,1 @@
+"""From pixels to points: undistortion, marker colours, scene features, stereo triangulation."""
