@@ -1,0 +1,109 @@
+"""Stereo geometry on rectified pixels: projection, triangulation, left-right feature matching."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tpi_logs.template import Calibration, StereoCalibration
+
+
+def project(points_3d: np.ndarray, cal: Calibration) -> np.ndarray:
+    """Rectified pixels ``(..., 2)`` of left-optical-frame points ``(..., 3)`` through ``cal.P``."""
+    points_3d = np.asarray(points_3d, dtype=np.float64)
+    h = points_3d @ cal.P[:, :3].T + cal.P[:, 3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return h[..., :2] / h[..., 2:3]
+
+
+def triangulate(
+    left: np.ndarray, right: np.ndarray, stereo: StereoCalibration
+) -> tuple[np.ndarray, np.ndarray]:
+    """3-D points ``(..., 3)`` (metres, left optical frame) and reprojection errors ``(...)``.
+
+    Linear DLT per point pair, vectorised; the error is the mean over both cameras of the pixel
+    distance between the observation and the reprojection. NaN in either camera, or a point that
+    lands behind the cameras (a bad match), gives NaN for that point and its error.
+    """
+    left = np.asarray(left, dtype=np.float64)
+    right = np.asarray(right, dtype=np.float64)
+    if left.shape != right.shape or left.shape[-1:] != (2,):
+        raise ValueError(f"left {left.shape} and right {right.shape} must both be (..., 2)")
+    shape = left.shape[:-1]
+    uv = np.stack([left.reshape(-1, 2), right.reshape(-1, 2)], axis=1)  # (n, 2 cams, 2)
+    ok = np.isfinite(uv).all(axis=(1, 2))
+    points = np.full((uv.shape[0], 3), np.nan)
+    errors = np.full(uv.shape[0], np.nan)
+    if ok.any():
+        P = np.stack([stereo.left.P, stereo.right.P])  # (2, 3, 4)
+        obs = uv[ok]
+        # rows u*P3 - P1 and v*P3 - P2 for each camera: (n, 4, 4)
+        A = (obs[..., None] * P[None, :, 2:3, :] - P[None, :, :2, :]).reshape(-1, 4, 4)
+        scale = np.linalg.norm(A, axis=2, keepdims=True)
+        _, _, vt = np.linalg.svd(A / scale)
+        h = vt[:, -1, :]
+        X = h[:, :3] / h[:, 3:4]
+        err = np.mean(
+            [
+                np.linalg.norm(project(X, cal) - obs[:, c], axis=1)
+                for c, cal in enumerate((stereo.left, stereo.right))
+            ],
+            axis=0,
+        )
+        front = X[:, 2] > 0
+        X[~front] = np.nan
+        err[~front] = np.nan
+        points[ok], errors[ok] = X, err
+    return points.reshape(*shape, 3), errors.reshape(shape)
+
+
+def descriptor_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Euclidean distances ``(len(a), len(b))`` between two descriptor sets."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    sq = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
+    return np.sqrt(np.maximum(sq, 0.0))
+
+
+def best_matches(
+    distances: np.ndarray, *, ratio: float, mutual: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Row→column matches by Lowe's ratio test (inf marks forbidden pairs), optionally mutual."""
+    n_rows, n_cols = distances.shape
+    if n_rows == 0 or n_cols == 0:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    rows = np.arange(n_rows)
+    best = np.argmin(distances, axis=1)
+    d1 = distances[rows, best]
+    d2 = np.partition(distances, 1, axis=1)[:, 1] if n_cols > 1 else np.full(n_rows, np.inf)
+    keep = np.isfinite(d1) & (d1 < ratio * d2)
+    if mutual:
+        keep &= np.argmin(distances, axis=0)[best] == rows
+    return rows[keep], best[keep]
+
+
+def stereo_match(
+    left_points: np.ndarray,
+    left_desc: np.ndarray,
+    right_points: np.ndarray,
+    right_desc: np.ndarray,
+    stereo: StereoCalibration,
+    *,
+    max_dy: float = 1.5,
+    ratio: float = 0.8,
+    max_depth: float = np.inf,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Indices ``(i, j)`` of left features ``i`` matched to right features ``j``.
+
+    Candidates lie on the rectified epipolar line (``|v_l - v_r| <= max_dy``) with a positive
+    disparity (in front of the rig, nearer than ``max_depth`` metres); among them the nearest
+    descriptor wins if it passes the ratio test and the match is mutual.
+    """
+    lp = np.asarray(left_points, dtype=np.float64).reshape(-1, 2)
+    rp = np.asarray(right_points, dtype=np.float64).reshape(-1, 2)
+    distances = descriptor_distances(left_desc, right_desc)
+    # disparity in the common rectified frame: (u_l - cx_l) - (u_r - cx_r) = f * b / Z
+    disparity = (lp[:, None, 0] - stereo.left.P[0, 2]) - (rp[None, :, 0] - stereo.right.P[0, 2])
+    min_disparity = stereo.left.P[0, 0] * stereo.baseline / max_depth
+    allowed = (np.abs(lp[:, None, 1] - rp[None, :, 1]) <= max_dy) & (disparity > min_disparity)
+    distances[~allowed] = np.inf
+    return best_matches(distances, ratio=ratio, mutual=True)

@@ -1,0 +1,69 @@
+"""Raw (distorted) pixels to undistorted, rectified pixels of ``P`` and back.
+
+We undistort *points*, not images: markers and SIFT keypoints are found on the raw frames and
+only their positions are mapped, which is exact to the iteration tolerance, costs microseconds,
+and keeps the detectors away from the interpolation blur a remap adds. ``undistort_image`` is
+kept for viewers that want to show the rectified picture.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import cv2
+import numpy as np
+
+from tpi_logs.template import Calibration
+
+_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-10)
+"""Iterate the inverse distortion to convergence (OpenCV's default is a fixed 5 steps)."""
+
+
+def _finite_rows(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flatten ``(..., 2)`` points to ``(n, 2)`` float64 and mark the rows without NaN."""
+    points = np.asarray(points, dtype=np.float64)
+    if points.shape[-1:] != (2,):
+        raise ValueError(f"expected points of shape (..., 2), got {points.shape}")
+    flat = points.reshape(-1, 2)
+    return flat, np.isfinite(flat).all(axis=1)
+
+
+def undistort_points(raw: np.ndarray, cal: Calibration) -> np.ndarray:
+    """Map raw pixels ``(..., 2)`` to undistorted rectified pixels of ``cal.P``; NaN stays NaN."""
+    flat, ok = _finite_rows(raw)
+    out = np.full_like(flat, np.nan)
+    if ok.any():
+        src = np.ascontiguousarray(flat[ok]).reshape(-1, 1, 2)
+        dst = cv2.undistortPoints(src, cal.K, cal.D, R=cal.R, P=cal.P[:3, :3], criteria=_CRITERIA)
+        out[ok] = dst.reshape(-1, 2)
+    return out.reshape(np.shape(raw))
+
+
+def distort_points(rectified: np.ndarray, cal: Calibration) -> np.ndarray:
+    """Map undistorted rectified pixels ``(..., 2)`` back to raw pixels (for overlays on raw)."""
+    flat, ok = _finite_rows(rectified)
+    out = np.full_like(flat, np.nan)
+    if ok.any():
+        homogeneous = np.column_stack([flat[ok], np.ones(int(ok.sum()))])
+        rays = homogeneous @ np.linalg.inv(cal.P[:3, :3]).T @ cal.R  # R^T applied to each row
+        raw, _ = cv2.projectPoints(
+            np.ascontiguousarray(rays).reshape(-1, 1, 3), np.zeros(3), np.zeros(3), cal.K, cal.D
+        )
+        out[ok] = raw.reshape(-1, 2)
+    return out.reshape(np.shape(rectified))
+
+
+@lru_cache(maxsize=8)
+def _maps(key: bytes, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """The remap tables of one calibration; ``key`` carries K, D, R and P as float64 bytes."""
+    values = np.frombuffer(key, dtype=np.float64)
+    K, R, P = values[:9].reshape(3, 3), values[9:18].reshape(3, 3), values[18:30].reshape(3, 4)
+    D = values[30:]
+    return cv2.initUndistortRectifyMap(K, D, R, P[:3, :3], (width, height), cv2.CV_32FC1)
+
+
+def undistort_image(image: np.ndarray, cal: Calibration) -> np.ndarray:
+    """The undistorted rectified image of ``cal.P`` (bilinear remap; tables cached per cal)."""
+    parts = [np.asarray(a, dtype=np.float64).ravel() for a in (cal.K, cal.R, cal.P, cal.D)]
+    map_x, map_y = _maps(np.concatenate(parts).tobytes(), cal.width, cal.height)
+    return cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
