@@ -1,0 +1,566 @@
+"""The template store: one SQLite file that keeps every ingested template (paper, VI).
+
+Location: ``--store PATH`` on the command line, else the environment variable
+``TPI_LOGS_STORE``, else ``$XDG_DATA_HOME/tpi-logs/templates.sqlite`` (``XDG_DATA_HOME``
+defaults to ``~/.local/share``); see :func:`default_store_path`.
+
+Layout (schema version :data:`SCHEMA_VERSION`, kept in ``PRAGMA user_version``; the file is
+marked with ``PRAGMA application_id``): table ``templates`` holds one row per template with
+labels and provenance as columns, so listing and filtering are SQL queries, plus a small JSON
+document of the remaining scalars; table ``arrays`` holds every numpy array of a template as
+raw little-endian bytes with its dtype and shape. Nothing is pickled, so reading a store never
+executes code. The file runs in WAL mode; each template is written in one ``BEGIN IMMEDIATE``
+transaction, so a failed add leaves nothing behind and concurrent adds of the same
+demonstration (identity: ``provenance.content_hash``) store it once.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sqlite3
+from collections.abc import Iterator
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+from tpi_logs.errors import TpiError
+from tpi_logs.template import (
+    Calibration,
+    Features,
+    Labels,
+    Provenance,
+    Role,
+    Scene,
+    StereoCalibration,
+    Template,
+)
+
+SCHEMA_VERSION = 1
+APPLICATION_ID = 0x5450494C  # "TPIL"
+ID_LENGTH = 12
+"""Hex characters of the content hash that make a template's short id."""
+
+ENV_VAR = "TPI_LOGS_STORE"
+_HASH = re.compile(r"[0-9a-f]{12,128}")
+_PREFIX = re.compile(r"[0-9a-f]+")
+_ARRAY_KINDS = "biufc"  # bool, signed, unsigned, float, complex: plain numbers only
+
+_SCHEMA = f"""
+CREATE TABLE templates (
+    key INTEGER PRIMARY KEY,
+    id TEXT NOT NULL UNIQUE,
+    content_hash TEXT NOT NULL UNIQUE,
+    experiment INTEGER NOT NULL,
+    subject INTEGER NOT NULL,
+    trial INTEGER NOT NULL,
+    source TEXT NOT NULL,
+    topics TEXT NOT NULL,
+    t_start INTEGER NOT NULL,
+    t_end INTEGER NOT NULL,
+    steps INTEGER NOT NULL,
+    duration REAL NOT NULL,
+    marker_names TEXT NOT NULL,
+    feature_counts TEXT NOT NULL,
+    document TEXT NOT NULL,
+    created TEXT NOT NULL
+);
+CREATE INDEX templates_labels ON templates (experiment, subject, trial);
+CREATE TABLE arrays (
+    template_key INTEGER NOT NULL REFERENCES templates (key),
+    seq INTEGER NOT NULL,
+    name TEXT NOT NULL,
+    dtype TEXT NOT NULL,
+    shape TEXT NOT NULL,
+    data BLOB NOT NULL,
+    PRIMARY KEY (template_key, seq)
+);
+PRAGMA application_id = {APPLICATION_ID};
+PRAGMA user_version = {SCHEMA_VERSION};
+"""
+
+_SUMMARY_COLUMNS = (
+    "key, id, content_hash, experiment, subject, trial, source, topics, t_start, t_end, "
+    "steps, duration, marker_names, feature_counts, document, created"
+)
+
+
+def default_store_path() -> Path:
+    """``$TPI_LOGS_STORE`` if set, else ``$XDG_DATA_HOME/tpi-logs/templates.sqlite``."""
+    override = os.environ.get(ENV_VAR)
+    if override:
+        return Path(override).expanduser()
+    data_home = os.environ.get("XDG_DATA_HOME", "")
+    base = Path(data_home) if os.path.isabs(data_home) else Path.home() / ".local" / "share"
+    return base / "tpi-logs" / "templates.sqlite"
+
+
+@dataclass(frozen=True)
+class AddResult:
+    """The outcome of :meth:`TemplateStore.add`: the template's id and whether it is new."""
+
+    id: str
+    created: bool
+
+
+@dataclass(frozen=True)
+class TemplateSummary:
+    """One row of ``templates list``: what a template is without loading its arrays."""
+
+    id: str
+    content_hash: str
+    labels: Labels
+    source: str
+    topics: tuple[str, ...]
+    t_start: int
+    t_end: int
+    steps: int
+    duration: float  # s
+    markers: tuple[str, ...]
+    features: dict[str, int]  # per camera
+    created: str  # ISO 8601, UTC
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict, labels flattened to ``experiment``/``subject``/``trial``."""
+        return {
+            "id": self.id,
+            "content_hash": self.content_hash,
+            "experiment": self.labels.experiment,
+            "subject": self.labels.subject,
+            "trial": self.labels.trial,
+            "source": self.source,
+            "topics": list(self.topics),
+            "t_start": self.t_start,
+            "t_end": self.t_end,
+            "steps": self.steps,
+            "duration": self.duration,
+            "markers": list(self.markers),
+            "features": self.features,
+            "created": self.created,
+        }
+
+
+class TemplateStore:
+    """An open template store; use as a context manager (``with TemplateStore(p) as s:``).
+
+    With ``create=False`` a missing file is an error instead of a new, empty store.
+    """
+
+    def __init__(self, path: Path | str, *, create: bool = True) -> None:
+        self.path = Path(path)
+        if not self.path.exists():
+            if not create:
+                raise TpiError(f"{self.path}: no template store here (ingest a demonstration)")
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.is_dir():
+            raise TpiError(f"{self.path}: is a directory, not a template store")
+        self._db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+        try:
+            self._open()
+        except sqlite3.DatabaseError as exc:
+            self._db.close()
+            raise TpiError(f"{self.path}: not a tpi-logs template store ({exc})") from None
+        except BaseException:
+            self._db.close()
+            raise
+
+    def _open(self) -> None:
+        """Check the file is a store of a known version; create the schema in an empty file."""
+        self._db.execute("PRAGMA busy_timeout = 60000")
+        if self._db.execute("PRAGMA journal_mode = WAL").fetchone()[0].lower() != "wal":
+            raise TpiError(f"{self.path}: cannot switch the store to WAL mode")
+        with self._transaction():
+            app_id = self._db.execute("PRAGMA application_id").fetchone()[0]
+            version = self._db.execute("PRAGMA user_version").fetchone()[0]
+            if app_id == 0 and version == 0:
+                tables = self._db.execute("SELECT count(*) FROM sqlite_schema").fetchone()[0]
+                if tables:
+                    raise TpiError(f"{self.path}: an SQLite file, but not a tpi-logs store")
+                for statement in _SCHEMA.split(";"):
+                    if statement.strip():
+                        self._db.execute(statement)
+                return
+            if app_id != APPLICATION_ID:
+                raise TpiError(f"{self.path}: an SQLite file, but not a tpi-logs store")
+            if version > SCHEMA_VERSION:
+                raise TpiError(
+                    f"{self.path}: store schema version {version} is newer than this tpi-logs "
+                    f"reads ({SCHEMA_VERSION}); upgrade tpi-logs"
+                )
+            if version != SCHEMA_VERSION:
+                raise TpiError(f"{self.path}: unknown store schema version {version}")
+
+    def __enter__(self) -> TemplateStore:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the database connection."""
+        self._db.close()
+
+    def _transaction(self) -> _Transaction:
+        return _Transaction(self._db)
+
+    def __len__(self) -> int:
+        return int(self._db.execute("SELECT count(*) FROM templates").fetchone()[0])
+
+    def add(self, template: Template) -> AddResult:
+        """Store ``template`` unless its content hash is already stored (then ``created=False``)."""
+        content_hash = template.provenance.content_hash
+        if not isinstance(content_hash, str) or not _HASH.fullmatch(content_hash):
+            raise TpiError(
+                f"{template.provenance.source}: content hash {content_hash!r} is not "
+                "12-128 lowercase hex characters"
+            )
+        row, document = _row(template)
+        with self._transaction():
+            existing = self._db.execute(
+                "SELECT id FROM templates WHERE content_hash = ?", (content_hash,)
+            ).fetchone()
+            if existing:
+                return AddResult(existing[0], created=False)
+            new_id = self._free_id(content_hash)
+            key = self._db.execute(
+                f"INSERT INTO templates ({_SUMMARY_COLUMNS.removeprefix('key, ')}) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (new_id, content_hash, *row, json.dumps(document), _now()),
+            ).lastrowid
+            for seq, (name, value) in enumerate(_arrays(template)):
+                self._db.execute(
+                    "INSERT INTO arrays (template_key, seq, name, dtype, shape, data) "
+                    "VALUES (?, ?, ?, ?, ?, ?)",
+                    (key, seq, name, *_encode_array(template.provenance.source, name, value)),
+                )
+        return AddResult(new_id, created=True)
+
+    def _free_id(self, content_hash: str) -> str:
+        """The shortest prefix of ``content_hash`` (at least ``ID_LENGTH``) not yet an id."""
+        for length in range(ID_LENGTH, len(content_hash) + 1):
+            candidate = content_hash[:length]
+            if not self._db.execute(
+                "SELECT 1 FROM templates WHERE id = ?", (candidate,)
+            ).fetchone():
+                return candidate
+        raise TpiError(f"content hash {content_hash} collides with a stored id")  # pragma: no cover
+
+    def _resolve(self, id_or_prefix: str) -> tuple[Any, ...]:
+        """The summary row of the one template whose id is, or whose hash starts with, the key."""
+        key = id_or_prefix.strip().lower()
+        if not _PREFIX.fullmatch(key):
+            raise TpiError(f"{self.path}: {id_or_prefix!r} is not a template id (hex characters)")
+        exact = self._db.execute(
+            f"SELECT {_SUMMARY_COLUMNS} FROM templates WHERE id = ?", (key,)
+        ).fetchone()
+        if exact:
+            return tuple(exact)
+        rows = self._db.execute(
+            f"SELECT {_SUMMARY_COLUMNS} FROM templates WHERE substr(content_hash, 1, ?) = ? "
+            "ORDER BY id LIMIT 6",
+            (len(key), key),
+        ).fetchall()
+        if not rows:
+            raise TpiError(f"{self.path}: no template with id {id_or_prefix!r}")
+        if len(rows) > 1:
+            ids = ", ".join(r[1] for r in rows[:5]) + (", ..." if len(rows) > 5 else "")
+            raise TpiError(f"{self.path}: id {id_or_prefix!r} is ambiguous ({ids})")
+        return tuple(rows[0])
+
+    def get(self, id_or_prefix: str) -> Template:
+        """The template with this id (or unique content-hash prefix); unknown → ``TpiError``."""
+        row = self._resolve(id_or_prefix)
+        template = self._load(row)
+        if template is None:  # removed by another process between the two queries
+            raise TpiError(f"{self.path}: no template with id {id_or_prefix!r}")
+        return template
+
+    def summary(self, id_or_prefix: str) -> TemplateSummary:
+        """The summary of one template, without loading its arrays."""
+        return _summary(self._resolve(id_or_prefix))
+
+    def summaries(self, experiment: int | None = None) -> list[TemplateSummary]:
+        """Every template's summary (of one experiment if given), ordered by labels and id."""
+        return [_summary(row) for row in self._rows(experiment)]
+
+    def templates(self, experiment: int | None = None) -> Iterator[Template]:
+        """Every template (of one experiment if given), loaded one at a time, in summary order."""
+        for row in self._rows(experiment):
+            template = self._load(row)
+            if template is not None:
+                yield template
+
+    def load_all(self, experiment: int | None = None) -> list[Template]:
+        """Every template (of one experiment if given) in one list."""
+        return list(self.templates(experiment))
+
+    def remove(self, id_or_prefix: str) -> TemplateSummary:
+        """Delete one template and its arrays in one transaction; return what was removed."""
+        with self._transaction():
+            row = self._resolve(id_or_prefix)
+            self._db.execute("DELETE FROM arrays WHERE template_key = ?", (row[0],))
+            self._db.execute("DELETE FROM templates WHERE key = ?", (row[0],))
+        return _summary(row)
+
+    def _rows(self, experiment: int | None) -> list[tuple[Any, ...]]:
+        where, args = (
+            ("WHERE experiment = ?", (experiment,)) if experiment is not None else ("", ())
+        )
+        return self._db.execute(
+            f"SELECT {_SUMMARY_COLUMNS} FROM templates {where} "
+            "ORDER BY experiment, subject, trial, id",
+            args,
+        ).fetchall()
+
+    def _load(self, row: tuple[Any, ...]) -> Template | None:
+        arrays = {
+            name: _decode_array(dtype, shape, data)
+            for name, dtype, shape, data in self._db.execute(
+                "SELECT name, dtype, shape, data FROM arrays WHERE template_key = ? ORDER BY seq",
+                (row[0],),
+            )
+        }
+        if not arrays:
+            return None
+        return _template(_summary(row), json.loads(row[14]), arrays)
+
+
+class _Transaction:
+    """``BEGIN IMMEDIATE`` … ``COMMIT``, or ``ROLLBACK`` on any exception."""
+
+    def __init__(self, db: sqlite3.Connection) -> None:
+        self._db = db
+
+    def __enter__(self) -> None:
+        self._db.execute("BEGIN IMMEDIATE")
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self._db.execute("COMMIT" if exc_type is None else "ROLLBACK")
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+def _row(template: Template) -> tuple[tuple[Any, ...], dict[str, Any]]:
+    """The scalar columns of a template (after id and hash, before document) and its document."""
+    labels, prov, scene = template.labels, template.provenance, template.scene
+    calibration = scene.calibration
+    document = {
+        "calibration": {
+            camera: {
+                "width": int(cal.width),
+                "height": int(cal.height),
+                "distortion_model": str(cal.distortion_model),
+                "frame_id": str(cal.frame_id),
+            }
+            for camera, cal in (("left", calibration.left), ("right", calibration.right))
+        },
+        "waypoint_tolerance_px": float(scene.waypoint_tolerance_px),
+    }
+    columns = (
+        int(labels.experiment),
+        int(labels.subject),
+        int(labels.trial),
+        str(prov.source),
+        json.dumps(list(prov.topics)),
+        int(prov.t_start),
+        int(prov.t_end),
+        len(template.stamps),
+        template.duration if len(template.stamps) else 0.0,
+        json.dumps(list(template.marker_names)),
+        json.dumps({camera: len(f) for camera, f in scene.features.items()}),
+    )
+    return columns, document
+
+
+def _arrays(template: Template) -> Iterator[tuple[str, object]]:
+    """Every array of a template with its name; ``camera/field`` names rebuild the dicts."""
+    scene = template.scene
+    for camera, cal in (("left", scene.calibration.left), ("right", scene.calibration.right)):
+        for field in ("K", "D", "R", "P"):
+            yield f"calibration/{camera}/{field}", getattr(cal, field)
+    for camera, features in scene.features.items():
+        yield f"features/{_camera(camera)}/points", features.points
+        yield f"features/{camera}/descriptors", features.descriptors
+        yield f"features/{camera}/roles", features.roles
+    for camera, start in scene.start.items():
+        yield f"start/{_camera(camera)}", start
+    for camera, waypoints in scene.waypoints.items():
+        yield f"waypoints/{_camera(camera)}", waypoints
+    for camera, path in template.paths.items():
+        yield f"paths/{_camera(camera)}", path
+    yield "start_3d", scene.start_3d
+    yield "waypoints_3d", scene.waypoints_3d
+    yield "obstacles_3d", scene.obstacles_3d
+    yield "stamps", template.stamps
+    yield "path_3d", template.path_3d
+    yield "reprojection_error", template.reprojection_error
+
+
+def _camera(name: str) -> str:
+    if not name or "/" in name:
+        raise TpiError(f"camera name {name!r} cannot be stored (empty or contains '/')")
+    return name
+
+
+def _encode_array(source: str, name: str, value: object) -> tuple[str, str, bytes]:
+    """dtype string, JSON shape and C-order bytes of a plain numeric array."""
+    array = np.asarray(value)
+    if array.dtype.kind not in _ARRAY_KINDS:
+        raise TpiError(f"{source}: {name} has dtype {array.dtype}, not a plain numeric array")
+    return array.dtype.str, json.dumps(list(array.shape)), array.tobytes(order="C")
+
+
+def _decode_array(dtype: str, shape: str, data: bytes) -> np.ndarray:
+    return np.frombuffer(data, dtype=np.dtype(dtype)).reshape(json.loads(shape)).copy()
+
+
+def _per_camera(arrays: dict[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
+    """The ``prefix/camera`` arrays as a dict keyed by camera, in stored order."""
+    return {
+        name.removeprefix(prefix): array
+        for name, array in arrays.items()
+        if name.startswith(prefix) and "/" not in name.removeprefix(prefix)
+    }
+
+
+def _template(
+    summary: TemplateSummary, document: dict[str, Any], a: dict[str, np.ndarray]
+) -> Template:
+    """Rebuild a template from its summary, document and named arrays."""
+    calibration = StereoCalibration(
+        *(
+            Calibration(
+                K=a[f"calibration/{camera}/K"],
+                D=a[f"calibration/{camera}/D"],
+                R=a[f"calibration/{camera}/R"],
+                P=a[f"calibration/{camera}/P"],
+                **document["calibration"][camera],
+            )
+            for camera in ("left", "right")
+        )
+    )
+    features = {
+        camera: Features(points, a[f"features/{camera}/descriptors"], a[f"features/{camera}/roles"])
+        for camera, points in (
+            (name.split("/")[1], array)
+            for name, array in a.items()
+            if name.startswith("features/") and name.endswith("/points")
+        )
+    }
+    scene = Scene(
+        calibration=calibration,
+        features=features,
+        start=_per_camera(a, "start/"),
+        start_3d=a["start_3d"],
+        waypoints=_per_camera(a, "waypoints/"),
+        waypoints_3d=a["waypoints_3d"],
+        waypoint_tolerance_px=document["waypoint_tolerance_px"],
+        obstacles_3d=a["obstacles_3d"],
+    )
+    provenance = Provenance(
+        source=summary.source,
+        topics=summary.topics,
+        t_start=summary.t_start,
+        t_end=summary.t_end,
+        content_hash=summary.content_hash,
+    )
+    return Template(
+        scene=scene,
+        labels=summary.labels,
+        provenance=provenance,
+        marker_names=summary.markers,
+        stamps=a["stamps"],
+        paths=_per_camera(a, "paths/"),
+        path_3d=a["path_3d"],
+        reprojection_error=a["reprojection_error"],
+        id=summary.id,
+    )
+
+
+def _summary(row: tuple[Any, ...]) -> TemplateSummary:
+    return TemplateSummary(
+        id=row[1],
+        content_hash=row[2],
+        labels=Labels(experiment=row[3], subject=row[4], trial=row[5]),
+        source=row[6],
+        topics=tuple(json.loads(row[7])),
+        t_start=row[8],
+        t_end=row[9],
+        steps=row[10],
+        duration=row[11],
+        markers=tuple(json.loads(row[12])),
+        features=json.loads(row[13]),
+        created=row[15],
+    )
+
+
+def template_details(template: Template) -> dict[str, Any]:
+    """What ``templates show`` prints: provenance, labels, calibration, path and feature stats."""
+    scene, prov = template.scene, template.provenance
+    hand = template.path_3d[:, -1, :] if template.path_3d.size else np.zeros((0, 3))
+    steps = len(template.stamps)
+    return {
+        "id": template.id,
+        "labels": {
+            "experiment": template.labels.experiment,
+            "subject": template.labels.subject,
+            "trial": template.labels.trial,
+        },
+        "provenance": {
+            "source": prov.source,
+            "topics": list(prov.topics),
+            "t_start": prov.t_start,
+            "t_end": prov.t_end,
+            "content_hash": prov.content_hash,
+        },
+        "calibration": {
+            "baseline_m": scene.calibration.baseline,
+            **{
+                camera: {
+                    "size": [cal.width, cal.height],
+                    "fx": float(cal.P[0, 0]),
+                    "fy": float(cal.P[1, 1]),
+                    "cx": float(cal.P[0, 2]),
+                    "cy": float(cal.P[1, 2]),
+                    "distortion_model": cal.distortion_model,
+                }
+                for camera, cal in (
+                    ("left", scene.calibration.left),
+                    ("right", scene.calibration.right),
+                )
+            },
+        },
+        "path": {
+            "steps": steps,
+            "duration_s": template.duration if steps else 0.0,
+            "markers": list(template.marker_names),
+            "hand_length_m": float(np.linalg.norm(np.diff(hand, axis=0), axis=1).sum()),
+            "reprojection_error_px": {
+                "mean": float(template.reprojection_error.mean()) if steps else 0.0,
+                "max": float(template.reprojection_error.max()) if steps else 0.0,
+            },
+        },
+        "features": {
+            camera: {role.name.lower(): int(np.count_nonzero(f.roles == role)) for role in Role}
+            for camera, f in scene.features.items()
+        },
+        "waypoints": len(scene.waypoints_3d),
+        "obstacles": len(scene.obstacles_3d),
+    }
