@@ -1,0 +1,297 @@
+"""One writer for every log format of the contract: MCAP, ROS 2 bags (sqlite3, mcap), ROS 1 bags.
+
+Messages are typestore objects (ROS 2 shaped, :func:`tpi_logs.logs.schemas.typestore`); the
+writer serialises them as the format wants (CDR, or ROS 1 with ``seq`` = 0 in headers) and embeds
+every definition. The output appears only when the writer closes without an exception.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from enum import StrEnum
+from pathlib import Path
+from types import TracebackType
+from typing import TYPE_CHECKING, Any, BinaryIO, Protocol
+
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapFileWriter
+from rosbags.rosbag1 import Writer as Bag1Writer
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Bag2Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from tpi_logs import __version__
+from tpi_logs.atomic import atomic_path
+from tpi_logs.errors import LogError, TpiError
+from tpi_logs.logs.schemas import msgdef, ros1_msgdef, typestore
+
+if TYPE_CHECKING:
+    from tpi_logs.logs.read import Message
+
+DEMO_INFO = "tpi_msgs/msg/DemoInfo"
+LABELS_METADATA = "tpi_labels"
+"""Name of the metadata record (MCAP) / custom_data prefix (ROS 2 bag) holding the labels."""
+LIBRARY = f"tpi-logs {__version__}"
+
+
+class LogFormat(StrEnum):
+    """The log formats of the contract."""
+
+    MCAP = "mcap"  # a single .mcap file, ROS 2 CDR messages, ros2msg schemas
+    ROS2 = "ros2"  # a ROS 2 bag directory, sqlite3 storage
+    ROS2_MCAP = "ros2-mcap"  # a ROS 2 bag directory, mcap storage
+    ROS1 = "ros1"  # a ROS 1 .bag file
+
+    @property
+    def encoding(self) -> str:
+        """How messages are serialised in this format: ``"cdr"`` or ``"ros1"``."""
+        return "ros1" if self is LogFormat.ROS1 else "cdr"
+
+
+COMPRESSIONS: dict[LogFormat, tuple[str, ...]] = {
+    LogFormat.MCAP: ("zstd", "lz4", "none"),
+    LogFormat.ROS2: ("none", "zstd"),
+    LogFormat.ROS2_MCAP: ("zstd", "none"),
+    LogFormat.ROS1: ("lz4", "bz2", "none"),
+}
+"""Compressions each format can hold; the first is the default."""
+
+
+@dataclass(frozen=True)
+class Schema:
+    """How one channel's messages are defined: what a copy needs to stay decodable."""
+
+    msgtype: str  # e.g. "sensor_msgs/msg/Image"
+    encoding: str  # "cdr" or "ros1"
+    definition: str  # ros2msg or ros1msg text, dependencies included
+    digest: str = ""  # ROS 2: RIHS01 hash (may be empty), ROS 1: md5sum
+
+
+def schema_for(msgtype: str, encoding: str) -> Schema:
+    """The contract's own schema of ``msgtype`` in ``encoding``."""
+    if encoding == "ros1":
+        definition, md5 = ros1_msgdef(msgtype)
+        return Schema(msgtype, encoding, definition, md5)
+    return Schema(msgtype, encoding, msgdef(msgtype), typestore().hash_rihs01(msgtype))
+
+
+class _Backend(Protocol):
+    def channel(self, topic: str, schema: Schema) -> Any: ...
+    def write(self, channel: Any, stamp_ns: int, data: bytes | memoryview) -> None: ...
+    def metadata(self, name: str, data: Mapping[str, str]) -> None: ...
+    def close(self) -> None: ...
+
+
+class _McapBackend:
+    """A single .mcap file, ros2 profile, chunked and compressed."""
+
+    def __init__(self, path: Path, compression: str) -> None:
+        self._file: BinaryIO = path.open("xb")
+        kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
+        self._writer = McapFileWriter(
+            self._file, compression=kind.get(compression, CompressionType.NONE)
+        )
+        self._writer.start(profile="ros2", library=LIBRARY)
+        self._schemas: dict[Schema, int] = {}
+
+    def channel(self, topic: str, schema: Schema) -> int:
+        if schema not in self._schemas:
+            self._schemas[schema] = self._writer.register_schema(
+                schema.msgtype, "ros2msg", schema.definition.encode()
+            )
+        return self._writer.register_channel(topic, "cdr", self._schemas[schema])
+
+    def write(self, channel: int, stamp_ns: int, data: bytes | memoryview) -> None:
+        self._writer.add_message(channel, stamp_ns, bytes(data), stamp_ns)
+
+    def metadata(self, name: str, data: Mapping[str, str]) -> None:
+        self._writer.add_metadata(name, dict(data))
+
+    def close(self) -> None:
+        try:
+            self._writer.finish()
+        finally:
+            self._file.close()
+
+
+def _rihs01(schema: Schema) -> str:
+    """The RIHS01 hash of a definition that came without one (e.g. from a bare .mcap file)."""
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(schema.definition, schema.msgtype))
+    return store.hash_rihs01(schema.msgtype)
+
+
+class _Bag2Backend:
+    """A ROS 2 bag directory (rosbag2 version 9) with sqlite3 or mcap storage."""
+
+    def __init__(self, path: Path, storage: StoragePlugin, compression: str) -> None:
+        self._bag = Bag2Writer(path, version=9, storage_plugin=storage)
+        if compression == "zstd":
+            mode = (
+                CompressionMode.STORAGE
+                if storage == StoragePlugin.MCAP
+                else CompressionMode.MESSAGE
+            )
+            self._bag.set_compression(mode, CompressionFormat.ZSTD)
+        self._bag.open()
+
+    def channel(self, topic: str, schema: Schema) -> Any:
+        return self._bag.add_connection(
+            topic, schema.msgtype, msgdef=schema.definition, rihs01=schema.digest or _rihs01(schema)
+        )
+
+    def write(self, channel: Any, stamp_ns: int, data: bytes | memoryview) -> None:
+        self._bag.write(channel, stamp_ns, data)
+
+    def metadata(self, name: str, data: Mapping[str, str]) -> None:
+        for key, value in data.items():
+            self._bag.set_custom_data(f"{name}.{key}", value)
+
+    def close(self) -> None:
+        self._bag.close()
+
+
+class _Bag1Backend:
+    """A ROS 1 bag (format 2.0) carrying ROS 1 definitions and md5sums."""
+
+    def __init__(self, path: Path, compression: str) -> None:
+        self._bag = Bag1Writer(path)
+        if compression != "none":
+            self._bag.set_compression(Bag1Writer.CompressionFormat[compression.upper()])
+        self._bag.open()
+
+    def channel(self, topic: str, schema: Schema) -> Any:
+        return self._bag.add_connection(
+            topic, schema.msgtype, msgdef=schema.definition, md5sum=schema.digest
+        )
+
+    def write(self, channel: Any, stamp_ns: int, data: bytes | memoryview) -> None:
+        self._bag.write(channel, stamp_ns, data)
+
+    def metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """ROS 1 bags have no metadata records: the labels travel on /tpi/demo_info only."""
+
+    def close(self) -> None:
+        self._bag.close()
+
+
+def _open_backend(path: Path, fmt: LogFormat, compression: str) -> _Backend:
+    if fmt is LogFormat.MCAP:
+        return _McapBackend(path, compression)
+    if fmt is LogFormat.ROS2:
+        return _Bag2Backend(path, StoragePlugin.SQLITE3, compression)
+    if fmt is LogFormat.ROS2_MCAP:
+        return _Bag2Backend(path, StoragePlugin.MCAP, compression)
+    return _Bag1Backend(path, compression)
+
+
+class LogWriter:
+    """Write one log; a context manager. The file or directory appears only on a clean close.
+
+    ``compression`` is one of :data:`COMPRESSIONS` for the format (``None``: its default).
+    """
+
+    def __init__(self, path: Path, fmt: LogFormat | str, *, compression: str | None = None) -> None:
+        self.path = Path(path)
+        self.format = LogFormat(fmt)
+        allowed = COMPRESSIONS[self.format]
+        self.compression = compression or allowed[0]
+        if self.compression not in allowed:
+            raise TpiError(
+                f"{self.path}: compression {self.compression!r} is not possible in "
+                f"{self.format} logs (choose one of {', '.join(allowed)})"
+            )
+        self._atomic: contextlib.AbstractContextManager[Path] | None = None
+        self._backend: _Backend | None = None
+        self._channels: dict[str, tuple[Schema, Any]] = {}
+
+    def __enter__(self) -> LogWriter:
+        self._atomic = atomic_path(self.path)
+        tmp = self._atomic.__enter__()
+        try:
+            self._backend = _open_backend(tmp, self.format, self.compression)
+        except BaseException as exc:
+            self._atomic.__exit__(type(exc), exc, exc.__traceback__)
+            raise
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        assert self._atomic is not None and self._backend is not None
+        atomic, self._atomic = self._atomic, None
+        try:
+            if exc is None:
+                self._backend.close()
+            else:
+                with contextlib.suppress(Exception):
+                    self._backend.close()
+        except BaseException as err:
+            atomic.__exit__(type(err), err, err.__traceback__)
+            raise
+        atomic.__exit__(exc_type, exc, tb)
+
+    def _channel(self, topic: str, schema: Schema) -> Any:
+        if self._backend is None:
+            raise TpiError(f"{self.path}: LogWriter used outside its `with` block")
+        have = self._channels.get(topic)
+        if have is None:
+            have = (schema, self._backend.channel(topic, schema))
+            self._channels[topic] = have
+        elif have[0].msgtype != schema.msgtype:
+            raise LogError(
+                self.path, f"topic {topic} holds {have[0].msgtype}, cannot add {schema.msgtype}"
+            )
+        return have[1]
+
+    def write(self, topic: str, msgtype: str, message: object, stamp_ns: int) -> None:
+        """Serialise ``message`` (a :func:`typestore` object of ``msgtype``) onto ``topic``."""
+        types = typestore()
+        if msgtype not in types.types:
+            raise LogError(self.path, f"unknown message type {msgtype}")
+        try:
+            data = types.serialize_cdr(message, msgtype)
+            if self.format.encoding == "ros1":  # byte-level conversion, inserts Header.seq = 0
+                data = types.cdr_to_ros1(data, msgtype)
+        except Exception as exc:  # rosbags raises assorted errors for a wrong message object
+            raise LogError(self.path, f"{topic}: cannot serialise as {msgtype}: {exc}") from exc
+        channel = self._channel(topic, schema_for(msgtype, self.format.encoding))
+        self._backend.write(channel, int(stamp_ns), data)  # type: ignore[union-attr]
+        if msgtype == DEMO_INFO:
+            self.set_metadata(LABELS_METADATA, demo_info_labels(message))
+
+    def write_raw(self, message: Message) -> None:
+        """Copy a message read by :class:`~tpi_logs.logs.read.LogReader` byte for byte.
+
+        The copy keeps the original's definition; the input must be in this writer's encoding
+        (the plan output is written in the format of its input).
+        """
+        if message.schema.encoding != self.format.encoding:
+            raise LogError(
+                self.path,
+                f"{message.topic}: cannot copy {message.schema.encoding} bytes into a "
+                f"{self.format} log",
+            )
+        channel = self._channel(message.topic, message.schema)
+        self._backend.write(channel, message.stamp_ns, message.raw)  # type: ignore[union-attr]
+
+    def set_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """Record key/value strings: an MCAP metadata record, ROS 2 ``custom_data`` (name.key).
+
+        ROS 1 bags have no place for them; there the topics are the only record.
+        """
+        if self._backend is None:
+            raise TpiError(f"{self.path}: LogWriter used outside its `with` block")
+        self._backend.metadata(name, {str(k): str(v) for k, v in data.items()})
+
+
+def demo_info_labels(message: Any) -> dict[str, str]:
+    """The labels of a ``tpi_msgs/msg/DemoInfo`` as the strings a metadata record holds."""
+    fields = ("kind", "experiment", "subject", "trial", "seed", "scene", "generator")
+    return {name: str(getattr(message, name)) for name in fields}
