@@ -1,0 +1,250 @@
+"""The paper's correspondence function f_c: which template control points map to which task points.
+
+Descriptor matches (ratio test, mutual check) between the steering features of the two scenes are
+verified per role by RANSAC on a low-order model, so that one wrong match cannot tear the warp;
+background features never steer (paper, III). The start pair, hand to hand at rest, is always
+included, and so are the rest positions of anchor markers such as the nearly fixed shoulder.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import cv2
+import numpy as np
+
+from tpi_logs.errors import TpiError
+from tpi_logs.template import CAMERAS, MARKERS, Features, Role, Scene
+from tpi_logs.vision.stereo import best_matches, descriptor_distances
+
+STEERING_ROLES: tuple[Role, ...] = (Role.TARGET, Role.WAYPOINT)
+"""Feature roles that become control points; all others are left out of matching."""
+
+REJECTION_REASONS: tuple[str, ...] = ("background", "ratio", "mutual", "ransac", "duplicate")
+
+Model = Literal["similarity", "affine"]
+_MIN_SAMPLE: dict[str, int] = {"similarity": 2, "affine": 3}
+
+
+@dataclass
+class Correspondence:
+    """k control point pairs in one camera (or ``"world"``), start pairs first, and the dropped.
+
+    ``template_index``/``task_index`` index the scene's ``features[camera]``; start and anchor pairs
+    have index -1 and role ``START``. ``rejected`` counts template features by the reason they did
+    not become a pair; ``candidates`` is how many matches survived ratio and mutual checks.
+    """
+
+    camera: str
+    template_points: np.ndarray  # (k, d)
+    task_points: np.ndarray  # (k, d)
+    roles: np.ndarray  # (k,) uint8, values of Role
+    template_index: np.ndarray  # (k,) int64
+    task_index: np.ndarray  # (k,) int64
+    candidates: int = 0
+    rejected: dict[str, int] = field(default_factory=lambda: dict.fromkeys(REJECTION_REASONS, 0))
+
+    @property
+    def k(self) -> int:
+        """Number of control point pairs, start pairs included."""
+        return len(self.template_points)
+
+    @property
+    def verified(self) -> int:
+        """Feature pairs that passed every check (start and anchor pairs not counted)."""
+        return int(np.count_nonzero(self.template_index >= 0))
+
+    @property
+    def inlier_ratio(self) -> float:
+        """Share of the ratio/mutual matches that the geometric model accepted (0 without any)."""
+        if self.candidates == 0:
+            return 0.0
+        return (self.candidates - self.rejected["ransac"]) / self.candidates
+
+
+@dataclass(frozen=True)
+class _Matches:
+    """Putative descriptor matches: index pairs, descriptor distances, rejection counts."""
+
+    template_index: np.ndarray
+    task_index: np.ndarray
+    distance: np.ndarray
+    ratio_rejected: int
+    mutual_rejected: int
+
+
+def match_descriptors(
+    template_desc: np.ndarray, task_desc: np.ndarray, *, ratio: float = 0.8, mutual: bool = True
+) -> _Matches:
+    """Nearest-neighbour matches that pass Lowe's ratio test and, optionally, the mutual check."""
+    distances = descriptor_distances(template_desc, task_desc)
+    i_ratio, _ = best_matches(distances, ratio=ratio, mutual=False)
+    i, j = best_matches(distances, ratio=ratio, mutual=mutual)
+    return _Matches(
+        i.astype(np.int64),
+        j.astype(np.int64),
+        distances[i, j],
+        ratio_rejected=len(template_desc) - len(i_ratio),
+        mutual_rejected=len(i_ratio) - len(i),
+    )
+
+
+def verify_matches(
+    template_points: np.ndarray,
+    task_points: np.ndarray,
+    *,
+    model: Model = "similarity",
+    threshold: float = 4.0,
+) -> np.ndarray:
+    """Boolean inlier mask of a RANSAC fit of ``model`` (OpenCV, deterministic).
+
+    With fewer matches than the model's minimal sample nothing can be checked and all are kept.
+    """
+    if model not in _MIN_SAMPLE:
+        raise TpiError(f"unknown correspondence model {model!r} (use 'similarity' or 'affine')")
+    n = len(template_points)
+    if n < _MIN_SAMPLE[model] + 1:
+        return np.ones(n, dtype=bool)
+    estimate = cv2.estimateAffinePartial2D if model == "similarity" else cv2.estimateAffine2D
+    matrix, inliers = estimate(
+        np.ascontiguousarray(template_points, dtype=np.float32),
+        np.ascontiguousarray(task_points, dtype=np.float32),
+        method=cv2.RANSAC,
+        ransacReprojThreshold=float(threshold),
+        maxIters=2000,
+        confidence=0.999,
+        refineIters=10,
+    )
+    if matrix is None or inliers is None:
+        return np.zeros(n, dtype=bool)
+    return inliers.ravel().astype(bool)
+
+
+def start_pairs(
+    template: Scene, task: Scene, camera: str, anchors: Sequence[str] = ("shoulder",)
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rest positions of the hand and the ``anchors`` markers in both scenes, hand first.
+
+    An anchor that is not visible (non-finite) in either scene is skipped; the hand must be seen.
+    """
+    t_start = np.asarray(template.start[camera], dtype=np.float64)
+    k_start = np.asarray(task.start[camera], dtype=np.float64)
+    rows = [len(t_start) - 1]
+    if len(t_start) == len(MARKERS) == len(k_start):
+        for name in anchors:
+            if name not in MARKERS:
+                raise TpiError(f"unknown anchor marker {name!r} (markers: {', '.join(MARKERS)})")
+            if MARKERS.index(name) not in rows:
+                rows.append(MARKERS.index(name))
+    a, b = t_start[rows], k_start[rows]
+    if not (np.isfinite(a[0]).all() and np.isfinite(b[0]).all()):
+        raise TpiError(f"{camera}: the start hand position is not known in both scenes")
+    seen = np.isfinite(a).all(1) & np.isfinite(b).all(1)
+    return a[seen], b[seen]
+
+
+def correspond(
+    template: Scene,
+    task: Scene,
+    camera: str,
+    *,
+    ratio: float = 0.8,
+    mutual: bool = True,
+    ransac_threshold: float = 4.0,
+    model: Model = "similarity",
+    anchors: Sequence[str] = ("shoulder",),
+    min_separation: float = 1.0,
+    min_pairs: int = 3,
+) -> Correspondence:
+    """Control point pairs template → task in one camera's image (the paper's k pairs).
+
+    Only TARGET and WAYPOINT features are matched. Each role group is verified by its own RANSAC
+    ``model`` (an object moves rigidly, but the waypoint patch need not move with the target).
+    Pairs whose template or task point lies within ``min_separation`` px of an earlier pair are
+    dropped (coincident control points make the thin-plate spline singular). Fewer than
+    ``min_pairs`` pairs is a ``TpiError``.
+    """
+    if camera not in CAMERAS:
+        raise TpiError(f"unknown camera {camera!r} (cameras: {', '.join(CAMERAS)})")
+    for name, scene in (("template", template), ("task", task)):
+        if camera not in scene.features or camera not in scene.start:
+            raise TpiError(f"{name} scene has no features or start for the {camera} camera")
+    t_all, k_all = template.features[camera], task.features[camera]
+    t_keep, k_keep = _steering(t_all), _steering(k_all)
+    rejected = dict.fromkeys(REJECTION_REASONS, 0)
+    rejected["background"] = len(t_all) - len(t_keep)
+
+    pair_i: list[np.ndarray] = []
+    pair_j: list[np.ndarray] = []
+    pair_d: list[np.ndarray] = []
+    candidates = 0
+    for role in STEERING_ROLES:
+        ti = t_keep[t_all.roles[t_keep] == role]
+        kj = k_keep[k_all.roles[k_keep] == role]
+        m = match_descriptors(
+            t_all.descriptors[ti], k_all.descriptors[kj], ratio=ratio, mutual=mutual
+        )
+        rejected["ratio"] += m.ratio_rejected
+        rejected["mutual"] += m.mutual_rejected
+        i, j = ti[m.template_index], kj[m.task_index]
+        candidates += len(i)
+        ok = verify_matches(
+            t_all.points[i], k_all.points[j], model=model, threshold=ransac_threshold
+        )
+        rejected["ransac"] += int(np.count_nonzero(~ok))
+        pair_i.append(i[ok])
+        pair_j.append(j[ok])
+        pair_d.append(m.distance[ok])
+
+    i = np.concatenate(pair_i)
+    j = np.concatenate(pair_j)
+    best_first = np.argsort(np.concatenate(pair_d), kind="stable")
+    i, j = i[best_first], j[best_first]
+    s_template, s_task = start_pairs(template, task, camera, anchors)
+    n_start = len(s_template)
+    template_points = np.concatenate([s_template, t_all.points[i]])
+    task_points = np.concatenate([s_task, k_all.points[j]])
+    template_index = np.concatenate([np.full(n_start, -1), i]).astype(np.int64)
+    task_index = np.concatenate([np.full(n_start, -1), j]).astype(np.int64)
+    roles = np.concatenate([np.full(n_start, int(Role.START)), t_all.roles[i]]).astype(np.uint8)
+
+    keep = distinct_pairs(template_points, task_points, min_separation)
+    rejected["duplicate"] = int(np.count_nonzero(~keep[n_start:]))
+    result = Correspondence(
+        camera=camera,
+        template_points=template_points[keep],
+        task_points=task_points[keep],
+        roles=roles[keep],
+        template_index=template_index[keep],
+        task_index=task_index[keep],
+        candidates=candidates,
+        rejected=rejected,
+    )
+    if result.k < min_pairs:
+        raise TpiError(
+            f"{camera}: {result.k} control point pairs found ({result.verified} verified feature "
+            f"matches + start), at least {min_pairs} needed; rejected: {_summary(rejected)}"
+        )
+    return result
+
+
+def distinct_pairs(template_points: np.ndarray, task_points: np.ndarray, tol: float) -> np.ndarray:
+    """Mask keeping each pair unless its template or task point is within ``tol`` of a kept one."""
+    keep = np.zeros(len(template_points), dtype=bool)
+    for n in range(len(template_points)):
+        kept_t, kept_k = template_points[keep], task_points[keep]
+        near_t = np.linalg.norm(kept_t - template_points[n], axis=1) < tol
+        near_k = np.linalg.norm(kept_k - task_points[n], axis=1) < tol
+        keep[n] = not (near_t.any() or near_k.any())
+    return keep
+
+
+def _steering(features: Features) -> np.ndarray:
+    """Indices of the features whose role lets them steer the warp."""
+    return np.flatnonzero(np.isin(features.roles, [int(r) for r in STEERING_ROLES]))
+
+
+def _summary(rejected: dict[str, int]) -> str:
+    return ", ".join(f"{n} {reason}" for reason, n in rejected.items() if n) or "none"
