@@ -1,0 +1,310 @@
+"""Thin-plate spline warp from template control points to task control points (paper, eqs 2-8).
+
+Kernels: in 2-D (image pixels) φ(r) = r² log r, the paper's eq (5); in 3-D (world metres)
+φ(r) = -r, the biharmonic Green's function in three dimensions, so that the fitted map minimises
+the 3-D bending energy ∫ |∇²f|² (the r² log r kernel is only the 2-D minimiser). With regulariser λ
+the system of eq (8) becomes ``[[Φ + λI, L], [Lᵀ, 0]]``; λ = 0 interpolates exactly. The system is
+solved in normalised coordinates (control points centred, unit RMS radius) for conditioning.
+
+Degenerate control points are handled on purpose and always leave a warning in ``Warp.warnings``:
+duplicate template points are merged (their task points averaged); fewer than d+1 affinely
+independent template points fall back to a lower-order map: one point → translation; collinear
+points → similarity from the start pair (first) and the goal pair (the one farthest from it);
+coplanar points in 3-D → affine (least squares in the plane, the normal mapped to the normal of the
+image plane with the mean in-plane scale). NaN or inf raises ``TpiError``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tpi_logs.errors import TpiError
+
+_RANK_TOL = 1e-9  # relative singular value below which template points are affinely dependent
+_DUP_TOL = 1e-9  # relative distance below which two template points are duplicates
+
+
+def _kernel(r: np.ndarray, d: int) -> np.ndarray:
+    """φ(r): r² log r in 2-D (0 at r = 0), -r in 3-D."""
+    if d == 2:
+        return 0.5 * r * r * np.log(np.where(r > 0.0, r * r, 1.0))
+    return -r
+
+
+def _pairwise(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Euclidean distances between (..., n, d) and (..., k, d) → (..., n, k)."""
+    diff = a[..., :, None, :] - b[..., None, :, :]
+    return np.sqrt(np.einsum("...i,...i->...", diff, diff))
+
+
+@dataclass
+class Warp:
+    """One fitted warp f: template space → task space; ``apply`` maps points of shape (..., d).
+
+    ``bending_energy`` is ω·Φω summed over output coordinates, in the input's units (it is
+    proportional to E_f of eq 3 and 0 exactly when the warp is affine). ``kind`` is "tps",
+    "affine", "similarity" or "translation"; ``warnings`` says why a lower-order map was used.
+    """
+
+    centre: np.ndarray  # (d,) normalisation centre of the template control points
+    scale: float  # normalisation scale (RMS distance from the centre)
+    control: np.ndarray  # (k, d) template control points, normalised
+    weights: np.ndarray  # (k, d) kernel weights ω
+    affine: np.ndarray  # (d+1, d) affine part [a0; A] acting on normalised coordinates
+    bending_energy: float
+    kind: str
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension d."""
+        return self.control.shape[1]
+
+    def apply(self, points: np.ndarray) -> np.ndarray:
+        """Map points (..., d) of template space into task space."""
+        pts = np.asarray(points, dtype=float)
+        x = (pts.reshape(-1, self.dim) - self.centre) / self.scale
+        out = _apply(
+            x[None], self.control[None], self.weights[None], self.affine[None], np.ones((1, 1))
+        )
+        return out[0].reshape(pts.shape)
+
+
+@dataclass
+class WarpBatch:
+    """B warps fitted at once on padded control points; ``mask`` (B, k) marks the real ones."""
+
+    centre: np.ndarray  # (B, d)
+    scale: np.ndarray  # (B,)
+    control: np.ndarray  # (B, k, d) normalised; padded rows are ignored
+    weights: np.ndarray  # (B, k, d); 0 on padded rows
+    affine: np.ndarray  # (B, d+1, d)
+    mask: np.ndarray  # (B, k) bool
+    bending_energy: np.ndarray  # (B,)
+    kinds: list[str]
+    warnings: list[tuple[str, ...]]
+
+    def __len__(self) -> int:
+        return len(self.scale)
+
+    def __getitem__(self, i: int) -> Warp:
+        keep = self.mask[i]
+        return Warp(
+            self.centre[i],
+            float(self.scale[i]),
+            self.control[i][keep],
+            self.weights[i][keep],
+            self.affine[i],
+            float(self.bending_energy[i]),
+            self.kinds[i],
+            self.warnings[i],
+        )
+
+    def apply(self, points: np.ndarray) -> np.ndarray:
+        """Map points (B, n, d) of each template space through its own warp → (B, n, d)."""
+        pts = np.asarray(points, dtype=float)
+        x = (pts - self.centre[:, None, :]) / self.scale[:, None, None]
+        return _apply(x, self.control, self.weights, self.affine, self.mask)
+
+
+def _apply(x, control, weights, affine, mask) -> np.ndarray:
+    """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) on normalised points x (B, n, d)."""
+    d = x.shape[-1]
+    phi = _kernel(_pairwise(x, control), d)
+    return affine[:, None, 0, :] + x @ affine[:, 1:, :] + phi @ (weights * mask[..., None])
+
+
+def fit_warp(source: np.ndarray, target: np.ndarray, lam: float = 0.0) -> Warp:
+    """Fit the thin-plate spline taking template points ``source`` (k, d) to ``target`` (k, d)."""
+    src = np.asarray(source, dtype=float)
+    dst = np.asarray(target, dtype=float)
+    if src.ndim != 2 or src.shape != dst.shape:
+        raise TpiError(
+            f"control points: template {src.shape} and task {dst.shape} must both be (k, d)"
+        )
+    return fit_warps(src[None], dst[None], lam=lam)[0]
+
+
+def fit_warps(
+    sources: np.ndarray,
+    targets: np.ndarray,
+    mask: np.ndarray | None = None,
+    *,
+    lam: float = 0.0,
+) -> WarpBatch:
+    """Fit B warps at once: ``sources``/``targets`` (B, k, d) padded, ``mask`` (B, k) real rows.
+
+    Regular problems are solved as one stacked (k+d+1) linear system; degenerate ones (see the
+    module docstring) are fitted one by one with their documented fallback.
+    """
+    src = np.asarray(sources, dtype=float)
+    dst = np.asarray(targets, dtype=float)
+    if src.ndim != 3 or src.shape != dst.shape or src.shape[-1] not in (2, 3):
+        raise TpiError(
+            f"control points: template {src.shape} and task {dst.shape} must both be (B, k, 2|3)"
+        )
+    if not np.isfinite(lam) or lam < 0:
+        raise TpiError(f"warp: regularisation λ must be finite and >= 0, got {lam}")
+    B, k, d = src.shape
+    mask = np.ones((B, k), bool) if mask is None else np.array(mask, bool)
+    bad = ~(np.isfinite(src).all(-1) & np.isfinite(dst).all(-1)) & mask
+    if bad.any():
+        b, i = np.argwhere(bad)[0]
+        raise TpiError(f"control points: pair {i} of warp {b} contains NaN or inf")
+    src = np.where(mask[..., None], src, 0.0)
+    dst = np.where(mask[..., None], dst, 0.0)
+    if (mask.sum(1) == 0).any():
+        raise TpiError("control points: a warp needs at least one control pair")
+    centre, scale, x = _normalise(src, mask)
+    dist = _pairwise(x, x)
+    pair = mask[:, :, None] & mask[:, None, :] & ~np.eye(k, dtype=bool)
+    duplicate = (pair & (dist <= _DUP_TOL)).any((1, 2))
+    sv = np.linalg.svd(x, compute_uv=False)  # padded rows are 0 and add nothing
+    rank = (sv > _RANK_TOL * np.maximum(sv[:, :1], 1e-300)).sum(1)
+    regular = ~duplicate & (rank == d)
+
+    weights = np.zeros_like(x)
+    affine = np.zeros((B, d + 1, d))
+    energy = np.zeros(B)
+    if regular.any():
+        r = regular
+        weights[r], affine[r], energy[r] = _solve_tps(
+            x[r], dst[r], dist[r], mask[r], lam, scale[r]
+        )
+    kinds = ["tps"] * B
+    warnings: list[tuple[str, ...]] = [()] * B
+    for b in np.flatnonzero(~regular):
+        one = _fit_degenerate(src[b][mask[b]], dst[b][mask[b]], lam)
+        keep = np.zeros(k, bool)
+        keep[: len(one.control)] = True
+        centre[b], scale[b], energy[b], kinds[b], warnings[b] = (
+            one.centre,
+            one.scale,
+            one.bending_energy,
+            one.kind,
+            one.warnings,
+        )
+        x[b], weights[b], mask[b] = 0.0, 0.0, keep
+        x[b][keep], weights[b][keep], affine[b] = one.control, one.weights, one.affine
+    return WarpBatch(centre, scale, x, weights, affine, mask, energy, kinds, warnings)
+
+
+def _normalise(src: np.ndarray, mask: np.ndarray):
+    """Centre (B, d), RMS scale (B,) and normalised points (B, k, d) of the masked points."""
+    w = mask[..., None]
+    n = mask.sum(1)
+    centre = (src * w).sum(1) / n[:, None]
+    centred = (src - centre[:, None]) * w
+    scale = np.sqrt((centred**2).sum((1, 2)) / n)
+    scale = np.where(scale > 0, scale, 1.0)
+    return centre, scale, centred / scale[:, None, None]
+
+
+def _solve_tps(x, dst, dist, mask, lam, scale):
+    """Solve the stacked systems of eq (8) (+λI) for normalised, regular control points."""
+    B, k, d = x.shape
+    m = mask.astype(float)
+    A = np.zeros((B, k + d + 1, k + d + 1))
+    phi = _kernel(dist, d) * m[:, :, None] * m[:, None, :]
+    eye = np.eye(k)
+    # λ is in the units of the kernel in original coordinates; ours is normalised by `scale`.
+    lam_n = lam / scale ** (4 - d)
+    A[:, :k, :k] = phi + eye * np.where(mask, lam_n[:, None], 1.0)[:, None, :]
+    L = np.concatenate([m[..., None], x * m[..., None]], axis=2)
+    A[:, :k, k:] = L
+    A[:, k:, :k] = L.transpose(0, 2, 1)
+    rhs = np.zeros((B, k + d + 1, d))
+    rhs[:, :k] = dst * m[..., None]
+    sol = np.linalg.solve(A, rhs)
+    weights, affine = sol[:, :k], sol[:, k:]
+    energy = np.einsum("bid,bij,bjd->b", weights, phi, weights) * scale ** (d - 4)
+    return weights, affine, np.maximum(energy, 0.0)
+
+
+def _fit_degenerate(src: np.ndarray, dst: np.ndarray, lam: float) -> Warp:
+    """Merge duplicate template points, then fit TPS or the documented lower-order map."""
+    d = src.shape[1]
+    notes: list[str] = []
+    _, _, x = _normalise(src[None], np.ones((1, len(src)), bool))
+    near = _pairwise(x[0], x[0]) <= _DUP_TOL
+    groups = np.argmax(near, axis=1)  # each point's first near-duplicate (itself if none)
+    reps = np.unique(groups)
+    if len(reps) < len(src):
+        index = np.searchsorted(reps, groups)
+        merged = np.zeros((len(reps), d))
+        np.add.at(merged, index, dst)
+        merged /= np.bincount(index)[:, None]
+        spread = float(np.abs(dst - merged[index]).max())
+        notes.append(
+            f"merged {len(src) - len(reps)} duplicate template control point(s)"
+            + (f"; their task points differed by up to {spread:.3g}, averaged" if spread else "")
+        )
+        src, dst = src[reps], merged
+    mask = np.ones((1, len(src)), bool)
+    centre, scale, x = _normalise(src[None], mask)
+    sv = np.linalg.svd(x[0], compute_uv=False)
+    rank = int((sv > _RANK_TOL * max(sv[0], 1e-300)).sum()) if sv[0] > 0 else 0
+    if rank == d:
+        w, a, e = _solve_tps(x, dst[None], _pairwise(x, x), mask, lam, scale)
+        return Warp(centre[0], float(scale[0]), x[0], w[0], a[0], float(e[0]), "tps", tuple(notes))
+    if rank == 0:
+        M = np.eye(d)
+        kind = "translation"
+    elif rank == 1:
+        M = _similarity(src[0], dst[0], *_goal(src, dst))
+        kind = "similarity"
+    else:
+        M = _planar_affine(src, dst)
+        kind = "affine"
+    t = dst.mean(0) - src.mean(0) @ M.T if kind != "similarity" else dst[0] - src[0] @ M.T
+    notes.append(
+        f"{len(src)} control point(s) of affine rank {rank} < {d}: fell back to a {kind} map"
+    )
+    # f(x) = t + M x; with x = c + s x̃: a0 = t + M c, A = s M (rows act on x̃).
+    centre, scale = src.mean(0), 1.0
+    affine = np.vstack([t + M @ centre, scale * M.T])
+    zeros = np.zeros((0, d))
+    return Warp(centre, scale, zeros, zeros, affine, 0.0, kind, tuple(notes))
+
+
+def _goal(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The goal pair: the template control point farthest from the start one."""
+    j = int(np.argmax(((src - src[0]) ** 2).sum(1)))
+    return src[j], dst[j]
+
+
+def _similarity(s0, t0, s1, t1) -> np.ndarray:
+    """Linear part (d, d) of the similarity taking s0→t0 and s1→t1 with the least rotation."""
+    u, v = s1 - s0, t1 - t0
+    nu, nv = np.linalg.norm(u), np.linalg.norm(v)
+    a, b = u / nu, v / max(nv, 1e-300)
+    scale = nv / nu
+    if len(u) == 2:
+        c, s = float(a @ b), float(a[0] * b[1] - a[1] * b[0])
+        return scale * np.array([[c, -s], [s, c]])
+    axis = np.cross(a, b)
+    s, c = np.linalg.norm(axis), float(a @ b)
+    if s < 1e-12:  # parallel or antiparallel
+        if c > 0:
+            return scale * np.eye(3)
+        perp = np.eye(3)[np.argmin(np.abs(a))]
+        n = np.cross(a, perp) / np.linalg.norm(np.cross(a, perp))
+        return scale * (2 * np.outer(n, n) - np.eye(3))
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return scale * (np.eye(3) + K + K @ K * ((1 - c) / s**2))
+
+
+def _planar_affine(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Linear part (3, 3) for coplanar 3-D template points; the plane normal keeps its length."""
+    cs, cd = src - src.mean(0), dst - dst.mean(0)
+    _, _, vt = np.linalg.svd(cs)
+    e1, e2 = vt[:2]
+    normal = np.cross(e1, e2)
+    coords = cs @ vt[:2].T  # (k, 2) in-plane coordinates
+    B, *_ = np.linalg.lstsq(coords, cd, rcond=None)  # (2, 3): images of e1 and e2
+    n_img = np.cross(B[0], B[1])
+    size = np.sqrt(np.linalg.norm(n_img))
+    n_img = n_img / size if size > 0 else normal
+    return np.column_stack([B[0], B[1], n_img]) @ np.vstack([e1, e2, normal])
