@@ -1,0 +1,1 @@
+"""Logs of stereo demonstrations → templates; task logs → scenes (paper, V-C)."""

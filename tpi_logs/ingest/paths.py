@@ -1,0 +1,48 @@
+"""Find the logs under the paths a user names: MCAP files, ROS 1 bags, ROS 2 bag directories."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+from tpi_logs.errors import TpiError
+
+LOG_SUFFIXES: tuple[str, ...] = (".mcap", ".bag")
+
+
+def is_ros2_bag(path: Path) -> bool:
+    """A ROS 2 bag is a directory holding ``metadata.yaml`` (storage sqlite3 or mcap)."""
+    return path.is_dir() and (path / "metadata.yaml").is_file()
+
+
+def find_logs(paths: Iterable[Path | str]) -> list[Path]:
+    """Every log under ``paths``, searched recursively, sorted, each once.
+
+    Files inside a ROS 2 bag directory belong to that bag and are not listed on their own.
+    A named path that does not exist is an error; a named file that is not a log is one too.
+    """
+    found: dict[Path, None] = {}
+    for given in map(Path, paths):
+        if not given.exists():
+            raise TpiError(f"{given}: no such file or directory")
+        if given.is_file():
+            if given.suffix not in LOG_SUFFIXES:
+                raise TpiError(f"{given}: not a log (expected .mcap, .bag or a ROS 2 bag folder)")
+            found[given] = None
+            continue
+        for log in _walk(given):
+            found[log] = None
+    return sorted(found)
+
+
+def _walk(folder: Path) -> Iterable[Path]:
+    if is_ros2_bag(folder):
+        yield folder
+        return
+    for child in sorted(folder.iterdir()):
+        if child.name.startswith("."):
+            continue
+        if child.is_dir():
+            yield from _walk(child)
+        elif child.suffix in LOG_SUFFIXES and child.is_file():
+            yield child
