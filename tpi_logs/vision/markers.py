@@ -1,0 +1,248 @@
+"""Marker extraction by colour segmentation (after Bruce et al.'s CMVision), gaps, the black patch.
+
+Each marker colour is a box of thresholds in YUV; its connected components are found and the
+largest is the marker. The box only has to catch the marker's core: the sub-pixel position is
+the centroid of a per-pixel *coverage* estimate over the component and a 2 px margin around it,
+``alpha = <p - background, marker - background> / |marker - background|^2`` in YUV with chroma
+weighted 3x, ``marker`` the component's mean colour, ``background`` the median of a ring around
+it, rescaled so that the brightest quarter of the component counts as fully covered and clipped
+to [0, 1]. For an anti-aliased disc alpha is the pixel's covered fraction, so the centroid is
+the disc's, and the clip keeps the shading across the disc from pulling it.
+All positions here are *raw* (distorted) pixels, pixel centres at integers (OpenCV).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from tpi_logs.errors import TpiError
+from tpi_logs.template import MARKERS
+
+_RGB_TO_YUV = np.array(
+    [[0.299, 0.587, 0.114], [-0.14713, -0.28886, 0.436], [0.615, -0.51499, -0.10001]]
+)
+"""OpenCV's ``COLOR_RGB2YUV`` (U, V offset by 128)."""
+
+
+def rgb_to_yuv(rgb: np.ndarray) -> np.ndarray:
+    """YUV (U, V offset by 128, as OpenCV) of RGB values ``(..., 3)`` in 0-255, as float."""
+    yuv = np.asarray(rgb, dtype=np.float64) @ _RGB_TO_YUV.T
+    yuv[..., 1:] += 128.0
+    return yuv
+
+
+@dataclass(frozen=True)
+class ColourClass:
+    """One colour class: inclusive YUV threshold boxes and the smallest component it accepts."""
+
+    name: str
+    y: tuple[float, float]
+    u: tuple[float, float]
+    v: tuple[float, float]
+    min_area: int = 2
+
+    @classmethod
+    def around(
+        cls,
+        name: str,
+        rgb: tuple[int, int, int],
+        *,
+        shade: tuple[float, float] = (0.35, 1.1),
+        margin: tuple[float, float, float] = (25.0, 14.0, 14.0),
+        min_area: int = 2,
+    ) -> ColourClass:
+        """The box that holds ``rgb`` under brightness factors in ``shade``, widened by ``margin``.
+
+        Shading scales Y and the chroma offsets (U - 128, V - 128) together, so the box spans
+        the colour at both ends of ``shade``; ``margin`` (Y, U, V) absorbs noise and JPEG.
+        """
+        ends = np.stack([rgb_to_yuv(np.asarray(rgb, float) * s) for s in shade])
+        lo = np.clip(ends.min(0) - margin, 0, 255)
+        hi = np.clip(ends.max(0) + margin, 0, 255)
+        y, u, v = ((float(a), float(b)) for a, b in zip(lo, hi, strict=True))
+        return cls(name, y, u, v, min_area)
+
+    def mask(self, yuv: np.ndarray) -> np.ndarray:
+        """uint8 mask (255 inside the box) of a uint8 YUV image."""
+        lo = np.array([self.y[0], self.u[0], self.v[0]])
+        hi = np.array([self.y[1], self.u[1], self.v[1]])
+        return cv2.inRange(yuv, np.ceil(lo), np.floor(hi))
+
+
+MARKER_RGB: dict[str, tuple[int, int, int]] = {
+    "shoulder": (220, 40, 40),
+    "elbow": (40, 190, 60),
+    "wrist": (235, 215, 40),
+    "hand": (220, 40, 210),
+}
+"""The marker colours of the sample world (docs/design.md)."""
+
+DEFAULT_MARKER_CLASSES: tuple[ColourClass, ...] = tuple(
+    ColourClass.around(name, MARKER_RGB[name]) for name in MARKERS
+)
+"""One class per marker of ``MARKERS``, in that order, fitted to the sample world's colours."""
+
+_MARGIN = 2  # px around a component where partly covered pixels are weighted in
+_RING = 2  # px of background ring beyond the margin
+_FULL_PERCENTILE = 75.0  # core pixels at or above this percentile count as fully covered
+_YUV_WEIGHTS = np.array([1.0, 3.0, 3.0])
+"""Coverage is measured mostly in chroma: shading and the table vary in luminance, not hue."""
+
+
+def _component_centroid(
+    rgb: np.ndarray, label_mask: np.ndarray, others: np.ndarray, box: tuple[int, int, int, int]
+) -> tuple[float, float]:
+    """Coverage-weighted centroid of one component (see the module docstring)."""
+    x0, y0, w, h = box
+    pad = _MARGIN + _RING
+    xa, ya = max(x0 - pad, 0), max(y0 - pad, 0)
+    xb, yb = min(x0 + w + pad, rgb.shape[1]), min(y0 + h + pad, rgb.shape[0])
+    core = label_mask[ya:yb, xa:xb]
+    patch = rgb_to_yuv(rgb[ya:yb, xa:xb]) * _YUV_WEIGHTS
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _MARGIN + 1, 2 * _MARGIN + 1))
+    support = cv2.dilate(core, kernel)
+    outer = cv2.dilate(support, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * _RING + 1,) * 2))
+    foreign = others[ya:yb, xa:xb] > 0
+    ring = (outer > 0) & (support == 0) & ~foreign
+    marker = patch[core > 0].mean(axis=0)
+    background = np.median(patch[ring], axis=0) if ring.any() else np.zeros(3)
+    direction = marker - background
+    norm = float(direction @ direction)
+    if norm < 1e-6:
+        alpha = (core > 0).astype(np.float64)
+    else:
+        alpha = (patch - background) @ direction / norm
+        alpha = np.clip(alpha / np.percentile(alpha[core > 0], _FULL_PERCENTILE), 0.0, 1.0)
+        alpha[(support == 0) | (foreign & (core == 0))] = 0.0
+    rows, cols = np.mgrid[ya:yb, xa:xb]
+    total = alpha.sum()
+    return float((alpha * cols).sum() / total), float((alpha * rows).sum() / total)
+
+
+def detect_markers(
+    image_rgb: np.ndarray, classes: tuple[ColourClass, ...] = DEFAULT_MARKER_CLASSES
+) -> np.ndarray:
+    """Raw-pixel positions ``(m, 2)`` of the markers of ``classes`` in one RGB frame; NaN if absent.
+
+    The largest connected component (8-connected) of each class with at least ``min_area``
+    pixels is the marker.
+    """
+    image_rgb = np.asarray(image_rgb)
+    if image_rgb.ndim != 3 or image_rgb.shape[2] != 3 or image_rgb.dtype != np.uint8:
+        raise ValueError(
+            f"expected an RGB uint8 image (H, W, 3), got {image_rgb.dtype} {image_rgb.shape}"
+        )
+    yuv = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2YUV)
+    masks = [c.mask(yuv) for c in classes]
+    out = np.full((len(classes), 2), np.nan)
+    for k, (cls, mask) in enumerate(zip(classes, masks, strict=True)):
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        if n < 2:
+            continue
+        best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        if stats[best, cv2.CC_STAT_AREA] < cls.min_area:
+            continue
+        others = np.zeros_like(mask)
+        for j, other in enumerate(masks):
+            if j != k:
+                others |= other
+        box = tuple(int(v) for v in stats[best, :4])
+        label_mask = (labels == best).astype(np.uint8)
+        out[k] = _component_centroid(image_rgb, label_mask, others, box)
+    return out
+
+
+@dataclass(frozen=True)
+class Gap:
+    """A run of frames ``[start, stop)`` where a marker was not found."""
+
+    marker: str
+    start: int
+    stop: int
+    filled: bool
+
+    @property
+    def length(self) -> int:
+        """Number of missing frames."""
+        return self.stop - self.start
+
+
+def _runs(missing: np.ndarray) -> list[tuple[int, int]]:
+    """``[start, stop)`` runs of True in a 1-D boolean array."""
+    edges = np.diff(np.concatenate([[0], missing.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+
+
+def fill_gaps(
+    track: np.ndarray, max_gap: int, names: tuple[str, ...] = MARKERS
+) -> tuple[np.ndarray, list[Gap]]:
+    """Interpolate gaps of at most ``max_gap`` frames in a ``(p, m, 2)`` track; report every gap.
+
+    Interior gaps are filled linearly between the frames around them; a gap at the start or the
+    end (the arm is at rest there) takes the nearest found position. Longer gaps stay NaN and are
+    reported with ``filled=False``. A marker that is never found raises ``TpiError`` naming it.
+    """
+    track = np.asarray(track, dtype=np.float64)
+    if track.ndim != 3 or track.shape[2] != 2 or track.shape[1] != len(names):
+        raise ValueError(f"expected a (p, {len(names)}, 2) track, got {track.shape}")
+    missing = ~np.isfinite(track).all(axis=2)
+    never = [names[j] for j in range(track.shape[1]) if missing[:, j].all()]
+    if never:
+        raise TpiError(f"marker never found: {', '.join(never)}")
+    filled = track.copy()
+    gaps: list[Gap] = []
+    frames = np.arange(track.shape[0])
+    for j, name in enumerate(names):
+        seen = ~missing[:, j]
+        for start, stop in _runs(missing[:, j]):
+            short = stop - start <= max_gap
+            gaps.append(Gap(name, int(start), int(stop), short))
+            if short:
+                for d in range(2):
+                    filled[start:stop, j, d] = np.interp(
+                        frames[start:stop], frames[seen], track[seen, j, d]
+                    )
+    return filled, gaps
+
+
+@dataclass(frozen=True)
+class Patch:
+    """A dark patch in a raw image: centroid (raw px), area (px) and equivalent diameter (px)."""
+
+    centre: np.ndarray
+    area: int
+    diameter: float
+
+
+def detect_patch(
+    image_rgb: np.ndarray,
+    *,
+    max_y: float = 50.0,
+    max_chroma: float = 20.0,
+    min_area: int = 40,
+    min_fill: float = 0.6,
+    max_aspect: float = 3.0,
+) -> Patch | None:
+    """The largest dark, compact component (the waypoint patch), or None if there is none.
+
+    Dark: Y <= ``max_y`` and |U - 128|, |V - 128| <= ``max_chroma``; large: ``min_area`` px;
+    compact: it fills ``min_fill`` of its bounding box whose sides differ by < ``max_aspect``.
+    """
+    yuv = cv2.cvtColor(np.asarray(image_rgb), cv2.COLOR_RGB2YUV)
+    mask = cv2.inRange(
+        yuv,
+        np.array([0, 128 - max_chroma, 128 - max_chroma]),
+        np.array([max_y, 128 + max_chroma, 128 + max_chroma]),
+    )
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    best: Patch | None = None
+    for i in range(1, n):
+        w, h, area = (int(v) for v in stats[i, 2:])
+        compact = area >= min_fill * w * h and max(w, h) < max_aspect * min(w, h)
+        if area >= min_area and compact and (best is None or area > best.area):
+            best = Patch(centroids[i].astype(np.float64), area, float(np.sqrt(4 * area / np.pi)))
+    return best
