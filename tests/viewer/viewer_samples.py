@@ -1,0 +1,122 @@
+"""Real recordings read back with rerun's own reader; small in-memory templates."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from rerun.chunk import RrdReader
+
+from tpi_logs.template import (
+    MARKERS,
+    Calibration,
+    Features,
+    Labels,
+    Provenance,
+    Role,
+    Scene,
+    StereoCalibration,
+    Template,
+)
+
+
+@dataclass
+class Entity:
+    """What one entity holds in a recording: rows per timeline, static-ness, components."""
+
+    rows: int = 0
+    static: bool = False
+    components: set[str] = field(default_factory=set)
+    times: dict[str, list[int]] = field(default_factory=lambda: defaultdict(list))
+
+
+@dataclass
+class Recording:
+    """An .rrd file as rerun reads it back: its entities and its blueprint's entities."""
+
+    entities: dict[str, Entity]
+    blueprint_entities: set[str]
+    blueprint_components: set[str]
+
+    def frames(self, entity: str, timeline: str = "frame") -> list[int]:
+        return sorted(self.entities[entity].times[timeline])
+
+
+def read_rrd(path: Path) -> Recording:
+    """Read every chunk of the file with ``rerun.chunk.RrdReader`` (the 0.41 reader)."""
+    reader = RrdReader(path)
+    entities: dict[str, Entity] = defaultdict(Entity)
+    for chunk in reader.stream():
+        entity = entities[chunk.entity_path]
+        entity.rows += chunk.num_rows
+        entity.static = entity.static or chunk.is_static
+        batch = chunk.to_record_batch()
+        for name in chunk.timeline_names:
+            values = batch.column(name).cast("int64").to_pylist()
+            entity.times[name].extend(v for v in values if v is not None)
+        entity.components.update(n for n in batch.schema.names if ":" in n)
+    blueprint_entities: set[str] = set()
+    blueprint_components: set[str] = set()
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            blueprint_entities.add(chunk.entity_path)
+            blueprint_components.update(chunk.to_record_batch().schema.names)
+    return Recording(dict(entities), blueprint_entities, blueprint_components)
+
+
+def calibration(baseline: float = 0.068) -> StereoCalibration:
+    K = np.array([[300.0, 0, 160], [0, 300.0, 120], [0, 0, 1]])
+    D = np.array([-0.2, 0.05, 0, 0, 0])
+    P_left = np.hstack([K, np.zeros((3, 1))])
+    P_right = P_left.copy()
+    P_right[0, 3] = -300.0 * baseline
+    left = Calibration(320, 240, K, D, np.eye(3), P_left, frame_id="stereo_left_optical")
+    right = Calibration(320, 240, K, D, np.eye(3), P_right, frame_id="stereo_right_optical")
+    return StereoCalibration(left, right)
+
+
+def make_template(steps: int = 12, t0: int = 1_700_000_000_000_000_000) -> Template:
+    """A small straight reach of four markers, seen by both cameras."""
+    rng = np.random.default_rng(1)
+    s = np.linspace(0.0, 1.0, steps)
+    offsets = np.array([[-0.15, -0.05, 0.0], [-0.1, 0.0, 0.0], [-0.05, 0.0, 0.0], [0, 0, 0]])
+    hand = np.stack([0.05 * s - 0.02, 0.02 * s, 0.4 + 0.02 * s], axis=1)
+    path_3d = hand[:, None, :] + offsets[None, :, :]
+    stereo = calibration()
+    paths = {}
+    for camera, calib in (("left", stereo.left), ("right", stereo.right)):
+        X = np.concatenate([path_3d, np.ones((*path_3d.shape[:2], 1))], axis=2)
+        x = X @ calib.P.T
+        paths[camera] = x[..., :2] / x[..., 2:]
+    features = Features(
+        rng.uniform(0, 320, (6, 2)),
+        rng.normal(size=(6, 128)).astype(np.float32),
+        np.array(
+            [Role.TARGET, Role.TARGET, Role.START, Role.WAYPOINT, Role.BACKGROUND, Role.OBSTACLE],
+            dtype=np.uint8,
+        ),
+    )
+    scene = Scene(
+        stereo,
+        {"left": features, "right": features},
+        {c: p[0] for c, p in paths.items()},
+        path_3d[0],
+        waypoints_3d=np.array([[0.0, 0.01, 0.41]]),
+        obstacles_3d=np.array([[0.01, 0.0, 0.42, 0.01]]),
+    )
+    stamps = t0 + 50_000_000 * np.arange(steps, dtype=np.int64)
+    return Template(
+        scene=scene,
+        labels=Labels(1, 2, 1),
+        provenance=Provenance(
+            "mem", ("/stereo/left/image_raw",), int(stamps[0]), int(stamps[-1]), "ab" * 32
+        ),
+        marker_names=MARKERS,
+        stamps=stamps,
+        paths=paths,
+        path_3d=path_3d,
+        reprojection_error=np.full((steps, 4), 0.1),
+        id="abababababab",
+    )

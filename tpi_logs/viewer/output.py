@@ -1,0 +1,116 @@
+"""Where a recording goes: an ``.rrd`` file (headless), the native viewer, or the web viewer.
+
+Every function takes a *builder*, ``build(rec) -> Blueprint``, that logs into an explicit
+``RecordingStream`` (never rerun's global one) and returns the layout to send with it.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+from tpi_logs.atomic import atomic_path
+from tpi_logs.errors import TpiError
+from tpi_logs.viewer.layout import APPLICATION_ID
+
+Builder = Callable[[rr.RecordingStream], rrb.Blueprint]
+DEFAULT_BIND = "127.0.0.1"
+DEFAULT_GRPC_PORT = 9876
+DEFAULT_WEB_PORT = 9090
+
+
+def new_recording() -> rr.RecordingStream:
+    """A fresh recording of the tpi-logs application with its own id."""
+    return rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
+
+
+def _record(rec: rr.RecordingStream, build: Builder) -> None:
+    """Run the builder, send its blueprint, and close the sinks so everything is written."""
+    try:
+        rec.send_blueprint(build(rec), make_active=True, make_default=True)
+    finally:
+        rec.flush()
+        rec.disconnect()
+
+
+def save_rrd(path: Path, build: Builder) -> Path:
+    """Write the recording and its blueprint to ``path`` (temporary file, then rename)."""
+    path = Path(path)
+    if path.suffix != ".rrd":
+        raise TpiError(f"{path}: a rerun recording must end in .rrd")
+    with atomic_path(path) as tmp:
+        rec = new_recording()
+        rec.save(tmp)
+        _record(rec, build)
+    return path
+
+
+def has_display() -> bool:
+    """Whether a native window can open: a display on Linux, always elsewhere."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def open_viewer(build: Builder, *, port: int = DEFAULT_GRPC_PORT) -> None:
+    """Spawn the native rerun viewer and stream the recording into it."""
+    if not has_display():
+        raise TpiError("no display ($DISPLAY is unset): use --save FILE.rrd, or --serve")
+    rec = new_recording()
+    rec.spawn(port=port)
+    _record(rec, build)
+
+
+def rerun_executable() -> list[str]:
+    """The command that runs the rerun binary bundled with the installed rerun-sdk."""
+    return [sys.executable, "-m", "rerun_cli"]
+
+
+def serve_command(
+    rrd: Path,
+    *,
+    bind: str = DEFAULT_BIND,
+    port: int = DEFAULT_GRPC_PORT,
+    web_port: int = DEFAULT_WEB_PORT,
+) -> list[str]:
+    """The rerun command line that hosts ``rrd`` in the bundled web viewer on ``bind``."""
+    return [
+        *rerun_executable(),
+        "--serve-web",
+        "--bind",
+        bind,
+        "--port",
+        str(port),
+        "--web-viewer-port",
+        str(web_port),
+        str(rrd),
+    ]
+
+
+def serve(
+    build: Builder,
+    *,
+    save: Path | None = None,
+    bind: str = DEFAULT_BIND,
+    port: int = DEFAULT_GRPC_PORT,
+    web_port: int = DEFAULT_WEB_PORT,
+) -> int:
+    """Record to ``save`` (or a temporary file) and serve it on the web viewer until stopped.
+
+    Blocks until the rerun server exits (Ctrl-C); returns its exit code.
+    """
+    with tempfile.TemporaryDirectory(prefix="tpi-logs-view-") as folder:
+        rrd = save_rrd(save if save is not None else Path(folder) / "view.rrd", build)
+        print(f"web viewer: http://{bind}:{web_port} (Ctrl-C to stop)", file=sys.stderr)
+        try:
+            return subprocess.call(serve_command(rrd, bind=bind, port=port, web_port=web_port))
+        except KeyboardInterrupt:
+            return 0
