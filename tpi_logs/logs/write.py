@@ -280,6 +280,9 @@ class LogWriter:
             )
         channel = self._channel(message.topic, message.schema)
         self._backend.write(channel, message.stamp_ns, message.raw)  # type: ignore[union-attr]
+        if message.msgtype == DEMO_INFO and message.schema.encoding == "cdr":
+            decoded = typestore().deserialize_cdr(message.raw, DEMO_INFO)
+            self.set_metadata(LABELS_METADATA, demo_info_labels(decoded))
 
     def set_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """Record key/value strings: an MCAP metadata record, ROS 2 ``custom_data`` (name.key).

@@ -1,0 +1,231 @@
+"""One streaming reader for every log format of the contract: MCAP, ROS 2 bags, ROS 1 bags.
+
+Messages come out in log-time order as raw bytes with their channel's schema, so they can be
+copied unchanged (:meth:`LogWriter.write_raw`) or decoded into the same ROS 2 shaped objects
+whatever the format. Any problem with the file is a one-line :class:`LogError`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+from mcap.reader import SeekingReader
+from rosbags.rosbag1 import Reader as Bag1Reader
+from rosbags.rosbag2 import Reader as Bag2Reader
+from rosbags.serde import SerdeError
+from ruamel.yaml import YAML
+
+from tpi_logs.errors import LogError
+from tpi_logs.logs.schemas import typestore
+from tpi_logs.logs.write import LogFormat, Schema, schema_for
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+BAG1_MAGIC = b"#ROSBAG V2.0\n"
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One topic of a log: its message type and how many messages it holds."""
+
+    name: str
+    msgtype: str
+    count: int
+
+
+@dataclass(frozen=True)
+class Message:
+    """One message as stored: raw bytes in ``schema.encoding``, decoded only on request."""
+
+    topic: str
+    msgtype: str
+    stamp_ns: int  # log time
+    raw: bytes
+    schema: Schema
+
+
+def _bag2_metadata(path: Path) -> dict[str, Any]:
+    try:
+        data = YAML(typ="safe").load((path / "metadata.yaml").read_text(encoding="utf-8"))
+        return dict(data["rosbag2_bagfile_information"])
+    except FileNotFoundError:
+        raise LogError(path, "a folder without metadata.yaml is not a ROS 2 bag") from None
+    except Exception as exc:
+        raise LogError(path, f"unreadable ROS 2 bag metadata.yaml ({exc})") from None
+
+
+def detect_format(path: Path) -> LogFormat:
+    """Which format ``path`` holds: by content (magic bytes, ROS 2 bag metadata), not by name."""
+    path = Path(path)
+    if path.is_dir():
+        storage = _bag2_metadata(path).get("storage_identifier")
+        formats = {"sqlite3": LogFormat.ROS2, "mcap": LogFormat.ROS2_MCAP}
+        if storage not in formats:
+            raise LogError(path, f"ROS 2 bag with unsupported storage {storage!r}")
+        return formats[storage]
+    try:
+        with path.open("rb") as f:
+            head = f.read(len(BAG1_MAGIC))
+    except FileNotFoundError:
+        raise LogError(path, "no such file or folder") from None
+    except OSError as exc:
+        raise LogError(path, f"cannot open ({exc.strerror})") from None
+    if head.startswith(MCAP_MAGIC):
+        return LogFormat.MCAP
+    if head == BAG1_MAGIC:
+        return LogFormat.ROS1
+    raise LogError(path, "not a log: neither MCAP, ROS 1 bag nor ROS 2 bag folder")
+
+
+class LogReader:
+    """Read one log of any format; a context manager. Messages are streamed, never all loaded.
+
+    ``topics`` (name → :class:`TopicInfo`), ``start_ns``/``end_ns`` (first and last log time)
+    and ``metadata`` (name → key/value strings; empty for ROS 1 bags) are known after opening.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.format = detect_format(self.path)
+        self.topics: dict[str, TopicInfo] = {}
+        self.start_ns = 0
+        self.end_ns = 0
+        self.metadata: dict[str, dict[str, str]] = {}
+        self._schemas: dict[str, Schema] = {}
+        self._file: IO[bytes] | None = None
+        self._mcap: SeekingReader | None = None
+        self._bag: Bag1Reader | Bag2Reader | None = None
+        self._connections: dict[str, list[Any]] = {}
+
+    def __enter__(self) -> LogReader:
+        try:
+            if self.format is LogFormat.MCAP:
+                self._open_mcap()
+            else:
+                self._open_bag()
+        except LogError:
+            self.close()
+            raise
+        except Exception as exc:
+            self.close()
+            raise LogError(self.path, f"corrupt or truncated {self.format} log ({exc})") from None
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the file; safe to call twice."""
+        if self._bag is not None:
+            self._bag.close()
+        self._bag = None
+        self._mcap = None
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def _open_mcap(self) -> None:
+        self._file = self.path.open("rb")
+        self._mcap = SeekingReader(self._file)
+        summary = self._mcap.get_summary()
+        if summary is None or summary.statistics is None:
+            raise LogError(self.path, "truncated or unfinished MCAP file (no summary section)")
+        counts = summary.statistics.channel_message_counts
+        for channel in summary.channels.values():
+            schema = summary.schemas.get(channel.schema_id)
+            if schema is None:
+                raise LogError(self.path, f"topic {channel.topic} has no schema")
+            if channel.message_encoding != "cdr":
+                raise LogError(
+                    self.path,
+                    f"topic {channel.topic}: encoding {channel.message_encoding!r}"
+                    " (only ROS 2 CDR MCAP files are logs of the contract)",
+                )
+            self._add_topic(
+                channel.topic,
+                counts.get(channel.id, 0),
+                Schema(schema.name, "cdr", schema.data.decode("utf-8"), ""),
+            )
+        self.start_ns = summary.statistics.message_start_time
+        self.end_ns = summary.statistics.message_end_time
+        self.metadata = {m.name: dict(m.metadata) for m in self._mcap.iter_metadata()}
+
+    def _open_bag(self) -> None:
+        bag: Bag1Reader | Bag2Reader
+        if self.format is LogFormat.ROS1:
+            bag = Bag1Reader(self.path)
+            encoding = "ros1"
+        else:
+            custom = _bag2_metadata(self.path).get("custom_data") or {}
+            for key, value in custom.items():
+                name, _, field = str(key).rpartition(".")
+                self.metadata.setdefault(name, {})[field] = str(value)
+            bag = Bag2Reader(self.path)
+            encoding = "cdr"
+        bag.open()
+        self._bag = bag
+        for conn in bag.connections:
+            self._connections.setdefault(conn.topic, []).append(conn)
+            schema = Schema(conn.msgtype, encoding, conn.msgdef.data, conn.digest)
+            if not schema.definition and conn.msgtype in typestore().fielddefs:
+                schema = schema_for(conn.msgtype, encoding)  # old bags carry no definitions
+            self._add_topic(conn.topic, conn.msgcount, schema)
+        if bag.message_count:
+            self.start_ns = bag.start_time
+            self.end_ns = bag.end_time - 1  # rosbags: "after the latest message"
+
+    def _add_topic(self, topic: str, count: int, schema: Schema) -> None:
+        have = self.topics.get(topic)
+        if have is not None and have.msgtype != schema.msgtype:
+            raise LogError(
+                self.path, f"topic {topic} has two types, {have.msgtype} and {schema.msgtype}"
+            )
+        self.topics[topic] = TopicInfo(topic, schema.msgtype, count + (have.count if have else 0))
+        self._schemas[topic] = schema
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[Message]:
+        """Stream the messages of ``topics`` (all when ``None``) in log-time order."""
+        wanted = list(self.topics) if topics is None else [t for t in topics if t in self.topics]
+        if not wanted:
+            return
+        try:
+            if self._mcap is not None:
+                for _, channel, record in self._mcap.iter_messages(topics=wanted):
+                    schema = self._schemas[channel.topic]
+                    yield Message(
+                        channel.topic, schema.msgtype, record.log_time, record.data, schema
+                    )
+            elif self._bag is not None:
+                connections = [c for t in wanted for c in self._connections[t]]
+                for conn, stamp, raw in self._bag.messages(connections=connections):
+                    schema = self._schemas[conn.topic]
+                    yield Message(conn.topic, schema.msgtype, stamp, bytes(raw), schema)
+            else:
+                raise LogError(self.path, "LogReader used outside its `with` block")
+        except LogError:
+            raise
+        except Exception as exc:
+            raise LogError(self.path, f"corrupt or truncated {self.format} log ({exc})") from None
+
+    def decode(self, message: Message) -> object:
+        """The message as a :func:`typestore` object (ROS 2 shaped, for every format)."""
+        types = typestore()
+        if message.msgtype not in types.fielddefs:
+            raise LogError(self.path, f"{message.topic}: type {message.msgtype} is unknown")
+        try:
+            raw = message.raw
+            if message.schema.encoding == "ros1":  # byte-level conversion, drops Header.seq
+                raw = types.ros1_to_cdr(raw, message.msgtype)
+            return types.deserialize_cdr(raw, message.msgtype)
+        except (SerdeError, ValueError, IndexError, AssertionError) as exc:
+            raise LogError(
+                self.path, f"{message.topic}: cannot decode as {message.msgtype} ({exc})"
+            ) from None
