@@ -170,7 +170,7 @@ class Gap:
         return self.stop - self.start
 
 
-def _runs(missing: np.ndarray) -> list[tuple[int, int]]:
+def runs(missing: np.ndarray) -> list[tuple[int, int]]:
     """``[start, stop)`` runs of True in a 1-D boolean array."""
     edges = np.diff(np.concatenate([[0], missing.astype(np.int8), [0]]))
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
@@ -197,7 +197,7 @@ def fill_gaps(
     frames = np.arange(track.shape[0])
     for j, name in enumerate(names):
         seen = ~missing[:, j]
-        for start, stop in _runs(missing[:, j]):
+        for start, stop in runs(missing[:, j]):
             short = stop - start <= max_gap
             gaps.append(Gap(name, int(start), int(stop), short))
             if short:
