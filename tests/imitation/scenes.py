@@ -12,6 +12,7 @@ from collections.abc import Callable
 import numpy as np
 
 from tpi_logs.template import CAMERAS, Calibration, Features, Role, Scene, StereoCalibration
+from tpi_logs.vision.stereo import project
 
 WIDTH, HEIGHT = 320, 240
 
@@ -126,10 +127,32 @@ def task_scene(
     return Scene(template.calibration, features, starts, start_3d=template.start_3d.copy())
 
 
-def transformed(scene: Scene, fn: Callable[[np.ndarray], np.ndarray]) -> Scene:
-    """A copy of ``scene`` with every feature point mapped by ``fn`` (descriptors kept)."""
-    features = {
-        c: Features(fn(f.points), f.descriptors.copy(), f.roles.copy())
-        for c, f in scene.features.items()
-    }
-    return Scene(scene.calibration, features, dict(scene.start), scene.start_3d.copy())
+def stereo_scene(
+    points_3d: np.ndarray,
+    roles: np.ndarray,
+    descriptors: np.ndarray,
+    start_3d: np.ndarray,
+    rng: np.random.Generator,
+    *,
+    descriptor_noise: float = 0.05,
+) -> Scene:
+    """A scene whose features and start markers are the projections of known 3-D points; the
+    two cameras see the same physical features with slightly different descriptors."""
+    cal = calibration()
+    features, starts = {}, {}
+    for camera in CAMERAS:
+        c = getattr(cal, camera)
+        desc = descriptors + rng.normal(0, descriptor_noise, descriptors.shape)
+        order = rng.permutation(len(points_3d))
+        features[camera] = Features(
+            project(points_3d, c)[order], desc[order].astype(np.float32), roles[order].copy()
+        )
+        starts[camera] = project(start_3d, c)
+    return Scene(cal, features, starts, start_3d=np.asarray(start_3d, dtype=np.float64))
+
+
+def rigid(angle_deg: float, shift: tuple[float, float, float], centre: np.ndarray) -> Callable:
+    """A rotation about the camera's y axis through ``centre`` followed by a shift (metres)."""
+    a = np.deg2rad(angle_deg)
+    R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+    return lambda x: (np.asarray(x) - centre) @ R.T + centre + np.asarray(shift)

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scenes import apply, similarity, task_scene, template_scene
+from scenes import apply, rigid, similarity, stereo_scene, task_scene, template_scene
 
 from tpi_logs.errors import TpiError
-from tpi_logs.imitation.correspond import correspond, distinct_pairs
+from tpi_logs.imitation.correspond import correspond, correspond_3d, distinct_pairs
 from tpi_logs.template import CAMERAS, Features, Role, Scene
 
 
@@ -152,3 +152,30 @@ def test_any_moderate_similarity_is_recovered(angle, scale, dx, dy, seed):
     corr = correspond(template, task, "left")
     assert corr.verified >= 6
     assert np.all(_truth_error(corr, fmap) < 2.0)
+
+
+def test_world_pairs_are_triangulated_and_follow_the_true_rigid_motion():
+    rng = np.random.default_rng(9)
+    n = 25
+    xyz = np.column_stack(
+        [rng.uniform(0.05, 0.25, n), rng.uniform(-0.12, 0.12, n), rng.uniform(0.7, 0.9, n)]
+    )
+    roles = np.full(n, Role.TARGET, dtype=np.uint8)
+    roles[:5] = Role.BACKGROUND
+    desc = rng.uniform(0, 1, (n, 128))
+    start = np.array([[-0.25, -0.1, 0.8], [-0.2, 0.0, 0.75], [-0.15, 0.08, 0.7], [-0.1, 0.12, 0.7]])
+    move = rigid(25, (0.02, 0.01, -0.03), centre=np.array([0.15, 0.0, 0.8]))
+    template = stereo_scene(xyz, roles, desc, start, rng)
+    moved = move(xyz)
+    moved[5:8] += [0.06, -0.04, 0.05]  # three wrong but well-matching target features
+    task = stereo_scene(moved, roles, desc, start, rng)
+    corr = correspond_3d(template, task)
+    assert corr.camera == "world"
+    assert corr.template_points.shape[1] == 3
+    assert corr.verified >= 15
+    assert corr.rejected["background"] == 5
+    assert corr.rejected["ransac"] == 3
+    feats = corr.template_index >= 0
+    err = np.linalg.norm(corr.task_points[feats] - move(corr.template_points[feats]), axis=1)
+    assert err.max() < 2e-3  # metres: triangulation of exact projections
+    np.testing.assert_allclose(corr.template_points[0], start[3])

@@ -17,12 +17,22 @@ import numpy as np
 
 from tpi_logs.errors import TpiError
 from tpi_logs.template import CAMERAS, MARKERS, Features, Role, Scene
-from tpi_logs.vision.stereo import best_matches, descriptor_distances
+from tpi_logs.vision.stereo import best_matches, descriptor_distances, stereo_match, triangulate
 
 STEERING_ROLES: tuple[Role, ...] = (Role.TARGET, Role.WAYPOINT)
 """Feature roles that become control points; all others are left out of matching."""
 
-REJECTION_REASONS: tuple[str, ...] = ("background", "ratio", "mutual", "ransac", "duplicate")
+REJECTION_REASONS: tuple[str, ...] = (
+    "background",
+    "ratio",
+    "mutual",
+    "ransac",
+    "stereo",
+    "duplicate",
+)
+"""Why a template feature did not become a control point; ``stereo`` only in 3-D."""
+WORLD = "world"
+"""The pseudo-camera of 3-D correspondences (metres, left optical frame)."""
 
 Model = Literal["similarity", "affine"]
 _MIN_SAMPLE: dict[str, int] = {"similarity": 2, "affine": 3}
@@ -30,7 +40,7 @@ _MIN_SAMPLE: dict[str, int] = {"similarity": 2, "affine": 3}
 
 @dataclass
 class Correspondence:
-    """k control point pairs in one camera (or ``"world"``), start pairs first, and the dropped.
+    """k control point pairs in one camera (or ``"world"``, 3-D), start pairs first.
 
     ``template_index``/``task_index`` index the scene's ``features[camera]``; start and anchor pairs
     have index -1 and role ``START``. ``rejected`` counts template features by the reason they did
@@ -100,23 +110,32 @@ def verify_matches(
 ) -> np.ndarray:
     """Boolean inlier mask of a RANSAC fit of ``model`` (OpenCV, deterministic).
 
-    With fewer matches than the model's minimal sample nothing can be checked and all are kept.
+    Points ``(n, 2)`` use a 2-D ``model``; points ``(n, 3)`` a 3-D affine map (``threshold`` then
+    in metres). With no more matches than the minimal sample nothing can be checked: all kept.
     """
     if model not in _MIN_SAMPLE:
         raise TpiError(f"unknown correspondence model {model!r} (use 'similarity' or 'affine')")
-    n = len(template_points)
-    if n < _MIN_SAMPLE[model] + 1:
+    n, dim = np.shape(template_points)
+    minimal = 4 if dim == 3 else _MIN_SAMPLE[model]
+    if n < minimal + 1:
         return np.ones(n, dtype=bool)
-    estimate = cv2.estimateAffinePartial2D if model == "similarity" else cv2.estimateAffine2D
-    matrix, inliers = estimate(
-        np.ascontiguousarray(template_points, dtype=np.float32),
-        np.ascontiguousarray(task_points, dtype=np.float32),
-        method=cv2.RANSAC,
-        ransacReprojThreshold=float(threshold),
-        maxIters=2000,
-        confidence=0.999,
-        refineIters=10,
-    )
+    src = np.ascontiguousarray(template_points, dtype=np.float32)
+    dst = np.ascontiguousarray(task_points, dtype=np.float32)
+    if dim == 3:
+        _, matrix, inliers = cv2.estimateAffine3D(
+            src, dst, ransacThreshold=float(threshold), confidence=0.999
+        )
+    else:
+        estimate = cv2.estimateAffinePartial2D if model == "similarity" else cv2.estimateAffine2D
+        matrix, inliers = estimate(
+            src,
+            dst,
+            method=cv2.RANSAC,
+            ransacReprojThreshold=float(threshold),
+            maxIters=2000,
+            confidence=0.999,
+            refineIters=10,
+        )
     if matrix is None or inliers is None:
         return np.zeros(n, dtype=bool)
     return inliers.ravel().astype(bool)
@@ -127,10 +146,15 @@ def start_pairs(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Rest positions of the hand and the ``anchors`` markers in both scenes, hand first.
 
-    An anchor that is not visible (non-finite) in either scene is skipped; the hand must be seen.
+    ``camera`` ``"world"`` takes the triangulated ``start_3d``. An anchor that is not visible
+    (non-finite) in either scene is skipped; the hand must be seen.
     """
-    t_start = np.asarray(template.start[camera], dtype=np.float64)
-    k_start = np.asarray(task.start[camera], dtype=np.float64)
+    if camera == WORLD:
+        t_start, k_start = template.start_3d, task.start_3d
+    else:
+        t_start, k_start = template.start[camera], task.start[camera]
+    t_start = np.asarray(t_start, dtype=np.float64)
+    k_start = np.asarray(k_start, dtype=np.float64)
     rows = [len(t_start) - 1]
     if len(t_start) == len(MARKERS) == len(k_start):
         for name in anchors:
@@ -175,57 +199,156 @@ def correspond(
     t_keep, k_keep = _steering(t_all), _steering(k_all)
     rejected = dict.fromkeys(REJECTION_REASONS, 0)
     rejected["background"] = len(t_all) - len(t_keep)
+    return _assemble(
+        template,
+        task,
+        camera,
+        _Side(t_keep, t_all.points[t_keep], t_all),
+        _Side(k_keep, k_all.points[k_keep], k_all),
+        rejected,
+        ratio=ratio,
+        mutual=mutual,
+        model=model,
+        threshold=ransac_threshold,
+        anchors=anchors,
+        min_separation=min_separation,
+        min_pairs=min_pairs,
+    )
 
-    pair_i: list[np.ndarray] = []
-    pair_j: list[np.ndarray] = []
-    pair_d: list[np.ndarray] = []
+
+def correspond_3d(
+    template: Scene,
+    task: Scene,
+    *,
+    ratio: float = 0.8,
+    mutual: bool = True,
+    ransac_threshold: float = 0.01,
+    anchors: Sequence[str] = ("shoulder",),
+    min_separation: float = 0.005,
+    min_pairs: int = 4,
+    max_dy: float = 1.5,
+) -> Correspondence:
+    """3-D control point pairs in metres (left optical frame) for ``--space world``.
+
+    Steering features with a stereo partner (rectified epipolar match) are triangulated in each
+    scene; their left descriptors are matched as in ``correspond`` and verified per role by a 3-D
+    affine RANSAC (``ransac_threshold`` in metres, so depth changes do not count as outliers).
+    Indices refer to the left camera's features. Start pairs come from ``start_3d``.
+    """
+    rejected = dict.fromkeys(REJECTION_REASONS, 0)
+    left = template.features["left"]
+    steering = _steering(left)
+    rejected["background"] = len(left) - len(steering)
+    t_side, k_side = _stereo_side(template, max_dy), _stereo_side(task, max_dy)
+    rejected["stereo"] = len(steering) - len(t_side.index)
+    return _assemble(
+        template,
+        task,
+        WORLD,
+        t_side,
+        k_side,
+        rejected,
+        ratio=ratio,
+        mutual=mutual,
+        model="affine",
+        threshold=ransac_threshold,
+        anchors=anchors,
+        min_separation=min_separation,
+        min_pairs=min_pairs,
+    )
+
+
+@dataclass(frozen=True)
+class _Side:
+    """One scene's matchable features: indices into ``features``, their positions (2-D or 3-D)."""
+
+    index: np.ndarray
+    points: np.ndarray
+    features: Features
+
+
+def _stereo_side(scene: Scene, max_dy: float) -> _Side:
+    """The left steering features that have a stereo partner of the same role, triangulated."""
+    left, right = scene.features["left"], scene.features["right"]
+    li, ri = _steering(left), _steering(right)
+    a, b = stereo_match(
+        left.points[li],
+        left.descriptors[li],
+        right.points[ri],
+        right.descriptors[ri],
+        scene.calibration,
+        max_dy=max_dy,
+    )
+    same_role = left.roles[li[a]] == right.roles[ri[b]]
+    a, b = a[same_role], b[same_role]
+    xyz, _ = triangulate(left.points[li[a]], right.points[ri[b]], scene.calibration)
+    seen = np.isfinite(xyz).all(1)
+    return _Side(li[a][seen], xyz[seen], left)
+
+
+def _assemble(
+    template: Scene,
+    task: Scene,
+    camera: str,
+    t_side: _Side,
+    k_side: _Side,
+    rejected: dict[str, int],
+    *,
+    ratio: float,
+    mutual: bool,
+    model: Model,
+    threshold: float,
+    anchors: Sequence[str],
+    min_separation: float,
+    min_pairs: int,
+) -> Correspondence:
+    """Match per role, verify, put the start pairs first, drop near twins, check the count."""
+    t_roles = t_side.features.roles[t_side.index]
+    k_roles = k_side.features.roles[k_side.index]
+    found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     candidates = 0
     for role in STEERING_ROLES:
-        ti = t_keep[t_all.roles[t_keep] == role]
-        kj = k_keep[k_all.roles[k_keep] == role]
+        ti, kj = np.flatnonzero(t_roles == role), np.flatnonzero(k_roles == role)
         m = match_descriptors(
-            t_all.descriptors[ti], k_all.descriptors[kj], ratio=ratio, mutual=mutual
+            t_side.features.descriptors[t_side.index[ti]],
+            k_side.features.descriptors[k_side.index[kj]],
+            ratio=ratio,
+            mutual=mutual,
         )
         rejected["ratio"] += m.ratio_rejected
         rejected["mutual"] += m.mutual_rejected
         i, j = ti[m.template_index], kj[m.task_index]
         candidates += len(i)
-        ok = verify_matches(
-            t_all.points[i], k_all.points[j], model=model, threshold=ransac_threshold
-        )
+        ok = verify_matches(t_side.points[i], k_side.points[j], model=model, threshold=threshold)
         rejected["ransac"] += int(np.count_nonzero(~ok))
-        pair_i.append(i[ok])
-        pair_j.append(j[ok])
-        pair_d.append(m.distance[ok])
-
-    i = np.concatenate(pair_i)
-    j = np.concatenate(pair_j)
-    best_first = np.argsort(np.concatenate(pair_d), kind="stable")
+        found.append((i[ok], j[ok], m.distance[ok]))
+    i, j, distance = (np.concatenate(parts) for parts in zip(*found, strict=True))
+    best_first = np.argsort(distance, kind="stable")
     i, j = i[best_first], j[best_first]
+
     s_template, s_task = start_pairs(template, task, camera, anchors)
     n_start = len(s_template)
-    template_points = np.concatenate([s_template, t_all.points[i]])
-    task_points = np.concatenate([s_task, k_all.points[j]])
-    template_index = np.concatenate([np.full(n_start, -1), i]).astype(np.int64)
-    task_index = np.concatenate([np.full(n_start, -1), j]).astype(np.int64)
-    roles = np.concatenate([np.full(n_start, int(Role.START)), t_all.roles[i]]).astype(np.uint8)
-
+    template_points = np.concatenate([s_template, t_side.points[i]])
+    task_points = np.concatenate([s_task, k_side.points[j]])
     keep = distinct_pairs(template_points, task_points, min_separation)
     rejected["duplicate"] = int(np.count_nonzero(~keep[n_start:]))
+    no_index = np.full(n_start, -1)
+    roles = np.concatenate([np.full(n_start, int(Role.START)), t_roles[i]]).astype(np.uint8)
     result = Correspondence(
         camera=camera,
         template_points=template_points[keep],
         task_points=task_points[keep],
         roles=roles[keep],
-        template_index=template_index[keep],
-        task_index=task_index[keep],
+        template_index=np.concatenate([no_index, t_side.index[i]]).astype(np.int64)[keep],
+        task_index=np.concatenate([no_index, k_side.index[j]]).astype(np.int64)[keep],
         candidates=candidates,
         rejected=rejected,
     )
     if result.k < min_pairs:
         raise TpiError(
-            f"{camera}: {result.k} control point pairs found ({result.verified} verified feature "
-            f"matches + start), at least {min_pairs} needed; rejected: {_summary(rejected)}"
+            f"{camera}: {result.k} control point pairs found ({result.verified} verified "
+            f"feature matches + start), at least {min_pairs} needed; "
+            f"rejected: {_summary(rejected)}"
         )
     return result
 
