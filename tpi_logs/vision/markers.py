@@ -225,11 +225,15 @@ def detect_patch(
     min_area: int = 40,
     min_fill: float = 0.6,
     max_aspect: float = 3.0,
+    min_contrast: float = 40.0,
 ) -> Patch | None:
-    """The largest dark, compact component (the waypoint patch), or None if there is none.
+    """The largest dark, compact component lying on a plain surface (the waypoint patch), or None.
 
     Dark: Y <= ``max_y`` and |U - 128|, |V - 128| <= ``max_chroma``; large: ``min_area`` px;
-    compact: it fills ``min_fill`` of its bounding box whose sides differ by < ``max_aspect``.
+    compact: it fills ``min_fill`` of its bounding box whose sides differ by < ``max_aspect``;
+    on a plain surface (the table, not a textured poster or object): clear of the image border,
+    and 80 % of a 3 px ring around it within 15 grey levels of the ring's median luminance, which
+    is at least ``min_contrast`` above ``max_y``.
     """
     yuv = cv2.cvtColor(np.asarray(image_rgb), cv2.COLOR_RGB2YUV)
     mask = cv2.inRange(
@@ -238,11 +242,21 @@ def detect_patch(
         np.array([max_y, 128 + max_chroma, 128 + max_chroma]),
     )
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    height, width = mask.shape
+    ring_kernel = np.ones((7, 7), np.uint8)
     best: Patch | None = None
     for i in range(1, n):
-        w, h, area = (int(v) for v in stats[i, 2:])
+        x, y, w, h, area = (int(v) for v in stats[i])
         compact = area >= min_fill * w * h and max(w, h) < max_aspect * min(w, h)
-        if area >= min_area and compact and (best is None or area > best.area):
+        inside = x > 0 and y > 0 and x + w < width and y + h < height
+        if area < min_area or not compact or not inside or (best is not None and area <= best.area):
+            continue
+        component = (labels == i).astype(np.uint8)
+        ring = (cv2.dilate(component, ring_kernel) > 0) & (component == 0)
+        luma = yuv[..., 0][ring].astype(np.float64)
+        level = float(np.median(luma))
+        plain = float(np.mean(np.abs(luma - level) < 15.0)) >= 0.8
+        if plain and level >= max_y + min_contrast:
             best = Patch(centroids[i].astype(np.float64), area, float(np.sqrt(4 * area / np.pi)))
     return best
