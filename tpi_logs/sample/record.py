@@ -1,0 +1,231 @@
+"""Messages of the log contract from the synthetic world, written as MCAP, ROS 2 or ROS 1 logs.
+
+One log per demonstration (or task scene): ``/tpi/demo_info`` once, then per stereo frame both
+images, both ``CameraInfo`` and the ground truth (3-D markers, their raw projections with
+visibility), plus ``/tpi/ground_truth/waypoint`` once in experiment 5.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from tpi_logs import __version__
+from tpi_logs.errors import TpiError
+from tpi_logs.logs.schemas import typestore
+from tpi_logs.logs.write import LogFormat, LogWriter
+from tpi_logs.sample.render import Renderer
+from tpi_logs.sample.world import SUBJECTS, Demonstration, make_demonstration
+from tpi_logs.template import CAMERAS, MARKERS, Calibration
+
+JPEG_QUALITY = 90
+GENERATOR = f"tpi-logs {__version__} sample"
+EXTENSIONS: dict[LogFormat, str] = {
+    LogFormat.MCAP: ".mcap",
+    LogFormat.ROS1: ".bag",
+    LogFormat.ROS2: "",
+    LogFormat.ROS2_MCAP: "",
+}
+"""File name ending per format (ROS 2 bags are directories)."""
+WAYPOINT_TOLERANCE = 0.03  # m, half the patch's side
+
+
+def _header(stamp_ns: int, frame_id: str) -> object:
+    t = typestore().types
+    stamp = t["builtin_interfaces/msg/Time"](sec=int(stamp_ns // 10**9), nanosec=int(stamp_ns % 10**9))
+    return t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
+
+
+def _points(xyz: np.ndarray) -> list[object]:
+    point = typestore().types["geometry_msgs/msg/Point"]
+    return [point(x=float(x), y=float(y), z=float(z)) for x, y, z in xyz]
+
+
+def camera_info(cal: Calibration, stamp_ns: int) -> object:
+    """The ``sensor_msgs/msg/CameraInfo`` of one camera."""
+    t = typestore().types
+    roi = t["sensor_msgs/msg/RegionOfInterest"](
+        x_offset=0, y_offset=0, height=0, width=0, do_rectify=False
+    )
+    return t["sensor_msgs/msg/CameraInfo"](
+        header=_header(stamp_ns, cal.frame_id), height=cal.height, width=cal.width,
+        distortion_model=cal.distortion_model, d=np.asarray(cal.D, np.float64),
+        k=cal.K.astype(np.float64).ravel(), r=cal.R.astype(np.float64).ravel(),
+        p=cal.P.astype(np.float64).ravel(), binning_x=0, binning_y=0, roi=roi,
+    )  # fmt: skip
+
+
+def image_message(rgb: np.ndarray, stamp_ns: int, frame_id: str, compressed: bool) -> object:
+    """``CompressedImage`` (jpeg) or raw ``Image`` (rgb8) of an RGB frame."""
+    t = typestore().types
+    header = _header(stamp_ns, frame_id)
+    if compressed:
+        ok, buf = cv2.imencode(
+            ".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]
+        )
+        if not ok:
+            raise TpiError(f"{frame_id}: JPEG encoding failed")
+        return t["sensor_msgs/msg/CompressedImage"](header=header, format="jpeg", data=buf.ravel())
+    h, w = rgb.shape[:2]
+    return t["sensor_msgs/msg/Image"](
+        header=header, height=h, width=w, encoding="rgb8", is_bigendian=0, step=3 * w,
+        data=np.ascontiguousarray(rgb).ravel(),
+    )  # fmt: skip
+
+
+def markers_message(xyz: np.ndarray, visible: np.ndarray, stamp_ns: int, frame_id: str) -> object:
+    """``tpi_msgs/msg/TrackedMarkers``: 3-D metres, or raw pixels with z = 0."""
+    if xyz.shape[1] == 2:
+        xyz = np.concatenate([xyz, np.zeros((len(xyz), 1))], axis=1)
+    return typestore().types["tpi_msgs/msg/TrackedMarkers"](
+        header=_header(stamp_ns, frame_id), names=list(MARKERS), positions=_points(xyz),
+        visible=np.asarray(visible, bool), rectified=False,
+    )  # fmt: skip
+
+
+def _demo_info(demo: Demonstration, stamp_ns: int) -> object:
+    return typestore().types["tpi_msgs/msg/DemoInfo"](
+        header=_header(stamp_ns, ""), kind=demo.kind, experiment=demo.experiment,
+        subject=demo.subject, trial=1, seed=demo.seed, scene=f"sample experiment {demo.experiment}",
+        generator=GENERATOR,
+    )  # fmt: skip
+
+
+def _waypoints(demo: Demonstration, stamp_ns: int) -> object:
+    return typestore().types["tpi_msgs/msg/Waypoints"](
+        header=_header(stamp_ns, demo.calibration.left.frame_id), points=_points(demo.waypoint),
+        tolerances=np.full(len(demo.waypoint), WAYPOINT_TOLERANCE), obstacle_centres=[],
+        obstacle_radii=np.zeros(0),
+    )  # fmt: skip
+
+
+def image_topic(camera: str, compressed: bool) -> str:
+    """The contract's image topic of ``camera``."""
+    return f"/stereo/{camera}/image_raw" + ("/compressed" if compressed else "")
+
+
+def write_log(path: Path, demo: Demonstration, fmt: LogFormat | str, *, task: bool = False,
+              compressed: bool = True) -> Path:  # fmt: skip
+    """Record ``demo`` (its task scene when ``task``) into a log at ``path``; atomic."""
+    if task:
+        demo = demo.task()
+    renderer = Renderer(demo)
+    image_type = "sensor_msgs/msg/" + ("CompressedImage" if compressed else "Image")
+    markers_type = "tpi_msgs/msg/TrackedMarkers"
+    cals = {"left": demo.calibration.left, "right": demo.calibration.right}
+    with LogWriter(Path(path), fmt) as log:
+        t0 = int(min(demo.stamps[0], demo.stamps_right[0]))
+        log.write("/tpi/demo_info", "tpi_msgs/msg/DemoInfo", _demo_info(demo, t0), t0)
+        if len(demo.waypoint):
+            log.write("/tpi/ground_truth/waypoint", "tpi_msgs/msg/Waypoints",
+                      _waypoints(demo, t0), t0)  # fmt: skip
+        for i in range(demo.frames):
+            stamps = {"left": int(demo.stamps[i]), "right": int(demo.stamps_right[i])}
+            out: list[tuple[int, str, str, object]] = []
+            for cam in sorted(CAMERAS, key=stamps.__getitem__):
+                image, gt, visible = renderer.render(i, cam)
+                stamp, frame = stamps[cam], cals[cam].frame_id
+                out += [
+                    (stamp, f"/stereo/{cam}/camera_info", "sensor_msgs/msg/CameraInfo",
+                     camera_info(cals[cam], stamp)),
+                    (stamp, image_topic(cam, compressed), image_type,
+                     image_message(image, stamp, frame, compressed)),
+                    (stamp, f"/tpi/ground_truth/{cam}/markers", markers_type,
+                     markers_message(gt, visible, stamp, frame)),
+                ]  # fmt: skip
+            stamp = stamps["left"]
+            out.append((stamp, "/tpi/ground_truth/markers", markers_type,
+                        markers_message(demo.markers[i], np.ones(len(MARKERS), bool), stamp,
+                                        cals["left"].frame_id)))  # fmt: skip
+            for stamp, topic, msgtype, message in sorted(out, key=lambda m: m[0]):
+                log.write(topic, msgtype, message, stamp)
+    return Path(path)
+
+
+def log_name(experiment: int, subject: int, fmt: LogFormat | str, *, task: bool = False) -> str:
+    """File name of a sample log, e.g. ``exp1_subj01.mcap`` or ``task_exp5_subj03.bag``."""
+    stem = f"{'task_' if task else ''}exp{experiment}_subj{subject:02d}"
+    return stem + EXTENSIONS[LogFormat(fmt)]
+
+
+@dataclass(frozen=True)
+class Job:
+    """One log to write."""
+
+    experiment: int
+    subject: int
+    fmt: LogFormat
+    task: bool
+    seed: int
+    compressed: bool
+
+
+@dataclass(frozen=True)
+class Written:
+    """A written log: path, number of stereo frames, size on disk in bytes."""
+
+    path: Path
+    frames: int
+    bytes: int
+
+
+def _size(path: Path) -> int:
+    if path.is_dir():
+        return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+    return path.stat().st_size
+
+
+def _run(args: tuple[Path, Job]) -> Written:
+    out_dir, job = args
+    demo = make_demonstration(job.experiment, job.subject, job.seed)
+    path = out_dir / log_name(job.experiment, job.subject, job.fmt, task=job.task)
+    write_log(path, demo, job.fmt, task=job.task, compressed=job.compressed)
+    frames = demo.task().frames if job.task else demo.frames
+    return Written(path, frames, _size(path))
+
+
+def sample_jobs(experiments: Iterable[int], subjects: int, fmt: LogFormat | str, seed: int,
+                tasks: bool, compressed: bool = True,
+                also: Sequence[LogFormat | str] = ()) -> list[Job]:  # fmt: skip
+    """The logs of a sample set: demonstrations (and task logs) of every experiment x subject,
+    plus the first demonstration again in each format of ``also``."""
+    experiments = list(experiments)
+    if subjects < 1 or subjects > SUBJECTS:
+        raise TpiError(f"--subjects {subjects}: must be between 1 and {SUBJECTS}")
+    if not experiments or any(e not in range(1, 6) for e in experiments):
+        raise TpiError(f"--experiments {experiments}: must be experiments between 1 and 5")
+    fmt = LogFormat(fmt)
+    jobs = [Job(e, s, fmt, task, seed, compressed) for task in (False, True)[: 1 + tasks]
+            for e in experiments for s in range(1, subjects + 1)]  # fmt: skip
+    jobs += [Job(experiments[0], 1, LogFormat(f), False, seed, compressed) for f in also]
+    return jobs
+
+
+def write_sample_set(out_dir: Path, jobs: Sequence[Job],
+                     progress: Callable[[Written], None] | None = None,
+                     workers: int | None = None) -> list[Written]:  # fmt: skip
+    """Write ``jobs`` into ``out_dir`` (in parallel processes); each log appears atomically."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        probe = out_dir / ".tpi-write-probe"
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        raise TpiError(f"{out_dir}: cannot write there ({exc.strerror})") from None
+    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    args = [(out_dir, job) for job in jobs]
+    done: list[Written] = []
+    with ProcessPoolExecutor(workers) if workers > 1 else contextlib.nullcontext() as pool:
+        for written in pool.map(_run, args) if pool else map(_run, args):
+            done.append(written)
+            if progress:
+                progress(written)
+    return done
