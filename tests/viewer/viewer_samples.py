@@ -120,3 +120,139 @@ def make_template(steps: int = 12, t0: int = 1_700_000_000_000_000_000) -> Templ
         reprojection_error=np.full((steps, 4), 0.1),
         id="abababababab",
     )
+
+
+T0 = 1_700_000_000_000_000_000
+STEP = 50_000_000  # 20 Hz
+
+
+def write_scene_log(
+    path: Path,
+    fmt: str = "mcap",
+    *,
+    frames: int = 5,
+    cameras: bool = True,
+    compressed: bool = False,
+) -> Path:
+    """A small real log: stereo frames, CameraInfo, markers, ground truth, labels, waypoints."""
+    import cv2
+
+    from tpi_logs.logs.schemas import typestore
+    from tpi_logs.logs.write import LogWriter
+
+    T = typestore().types
+    stereo = calibration()
+
+    def header(ns: int, frame: str) -> object:
+        stamp = T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+        return T["std_msgs/msg/Header"](stamp=stamp, frame_id=frame)
+
+    def point(x: float, y: float, z: float = 0.0) -> object:
+        return T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z))
+
+    def markers(ns: int, frame: str, xyz: np.ndarray, visible: list[bool]) -> object:
+        return T["tpi_msgs/msg/TrackedMarkers"](
+            header=header(ns, frame),
+            names=list(MARKERS),
+            positions=[point(*p) for p in xyz],
+            visible=np.array(visible),
+            rectified=False,
+        )
+
+    with LogWriter(path, fmt) as log:
+        log.write(
+            "/tpi/demo_info",
+            "tpi_msgs/msg/DemoInfo",
+            T["tpi_msgs/msg/DemoInfo"](
+                header=header(T0, ""),
+                kind="demonstration",
+                experiment=1,
+                subject=2,
+                trial=1,
+                seed=0,
+                scene="test",
+                generator="tests",
+            ),
+            T0,
+        )
+        log.write(
+            "/tpi/waypoints",
+            "tpi_msgs/msg/Waypoints",
+            T["tpi_msgs/msg/Waypoints"](
+                header=header(T0, "stereo_left_optical"),
+                points=[point(0.0, 0.01, 0.41)],
+                tolerances=np.array([0.01]),
+                obstacle_centres=[point(0.01, 0.0, 0.42)],
+                obstacle_radii=np.array([0.01]),
+            ),
+            T0,
+        )
+        for i in range(frames):
+            ns = T0 + i * STEP
+            xyz = np.array([[-0.1 + 0.02 * i, 0.0, 0.4]] * 4) + np.arange(4)[:, None] * 0.01
+            log.write(
+                "/tpi/ground_truth/markers",
+                "tpi_msgs/msg/TrackedMarkers",
+                markers(ns, "stereo_left_optical", xyz, [True] * 4),
+                ns,
+            )
+            for cam, calib in (("left", stereo.left), ("right", stereo.right)):
+                frame = f"stereo_{cam}_optical"
+                if cameras:
+                    pixels = np.full((240, 320, 3), 40 * i, dtype=np.uint8)
+                    if compressed:
+                        ok, jpeg = cv2.imencode(".jpg", pixels)
+                        assert ok
+                        log.write(
+                            f"/stereo/{cam}/image_raw/compressed",
+                            "sensor_msgs/msg/CompressedImage",
+                            T["sensor_msgs/msg/CompressedImage"](
+                                header=header(ns, frame), format="jpeg", data=jpeg.reshape(-1)
+                            ),
+                            ns,
+                        )
+                    else:
+                        log.write(
+                            f"/stereo/{cam}/image_raw",
+                            "sensor_msgs/msg/Image",
+                            T["sensor_msgs/msg/Image"](
+                                header=header(ns, frame),
+                                height=240,
+                                width=320,
+                                encoding="rgb8",
+                                is_bigendian=0,
+                                step=960,
+                                data=pixels.reshape(-1),
+                            ),
+                            ns,
+                        )
+                    roi = T["sensor_msgs/msg/RegionOfInterest"](
+                        x_offset=0, y_offset=0, height=0, width=0, do_rectify=False
+                    )
+                    log.write(
+                        f"/stereo/{cam}/camera_info",
+                        "sensor_msgs/msg/CameraInfo",
+                        T["sensor_msgs/msg/CameraInfo"](
+                            header=header(ns, frame),
+                            height=240,
+                            width=320,
+                            distortion_model="plumb_bob",
+                            d=calib.D,
+                            k=calib.K.ravel(),
+                            r=calib.R.ravel(),
+                            p=calib.P.ravel(),
+                            binning_x=0,
+                            binning_y=0,
+                            roi=roi,
+                        ),
+                        ns,
+                    )
+                X = np.concatenate([xyz, np.ones((4, 1))], axis=1) @ calib.P.T
+                uv = np.concatenate([X[:, :2] / X[:, 2:], np.zeros((4, 1))], axis=1)
+                log.write(
+                    f"/tpi/ground_truth/{cam}/markers",
+                    "tpi_msgs/msg/TrackedMarkers",
+                    markers(ns, frame, uv, [True, True, i % 2 == 0, True]),
+                    ns,
+                )
+    return path

@@ -1,0 +1,74 @@
+"""Real logs (written by the project's LogWriter) replayed into .rrd files and read back."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from viewer_samples import STEP, T0, read_rrd, write_scene_log
+
+from tpi_logs.errors import LogError
+from tpi_logs.template import MARKERS
+from tpi_logs.viewer import blueprint, save_rrd
+from tpi_logs.viewer.scene import FrameClock, log_scene_log
+
+
+def replay(log: Path, out: Path):  # type: ignore[no-untyped-def]
+    summaries = []
+
+    def build(rec):  # type: ignore[no-untyped-def]
+        summaries.append(log_scene_log(rec, log))
+        return blueprint()
+
+    save_rrd(out, build)
+    return summaries[0], read_rrd(out)
+
+
+@pytest.mark.parametrize(("fmt", "compressed"), [("mcap", False), ("ros1", True)])
+def test_cameras_markers_and_ground_truth(tmp_path: Path, fmt: str, compressed: bool) -> None:
+    log = write_scene_log(
+        tmp_path / ("s.bag" if fmt == "ros1" else "s.mcap"), fmt, frames=6, compressed=compressed
+    )
+    summary, rec = replay(log, tmp_path / "s.rrd")
+    assert summary.frames == {"left": 6, "right": 6}
+    image = "Image:buffer" if not compressed else "EncodedImage:blob"
+    for cam in ("left", "right"):
+        entity = rec.entities[f"/world/rig/{cam}/image"]
+        assert image in entity.components
+        assert rec.frames(f"/world/rig/{cam}/image") == list(range(6))
+        assert rec.frames(f"/world/rig/{cam}/image", "stamp") == [T0 + i * STEP for i in range(6)]
+        assert rec.entities[f"/world/rig/{cam}"].static
+        for name in MARKERS:
+            assert f"/world/rig/{cam}/ground_truth/markers/{name}" in rec.entities
+    # ground truth 3-D sits on the same frames as the images; tracks grow from the second frame
+    assert rec.frames("/world/ground_truth/markers/hand") == list(range(6))
+    assert rec.frames("/world/ground_truth/tracks/hand") == list(range(1, 6))
+    assert "/world/waypoints" in rec.entities and "/world/obstacles" in rec.entities
+    assert summary.skipped == {}
+
+
+def test_log_without_cameras_shows_the_rest_and_says_so(tmp_path: Path) -> None:
+    log = write_scene_log(tmp_path / "s.mcap", frames=4, cameras=False)
+    summary, rec = replay(log, tmp_path / "s.rrd")
+    assert summary.frames == {}
+    assert "cameras" in summary.skipped and "no image topics" in summary.describe()
+    assert rec.frames("/world/ground_truth/markers/hand") == list(range(4))
+    assert not any(e.endswith("/image") for e in rec.entities)
+
+
+def test_not_a_log_is_a_log_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"not a log at all")
+    with pytest.raises(LogError, match=r"bad\.mcap"):
+        save_rrd(tmp_path / "x.rrd", lambda rec: (log_scene_log(rec, bad), blueprint())[1])
+    assert not (tmp_path / "x.rrd").exists()
+
+
+def test_frame_clock_groups_jittered_stamps_and_early_messages() -> None:
+    clock = FrameClock(tolerance_ns=5)
+    assert clock.frame(100, opens=False) == 0  # marker before the first image
+    assert clock.frame(101, opens=True) == 0
+    assert clock.frame(103, opens=True) == 0  # right camera, 2 ns jitter
+    assert clock.frame(150, opens=False) == 1  # marker of the next frame, image not yet here
+    assert clock.frame(151, opens=True) == 1
+    assert clock.frame(104, opens=False) == 0  # late message of frame 0

@@ -1,0 +1,263 @@
+"""Replay a log (input, task or planned output) into a recording, one message at a time.
+
+Messages are streamed from :class:`LogReader` and logged as they come, so memory stays flat
+however long the log; rerun's file sink writes chunks as they fill. What cannot be shown is
+counted per topic and reported, never an error.
+"""
+
+from __future__ import annotations
+
+import re
+from bisect import bisect_right
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+
+from tpi_logs.errors import LogError
+from tpi_logs.ingest.decode import calibration, image_rgb, stamp_ns
+from tpi_logs.ingest.discover import side_of
+from tpi_logs.ingest.pairing import DEFAULT_TOLERANCE_NS
+from tpi_logs.logs.read import LogReader, Message
+from tpi_logs.viewer.layout import (
+    GROUND_TRUTH_COLOUR,
+    PLAN_COLOURS,
+    camera_entity,
+    marker_colour,
+    set_step_time,
+)
+from tpi_logs.viewer.model import log_camera, points, strips
+
+TRACK_TAIL = 100
+"""Positions kept per marker track (5 s at 20 Hz): bounded memory, O(n) logging."""
+IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
+MEDIA_TYPES = {"jpeg": "image/jpeg", "jpg": "image/jpeg", "png": "image/png"}
+Progress = Callable[[int, int], None]
+HANDLERS = {
+    "sensor_msgs/msg/Image": "image",
+    "sensor_msgs/msg/CompressedImage": "image",
+    "sensor_msgs/msg/CameraInfo": "camera_info",
+    "tpi_msgs/msg/TrackedMarkers": "markers",
+    "tpi_msgs/msg/Waypoints": "waypoints",
+    "tpi_msgs/msg/DemoInfo": "demo_info",
+    "tpi_msgs/msg/PlanInfo": "plan_info",
+    "tpi_msgs/msg/ControlPairs": "control_pairs",
+    "nav_msgs/msg/Path": "path",
+}
+"""Message types the replay shows, and the method of ``_Replay`` that logs each."""
+
+
+@dataclass
+class SceneSummary:
+    """What a replay showed: image frames per camera, messages logged, topics skipped (why)."""
+
+    path: Path
+    frames: dict[str, int] = field(default_factory=dict)
+    messages: int = 0
+    skipped: dict[str, str] = field(default_factory=dict)
+
+    def describe(self) -> str:
+        """One line for the terminal."""
+        cams = ", ".join(f"{c} {n} frames" for c, n in sorted(self.frames.items())) or "no cameras"
+        text = f"{self.path}: {self.messages} messages shown ({cams})"
+        if self.skipped:
+            text += "; skipped " + "; ".join(f"{t} ({why})" for t, why in self.skipped.items())
+        return text
+
+
+class FrameClock:
+    """Frame indices from header stamps: image messages open frames, the rest join the nearest.
+
+    A stamp within ``tolerance`` of a frame's stamp belongs to it (left/right jitter); a
+    non-image message stamped after the last frame belongs to the next one, whose image has not
+    arrived yet. Keeps one integer per frame.
+    """
+
+    def __init__(self, tolerance_ns: int = DEFAULT_TOLERANCE_NS) -> None:
+        self.tolerance = tolerance_ns
+        self.starts: list[int] = []
+
+    def frame(self, stamp: int, *, opens: bool) -> int:
+        """The frame index of a message stamped ``stamp``; ``opens`` for image messages."""
+        if not self.starts or stamp > self.starts[-1] + self.tolerance:
+            if opens:
+                self.starts.append(stamp)
+                return len(self.starts) - 1
+            return len(self.starts)
+        return max(bisect_right(self.starts, stamp + self.tolerance) - 1, 0)
+
+
+def camera_name(topic: str) -> str:
+    """``left``/``right`` from the topic, else its last meaningful name part."""
+    side = side_of(topic)
+    if side:
+        return side
+    generic = {"image_raw", "image_rect", "image", "compressed", "camera_info", "markers"}
+    parts = [p for p in topic.strip("/").split("/") if p not in generic]
+    return _entity_name(parts[-1] if parts else "camera")
+
+
+def _entity_name(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_\-]+", "_", text).strip("_") or "unnamed"
+
+
+class _Replay:
+    """The state of one replay: per-camera pinholes seen, marker tails, the frame clock."""
+
+    def __init__(self, rec: rr.RecordingStream, summary: SceneSummary, has_images: bool) -> None:
+        self.rec = rec
+        self.summary = summary
+        self.has_images = has_images
+        self.clock = FrameClock()
+        self.pinholes: dict[str, np.ndarray] = {}
+        self.tails: dict[str, deque[np.ndarray]] = {}
+
+    def handle(self, message: Message, msg: Any) -> None:
+        msgtype = message.msgtype
+        stamp = stamp_ns(msg) if hasattr(msg, "header") else message.stamp_ns
+        opens = msgtype in IMAGE_TYPES or not self.has_images
+        set_step_time(self.rec, self.clock.frame(stamp, opens=opens), stamp)
+        getattr(self, HANDLERS[msgtype])(message, msg)
+        self.summary.messages += 1
+
+    def image(self, message: Message, msg: Any) -> None:
+        camera = camera_name(message.topic)
+        entity = f"{camera_entity(camera)}/image"
+        if hasattr(msg, "format"):
+            fmt = str(msg.format).lower()
+            media = next((m for key, m in MEDIA_TYPES.items() if key in fmt), None)
+            if media is None:
+                raise LogError(self.summary.path, f"{message.topic}: image format {fmt!r}")
+            self.rec.log(entity, rr.EncodedImage(contents=bytes(msg.data), media_type=media))
+        else:
+            self.rec.log(entity, rr.Image(image_rgb(msg, f"{self.summary.path}: {message.topic}")))
+        self.summary.frames[camera] = self.summary.frames.get(camera, 0) + 1
+
+    def camera_info(self, message: Message, msg: Any) -> None:
+        camera = camera_name(message.topic)
+        calib = calibration(msg, f"{self.summary.path}: {message.topic}")
+        key = np.concatenate([calib.K.ravel(), calib.P.ravel(), [calib.width, calib.height]])
+        if camera not in self.pinholes or not np.array_equal(self.pinholes[camera], key):
+            self.rec.log("world", rr.ViewCoordinates.RDF, static=True)
+            log_camera(self.rec, camera, calib, rectified=False)
+            self.pinholes[camera] = key
+
+    def _root(self, topic: str) -> tuple[str, bool]:
+        """Where a topic's points go: the camera's 2-D space or the 3-D world; ground truth?"""
+        truth = "ground_truth" in topic
+        side = side_of(topic)
+        base = camera_entity(side) if side else "world"
+        return (f"{base}/ground_truth" if truth else base), truth
+
+    def markers(self, message: Message, msg: Any) -> None:
+        root, truth = self._root(message.topic)
+        dim = 2 if side_of(message.topic) else 3
+        for name, position, visible in zip(msg.names, msg.positions, msg.visible, strict=False):
+            name = _entity_name(str(name))
+            colour = GROUND_TRUTH_COLOUR if truth else marker_colour(name)
+            entity = f"{root}/markers/{name}"
+            if not visible:
+                self.rec.log(entity, rr.Clear(recursive=False))
+                continue
+            xyz = np.array([position.x, position.y, position.z][:dim], dtype=np.float64)
+            radius = 1.5 if dim == 2 else 0.004
+            self.rec.log(entity, points(xyz, colors=colour, labels=name, radii=radius))
+            tail = self.tails.setdefault(entity, deque(maxlen=TRACK_TAIL))
+            tail.append(xyz)
+            if len(tail) > 1:
+                self.rec.log(f"{root}/tracks/{name}", strips([np.array(tail)], colors=colour))
+
+    def waypoints(self, message: Message, msg: Any) -> None:
+        root, truth = self._root(message.topic)
+        dim = 2 if side_of(message.topic) else 3
+        if msg.points:
+            xyz = np.array([[p.x, p.y, p.z][:dim] for p in msg.points], dtype=np.float64)
+            radii = np.asarray(msg.tolerances, dtype=np.float64)
+            radii = radii if len(radii) == len(xyz) else None
+            colour = GROUND_TRUTH_COLOUR if truth else PLAN_COLOURS["waypoints"]
+            self.rec.log(f"{root}/waypoints", points(xyz, radii=radii, colors=colour))
+        if msg.obstacle_centres:
+            centres = np.array([[p.x, p.y, p.z] for p in msg.obstacle_centres], dtype=np.float64)
+            half = np.repeat(np.asarray(msg.obstacle_radii, dtype=np.float64)[:, None], 3, axis=1)
+            self.rec.log(
+                f"{root}/obstacles",
+                rr.Ellipsoids3D(centers=centres, half_sizes=half, colors=PLAN_COLOURS["obstacles"]),
+            )
+
+    def demo_info(self, message: Message, msg: Any) -> None:
+        text = (
+            f"{msg.kind}: experiment {msg.experiment}, subject {msg.subject}, trial "
+            f"{msg.trial}, seed {msg.seed}, scene {msg.scene!r}, by {msg.generator}"
+        )
+        self.rec.log("log", rr.TextLog(text, level=rr.TextLogLevel.INFO))
+
+    def plan_info(self, message: Message, msg: Any) -> None:
+        for name, value in zip(msg.metric_names, msg.metric_values, strict=False):
+            self.rec.log(f"metrics/{_entity_name(str(name))}", rr.Scalars(float(value)))
+        self.rec.log("metrics/ipa_iterations", rr.Scalars(float(msg.ipa_iterations)))
+        self.rec.log(
+            "log",
+            rr.TextLog(
+                f"plan from template {msg.template_id} ({msg.space}, route {msg.route}, "
+                f"{msg.ipa_iterations} IPA iterations, converged {msg.converged})"
+            ),
+        )
+        for warning in msg.warnings:
+            self.rec.log("log", rr.TextLog(str(warning), level=rr.TextLogLevel.WARN))
+
+    def control_pairs(self, message: Message, msg: Any) -> None:
+        camera = str(msg.camera)
+        dim = 2 if camera else 3
+        pairs = [
+            np.array([[a.x, a.y, a.z][:dim], [b.x, b.y, b.z][:dim]])
+            for a, b in zip(msg.template_points, msg.task_points, strict=False)
+        ]
+        root = f"plan/{camera}" if camera else "world/plan"
+        if pairs:
+            self.rec.log(f"{root}/control_pairs", strips(pairs, colors=PLAN_COLOURS["mapped"]))
+
+    def path(self, message: Message, msg: Any) -> None:
+        xyz = np.array(
+            [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses],
+            dtype=np.float64,
+        ).reshape(-1, 3)
+        entity = f"world/paths/{_entity_name(message.topic)}"
+        self.rec.log(entity, strips([xyz], colors=PLAN_COLOURS["route"]))
+
+
+def log_scene_log(
+    rec: rr.RecordingStream, path: Path, *, progress: Progress | None = None
+) -> SceneSummary:
+    """Stream every message of the log at ``path`` that can be shown into ``rec``.
+
+    Images go to their camera (JPEG/PNG frames logged encoded, not decoded), CameraInfo sets the
+    camera's pinhole and place in the rig, markers and waypoints become points (ground truth
+    under its own ``ground_truth`` entity), plan topics become plan entities and metrics.
+    Returns what was shown and which topics were skipped.
+    """
+    summary = SceneSummary(Path(path))
+    with LogReader(Path(path)) as reader:
+        shown = []
+        for topic, info in reader.topics.items():
+            if info.msgtype in HANDLERS:
+                shown.append(topic)
+            else:
+                summary.skipped[topic] = f"{info.msgtype} is not shown"
+        has_images = any(reader.topics[t].msgtype in IMAGE_TYPES for t in shown)
+        if not has_images:
+            summary.skipped.setdefault("cameras", "no image topics in the log")
+        replay = _Replay(rec, summary, has_images)
+        total = sum(reader.topics[t].count for t in shown)
+        for done, message in enumerate(reader.messages(shown), start=1):
+            replay.handle(message, reader.decode(message))
+            if progress is not None:
+                progress(done, total)
+    for topic, why in summary.skipped.items():
+        rec.log(
+            "log", rr.TextLog(f"skipped {topic}: {why}", level=rr.TextLogLevel.WARN), static=False
+        )
+    return summary
