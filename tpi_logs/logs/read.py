@@ -57,6 +57,22 @@ def _bag2_metadata(path: Path) -> dict[str, Any]:
         raise LogError(path, f"unreadable ROS 2 bag metadata.yaml ({exc})") from None
 
 
+def _check_sqlite_size(bag: Path) -> None:
+    """A truncated .db3 may still open; its header says how many pages it must have."""
+    for db in sorted(bag.glob("*.db3")):
+        with db.open("rb") as f:
+            head = f.read(100)
+        if len(head) < 100 or not head.startswith(b"SQLite format 3\0"):
+            raise LogError(bag, f"{db.name} is not an SQLite database")
+        page_size = int.from_bytes(head[16:18], "big")
+        page_size = 65536 if page_size == 1 else page_size
+        pages = int.from_bytes(head[28:32], "big")
+        if head[24:28] == head[92:96] and db.stat().st_size < page_size * pages:
+            raise LogError(
+                bag, f"{db.name} is truncated ({db.stat().st_size} of {page_size * pages} bytes)"
+            )
+
+
 def detect_format(path: Path) -> LogFormat:
     """Which format ``path`` holds: by content (magic bytes, ROS 2 bag metadata), not by name."""
     path = Path(path)
@@ -168,6 +184,8 @@ class LogReader:
             for key, value in custom.items():
                 name, _, field = str(key).rpartition(".")
                 self.metadata.setdefault(name, {})[field] = str(value)
+            if self.format is LogFormat.ROS2:
+                _check_sqlite_size(self.path)
             bag = Bag2Reader(self.path)
             encoding = "cdr"
         bag.open()
@@ -196,6 +214,19 @@ class LogReader:
         wanted = list(self.topics) if topics is None else [t for t in topics if t in self.topics]
         if not wanted:
             return
+        seen = dict.fromkeys(wanted, 0)
+        for message in self._stream(wanted):
+            seen[message.topic] += 1
+            yield message
+        for topic, count in seen.items():
+            if count != self.topics[topic].count:
+                raise LogError(
+                    self.path,
+                    f"{topic}: {count} messages where the index says {self.topics[topic].count}"
+                    " (truncated or corrupt log)",
+                )
+
+    def _stream(self, wanted: list[str]) -> Iterator[Message]:
         try:
             if self._mcap is not None:
                 for _, channel, record in self._mcap.iter_messages(topics=wanted):
