@@ -11,7 +11,18 @@ from collections.abc import Callable
 
 import numpy as np
 
-from tpi_logs.template import CAMERAS, Calibration, Features, Role, Scene, StereoCalibration
+from tpi_logs.template import (
+    CAMERAS,
+    MARKERS,
+    Calibration,
+    Features,
+    Labels,
+    Provenance,
+    Role,
+    Scene,
+    StereoCalibration,
+    Template,
+)
 from tpi_logs.vision.stereo import project
 
 WIDTH, HEIGHT = 320, 240
@@ -156,3 +167,28 @@ def rigid(angle_deg: float, shift: tuple[float, float, float], centre: np.ndarra
     a = np.deg2rad(angle_deg)
     R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
     return lambda x: (np.asarray(x) - centre) @ R.T + centre + np.asarray(shift)
+
+
+def template_of(scene: Scene, experiment: int, subject: int = 1, steps: int = 40) -> Template:
+    """A template on ``scene``: the hand goes straight from rest to the targets' centroid."""
+    s = np.linspace(0.0, 1.0, steps)[:, None]
+    paths = {}
+    for camera in CAMERAS:
+        f = scene.features[camera]
+        goal = f.points[f.roles == Role.TARGET].mean(0)
+        start = scene.start[camera]
+        hand = start[-1] + s * (goal - start[-1])
+        paths[camera] = np.concatenate([np.repeat(start[None, :-1], steps, 0), hand[:, None]], 1)
+    stamps = np.arange(steps, dtype=np.int64) * 50_000_000
+    provenance = Provenance(f"exp{experiment}-s{subject}.mcap", (), 0, int(stamps[-1]), "")
+    return Template(
+        scene=scene,
+        labels=Labels(experiment, subject),
+        provenance=provenance,
+        marker_names=MARKERS,
+        stamps=stamps,
+        paths=paths,
+        path_3d=np.zeros((steps, len(MARKERS), 3)),
+        reprojection_error=np.zeros((steps, len(MARKERS))),
+        id=f"e{experiment}s{subject}",
+    )

@@ -1,0 +1,147 @@
+"""Template selection: score every stored template for a task and rank them, best first.
+
+The paper leaves template selection to future work; this is the scoring the planner uses when no
+template is named, and whose ranking ``--top N`` and ``--fuse K`` draw on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tpi_logs.errors import TpiError
+from tpi_logs.imitation.correspond import Correspondence, correspond
+from tpi_logs.imitation.warp import fit_warp
+from tpi_logs.template import CAMERAS, Scene, Template
+
+MATCH_SCALE = 5.0
+"""Verified matches at which the match term reaches 1 - 1/e; it saturates beyond ~15."""
+BENDING_SCALE = 0.05
+"""Layout bending energy (dimensionless, ``layout_bending``) at which smoothness is 1/2."""
+LABEL_BONUS = 1.0
+"""Added when the template's experiment is the one asked for; it outweighs any geometric score."""
+LAYOUT_PAIRS = 4
+"""Spread-out verified pairs per role that, with the start pairs, stand for the scene layout."""
+
+
+@dataclass
+class CameraScore:
+    """One camera's evidence: its correspondence, the three score terms and their product."""
+
+    correspondence: Correspondence
+    bending_energy: float
+    match: float
+    inliers: float
+    smoothness: float
+
+    @property
+    def score(self) -> float:
+        return self.match * self.inliers * self.smoothness
+
+
+@dataclass
+class TemplateScore:
+    """How well one template fits the task; ``index`` is its position in the input sequence."""
+
+    index: int
+    template: Template
+    score: float
+    label_match: bool
+    cameras: dict[str, CameraScore] = field(default_factory=dict)
+    problem: str = ""  # why the template cannot be used for this task ("" when usable)
+
+    @property
+    def usable(self) -> bool:
+        return not self.problem
+
+    @property
+    def verified(self) -> int:
+        """Verified feature matches summed over the cameras."""
+        return sum(c.correspondence.verified for c in self.cameras.values())
+
+
+def score_template(
+    template: Template,
+    task: Scene,
+    *,
+    experiment: int | None = None,
+    cameras: Sequence[str] = CAMERAS,
+    index: int = 0,
+    **correspond_options: object,
+) -> TemplateScore:
+    """Score one template for ``task``: the mean over ``cameras`` of match × inliers × smoothness,
+    plus ``LABEL_BONUS`` when its experiment is ``experiment``.
+
+    match = 1 - exp(-v / MATCH_SCALE) for v verified matches: evidence that the template shows
+    the same objects, saturating because beyond ~15 matches more adds no information. inliers =
+    the RANSAC inlier ratio: the share of descriptor matches that agree on one motion, low when
+    similar-looking features are arranged differently. smoothness = 1 / (1 + E / BENDING_SCALE)
+    with E the bending energy of the layout warp (``layout_bending``): how far the task's start
+    and target must be bent, beyond an affine map, to fit the template — the distortion the
+    imitated path will inherit. A camera with too few pairs makes the template unusable.
+    """
+    label_match = experiment is not None and template.labels.experiment == experiment
+    result = TemplateScore(index, template, 0.0, label_match)
+    for camera in cameras:
+        try:
+            corr = correspond(template.scene, task, camera, **correspond_options)
+        except TpiError as exc:
+            result.problem = str(exc)
+            return result
+        energy = layout_bending(corr)
+        result.cameras[camera] = CameraScore(
+            correspondence=corr,
+            bending_energy=energy,
+            match=1.0 - float(np.exp(-corr.verified / MATCH_SCALE)),
+            inliers=corr.inlier_ratio,
+            smoothness=1.0 / (1.0 + energy / BENDING_SCALE),
+        )
+    geometric = float(np.mean([c.score for c in result.cameras.values()]))
+    result.score = geometric + (LABEL_BONUS if label_match else 0.0)
+    return result
+
+
+def score_templates(
+    templates: Sequence[Template],
+    task: Scene,
+    *,
+    experiment: int | None = None,
+    cameras: Sequence[str] = CAMERAS,
+    **correspond_options: object,
+) -> list[TemplateScore]:
+    """Every template scored for ``task`` (see ``score_template``), usable ones first, best first.
+
+    Ties keep the input order, so the ranking is deterministic.
+    """
+    scores = [
+        score_template(
+            t, task, experiment=experiment, cameras=cameras, index=n, **correspond_options
+        )
+        for n, t in enumerate(templates)
+    ]
+    return sorted(scores, key=lambda s: (not s.usable, -s.score, s.index))
+
+
+def layout_bending(corr: Correspondence) -> float:
+    """Bending energy of the warp through the start pairs and a few spread-out verified pairs.
+
+    Fitting all matches would measure mostly their pixel noise (many close control points bend
+    the spline between them); ``LAYOUT_PAIRS`` far-apart pairs per role keep the scene's layout.
+    """
+    rows = [np.flatnonzero(corr.template_index < 0)]
+    for role in np.unique(corr.roles[corr.template_index >= 0]):
+        group = np.flatnonzero((corr.template_index >= 0) & (corr.roles == role))
+        rows.append(group[_spread(corr.template_points[group], LAYOUT_PAIRS)])
+    sel = np.concatenate(rows)
+    return fit_warp(corr.template_points[sel], corr.task_points[sel]).bending_energy
+
+
+def _spread(points: np.ndarray, n: int) -> np.ndarray:
+    """Indices of up to ``n`` points chosen by farthest-point sampling from the centroid."""
+    chosen = [int(np.argmax(np.linalg.norm(points - points.mean(0), axis=1)))]
+    while len(chosen) < min(n, len(points)):
+        gap = np.linalg.norm(points[:, None] - points[chosen][None], axis=2).min(1)
+        chosen.append(int(np.argmax(gap)))
+    return np.array(chosen, dtype=np.int64)
