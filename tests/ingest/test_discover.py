@@ -13,11 +13,10 @@ from tpi_logs.ingest.discover import (
     IMAGE,
     TRACKED,
     Overrides,
-    Topic,
     discover,
-    normalise_type,
     require_stereo,
 )
+from tpi_logs.logs.read import TopicInfo as Topic
 
 LOG = Path("demo.mcap")
 
@@ -111,8 +110,3 @@ def test_unusable_logs_name_the_reason(drop: tuple[str, ...], retype: dict, reas
         reason = "no stereo cameras found.*" + reason
     with pytest.raises(LogError, match=reason):
         require_stereo(LOG, discover(LOG, log), log)
-
-
-def test_ros1_type_names_are_normalised() -> None:
-    assert normalise_type("sensor_msgs/Image") == IMAGE
-    assert normalise_type(IMAGE) == IMAGE

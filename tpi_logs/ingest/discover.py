@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from tpi_logs.errors import LogError
+from tpi_logs.logs.read import TopicInfo
 from tpi_logs.template import CAMERAS
 
 IMAGE = "sensor_msgs/msg/Image"
@@ -27,15 +28,6 @@ IGNORED_PREFIXES: tuple[str, ...] = ("/tpi/ground_truth", "/tpi/plan")
 """Never read by ingest: ground truth is for tests and evaluation, plans are our own output."""
 
 MARKER_SOURCES: tuple[str, ...] = ("auto", "images", "tracker")
-
-
-@dataclass(frozen=True)
-class Topic:
-    """One topic of a log: its name, normalised message type and message count."""
-
-    name: str
-    msgtype: str
-    count: int
 
 
 @dataclass(frozen=True)
@@ -102,12 +94,6 @@ class Overrides:
         return replace(self, **values)
 
 
-def normalise_type(msgtype: str) -> str:
-    """``pkg/Type`` (ROS 1 style) → ``pkg/msg/Type``; other names unchanged."""
-    parts = msgtype.split("/")
-    return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 else msgtype
-
-
 def side_of(name: str) -> str | None:
     """``left`` or ``right`` if exactly one of the two words is in the topic name."""
     words = set(re.split(r"[^a-z0-9]+", name.lower()))
@@ -125,7 +111,7 @@ def _shared_depth(a: str, b: str) -> int:
 
 
 def discover(
-    path: Path, topics: Mapping[str, Topic], overrides: Overrides | None = None
+    path: Path, topics: Mapping[str, TopicInfo], overrides: Overrides | None = None
 ) -> StreamSet:
     """The streams of one log; raises ``LogError`` only for contradictory overrides."""
     ov = overrides or Overrides()
@@ -133,7 +119,7 @@ def discover(
         raise LogError(path, f"marker source {ov.marker_source!r} is not one of {MARKER_SOURCES}")
     usable = {n: t for n, t in topics.items() if not n.startswith(IGNORED_PREFIXES)}
 
-    def of_type(*types: str) -> list[Topic]:
+    def of_type(*types: str) -> list[TopicInfo]:
         return [t for t in usable.values() if t.msgtype in types]
 
     def named(name: str | None, types: tuple[str, ...], flag: str) -> str | None:
@@ -173,7 +159,7 @@ def discover(
     )
 
 
-def _pick_image(path: Path, side: str, images: list[Topic]) -> str | None:
+def _pick_image(path: Path, side: str, images: list[TopicInfo]) -> str | None:
     """The raw image topic of ``side``: ``Image`` over ``CompressedImage``, ``raw`` over others."""
     mine = [t for t in images if side_of(t.name) == side]
     if not mine:
@@ -193,7 +179,7 @@ def _pick_image(path: Path, side: str, images: list[Topic]) -> str | None:
     return best.name
 
 
-def _pick_near(side: str, image: str | None, candidates: list[Topic]) -> str | None:
+def _pick_near(side: str, image: str | None, candidates: list[TopicInfo]) -> str | None:
     """The candidate of ``side`` sharing the deepest namespace with the image topic."""
     mine = [t.name for t in candidates if side_of(t.name) in (side, None)]
     if image is not None:
@@ -205,7 +191,7 @@ def _pick_near(side: str, image: str | None, candidates: list[Topic]) -> str | N
     return sorted(mine)[0] if mine else None
 
 
-def require_stereo(path: Path, streams: StreamSet, topics: Mapping[str, Topic]) -> None:
+def require_stereo(path: Path, streams: StreamSet, topics: Mapping[str, TopicInfo]) -> None:
     """Raise ``LogError`` naming what is missing for a stereo template."""
     cams = streams.cameras
     source = streams.marker_source
@@ -221,7 +207,7 @@ def require_stereo(path: Path, streams: StreamSet, topics: Mapping[str, Topic]) 
             raise LogError(path, f"missing calibration: no CameraInfo for the {side} camera")
 
 
-def _wrong_types(topics: Mapping[str, Topic]) -> str:
+def _wrong_types(topics: Mapping[str, TopicInfo]) -> str:
     """A hint naming camera-like topics that carry another message type."""
     odd = [
         f"{t.name} is {t.msgtype}"

@@ -1,0 +1,88 @@
+"""The ingest config file (TOML): topics, marker colour classes, pairing and gap settings.
+
+```toml
+[topics]            # any of: left right left_info right_info left_markers right_markers
+left = "/cam/left/image_raw"
+[markers]
+source = "auto"     # auto | images | tracker
+max_gap_frames = 5
+[markers.colours]   # name = [r, g, b], proximal to distal; the path marker is "hand" or the last
+hand = [220, 40, 210]
+[pairing]
+tolerance_ms = 5.0
+```
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from tpi_logs.errors import TpiError
+from tpi_logs.ingest.discover import Overrides
+from tpi_logs.ingest.reduce import MAX_GAP_FRAMES
+from tpi_logs.ingest.stream import StreamOptions
+from tpi_logs.vision.markers import ColourClass
+
+
+@dataclass(frozen=True)
+class IngestConfig:
+    """Everything a user can set about reading a log."""
+
+    overrides: Overrides = field(default_factory=Overrides)
+    stream: StreamOptions = field(default_factory=StreamOptions)
+    max_gap: int = MAX_GAP_FRAMES
+
+
+_SECTIONS = {"topics", "markers", "pairing"}
+_TOPIC_KEYS = {f.name for f in fields(Overrides)} - {"marker_source"}
+
+
+def _unknown(where: Path, section: str, got: dict[str, Any], allowed: set[str]) -> None:
+    extra = sorted(set(got) - allowed)
+    if extra:
+        raise TpiError(f"{where}: unknown key(s) in [{section}]: {', '.join(extra)}")
+
+
+def _colour(where: Path, name: str, value: Any) -> ColourClass:
+    ok = isinstance(value, list) and len(value) == 3
+    if not ok or not all(isinstance(v, int) and 0 <= v <= 255 for v in value):
+        raise TpiError(f"{where}: markers.colours.{name} must be [r, g, b] with 0-255 integers")
+    return ColourClass.around(name, (value[0], value[1], value[2]))
+
+
+def load_config(path: Path) -> IngestConfig:
+    """Read a config file; an unreadable file or an unknown key is a one-line ``TpiError``."""
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise TpiError(f"{path}: config file not found") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise TpiError(f"{path}: not a TOML config ({exc})") from None
+    _unknown(path, "top level", data, _SECTIONS)
+    topics = data.get("topics", {})
+    markers = data.get("markers", {})
+    pairing = data.get("pairing", {})
+    _unknown(path, "topics", topics, _TOPIC_KEYS)
+    _unknown(path, "markers", markers, {"source", "max_gap_frames", "colours"})
+    _unknown(path, "pairing", pairing, {"tolerance_ms"})
+    if not all(isinstance(v, str) for v in topics.values()):
+        raise TpiError(f"{path}: [topics] values must be topic names (strings)")
+    overrides = Overrides(**topics, marker_source=str(markers.get("source", "auto")))
+    stream = StreamOptions()
+    if "colours" in markers:
+        classes = tuple(_colour(path, n, v) for n, v in markers["colours"].items())
+        if not classes:
+            raise TpiError(f"{path}: [markers.colours] names no marker")
+        stream = StreamOptions(classes=classes)
+    if "tolerance_ms" in pairing:
+        tolerance = pairing["tolerance_ms"]
+        if not isinstance(tolerance, int | float) or tolerance <= 0:
+            raise TpiError(f"{path}: pairing.tolerance_ms must be a positive number")
+        stream = StreamOptions(tolerance_ns=round(tolerance * 1e6), classes=stream.classes)
+    max_gap = markers.get("max_gap_frames", MAX_GAP_FRAMES)
+    if not isinstance(max_gap, int) or max_gap < 0:
+        raise TpiError(f"{path}: markers.max_gap_frames must be a non-negative integer")
+    return IngestConfig(overrides, stream, max_gap)

@@ -1,0 +1,118 @@
+"""Pure post-processing of one pass: marker pixels → undistorted, gap-free, smoothed, 3-D paths.
+
+A pure function of arrays (no I/O), so ``plan`` and ``evaluate`` reduce a task log's motion the
+same way ingest reduces a demonstration. Order: undistort the points (the markers are found on
+the raw frames), fill gaps in the undistorted pixels, smooth (paper V-C, 0.5 px), triangulate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tpi_logs.errors import LogError, TpiError
+from tpi_logs.template import CAMERAS, StereoCalibration
+from tpi_logs.vision.markers import Gap, fill_gaps
+from tpi_logs.vision.smoothing import SMOOTHING_PX, smooth_path
+from tpi_logs.vision.stereo import triangulate
+from tpi_logs.vision.undistort import undistort_points
+
+MAX_EPIPOLAR_PX = 2.0
+"""A marker's rows in the two rectified images differ by more than 2 px: one of them is wrong."""
+
+MAX_GAP_FRAMES = 5
+"""Gaps of at most 5 frames (0.25 s at 20 Hz) are interpolated; longer ones are also reported."""
+
+
+@dataclass
+class Track:
+    """The tracked markers of a motion: per-camera pixel paths, 3-D path, reprojection error."""
+
+    stamps: np.ndarray  # (p,) int64 ns
+    marker_names: tuple[str, ...]
+    paths: dict[str, np.ndarray]  # per camera (p, m, 2) undistorted rectified px, smoothed
+    path_3d: np.ndarray  # (p, m, 3) metres, left optical frame
+    reprojection_error: np.ndarray  # (p, m) px, mean over both cameras
+    gaps: dict[str, list[Gap]]  # per camera, every gap found (filled or bridged)
+
+
+def _gap_warning(camera: str, gap: Gap, stamps: np.ndarray) -> str:
+    t = (stamps[gap.start] - stamps[0]) * 1e-9
+    return (
+        f"{gap.marker} not found by the {camera} camera for {gap.length} frames from {t:.2f} s "
+        f"(longer than {MAX_GAP_FRAMES}): bridged by linear interpolation"
+    )
+
+
+def stereo_consistent(
+    left: np.ndarray, right: np.ndarray, *, max_dy: float = MAX_EPIPOLAR_PX
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Drop (NaN in both cameras) detections off the epipolar line or with negative disparity.
+
+    In rectified images a real marker lies on the same row in both cameras and further left in
+    the right image; a detection that breaks this is a look-alike in one of the two.
+    """
+    ok = (np.abs(left[..., 1] - right[..., 1]) <= max_dy) & (left[..., 0] > right[..., 0])
+    both = np.isfinite(left).all(-1) & np.isfinite(right).all(-1)
+    bad = both & ~ok
+    left, right = left.copy(), right.copy()
+    left[bad] = np.nan
+    right[bad] = np.nan
+    return left, right, int(bad.sum())
+
+
+def track_of(
+    path: Path,
+    stamps: np.ndarray,
+    markers: dict[str, np.ndarray],
+    calibration: StereoCalibration,
+    marker_names: tuple[str, ...],
+    *,
+    rectified: bool = False,
+    max_gap: int = MAX_GAP_FRAMES,
+    smoothing_px: float = SMOOTHING_PX,
+) -> tuple[Track, list[str]]:
+    """The ``Track`` of per-camera marker pixels ``(p, m, 2)`` (raw unless ``rectified``).
+
+    Gaps up to ``max_gap`` frames are interpolated; longer ones are bridged too (a template
+    needs a whole path) and each one is returned as a warning. A marker that one camera never
+    finds raises ``LogError`` naming the marker and the camera.
+    """
+    cams = {"left": calibration.left, "right": calibration.right}
+    paths: dict[str, np.ndarray] = {}
+    gaps: dict[str, list[Gap]] = {}
+    warnings: list[str] = []
+    pixels = {
+        c: markers[c] if rectified else undistort_points(markers[c], cams[c]) for c in CAMERAS
+    }
+    pixels["left"], pixels["right"], dropped = stereo_consistent(pixels["left"], pixels["right"])
+    if dropped:
+        warnings.append(f"{dropped} marker detections off the epipolar line were dropped")
+    for camera in CAMERAS:
+        try:
+            filled, found = fill_gaps(pixels[camera], max_gap, marker_names)
+        except TpiError as exc:
+            raise LogError(path, f"{exc} (by the {camera} camera)") from None
+        long = [g for g in found if not g.filled]
+        if long:
+            filled, _ = fill_gaps(filled, len(stamps), marker_names)
+            warnings += [_gap_warning(camera, g, stamps) for g in long]
+        gaps[camera] = found
+        paths[camera] = smooth_path(filled, smoothing_px=smoothing_px)
+    path_3d, error = triangulate(paths["left"], paths["right"], calibration)
+    if not np.isfinite(path_3d).all():
+        bad = int((~np.isfinite(error)).any(axis=1).sum())
+        raise LogError(path, f"{bad} frames do not triangulate in front of the cameras")
+    track = Track(np.asarray(stamps, np.int64), marker_names, paths, path_3d, error, gaps)
+    return track, warnings
+
+
+def motion_onset(track: Track, *, threshold_px: float = 2.0, hand: int = -1) -> int | None:
+    """First step at which the hand has moved ``threshold_px`` from its start, or None."""
+    moved = np.max(
+        [np.linalg.norm(p[:, hand] - p[0, hand], axis=1) for p in track.paths.values()], axis=0
+    )
+    beyond = np.flatnonzero(moved > threshold_px)
+    return int(beyond[0]) if beyond.size else None

@@ -1,0 +1,262 @@
+"""The one streaming pass over a log: pair stereo frames, find the markers, keep the rest scene.
+
+Only what a template needs survives a frame: the marker positions (a few numbers) and, until the
+hand starts to move, a running sum of the frames (the scene at rest, averaged to lower the
+sensor noise SIFT sees). Raw messages are hashed as they pass, so nothing is held twice.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tpi_logs.errors import LogError
+from tpi_logs.ingest import decode
+from tpi_logs.ingest.discover import CAMERA_INFO, DEMO_INFO, TRACKED, WAYPOINTS, StreamSet
+from tpi_logs.ingest.pairing import DEFAULT_TOLERANCE_NS, StampPairer
+from tpi_logs.logs.read import LogReader, Message
+from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration
+from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, detect_markers
+
+
+@dataclass(frozen=True)
+class StreamOptions:
+    """How the pass reads frames: pairing tolerance, colour classes, the rest-scene rule."""
+
+    tolerance_ns: int = DEFAULT_TOLERANCE_NS
+    classes: tuple[ColourClass, ...] = DEFAULT_MARKER_CLASSES
+    onset_px: float = 2.0  # the hand moved this far from its first position: motion started
+    max_rest_frames: int = 10  # frames averaged into the scene at rest
+
+    @property
+    def marker_names(self) -> tuple[str, ...]:
+        """Marker names in the order of ``classes``."""
+        return tuple(c.name for c in self.classes)
+
+    @property
+    def hand(self) -> int:
+        """Index of the path marker: ``hand``, else the last (most distal) class."""
+        names = self.marker_names
+        return names.index("hand") if "hand" in names else len(names) - 1
+
+
+@dataclass
+class Observations:
+    """What one pass collected: per-frame marker pixels, the rest scene, calibration, labels."""
+
+    path: Path
+    stamps: np.ndarray  # (p,) int64 ns, left header stamps of the stereo pairs
+    markers: dict[str, np.ndarray]  # per camera (p, m, 2) px, NaN where not found
+    rectified: bool  # markers are already undistorted, rectified px (an external tracker said so)
+    rest_images: dict[str, np.ndarray]  # per camera (H, W, 3) uint8, mean of the rest frames
+    rest_frames: int  # frames averaged into ``rest_images`` (0 without images)
+    calibration: StereoCalibration
+    kind: str  # DemoInfo kind, "" if the log has none
+    labels: Labels | None  # None if the log has no DemoInfo
+    waypoints: Any | None  # the decoded /tpi/waypoints message, if any
+    unpaired: dict[str, int]
+    content_hash: str
+    t_start: int  # ns log time of the first message used
+    t_end: int
+
+
+@dataclass
+class _Rest:
+    """Running mean of the stereo frames until the hand leaves its first position."""
+
+    options: StreamOptions
+    sums: dict[str, np.ndarray] = field(default_factory=dict)
+    first: dict[str, np.ndarray] = field(default_factory=dict)
+    count: int = 0
+    done: bool = False
+
+    def add(self, images: dict[str, np.ndarray], hand: dict[str, np.ndarray] | None) -> None:
+        if self.done:
+            return
+        if hand is not None and self.count:
+            moved = [np.linalg.norm(hand[c] - self.first[c]) for c in CAMERAS]
+            if not all(np.isfinite(moved)) or max(moved) > self.options.onset_px:
+                self.done = True
+                return
+        if not self.count:
+            self.first = dict(hand) if hand is not None else {}
+            self.sums = {c: images[c].astype(np.float64) for c in CAMERAS}
+        else:
+            for c in CAMERAS:
+                self.sums[c] += images[c]
+        self.count += 1
+        self.done = self.count >= self.options.max_rest_frames or (
+            hand is not None and not all(np.isfinite(hand[c]).all() for c in CAMERAS)
+        )
+
+    def images(self) -> dict[str, np.ndarray]:
+        return {c: np.rint(s / self.count).astype(np.uint8) for c, s in self.sums.items()}
+
+
+class _Pass:
+    """State of one pass; ``feed`` takes each message of the log once, in log order."""
+
+    def __init__(self, reader: LogReader, streams: StreamSet, options: StreamOptions) -> None:
+        self.reader, self.streams, self.options = reader, streams, options
+        self.path = reader.path
+        self.tracking = streams.marker_source == "tracker"
+        self.by_topic: dict[str, tuple[str, str]] = {}
+        for side, cam in streams.cameras.items():
+            if cam.image:
+                self.by_topic[cam.image] = ("image", side)
+            if cam.info:
+                self.by_topic[cam.info] = ("info", side)
+            if cam.markers and self.tracking:
+                self.by_topic[cam.markers] = ("tracker", side)
+        self.images: StampPairer[Any] = StampPairer(tolerance=options.tolerance_ns)
+        self.tracker: StampPairer[Any] = StampPairer(tolerance=options.tolerance_ns)
+        self.rest = _Rest(options)
+        self.calibration: dict[str, Calibration] = {}
+        self.bad_info: dict[str, LogError] = {}
+        self.stamps: list[int] = []
+        self.markers: dict[str, list[np.ndarray]] = {c: [] for c in CAMERAS}
+        self.rectified: set[bool] = set()
+        self.kind = ""
+        self.labels: Labels | None = None
+        self.waypoints: Any | None = None
+        self.hash = hashlib.sha256()
+        self.t_range: list[int] = []
+
+    def use(self, message: Message) -> None:
+        """Hash a message that goes into the template (topic name and raw bytes)."""
+        self.hash.update(message.topic.encode() + b"\0" + len(message.raw).to_bytes(8, "little"))
+        self.hash.update(message.raw)
+        if not self.t_range:
+            self.t_range = [message.stamp_ns, message.stamp_ns]
+        self.t_range[0] = min(self.t_range[0], message.stamp_ns)
+        self.t_range[1] = max(self.t_range[1], message.stamp_ns)
+
+    def feed(self, message: Message) -> None:
+        topic = message.topic
+        if message.msgtype == DEMO_INFO and topic == self.streams.demo_info:
+            self.use(message)
+            self.kind, self.labels = decode.labels(self.reader.decode(message))
+            return
+        if message.msgtype == WAYPOINTS and topic == self.streams.waypoints:
+            self.use(message)
+            self.waypoints = self.reader.decode(message)
+            return
+        what, side = self.by_topic[topic]
+        where = f"{self.path}: {topic}"
+        if what == "info":
+            if side in self.calibration:
+                return
+            if message.msgtype != CAMERA_INFO:
+                raise LogError(self.path, f"{topic} carries {message.msgtype}, not CameraInfo")
+            try:
+                self.calibration[side] = decode.calibration(self.reader.decode(message), where)
+                self.use(message)
+            except LogError as exc:
+                self.bad_info.setdefault(side, exc)
+            return
+        if what == "tracker":
+            if message.msgtype != TRACKED:
+                raise LogError(self.path, f"{topic} carries {message.msgtype}, not TrackedMarkers")
+            msg = self.reader.decode(message)
+            pairs = self.tracker.push(side, decode.stamp_ns(msg), (message, msg))
+            for stamp, left, right in pairs:
+                self._tracked(stamp, left, right)
+            return
+        if self.tracking and self.rest.done:
+            return  # the tracker gives the path, the first stereo pair gives the scene
+        msg = self.reader.decode(message)
+        for stamp, left, right in self.images.push(side, decode.stamp_ns(msg), (message, msg)):
+            self._frame(stamp, left, right)
+
+    def _tracked(self, stamp: int, *pair: tuple[Message, Any]) -> None:
+        names = self.options.marker_names
+        for cam, (message, msg) in zip(CAMERAS, pair, strict=True):
+            self.use(message)
+            pixels, rectified = decode.tracked_markers(msg, names, f"{self.path}: {message.topic}")
+            self.markers[cam].append(pixels)
+            self.rectified.add(rectified)
+        self.stamps.append(stamp)
+
+    def _frame(self, stamp: int, *pair: tuple[Message, Any]) -> None:
+        images = {}
+        for cam, (message, msg) in zip(CAMERAS, pair, strict=True):
+            images[cam] = decode.image_rgb(msg, f"{self.path}: {message.topic}")
+            cal = self.calibration.get(cam)
+            if cal is not None and images[cam].shape[:2] != (cal.height, cal.width):
+                h, w = images[cam].shape[:2]
+                raise LogError(
+                    self.path,
+                    f"{message.topic}: {w}x{h} images but CameraInfo says {cal.width}x{cal.height}",
+                )
+        if self.tracking:
+            self.rest.add(images, None)
+            self.rest.done = True
+            for message, _ in pair:
+                self.use(message)
+            return
+        found = {cam: detect_markers(images[cam], self.options.classes) for cam in CAMERAS}
+        self.rest.add(images, {cam: found[cam][self.options.hand] for cam in CAMERAS})
+        for cam, (message, _) in zip(CAMERAS, pair, strict=True):
+            self.use(message)
+            self.markers[cam].append(found[cam])
+        self.stamps.append(stamp)
+        self.rectified.add(False)
+
+    def result(self) -> Observations:
+        self.images.finish()
+        self.tracker.finish()
+        for side in CAMERAS:
+            if side not in self.calibration:
+                raise self.bad_info.get(side) or LogError(
+                    self.path, f"missing calibration: no CameraInfo message for the {side} camera"
+                )
+        unpaired = self.tracker.unpaired if self.tracking else self.images.unpaired
+        if not self.stamps:
+            raise LogError(
+                self.path,
+                f"no stereo frame pairs within {self.options.tolerance_ns / 1e6:g} ms "
+                f"({unpaired['left']} left and {unpaired['right']} right frames unpaired)",
+            )
+        if len(self.rectified) > 1:
+            raise LogError(self.path, "tracker mixes raw and rectified marker pixels")
+        m = len(self.options.classes)
+        return Observations(
+            path=self.path,
+            stamps=np.asarray(self.stamps, dtype=np.int64),
+            markers={
+                c: np.asarray(v, dtype=np.float64).reshape(-1, m, 2)
+                for c, v in self.markers.items()
+            },
+            rectified=self.rectified == {True},
+            rest_images=self.rest.images() if self.rest.count else {},
+            rest_frames=self.rest.count,
+            calibration=StereoCalibration(self.calibration["left"], self.calibration["right"]),
+            kind=self.kind,
+            labels=self.labels,
+            waypoints=self.waypoints,
+            unpaired=dict(unpaired),
+            content_hash=self.hash.hexdigest(),
+            t_start=self.t_range[0],
+            t_end=self.t_range[1],
+        )
+
+
+def observe(
+    reader: LogReader,
+    streams: StreamSet,
+    options: StreamOptions | None = None,
+    *,
+    progress: Callable[[int], None] | None = None,
+) -> Observations:
+    """Stream the log once and collect its ``Observations``; ``progress(n)`` after n messages."""
+    run = _Pass(reader, streams, options or StreamOptions())
+    for n, message in enumerate(reader.messages(streams.topics()), start=1):
+        run.feed(message)
+        if progress is not None and n % 16 == 0:
+            progress(n)
+    return run.result()
