@@ -90,12 +90,13 @@ def stereo_match(
     *,
     max_dy: float = 1.5,
     ratio: float = 0.8,
+    min_depth: float = 0.15,
     max_depth: float = np.inf,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Indices ``(i, j)`` of left features ``i`` matched to right features ``j``.
 
     Candidates lie on the rectified epipolar line (``|v_l - v_r| <= max_dy``) with a positive
-    disparity (in front of the rig, nearer than ``max_depth`` metres); among them the nearest
+    disparity (a depth between ``min_depth`` and ``max_depth`` metres); among them the nearest
     descriptor wins if it passes the ratio test and the match is mutual.
     """
     lp = np.asarray(left_points, dtype=np.float64).reshape(-1, 2)
@@ -103,7 +104,11 @@ def stereo_match(
     distances = descriptor_distances(left_desc, right_desc)
     # disparity in the common rectified frame: (u_l - cx_l) - (u_r - cx_r) = f * b / Z
     disparity = (lp[:, None, 0] - stereo.left.P[0, 2]) - (rp[None, :, 0] - stereo.right.P[0, 2])
-    min_disparity = stereo.left.P[0, 0] * stereo.baseline / max_depth
-    allowed = (np.abs(lp[:, None, 1] - rp[None, :, 1]) <= max_dy) & (disparity > min_disparity)
+    focal_baseline = stereo.left.P[0, 0] * stereo.baseline
+    allowed = (
+        (np.abs(lp[:, None, 1] - rp[None, :, 1]) <= max_dy)
+        & (disparity > focal_baseline / max_depth)
+        & (disparity < focal_baseline / min_depth)
+    )
     distances[~allowed] = np.inf
     return best_matches(distances, ratio=ratio, mutual=True)
