@@ -20,7 +20,9 @@ import json
 import os
 import re
 import sqlite3
+import tempfile
 from collections.abc import Iterator
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -156,7 +158,7 @@ class TemplateStore:
         if not self.path.exists():
             if not create:
                 raise TpiError(f"{self.path}: no template store here (ingest a demonstration)")
-            self.path.parent.mkdir(parents=True, exist_ok=True)
+            _create_store(self.path)
         if self.path.is_dir():
             raise TpiError(f"{self.path}: is a directory, not a template store")
         self._db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
@@ -164,26 +166,23 @@ class TemplateStore:
             self._open()
         except sqlite3.DatabaseError as exc:
             self._db.close()
-            raise TpiError(f"{self.path}: not a tpi-logs template store ({exc})") from None
+            problem = "not a tpi-logs template store" if "not a database" in str(exc) else "error"
+            raise TpiError(f"{self.path}: {problem} ({exc})") from None
         except BaseException:
             self._db.close()
             raise
 
     def _open(self) -> None:
-        """Check the file is a store of a known version; create the schema in an empty file."""
-        self._db.execute("PRAGMA busy_timeout = 60000")
+        """Check the file is a store of a known version; give an empty SQLite file the schema."""
         if self._db.execute("PRAGMA journal_mode = WAL").fetchone()[0].lower() != "wal":
             raise TpiError(f"{self.path}: cannot switch the store to WAL mode")
         with self._transaction():
             app_id = self._db.execute("PRAGMA application_id").fetchone()[0]
             version = self._db.execute("PRAGMA user_version").fetchone()[0]
             if app_id == 0 and version == 0:
-                tables = self._db.execute("SELECT count(*) FROM sqlite_schema").fetchone()[0]
-                if tables:
+                if self._db.execute("SELECT count(*) FROM sqlite_schema").fetchone()[0]:
                     raise TpiError(f"{self.path}: an SQLite file, but not a tpi-logs store")
-                for statement in _SCHEMA.split(";"):
-                    if statement.strip():
-                        self._db.execute(statement)
+                _create_schema(self._db)
                 return
             if app_id != APPLICATION_ID:
                 raise TpiError(f"{self.path}: an SQLite file, but not a tpi-logs store")
@@ -210,8 +209,19 @@ class TemplateStore:
         """Close the database connection."""
         self._db.close()
 
-    def _transaction(self) -> _Transaction:
-        return _Transaction(self._db)
+    @contextmanager
+    def _transaction(self) -> Iterator[None]:
+        """``BEGIN IMMEDIATE`` … ``COMMIT``, ``ROLLBACK`` on any exception; waits for a writer."""
+        try:
+            self._db.execute("BEGIN IMMEDIATE")
+        except sqlite3.OperationalError as exc:  # still locked after the busy timeout
+            raise TpiError(f"{self.path}: {exc}") from None
+        try:
+            yield
+        except BaseException:
+            self._db.execute("ROLLBACK")
+            raise
+        self._db.execute("COMMIT")
 
     def __len__(self) -> int:
         return int(self._db.execute("SELECT count(*) FROM templates").fetchone()[0])
@@ -335,22 +345,35 @@ class TemplateStore:
         return _template(_summary(row), json.loads(row[14]), arrays)
 
 
-class _Transaction:
-    """``BEGIN IMMEDIATE`` … ``COMMIT``, or ``ROLLBACK`` on any exception."""
+def _create_schema(db: sqlite3.Connection) -> None:
+    for statement in _SCHEMA.split(";"):
+        if statement.strip():
+            db.execute(statement)
 
-    def __init__(self, db: sqlite3.Connection) -> None:
-        self._db = db
 
-    def __enter__(self) -> None:
-        self._db.execute("BEGIN IMMEDIATE")
+def _create_store(path: Path) -> None:
+    """Make an empty store beside ``path`` and link it into place unless one appeared meanwhile.
 
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self._db.execute("COMMIT" if exc_type is None else "ROLLBACK")
+    Concurrent first opens thus never see a half-made file, nor race to switch it to WAL.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        db = sqlite3.connect(tmp, isolation_level=None)
+        try:
+            db.execute("PRAGMA journal_mode = WAL")
+            db.execute("BEGIN IMMEDIATE")
+            _create_schema(db)
+            db.execute("COMMIT")
+        finally:
+            db.close()
+        with suppress(FileExistsError):  # another process created the store first
+            os.link(tmp, path)
+    finally:
+        for leftover in (tmp, Path(f"{tmp}-wal"), Path(f"{tmp}-shm")):
+            leftover.unlink(missing_ok=True)
 
 
 def _now() -> str:

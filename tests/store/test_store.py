@@ -235,10 +235,10 @@ def test_concurrent_adds_into_a_new_store_neither_corrupt_nor_duplicate(store_pa
     ]
     for process in processes:
         process.start()
-    outcomes = [results.get(timeout=120) for _ in range(3 * workers)]
     for process in processes:
-        process.join(timeout=60)
-        assert process.exitcode == 0
+        process.join(timeout=120)
+    assert [p.exitcode for p in processes] == [0] * workers
+    outcomes = [results.get(timeout=10) for _ in range(3 * workers)]
     for shared in (20, 21):
         mine = [o for o in outcomes if o[0] == shared]
         assert len({o[1] for o in mine}) == 1
