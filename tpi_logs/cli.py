@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import json
 import sys
+from pathlib import Path
+from typing import Annotated, Any
 
 import typer
+from rich.console import Console
+from rich.table import Table
 
 from tpi_logs import __version__
 from tpi_logs.errors import TpiError
+from tpi_logs.store import TemplateStore, default_store_path, template_details
 
 app = typer.Typer(
     name="tpi-logs",
@@ -31,6 +37,95 @@ def main(
     ),
 ) -> None:
     """Template path imitation on recorded stereo logs (MCAP, ROS 1 and ROS 2 bags)."""
+
+
+templates_app = typer.Typer(
+    help="Inspect and remove stored templates.", no_args_is_help=True, add_completion=False
+)
+app.add_typer(templates_app, name="templates")
+
+StoreOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--store",
+        help="Template store file [default: $TPI_LOGS_STORE, else "
+        "$XDG_DATA_HOME/tpi-logs/templates.sqlite].",
+        show_default=False,
+    ),
+]
+JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON for scripts.")]
+
+
+def _open_store(store: Path | None) -> TemplateStore:
+    return TemplateStore(store or default_store_path(), create=False)
+
+
+def _print_tree(value: dict[str, Any], indent: str = "") -> None:
+    for key, item in value.items():
+        if isinstance(item, dict):
+            typer.echo(f"{indent}{key}:")
+            _print_tree(item, indent + "  ")
+        else:
+            shown = ", ".join(map(str, item)) if isinstance(item, list) else item
+            typer.echo(f"{indent}{key}: {shown}")
+
+
+@templates_app.command("list")
+def templates_list(
+    store: StoreOption = None,
+    experiment: Annotated[
+        int | None, typer.Option("--experiment", help="Only this experiment.")
+    ] = None,
+    as_json: JsonOption = False,
+) -> None:
+    """List the stored templates as a table."""
+    with _open_store(store) as opened:
+        summaries = opened.summaries(experiment)
+    if as_json:
+        typer.echo(json.dumps([s.to_json() for s in summaries], indent=2))
+        return
+    table = Table("id", "exp", "subj", "trial", "steps", "s", "features", "created", "source")
+    for s in summaries:
+        table.add_row(
+            s.id,
+            *map(str, (s.labels.experiment, s.labels.subject, s.labels.trial, s.steps)),
+            f"{s.duration:.2f}",
+            "/".join(str(n) for n in s.features.values()),
+            s.created,
+            s.source,
+        )
+    Console(width=200).print(table)
+    typer.echo(f"{len(summaries)} template(s) in {opened.path}")
+
+
+@templates_app.command("show")
+def templates_show(
+    template_id: Annotated[str, typer.Argument(metavar="ID", help="Id or hash prefix.")],
+    store: StoreOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Show one template: provenance, labels, calibration, path and feature counts by role."""
+    with _open_store(store) as opened:
+        details = template_details(opened.get(template_id))
+    if as_json:
+        typer.echo(json.dumps(details, indent=2))
+    else:
+        _print_tree(details)
+
+
+@templates_app.command("rm")
+def templates_rm(
+    template_id: Annotated[str, typer.Argument(metavar="ID", help="Id or hash prefix.")],
+    store: StoreOption = None,
+) -> None:
+    """Remove one template from the store and print what was removed."""
+    with _open_store(store) as opened:
+        removed = opened.remove(template_id)
+    labels = removed.labels
+    typer.echo(
+        f"removed {removed.id} (experiment {labels.experiment}, subject {labels.subject}, "
+        f"trial {labels.trial}, {removed.steps} steps, from {removed.source})"
+    )
 
 
 def run() -> None:
