@@ -1,0 +1,131 @@
+"""One log → a ``Template`` (a demonstration) or a ``Scene`` (a task): read, reduce, assemble."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from tpi_logs.errors import LogError
+from tpi_logs.ingest.config import IngestConfig
+from tpi_logs.ingest.discover import StreamSet, discover, require_stereo
+from tpi_logs.ingest.reduce import Track, motion_onset, track_of
+from tpi_logs.ingest.scene import scene_of
+from tpi_logs.ingest.stream import Observations, observe
+from tpi_logs.logs.read import LogReader
+from tpi_logs.template import Labels, Provenance, Scene, Template
+
+UNKNOWN = Labels(0, 0, 0)
+
+
+@dataclass
+class Reading:
+    """A log read and reduced: what both ingest and ``read_scene`` start from."""
+
+    streams: StreamSet
+    observations: Observations
+    track: Track
+    labels: Labels
+    onset: int | None  # first step of the motion, None if the hand never moves
+    warnings: list[str] = field(default_factory=list)
+
+
+def read_log(
+    path: Path,
+    config: IngestConfig | None = None,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+) -> Reading:
+    """Discover, stream and reduce one log; ``progress(done, total)`` counts messages."""
+    config = config or IngestConfig()
+    path = Path(path)
+    with LogReader(path) as reader:
+        streams = discover(path, reader.topics, config.overrides)
+        require_stereo(path, streams, reader.topics)
+        total = sum(reader.topics[t].count for t in streams.topics())
+        report = (lambda n: progress(n, total)) if progress else None
+        obs = observe(reader, streams, config.stream, progress=report)
+    names = config.stream.marker_names
+    track, warnings = track_of(
+        path,
+        obs.stamps,
+        obs.markers,
+        obs.calibration,
+        names,
+        rectified=obs.rectified,
+        max_gap=config.max_gap,
+    )
+    unpaired = sum(obs.unpaired.values())
+    if unpaired:
+        warnings.insert(
+            0,
+            f"{obs.unpaired['left']} left and {obs.unpaired['right']} right frames had no partner "
+            f"within {config.stream.tolerance_ns / 1e6:g} ms",
+        )
+    if obs.labels is None:
+        warnings.insert(0, "no /tpi/demo_info: labels unknown (experiment, subject, trial = 0)")
+    onset = motion_onset(track, threshold_px=config.stream.onset_px, hand=config.stream.hand)
+    return Reading(streams, obs, track, obs.labels or UNKNOWN, onset, warnings)
+
+
+def _start(track: Track) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    return {c: p[0].copy() for c, p in track.paths.items()}, track.path_3d[0].copy()
+
+
+def template_of(reading: Reading) -> tuple[Template, list[str]]:
+    """The ``Template`` of a demonstration; a log without motion or a task log is a LogError."""
+    obs, track = reading.observations, reading.track
+    if obs.kind == "task":
+        raise LogError(obs.path, "a task scene (DemoInfo kind 'task'), not a demonstration")
+    if reading.onset is None:
+        raise LogError(obs.path, "no motion: the hand marker never leaves its start position")
+    start, start_3d = _start(track)
+    hand = track.marker_names.index("hand") if "hand" in track.marker_names else -1
+    scene, warnings = scene_of(
+        obs.rest_images,
+        obs.calibration,
+        start,
+        start_3d,
+        goal_3d=track.path_3d[-1, hand],
+        waypoints_msg=obs.waypoints,
+    )
+    provenance = Provenance(
+        source=str(obs.path),
+        topics=reading.streams.topics(),
+        t_start=obs.t_start,
+        t_end=obs.t_end,
+        content_hash=obs.content_hash,
+    )
+    template = Template(
+        scene=scene,
+        labels=reading.labels,
+        provenance=provenance,
+        marker_names=track.marker_names,
+        stamps=track.stamps,
+        paths=track.paths,
+        path_3d=track.path_3d,
+        reprojection_error=track.reprojection_error,
+    )
+    return template, reading.warnings + warnings
+
+
+def read_scene(
+    path: Path,
+    config: IngestConfig | None = None,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[Scene, Track | None, Labels]:
+    """The task scene of a log (the arm at rest at its first frame), for ``plan``.
+
+    If the log also holds a motion (the hand leaves its start), its ``Track`` is returned as
+    the human path for metrics; otherwise None. Labels are UNKNOWN (0) without ``DemoInfo``.
+    """
+    reading = read_log(path, config, progress=progress)
+    obs, track = reading.observations, reading.track
+    start, start_3d = _start(track)
+    scene, _ = scene_of(
+        obs.rest_images, obs.calibration, start, start_3d, waypoints_msg=obs.waypoints
+    )
+    return scene, track if reading.onset is not None else None, reading.labels
