@@ -25,13 +25,13 @@ from tpi_logs.sample.render import Renderer
 from tpi_logs.sample.world import SUBJECTS, Demonstration, make_demonstration
 from tpi_logs.template import CAMERAS, MARKERS, Calibration
 
-JPEG_QUALITY = 90
+JPEG_QUALITY = 88
 GENERATOR = f"tpi-logs {__version__} sample"
 EXTENSIONS: dict[LogFormat, str] = {
     LogFormat.MCAP: ".mcap",
     LogFormat.ROS1: ".bag",
-    LogFormat.ROS2: "",
-    LogFormat.ROS2_MCAP: "",
+    LogFormat.ROS2: "_ros2",
+    LogFormat.ROS2_MCAP: "_ros2-mcap",
 }
 """File name ending per format (ROS 2 bags are directories)."""
 WAYPOINT_TOLERANCE = 0.03  # m, half the patch's side
@@ -39,7 +39,8 @@ WAYPOINT_TOLERANCE = 0.03  # m, half the patch's side
 
 def _header(stamp_ns: int, frame_id: str) -> object:
     t = typestore().types
-    stamp = t["builtin_interfaces/msg/Time"](sec=int(stamp_ns // 10**9), nanosec=int(stamp_ns % 10**9))
+    sec, nanosec = divmod(int(stamp_ns), 10**9)
+    stamp = t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
     return t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
 
 
@@ -176,6 +177,29 @@ class Written:
     bytes: int
 
 
+def parse_experiments(text: str) -> list[int]:
+    """Experiments from ``"1-5"``, ``"2"`` or ``"1,3-4"``."""
+    chosen: list[int] = []
+    try:
+        for part in text.split(","):
+            first, _, last = part.strip().partition("-")
+            chosen += range(int(first), int(last or first) + 1)
+    except ValueError:
+        raise TpiError(f"--experiments {text!r}: write e.g. 1-5, 3 or 1,4-5") from None
+    if not chosen or any(e not in range(1, 6) for e in chosen):
+        raise TpiError(f"--experiments {text!r}: experiments are 1 to 5")
+    return sorted(set(chosen))
+
+
+def summary(written: Sequence[Written], seconds: float) -> str:
+    """One line about a written set: logs, frames, size, time."""
+    frames = sum(w.frames for w in written)
+    megabytes = sum(w.bytes for w in written) / 1e6
+    return (
+        f"wrote {len(written)} logs, {frames} stereo frames, {megabytes:.1f} MB in {seconds:.1f} s"
+    )
+
+
 def _size(path: Path) -> int:
     if path.is_dir():
         return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
@@ -197,14 +221,18 @@ def sample_jobs(experiments: Iterable[int], subjects: int, fmt: LogFormat | str,
     """The logs of a sample set: demonstrations (and task logs) of every experiment x subject,
     plus the first demonstration again in each format of ``also``."""
     experiments = list(experiments)
+    try:
+        fmt, also = LogFormat(fmt), [LogFormat(f) for f in also]
+    except ValueError as exc:
+        choices = ", ".join(f.value for f in LogFormat)
+        raise TpiError(f"--format: {exc} (choose one of {choices})") from None
     if subjects < 1 or subjects > SUBJECTS:
         raise TpiError(f"--subjects {subjects}: must be between 1 and {SUBJECTS}")
     if not experiments or any(e not in range(1, 6) for e in experiments):
         raise TpiError(f"--experiments {experiments}: must be experiments between 1 and 5")
-    fmt = LogFormat(fmt)
     jobs = [Job(e, s, fmt, task, seed, compressed) for task in (False, True)[: 1 + tasks]
             for e in experiments for s in range(1, subjects + 1)]  # fmt: skip
-    jobs += [Job(experiments[0], 1, LogFormat(f), False, seed, compressed) for f in also]
+    jobs += [Job(experiments[0], 1, f, False, seed, compressed) for f in also]
     return jobs
 
 

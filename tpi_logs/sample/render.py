@@ -25,7 +25,7 @@ MARKER_RGB: tuple[tuple[int, int, int], ...] = (
     (220, 40, 210),  # hand
 )
 LINK_RGB: tuple[tuple[int, int, int], ...] = ((112, 112, 124), (196, 168, 150), (202, 174, 156))
-NOISE_SIGMA = 2.0  # grey levels
+NOISE_SIGMA = 1.0  # grey levels
 SHIFT = 4  # sub-pixel bits for cv2 drawing
 LIGHT = np.array([0.3, -0.5, 0.81]) / np.linalg.norm([0.3, -0.5, 0.81])
 
@@ -45,7 +45,9 @@ class StaticView:
     depth: np.ndarray
 
 
-def _pattern(seed: int, size: int, shapes: int, scale: tuple[float, float]) -> np.ndarray:
+def _pattern(
+    seed: int, size: int, shapes: int, scale: tuple[float, float], blur: float = 1.2
+) -> np.ndarray:
     """A low-saturation texture of random rectangles and discs: corners and blobs SIFT finds."""
     rng = np.random.default_rng(seed)
     tex = np.full((size, size, 3), 128, np.uint8)
@@ -61,16 +63,16 @@ def _pattern(seed: int, size: int, shapes: int, scale: tuple[float, float]) -> n
             box = ((float(cx), float(cy)), (float(r * 2), float(r * rng.uniform(0.4, 1.6))),
                    float(rng.uniform(0, 180)))  # fmt: skip
             cv2.fillPoly(tex, [cv2.boxPoints(box).astype(np.int32)], colour, cv2.LINE_AA)
-    return cv2.GaussianBlur(tex, (0, 0), 1.2).astype(np.float32)
+    return cv2.GaussianBlur(tex, (0, 0), blur).astype(np.float32)
 
 
 @lru_cache(maxsize=1)
 def _textures() -> dict[str, np.ndarray]:
     """The fixed textures of the world: the same object in every experiment, seed-independent."""
     return {
-        "target_top": _pattern(11, 512, 70, (0.03, 0.11)),
-        "target_side": _pattern(12, 512, 50, (0.04, 0.12)),
-        "wall": _pattern(13, 1024, 260, (0.01, 0.05)),
+        "target_top": _pattern(11, 512, 45, (0.04, 0.12)),
+        "target_side": _pattern(12, 512, 30, (0.05, 0.14)),
+        "wall": _pattern(13, 1024, 90, (0.02, 0.07), blur=3.0),
     }
 
 
@@ -93,7 +95,7 @@ def _rays(camera: str) -> tuple[np.ndarray, np.ndarray]:
 def _hit_box(o: np.ndarray, d: np.ndarray, box: Box) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Ray/box slab test: distance (inf on a miss), face axis (0-2), hit point in box frame."""
     rot = box.rotation()
-    centre = box.base + [0.0, 0.0, box.size[2] / 2]
+    centre = box.base + np.array([0.0, 0.0, box.size[2] / 2])
     ol = (o - centre) @ rot
     dl = d @ rot
     half = box.size / 2
@@ -206,7 +208,9 @@ def _seg_dist(p: np.ndarray, poly: np.ndarray) -> float:
     return float(np.min(np.linalg.norm(a + t[:, None] * ab - p, axis=1)))
 
 
-def draw_arm(image: np.ndarray, markers_c: np.ndarray, camera: str) -> tuple[np.ndarray, np.ndarray]:
+def draw_arm(
+    image: np.ndarray, markers_c: np.ndarray, camera: str
+) -> tuple[np.ndarray, np.ndarray]:
     """Draw the arm onto ``image`` in place; return marker pixels (4, 2) and visibility (4,)."""
     f = _focal(camera)
     cam = markers_c - ([world.RIG.baseline, 0.0, 0.0] if camera == "right" else 0.0)
@@ -218,7 +222,7 @@ def draw_arm(image: np.ndarray, markers_c: np.ndarray, camera: str) -> tuple[np.
         width = max(2.0, 2 * radius * f / float(z.mean()))
         elements.append((float(z.mean()), "link", (px, width, colour, adj)))
     for m in range(len(markers_c)):
-        adjacent = [k for k, (_, kind, pay) in enumerate(elements) if kind == "link" and m in pay[3]]
+        adjacent = [k for k, (_, kind, p) in enumerate(elements) if kind == "link" and m in p[3]]
         key = min([cam[m, 2] - 0.03] + [elements[k][0] - 1e-6 for k in adjacent])
         radius = max(1.5, world.MARKER_RADIUS * f / cam[m, 2])
         elements.append((float(key), "marker", (m, radius)))
@@ -230,12 +234,12 @@ def draw_arm(image: np.ndarray, markers_c: np.ndarray, camera: str) -> tuple[np.
         if kind == "link":
             px, width, colour, _ = pay
             pts = np.round(px * scale).astype(np.int32)
-            cv2.polylines(image, [pts], False, LINK_RGB[colour], int(round(width)), cv2.LINE_AA,
+            cv2.polylines(image, [pts], False, LINK_RGB[colour], round(width), cv2.LINE_AA,
                           SHIFT)  # fmt: skip
             continue
         m, radius = pay
         c = tuple(int(v) for v in np.round(gt[m] * scale))
-        r_out, r_in = int(round(radius * scale)), int(round(0.6 * radius * scale))
+        r_out, r_in = round(radius * scale), round(0.6 * radius * scale)
         cv2.circle(image, c, r_out, tuple(int(0.85 * v) for v in MARKER_RGB[m]), -1, cv2.LINE_AA,
                    SHIFT)  # fmt: skip
         cv2.circle(image, c, r_in, MARKER_RGB[m], -1, cv2.LINE_AA, SHIFT)
@@ -273,6 +277,8 @@ class Renderer:
         return image, gt, visible
 
 
-def render(demo: Demonstration, frame: int, camera: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def render(
+    demo: Demonstration, frame: int, camera: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One frame of ``demo`` seen by ``camera``: image, ground-truth pixels (4, 2), visible (4,)."""
     return Renderer(demo).render(frame, camera)

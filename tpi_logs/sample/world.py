@@ -97,7 +97,8 @@ class Box:
     def corners_top(self) -> np.ndarray:
         """The four top corners in W (4, 3)."""
         hx, hy, hz = self.size / 2
-        local = np.array([[-hx, -hy, 2 * hz], [hx, -hy, 2 * hz], [hx, hy, 2 * hz], [-hx, hy, 2 * hz]])
+        local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+        local = np.concatenate([local, np.full((4, 1), 2 * hz)], axis=1)
         return local @ self.rotation().T + self.base
 
 
@@ -164,7 +165,7 @@ class Demonstration:
         return len(self.stamps)
 
     def task(self, seconds: float = TASK_S) -> Demonstration:
-        """The same scene with the arm at rest at its start: the task log of (experiment, subject)."""
+        """The same scene with the arm at rest at its start: the task of (experiment, subject)."""
         n = round(seconds * RATE_HZ)
         rest = np.repeat(self.markers[:1], n, axis=0)
         return replace(
@@ -240,13 +241,17 @@ def _layout(experiment: int, rng: np.random.Generator) -> _Layout:
         yaw, approach = turn, approach + turn
     elif experiment == 3:  # the object raised on a box: the path climbs
         support = Box(obj.copy(), np.array([0.16, 0.13, 0.10]), 0.0)
-        obj = obj + [0.0, 0.0, 0.10]
+        obj = obj + _up(0.10)
     elif experiment == 4:  # object moved and turned, the strip with it
         obj = np.array([0.0, 0.25, 0.0]) + jitter
         yaw, approach = np.deg2rad(35.0), approach + np.deg2rad(-40.0)
     elif experiment == 5:  # a forced waypoint: the black patch between start and object
         patch = 0.5 * (start + obj) + np.array([0.0, 0.07, 0.0])
     return _Layout(start, Box(obj, size, yaw), support, approach, patch)
+
+
+def _up(height: float) -> np.ndarray:
+    return np.array([0.0, 0.0, height])
 
 
 def _direction(angle: float) -> np.ndarray:
@@ -268,8 +273,14 @@ def _hermite(points: np.ndarray, tangents: np.ndarray, u: np.ndarray) -> np.ndar
     return spline(u * knots[-1])
 
 
-def _hand_path(sub: Subject, start: np.ndarray, grasp: np.ndarray, a: np.ndarray,
-               waypoint: np.ndarray | None, s: np.ndarray) -> np.ndarray:
+def _hand_path(
+    sub: Subject,
+    start: np.ndarray,
+    grasp: np.ndarray,
+    a: np.ndarray,
+    waypoint: np.ndarray | None,
+    s: np.ndarray,
+) -> np.ndarray:
     """Hand positions along the reach for the time law ``s`` (0 at rest, 1 at the grasp)."""
     span = grasp - start
     flat = np.array([span[0], span[1], 0.0])
@@ -278,10 +289,10 @@ def _hand_path(sub: Subject, start: np.ndarray, grasp: np.ndarray, a: np.ndarray
         middle = waypoint
     else:
         middle = 0.5 * (start + grasp) + lateral * sub.curvature * np.linalg.norm(flat)
-        middle = middle + [0.0, 0.0, sub.lift + 0.5 * max(span[2], 0.0)]
+        middle = middle + _up(sub.lift + 0.5 * max(span[2], 0.0))
     points = np.stack([start, middle, grasp])
-    t0 = flat / np.linalg.norm(flat) + [0.0, 0.0, 0.6]
-    t2 = a - [0.0, 0.0, 0.25]
+    t0 = flat / np.linalg.norm(flat) + _up(0.6)
+    t2 = a - _up(0.25)
     t1 = (grasp - start) / np.linalg.norm(grasp - start)
     if waypoint is not None:
         t1 = t1 * [1.0, 1.0, 0.0]
@@ -317,17 +328,17 @@ def make_demonstration(experiment: int, subject: int, seed: int = 0) -> Demonstr
     a = _direction(lay.approach + np.deg2rad(sub.approach_deg))
     strip_dir = _direction(lay.approach)
     half = np.abs(target.rotation()[:2, :2].T @ strip_dir[:2]) @ (target.size[:2] / 2)
-    top = target.base + [0.0, 0.0, target.size[2]]
-    grasp = top - a * (half + 0.015) + [0.0, 0.0, 0.02]
+    top = target.base + _up(target.size[2])
+    grasp = top - a * (half + 0.015) + _up(0.02)
     strip_base = target.base if lay.support is None else lay.support.base
     strip_half = half + 0.035 if lay.support is None else half + 0.06
     strip = Patch(strip_base - strip_dir * strip_half, np.array([0.025, 0.16]), lay.approach,
                   (30, 60, 200))  # fmt: skip
-    start = lay.start + sub.start_jitter + [0.0, 0.0, 0.025]
+    start = lay.start + sub.start_jitter + _up(0.025)
     waypoint, patch = None, None
     if lay.patch is not None:
         patch = Patch(lay.patch, np.array([0.06, 0.06]), 0.0, (16, 16, 16))
-        waypoint = lay.patch + [0.0, 0.0, 0.035]
+        waypoint = lay.patch + _up(0.035)
 
     motion_s = sub.motion_s * float(np.linalg.norm(grasp - start)) / 0.30
     motion_s = float(np.clip(motion_s, 2.0 - REST_S - HOLD_S, 4.0 - REST_S - HOLD_S))
@@ -343,7 +354,7 @@ def make_demonstration(experiment: int, subject: int, seed: int = 0) -> Demonstr
 
     rest_dir = np.array([start[0] - sub.shoulder[0], start[1] - sub.shoulder[1], 0.0])
     rest_dir = rest_dir / np.linalg.norm(rest_dir)
-    pointing = (1 - s)[:, None] * rest_dir + s[:, None] * a + [0.0, 0.0, -0.15]
+    pointing = (1 - s)[:, None] * rest_dir + s[:, None] * a - _up(0.15)
     pointing = pointing / np.linalg.norm(pointing, axis=1, keepdims=True)
     wrist = hand - sub.hand * pointing
     shoulder = sub.shoulder + 0.01 * envelope * np.array([[-0.6, -1.0, -0.3]])
