@@ -108,7 +108,7 @@ def templates_show(
     with _open_store(store) as opened:
         details = template_details(opened.get(template_id))
     if as_json:
-        typer.echo(json.dumps(details, indent=2))
+        typer.echo(json.dumps(details, indent=2, allow_nan=False))
     else:
         _print_tree(details)
 
@@ -126,6 +126,43 @@ def templates_rm(
         f"removed {removed.id} (experiment {labels.experiment}, subject {labels.subject}, "
         f"trial {labels.trial}, {removed.steps} steps, from {removed.source})"
     )
+
+
+@app.command("view")
+def view(
+    logs: Annotated[
+        list[Path] | None,
+        typer.Argument(metavar="LOG...", help="Logs to replay: input, task or planned output."),
+    ] = None,
+    template: Annotated[
+        str | None, typer.Option("--template", metavar="ID", help="Show a stored template.")
+    ] = None,
+    store: Annotated[
+        Path | None, typer.Option("--store", help="Template store file (for --template).")
+    ] = None,
+    save: Annotated[
+        Path | None, typer.Option("--save", metavar="FILE.rrd", help="Write a recording file.")
+    ] = None,
+    serve: Annotated[bool, typer.Option("--serve", help="Host rerun's web viewer.")] = False,
+    bind: Annotated[str, typer.Option("--bind", help="Address --serve listens on.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option("--port", help="Viewer gRPC port.")] = 9876,
+    web_port: Annotated[int, typer.Option("--web-port", help="Web viewer HTTP port.")] = 9090,
+) -> None:
+    """Review logs and templates on rerun's timeline (native viewer, --save or --serve)."""
+    from tpi_logs.viewer.command import view as view_logs
+
+    code = view_logs(
+        logs or [],
+        template_id=template,
+        store=store,
+        save=save,
+        serve_web=serve,
+        bind=bind,
+        port=port,
+        web_port=web_port,
+        echo=typer.echo,
+    )
+    raise typer.Exit(code)
 
 
 def run() -> None:

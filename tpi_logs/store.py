@@ -539,6 +539,7 @@ def template_details(template: Template) -> dict[str, Any]:
     scene, prov = template.scene, template.provenance
     hand = template.path_3d[:, -1, :] if template.path_3d.size else np.zeros((0, 3))
     steps = len(template.stamps)
+    tracked = template.reprojection_error[np.isfinite(template.reprojection_error)]
     return {
         "id": template.id,
         "labels": {
@@ -575,9 +576,10 @@ def template_details(template: Template) -> dict[str, Any]:
             "duration_s": template.duration if steps else 0.0,
             "markers": list(template.marker_names),
             "hand_length_m": float(np.linalg.norm(np.diff(hand, axis=0), axis=1).sum()),
-            "reprojection_error_px": {
-                "mean": float(template.reprojection_error.mean()) if steps else 0.0,
-                "max": float(template.reprojection_error.max()) if steps else 0.0,
+            "reprojection_error_px": {  # over tracked steps; NaN marks an untracked one
+                "mean": float(tracked.mean()) if tracked.size else None,
+                "max": float(tracked.max()) if tracked.size else None,
+                "untracked": int(template.reprojection_error.size - tracked.size),
             },
         },
         "features": {

@@ -24,6 +24,10 @@ def tpi(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedPr
     )
 
 
+def _refuse(constant: str) -> None:
+    raise ValueError(f"not strict JSON: {constant}")
+
+
 @pytest.fixture
 def store(tmp_path: Path) -> tuple[Path, list[str]]:
     path = tmp_path / "templates.sqlite"
@@ -64,7 +68,7 @@ def test_show_reports_provenance_and_feature_counts_by_role(
     template = make_template(2)
     result = tpi("templates", "show", ids[1][:6], "--store", str(path), "--json")
     assert result.returncode == 0, result.stderr
-    details = json.loads(result.stdout)
+    details = json.loads(result.stdout, parse_constant=_refuse)  # strict JSON, no NaN
     assert details["id"] == ids[1]
     assert details["provenance"]["content_hash"] == template.provenance.content_hash
     assert details["path"]["steps"] == len(template.stamps)
@@ -72,6 +76,7 @@ def test_show_reports_provenance_and_feature_counts_by_role(
         assert sum(details["features"][camera].values()) == len(features)
         assert details["features"][camera]["target"] == int((features.roles == 0).sum())
     assert details["calibration"]["baseline_m"] == pytest.approx(0.12)
+    assert details["path"]["reprojection_error_px"]["untracked"] == 1
     text = tpi("templates", "show", ids[1], "--store", str(path))
     assert text.returncode == 0 and f"source: {template.provenance.source}" in text.stdout
 
