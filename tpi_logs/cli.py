@@ -165,6 +165,41 @@ def view(
     raise typer.Exit(code)
 
 
+@app.command("sample")
+def sample(
+    out_dir: Annotated[Path, typer.Argument(help="Folder to write the sample logs into.")],
+    experiments: Annotated[
+        str, typer.Option("--experiments", help="Experiments, e.g. 1-5, 3 or 1,4-5.")
+    ] = "1-5",
+    subjects: Annotated[int, typer.Option("--subjects", help="Subjects per experiment.")] = 15,
+    fmt: Annotated[str, typer.Option("--format", help="mcap, ros2, ros2-mcap or ros1.")] = "mcap",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the synthetic world.")] = 0,
+    tasks: Annotated[
+        bool, typer.Option("--tasks", help="Also write each demonstration's task log.")
+    ] = False,
+    raw: Annotated[bool, typer.Option("--raw", help="Raw rgb8 images instead of JPEG.")] = False,
+    also: Annotated[
+        list[str] | None,
+        typer.Option("--also", help="Also write the first demonstration in this format."),
+    ] = None,
+) -> None:
+    """Generate synthetic stereo demonstrations of the paper's five experiments as logs."""
+    import time
+
+    from rich.progress import Progress
+
+    from tpi_logs.sample.record import parse_experiments, sample_jobs, summary, write_sample_set
+
+    jobs = sample_jobs(
+        parse_experiments(experiments), subjects, fmt, seed, tasks, not raw, also or []
+    )
+    start = time.perf_counter()
+    with Progress(transient=True) as bar:
+        task = bar.add_task("sample logs", total=len(jobs))
+        written = write_sample_set(out_dir, jobs, progress=lambda _: bar.advance(task))
+    typer.echo(summary(written, time.perf_counter() - start) + f" into {out_dir}")
+
+
 def run() -> None:
     """Console entry point: user errors become one line on stderr and exit code 1."""
     try:
