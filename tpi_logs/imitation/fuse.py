@@ -1,0 +1,71 @@
+"""Template fusion: warp several templates to the task, average them on one time base, then plan.
+
+This is the paper's "weighted approach towards template selection" (VII): each template is warped
+to the task by its own control points, the warped paths are brought to a common number of steps
+(their weighted-mean length, cubic spline over normalised time), averaged with normalised weights,
+and the average is planned as a template already in task space (identity control points), so the
+cloud, the minimum-energy route and the plan adjustment still meet the task's waypoints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from tpi_logs.errors import TpiError
+from tpi_logs.imitation.correspond import distinct_pairs
+from tpi_logs.imitation.warp import fit_warp
+
+
+def normalised_weights(weights: Sequence[float] | np.ndarray | None, count: int) -> np.ndarray:
+    """``weights`` scaled to sum 1 (equal when None); they must be finite, >= 0, not all 0."""
+    if count == 0:
+        raise TpiError("fusion needs at least one template")
+    w = np.ones(count) if weights is None else np.asarray(weights, dtype=np.float64).ravel()
+    if len(w) != count:
+        raise TpiError(f"fusion: {len(w)} weights given for {count} templates")
+    if not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
+        raise TpiError(f"fusion: weights must be finite, >= 0 and not all 0, got {w.tolist()}")
+    return w / w.sum()
+
+
+def resample(path: np.ndarray, steps: int) -> np.ndarray:
+    """``path`` (p, ...) at ``steps`` equal normalised times, by a cubic spline (paper, V-D).
+
+    The end points are kept exactly; a single-step path is repeated.
+    """
+    path = np.asarray(path, dtype=np.float64)
+    if len(path) == steps:
+        return path.copy()
+    if len(path) == 1:
+        return np.repeat(path, steps, axis=0)
+    return CubicSpline(np.linspace(0.0, 1.0, len(path)), path, axis=0)(np.linspace(0, 1, steps))
+
+
+def fuse_paths(paths: Sequence[np.ndarray], weights: Sequence[float] | None = None) -> np.ndarray:
+    """Weighted mean of ``paths`` (each (p_i, ...)) on the weighted-mean number of steps."""
+    w = normalised_weights(weights, len(paths))
+    steps = max(2, round(float(np.dot(w, [len(p) for p in paths]))))
+    return np.einsum("k,k...->...", w, np.stack([resample(p, steps) for p in paths]))
+
+
+def warped_path(
+    template_path: np.ndarray,
+    template_points: np.ndarray,
+    task_points: np.ndarray,
+    lam: float = 0.0,
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The template path mapped into the task by the thin-plate spline of its control points."""
+    warp = fit_warp(template_points, task_points, lam=lam)
+    return warp.apply(template_path), warp.warnings
+
+
+def task_anchors(task_points: Sequence[np.ndarray], tol: float) -> np.ndarray:
+    """All templates' task control points, first template's first (its start), without twins.
+
+    These are held fixed when the fused path is planned (the identity warp of the fused path).
+    """
+    points = np.concatenate([np.asarray(p, dtype=np.float64) for p in task_points])
+    return points[distinct_pairs(points, points, tol)]
