@@ -18,6 +18,9 @@ from tpi_logs.template import Calibration
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-10)
 """Iterate the inverse distortion to convergence (OpenCV's default is a fixed 5 steps)."""
 
+ROUND_TRIP_PX = 0.01
+"""An undistorted point must re-distort to within this of its raw pixel, or it is NaN."""
+
 
 def _finite_rows(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Flatten ``(..., 2)`` points to ``(n, 2)`` float64 and mark the rows without NaN."""
@@ -29,13 +32,20 @@ def _finite_rows(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def undistort_points(raw: np.ndarray, cal: Calibration) -> np.ndarray:
-    """Map raw pixels ``(..., 2)`` to undistorted rectified pixels of ``cal.P``; NaN stays NaN."""
+    """Map raw pixels ``(..., 2)`` to undistorted rectified pixels of ``cal.P``; NaN stays NaN.
+
+    A raw pixel the lens model cannot invert (beyond the fold of a strong polynomial
+    distortion, where re-distorting misses it by more than ``ROUND_TRIP_PX``) also gives NaN.
+    """
     flat, ok = _finite_rows(raw)
     out = np.full_like(flat, np.nan)
     if ok.any():
         src = np.ascontiguousarray(flat[ok]).reshape(-1, 1, 2)
         dst = cv2.undistortPoints(src, cal.K, cal.D, R=cal.R, P=cal.P[:3, :3], criteria=_CRITERIA)
-        out[ok] = dst.reshape(-1, 2)
+        dst = dst.reshape(-1, 2)
+        missed = np.linalg.norm(distort_points(dst, cal) - flat[ok], axis=1) > ROUND_TRIP_PX
+        dst[missed] = np.nan
+        out[ok] = dst
     return out.reshape(np.shape(raw))
 
 
