@@ -162,6 +162,7 @@ class TemplateStore:
         if self.path.is_dir():
             raise TpiError(f"{self.path}: is a directory, not a template store")
         self._db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+        self._db.row_factory = sqlite3.Row
         try:
             self._open()
         except sqlite3.DatabaseError as exc:
@@ -265,7 +266,7 @@ class TemplateStore:
                 return candidate
         raise TpiError(f"content hash {content_hash} collides with a stored id")  # pragma: no cover
 
-    def _resolve(self, id_or_prefix: str) -> tuple[Any, ...]:
+    def _resolve(self, id_or_prefix: str) -> sqlite3.Row:
         """The summary row of the one template whose id is, or whose hash starts with, the key."""
         key = id_or_prefix.strip().lower()
         if not _PREFIX.fullmatch(key):
@@ -274,7 +275,7 @@ class TemplateStore:
             f"SELECT {_SUMMARY_COLUMNS} FROM templates WHERE id = ?", (key,)
         ).fetchone()
         if exact:
-            return tuple(exact)
+            return exact
         rows = self._db.execute(
             f"SELECT {_SUMMARY_COLUMNS} FROM templates WHERE substr(content_hash, 1, ?) = ? "
             "ORDER BY id LIMIT 6",
@@ -283,9 +284,9 @@ class TemplateStore:
         if not rows:
             raise TpiError(f"{self.path}: no template with id {id_or_prefix!r}")
         if len(rows) > 1:
-            ids = ", ".join(r[1] for r in rows[:5]) + (", ..." if len(rows) > 5 else "")
+            ids = ", ".join(r["id"] for r in rows[:5]) + (", ..." if len(rows) > 5 else "")
             raise TpiError(f"{self.path}: id {id_or_prefix!r} is ambiguous ({ids})")
-        return tuple(rows[0])
+        return rows[0]
 
     def get(self, id_or_prefix: str) -> Template:
         """The template with this id (or unique content-hash prefix); unknown → ``TpiError``."""
@@ -318,11 +319,11 @@ class TemplateStore:
         """Delete one template and its arrays in one transaction; return what was removed."""
         with self._transaction():
             row = self._resolve(id_or_prefix)
-            self._db.execute("DELETE FROM arrays WHERE template_key = ?", (row[0],))
-            self._db.execute("DELETE FROM templates WHERE key = ?", (row[0],))
+            self._db.execute("DELETE FROM arrays WHERE template_key = ?", (row["key"],))
+            self._db.execute("DELETE FROM templates WHERE key = ?", (row["key"],))
         return _summary(row)
 
-    def _rows(self, experiment: int | None) -> list[tuple[Any, ...]]:
+    def _rows(self, experiment: int | None) -> list[sqlite3.Row]:
         where, args = (
             ("WHERE experiment = ?", (experiment,)) if experiment is not None else ("", ())
         )
@@ -332,17 +333,17 @@ class TemplateStore:
             args,
         ).fetchall()
 
-    def _load(self, row: tuple[Any, ...]) -> Template | None:
+    def _load(self, row: sqlite3.Row) -> Template | None:
         arrays = {
             name: _decode_array(dtype, shape, data)
             for name, dtype, shape, data in self._db.execute(
                 "SELECT name, dtype, shape, data FROM arrays WHERE template_key = ? ORDER BY seq",
-                (row[0],),
+                (row["key"],),
             )
         }
         if not arrays:
             return None
-        return _template(_summary(row), json.loads(row[14]), arrays)
+        return _template(_summary(row), json.loads(row["document"]), arrays)
 
 
 def _create_schema(db: sqlite3.Connection) -> None:
@@ -517,20 +518,20 @@ def _template(
     )
 
 
-def _summary(row: tuple[Any, ...]) -> TemplateSummary:
+def _summary(row: sqlite3.Row) -> TemplateSummary:
     return TemplateSummary(
-        id=row[1],
-        content_hash=row[2],
-        labels=Labels(experiment=row[3], subject=row[4], trial=row[5]),
-        source=row[6],
-        topics=tuple(json.loads(row[7])),
-        t_start=row[8],
-        t_end=row[9],
-        steps=row[10],
-        duration=row[11],
-        markers=tuple(json.loads(row[12])),
-        features=json.loads(row[13]),
-        created=row[15],
+        id=row["id"],
+        content_hash=row["content_hash"],
+        labels=Labels(row["experiment"], row["subject"], row["trial"]),
+        source=row["source"],
+        topics=tuple(json.loads(row["topics"])),
+        t_start=row["t_start"],
+        t_end=row["t_end"],
+        steps=row["steps"],
+        duration=row["duration"],
+        markers=tuple(json.loads(row["marker_names"])),
+        features=json.loads(row["feature_counts"]),
+        created=row["created"],
     )
 
 
