@@ -1,0 +1,82 @@
+"""Candidate clouds: the grid points within radius ρ of each mapped, sub-pixel path point (IV-A).
+
+The grid has step ``grid`` (1 px in image space, e.g. 1 mm in world metres) and its origin at 0.
+Each cloud is stored compactly as the grid index of the grid point nearest the mapped point
+(``base``) plus a validity mask over a fixed box of offsets around it, so thousands of clouds fit
+in memory and the route can exploit the lattice. The nearest grid point is always a candidate,
+even when ρ is smaller than half a grid step, so no cloud is ever empty.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from tpi_logs.errors import TpiError
+
+
+@dataclass
+class Cloud:
+    """Candidates of many path points: ``base`` (..., d) grid indices, ``valid`` (..., S**d)."""
+
+    base: np.ndarray  # (..., d) int64: nearest grid point of each mapped point, in grid steps
+    valid: np.ndarray  # (..., S**d) bool over the box offsets, C order
+    grid: float  # grid step, in the path's units
+    radius: float  # ρ, in the path's units
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension d."""
+        return self.base.shape[-1]
+
+    @property
+    def half(self) -> int:
+        """Half-width R of the offset box, in grid steps (box side S = 2R + 1)."""
+        return box_half(self.radius, self.grid)
+
+    @cached_property
+    def offsets(self) -> np.ndarray:
+        """(S**d, d) integer offsets of the box around ``base``, C order."""
+        side = np.arange(-self.half, self.half + 1)
+        mesh = np.meshgrid(*([side] * self.dim), indexing="ij")
+        return np.stack([m.ravel() for m in mesh], axis=-1)
+
+    def points(self) -> np.ndarray:
+        """Positions (..., S**d, d) of all box cells; only those with ``valid`` are candidates."""
+        return self.grid * (self.base[..., None, :] + self.offsets).astype(float)
+
+    def counts(self) -> np.ndarray:
+        """Number of candidates (...,) of each path point."""
+        return self.valid.sum(-1)
+
+
+def box_half(radius: float, grid: float) -> int:
+    """Half-width of the offset box that holds every grid point within ``radius``."""
+    return int(math.floor(radius / grid + 0.5 + 1e-9))
+
+
+def candidate_cloud(mapped: np.ndarray, radius: float = 2.0, grid: float = 1.0) -> Cloud:
+    """Candidates around mapped points (..., d): grid points at distance ≤ ``radius``."""
+    if not (math.isfinite(radius) and math.isfinite(grid) and radius >= 0 and grid > 0):
+        raise TpiError(f"cloud: radius {radius} must be >= 0 and grid {grid} > 0")
+    pts = np.asarray(mapped, dtype=float) / grid
+    if not np.isfinite(pts).all():
+        raise TpiError("cloud: the mapped path contains NaN or inf")
+    base = np.rint(pts).astype(np.int64)
+    frac = pts - base  # in [-0.5, 0.5] per axis
+    half = box_half(radius, grid)
+    side = np.arange(-half, half + 1, dtype=float)
+    d = pts.shape[-1]
+    lead = pts.shape[:-1]
+    flat = frac.reshape(-1, d).T  # (d, M): points last, so inner loops are long
+    sq = np.zeros((1,) * d + (flat.shape[1],))
+    for a in range(d):
+        e = (side[:, None] - flat[a]) ** 2  # (S, M)
+        sq = sq + e.reshape((1,) * a + (len(side),) + (1,) * (d - a - 1) + (-1,))
+    inside = sq.reshape(-1, flat.shape[1]) <= (radius / grid) ** 2 * (1 + 1e-12)
+    inside[inside.shape[0] // 2] = True  # the nearest grid point, the box centre
+    valid = np.ascontiguousarray(inside.T).reshape(lead + (-1,))
+    return Cloud(base, valid, float(grid), float(radius))
