@@ -200,6 +200,61 @@ def sample(
     typer.echo(summary(written, time.perf_counter() - start) + f" into {out_dir}")
 
 
+ConfigOption = Annotated[
+    Path | None, typer.Option("--config", help="Ingest config file (TOML): topics, colours, ...")
+]
+LeftOption = Annotated[
+    str | None, typer.Option("--left", metavar="TOPIC", help="Left camera image topic.")
+]
+RightOption = Annotated[
+    str | None, typer.Option("--right", metavar="TOPIC", help="Right camera image topic.")
+]
+MarkersOption = Annotated[
+    str, typer.Option("--markers", help="Where markers come from: auto, images or tracker.")
+]
+
+
+@app.command("ingest")
+def ingest(
+    paths: Annotated[
+        list[Path], typer.Argument(metavar="PATH...", help="Logs or folders, searched recursively.")
+    ],
+    store: StoreOption = None,
+    left: LeftOption = None,
+    right: RightOption = None,
+    config: ConfigOption = None,
+    markers: MarkersOption = "auto",
+) -> None:
+    """Turn logs of stereo demonstrations into templates in the store (idempotent)."""
+    from tpi_logs.ingest.config import config_from_options
+    from tpi_logs.ingest.console import ingest_with_progress, print_outcomes
+    from tpi_logs.ingest.run import FAILED
+
+    settings = config_from_options(config, left, right, markers)
+    console = Console()
+    outcomes = ingest_with_progress(paths, store or default_store_path(), settings, console)
+    print_outcomes(outcomes, console)
+    raise typer.Exit(1 if any(o.status == FAILED for o in outcomes) else 0)
+
+
+@app.command("info")
+def info(
+    log: Annotated[Path, typer.Argument(metavar="LOG", help="An MCAP, ROS 1 bag or ROS 2 bag.")],
+    left: LeftOption = None,
+    right: RightOption = None,
+    config: ConfigOption = None,
+    markers: MarkersOption = "auto",
+) -> None:
+    """Show a log's topics with counts and which of them ingest would use, and how."""
+    from tpi_logs.ingest.config import config_from_options
+    from tpi_logs.ingest.console import print_info
+    from tpi_logs.ingest.info import describe
+
+    details = describe(log, config_from_options(config, left, right, markers))
+    print_info(details, Console())
+    raise typer.Exit(1 if details.problem else 0)
+
+
 def run() -> None:
     """Console entry point: user errors become one line on stderr and exit code 1."""
     try:

@@ -7,6 +7,7 @@ Every function takes a *builder*, ``build(rec) -> Blueprint``, that logs into an
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -70,8 +71,14 @@ def open_viewer(build: Builder, *, port: int = DEFAULT_GRPC_PORT) -> None:
 
 
 def rerun_executable() -> list[str]:
-    """The command that runs the rerun binary bundled with the installed rerun-sdk."""
-    return [sys.executable, "-m", "rerun_cli"]
+    """The rerun binary bundled with the installed rerun-sdk (``$RERUN_CLI_PATH`` overrides).
+
+    Run directly, not through ``python -m rerun_cli``, so stopping it stops the server.
+    """
+    import rerun_cli
+
+    path = os.environ.get("RERUN_CLI_PATH") or str(Path(rerun_cli.__file__).parent / "rerun")
+    return [path]
 
 
 def serve_command(
@@ -109,8 +116,20 @@ def serve(
     """
     with tempfile.TemporaryDirectory(prefix="tpi-logs-view-") as folder:
         rrd = save_rrd(save if save is not None else Path(folder) / "view.rrd", build)
-        print(f"web viewer: http://{bind}:{web_port} (Ctrl-C to stop)", file=sys.stderr)
+        print(f"web viewer on http://{bind}:{web_port} (Ctrl-C to stop)", file=sys.stderr)
+        server = subprocess.Popen(serve_command(rrd, bind=bind, port=port, web_port=web_port))
+        previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
         try:
-            return subprocess.call(serve_command(rrd, bind=bind, port=port, web_port=web_port))
+            return server.wait()
         except KeyboardInterrupt:
             return 0
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+            if server.poll() is None:
+                server.terminate()
+                server.wait(timeout=10)
+
+
+def _exit_on_sigterm(signum: int, frame: object) -> None:
+    """SIGTERM unwinds like Ctrl-C, so the rerun server is stopped and the temp file removed."""
+    raise SystemExit(128 + signum)

@@ -1,0 +1,133 @@
+"""``tpi-logs view`` as a user runs it: the console script in a subprocess, real files."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from viewer_samples import make_template, read_rrd, write_scene_log
+
+from tpi_logs.store import TemplateStore
+
+
+def tpi(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "tpi_logs", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=_env(tmp_path),
+        cwd=tmp_path,
+    )
+
+
+def _env(tmp_path: Path) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env.update(
+        RERUN_ANALYTICS="false",
+        XDG_CONFIG_HOME=str(tmp_path / "config"),
+        XDG_DATA_HOME=str(tmp_path / "data"),
+        HOME=str(tmp_path),
+        TMPDIR=str(tmp_path),
+    )
+    return env
+
+
+def test_view_log_save(tmp_path: Path) -> None:
+    log = write_scene_log(tmp_path / "s.mcap", frames=3, compressed=True)
+    result = tpi(tmp_path, "view", str(log), "--save", str(tmp_path / "out.rrd"))
+    assert result.returncode == 0, result.stderr
+    assert "left 3 frames" in result.stdout
+    rec = read_rrd(tmp_path / "out.rrd")
+    assert rec.frames("/world/rig/left/image") == [0, 1, 2]
+    assert "/viewport" in rec.blueprint_entities
+
+
+def test_view_template_from_store(tmp_path: Path) -> None:
+    template = make_template(steps=5)
+    with TemplateStore(tmp_path / "store.sqlite") as store:
+        added = store.add(template)
+    out = tmp_path / "t.rrd"
+    result = tpi(
+        tmp_path,
+        "view",
+        "--template",
+        added.id,
+        "--store",
+        str(tmp_path / "store.sqlite"),
+        "--save",
+        str(out),
+    )
+    assert result.returncode == 0, result.stderr
+    rec = read_rrd(out)
+    assert rec.frames("/template/left/step", "stamp") == template.stamps.tolist()
+    assert rec.entities["/world/rig/left"].static
+
+
+def test_without_display_or_save_says_so(tmp_path: Path) -> None:
+    log = write_scene_log(tmp_path / "s.mcap", frames=1, cameras=False)
+    result = tpi(tmp_path, "view", str(log))
+    assert result.returncode == 1
+    assert result.stderr.strip().count("\n") == 0
+    assert "--save" in result.stderr and "DISPLAY" in result.stderr
+
+
+def test_nothing_to_view_and_bad_log(tmp_path: Path) -> None:
+    assert "nothing to view" in tpi(tmp_path, "view").stderr
+    (tmp_path / "x.mcap").write_bytes(b"junk")
+    result = tpi(tmp_path, "view", "x.mcap", "--save", "x.rrd")
+    assert result.returncode == 1 and "x.mcap" in result.stderr
+    assert not (tmp_path / "x.rrd").exists()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_serve_binds_to_localhost(tmp_path: Path) -> None:
+    log = write_scene_log(tmp_path / "s.mcap", frames=2)
+    grpc, web = _free_port(), _free_port()
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "tpi_logs",
+            "view",
+            str(log),
+            "--serve",
+            "--port",
+            str(grpc),
+            "--web-port",
+            str(web),
+        ],
+        env=_env(tmp_path),
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", web), timeout=0.5).close()
+                break
+            except OSError:
+                time.sleep(0.2)
+        else:
+            raise AssertionError("web viewer never listened")
+        listening = subprocess.run(["ss", "-ltnH"], capture_output=True, text=True).stdout
+        bound = [line.split()[3] for line in listening.splitlines() if f":{web}" in line]
+        assert bound == [f"127.0.0.1:{web}"]
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    # stopping the command stops the rerun server and removes its temporary recording
+    listening = subprocess.run(["ss", "-ltnH"], capture_output=True, text=True).stdout
+    assert f":{web} " not in listening
+    assert not list(tmp_path.glob("tpi-logs-view-*"))

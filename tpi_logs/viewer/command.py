@@ -1,0 +1,81 @@
+"""``tpi-logs view``: logs and stored templates into one recording, then to a file or a viewer."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+from tpi_logs.errors import TpiError
+from tpi_logs.store import TemplateStore, default_store_path
+from tpi_logs.template import CAMERAS, Template
+from tpi_logs.viewer.layout import blueprint
+from tpi_logs.viewer.model import log_template
+from tpi_logs.viewer.output import (
+    DEFAULT_BIND,
+    DEFAULT_GRPC_PORT,
+    DEFAULT_WEB_PORT,
+    open_viewer,
+    save_rrd,
+    serve,
+)
+from tpi_logs.viewer.scene import SceneSummary, log_scene_log
+
+
+def scene_builder(
+    logs: Sequence[Path], template: Template | None, echo: Callable[[str], None]
+) -> Callable[[rr.RecordingStream], rrb.Blueprint]:
+    """A builder that replays ``logs`` (overlaid on their stamps) and shows ``template``."""
+
+    def build(rec: rr.RecordingStream) -> rrb.Blueprint:
+        summaries: list[SceneSummary] = []
+        for log in logs:
+            summaries.append(log_scene_log(rec, log))
+            echo(summaries[-1].describe())
+        cameras = sorted({c for s in summaries for c in s.frames}) or list(CAMERAS)
+        spaces: list[str] = []
+        if template is not None:
+            log_template(rec, template, rig=not logs)
+            spaces = [f"template/{c}" for c in template.paths]
+            echo(
+                f"template {template.id}: {len(template.stamps)} steps, "
+                f"{len(template.marker_names)} markers"
+            )
+        return blueprint(cameras=cameras, plan_spaces=spaces)
+
+    return build
+
+
+def view(
+    logs: Sequence[Path],
+    *,
+    template_id: str | None = None,
+    store: Path | None = None,
+    save: Path | None = None,
+    serve_web: bool = False,
+    bind: str = DEFAULT_BIND,
+    port: int = DEFAULT_GRPC_PORT,
+    web_port: int = DEFAULT_WEB_PORT,
+    echo: Callable[[str], None] = print,
+) -> int:
+    """Show ``logs`` and the stored template ``template_id``; returns an exit code.
+
+    ``save`` writes an .rrd (headless); ``serve_web`` hosts rerun's web viewer on ``bind``
+    (127.0.0.1 unless asked otherwise); otherwise the native viewer opens if there is a display.
+    """
+    if not logs and template_id is None:
+        raise TpiError("nothing to view: give LOG… and/or --template ID")
+    template = None
+    if template_id is not None:
+        with TemplateStore(store or default_store_path(), create=False) as opened:
+            template = opened.get(template_id)
+    build = scene_builder(logs, template, echo)
+    if serve_web:
+        return serve(build, save=save, bind=bind, port=port, web_port=web_port)
+    if save is not None:
+        echo(f"wrote {save_rrd(save, build)}")
+        return 0
+    open_viewer(build, port=port)
+    return 0
