@@ -86,3 +86,12 @@ def load_config(path: Path) -> IngestConfig:
     if not isinstance(max_gap, int) or max_gap < 0:
         raise TpiError(f"{path}: markers.max_gap_frames must be a non-negative integer")
     return IngestConfig(overrides, stream, max_gap)
+
+
+def config_from_options(
+    path: Path | None, left: str | None, right: str | None, marker_source: str = "auto"
+) -> IngestConfig:
+    """The config file (if any) with the command line's ``--left/--right/--markers`` on top."""
+    base = load_config(path) if path is not None else IngestConfig()
+    given = Overrides(left=left, right=right, marker_source=marker_source)
+    return IngestConfig(base.overrides.merged(given), base.stream, base.max_gap)

@@ -1,0 +1,78 @@
+"""Terminal output of ``ingest`` and ``info``: progress bars, the summary table, the topic table."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from tpi_logs.ingest.config import IngestConfig
+from tpi_logs.ingest.info import LogInfo
+from tpi_logs.ingest.run import FAILED, Outcome, ingest_paths
+
+
+def ingest_with_progress(
+    paths: Sequence[Path], store: Path, config: IngestConfig, console: Console
+) -> list[Outcome]:
+    """Ingest with a bar for all files and one for the current file (hidden when not a tty)."""
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=console, transient=True) as bars:
+        overall = bars.add_task("logs", total=None)
+        current = bars.add_task("", total=None)
+
+        def on_start(path: Path, index: int, count: int) -> None:
+            bars.update(overall, total=count, completed=index)
+            bars.update(current, description=path.name, completed=0, total=None)
+
+        def progress(done: int, total: int) -> None:
+            bars.update(current, completed=done, total=total)
+
+        outcomes = ingest_paths(paths, store, config, on_start=on_start, progress=progress)
+        bars.update(overall, completed=len(outcomes))
+    return outcomes
+
+
+def print_outcomes(outcomes: Sequence[Outcome], console: Console) -> None:
+    """The summary table, then one line per failed file and per warning."""
+    table = Table(title="ingest")
+    for column in ("log", "result", "id", "exp", "subj", "trial", "steps"):
+        table.add_column(column, overflow="fold")
+    for o in outcomes:
+        labels = (o.labels.experiment, o.labels.subject, o.labels.trial) if o.labels else ("",) * 3
+        steps = str(o.steps) if o.steps else ""
+        table.add_row(str(o.path), o.status, o.id, *map(str, labels), steps)
+    console.print(table)
+    counts = {
+        s: sum(o.status == s for o in outcomes) for s in dict.fromkeys(o.status for o in outcomes)
+    }
+    console.print(", ".join(f"{n} {s}" for s, n in counts.items()))
+    for o in outcomes:
+        for warning in o.warnings:
+            console.print(f"warning: {o.path}: {warning}", markup=False, highlight=False)
+    for o in outcomes:
+        if o.status == FAILED:
+            console.print(f"failed: {o.path}: {o.reason}", markup=False, highlight=False)
+
+
+def print_info(info: LogInfo, console: Console) -> None:
+    """The topics of a log with counts and uses, what ingest will read, and any problem."""
+    seconds = max(info.end_ns - info.start_ns, 0) * 1e-9
+    console.print(f"{info.path}: {info.format} log, {seconds:.2f} s", markup=False)
+    table = Table()
+    for column in ("topic", "type", "messages", "tpi-logs uses it for"):
+        table.add_column(column, overflow="fold")
+    for row in info.topics:
+        table.add_row(row.topic.name, row.topic.msgtype, str(row.topic.count), row.use)
+    console.print(table)
+    if info.streams is not None:
+        console.print(f"markers from: {info.streams.marker_source}", markup=False)
+    if info.problem:
+        console.print(f"ingest would fail: {info.problem}", markup=False, highlight=False)
