@@ -297,3 +297,23 @@ def test_decode_gives_ros2_objects_for_ros1_bags(logs: dict[LogFormat, Path]) ->
     assert isinstance(info, typestore().types["sensor_msgs/msg/CameraInfo"])
     assert not hasattr(info.header, "seq")
     assert info.k[0] == 300.0 and info.p[3] == 0.0
+
+
+def test_a_different_definition_is_refused_not_misread(tmp_path: Path) -> None:
+    """A file whose DemoInfo is not ours (e.g. an old version) must not decode into garbage."""
+    from mcap.writer import Writer
+
+    path = tmp_path / "old.mcap"
+    with path.open("wb") as f:
+        writer = Writer(f)
+        writer.start(profile="ros2")
+        schema = writer.register_schema("tpi_msgs/msg/DemoInfo", "ros2msg", b"string kind\n")
+        channel = writer.register_channel("/tpi/demo_info", "cdr", schema)
+        raw = b"\x00\x01\x00\x00" + (5).to_bytes(4, "little") + b"task\x00"
+        writer.add_message(channel, 1, raw, 1)
+        writer.finish()
+    with LogReader(path) as reader:
+        (message,) = reader.messages()
+        assert message.raw == raw
+        with pytest.raises(LogError, match="definition of tpi_msgs/msg/DemoInfo differs"):
+            reader.decode(message)

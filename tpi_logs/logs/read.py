@@ -17,10 +17,11 @@ from mcap.reader import SeekingReader
 from rosbags.rosbag1 import Reader as Bag1Reader
 from rosbags.rosbag2 import Reader as Bag2Reader
 from rosbags.serde import SerdeError
+from rosbags.typesys import get_types_from_msg
 from ruamel.yaml import YAML
 
 from tpi_logs.errors import LogError
-from tpi_logs.logs.schemas import typestore
+from tpi_logs.logs.schemas import ros1_typestore, typestore
 from tpi_logs.logs.write import LogFormat, Schema, schema_for
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -55,6 +56,11 @@ def _bag2_metadata(path: Path) -> dict[str, Any]:
         raise LogError(path, "a folder without metadata.yaml is not a ROS 2 bag") from None
     except Exception as exc:
         raise LogError(path, f"unreadable ROS 2 bag metadata.yaml ({exc})") from None
+
+
+def _fields(fields: Any) -> list[tuple[str, Any]]:
+    """Field names (case-insensitive, as rosbags compares them) and types of a definition."""
+    return [(name.lower(), desc) for name, desc in fields]
 
 
 def _check_sqlite_size(bag: Path) -> None:
@@ -115,6 +121,7 @@ class LogReader:
         self._mcap: SeekingReader | None = None
         self._bag: Bag1Reader | Bag2Reader | None = None
         self._connections: dict[str, list[Any]] = {}
+        self._checked: set[str] = set()
 
     def __enter__(self) -> LogReader:
         try:
@@ -246,11 +253,28 @@ class LogReader:
         except Exception as exc:
             raise LogError(self.path, f"corrupt or truncated {self.format} log ({exc})") from None
 
+    def _check_definition(self, topic: str, schema: Schema) -> None:
+        """Refuse to decode a topic whose embedded definition differs from the contract's."""
+        if topic in self._checked:
+            return
+        ours = ros1_typestore() if schema.encoding == "ros1" else typestore()
+        try:
+            theirs = get_types_from_msg(schema.definition, schema.msgtype)
+        except Exception:  # e.g. an IDL definition: nothing to compare with, trust the name
+            theirs = {}
+        for name, (_, fields) in theirs.items():
+            if name in ours.fielddefs and _fields(fields) != _fields(ours.fielddefs[name][1]):
+                raise LogError(
+                    self.path, f"{topic}: the log's definition of {name} differs from the contract"
+                )
+        self._checked.add(topic)
+
     def decode(self, message: Message) -> object:
         """The message as a :func:`typestore` object (ROS 2 shaped, for every format)."""
         types = typestore()
         if message.msgtype not in types.fielddefs:
             raise LogError(self.path, f"{message.topic}: type {message.msgtype} is unknown")
+        self._check_definition(message.topic, message.schema)
         try:
             raw = message.raw
             if message.schema.encoding == "ros1":  # byte-level conversion, drops Header.seq
