@@ -179,3 +179,15 @@ def test_world_pairs_are_triangulated_and_follow_the_true_rigid_motion():
     err = np.linalg.norm(corr.task_points[feats] - move(corr.template_points[feats]), axis=1)
     assert err.max() < 2e-3  # metres: triangulation of exact projections
     np.testing.assert_allclose(corr.template_points[0], start[3])
+
+
+def test_a_group_too_small_to_check_is_kept_but_not_counted_as_verified():
+    rng = np.random.default_rng(10)
+    template = template_scene(rng, targets=12, waypoints=2, background=0)
+    task = task_scene(template, rng, feature_map=similarity(4, 1.0, (6, 2)))
+    corr = correspond(template, task, "left")
+    waypoint = corr.roles == Role.WAYPOINT
+    assert np.count_nonzero(waypoint) == 2
+    assert not corr.checked[waypoint].any()
+    assert corr.verified == np.count_nonzero(corr.roles == Role.TARGET) >= 11
+    assert corr.matched == corr.verified + 2

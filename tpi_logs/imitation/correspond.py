@@ -53,6 +53,7 @@ class Correspondence:
     roles: np.ndarray  # (k,) uint8, values of Role
     template_index: np.ndarray  # (k,) int64
     task_index: np.ndarray  # (k,) int64
+    checked: np.ndarray  # (k,) bool: confirmed by more matches than the model's minimal sample
     candidates: int = 0
     rejected: dict[str, int] = field(default_factory=lambda: dict.fromkeys(REJECTION_REASONS, 0))
 
@@ -63,7 +64,16 @@ class Correspondence:
 
     @property
     def verified(self) -> int:
-        """Feature pairs that passed every check (start and anchor pairs not counted)."""
+        """Feature pairs whose motion other matches confirm (start and anchor pairs not counted).
+
+        Matches in a role group no larger than the model's minimal sample are kept as control
+        points but not counted: RANSAC cannot tell them from chance.
+        """
+        return int(np.count_nonzero(self.checked))
+
+    @property
+    def matched(self) -> int:
+        """Feature pairs among the control points, checked or not."""
         return int(np.count_nonzero(self.template_index >= 0))
 
     @property
@@ -113,11 +123,8 @@ def verify_matches(
     Points ``(n, 2)`` use a 2-D ``model``; points ``(n, 3)`` a 3-D affine map (``threshold`` then
     in metres). With no more matches than the minimal sample nothing can be checked: all kept.
     """
-    if model not in _MIN_SAMPLE:
-        raise TpiError(f"unknown correspondence model {model!r} (use 'similarity' or 'affine')")
     n, dim = np.shape(template_points)
-    minimal = 4 if dim == 3 else _MIN_SAMPLE[model]
-    if n < minimal + 1:
+    if n < minimal_sample(model, dim) + 1:
         return np.ones(n, dtype=bool)
     src = np.ascontiguousarray(template_points, dtype=np.float32)
     dst = np.ascontiguousarray(task_points, dtype=np.float32)
@@ -139,6 +146,13 @@ def verify_matches(
     if matrix is None or inliers is None:
         return np.zeros(n, dtype=bool)
     return inliers.ravel().astype(bool)
+
+
+def minimal_sample(model: Model, dim: int) -> int:
+    """Matches that determine ``model`` exactly (3-D: always the 4 of an affine map)."""
+    if model not in _MIN_SAMPLE:
+        raise TpiError(f"unknown correspondence model {model!r} (use 'similarity' or 'affine')")
+    return 4 if dim == 3 else _MIN_SAMPLE[model]
 
 
 def start_pairs(
@@ -305,7 +319,8 @@ def _assemble(
     """Match per role, verify, put the start pairs first, drop near twins, check the count."""
     t_roles = t_side.features.roles[t_side.index]
     k_roles = k_side.features.roles[k_side.index]
-    found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    found: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    minimal = minimal_sample(model, t_side.points.shape[1])
     candidates = 0
     for role in STEERING_ROLES:
         ti, kj = np.flatnonzero(t_roles == role), np.flatnonzero(k_roles == role)
@@ -321,10 +336,11 @@ def _assemble(
         candidates += len(i)
         ok = verify_matches(t_side.points[i], k_side.points[j], model=model, threshold=threshold)
         rejected["ransac"] += int(np.count_nonzero(~ok))
-        found.append((i[ok], j[ok], m.distance[ok]))
-    i, j, distance = (np.concatenate(parts) for parts in zip(*found, strict=True))
+        checked = np.full(int(ok.sum()), ok.sum() > minimal)
+        found.append((i[ok], j[ok], m.distance[ok], checked))
+    i, j, distance, checked = (np.concatenate(parts) for parts in zip(*found, strict=True))
     best_first = np.argsort(distance, kind="stable")
-    i, j = i[best_first], j[best_first]
+    i, j, checked = i[best_first], j[best_first], checked[best_first]
 
     s_template, s_task = start_pairs(template, task, camera, anchors)
     n_start = len(s_template)
@@ -341,13 +357,14 @@ def _assemble(
         roles=roles[keep],
         template_index=np.concatenate([no_index, t_side.index[i]]).astype(np.int64)[keep],
         task_index=np.concatenate([no_index, k_side.index[j]]).astype(np.int64)[keep],
+        checked=np.concatenate([np.zeros(n_start, bool), checked]).astype(bool)[keep],
         candidates=candidates,
         rejected=rejected,
     )
     if result.k < min_pairs:
         raise TpiError(
-            f"{camera}: {result.k} control point pairs found ({result.verified} verified "
-            f"feature matches + start), at least {min_pairs} needed; "
+            f"{camera}: {result.k} control point pairs found ({result.matched} feature matches "
+            f"+ start), at least {min_pairs} needed; "
             f"rejected: {_summary(rejected)}"
         )
     return result
