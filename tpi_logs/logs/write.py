@@ -226,12 +226,13 @@ class LogWriter:
     ) -> None:
         assert self._atomic is not None and self._backend is not None
         atomic, self._atomic = self._atomic, None
+        self._backend, backend = None, self._backend
         try:
             if exc is None:
-                self._backend.close()
+                backend.close()
             else:
                 with contextlib.suppress(Exception):
-                    self._backend.close()
+                    backend.close()
         except BaseException as err:
             atomic.__exit__(type(err), err, err.__traceback__)
             raise
