@@ -232,8 +232,8 @@ def detect_patch(
     Dark: Y <= ``max_y`` and |U - 128|, |V - 128| <= ``max_chroma``; large: ``min_area`` px;
     compact: it fills ``min_fill`` of its bounding box whose sides differ by < ``max_aspect``;
     on a plain surface (the table, not a textured poster or object): clear of the image border,
-    and 80 % of a 3 px ring around it within 15 grey levels of the ring's median luminance, which
-    is at least ``min_contrast`` above ``max_y``.
+    and 80 % of a 3 px ring 2 px out from it within 15 grey levels of the ring's median
+    luminance, which is at least ``min_contrast`` above ``max_y``.
     """
     yuv = cv2.cvtColor(np.asarray(image_rgb), cv2.COLOR_RGB2YUV)
     mask = cv2.inRange(
@@ -244,7 +244,7 @@ def detect_patch(
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
     height, width = mask.shape
-    ring_kernel = np.ones((7, 7), np.uint8)
+    edge_kernel, ring_kernel = np.ones((5, 5), np.uint8), np.ones((11, 11), np.uint8)
     best: Patch | None = None
     for i in range(1, n):
         x, y, w, h, area = (int(v) for v in stats[i])
@@ -253,7 +253,8 @@ def detect_patch(
         if area < min_area or not compact or not inside or (best is not None and area <= best.area):
             continue
         component = (labels == i).astype(np.uint8)
-        ring = (cv2.dilate(component, ring_kernel) > 0) & (component == 0)
+        edge = cv2.dilate(component, edge_kernel)  # the anti-aliased border is not the surface
+        ring = (cv2.dilate(component, ring_kernel) > 0) & (edge == 0)
         luma = yuv[..., 0][ring].astype(np.float64)
         level = float(np.median(luma))
         plain = float(np.mean(np.abs(luma - level) < 15.0)) >= 0.8
