@@ -10,6 +10,8 @@ cloud, the minimum-energy route and the plan adjustment still meet the task's wa
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -17,6 +19,10 @@ from scipy.interpolate import CubicSpline
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.correspond import distinct_pairs
 from tpi_logs.imitation.warp import fit_warp
+
+if TYPE_CHECKING:
+    from tpi_logs.imitation.adjust import Waypoint
+    from tpi_logs.imitation.plan import Plan
 
 
 def normalised_weights(weights: Sequence[float] | np.ndarray | None, count: int) -> np.ndarray:
@@ -69,3 +75,64 @@ def task_anchors(task_points: Sequence[np.ndarray], tol: float) -> np.ndarray:
     """
     points = np.concatenate([np.asarray(p, dtype=np.float64) for p in task_points])
     return points[distinct_pairs(points, points, tol)]
+
+
+def imitate_fused(
+    templates: Sequence[tuple[np.ndarray, ...]],
+    task_points: np.ndarray | None = None,
+    *,
+    waypoints: Sequence[Waypoint] | None = None,
+    weights: Sequence[float] | None = None,
+    **imitate_options: object,
+) -> Plan:
+    """One plan from several templates: ``(template_path, template_points)`` pairs sharing the
+    ``task_points``, or ``(template_path, template_points, task_points)`` triples of their own.
+
+    Each path is warped to the task by its own thin-plate spline, the warped paths are fused
+    (``fuse_paths``) and the fusion is planned by the core's ``imitate`` as a template already in
+    task space: identity control points at every task control point, so the cloud, the route and
+    the plan adjustment run on the fused path and ``waypoints`` are met as in a single plan. The
+    weights and the per-template warp warnings are recorded in the plan's ``warnings``.
+    """
+    # the core planner lands beside this module; imported here so the fusion helpers stand alone
+    from tpi_logs.imitation.plan import imitate
+
+    items = [_unpack(t, task_points, n) for n, t in enumerate(templates)]
+    w = normalised_weights(weights, len(items))
+    lam = float(imitate_options.get("lam", 0.0))  # type: ignore[arg-type]
+    warped, notes = [], []
+    for n, (path, source, target) in enumerate(items):
+        mapped, warnings = warped_path(path, source, target, lam)
+        warped.append(mapped)
+        notes.extend(f"template {n}: {note}" for note in warnings)
+    fused = fuse_paths(warped, w)
+    anchors = task_anchors([target for _, _, target in items], tol=1e-9 * _extent(fused))
+    plan = imitate(fused, anchors, anchors, waypoints=waypoints, **imitate_options)
+    summary = f"fused {len(items)} templates, weights " + " ".join(f"{x:.3f}" for x in w)
+    return replace(plan, warnings=(summary, *notes, *plan.warnings))
+
+
+def _unpack(item: tuple[np.ndarray, ...], task_points: np.ndarray | None, n: int):
+    """(path, template points, task points) of one template entry, checked for shape."""
+    if len(item) == 3:
+        path, source, target = item
+    elif len(item) == 2 and task_points is not None:
+        path, source = item
+        target = task_points
+    else:
+        raise TpiError(
+            f"fusion: template {n} must be (path, template_points) with task_points given, "
+            "or (path, template_points, task_points)"
+        )
+    source, target = np.asarray(source, dtype=np.float64), np.asarray(target, dtype=np.float64)
+    if source.shape != target.shape:
+        raise TpiError(
+            f"fusion: template {n} has {source.shape} template and {target.shape} task points"
+        )
+    return np.asarray(path, dtype=np.float64), source, target
+
+
+def _extent(path: np.ndarray) -> float:
+    """Size of a path's bounding box, at least 1 (a tolerance scale)."""
+    flat = path.reshape(len(path), -1)
+    return max(1.0, float(np.ptp(flat, axis=0).max()))
