@@ -72,3 +72,20 @@ def test_frame_clock_groups_jittered_stamps_and_early_messages() -> None:
     assert clock.frame(150, opens=False) == 1  # marker of the next frame, image not yet here
     assert clock.frame(151, opens=True) == 1
     assert clock.frame(104, opens=False) == 0  # late message of frame 0
+
+
+def test_sample_world_task_log(tmp_path: Path) -> None:
+    from tpi_logs.sample.record import write_log
+    from tpi_logs.sample.world import make_demonstration
+
+    demo = make_demonstration(5, 1).task(seconds=0.5)
+    log = write_log(tmp_path / "task.mcap", demo, "mcap", task=False, compressed=True)
+    summary, rec = replay(log, tmp_path / "task.rrd")
+    n = demo.frames
+    assert summary.frames == {"left": n, "right": n}
+    # the right camera's stamps jitter by < 1 ms: both cameras share the frame index
+    assert rec.frames("/world/rig/left/image") == list(range(n))
+    assert rec.frames("/world/rig/right/image") == list(range(n))
+    assert rec.frames("/world/rig/right/image", "stamp") == demo.stamps_right.tolist()
+    assert rec.frames("/world/ground_truth/markers/hand") == list(range(n))
+    assert "/world/ground_truth/waypoints" in rec.entities  # experiment 5's true waypoint

@@ -199,7 +199,7 @@ def write_scene_log(
             for cam, calib in (("left", stereo.left), ("right", stereo.right)):
                 frame = f"stereo_{cam}_optical"
                 if cameras:
-                    pixels = np.full((240, 320, 3), 40 * i, dtype=np.uint8)
+                    pixels = np.full((240, 320, 3), (40 * i) % 256, dtype=np.uint8)
                     if compressed:
                         ok, jpeg = cv2.imencode(".jpg", pixels)
                         assert ok

@@ -32,6 +32,8 @@ from tpi_logs.viewer.layout import (
 )
 from tpi_logs.viewer.model import log_camera, points, strips
 
+FLUSH_EVERY = 256
+"""Images between flushes: waiting for rerun's writer bounds its queue (memory stays flat)."""
 TRACK_TAIL = 100
 """Positions kept per marker track (5 s at 20 Hz): bounded memory, O(n) logging."""
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
@@ -136,6 +138,8 @@ class _Replay:
         else:
             self.rec.log(entity, rr.Image(image_rgb(msg, f"{self.summary.path}: {message.topic}")))
         self.summary.frames[camera] = self.summary.frames.get(camera, 0) + 1
+        if sum(self.summary.frames.values()) % FLUSH_EVERY == 0:
+            self.rec.flush()
 
     def camera_info(self, message: Message, msg: Any) -> None:
         camera = camera_name(message.topic)
