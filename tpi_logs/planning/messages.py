@@ -1,0 +1,247 @@
+"""A ``TaskPlan`` as the messages of the ``/tpi/plan/…`` channels (typestore objects, no I/O).
+
+Overlays (``foxglove_msgs/msg/ImageAnnotations``) are in *raw, distorted* pixels of the image
+they are drawn on; control pairs stay in the undistorted, rectified pixels of the convention.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tpi_logs import __version__
+from tpi_logs.imitation.correspond import WORLD, Correspondence
+from tpi_logs.logs.schemas import typestore
+from tpi_logs.planning.task import TaskPlan
+from tpi_logs.template import CAMERAS, Calibration
+from tpi_logs.vision.stereo import project
+from tpi_logs.vision.undistort import distort_points
+
+GENERATOR = f"tpi-logs {__version__} plan"
+ROOT = "/tpi/plan"
+MARKER_RGB: dict[str, tuple[int, int, int]] = {
+    "shoulder": (220, 40, 40),
+    "elbow": (40, 190, 60),
+    "wrist": (235, 215, 40),
+    "hand": (220, 40, 210),
+}
+"""The sample world's marker colours (design.md), so overlays match the markers they follow."""
+CLOUD_RGBA = (1.0, 1.0, 1.0, 0.6)
+CONTROL_RGBA = (0.1, 0.6, 1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Outgoing:
+    """One message to write: topic, type, the typestore object, log time."""
+
+    topic: str
+    msgtype: str
+    message: object
+    stamp_ns: int
+
+
+def _t() -> Any:
+    return typestore().types
+
+
+def _time(stamp_ns: int) -> object:
+    sec, nanosec = divmod(int(stamp_ns), 10**9)
+    return _t()["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
+
+
+def _header(stamp_ns: int, frame_id: str) -> object:
+    return _t()["std_msgs/msg/Header"](stamp=_time(stamp_ns), frame_id=frame_id)
+
+
+def _point(xyz: np.ndarray) -> object:
+    x, y, z = (float(v) for v in xyz)
+    return _t()["geometry_msgs/msg/Point"](x=x, y=y, z=z)
+
+
+def _color(rgba: tuple[float, float, float, float]) -> object:
+    r, g, b, a = rgba
+    return _t()["foxglove_msgs/msg/Color"](r=r, g=g, b=b, a=a)
+
+
+def _marker_rgba(name: str) -> tuple[float, float, float, float]:
+    r, g, b = MARKER_RGB.get(name, (255, 255, 255))
+    return (r / 255, g / 255, b / 255, 1.0)
+
+
+def _points2(xy: np.ndarray) -> list[object]:
+    point2 = _t()["foxglove_msgs/msg/Point2"]
+    return [point2(x=float(x), y=float(y)) for x, y in xy if np.isfinite(x) and np.isfinite(y)]
+
+
+def _pose(stamp_ns: int, frame_id: str, xyz: np.ndarray) -> object:
+    t = _t()
+    pose = t["geometry_msgs/msg/Pose"](
+        position=_point(xyz), orientation=t["geometry_msgs/msg/Quaternion"](x=0, y=0, z=0, w=1)
+    )
+    return t["geometry_msgs/msg/PoseStamped"](header=_header(stamp_ns, frame_id), pose=pose)
+
+
+def step_clouds(plan: TaskPlan, camera: str, cal: Calibration) -> list[np.ndarray]:
+    """The candidate cloud of every step in ``camera``'s undistorted px, all markers together.
+
+    A world-space plan's 3-D candidates are projected into the camera.
+    """
+    source = plan.plans.get(camera) or plan.plans[WORLD]
+    cloud = source.cloud
+    positions, valid = cloud.points(), cloud.valid.astype(bool)
+    if positions.shape[-1] == 3:
+        positions = project(positions, cal)
+    d = positions.shape[-1]
+    return [positions[i][valid[i]].reshape(-1, d) for i in range(len(plan.stamps))]
+
+
+def annotations(plan: TaskPlan, camera: str, cal: Calibration) -> Iterator[Outgoing]:
+    """Per step: every marker's planned path, the step's cloud and positions, the task's control
+    points, in raw px of ``camera``, stamped along the plan's timeline."""
+    t = _t()
+    points_type, circle_type, text_type = (
+        t[f"foxglove_msgs/msg/{n}"]
+        for n in ("PointsAnnotation", "CircleAnnotation", "TextAnnotation")
+    )
+    raw = distort_points(plan.paths[camera], cal)  # (p, m, 2)
+    clouds = [distort_points(c, cal) for c in step_clouds(plan, camera, cal)]
+    corr = plan.correspondences.get(camera)
+    control = distort_points(corr.task_points, cal) if corr is not None else np.zeros((0, 2))
+    colours = [_marker_rgba(n) for n in plan.marker_names]
+    topic = f"{ROOT}/{camera}/annotations"
+    for step, stamp in enumerate(plan.stamps):
+        when = _time(int(stamp))
+        shapes = [
+            points_type(
+                timestamp=when, type=3, points=_points2(raw[:, m]), outline_color=_color(c),
+                outline_colors=[], fill_color=_color((0, 0, 0, 0)), thickness=1.0,
+            )
+            for m, c in enumerate(colours)
+        ]  # fmt: skip
+        for xy, rgba, size in ((clouds[step], CLOUD_RGBA, 1.0), (control, CONTROL_RGBA, 3.0)):
+            shapes.append(
+                points_type(
+                    timestamp=when, type=1, points=_points2(xy), outline_color=_color(rgba),
+                    outline_colors=[], fill_color=_color(rgba), thickness=size,
+                )
+            )  # fmt: skip
+        circles = [
+            circle_type(
+                timestamp=when, position=_points2(raw[step, m : m + 1])[0], diameter=6.0,
+                thickness=1.5, fill_color=_color((0, 0, 0, 0)), outline_color=_color(c),
+            )
+            for m, c in enumerate(colours)
+            if np.isfinite(raw[step, m]).all()
+        ]  # fmt: skip
+        label = text_type(
+            timestamp=when, position=t["foxglove_msgs/msg/Point2"](x=4.0, y=12.0),
+            text=f"plan {plan.template_id} step {step}", font_size=10.0,
+            text_color=_color((1, 1, 1, 1)), background_color=_color((0, 0, 0, 0.5)),
+        )  # fmt: skip
+        message = t["foxglove_msgs/msg/ImageAnnotations"](
+            circles=circles, points=shapes, labels=[label]
+        )
+        yield Outgoing(topic, "foxglove_msgs/msg/ImageAnnotations", message, int(stamp))
+
+
+def path_messages(plan: TaskPlan, frame_id: str, prefix: str = ROOT) -> Iterator[Outgoing]:
+    """The hand's 3-D path as one ``nav_msgs/msg/Path`` and a ``PoseStamped`` per step."""
+    hand = plan.path_3d[:, -1]
+    steps = [
+        (int(s), xyz) for s, xyz in zip(plan.stamps, hand, strict=True) if np.isfinite(xyz).all()
+    ]
+    poses = [_pose(s, frame_id, xyz) for s, xyz in steps]
+    start = int(plan.stamps[0])
+    path = _t()["nav_msgs/msg/Path"](header=_header(start, frame_id), poses=poses)
+    yield Outgoing(f"{prefix}/path", "nav_msgs/msg/Path", path, start)
+    for pose, (stamp, _) in zip(poses, steps, strict=True):
+        yield Outgoing(f"{prefix}/pose", "geometry_msgs/msg/PoseStamped", pose, stamp)
+
+
+def control_pairs(plan: TaskPlan, frame_id: str) -> Iterator[Outgoing]:
+    """The control point pairs the plans used (IPA pairs appended), one message per camera."""
+    for name, p in plan.plans.items():
+        roles = _roles(plan.correspondences[name], len(p.control_source))
+        d = p.control_source.shape[1]
+        pad = (lambda a: np.hstack([a, np.zeros((len(a), 1))])) if d == 2 else (lambda a: a)
+        message = _t()["tpi_msgs/msg/ControlPairs"](
+            header=_header(int(plan.stamps[0]), frame_id if name == WORLD else ""),
+            camera="" if name == WORLD else name,
+            template_points=[_point(x) for x in pad(p.control_source)],
+            task_points=[_point(x) for x in pad(p.control_target)],
+            roles=roles,
+        )
+        yield Outgoing(
+            f"{ROOT}/{name}/control_pairs",
+            "tpi_msgs/msg/ControlPairs",
+            message,
+            int(plan.stamps[0]),
+        )
+
+
+def _roles(corr: Correspondence, k: int) -> np.ndarray:
+    """Roles of the k pairs: the correspondence's, then WAYPOINT for pairs IPA added."""
+    roles = np.full(k, 2, np.uint8)  # Role.WAYPOINT
+    n = min(k, len(corr.roles))
+    roles[:n] = corr.roles[:n]
+    return roles
+
+
+def plan_info(plan: TaskPlan, topic: str = f"{ROOT}/info") -> Outgoing:
+    """Provenance, parameters and metrics of the plan (``tpi_msgs/msg/PlanInfo``)."""
+    o = plan.options
+    world = plan.space == "world"
+    names = sorted(plan.metrics)
+    message = _t()["tpi_msgs/msg/PlanInfo"](
+        header=_header(int(plan.stamps[0]), ""),
+        template_id=plan.template_id,
+        generator=GENERATOR,
+        space=plan.space,
+        lam=float(o.lam),
+        radius=float(o.world_radius if world else o.radius),
+        grid=int(round(o.world_grid * 1000 if world else o.grid)),
+        route=o.route,
+        k=int(min(plan.k.values())),
+        ipa_iterations=int(plan.ipa_iterations),
+        converged=bool(plan.converged),
+        warnings=list(plan.warnings),
+        metric_names=names,
+        metric_values=np.array([plan.metrics[n] for n in names], dtype=np.float64),
+        parameters_json=json.dumps(plan.parameters(), sort_keys=True),
+    )
+    return Outgoing(topic, "tpi_msgs/msg/PlanInfo", message, int(plan.stamps[0]))
+
+
+def markers_3d(plan: TaskPlan, frame_id: str) -> Iterator[Outgoing]:
+    """Every planned marker in 3-D per step (``tpi_msgs/msg/TrackedMarkers``, metres)."""
+    t = _t()
+    for stamp, xyz in zip(plan.stamps, plan.path_3d, strict=True):
+        seen = np.isfinite(xyz).all(1)
+        message = t["tpi_msgs/msg/TrackedMarkers"](
+            header=_header(int(stamp), frame_id),
+            names=list(plan.marker_names),
+            positions=[_point(np.where(ok, x, 0.0)) for x, ok in zip(xyz, seen, strict=True)],
+            visible=seen,
+            rectified=True,
+        )
+        yield Outgoing(f"{ROOT}/markers", "tpi_msgs/msg/TrackedMarkers", message, int(stamp))
+
+
+def plan_messages(plan: TaskPlan) -> Iterator[Outgoing]:
+    """All new channels of a plan, its alternatives under ``/tpi/plan/alternatives/<rank>``."""
+    cals = {"left": plan.calibration.left, "right": plan.calibration.right}
+    frame = plan.calibration.left.frame_id or "stereo_left_optical"
+    yield plan_info(plan)
+    yield from control_pairs(plan, frame)
+    yield from path_messages(plan, frame)
+    yield from markers_3d(plan, frame)
+    for camera in CAMERAS:
+        yield from annotations(plan, camera, cals[camera])
+    for rank, alternative in enumerate(plan.alternatives, start=2):
+        prefix = f"{ROOT}/alternatives/{rank}"
+        yield plan_info(alternative, f"{prefix}/info")
+        yield from path_messages(alternative, frame, prefix)
