@@ -56,10 +56,14 @@ def print_outcomes(outcomes: Sequence[Outcome], console: Console) -> None:
     console.print(", ".join(f"{n} {s}" for s, n in counts.items()))
     for o in outcomes:
         for warning in o.warnings:
-            console.print(f"warning: {o.path}: {warning}", markup=False, highlight=False)
+            console.print(
+                f"warning: {o.path}: {warning}", markup=False, highlight=False, soft_wrap=True
+            )
     for o in outcomes:
         if o.status == FAILED:
-            console.print(f"failed: {o.path}: {o.reason}", markup=False, highlight=False)
+            console.print(
+                f"failed: {o.path}: {o.reason}", markup=False, highlight=False, soft_wrap=True
+            )
 
 
 def print_info(info: LogInfo, console: Console) -> None:
@@ -75,4 +79,6 @@ def print_info(info: LogInfo, console: Console) -> None:
     if info.streams is not None:
         console.print(f"markers from: {info.streams.marker_source}", markup=False)
     if info.problem:
-        console.print(f"ingest would fail: {info.problem}", markup=False, highlight=False)
+        console.print(
+            f"ingest would fail: {info.problem}", markup=False, highlight=False, soft_wrap=True
+        )
