@@ -30,6 +30,7 @@ class Entity:
     static: bool = False
     components: set[str] = field(default_factory=set)
     times: dict[str, list[int]] = field(default_factory=lambda: defaultdict(list))
+    values: dict[str, list[object]] = field(default_factory=lambda: defaultdict(list))
 
 
 @dataclass
@@ -56,7 +57,11 @@ def read_rrd(path: Path) -> Recording:
         for name in chunk.timeline_names:
             values = batch.column(name).cast("int64").to_pylist()
             entity.times[name].extend(v for v in values if v is not None)
-        entity.components.update(n for n in batch.schema.names if ":" in n)
+        for name in batch.schema.names:
+            if ":" in name:
+                entity.components.add(name)
+                if not name.endswith((":buffer", ":blob")):  # pixels stay unread
+                    entity.values[name].extend(batch.column(name).to_pylist())
     blueprint_entities: set[str] = set()
     blueprint_components: set[str] = set()
     for store in reader.blueprints():

@@ -14,6 +14,9 @@ import numpy as np
 import rerun as rr
 
 from tpi_logs.errors import TpiError
+from tpi_logs.imitation.adjust import Obstacle, Waypoint
+from tpi_logs.imitation.cloud import Cloud
+from tpi_logs.imitation.plan import Plan, imitate
 from tpi_logs.viewer.layout import PLAN_COLOURS, marker_colour, marker_names, set_step_time
 from tpi_logs.viewer.model import log_waypoints_3d, points, strips
 
@@ -29,38 +32,50 @@ def plan_root(camera: str | None) -> str:
     return f"plan/{camera}" if camera else "world/plan"
 
 
-def cloud_steps(cloud: Any, steps: int) -> list[np.ndarray]:
-    """The candidates of each step as (n, d) arrays, all markers together.
+def cloud_steps(cloud: Cloud) -> list[np.ndarray]:
+    """The candidates of each step as (n, d) arrays, all markers of the step together."""
+    positions, valid = cloud.points(), np.asarray(cloud.valid, dtype=bool)
+    d = positions.shape[-1]
+    return [positions[i][valid[i]].reshape(-1, d) for i in range(len(valid))]
 
-    ``cloud`` is the planner's ``Cloud`` (``points()`` (p, [m,] S**d, d) and ``valid``) or a
-    sequence of per-step arrays.
+
+def ipa_history(
+    template_path: np.ndarray,
+    template_points: np.ndarray,
+    task_points: np.ndarray,
+    **options: Any,
+) -> list[Plan]:
+    """The plan after 0, 1, … re-warps of Iterative Plan Adjustment, up to the final plan.
+
+    ``imitate`` is deterministic, so capping ``max_iterations`` at i reproduces iteration i.
     """
-    if hasattr(cloud, "points") and hasattr(cloud, "valid"):
-        positions, valid = np.asarray(cloud.points()), np.asarray(cloud.valid, dtype=bool)
-        d = positions.shape[-1]
-        return [positions[i][valid[i]].reshape(-1, d) for i in range(steps)]
-    return [np.asarray(c, dtype=np.float64).reshape(-1, np.shape(c)[-1]) for c in cloud]
+    final = imitate(template_path, template_points, task_points, **options)
+    capped = {k: v for k, v in options.items() if k != "max_iterations"}
+    return [
+        imitate(template_path, template_points, task_points, max_iterations=i, **capped)
+        for i in range(final.ipa_iterations)
+    ] + [final]
 
 
 def log_plan(
     rec: rr.RecordingStream,
-    plan: Any,
+    plan: Plan,
     *,
     camera: str | None,
     stamps: np.ndarray,
     template_path: np.ndarray | None = None,
     names: Sequence[str] = (),
-    waypoints: np.ndarray | None = None,
-    tolerances: np.ndarray | float | None = None,
-    obstacles: np.ndarray | None = None,
+    waypoints: Sequence[Waypoint] = (),
+    obstacles: Sequence[Obstacle] = (),
+    iterations: Sequence[Plan] = (),
     metrics: Mapping[str, float] | None = None,
 ) -> str:
     """Log one plan of ``camera`` (None: a 3-D plan) at the planned ``stamps``; returns its root.
 
-    ``plan`` is :class:`tpi_logs.imitation.Plan`: ``path``/``mapped`` (p, [m,] d), ``cloud``,
-    the control pairs, ``bending_energy``, ``ipa_iterations``, ``converged``, ``warnings``.
-    ``waypoints`` (w, d) with ``tolerances``, ``obstacles`` (o, d + 1) as centre and radius;
-    ``metrics`` (e.g. APD, MSD, R² against a human path) are logged beside the plan's own.
+    ``template_path`` is the path that was imitated, ``waypoints``/``obstacles`` those given to
+    ``imitate``, ``iterations`` the IPA history (:func:`ipa_history`), logged as
+    ``ipa/<iteration>``; ``metrics`` (e.g. APD, MSD, R² against a human path) go beside the
+    plan's own (bending energy, control pairs, IPA iterations).
     """
     route, mapped = as_markers(plan.path), as_markers(plan.mapped)
     steps = len(route)
@@ -80,15 +95,15 @@ def log_plan(
                 strips([path[:, index]], colors=PLAN_COLOURS[kind]),
                 static=True,
             )
-    _log_control_pairs(rec, root, *control_pairs(plan))
-    _log_constraints(rec, root, route.shape[-1], waypoints, tolerances, obstacles)
-    for iteration, path in enumerate(getattr(plan, "ipa_paths", ()) or (), start=1):
+    _log_control_pairs(rec, root, plan.control_source, plan.control_target)
+    _log_constraints(rec, root, route.shape[-1], waypoints, obstacles)
+    for iteration, adjusted in enumerate(iterations):
         rec.log(
             f"{root}/ipa/{iteration}",
-            strips(list(as_markers(path).transpose(1, 0, 2))),
+            strips(list(as_markers(adjusted.path).transpose(1, 0, 2)), colors=colours),
             static=True,
         )
-    clouds = cloud_steps(plan.cloud, steps)
+    clouds = cloud_steps(plan.cloud)
     small = 1.0 if route.shape[-1] == 2 else 0.002
     for step in range(steps):
         set_step_time(rec, step, int(stamps[step]))
@@ -104,20 +119,6 @@ def log_plan(
         )
     _log_metrics(rec, camera or "world", plan, metrics or {}, stamps)
     return root
-
-
-def control_pairs(plan: Any) -> tuple[np.ndarray, np.ndarray]:
-    """The plan's (k, d) template and task control points."""
-    for source, target in (("template_points", "task_points"), ("sources", "targets")):
-        if hasattr(plan, source) and hasattr(plan, target):
-            return np.asarray(getattr(plan, source)), np.asarray(getattr(plan, target))
-    pairs = getattr(plan, "control_pairs", None)
-    if pairs is None:
-        raise TpiError("plan holds no control pairs")
-    if hasattr(pairs, "template") and hasattr(pairs, "task"):
-        return np.asarray(pairs.template), np.asarray(pairs.task)
-    pairs = np.asarray(pairs, dtype=np.float64)
-    return pairs[:, 0], pairs[:, 1]
 
 
 def _log_control_pairs(
@@ -149,39 +150,42 @@ def _log_constraints(
     rec: rr.RecordingStream,
     root: str,
     dim: int,
-    waypoints: np.ndarray | None,
-    tolerances: np.ndarray | float | None,
-    obstacles: np.ndarray | None,
+    waypoints: Sequence[Waypoint],
+    obstacles: Sequence[Obstacle],
 ) -> None:
-    """Waypoints (with their tolerance as radius) and obstacles (discs/spheres)."""
-    waypoints = np.zeros((0, dim)) if waypoints is None else np.asarray(waypoints, float)
-    obstacles = np.zeros((0, dim + 1)) if obstacles is None else np.asarray(obstacles, float)
+    """Waypoints (their tolerance as radius) and obstacles (discs or spheres, margin included)."""
+    at = np.array([w.position for w in waypoints], dtype=np.float64).reshape(-1, dim)
+    tolerance = np.array([w.tolerance for w in waypoints], dtype=np.float64)
+    centres = np.array([o.centre for o in obstacles], dtype=np.float64).reshape(-1, dim)
+    radii = np.array([o.radius + o.margin for o in obstacles], dtype=np.float64)
     if dim == 3:
-        log_waypoints_3d(rec, root, waypoints, obstacles.reshape(-1, 4))
+        log_waypoints_3d(rec, root, at, np.hstack([centres, radii[:, None]]))
         return
-    if len(waypoints):
-        radii = None if tolerances is None else np.broadcast_to(tolerances, len(waypoints))
+    if len(at):
         rec.log(
             f"{root}/waypoints",
-            points(waypoints, radii=radii, colors=PLAN_COLOURS["waypoints"]),
+            points(at, radii=tolerance, colors=PLAN_COLOURS["waypoints"]),
             static=True,
         )
-    if len(obstacles):
-        obstacles = obstacles.reshape(-1, 3)
+    if len(centres):
         rec.log(
             f"{root}/obstacles",
-            rr.Points2D(obstacles[:, :2], radii=obstacles[:, 2], colors=PLAN_COLOURS["obstacles"]),
+            points(centres, radii=radii, colors=PLAN_COLOURS["obstacles"]),
             static=True,
         )
 
 
 def _log_metrics(
-    rec: rr.RecordingStream, space: str, plan: Any, metrics: Mapping[str, float], stamps: np.ndarray
+    rec: rr.RecordingStream,
+    space: str,
+    plan: Plan,
+    metrics: Mapping[str, float],
+    stamps: np.ndarray,
 ) -> None:
     """Scalars at the plan's first and last stamp (a segment over the plan), warnings as text."""
     values = {
         "bending_energy": float(plan.bending_energy),
-        "control_pairs": float(len(control_pairs(plan)[0])),
+        "control_pairs": float(len(plan.control_source)),
         "ipa_iterations": float(plan.ipa_iterations),
         **{name: float(value) for name, value in metrics.items()},
     }
