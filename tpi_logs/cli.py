@@ -255,6 +255,54 @@ def info(
     raise typer.Exit(1 if details.problem else 0)
 
 
+@app.command("plan")
+def plan(
+    task: Annotated[Path, typer.Option("--task", metavar="LOG", help="The task log to plan.")],
+    store: StoreOption = None,
+    template: Annotated[
+        str | None, typer.Option("--template", metavar="ID", help="Plan from this template.")
+    ] = None,
+    experiment: Annotated[
+        int | None, typer.Option("--experiment", help="Prefer templates of this experiment.")
+    ] = None,
+    top: Annotated[int, typer.Option("--top", help="Also write the N best as alternatives.")] = 1,
+    fuse: Annotated[int, typer.Option("--fuse", help="Fuse the K best templates.")] = 1,
+    space: Annotated[str, typer.Option("--space", help="image or world.")] = "image",
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Output log [default: beside the task, .planned].")
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    lam: Annotated[float, typer.Option("--lam", help="Warp regularisation lambda.")] = 0.0,
+    radius: Annotated[float, typer.Option("--radius", help="Cloud radius in px.")] = 2.0,
+    route: Annotated[str, typer.Option("--route", help="dp or single-pass.")] = "dp",
+    show: Annotated[bool, typer.Option("--rerun", help="Show the planning in rerun.")] = False,
+    save_rrd: Annotated[
+        Path | None, typer.Option("--save-rrd", metavar="FILE", help="Save it as a .rrd file.")
+    ] = None,
+) -> None:
+    """Plan a task log from the stored templates and write the plan into a new log."""
+    from tpi_logs.planning import PlanOptions, run_plan, summary_lines
+
+    options = PlanOptions(
+        experiment=experiment, top=top, fuse=fuse, space=space, lam=lam, radius=radius, route=route
+    )
+    if save_rrd is not None and save_rrd.suffix != ".rrd":
+        raise TpiError(f"{save_rrd}: a rerun recording must end in .rrd")
+    store_path = store or default_store_path()
+    done = run_plan(task, store_path, options, template_id=template, out_path=out, force=force)
+    for line in summary_lines(done):
+        typer.echo(line)
+    if save_rrd is not None or show:
+        from tpi_logs.planning.show import plan_builder
+        from tpi_logs.viewer import open_viewer
+        from tpi_logs.viewer import save_rrd as write_rrd
+
+        if save_rrd is not None:
+            typer.echo(f"wrote {write_rrd(save_rrd, plan_builder(done))}")
+        if show:
+            open_viewer(plan_builder(done))
+
+
 def run() -> None:
     """Console entry point: user errors become one line on stderr and exit code 1."""
     try:

@@ -10,6 +10,7 @@ task steer the Iterative Plan Adjustment. A human path recorded in the task scen
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -88,10 +89,12 @@ class TaskPlan:
     correspondences: dict[str, Correspondence]
     options: PlanOptions
     calibration: StereoCalibration  # the task's cameras
+    constraints: dict[str, tuple[list[Waypoint], list[Obstacle]]]  # per plan, as given to IPA
     metrics: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     alternatives: list[TaskPlan] = field(default_factory=list)
     ranking: list[TemplateScore] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)  # s: matching (scoring), planning
 
     @property
     def template_id(self) -> str:
@@ -156,7 +159,9 @@ def plan_task(
     options.check()
     if not templates:
         raise TpiError("no templates to plan from (the store is empty: run `tpi-logs ingest`)")
+    clock = time.perf_counter()
     ranking = rank(task, templates, options.experiment)
+    matching = time.perf_counter() - clock
     usable = [s for s in ranking if s.usable]
     if not usable:
         best = ranking[0]
@@ -174,6 +179,7 @@ def plan_task(
     if human is not None:
         for plan in (main, *main.alternatives):
             plan.metrics = human_metrics(plan, human)
+    main.timings = {"matching": matching, "planning": time.perf_counter() - clock - matching}
     return main
 
 
@@ -248,14 +254,15 @@ def _single(task: Scene, score: TemplateScore, options: PlanOptions, t_start: in
         if options.space == "world":
             return _world(task, score, options, t_start)
         plans, corrs = {}, {}
+        constraints = _image_constraints(task)
         for camera in CAMERAS:
             corr = score.cameras[camera].correspondence
             plans[camera] = imitate(
                 template.paths[camera],
                 corr.template_points,
                 corr.task_points,
-                waypoints=waypoints_in(task, camera),
-                obstacles=obstacles_in(task, camera),
+                waypoints=constraints[camera][0],
+                obstacles=constraints[camera][1],
                 start=_start(task.start[camera]),
                 **_planner(options),
             )
@@ -263,9 +270,12 @@ def _single(task: Scene, score: TemplateScore, options: PlanOptions, t_start: in
     except TpiError as exc:
         raise TpiError(f"{_name(template)}: {exc}") from None
     paths = {c: plans[c].path for c in CAMERAS}
-    return _assemble(
-        task, (template.id,), score, options, _timing(template, t_start), paths, plans, corrs
-    )
+    timing = _timing(template, t_start)
+    return _assemble(task, (template.id,), score, options, timing, paths, plans, corrs, constraints)
+
+
+def _image_constraints(task: Scene) -> dict[str, tuple[list[Waypoint], list[Obstacle]]]:
+    return {c: (waypoints_in(task, c), obstacles_in(task, c)) for c in CAMERAS}
 
 
 def _planner(options: PlanOptions, *, world: bool = False) -> dict[str, Any]:
@@ -309,6 +319,7 @@ def _world(task: Scene, score: TemplateScore, options: PlanOptions, t_start: int
         paths,
         {"world": plan},
         {"world": corr},
+        {"world": (waypoints, obstacles)},
         path_3d=plan.path,
     )
 
@@ -319,6 +330,7 @@ def _fused(
     """One plan per camera from the K best templates, fused with their scores as weights."""
     weights = [s.score for s in scores]
     plans, corrs = {}, {}
+    constraints = _image_constraints(task)
     for camera in CAMERAS:
         items = [
             (
@@ -330,9 +342,9 @@ def _fused(
         ]
         plans[camera] = imitate_fused(
             items,
-            waypoints=waypoints_in(task, camera),
+            waypoints=constraints[camera][0],
             weights=weights,
-            obstacles=obstacles_in(task, camera),
+            obstacles=constraints[camera][1],
             start=_start(task.start[camera]),
             **_planner(options),
         )
@@ -343,7 +355,7 @@ def _fused(
     stamps = t_start + np.rint(np.linspace(0.0, duration, steps)).astype(np.int64)
     paths = {c: plans[c].path for c in CAMERAS}
     ids = tuple(s.template.id for s in scores)
-    return _assemble(task, ids, scores[0], options, stamps, paths, plans, corrs)
+    return _assemble(task, ids, scores[0], options, stamps, paths, plans, corrs, constraints)
 
 
 def _assemble(
@@ -355,6 +367,7 @@ def _assemble(
     paths: dict[str, np.ndarray],
     plans: dict[str, Plan],
     corrs: dict[str, Correspondence],
+    constraints: dict[str, tuple[list[Waypoint], list[Obstacle]]],
     *,
     path_3d: np.ndarray | None = None,
 ) -> TaskPlan:
@@ -383,6 +396,7 @@ def _assemble(
         correspondences=corrs,
         options=options,
         calibration=task.calibration,
+        constraints=constraints,
         warnings=warnings,
     )
 

@@ -1,0 +1,88 @@
+"""One ``plan`` call end to end: read the task and the store, plan (pure), write the output log.
+
+Every input problem is checked before any output is opened, so a failing call leaves nothing.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tpi_logs.errors import TpiError
+from tpi_logs.ingest.build import read_scene
+from tpi_logs.ingest.reduce import Track
+from tpi_logs.logs.read import LogReader
+from tpi_logs.planning.task import PlanOptions, TaskPlan, plan_task
+from tpi_logs.planning.writeback import check_output, default_output, write_planned_log
+from tpi_logs.store import TemplateStore
+from tpi_logs.template import Labels, Scene, Template
+
+
+@dataclass
+class PlanRun:
+    """What one ``plan`` call did: the plan, where it went, how long each stage took (s)."""
+
+    task_path: Path
+    out_path: Path
+    plan: TaskPlan
+    labels: Labels
+    human: bool  # the task log held a demonstration, so the plan has metrics
+    timings: dict[str, float] = field(default_factory=dict)  # reading, matching, planning, writing
+
+
+@dataclass
+class TaskInput:
+    """A task log read: its scene, the human motion in it (if any), labels, first stamp."""
+
+    scene: Scene
+    human: Track | None
+    labels: Labels
+    t_start: int
+
+
+def read_task(task_path: Path) -> TaskInput:
+    """The task scene (and human motion) of a log, with the stamp the plan's timeline starts at."""
+    scene, human, labels = read_scene(Path(task_path))
+    with LogReader(Path(task_path)) as reader:
+        t_start = reader.start_ns
+    return TaskInput(scene, human, labels, t_start)
+
+
+def load_templates(store_path: Path, template_id: str | None = None) -> list[Template]:
+    """The named template, or every template of the store; a missing or empty store is an error."""
+    with TemplateStore(store_path, create=False) as store:
+        if template_id:
+            return [store.get(template_id)]
+        templates = store.load_all()
+    if not templates:
+        raise TpiError(f"{store_path}: the template store is empty (run `tpi-logs ingest` first)")
+    return templates
+
+
+def run_plan(
+    task_path: Path,
+    store_path: Path,
+    options: PlanOptions | None = None,
+    *,
+    template_id: str | None = None,
+    out_path: Path | None = None,
+    force: bool = False,
+) -> PlanRun:
+    """Plan ``task_path`` from the store and write the planned log (see ``tpi-logs plan``)."""
+    task_path = Path(task_path)
+    options = options or PlanOptions()
+    options.check()
+    out_path = Path(out_path) if out_path is not None else default_output(task_path)
+    check_output(task_path, out_path, force=force)
+    clock = time.perf_counter()
+    templates = load_templates(Path(store_path), template_id)
+    task = read_task(task_path)
+    reading = time.perf_counter() - clock
+    plan = plan_task(task.scene, templates, options, t_start=task.t_start, human=task.human)
+    if template_id and max(options.top, options.fuse) > 1:
+        plan.warnings.append(f"--template {template_id}: only that template, no --top/--fuse")
+    clock = time.perf_counter()
+    write_planned_log(task_path, out_path, plan, force=force)
+    timings = {"reading": reading, **plan.timings, "writing": time.perf_counter() - clock}
+    return PlanRun(task_path, out_path, plan, task.labels, task.human is not None, timings)
