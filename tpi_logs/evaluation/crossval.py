@@ -1,0 +1,629 @@
+"""The paper's N×N cross-validation (VI): every stored template planned into every task scene.
+
+For template i and task j the hand path of i is imitated in each camera (correspondences from
+``score_template``, warp and route of all of row i's tasks in one ``imitate_batch``), the two
+image plans are triangulated, and each is compared with the human path recorded in scene j:
+APD, MSD and R² resampled over time and over arc length. Rows are computed in chunks, in worker
+processes or on a Dask cluster, and each chunk's cells are written to its own JSONL part file as
+it arrives; the parts are joined in chunk order, so the result does not depend on the schedule
+and no N×N plans are ever held. Optional extra rows per task: fused plans (``fuse`` best
+templates other than the task's own demonstration) and a DMP baseline (``movement_primitives``).
+"""
+
+from __future__ import annotations
+
+import heapq
+import json
+import math
+import os
+import shutil
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tpi_logs.errors import TpiError
+from tpi_logs.evaluation import metrics as path_metrics
+from tpi_logs.evaluation.report import (
+    BASES,
+    FAILED,
+    METRICS,
+    NO_HUMAN,
+    OK,
+    metric_key,
+    read_cells,
+)
+from tpi_logs.imitation.fuse import imitate_fused
+from tpi_logs.imitation.plan import imitate_batch
+from tpi_logs.imitation.select import TemplateScore, score_template
+from tpi_logs.planning.task import camera_mismatch, obstacles_in, waypoints_in
+from tpi_logs.template import CAMERAS, Labels, Role, Scene, Template
+from tpi_logs.vision.stereo import project, triangulate
+
+MM = 1000.0
+"""3-D paths are compared in millimetres."""
+
+
+@dataclass
+class TaskCase:
+    """One task scene and the human hand path recorded in it (``None``: metrics are missing).
+
+    ``human`` holds ``left``/``right`` (q, 2) px and ``3d`` (q, 3) mm; ``own`` is the id of the
+    template that is this scene's demonstration (its self-mapping), "" for task logs.
+    """
+
+    name: str
+    labels: Labels
+    scene: Scene
+    human: dict[str, np.ndarray] | None
+    own: str = ""
+
+
+@dataclass(frozen=True)
+class StudyOptions:
+    """What decides the study's plans (the planner's defaults are the paper's)."""
+
+    radius: float = 2.0
+    grid: float = 1.0
+    lam: float = 0.0
+    route: str = "dp"
+    max_iterations: int = 10
+    fuse: int = 0  # K > 1: also a fused plan of the K best other templates per task
+    baseline: bool = True  # also the DMP baseline, when movement_primitives is installed
+    plan_paths: bool = True  # keep the left-camera plans (for the Fig. 3 plot)
+
+    def planner(self) -> dict[str, Any]:
+        return {
+            "lam": self.lam,
+            "radius": self.radius,
+            "grid": self.grid,
+            "route": self.route,
+            "max_iterations": self.max_iterations,
+        }
+
+
+@dataclass
+class Chunk:
+    """What one worker returns: cell rows and, optionally, the left-camera plans (float32)."""
+
+    index: int
+    cells: list[dict[str, Any]]
+    plans: list[tuple[int, int, np.ndarray]] = field(default_factory=list)  # (in, out, (p, 2))
+
+
+def hand_index(template: Template) -> int:
+    """Position of the hand, the imitated path, among the template's markers."""
+    names = tuple(template.marker_names)
+    return names.index("hand") if "hand" in names else len(names) - 1
+
+
+def human_of(template: Template) -> dict[str, np.ndarray]:
+    """The hand path of a demonstration: per camera px and 3-D mm."""
+    hand = hand_index(template)
+    human = {c: np.asarray(template.paths[c][:, hand], float) for c in CAMERAS}
+    human["3d"] = np.asarray(template.path_3d[:, hand], float) * MM
+    return human
+
+
+def cases_of_templates(templates: Sequence[Template]) -> list[TaskCase]:
+    """The default tasks: the demonstrations' own scenes, their recorded paths the human paths."""
+    return [TaskCase(t.id, t.labels, t.scene, human_of(t), own=t.id) for t in templates]
+
+
+def compare(planned: np.ndarray, human: np.ndarray) -> dict[str, float | None]:
+    """APD, MSD, R² of a planned path against a human one, over time and over arc length."""
+    out: dict[str, float | None] = {}
+    for basis in BASES:
+        values = path_metrics.compare(planned, human, basis=basis)
+        out.update({f"{m}_{basis}": _finite(getattr(values, m)) for m in METRICS})
+    return out
+
+
+def _finite(value: float) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _base_cell(template: Template, task: TaskCase, method: str) -> dict[str, Any]:
+    return {
+        "template": template.id,
+        "template_experiment": template.labels.experiment,
+        "template_subject": template.labels.subject,
+        "task": task.name,
+        "task_experiment": task.labels.experiment,
+        "task_subject": task.labels.subject,
+        "method": method,
+        "status": OK,
+        "problem": "",
+        "score": None,
+        "waypoint_hit": None,
+        "ipa_iterations": None,
+    }
+
+
+def _measure(cell: dict[str, Any], paths: dict[str, np.ndarray], task: TaskCase) -> None:
+    """Fill the metrics of ``cell`` from planned hand paths (per camera px, ``3d`` mm)."""
+    if task.human is None:
+        cell["status"] = NO_HUMAN
+        return
+    for space, planned in paths.items():
+        if not np.isfinite(planned).all():
+            continue
+        for name, value in compare(planned, task.human[space]).items():
+            metric, basis = name.split("_")
+            cell[metric_key(metric, basis, space)] = value
+
+
+def _failed(cell: dict[str, Any], problem: str) -> dict[str, Any]:
+    cell.update(status=FAILED, problem=problem)
+    return cell
+
+
+def _score(template: Template, task: TaskCase) -> TemplateScore:
+    """The selection score of the template for the task, its correspondences per camera."""
+    score = score_template(template, task.scene)
+    if score.usable:
+        score.problem = camera_mismatch(template.scene.calibration, task.scene.calibration)
+    return score
+
+
+def _start(scene: Scene, camera: str, hand: int) -> np.ndarray | None:
+    point = np.asarray(scene.start[camera], float)[hand]
+    return point if np.isfinite(point).all() else None
+
+
+def _with_3d(paths: dict[str, np.ndarray], scene: Scene) -> dict[str, np.ndarray]:
+    """Per-camera hand plans plus their triangulation in mm (steps correspond across cameras)."""
+    xyz, _ = triangulate(paths["left"], paths["right"], scene.calibration)
+    return {**paths, "3d": xyz * MM}
+
+
+def template_row(
+    template: Template, tasks: Sequence[TaskCase], options: StudyOptions
+) -> tuple[list[dict[str, Any]], list[tuple[int, int, np.ndarray]]]:
+    """Cells of one template against every task: its single-template plans and the baseline."""
+    hand = hand_index(template)
+    scores = [_score(template, task) for task in tasks]
+    usable = [j for j, s in enumerate(scores) if s.usable]
+    cells = []
+    for task, score in zip(tasks, scores, strict=True):
+        cell = _base_cell(template, task, "tpi")
+        cell["score"] = score.score if score.usable else None
+        cells.append(cell if score.usable else _failed(cell, score.problem))
+    plans: dict[str, list] = {}
+    for camera in CAMERAS:
+        corr = [scores[j].cameras[camera].correspondence for j in usable]
+        plans[camera] = (
+            imitate_batch(
+                [template.paths[camera][:, hand]] * len(usable),
+                [c.template_points for c in corr],
+                [c.task_points for c in corr],
+                waypoints=[waypoints_in(tasks[j].scene, camera) for j in usable],
+                obstacles=[obstacles_in(tasks[j].scene, camera) for j in usable],
+                starts=[_start(tasks[j].scene, camera, hand) for j in usable],
+                **options.planner(),
+            )
+            if usable
+            else []
+        )
+    kept = []
+    for n, j in enumerate(usable):
+        task, cell = tasks[j], cells[j]
+        made = {c: plans[c][n] for c in CAMERAS}
+        cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
+        if len(task.scene.waypoints.get("left", ())):
+            cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())
+        _measure(cell, _with_3d({c: made[c].path for c in CAMERAS}, task.scene), task)
+        if options.plan_paths:
+            kept.append((template.labels.experiment, task.labels.experiment, made["left"].path))
+    if options.baseline and dmp_available():
+        cells += _baseline_row(template, tasks, scores, usable)
+    return cells, kept
+
+
+def dmp_available() -> bool:
+    """True when the ``bench`` extra (movement_primitives) is installed."""
+    try:
+        import movement_primitives.dmp  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@dataclass
+class LinearDMP:
+    """A DMP imitating one path, evaluated for any start and goal by superposition.
+
+    The DMP's transformation system is linear in (start, goal) for fixed weights, dimension by
+    dimension, so three ``open_loop`` runs (as imitated, start + 1, goal + 1) give every other
+    start and goal exactly: Y = Y₀ + a(t)·Δstart + b(t)·Δgoal.
+    """
+
+    start: np.ndarray  # (d,)
+    goal: np.ndarray  # (d,)
+    base: np.ndarray  # (p, d)
+    per_start: np.ndarray  # (p, d)
+    per_goal: np.ndarray  # (p, d)
+
+    @classmethod
+    def imitate(cls, path: np.ndarray, dt: float) -> LinearDMP:
+        """Imitate ``path`` (p, d) sampled every ``dt`` seconds (movement_primitives ``DMP``)."""
+        from movement_primitives.dmp import DMP
+
+        path = np.asarray(path, float)
+        p, d = path.shape
+        duration = dt * (p - 1)
+        dmp = DMP(n_dims=d, execution_time=duration, dt=dt, n_weights_per_dim=20, int_dt=dt / 10)
+        dmp.imitate(np.linspace(0.0, duration, p), path)
+        start, goal = path[0], path[-1]
+
+        def run(y0: np.ndarray, g: np.ndarray) -> np.ndarray:
+            dmp.configure(start_y=y0, goal_y=g)
+            return dmp.open_loop()[1][:p]
+
+        base = run(start, goal)
+        ones = np.ones(d)
+        return cls(
+            start, goal, base, run(start + ones, goal) - base, run(start, goal + ones) - base
+        )
+
+    def __call__(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The DMP path (p, d) from ``start`` to ``goal``."""
+        return (
+            self.base + self.per_start * (start - self.start) + self.per_goal * (goal - self.goal)
+        )
+
+
+def task_goal(template_end: np.ndarray, score: TemplateScore, camera: str) -> np.ndarray:
+    """The template's end point moved with the target: by the mean displacement of its matches."""
+    corr = score.cameras[camera].correspondence
+    target = corr.roles == int(Role.TARGET)
+    if not target.any():
+        return np.asarray(template_end, float)
+    shift = (corr.task_points[target] - corr.template_points[target]).mean(0)
+    return np.asarray(template_end, float) + shift
+
+
+def _baseline_row(
+    template: Template, tasks: Sequence[TaskCase], scores: list[TemplateScore], usable: list[int]
+) -> list[dict[str, Any]]:
+    """DMP cells: imitate the template's 3-D hand path, start at the task's rest hand, goal at the
+    template's end moved with the target (per camera, triangulated); projected for the images."""
+    hand = hand_index(template)
+    dt = float(np.median(np.diff(template.stamps))) * 1e-9 if len(template.stamps) > 1 else 0.05
+    dmp = LinearDMP.imitate(template.path_3d[:, hand], dt)
+    cells = []
+    for j, task in enumerate(tasks):
+        cell = _base_cell(template, task, "dmp")
+        if j not in usable:
+            cells.append(_failed(cell, scores[j].problem))
+            continue
+        ends = [task_goal(template.paths[c][-1, hand], scores[j], c)[None] for c in CAMERAS]
+        goal, _ = triangulate(*ends, task.scene.calibration)
+        start = np.asarray(task.scene.start_3d, float)[hand]
+        if not (np.isfinite(goal).all() and np.isfinite(start).all()):
+            cells.append(_failed(cell, "dmp: the task start or goal does not triangulate"))
+            continue
+        xyz = dmp(start, goal[0])
+        cals = {"left": task.scene.calibration.left, "right": task.scene.calibration.right}
+        paths = {c: project(xyz, cals[c]) for c in CAMERAS}
+        paths["3d"] = xyz * MM
+        _measure(cell, paths, task)
+        cells.append(cell)
+    return cells
+
+
+def fused_cell(
+    task: TaskCase, templates: Sequence[Template], options: StudyOptions
+) -> dict[str, Any]:
+    """The fused plan of ``task`` from ``templates`` (the K best), weighted by their scores."""
+    best = templates[0]
+    cell = _base_cell(best, task, "fused")
+    cell["template"] = "+".join(t.id for t in templates)
+    scores = [_score(t, task) for t in templates]
+    if not all(s.usable for s in scores):
+        return _failed(cell, next(s.problem for s in scores if not s.usable))
+    weights = [s.score for s in scores]
+    cell["score"] = float(np.mean(weights))
+    made = {}
+    try:
+        for camera in CAMERAS:
+            items = [
+                (
+                    t.paths[camera][:, hand_index(t)],
+                    s.cameras[camera].correspondence.template_points,
+                    s.cameras[camera].correspondence.task_points,
+                )
+                for t, s in zip(templates, scores, strict=True)
+            ]
+            made[camera] = imitate_fused(
+                items,
+                waypoints=waypoints_in(task.scene, camera),
+                obstacles=obstacles_in(task.scene, camera),
+                weights=weights,
+                start=_start(task.scene, camera, hand_index(best)),
+                **options.planner(),
+            )
+    except TpiError as exc:
+        return _failed(cell, f"fusion: {exc}")
+    steps = min(len(p.path) for p in made.values())
+    cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
+    if len(task.scene.waypoints.get("left", ())):
+        cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())
+    _measure(cell, _with_3d({c: p.path[:steps] for c, p in made.items()}, task.scene), task)
+    return cell
+
+
+# -- workers -------------------------------------------------------------------------------------
+
+_TASKS: list[TaskCase] = []
+
+
+def _init_worker(tasks: list[TaskCase]) -> None:
+    """Process pool initialiser: the task scenes, sent once per worker."""
+    _TASKS[:] = tasks
+
+
+def run_rows(
+    index: int, templates: list[Template], tasks: list[TaskCase] | None, options: StudyOptions
+) -> Chunk:
+    """One chunk of template rows (``tasks`` None: the worker's initialised tasks)."""
+    tasks = _TASKS if tasks is None else tasks
+    chunk = Chunk(index, [])
+    for template in templates:
+        cells, kept = template_row(template, tasks, options)
+        chunk.cells += cells
+        chunk.plans += [(a, b, p.astype(np.float32)) for a, b, p in kept]
+    return chunk
+
+
+def run_fused(
+    index: int,
+    jobs: list[tuple[int, list[Template]]],
+    tasks: list[TaskCase] | None,
+    options: StudyOptions,
+) -> Chunk:
+    """One chunk of fused plans: (task index, its K templates) per job."""
+    tasks = _TASKS if tasks is None else tasks
+    return Chunk(index, [fused_cell(tasks[j], ts, options) for j, ts in jobs])
+
+
+# -- the study -----------------------------------------------------------------------------------
+
+
+@dataclass
+class StudyResult:
+    """Where a study's cells went and how many there are."""
+
+    cells_path: Path
+    plans_path: Path | None
+    templates: int
+    tasks: int
+    cells: int
+    chunks: int
+
+
+Progress = Callable[[int, int], None]
+"""Called with (template rows or fused tasks done, total) as chunks arrive."""
+
+
+class _Runner:
+    """Submit chunk functions locally (process pool or in-process) or to a Dask client."""
+
+    def __init__(self, tasks: list[TaskCase], workers: int, scheduler: str | None) -> None:
+        self.client = self.cluster = self.pool = None
+        self.tasks_arg: Any = None
+        if scheduler:
+            self._dask(tasks, scheduler)
+        elif workers > 1:
+            self.pool = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(tasks,))
+        else:
+            self.tasks_arg = tasks
+
+    def _dask(self, tasks: list[TaskCase], scheduler: str) -> None:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise TpiError(
+                "--scheduler needs dask.distributed: pip install 'tpi-logs[dask]'"
+            ) from None
+        if scheduler == "local":
+            self.cluster = LocalCluster(
+                n_workers=os.cpu_count() or 1, threads_per_worker=1, dashboard_address=None
+            )
+            self.client = Client(self.cluster)
+        else:
+            try:
+                self.client = Client(scheduler, timeout=10)
+            except OSError as exc:
+                raise TpiError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        self.tasks_arg = self.client.scatter(tasks, broadcast=True)
+
+    def map(self, fn: Callable[..., Chunk], jobs: list[tuple], options: StudyOptions):
+        """Yield each job's ``Chunk`` as it completes."""
+        if self.client is not None:
+            from dask.distributed import as_completed as dask_completed
+
+            futures = [
+                self.client.submit(fn, i, job, self.tasks_arg, options, pure=False)
+                for i, job in enumerate(jobs)
+            ]
+            for future in dask_completed(futures):
+                yield future.result()
+        elif self.pool is not None:
+            futures = [self.pool.submit(fn, i, job, None, options) for i, job in enumerate(jobs)]
+            for future in as_completed(futures):
+                yield future.result()
+        else:
+            for i, job in enumerate(jobs):
+                yield fn(i, job, self.tasks_arg, options)
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(cancel_futures=True)
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def chunked(items: Sequence[Any], size: int) -> list[list[Any]]:
+    """``items`` cut into consecutive chunks of ``size`` (the last may be shorter)."""
+    return [list(items[i : i + size]) for i in range(0, len(items), size)]
+
+
+def run_study(
+    template_ids: Sequence[str],
+    load: Callable[[str], Template],
+    tasks: list[TaskCase],
+    work_dir: Path,
+    options: StudyOptions | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    chunk_rows: int | None = None,
+    progress: Progress | None = None,
+) -> StudyResult:
+    """Run the study and write ``work_dir/cells.jsonl`` (and ``plans.npz``), chunk order.
+
+    ``load`` fetches a template by id (the store's ``get``), so only the templates of the chunks
+    in flight are in memory. ``workers`` defaults to the machine's cores; ``scheduler`` is a Dask
+    scheduler address or ``"local"`` (a ``LocalCluster``). Deterministic whatever the schedule.
+    """
+    options = options or StudyOptions()
+    if not template_ids:
+        raise TpiError("the template store is empty: run `tpi-logs ingest` first")
+    if not tasks:
+        raise TpiError("no task scenes to evaluate")
+    workers = workers or os.cpu_count() or 1
+    size = chunk_rows or max(1, math.ceil(len(template_ids) / (4 * workers)))
+    parts = work_dir / "parts"
+    shutil.rmtree(parts, ignore_errors=True)
+    parts.mkdir(parents=True)
+    row_jobs = [[load(i) for i in ids] for ids in chunked(list(template_ids), size)]
+    runner = _Runner(tasks, workers, scheduler)
+    done, total = 0, len(template_ids) + (len(tasks) if options.fuse > 1 else 0)
+    try:
+        for chunk in runner.map(run_rows, row_jobs, options):
+            _write_part(parts / f"rows-{chunk.index:06d}.jsonl", chunk.cells)
+            _write_plans(parts / f"plans-{chunk.index:06d}.npz", chunk.plans)
+            done += len(row_jobs[chunk.index])
+            if progress:
+                progress(done, total)
+        del row_jobs
+        if options.fuse > 1:
+            order = {name: n for n, name in enumerate(template_ids)}
+            fuse_jobs = chunked(_fusion_jobs(parts, tasks, options.fuse, order, load), size)
+            for chunk in runner.map(run_fused, fuse_jobs, options):
+                _write_part(parts / f"fused-{chunk.index:06d}.jsonl", chunk.cells)
+                done += len(fuse_jobs[chunk.index])
+                if progress:
+                    progress(done, total)
+    finally:
+        runner.close()
+    cells_path = work_dir / "cells.jsonl"
+    count = _join(
+        sorted(parts.glob("rows-*.jsonl")) + sorted(parts.glob("fused-*.jsonl")), cells_path
+    )
+    plans_path = _join_plans(sorted(parts.glob("plans-*.npz")), work_dir / "plans.npz")
+    shutil.rmtree(parts, ignore_errors=True)
+    return StudyResult(
+        cells_path,
+        plans_path,
+        len(template_ids),
+        len(tasks),
+        count,
+        math.ceil(len(template_ids) / size),
+    )
+
+
+def _write_part(path: Path, cells: list[dict[str, Any]]) -> None:
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        for cell in cells:
+            f.write(json.dumps(cell, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+
+
+def _write_plans(path: Path, plans: list[tuple[int, int, np.ndarray]]) -> None:
+    if not plans:
+        return
+    lengths = np.array([len(p) for _, _, p in plans])
+    np.savez(
+        path,
+        experiments=np.array([(a, b) for a, b, _ in plans], dtype=np.int16),
+        lengths=lengths,
+        points=np.concatenate([p for _, _, p in plans]),
+    )
+
+
+def _join(parts: list[Path], out: Path) -> int:
+    """Concatenate JSONL parts into ``out`` (temp file + rename); returns the number of lines."""
+    count = 0
+    tmp = out.with_suffix(".tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        for part in parts:
+            with open(part, encoding="utf-8") as src:
+                for line in src:
+                    f.write(line)
+                    count += 1
+    os.replace(tmp, out)
+    return count
+
+
+def _join_plans(parts: list[Path], out: Path) -> Path | None:
+    """All left-camera plans in one ``npz`` (experiments (n, 2) in/out, lengths, points)."""
+    if not parts:
+        return None
+    loaded = [np.load(p) for p in parts]
+    tmp = out.with_name(out.stem + ".tmp.npz")
+    np.savez(
+        tmp,
+        **{k: np.concatenate([z[k] for z in loaded]) for k in ("experiments", "lengths", "points")},
+    )
+    os.replace(tmp, out)
+    return out
+
+
+def _fusion_jobs(
+    parts: Path,
+    tasks: list[TaskCase],
+    k: int,
+    order: dict[str, int],
+    load: Callable[[str], Template],
+) -> list[tuple[int, list[Template]]]:
+    """Per task: the ``k`` best-scored usable templates other than its own demonstration.
+
+    Ties go to the template listed first, so the choice is deterministic."""
+    index = {t.name: j for j, t in enumerate(tasks)}
+    best: dict[int, list[tuple[float, str]]] = {j: [] for j in range(len(tasks))}
+    for path in sorted(parts.glob("rows-*.jsonl")):
+        for cell in read_cells(path):
+            j = index[cell["task"]]
+            if cell["method"] != "tpi" or cell["score"] is None or cell["template"] == tasks[j].own:
+                continue
+            heap = best[j]
+            item = (cell["score"], -order[cell["template"]])
+            if len(heap) < k:
+                heapq.heappush(heap, item)
+            else:
+                heapq.heappushpop(heap, item)
+    names = list(order)
+    jobs = []
+    for j, heap in best.items():
+        ids = [names[-neg] for _, neg in sorted(heap, reverse=True)]
+        if ids:
+            jobs.append((j, [load(i) for i in ids]))
+    return jobs
+
+
+def iter_plans(path: Path) -> Iterator[tuple[int, int, np.ndarray]]:
+    """(input experiment, output experiment, left-camera hand plan) from ``plans.npz``."""
+    with np.load(path) as z:
+        ends = np.cumsum(z["lengths"])
+        points = z["points"]
+        for (a, b), end, n in zip(z["experiments"], ends, z["lengths"], strict=True):
+            yield int(a), int(b), points[end - n : end]

@@ -1,0 +1,352 @@
+"""The cross-validation report: the paper's published tables as data, our grouped tables, outputs.
+
+The study streams one row per (template, task, method) into ``cells.jsonl`` (see ``crossval``);
+everything here is computed from that file in one streaming pass, so memory does not grow with
+the N×N matrix. Tables follow the paper's layout: Table I is the self-mapping per experiment,
+Tables II–IV the mean APD, MSD and R² from input experiment (columns) to output experiment (rows).
+Every metric exists twice: resampled over time, as the paper does, and over arc length.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tpi_logs.atomic import atomic_path
+
+EXPERIMENTS: tuple[int, ...] = (1, 2, 3, 4, 5)
+METRICS: tuple[str, ...] = ("apd", "msd", "r2")
+BASES: tuple[str, ...] = ("time", "arc")
+SPACES: tuple[str, ...] = ("left", "right", "3d")
+METHODS: tuple[str, ...] = ("tpi", "fused", "dmp")
+R2_GOOD = 0.7
+"""The paper's threshold for a path "close enough" to the human one (VI)."""
+
+BASIS_WORDS = {
+    "time": "resampled over time (as the paper; human speed differences count as error)",
+    "arc": "resampled over arc length (shape only; timing removed)",
+}
+SPACE_UNITS = {"left": "px", "right": "px", "3d": "m"}
+METHOD_WORDS = {
+    "tpi": "single-template plans (template i → task j)",
+    "fused": "fused plans (top-K templates per task, the task's own demonstration left out)",
+    "dmp": "baseline: movement_primitives DMP (template imitated, task start and goal)",
+}
+CELL_KEYS: tuple[str, ...] = (
+    "template",
+    "template_experiment",
+    "template_subject",
+    "task",
+    "task_experiment",
+    "task_subject",
+    "method",
+    "status",
+    "problem",
+    "score",
+    "waypoint_hit",
+    "ipa_iterations",
+)
+OK, NO_HUMAN, FAILED = "ok", "no_human_path", "failed"
+
+
+def metric_key(metric: str, basis: str, space: str) -> str:
+    """Column name of one metric in a cell row, e.g. ``r2_time_left``."""
+    return f"{metric}_{basis}_{space}"
+
+
+METRIC_KEYS: tuple[str, ...] = tuple(
+    metric_key(m, b, s) for s in SPACES for b in BASES for m in METRICS
+)
+COLUMNS: tuple[str, ...] = CELL_KEYS + METRIC_KEYS
+
+
+@dataclass(frozen=True)
+class PaperTables:
+    """The published numbers of the paper (section VI, Tables I–IV), iCub data, image pixels.
+
+    ``table1[metric]`` is the self-mapping per experiment 1–5; ``matrix[metric][out][in]`` the
+    mean from input experiment ``in`` (column) to output experiment ``out`` (row), 0-based.
+    """
+
+    table1: dict[str, tuple[float, ...]]
+    matrix: dict[str, tuple[tuple[float, ...], ...]]
+    share_r2_good: float
+
+
+PAPER = PaperTables(
+    table1={
+        "apd": (2.59, 2.53, 3.46, 4.64, 6.79),
+        "msd": (24.6, 10.7, 41.2, 38.6, 27.0),
+        "r2": (0.996, 0.999, 0.991, 0.991, 0.994),
+    },
+    matrix={
+        "apd": (
+            (4.0, 3.4, 36.9, 188.9, 249.4),
+            (4.8, 3.2, 88.2, 111.4, 179.6),
+            (13.5, 75.7, 11.0, 19.2, 106.8),
+            (46.2, 21.6, 43.6, 9.8, 18.0),
+            (36.3, 37.3, 55.8, 22.5, 9.5),
+        ),
+        "msd": (
+            (176, 298, 1222, 7388, 8390),
+            (117, 57, 1899, 2809, 5095),
+            (799, 2832, 399, 962, 2869),
+            (1548, 667, 1164, 203, 343),
+            (1139, 834, 1286, 459, 280),
+        ),
+        "r2": (
+            (0.961, 0.953, 0.817, 0.414, 0.380),
+            (0.993, 0.995, 0.941, 0.740, 0.711),
+            (0.861, 0.444, 0.891, 0.774, 0.747),
+            (0.757, 0.817, 0.871, 0.957, 0.938),
+            (0.835, 0.816, 0.872, 0.885, 0.962),
+        ),
+    },
+    share_r2_good=0.88,
+)
+
+
+@dataclass
+class _Mean:
+    """A running mean that ignores missing values."""
+
+    total: float = 0.0
+    count: int = 0
+
+    def add(self, value: float | None) -> None:
+        if value is not None and math.isfinite(value):
+            self.total += value
+            self.count += 1
+
+    @property
+    def value(self) -> float | None:
+        return self.total / self.count if self.count else None
+
+
+@dataclass
+class Summary:
+    """Grouped results of one study, per method; ``None`` where no cell had a value.
+
+    ``self_mapping[method][key][exp]``: mean over the cells whose template is the task's own
+    demonstration; ``matrix[method][key][(out, in)]``: mean over the cells from experiment ``in``
+    to ``out``; ``good_share[method][space][basis]``: share of ok cells with R² > ``R2_GOOD``.
+    """
+
+    cells: dict[str, dict[str, int]] = field(default_factory=dict)  # method → status → count
+    self_mapping: dict[str, dict[str, dict[int, float | None]]] = field(default_factory=dict)
+    matrix: dict[str, dict[str, dict[tuple[int, int], float | None]]] = field(default_factory=dict)
+    good_share: dict[str, dict[str, dict[str, float | None]]] = field(default_factory=dict)
+    waypoint_hits: dict[str, float | None] = field(default_factory=dict)  # method → rate
+    waypoint_cases: dict[str, int] = field(default_factory=dict)
+    problems: dict[str, int] = field(default_factory=dict)  # failure message → count
+    experiments: tuple[int, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON (string keys, ``null`` for missing)."""
+        return {
+            "cells": self.cells,
+            "experiments": list(self.experiments),
+            "self_mapping": self.self_mapping,
+            "matrix": {
+                method: {
+                    k: {f"{o}<-{i}": v for (o, i), v in cells.items()} for k, cells in by.items()
+                }
+                for method, by in self.matrix.items()
+            },
+            "share_r2_above_0.7": self.good_share,
+            "waypoint_hit_rate": self.waypoint_hits,
+            "waypoint_cases": self.waypoint_cases,
+            "problems": self.problems,
+            "paper": {
+                "table1": PAPER.table1,
+                "matrix": PAPER.matrix,
+                "share_r2_above_0.7": PAPER.share_r2_good,
+            },
+        }
+
+
+def read_cells(path: Path) -> Iterator[dict[str, Any]]:
+    """Stream the cell rows of a ``cells.jsonl`` file."""
+    with open(path, encoding="utf-8") as f:
+        for line in f:
+            if line.strip():
+                yield json.loads(line)
+
+
+def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
+    """Group cell rows into Tables I–IV, the R² > 0.7 share and the waypoint hit rate, streaming."""
+    self_acc: dict[str, dict[str, dict[int, _Mean]]] = {}
+    cross_acc: dict[str, dict[str, dict[tuple[int, int], _Mean]]] = {}
+    good_acc: dict[str, dict[str, dict[str, _Mean]]] = {}
+    hit_acc: dict[str, _Mean] = {}
+    summary = Summary()
+    experiments: set[int] = set()
+    for cell in cells:
+        method, status = cell["method"], cell["status"]
+        counts = summary.cells.setdefault(method, {})
+        counts[status] = counts.get(status, 0) + 1
+        if cell.get("problem"):
+            summary.problems[cell["problem"]] = summary.problems.get(cell["problem"], 0) + 1
+        out, inp = cell["task_experiment"], cell["template_experiment"]
+        experiments.update((out, inp))
+        if cell.get("waypoint_hit") is not None:
+            hit_acc.setdefault(method, _Mean()).add(float(cell["waypoint_hit"]))
+        if status != OK:
+            continue
+        own = cell["template"] == cell["task"]
+        for key in METRIC_KEYS:
+            value = cell.get(key)
+            if own:
+                self_acc.setdefault(method, {}).setdefault(key, {}).setdefault(out, _Mean())
+                self_acc[method][key][out].add(value)
+            cross = cross_acc.setdefault(method, {}).setdefault(key, {})
+            cross.setdefault((out, inp), _Mean()).add(value)
+        for space in SPACES:
+            for basis in BASES:
+                r2 = cell.get(metric_key("r2", basis, space))
+                if r2 is not None:
+                    good = good_acc.setdefault(method, {}).setdefault(space, {})
+                    good.setdefault(basis, _Mean()).add(float(r2 > R2_GOOD))
+    summary.experiments = tuple(sorted(experiments))
+    summary.self_mapping = _values(self_acc)
+    summary.matrix = _values(cross_acc)
+    summary.good_share = _values(good_acc)
+    summary.waypoint_hits = {m: acc.value for m, acc in hit_acc.items()}
+    summary.waypoint_cases = {m: acc.count for m, acc in hit_acc.items()}
+    return summary
+
+
+def _values(tree: dict) -> dict:
+    """Replace every ``_Mean`` leaf of a nested dict by its value."""
+    return {k: (v.value if isinstance(v, _Mean) else _values(v)) for k, v in tree.items()}
+
+
+def _fmt(value: float | None, metric: str) -> str:
+    if value is None:
+        return "–"
+    if metric == "r2":
+        return f"{value:.3f}"
+    return (
+        f"{value:.3g}" if abs(value) < 1e-2 else f"{value:.4g}" if value < 1e4 else f"{value:.0f}"
+    )
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(r) + " |" for r in rows]
+
+
+def markdown(summary: Summary, *, title: str = "tpi-logs cross-validation") -> str:
+    """The report: Tables I–IV per space and basis, beside the paper's numbers (labelled)."""
+    exps = [e for e in summary.experiments if e in EXPERIMENTS] or list(EXPERIMENTS)
+    lines = [f"# {title}", ""]
+    for method, counts in summary.cells.items():
+        shown = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+        lines.append(f"- **{method}** — {METHOD_WORDS.get(method, method)}: {shown}")
+    lines += [
+        "",
+        "Bases: **time** = " + BASIS_WORDS["time"] + "; **arc** = " + BASIS_WORDS["arc"] + ".",
+        "Spaces: left and right camera in undistorted pixels (APD px, MSD px²), 3d in metres "
+        "(APD m, MSD m²), the left and right plans triangulated. The paper's numbers are the "
+        "iCub's image-space results (time basis), printed for reference only.",
+        "",
+    ]
+    lines += _good_lines(summary)
+    for method in summary.matrix:
+        for space in SPACES:
+            for basis in BASES:
+                lines += _tables(summary, method, space, basis, exps)
+    if summary.problems:
+        lines += ["## Cells that could not be planned", ""]
+        top = sorted(summary.problems.items(), key=lambda kv: -kv[1])[:10]
+        lines += [*_table(["count", "problem"], [[str(n), p] for p, n in top]), ""]
+    return "\n".join(lines) + "\n"
+
+
+def _good_lines(summary: Summary) -> list[str]:
+    rows = []
+    for method, by_space in summary.good_share.items():
+        for space, by_basis in by_space.items():
+            row = [method, space] + [
+                "–" if by_basis.get(b) is None else f"{100 * by_basis[b]:.1f}%" for b in BASES
+            ]
+            rows.append(row)
+    lines = ["## Share of cases with R² > 0.7 (all cells, self-mappings included)", ""]
+    lines += _table(["method", "space", "time basis", "arc basis"], rows)
+    lines += ["", f"Paper (iCub, image space, time basis): {100 * PAPER.share_r2_good:.0f}%.", ""]
+    lines += ["## Waypoint hit rate (experiment-5 tasks; the plan passes the waypoint)", ""]
+    hit_rows = [
+        [m, "–" if r is None else f"{100 * r:.1f}%", str(summary.waypoint_cases.get(m, 0))]
+        for m, r in summary.waypoint_hits.items()
+    ]
+    return [*lines, *_table(["method", "hit rate", "cases"], hit_rows), ""]
+
+
+def _tables(summary: Summary, method: str, space: str, basis: str, exps: list[int]) -> list[str]:
+    """Table I and Tables II–IV of one method, space and basis, with the paper's beside."""
+    unit = SPACE_UNITS[space]
+    tag = f"{method}, {space} ({unit}), {basis} basis"
+    own = summary.self_mapping.get(method, {})
+    header = ["indicator", *(f"Exp {e}" for e in exps)]
+    rows = []
+    for metric in METRICS:
+        values = own.get(metric_key(metric, basis, space), {})
+        rows.append([metric.upper(), *(_fmt(values.get(e), metric) for e in exps)])
+        if space != "3d" and basis == "time":
+            paper = PAPER.table1[metric]
+            rows.append([f"{metric.upper()} (paper)", *(_fmt(paper[e - 1], metric) for e in exps)])
+    lines = [f"## Table I — self-mapping per experiment — {tag}", "", *_table(header, rows), ""]
+    names = {"apd": "II — mean APD", "msd": "III — mean MSD", "r2": "IV — mean R²"}
+    cross = summary.matrix.get(method, {})
+    for metric in METRICS:
+        cells = cross.get(metric_key(metric, basis, space), {})
+        head = ["out \\ in", *(f"Exp {e}" for e in exps)]
+        body = [[f"Exp {o}", *(_fmt(cells.get((o, i)), metric) for i in exps)] for o in exps]
+        lines += [
+            f"### Table {names[metric]} — {tag}; columns input, rows output",
+            "",
+            *_table(head, body),
+            "",
+        ]
+        if space != "3d" and basis == "time" and method == "tpi":
+            paper = PAPER.matrix[metric]
+            body = [[f"Exp {o}", *(_fmt(paper[o - 1][i - 1], metric) for i in exps)] for o in exps]
+            lines += ["The paper's published table (iCub):", "", *_table(head, body), ""]
+    return lines
+
+
+def write_csv(cells: Iterable[dict[str, Any]], path: Path) -> None:
+    """The full matrix as CSV, one row per cell, metrics empty where missing (atomic)."""
+    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+        writer.writeheader()
+        for cell in cells:
+            writer.writerow({k: "" if cell.get(k) is None else cell[k] for k in COLUMNS})
+
+
+def write_json(cells: Iterable[dict[str, Any]], path: Path) -> None:
+    """The full matrix as one JSON array of cell objects, written row by row (atomic)."""
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as f:
+        f.write("[")
+        for n, cell in enumerate(cells):
+            f.write(",\n" if n else "\n")
+            f.write(json.dumps({k: cell.get(k) for k in COLUMNS}, allow_nan=False))
+        f.write("\n]\n")
+
+
+def write_report(cells_path: Path, out_dir: Path) -> Summary:
+    """From ``cells.jsonl``: ``report.md``, ``summary.json``, ``cells.csv``, ``cells.json``."""
+    summary = summarise(read_cells(cells_path))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_csv(read_cells(cells_path), out_dir / "cells.csv")
+    write_json(read_cells(cells_path), out_dir / "cells.json")
+    with atomic_path(out_dir / "summary.json") as tmp:
+        tmp.write_text(json.dumps(summary.to_json(), indent=1, allow_nan=False) + "\n")
+    with atomic_path(out_dir / "report.md") as tmp:
+        tmp.write_text(markdown(summary), encoding="utf-8")
+    return summary
