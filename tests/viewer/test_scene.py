@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from viewer_samples import STEP, T0, read_rrd, write_scene_log
+from viewer_samples import STEP, T0, read_rrd, write_plan_log, write_scene_log
 
 from tpi_logs.errors import LogError
 from tpi_logs.template import MARKERS
@@ -89,3 +89,23 @@ def test_sample_world_task_log(tmp_path: Path) -> None:
     assert rec.frames("/world/rig/right/image", "stamp") == demo.stamps_right.tolist()
     assert rec.frames("/world/ground_truth/markers/hand") == list(range(n))
     assert "/world/ground_truth/waypoints" in rec.entities  # experiment 5's true waypoint
+
+
+def test_plan_channels_of_an_output_log(tmp_path: Path) -> None:
+    log = write_plan_log(tmp_path / "out.mcap", steps=4)
+    summary, rec = replay(log, tmp_path / "out.rrd")
+    assert summary.skipped == {"cameras": "no image topics in the log"}
+    # overlays in the left camera's image space, one row per planned step
+    points = rec.entities["/world/rig/left/plan/annotations/points"]
+    assert [len(row) for row in points.values["Points2D:positions"]] == [2, 3, 4, 5]
+    assert rec.frames("/world/rig/left/plan/annotations/lines") == [0, 1, 2, 3]
+    labels = rec.entities["/world/rig/left/plan/annotations/labels"].values["Points2D:labels"]
+    assert labels == [[f"step {i}"] for i in range(4)]
+    assert rec.frames("/world/plan/pose", "stamp") == [T0 + i * STEP for i in range(4)]
+    strip = rec.entities["/world/plan/path"].values["LineStrips3D:strips"][0][0]
+    assert len(strip) == 4
+    # the chosen plan's metrics and an alternative's do not collide
+    main = rec.entities["/metrics/bending_energy"].values["Scalars:scalars"]
+    alternative = rec.entities["/metrics/alternatives/2/bending_energy"].values["Scalars:scalars"]
+    assert (main, alternative) == ([[0.5]], [[0.9]])
+    assert "/plan/left/control_pairs" in rec.entities

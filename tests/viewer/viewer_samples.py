@@ -261,3 +261,120 @@ def write_scene_log(
                     ns,
                 )
     return path
+
+
+def write_plan_log(path: Path, *, steps: int = 4) -> Path:
+    """The /tpi/plan channels of an output log: info, control pairs, path, poses, overlays."""
+    from tpi_logs.logs.schemas import typestore
+    from tpi_logs.logs.write import LogWriter
+
+    T = typestore().types
+
+    def stamp(ns: int) -> object:
+        return T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+
+    def header(ns: int, frame: str = "stereo_left_optical") -> object:
+        return T["std_msgs/msg/Header"](stamp=stamp(ns), frame_id=frame)
+
+    def point(xyz: np.ndarray) -> object:
+        x, y, z = (float(v) for v in np.resize(np.append(xyz, 0.0), 3))
+        return T["geometry_msgs/msg/Point"](x=x, y=y, z=z)
+
+    colour = T["foxglove_msgs/msg/Color"](r=1.0, g=0.5, b=0.0, a=1.0)
+    hand = np.stack([np.linspace(0, 0.05, steps), np.zeros(steps), np.full(steps, 0.4)], 1)
+    stamps = [T0 + i * STEP for i in range(steps)]
+
+    def pose(i: int) -> object:
+        return T["geometry_msgs/msg/PoseStamped"](
+            header=header(stamps[i]),
+            pose=T["geometry_msgs/msg/Pose"](
+                position=point(hand[i]),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+            ),
+        )
+
+    def info(metric: float) -> object:
+        return T["tpi_msgs/msg/PlanInfo"](
+            header=header(stamps[0], ""),
+            template_id="abc",
+            generator="tests",
+            space="image",
+            lam=0.0,
+            radius=2.0,
+            grid=1,
+            route="dp",
+            k=5,
+            ipa_iterations=1,
+            converged=False,
+            warnings=["waypoint 0 missed by 4.2 px"],
+            metric_names=["bending_energy"],
+            metric_values=np.array([metric]),
+            parameters_json="{}",
+        )
+
+    with LogWriter(path, "mcap") as log:
+        log.write("/tpi/plan/info", "tpi_msgs/msg/PlanInfo", info(0.5), stamps[0])
+        log.write("/tpi/plan/alternatives/2/info", "tpi_msgs/msg/PlanInfo", info(0.9), stamps[0])
+        log.write(
+            "/tpi/plan/left/control_pairs",
+            "tpi_msgs/msg/ControlPairs",
+            T["tpi_msgs/msg/ControlPairs"](
+                header=header(stamps[0], ""),
+                camera="left",
+                template_points=[point(np.array([10.0, 20.0]))],
+                task_points=[point(np.array([12.0, 21.0]))],
+                roles=np.array([1], np.uint8),
+            ),
+            stamps[0],
+        )
+        log.write(
+            "/tpi/plan/path",
+            "nav_msgs/msg/Path",
+            T["nav_msgs/msg/Path"](header=header(stamps[0]), poses=[pose(i) for i in range(steps)]),
+            stamps[0],
+        )
+        for i in range(steps):
+            log.write("/tpi/plan/pose", "geometry_msgs/msg/PoseStamped", pose(i), stamps[i])
+            line = T["foxglove_msgs/msg/PointsAnnotation"](
+                timestamp=stamp(stamps[i]),
+                type=3,
+                points=[T["foxglove_msgs/msg/Point2"](x=float(x), y=20.0) for x in range(3)],
+                outline_color=colour,
+                outline_colors=[],
+                fill_color=colour,
+                thickness=1.0,
+            )
+            dots = T["foxglove_msgs/msg/PointsAnnotation"](
+                timestamp=stamp(stamps[i]),
+                type=1,
+                points=[T["foxglove_msgs/msg/Point2"](x=5.0, y=float(y)) for y in range(i + 1)],
+                outline_color=colour,
+                outline_colors=[],
+                fill_color=colour,
+                thickness=2.0,
+            )
+            circle = T["foxglove_msgs/msg/CircleAnnotation"](
+                timestamp=stamp(stamps[i]),
+                position=T["foxglove_msgs/msg/Point2"](x=1.0, y=2.0),
+                diameter=6.0,
+                thickness=1.0,
+                fill_color=colour,
+                outline_color=colour,
+            )
+            label = T["foxglove_msgs/msg/TextAnnotation"](
+                timestamp=stamp(stamps[i]),
+                position=T["foxglove_msgs/msg/Point2"](x=4.0, y=12.0),
+                text=f"step {i}",
+                font_size=10.0,
+                text_color=colour,
+                background_color=colour,
+            )
+            log.write(
+                "/tpi/plan/left/annotations",
+                "foxglove_msgs/msg/ImageAnnotations",
+                T["foxglove_msgs/msg/ImageAnnotations"](
+                    circles=[circle], points=[line, dots], labels=[label]
+                ),
+                stamps[i],
+            )
+    return path

@@ -15,7 +15,9 @@ Entity layout (3-D in metres in the left optical frame; 2-D in pixels):
 | ``world/rig/<camera>/ground_truth/...`` | the same for ground-truth projections (toggle it) |
 | ``world/ground_truth/markers/<name>`` | true 3-D markers and their tracks; ``.../waypoint`` |
 | ``world/waypoints`` | given waypoints and obstacles (``/tpi/waypoints``) |
-| ``world/paths/<topic>`` | 3-D paths of ``nav_msgs/msg/Path`` topics (a plan output log) |
+| ``world/paths/<topic>`` | 3-D paths (``nav_msgs/msg/Path``) and poses of other topics |
+| ``world/plan/...`` | an output log's ``/tpi/plan``: ``path``, ``pose``, ``markers/<name>`` |
+| ``world/rig/<camera>/plan/annotations`` | its Foxglove overlays (raw px): points, lines |
 | ``template/<camera>/...`` | a template (rectified px): ``path/<marker>``, ``features``, ``step`` |
 | ``world/template/...`` | the template's 3-D path, start, waypoints, obstacles, ``step`` |
 | ``plan/<space>/...`` | a plan: ``template``, ``mapped``, ``route``, ``cloud``, |
@@ -30,12 +32,18 @@ side on top, the 3-D view and the metrics below.
 from tpi_logs.viewer.layout import FRAME, STAMP, blueprint
 from tpi_logs.viewer.model import log_rig, log_template
 from tpi_logs.viewer.output import open_viewer, save_rrd, serve
+from tpi_logs.viewer.plan import ipa_history, log_plan
+from tpi_logs.viewer.scene import SceneSummary, log_scene_log
 
 __all__ = [
     "FRAME",
     "STAMP",
+    "SceneSummary",
     "blueprint",
+    "ipa_history",
+    "log_plan",
     "log_rig",
+    "log_scene_log",
     "log_template",
     "open_viewer",
     "save_rrd",

@@ -49,6 +49,8 @@ HANDLERS = {
     "tpi_msgs/msg/PlanInfo": "plan_info",
     "tpi_msgs/msg/ControlPairs": "control_pairs",
     "nav_msgs/msg/Path": "path",
+    "geometry_msgs/msg/PoseStamped": "pose",
+    "foxglove_msgs/msg/ImageAnnotations": "annotations",
 }
 """Message types the replay shows, and the method of ``_Replay`` that logs each."""
 
@@ -151,11 +153,20 @@ class _Replay:
             self.pinholes[camera] = key
 
     def _root(self, topic: str) -> tuple[str, bool]:
-        """Where a topic's points go: the camera's 2-D space or the 3-D world; ground truth?"""
-        truth = "ground_truth" in topic
+        """Where a topic's entities go, and whether it is ground truth.
+
+        The camera's 2-D space for a ``left``/``right`` topic, else the 3-D world; then
+        ``ground_truth`` for ground-truth topics, or the topic's place under ``/tpi/plan`` (e.g.
+        ``/tpi/plan/alternatives/2/path`` → ``world/plan/alternatives/2``).
+        """
         side = side_of(topic)
         base = camera_entity(side) if side else "world"
-        return (f"{base}/ground_truth" if truth else base), truth
+        parts = topic.strip("/").split("/")
+        if "ground_truth" in parts:
+            return f"{base}/ground_truth", True
+        if parts[:2] == ["tpi", "plan"]:
+            return "/".join([base, *(p for p in parts[1:-1] if p != side)]), False
+        return base, False
 
     def markers(self, message: Message, msg: Any) -> None:
         root, truth = self._root(message.topic)
@@ -200,14 +211,16 @@ class _Replay:
         self.rec.log("log", rr.TextLog(text, level=rr.TextLogLevel.INFO))
 
     def plan_info(self, message: Message, msg: Any) -> None:
+        root, _ = self._root(message.topic)
+        metrics = "/".join(["metrics", *root.split("/")[2:]])  # world/plan/x → metrics/x
         for name, value in zip(msg.metric_names, msg.metric_values, strict=False):
-            self.rec.log(f"metrics/{_entity_name(str(name))}", rr.Scalars(float(value)))
-        self.rec.log("metrics/ipa_iterations", rr.Scalars(float(msg.ipa_iterations)))
+            self.rec.log(f"{metrics}/{_entity_name(str(name))}", rr.Scalars(float(value)))
+        self.rec.log(f"{metrics}/ipa_iterations", rr.Scalars(float(msg.ipa_iterations)))
         self.rec.log(
             "log",
             rr.TextLog(
-                f"plan from template {msg.template_id} ({msg.space}, route {msg.route}, "
-                f"{msg.ipa_iterations} IPA iterations, converged {msg.converged})"
+                f"{message.topic}: plan from template {msg.template_id} ({msg.space}, route "
+                f"{msg.route}, {msg.ipa_iterations} IPA iterations, converged {msg.converged})"
             ),
         )
         for warning in msg.warnings:
@@ -224,13 +237,62 @@ class _Replay:
         if pairs:
             self.rec.log(f"{root}/control_pairs", strips(pairs, colors=PLAN_COLOURS["mapped"]))
 
+    def _leaf(self, topic: str) -> str:
+        """The entity of a whole-topic shape: under its plan root, or ``world/paths/<topic>``."""
+        root, _ = self._root(topic)
+        if root == "world":
+            return f"world/paths/{_entity_name(topic)}"
+        return f"{root}/{_entity_name(topic.rsplit('/', 1)[-1])}"
+
     def path(self, message: Message, msg: Any) -> None:
         xyz = np.array(
             [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses],
             dtype=np.float64,
         ).reshape(-1, 3)
-        entity = f"world/paths/{_entity_name(message.topic)}"
-        self.rec.log(entity, strips([xyz], colors=PLAN_COLOURS["route"]))
+        self.rec.log(self._leaf(message.topic), strips([xyz], colors=PLAN_COLOURS["route"]))
+
+    def pose(self, message: Message, msg: Any) -> None:
+        at = msg.pose.position
+        self.rec.log(
+            self._leaf(message.topic),
+            points(np.array([at.x, at.y, at.z]), colors=PLAN_COLOURS["route"], radii=0.005),
+        )
+
+    def annotations(self, message: Message, msg: Any) -> None:
+        """Foxglove image annotations (raw px) drawn in their camera's image space."""
+        root = f"{self._root(message.topic)[0]}/annotations"
+        dots, dot_colours, dot_radii, lines, line_colours = [], [], [], [], []
+        for shape in msg.points:
+            xy = np.array([[p.x, p.y] for p in shape.points], dtype=np.float64).reshape(-1, 2)
+            colour = _rgba(shape.outline_color)
+            if shape.type == 1:  # POINTS
+                dots.append(xy)
+                dot_colours += [colour] * len(xy)
+                dot_radii += [max(shape.thickness, 1.0) / 2] * len(xy)
+            elif shape.type == 4:  # LINE_LIST: pairs
+                lines += [xy[i : i + 2] for i in range(0, len(xy) - 1, 2)]
+                line_colours += [colour] * (len(xy) // 2)
+            elif len(xy) > 1:  # LINE_STRIP, or LINE_LOOP closed
+                lines.append(np.vstack([xy, xy[:1]]) if shape.type == 2 else xy)
+                line_colours.append(colour)
+        for circle in msg.circles:
+            dots.append(np.array([[circle.position.x, circle.position.y]]))
+            dot_colours.append(_rgba(circle.outline_color))
+            dot_radii.append(circle.diameter / 2)
+        positions = np.vstack(dots) if dots else np.zeros((0, 2))
+        self.rec.log(f"{root}/points", rr.Points2D(positions, colors=dot_colours, radii=dot_radii))
+        self.rec.log(f"{root}/lines", rr.LineStrips2D(lines, colors=line_colours))
+        texts = [(label.position.x, label.position.y, str(label.text)) for label in msg.labels]
+        self.rec.log(
+            f"{root}/labels",
+            rr.Points2D([t[:2] for t in texts], labels=[t[2] for t in texts], radii=0.0),
+        )
+
+
+def _rgba(colour: Any) -> np.ndarray:
+    """A foxglove ``Color`` (0..1 floats) as 8-bit RGBA."""
+    values = np.array([colour.r, colour.g, colour.b, colour.a], dtype=np.float64)
+    return np.round(255 * np.clip(values, 0.0, 1.0)).astype(np.uint8)
 
 
 def log_scene_log(
