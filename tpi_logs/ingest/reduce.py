@@ -46,6 +46,30 @@ def _gap_warning(camera: str, gap: Gap, stamps: np.ndarray) -> str:
     )
 
 
+SMOOTH_WINDOW = 256
+"""Frames smoothed at once. The RBF fit costs O(n^3) time and O(n^2) memory in its length, so a
+long log is smoothed in overlapping windows (the kernel is 3 frames wide: 32 frames of overlap on
+each side make the seams invisible) and every window keeps the 0.5 px bound on its own."""
+_OVERLAP = 32
+
+
+def smooth_long(path: np.ndarray, smoothing_px: float = SMOOTHING_PX) -> np.ndarray:
+    """``smooth_path`` over windows of ``SMOOTH_WINDOW`` frames, stitched at their centres."""
+    n = len(path)
+    if n <= SMOOTH_WINDOW:
+        return smooth_path(path, smoothing_px=smoothing_px)
+    out = np.empty_like(path, dtype=np.float64)
+    step = SMOOTH_WINDOW - 2 * _OVERLAP
+    for start in range(0, n, step):
+        lo, hi = max(start - _OVERLAP, 0), min(start + step + _OVERLAP, n)
+        lo = max(min(lo, hi - SMOOTH_WINDOW), 0)  # equal window lengths share one basis
+        stop = min(start + step, n)
+        out[start:stop] = smooth_path(path[lo:hi], smoothing_px=smoothing_px)[
+            start - lo : stop - lo
+        ]
+    return out
+
+
 def stereo_consistent(
     left: np.ndarray, right: np.ndarray, *, max_dy: float = MAX_EPIPOLAR_PX
 ) -> tuple[np.ndarray, np.ndarray, int]:
@@ -100,11 +124,22 @@ def track_of(
             filled, _ = fill_gaps(filled, len(stamps), marker_names)
             warnings += [_gap_warning(camera, g, stamps) for g in long]
         gaps[camera] = found
-        paths[camera] = smooth_path(filled, smoothing_px=smoothing_px)
+        paths[camera] = smooth_long(filled, smoothing_px)
     path_3d, error = triangulate(paths["left"], paths["right"], calibration)
-    if not np.isfinite(path_3d).all():
-        bad = int((~np.isfinite(error)).any(axis=1).sum())
-        raise LogError(path, f"{bad} frames do not triangulate in front of the cameras")
+    failed = ~np.isfinite(path_3d).all(axis=-1)
+    if failed.any():
+        never = [marker_names[j] for j in np.flatnonzero(failed.all(axis=0))]
+        if never:
+            raise LogError(path, f"marker never triangulates in front of the cameras: {never}")
+        steps = np.arange(len(stamps))
+        for j in np.flatnonzero(failed.any(axis=0)):
+            ok = ~failed[:, j]
+            for d in range(3):
+                path_3d[~ok, j, d] = np.interp(steps[~ok], steps[ok], path_3d[ok, j, d])
+        warnings.append(
+            f"{int(failed.sum())} marker positions do not triangulate (their two cameras "
+            "disagree, e.g. over a bridged gap): interpolated in 3-D"
+        )
     track = Track(np.asarray(stamps, np.int64), marker_names, paths, path_3d, error, gaps)
     return track, warnings
 
