@@ -402,24 +402,23 @@ def _assemble(
 
 
 def human_metrics(plan: TaskPlan, human: Any) -> dict[str, float]:
-    """APD, MSD and R² of the plan's hand path against the human's (per camera px, 3-D mm)."""
-    from tpi_logs.evaluation.metrics import path_metrics
+    """APD, MSD and R² of the plan's hand path against the human's, time-resampled and by arc
+    length, per camera (px) and in 3-D (mm); keys as the evaluation's, e.g. ``r2_time_3d``."""
+    from tpi_logs.evaluation import metrics
 
-    hand = -1
+    hand = plan.marker_names.index("hand") if "hand" in plan.marker_names else -1
+    pairs = {c: (plan.paths[c][:, hand], human.paths[c][:, hand]) for c in CAMERAS}
+    pairs["3d"] = (plan.path_3d[:, hand] * 1000.0, human.path_3d[:, hand] * 1000.0)
     out: dict[str, float] = {}
-    for camera in CAMERAS:
-        found = path_metrics(plan.paths[camera][:, hand], human.paths[camera][:, hand])
-        out.update({f"{camera}_{name}": value for name, value in _as_dict(found, "px").items()})
-    found = path_metrics(plan.path_3d[:, hand] * 1000.0, human.path_3d[:, hand] * 1000.0)
-    out.update({f"3d_{name}": value for name, value in _as_dict(found, "mm").items()})
+    for space, (planned, recorded) in pairs.items():
+        if not (np.isfinite(planned).all() and np.isfinite(recorded).all()):
+            plan.warnings.append(f"no {space} metrics: the plan or the human path has gaps")
+            continue
+        for basis in ("time", "arc"):
+            values = metrics.compare(planned, recorded, basis=basis)
+            for name in ("apd", "msd", "r2"):
+                out[f"{name}_{basis}_{space}"] = float(getattr(values, name))
     return out
-
-
-def _as_dict(found: Any, unit: str) -> dict[str, float]:
-    """Metric names with units, e.g. ``apd_px``, ``msd_px2``, ``r2``."""
-    values = found if isinstance(found, dict) else vars(found)
-    names = {"apd": f"apd_{unit}", "msd": f"msd_{unit}2", "r2": "r2"}
-    return {names.get(k, k): float(v) for k, v in values.items() if np.isscalar(v)}
 
 
 def _finite_max(values: np.ndarray) -> float | None:
