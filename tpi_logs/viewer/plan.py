@@ -8,17 +8,19 @@ its mapped (sub-pixel) point and the routed point, so a user can play the plan a
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import rerun as rr
 
 from tpi_logs.errors import TpiError
-from tpi_logs.imitation.adjust import Obstacle, Waypoint
-from tpi_logs.imitation.cloud import Cloud
-from tpi_logs.imitation.plan import Plan, imitate
 from tpi_logs.viewer.layout import PLAN_COLOURS, marker_colour, marker_names, set_step_time
 from tpi_logs.viewer.model import log_waypoints_3d, points, strips
+
+if TYPE_CHECKING:  # the viewer shows plans; only ipa_history runs the planner
+    from tpi_logs.imitation.adjust import Obstacle, Waypoint
+    from tpi_logs.imitation.cloud import Cloud
+    from tpi_logs.imitation.plan import Plan
 
 
 def as_markers(path: np.ndarray) -> np.ndarray:
@@ -49,6 +51,8 @@ def ipa_history(
 
     ``imitate`` is deterministic, so capping ``max_iterations`` at i reproduces iteration i.
     """
+    from tpi_logs.imitation.plan import imitate
+
     final = imitate(template_path, template_points, task_points, **options)
     capped = {k: v for k, v in options.items() if k != "max_iterations"}
     return [
