@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from viewer_samples import STEP, T0, read_rrd, write_plan_log, write_scene_log
 
@@ -89,6 +90,28 @@ def test_sample_world_task_log(tmp_path: Path) -> None:
     assert rec.frames("/world/rig/right/image", "stamp") == demo.stamps_right.tolist()
     assert rec.frames("/world/ground_truth/markers/hand") == list(range(n))
     assert "/world/ground_truth/waypoints" in rec.entities  # experiment 5's true waypoint
+    # markers found in the pixels agree with the ground-truth projections, and so does 3-D
+    for name in MARKERS:
+        for root in ("/world/rig/left", "/world/rig/right", "/world"):
+            found = _by_frame(rec, f"{root}/markers/{name}")
+            truth = _by_frame(rec, f"{root}/ground_truth/markers/{name}")
+            common = sorted(set(found) & set(truth))
+            assert len(common) >= n // 2, (root, name)
+            error = np.array([np.linalg.norm(found[f] - truth[f]) for f in common])
+            # measured: 2-D ≤ 0.41 px; 3-D median ≤ 5.2 mm, max 14 mm (depth from a 68 mm baseline)
+            if root == "/world":
+                assert np.median(error) < 0.008 and error.max() < 0.02, (name, error)
+            else:
+                assert error.max() < 0.5, (root, name, error)
+
+
+def _by_frame(rec, entity: str) -> dict[int, np.ndarray]:  # type: ignore[no-untyped-def]
+    """Frame → the point logged at that frame (Points2D or Points3D)."""
+    e = rec.entities[entity]
+    column = next(c for c in e.values if c.endswith(":positions"))
+    frames = e.times["frame"]
+    rows = e.values[column]
+    return {f: np.array(r[0]) for f, r in zip(frames, rows, strict=True) if r}
 
 
 def test_plan_channels_of_an_output_log(tmp_path: Path) -> None:

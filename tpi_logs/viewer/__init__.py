@@ -10,10 +10,11 @@ Entity layout (3-D in metres in the left optical frame; 2-D in pixels):
 | ``world`` | view coordinates RDF (x right, y down, z forward), static |
 | ``world/rig/<camera>`` | Transform3D (right camera at the baseline) + Pinhole (CameraInfo) |
 | ``world/rig/<camera>/image`` | the raw frames (Image, or EncodedImage for JPEG/PNG) |
-| ``world/rig/<camera>/markers/<name>`` | tracked markers (raw px), labelled and coloured |
+| ``world/rig/<camera>/markers/<name>`` | markers found in the image or by a tracker (raw px) |
 | ``world/rig/<camera>/tracks/<name>`` | the last ``TRACK_TAIL`` positions as a line strip |
 | ``world/rig/<camera>/ground_truth/...`` | the same for ground-truth projections (toggle it) |
-| ``world/ground_truth/markers/<name>`` | true 3-D markers and their tracks; ``.../waypoint`` |
+| ``world/markers/<name>``, ``world/tracks/<name>`` | both cameras' markers, triangulated |
+| ``world/ground_truth/markers/<name>`` | true 3-D markers and their tracks; ``.../waypoints`` |
 | ``world/waypoints`` | given waypoints and obstacles (``/tpi/waypoints``) |
 | ``world/paths/<topic>`` | 3-D paths (``nav_msgs/msg/Path``) and poses of other topics |
 | ``world/plan/...`` | an output log's ``/tpi/plan``: ``path``, ``pose``, ``markers/<name>`` |

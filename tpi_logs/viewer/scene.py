@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from bisect import bisect_right
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,6 +23,7 @@ from tpi_logs.ingest.decode import calibration, image_rgb, stamp_ns
 from tpi_logs.ingest.discover import side_of
 from tpi_logs.ingest.pairing import DEFAULT_TOLERANCE_NS
 from tpi_logs.logs.read import LogReader, Message
+from tpi_logs.template import CAMERAS, MARKERS, Calibration, StereoCalibration
 from tpi_logs.viewer.layout import (
     GROUND_TRUTH_COLOUR,
     PLAN_COLOURS,
@@ -31,6 +32,9 @@ from tpi_logs.viewer.layout import (
     set_step_time,
 )
 from tpi_logs.viewer.model import log_camera, points, strips
+from tpi_logs.vision.markers import detect_markers
+from tpi_logs.vision.stereo import triangulate
+from tpi_logs.vision.undistort import undistort_points
 
 FLUSH_EVERY = 256
 """Images between flushes: waiting for rerun's writer bounds its queue (memory stays flat)."""
@@ -95,6 +99,35 @@ class FrameClock:
         return max(bisect_right(self.starts, stamp + self.tolerance) - 1, 0)
 
 
+class StereoFrames:
+    """Pairs per-frame 2-D markers of the two cameras and triangulates each complete pair.
+
+    Holds only the last few frames, so a camera that drops frames costs no memory.
+    """
+
+    KEEP = 4
+
+    def __init__(self) -> None:
+        self.calibrations: dict[str, Calibration] = {}
+        self.pending: dict[int, dict[str, np.ndarray]] = {}
+
+    def add(self, camera: str, frame: int, raw: np.ndarray, *, rectified: bool = False
+            ) -> np.ndarray | None:  # fmt: skip
+        """Add (m, 2) pixels of ``camera`` at ``frame``; the (m, 3) points once both are in."""
+        cal = self.calibrations.get(camera)
+        if camera not in CAMERAS or cal is None:
+            return None
+        views = self.pending.setdefault(frame, {})
+        views[camera] = raw if rectified else undistort_points(raw, cal)
+        for old in [f for f in self.pending if f < frame - self.KEEP]:
+            del self.pending[old]
+        if len(views) < len(CAMERAS) or len(views["left"]) != len(views["right"]):
+            return None
+        del self.pending[frame]
+        stereo = StereoCalibration(self.calibrations["left"], self.calibrations["right"])
+        return triangulate(views["left"], views["right"], stereo)[0]
+
+
 def camera_name(topic: str) -> str:
     """``left``/``right`` from the topic, else its last meaningful name part."""
     side = side_of(topic)
@@ -112,11 +145,16 @@ def _entity_name(text: str) -> str:
 class _Replay:
     """The state of one replay: per-camera pinholes seen, marker tails, the frame clock."""
 
-    def __init__(self, rec: rr.RecordingStream, summary: SceneSummary, has_images: bool) -> None:
+    def __init__(
+        self, rec: rr.RecordingStream, summary: SceneSummary, has_images: bool, detect: set[str]
+    ) -> None:
         self.rec = rec
         self.summary = summary
         self.has_images = has_images
+        self.detect = detect
         self.clock = FrameClock()
+        self.frame = 0
+        self.stereo = StereoFrames()
         self.pinholes: dict[str, np.ndarray] = {}
         self.tails: dict[str, deque[np.ndarray]] = {}
 
@@ -124,7 +162,8 @@ class _Replay:
         msgtype = message.msgtype
         stamp = stamp_ns(msg) if hasattr(msg, "header") else message.stamp_ns
         opens = msgtype in IMAGE_TYPES or not self.has_images
-        set_step_time(self.rec, self.clock.frame(stamp, opens=opens), stamp)
+        self.frame = self.clock.frame(stamp, opens=opens)
+        set_step_time(self.rec, self.frame, stamp)
         getattr(self, HANDLERS[msgtype])(message, msg)
         self.summary.messages += 1
 
@@ -139,6 +178,10 @@ class _Replay:
             self.rec.log(entity, rr.EncodedImage(contents=bytes(msg.data), media_type=media))
         else:
             self.rec.log(entity, rr.Image(image_rgb(msg, f"{self.summary.path}: {message.topic}")))
+        if camera in self.detect:
+            raw = detect_markers(image_rgb(msg, f"{self.summary.path}: {message.topic}"))
+            self._marker_points(camera_entity(camera), MARKERS, raw, truth=False)
+            self._triangulated(camera, raw, rectified=False)
         self.summary.frames[camera] = self.summary.frames.get(camera, 0) + 1
         if sum(self.summary.frames.values()) % FLUSH_EVERY == 0:
             self.rec.flush()
@@ -151,6 +194,7 @@ class _Replay:
             self.rec.log("world", rr.ViewCoordinates.RDF, static=True)
             log_camera(self.rec, camera, calib, rectified=False)
             self.pinholes[camera] = key
+        self.stereo.calibrations[camera] = calib
 
     def _root(self, topic: str) -> tuple[str, bool]:
         """Where a topic's entities go, and whether it is ground truth.
@@ -170,21 +214,39 @@ class _Replay:
 
     def markers(self, message: Message, msg: Any) -> None:
         root, truth = self._root(message.topic)
-        dim = 2 if side_of(message.topic) else 3
-        for name, position, visible in zip(msg.names, msg.positions, msg.visible, strict=False):
-            name = _entity_name(str(name))
+        side = side_of(message.topic)
+        names = [_entity_name(str(n)) for n in msg.names]
+        xyz = np.array([[p.x, p.y, p.z] for p in msg.positions], dtype=np.float64).reshape(-1, 3)
+        xyz = xyz[:, :2] if side else xyz
+        if len(msg.visible) == len(xyz):
+            xyz[~np.asarray(msg.visible, dtype=bool)] = np.nan
+        self._marker_points(root, names, xyz, truth=truth)
+        if side and not truth and root == camera_entity(side):  # a tracker's markers
+            self._triangulated(side, xyz, rectified=bool(msg.rectified))
+
+    def _marker_points(
+        self, root: str, names: Sequence[str], positions: np.ndarray, *, truth: bool
+    ) -> None:
+        """Each marker as a labelled point (cleared where NaN) and the tail of its track."""
+        dim = positions.shape[-1]
+        for name, at in zip(names, positions, strict=True):
             colour = GROUND_TRUTH_COLOUR if truth else marker_colour(name)
             entity = f"{root}/markers/{name}"
-            if not visible:
+            if not np.isfinite(at).all():
                 self.rec.log(entity, rr.Clear(recursive=False))
                 continue
-            xyz = np.array([position.x, position.y, position.z][:dim], dtype=np.float64)
             radius = 1.5 if dim == 2 else 0.004
-            self.rec.log(entity, points(xyz, colors=colour, labels=name, radii=radius))
+            self.rec.log(entity, points(at, colors=colour, labels=name, radii=radius))
             tail = self.tails.setdefault(entity, deque(maxlen=TRACK_TAIL))
-            tail.append(xyz)
+            tail.append(at)
             if len(tail) > 1:
                 self.rec.log(f"{root}/tracks/{name}", strips([np.array(tail)], colors=colour))
+
+    def _triangulated(self, camera: str, pixels: np.ndarray, *, rectified: bool) -> None:
+        """Once both cameras' markers of this frame are in, their 3-D points under ``world``."""
+        xyz = self.stereo.add(camera, self.frame, pixels, rectified=rectified)
+        if xyz is not None and len(xyz) == len(MARKERS):
+            self._marker_points("world", MARKERS, xyz, truth=False)
 
     def waypoints(self, message: Message, msg: Any) -> None:
         root, truth = self._root(message.topic)
@@ -289,6 +351,17 @@ class _Replay:
         )
 
 
+def _is_tracker(topic: str, msgtype: str) -> bool:
+    """A tracker's 2-D markers of one camera (not ground truth, not a plan)."""
+    parts = topic.strip("/").split("/")
+    return (
+        msgtype == "tpi_msgs/msg/TrackedMarkers"
+        and side_of(topic) is not None
+        and "ground_truth" not in parts
+        and parts[:2] != ["tpi", "plan"]
+    )
+
+
 def _rgba(colour: Any) -> np.ndarray:
     """A foxglove ``Color`` (0..1 floats) as 8-bit RGBA."""
     values = np.array([colour.r, colour.g, colour.b, colour.a], dtype=np.float64)
@@ -296,13 +369,19 @@ def _rgba(colour: Any) -> np.ndarray:
 
 
 def log_scene_log(
-    rec: rr.RecordingStream, path: Path, *, progress: Progress | None = None
+    rec: rr.RecordingStream,
+    path: Path,
+    *,
+    detect: bool = True,
+    progress: Progress | None = None,
 ) -> SceneSummary:
     """Stream every message of the log at ``path`` that can be shown into ``rec``.
 
-    Images go to their camera (JPEG/PNG frames logged encoded, not decoded), CameraInfo sets the
-    camera's pinhole and place in the rig, markers and waypoints become points (ground truth
-    under its own ``ground_truth`` entity), plan topics become plan entities and metrics.
+    Images go to their camera (JPEG/PNG frames logged encoded), CameraInfo sets the camera's
+    pinhole and place in the rig, markers and waypoints become points (ground truth under its
+    own ``ground_truth`` entity), plan topics become plan entities and metrics. With ``detect``
+    the markers are found in the images of each camera that has no tracker topic
+    (``vision.markers``), and both cameras' markers are triangulated into ``world/markers``.
     Returns what was shown and which topics were skipped.
     """
     summary = SceneSummary(Path(path))
@@ -316,7 +395,9 @@ def log_scene_log(
         has_images = any(reader.topics[t].msgtype in IMAGE_TYPES for t in shown)
         if not has_images:
             summary.skipped.setdefault("cameras", "no image topics in the log")
-        replay = _Replay(rec, summary, has_images)
+        tracked = {side_of(t) for t, i in reader.topics.items() if _is_tracker(t, i.msgtype)}
+        cameras = {camera_name(t) for t in shown if reader.topics[t].msgtype in IMAGE_TYPES}
+        replay = _Replay(rec, summary, has_images, cameras - tracked if detect else set())
         total = sum(reader.topics[t].count for t in shown)
         for done, message in enumerate(reader.messages(shown), start=1):
             replay.handle(message, reader.decode(message))
