@@ -55,7 +55,7 @@ class Cloud:
 
 def box_half(radius: float, grid: float) -> int:
     """Half-width of the offset box that holds every grid point within ``radius``."""
-    return int(math.floor(radius / grid + 0.5 + 1e-9))
+    return math.floor(radius / grid + 0.5 + 1e-9)
 
 
 def candidate_cloud(mapped: np.ndarray, radius: float = 2.0, grid: float = 1.0) -> Cloud:
@@ -78,5 +78,5 @@ def candidate_cloud(mapped: np.ndarray, radius: float = 2.0, grid: float = 1.0) 
         sq = sq + e.reshape((1,) * a + (len(side),) + (1,) * (d - a - 1) + (-1,))
     inside = sq.reshape(-1, flat.shape[1]) <= (radius / grid) ** 2 * (1 + 1e-12)
     inside[inside.shape[0] // 2] = True  # the nearest grid point, the box centre
-    valid = np.ascontiguousarray(inside.T).reshape(lead + (-1,))
+    valid = np.ascontiguousarray(inside.T).reshape((*lead, -1))
     return Cloud(base, valid, float(grid), float(radius))

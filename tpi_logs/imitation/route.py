@@ -1,15 +1,18 @@
 """Minimum-energy route through the candidate clouds (paper, eqs 9-10).
 
 The route takes one candidate per step, its first point fixed at the task start, and minimises
-C = Σ_l |m'_l - m'_{l+1}|² (eq 9). Two solvers:
+C = Σ_l |m'_l - m'_{l+1}|² (eq 9). Two methods:
 
-* ``"dp"`` (default): the exact dynamic programme (Viterbi over steps). Because candidates lie on
-  a lattice and the step cost is a squared Euclidean distance, the c×c min-plus product of each
-  step separates into d one-axis passes over the offset box (a distance transform), which is
-  exact and costs O(p·d·S^(d+1)) instead of O(p·S^(2d)); it runs vectorised across routes.
+* ``"dp"`` (default): the exact dynamic programme (Viterbi over steps), O(p·c²). It works in grid
+  units, where every step after the first costs an integer; the first step's cost (from the
+  sub-grid start) is rounded to a multiple of 2⁻²⁰ grid², so every sum is exact in float64 and ties
+  are broken the same way however the work is arranged. Many routes at once run the min-plus step
+  as d one-axis passes over the offset box (a distance transform: squared distances separate per
+  axis), vectorised with the routes last; a few routes run it as one c×c reduction per step. Both
+  give identical results: among equal-cost choices the first in Fortran order of the offsets.
 * ``"single"``: the paper's single-pass rule (10): keep only the best point of the previous step
-  and pick the candidate nearest to it. It is greedy, O(p·c), and its cost is never below the DP's;
-  it can be worse when an early cheap step forces expensive later ones.
+  and take the candidate nearest to it. It is greedy, O(p·c), and its cost is never below the DP's;
+  it is worse when an early cheap step forces expensive later ones.
 """
 
 from __future__ import annotations
@@ -20,7 +23,9 @@ from tpi_logs.errors import TpiError
 from tpi_logs.imitation.cloud import Cloud
 
 ROUTES = ("dp", "single")
+_QUANTUM = 2.0**-20  # first-step costs are rounded to this (grid² units) to keep sums exact
 _FAR = 1e300  # cost of a non-candidate box cell; finite so that 0·_FAR stays 0
+_DIRECT_WORK = 40_000  # N·c² up to which the c×c reduction per step beats the axis passes
 
 
 def route(
@@ -34,50 +39,90 @@ def route(
     """
     if method not in ROUTES:
         raise TpiError(f"route: unknown method {method!r}, expected one of {ROUTES}")
-    base = cloud.base
-    N, p, d = base.shape
+    N, p, d = cloud.base.shape
     start = np.asarray(start, dtype=float).reshape(N, d)
     lengths = np.full(N, p) if lengths is None else np.asarray(lengths)
     path = np.empty((N, p, d))
     path[:, 0] = start
     if p == 1:
         return path, np.zeros(N)
-    solve = _dp if method == "dp" else _single
-    cost = solve(cloud, start, lengths, path)
+    offsets = cloud.offsets
+    cells1 = cloud.base[:, 1, None, :] + offsets - start[:, None, :] / cloud.grid
+    first = np.round((cells1**2).sum(-1) / _QUANTUM) * _QUANTUM  # (N, c), grid² units
+    invalid = ~cloud.valid  # (N, p, c)
+    steps = np.diff(cloud.base, axis=1).astype(float)  # (N, p-1, d), integers
+    solve = _single if method == "single" else _dp
+    cost, cells = solve(first, steps, invalid, offsets, lengths)
+    path[:, 1:] = cloud.grid * (cloud.base[:, 1:] + offsets[cells])
     last = np.minimum(lengths, p) - 1
     pad = np.arange(p)[None, :] > last[:, None]
     path[pad] = np.repeat(path[np.arange(N), last], p - 1 - last, axis=0)
-    return path, cost
+    return path, cost * cloud.grid**2
 
 
-def _axis_costs(t: np.ndarray, side: np.ndarray, g2: float) -> np.ndarray:
-    """(S, S', N): g²·(t + o - o')², the one-axis squared step between box cells o' → o."""
-    return g2 * (t[None, None, :] + side[:, None, None] - side[None, :, None]) ** 2
+def _dp(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
+    """Exact Viterbi; returns the cost (N,) in grid² and the chosen cell (N, p-1) per step."""
+    N, c = first.shape
+    solve = _dp_direct if N * c * c <= _DIRECT_WORK else _dp_passes
+    return solve(first, steps, invalid, offsets, lengths)
 
 
-def _min0(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Minimum and first arg-min over axis 0, by an unrolled loop (fast for a short axis 0)."""
-    best = x[0].copy()
-    arg = np.zeros(best.shape, np.int64)
-    better = np.empty(best.shape, bool)
-    for j in range(1, len(x)):
-        np.less(x[j], best, out=better)
-        np.minimum(best, x[j], out=best)
-        np.maximum(arg, better * j, out=arg)  # j grows, so the last improvement wins
-    return best, arg
+def _dp_direct(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
+    """Few routes: one (c', c) min-plus reduction per step; cells kept in Fortran order."""
+    N, p, c = invalid.shape
+    order = np.lexsort(offsets.T)  # Fortran position → C index of the offsets
+    fortran = offsets[order]
+    delta = np.moveaxis(fortran[None, :, :] - fortran[:, None, :], -1, 0)  # (d, c', c)
+    quad = (delta**2).sum(0)  # (c', c)
+    far = invalid[:, :, order].transpose(1, 2, 0) * _FAR  # (p, c, N)
+    acc = np.maximum(first[:, order].T, far[1])  # (c, N)
+    back = np.empty((p, c, N), np.int64)
+    back[:] = np.arange(c)[:, None]
+    shortest = lengths.min()
+    chunk = max(1, 2**20 // (c * c * N))
+    for lo in range(2, p, chunk):
+        t = steps[:, lo - 1 : lo - 1 + chunk].transpose(1, 2, 0)  # (n, d, N), integers
+        moves = quad[None, :, :, None] + 2 * np.einsum("dij,sdn->sijn", delta, t)
+        moves += (t * t).sum(1)[:, None, None, :] + far[lo : lo + len(t), None]  # (n, c', c, N)
+        for i, move in enumerate(moves):
+            step = lo + i
+            terms = acc[:, None, :] + move
+            arg = terms.argmin(0)
+            if step < shortest:
+                acc = terms.min(0)
+                back[step] = arg
+            else:
+                active = step < lengths
+                acc = np.where(active, terms.min(0), acc)
+                back[step] = np.where(active, arg, back[step])
+    best = acc.argmin(0)
+    cost = acc[best, np.arange(N)]
+    cells = np.empty((N, p - 1), np.int64)
+    cur = best
+    columns = np.arange(N)
+    for step in range(p - 1, 0, -1):
+        cells[:, step - 1] = cur
+        cur = back[step][cur, columns]
+    return cost, order[cells]
+
+
+def _axis_costs(t: np.ndarray, side: np.ndarray) -> np.ndarray:
+    """(S, S', N): (t + o - o')², the one-axis squared step between box cells o' → o."""
+    return (t[None, None, :] + side[:, None, None] - side[None, :, None]) ** 2
 
 
 def _relax(acc: np.ndarray, costs: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
     """One distance-transform pass: new[.., o, ..] = min_o' acc[.., o', ..] + costs[o, o'].
 
     ``acc`` is (S, ..., S, N), routes last so every inner loop runs over N; the relaxed spatial
-    axis is ``axis``. Returns the new values and the arg-min o' (int8), same layout.
+    axis is ``axis``. Returns the new values and the first arg-min o' (int8), same layout.
+    Branch-free on purpose: masked copies are slow on the random masks this produces.
     """
-    S = costs.shape[0]
-    shape = (1,) * axis + (S,) + (1,) * (acc.ndim - axis - 2) + (costs.shape[-1],)
+    S, N = costs.shape[0], costs.shape[-1]
+    shape = (1,) * axis + (S,) + (1,) * (acc.ndim - axis - 2) + (N,)
     pick = [slice(None)] * acc.ndim
-    out = np.empty(acc.shape, acc.dtype)
-    cand = np.empty(acc.shape, acc.dtype)
+    out = np.empty(acc.shape)
+    cand = np.empty(acc.shape)
     better = np.empty(acc.shape, bool)
     arg = np.zeros(acc.shape, np.int8)
     step = np.empty(acc.shape, np.int8)
@@ -85,75 +130,65 @@ def _relax(acc: np.ndarray, costs: np.ndarray, axis: int) -> tuple[np.ndarray, n
         pick[axis] = slice(j, j + 1)
         column = acc[tuple(pick)]  # a view, broadcast along the relaxed axis
         np.add(column, costs[:, j].reshape(shape), out=out if j == 0 else cand)
-        if j:  # branch-free: masked copies are slow on random masks
+        if j:
             np.less(cand, out, out=better)
             np.minimum(out, cand, out=out)
             np.multiply(better, np.int8(j), out=step)
-            np.maximum(arg, step, out=arg)  # j grows, so the last improvement wins
+            np.maximum(arg, step, out=arg)  # j grows, so the last strict improvement wins
     return out, arg
 
 
-def _dp(cloud: Cloud, start: np.ndarray, lengths: np.ndarray, path: np.ndarray) -> np.ndarray:
-    """Exact Viterbi by separable passes; fills ``path`` and returns the minimum cost."""
-    g = cloud.grid
-    N, p, d = cloud.base.shape
-    R = cloud.half
+def _dp_passes(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
+    """Many routes: d one-axis passes per step over the (S,)*d box, routes on the last axis."""
+    N, p, c = invalid.shape
+    d = offsets.shape[1]
+    R = int(-offsets[0, 0])
     S = 2 * R + 1
+    box = (S,) * d
     side = np.arange(-R, R + 1, dtype=float)
-    base = np.ascontiguousarray(cloud.base.transpose(1, 2, 0))  # (p, d, N)
-    invalid = ~np.moveaxis(cloud.valid, (0, 1), (-1, 0)).reshape((p,) + (S,) * d + (N,))
-    acc = np.zeros((S,) * d + (N,))
-    for a in range(d):  # step 1: squared distance from the fixed start
-        e = (g * (base[1, a] + side[:, None]) - start[None, :, a]) ** 2  # (S, N)
-        acc = acc + e.reshape((1,) * a + (S,) + (1,) * (d - a - 1) + (N,))
-    np.maximum(acc, invalid[1] * _FAR, out=acc)
+    far = np.moveaxis(invalid, (0, 1), (-1, 0)).reshape((p, *box, N)) * _FAR
+    acc = np.maximum(first.T.reshape((*box, N)), far[1])
     back: list[list[np.ndarray]] = [[] for _ in range(p)]
-    g2 = g * g
     shortest = lengths.min()
     for step in range(2, p):
-        t = (base[step] - base[step - 1]).astype(float)
+        t = steps[:, step - 1]
         new = acc
         for a in range(d):
-            new, arg = _relax(new, _axis_costs(t[a], side, g2), axis=a)
+            new, arg = _relax(new, _axis_costs(t[:, a], side), axis=a)
             back[step].append(arg)
-        np.maximum(new, invalid[step] * _FAR, out=new)  # branch-free "= inf"
+        np.maximum(new, far[step], out=new)
         acc = new if step < shortest else np.where(step < lengths, new, acc)
-    cost, best = _min0(acc.reshape(-1, N))
-    cur = np.stack(np.unravel_index(best, (S,) * d), axis=-1)  # (N, d) box indices
+    flat = acc.transpose((*range(d - 1, -1, -1), d)).reshape(c, N)  # Fortran order of cells
+    best = flat.argmin(0)
+    cost = flat[best, np.arange(N)]
+    cur = np.stack(np.unravel_index(best, box, order="F"), axis=-1)  # (N, d) box indices
     rows = np.arange(N)
+    cells = np.empty((N, p - 1), np.int64)
     for step in range(p - 1, 0, -1):
-        path[:, step] = g * (base[step].T + cur - R)
+        cells[:, step - 1] = np.ravel_multi_index(cur.T, box)
         if step == 1:
             break
         prev = cur.copy()
         for a in range(d - 1, -1, -1):
             prev[:, a] = back[step][a][(*prev.T, rows)]
         cur = np.where((step < lengths)[:, None], prev, cur)
-    return cost
+    return cost, cells
 
 
-def _single(cloud: Cloud, start: np.ndarray, lengths: np.ndarray, path: np.ndarray) -> np.ndarray:
+def _single(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
     """The paper's single pass (10): each step takes the candidate nearest the previous point."""
-    g = cloud.grid
-    N, p, d = cloud.base.shape
-    R = cloud.half
-    S = 2 * R + 1
-    side = np.arange(-R, R + 1, dtype=float)
-    base = np.ascontiguousarray(cloud.base.transpose(1, 2, 0))  # (p, d, N)
-    invalid = ~np.moveaxis(cloud.valid, (0, 1), (-1, 0))  # (p, S**d, N)
-    cost = np.zeros(N)
-    prev = start.T.copy()  # (d, N)
-    for step in range(1, p):
-        cells = g * (base[step][:, None, :] + side[None, :, None])  # (d, S, N)
-        sq = np.zeros((S,) * d + (N,))
-        for a in range(d):
-            e = (cells[a] - prev[a]) ** 2
-            sq = sq + e.reshape((1,) * a + (S,) + (1,) * (d - a - 1) + (N,))
-        sq = np.maximum(sq.reshape(-1, N), invalid[step] * _FAR)
-        best, j = _min0(sq)
-        cur = np.stack(np.unravel_index(j, (S,) * d))  # (d, N)
+    N, p, c = invalid.shape
+    rows = np.arange(N)
+    cells = np.empty((N, p - 1), np.int64)
+    cur = np.maximum(first, invalid[:, 1] * _FAR).argmin(1)
+    cost = first[rows, cur]
+    cells[:, 0] = cur
+    for step in range(2, p):
+        gap = steps[:, step - 1, None, :] + offsets[None] - offsets[cur][:, None, :]
+        sq = np.maximum((gap**2).sum(-1), invalid[:, step] * _FAR)  # (N, c)
+        nxt = sq.argmin(1)
         active = step < lengths
-        cost += np.where(active, best, 0.0)
-        prev = np.where(active, np.take_along_axis(cells, cur[:, None, :], 1)[:, 0], prev)
-        path[:, step] = prev.T
-    return cost
+        cost += np.where(active, sq[rows, nxt], 0.0)
+        cur = np.where(active, nxt, cur)
+        cells[:, step - 1] = cur
+    return cost, cells

@@ -170,9 +170,7 @@ def fit_warps(
     energy = np.zeros(B)
     if regular.any():
         r = regular
-        weights[r], affine[r], energy[r] = _solve_tps(
-            x[r], dst[r], dist[r], mask[r], lam, scale[r]
-        )
+        weights[r], affine[r], energy[r] = _solve_tps(x[r], dst[r], dist[r], mask[r], lam, scale[r])
     kinds = ["tps"] * B
     warnings: list[tuple[str, ...]] = [()] * B
     for b in np.flatnonzero(~regular):

@@ -1,0 +1,292 @@
+"""``imitate``: warp the template path into the task, route it through the clouds, adjust it.
+
+Shapes: a template path is (p, d) for one tracked point or (p, m, d) for m markers (d = 2 image
+pixels, d = 3 world metres); control points are (k, d), the template's P_i and the task's P_o
+(paper, IV-A), conventionally with the start pair first. Every marker is warped by the same warp
+and routed independently (the paper's "each point-of-interest independently"). The route of each
+marker starts exactly at ``start`` (default: the warped first path point, which is the task start
+when the start pair is among the control points and λ = 0). Waypoints and obstacles act on one
+marker, ``marker`` (default -1, the hand).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from tpi_logs.errors import TpiError
+from tpi_logs.imitation.adjust import (
+    Check,
+    Obstacle,
+    Waypoint,
+    as_constraints,
+    check_constraints,
+)
+from tpi_logs.imitation.cloud import Cloud, candidate_cloud
+from tpi_logs.imitation.route import ROUTES, route
+from tpi_logs.imitation.warp import Warp, fit_warps
+
+
+@dataclass
+class Plan:
+    """One imitated path and how it was made (units are the template path's: px or metres)."""
+
+    path: np.ndarray  # routed path, the template path's shape (p, d) or (p, m, d)
+    mapped: np.ndarray  # warped template path before routing, same shape
+    cloud: Cloud  # candidates per path point; cloud.base has shape path.shape
+    control_source: np.ndarray  # (k', d) template control points used, IPA pairs appended
+    control_target: np.ndarray  # (k', d) their task positions
+    warp: Warp  # the final warp
+    cost: np.ndarray  # route energy (eq 9) per marker: () for (p, d) paths, (m,) otherwise
+    ipa_iterations: int  # re-warps done by Iterative Plan Adjustment (0: none needed)
+    converged: bool  # every waypoint met and every obstacle clear (True without constraints)
+    waypoints_met: np.ndarray  # (w,) bool
+    obstacles_clear: np.ndarray  # (o,) bool
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def bending_energy(self) -> float:
+        """Bending energy of the final warp (``Warp.bending_energy``)."""
+        return self.warp.bending_energy
+
+
+def imitate(
+    template_path: np.ndarray,
+    template_points: np.ndarray,
+    task_points: np.ndarray,
+    *,
+    waypoints: Sequence[Waypoint] | None = None,
+    obstacles: Sequence[Obstacle] | None = None,
+    lam: float = 0.0,
+    radius: float = 2.0,
+    grid: float = 1.0,
+    route: str = "dp",
+    max_iterations: int = 10,
+    start: np.ndarray | None = None,
+    marker: int = -1,
+) -> Plan:
+    """Plan the task path by imitating ``template_path`` (see the module docstring)."""
+    return imitate_batch(
+        [template_path],
+        [template_points],
+        [task_points],
+        waypoints=[waypoints],
+        obstacles=[obstacles],
+        starts=[start],
+        lam=lam,
+        radius=radius,
+        grid=grid,
+        route=route,
+        max_iterations=max_iterations,
+        marker=marker,
+    )[0]
+
+
+@dataclass
+class _Task:
+    """One problem of a batch while it is being solved."""
+
+    path: np.ndarray  # (p, m, d)
+    source: np.ndarray  # (k, d)
+    target: np.ndarray  # (k, d)
+    start: np.ndarray | None  # (m, d)
+    waypoints: list[Waypoint]
+    obstacles: list[Obstacle]
+    pinned: set[int]
+
+
+def imitate_batch(
+    template_paths: Sequence[np.ndarray],
+    template_points: Sequence[np.ndarray],
+    task_points: Sequence[np.ndarray],
+    *,
+    waypoints: Sequence[Sequence[Waypoint] | None] | None = None,
+    obstacles: Sequence[Sequence[Obstacle] | None] | None = None,
+    starts: Sequence[np.ndarray | None] | None = None,
+    lam: float = 0.0,
+    radius: float = 2.0,
+    grid: float = 1.0,
+    route: str = "dp",
+    max_iterations: int = 10,
+    marker: int = -1,
+) -> list[Plan]:
+    """``imitate`` for B problems at once; equal to looping ``imitate``, much faster.
+
+    Item b is ``template_paths[b]`` ((p_b, d) or (p_b, m, d); p_b and k_b may vary, m and d
+    not), ``template_points[b]``/``task_points[b]`` ((k_b, d)) and, optionally,
+    ``waypoints[b]``, ``obstacles[b]``, ``starts[b]`` (None for none/default). Warps are fitted,
+    applied and routed as one padded batch; IPA re-runs only the items that need it.
+    """
+    if route not in ROUTES:
+        raise TpiError(f"imitate: unknown route {route!r}, expected one of {ROUTES}")
+    if max_iterations < 0:
+        raise TpiError(f"imitate: max_iterations must be >= 0, got {max_iterations}")
+    B = len(template_paths)
+    if not B or len(template_points) != B or len(task_points) != B:
+        raise TpiError("imitate: need as many template paths as template and task point sets")
+    tasks, single = _tasks(
+        template_paths, template_points, task_points, waypoints, obstacles, starts
+    )
+    m, d = tasks[0].path.shape[1:]
+    if not -m <= marker < m:
+        raise TpiError(f"imitate: marker {marker} out of range for {m} marker(s)")
+    clearance = max(radius, grid * np.sqrt(d) / 2)
+    results: list[dict] = [{} for _ in range(B)]
+    todo = list(range(B))
+    for iteration in range(max_iterations + 1):
+        _solve([tasks[b] for b in todo], [results[b] for b in todo], lam, radius, grid, route)
+        again = []
+        for b in todo:
+            task, res = tasks[b], results[b]
+            res["iterations"] = iteration
+            if not (task.waypoints or task.obstacles):
+                res["check"] = None
+                continue
+            check = check_constraints(
+                res["path"][:, marker], task.waypoints, task.obstacles, clearance
+            )
+            res["check"] = check
+            if check.satisfied or iteration == max_iterations:
+                continue
+            if _add_pairs(task, check, marker):
+                again.append(b)
+            else:
+                res["stuck"] = True
+        todo = again
+        if not todo:
+            break
+    return [_plan(t, r, one) for t, r, one in zip(tasks, results, single, strict=True)]
+
+
+def _tasks(paths, sources, targets, waypoints, obstacles, starts) -> tuple[list[_Task], list[bool]]:
+    """Validate and normalise the inputs of a batch; paths become (p, m, d)."""
+    B = len(paths)
+    waypoints = waypoints if waypoints is not None else [None] * B
+    obstacles = obstacles if obstacles is not None else [None] * B
+    starts = starts if starts is not None else [None] * B
+    if not len(waypoints) == len(obstacles) == len(starts) == B:
+        raise TpiError("imitate: waypoints, obstacles and starts need one entry per problem")
+    tasks, single = [], []
+    shape = None
+    for b in range(B):
+        path = np.asarray(paths[b], dtype=float)
+        if path.ndim not in (2, 3) or path.shape[-1] not in (2, 3) or len(path) == 0:
+            raise TpiError(f"template path {b}: shape {path.shape}, expected (p, d) or (p, m, d)")
+        single.append(path.ndim == 2)
+        path = path[:, None] if path.ndim == 2 else path
+        if shape is not None and path.shape[1:] != shape:
+            raise TpiError(f"template path {b}: shape {path.shape} differs from {shape}")
+        shape = path.shape[1:]
+        if not np.isfinite(path).all():
+            raise TpiError(f"template path {b}: contains NaN or inf")
+        src = np.asarray(sources[b], dtype=float)
+        dst = np.asarray(targets[b], dtype=float)
+        d = path.shape[-1]
+        if src.ndim != 2 or src.shape != dst.shape or src.shape[1] != d or len(src) == 0:
+            raise TpiError(
+                f"control points {b}: template {src.shape} and task {dst.shape} must be (k, {d})"
+            )
+        start = starts[b]
+        if start is not None:
+            start = np.broadcast_to(np.asarray(start, dtype=float), path.shape[1:]).copy()
+            if not np.isfinite(start).all():
+                raise TpiError(f"start {b}: contains NaN or inf")
+        wps, obs = as_constraints(waypoints[b], obstacles[b], d)
+        tasks.append(_Task(path, src, dst, start, wps, obs, set()))
+    return tasks, single
+
+
+def _solve(tasks: list[_Task], results: list[dict], lam, radius, grid, method) -> None:
+    """Warp, cloud and route a padded batch of tasks; results go into ``results``."""
+    n = len(tasks)
+    m, d = tasks[0].path.shape[1:]
+    P = max(len(t.path) for t in tasks)
+    K = max(len(t.source) for t in tasks)
+    lengths = np.array([len(t.path) for t in tasks])
+    paths = np.empty((n, P, m, d))
+    src = np.zeros((n, K, d))
+    dst = np.zeros((n, K, d))
+    mask = np.zeros((n, K), bool)
+    for i, t in enumerate(tasks):
+        paths[i, : len(t.path)] = t.path
+        paths[i, len(t.path) :] = t.path[-1]
+        src[i, : len(t.source)], dst[i, : len(t.source)] = t.source, t.target
+        mask[i, : len(t.source)] = True
+    warps = fit_warps(src, dst, mask, lam=lam)
+    mapped = warps.apply(paths.reshape(n, P * m, d)).reshape(n, P, m, d)
+    by_marker = mapped.transpose(0, 2, 1, 3)  # (n, m, P, d): one route per marker
+    cloud = candidate_cloud(by_marker, radius, grid)
+    starts = np.stack(
+        [by_marker[i, :, 0] if t.start is None else t.start for i, t in enumerate(tasks)]
+    )
+    flat = Cloud(cloud.base.reshape(n * m, P, d), cloud.valid.reshape(n * m, P, -1), grid, radius)
+    routed, cost = route(
+        flat, starts.reshape(n * m, d), method=method, lengths=np.repeat(lengths, m)
+    )
+    routed = routed.reshape(n, m, P, d).transpose(0, 2, 1, 3)
+    for i, t in enumerate(tasks):
+        p = len(t.path)
+        results[i].update(
+            path=routed[i, :p],
+            mapped=mapped[i, :p],
+            cloud=Cloud(
+                cloud.base[i, :, :p].swapaxes(0, 1),
+                cloud.valid[i, :, :p].swapaxes(0, 1),
+                grid,
+                radius,
+            ),
+            cost=cost[i * m : (i + 1) * m],
+            warp=warps[i],
+            source=t.source,
+            target=t.target,
+        )
+
+
+def _add_pairs(task: _Task, check: Check, marker: int) -> bool:
+    """Append IPA control pairs for the unmet constraints; False when none can be added."""
+    added = False
+    scale = max(float(np.ptp(task.source, axis=0).max()), 1.0)
+    for step, target in zip(check.steps, check.targets, strict=True):
+        point = task.path[step, marker]
+        if step in task.pinned or (np.abs(task.source - point).max(1) <= 1e-9 * scale).any():
+            continue  # already a control point: pairing it again could only contradict
+        task.pinned.add(step)
+        task.source = np.vstack([task.source, point])
+        task.target = np.vstack([task.target, target])
+        added = True
+    return added
+
+
+def _plan(task: _Task, res: dict, single: bool) -> Plan:
+    """Assemble the Plan of one finished task; (p, d) inputs get (p, d) outputs."""
+    check: Check | None = res["check"]
+    warp: Warp = res["warp"]
+    notes = list(warp.warnings)
+    converged = check is None or check.satisfied
+    if not converged:
+        unmet = int((~check.waypoints_met).sum() + (~check.obstacles_clear).sum())
+        why = "no new control pair could be added" if res.get("stuck") else "iteration cap"
+        notes.append(
+            f"IPA: {unmet} constraint(s) unmet after {res['iterations']} re-warp(s) ({why})"
+        )
+    cloud: Cloud = res["cloud"]
+    if single:
+        cloud = Cloud(cloud.base[:, 0], cloud.valid[:, 0], cloud.grid, cloud.radius)
+    squeeze = (lambda a: a[:, 0]) if single else (lambda a: a)
+    none = np.zeros(0, bool)
+    return Plan(
+        path=squeeze(res["path"]),
+        mapped=squeeze(res["mapped"]),
+        cloud=cloud,
+        control_source=res["source"],
+        control_target=res["target"],
+        warp=warp,
+        cost=res["cost"][0] if single else res["cost"],
+        ipa_iterations=res["iterations"],
+        converged=converged,
+        waypoints_met=none if check is None else check.waypoints_met,
+        obstacles_clear=none if check is None else check.obstacles_clear,
+        warnings=tuple(notes),
+    )
