@@ -82,6 +82,7 @@ def test_image_plan_entities_timeline_and_metrics(tmp_path: Path) -> None:
     assert pairs == [len(source) + plan.ipa_iterations]
     assert rec.entities["/metrics/left/r2"].values["Scalars:scalars"][0] == [0.99]
     assert "/viewport" in rec.blueprint_entities
+    assert ("2D", "plan/left") in rec.views
 
 
 def test_world_plan(tmp_path: Path) -> None:

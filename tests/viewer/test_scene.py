@@ -46,6 +46,7 @@ def test_cameras_markers_and_ground_truth(tmp_path: Path, fmt: str, compressed: 
     assert rec.frames("/world/ground_truth/tracks/hand") == list(range(1, 6))
     assert "/world/waypoints" in rec.entities and "/world/obstacles" in rec.entities
     assert summary.skipped == {}
+    assert {("2D", "world/rig/left"), ("2D", "world/rig/right"), ("3D", "world")} <= rec.views
 
 
 def test_log_without_cameras_shows_the_rest_and_says_so(tmp_path: Path) -> None:

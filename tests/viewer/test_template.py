@@ -34,8 +34,15 @@ def test_template_entities_timeline_and_blueprint(tmp_path: Path) -> None:
     assert len(rec.frames("/metrics/reprojection_error/hand")) == 12
     # the blueprint is its own store, with the views we asked for
     assert "/viewport" in rec.blueprint_entities
-    views = [e for e in rec.blueprint_entities if e.startswith("/view/")]
-    assert len(views) >= 2 * 6  # 2 cameras + 2 plan spaces + 3-D + metrics + log, with contents
+    assert rec.views == {
+        ("2D", "world/rig/left"),
+        ("2D", "world/rig/right"),
+        ("2D", "template/left"),
+        ("2D", "template/right"),
+        ("3D", "world"),
+        ("TimeSeries", "metrics"),
+        ("TextLog", "log"),
+    }
     assert list(tmp_path.iterdir()) == [out]
 
 

@@ -40,6 +40,7 @@ class Recording:
     entities: dict[str, Entity]
     blueprint_entities: set[str]
     blueprint_components: set[str]
+    views: set[tuple[str, str]]  # (view class, space origin) of the blueprint
 
     def frames(self, entity: str, timeline: str = "frame") -> list[int]:
         return sorted(self.entities[entity].times[timeline])
@@ -64,11 +65,17 @@ def read_rrd(path: Path) -> Recording:
                     entity.values[name].extend(batch.column(name).to_pylist())
     blueprint_entities: set[str] = set()
     blueprint_components: set[str] = set()
+    views: set[tuple[str, str]] = set()
     for store in reader.blueprints():
         for chunk in reader.stream(store=store):
             blueprint_entities.add(chunk.entity_path)
-            blueprint_components.update(chunk.to_record_batch().schema.names)
-    return Recording(dict(entities), blueprint_entities, blueprint_components)
+            batch = chunk.to_record_batch()
+            blueprint_components.update(batch.schema.names)
+            if "ViewBlueprint:space_origin" in batch.schema.names:
+                kinds = batch.column("ViewBlueprint:class_identifier").to_pylist()
+                origins = batch.column("ViewBlueprint:space_origin").to_pylist()
+                views.update((k[0], o[0]) for k, o in zip(kinds, origins, strict=True))
+    return Recording(dict(entities), blueprint_entities, blueprint_components, views)
 
 
 def calibration(baseline: float = 0.068) -> StereoCalibration:
