@@ -11,7 +11,8 @@ from viewer_samples import STEP, T0, read_rrd, write_plan_log, write_scene_log
 from tpi_logs.errors import LogError
 from tpi_logs.template import MARKERS
 from tpi_logs.viewer import blueprint, save_rrd
-from tpi_logs.viewer.scene import FrameClock, log_scene_log
+from tpi_logs.viewer.frames import FrameClock
+from tpi_logs.viewer.scene import log_scene_log
 
 
 def replay(log: Path, out: Path):  # type: ignore[no-untyped-def]

@@ -8,7 +8,6 @@ counted per topic and reported, never an error.
 from __future__ import annotations
 
 import re
-from bisect import bisect_right
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -21,9 +20,9 @@ import rerun as rr
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.decode import calibration, image_rgb, stamp_ns
 from tpi_logs.ingest.discover import side_of
-from tpi_logs.ingest.pairing import DEFAULT_TOLERANCE_NS
 from tpi_logs.logs.read import LogReader, Message
-from tpi_logs.template import CAMERAS, MARKERS, Calibration, StereoCalibration
+from tpi_logs.template import MARKERS
+from tpi_logs.viewer.frames import FrameClock, StereoFrames
 from tpi_logs.viewer.layout import (
     GROUND_TRUTH_COLOUR,
     PLAN_COLOURS,
@@ -33,8 +32,6 @@ from tpi_logs.viewer.layout import (
 )
 from tpi_logs.viewer.model import log_camera, points, strips
 from tpi_logs.vision.markers import detect_markers
-from tpi_logs.vision.stereo import triangulate
-from tpi_logs.vision.undistort import undistort_points
 
 FLUSH_EVERY = 256
 """Images between flushes: waiting for rerun's writer bounds its queue (memory stays flat)."""
@@ -75,57 +72,6 @@ class SceneSummary:
         if self.skipped:
             text += "; skipped " + "; ".join(f"{t} ({why})" for t, why in self.skipped.items())
         return text
-
-
-class FrameClock:
-    """Frame indices from header stamps: image messages open frames, the rest join the nearest.
-
-    A stamp within ``tolerance`` of a frame's stamp belongs to it (left/right jitter); a
-    non-image message stamped after the last frame belongs to the next one, whose image has not
-    arrived yet. Keeps one integer per frame.
-    """
-
-    def __init__(self, tolerance_ns: int = DEFAULT_TOLERANCE_NS) -> None:
-        self.tolerance = tolerance_ns
-        self.starts: list[int] = []
-
-    def frame(self, stamp: int, *, opens: bool) -> int:
-        """The frame index of a message stamped ``stamp``; ``opens`` for image messages."""
-        if not self.starts or stamp > self.starts[-1] + self.tolerance:
-            if opens:
-                self.starts.append(stamp)
-                return len(self.starts) - 1
-            return len(self.starts)
-        return max(bisect_right(self.starts, stamp + self.tolerance) - 1, 0)
-
-
-class StereoFrames:
-    """Pairs per-frame 2-D markers of the two cameras and triangulates each complete pair.
-
-    Holds only the last few frames, so a camera that drops frames costs no memory.
-    """
-
-    KEEP = 4
-
-    def __init__(self) -> None:
-        self.calibrations: dict[str, Calibration] = {}
-        self.pending: dict[int, dict[str, np.ndarray]] = {}
-
-    def add(self, camera: str, frame: int, raw: np.ndarray, *, rectified: bool = False
-            ) -> np.ndarray | None:  # fmt: skip
-        """Add (m, 2) pixels of ``camera`` at ``frame``; the (m, 3) points once both are in."""
-        cal = self.calibrations.get(camera)
-        if camera not in CAMERAS or cal is None:
-            return None
-        views = self.pending.setdefault(frame, {})
-        views[camera] = raw if rectified else undistort_points(raw, cal)
-        for old in [f for f in self.pending if f < frame - self.KEEP]:
-            del self.pending[old]
-        if len(views) < len(CAMERAS) or len(views["left"]) != len(views["right"]):
-            return None
-        del self.pending[frame]
-        stereo = StereoCalibration(self.calibrations["left"], self.calibrations["right"])
-        return triangulate(views["left"], views["right"], stereo)[0]
 
 
 def camera_name(topic: str) -> str:

@@ -1,0 +1,63 @@
+"""Which frame a message belongs to, and the stereo pairs of one frame's markers."""
+
+from __future__ import annotations
+
+from bisect import bisect_right
+
+import numpy as np
+
+from tpi_logs.ingest.pairing import DEFAULT_TOLERANCE_NS
+from tpi_logs.template import CAMERAS, Calibration, StereoCalibration
+from tpi_logs.vision.stereo import triangulate
+from tpi_logs.vision.undistort import undistort_points
+
+
+class FrameClock:
+    """Frame indices from header stamps: image messages open frames, the rest join the nearest.
+
+    A stamp within ``tolerance`` of a frame's stamp belongs to it (left/right jitter); a
+    non-image message stamped after the last frame belongs to the next one, whose image has not
+    arrived yet. Keeps one integer per frame.
+    """
+
+    def __init__(self, tolerance_ns: int = DEFAULT_TOLERANCE_NS) -> None:
+        self.tolerance = tolerance_ns
+        self.starts: list[int] = []
+
+    def frame(self, stamp: int, *, opens: bool) -> int:
+        """The frame index of a message stamped ``stamp``; ``opens`` for image messages."""
+        if not self.starts or stamp > self.starts[-1] + self.tolerance:
+            if opens:
+                self.starts.append(stamp)
+                return len(self.starts) - 1
+            return len(self.starts)
+        return max(bisect_right(self.starts, stamp + self.tolerance) - 1, 0)
+
+
+class StereoFrames:
+    """Pairs per-frame 2-D markers of the two cameras and triangulates each complete pair.
+
+    Holds only the last few frames, so a camera that drops frames costs no memory.
+    """
+
+    KEEP = 4
+
+    def __init__(self) -> None:
+        self.calibrations: dict[str, Calibration] = {}
+        self.pending: dict[int, dict[str, np.ndarray]] = {}
+
+    def add(self, camera: str, frame: int, raw: np.ndarray, *, rectified: bool = False
+            ) -> np.ndarray | None:  # fmt: skip
+        """Add (m, 2) pixels of ``camera`` at ``frame``; the (m, 3) points once both are in."""
+        cal = self.calibrations.get(camera)
+        if camera not in CAMERAS or cal is None:
+            return None
+        views = self.pending.setdefault(frame, {})
+        views[camera] = raw if rectified else undistort_points(raw, cal)
+        for old in [f for f in self.pending if f < frame - self.KEEP]:
+            del self.pending[old]
+        if len(views) < len(CAMERAS) or len(views["left"]) != len(views["right"]):
+            return None
+        del self.pending[frame]
+        stereo = StereoCalibration(self.calibrations["left"], self.calibrations["right"])
+        return triangulate(views["left"], views["right"], stereo)[0]
