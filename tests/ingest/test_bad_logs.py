@@ -33,11 +33,19 @@ def test_truncated_logs_fail_with_a_reason(
     assert logs[name].read_bytes() == data  # inputs are never modified
 
 
-@pytest.mark.parametrize("name", ["mcap", "ros1"])
-def test_flipped_bytes_fail_with_a_reason(name: str, logs: dict[str, Path], tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("name", "region"),
+    [("mcap", (0.1, 0.9)), ("ros1", (0.0, 0.002)), ("ros1", (0.995, 1.0))],
+)
+def test_flipped_bytes_fail_with_a_reason(
+    name: str, region: tuple[float, float], logs: dict[str, Path], tmp_path: Path
+) -> None:
+    """MCAP chunks carry CRCs, so damage anywhere is found; a ROS 1 bag has no checksums, so
+    only damage to its records (bag header, chunk headers, index at the end) can be."""
     data = bytearray(logs[name].read_bytes())
     rng = np.random.default_rng(3)
-    for at in rng.integers(len(data) // 10, len(data) * 9 // 10, 64):
+    lo, hi = (max(int(len(data) * f), 13) for f in region)
+    for at in rng.integers(lo, hi, 64):
         data[at] ^= 0xFF
     bad = tmp_path / logs[name].name
     bad.write_bytes(bytes(data))
