@@ -303,6 +303,57 @@ def plan(
             open_viewer(plan_builder(done))
 
 
+@app.command("evaluate")
+def evaluate(
+    out: Annotated[Path, typer.Option("--out", metavar="DIR", help="Folder for the report.")],
+    store: StoreOption = None,
+    tasks: Annotated[
+        list[Path] | None,
+        typer.Option("--tasks", metavar="PATH", help="Task logs [default: the stored scenes]."),
+    ] = None,
+    fuse: Annotated[int, typer.Option("--fuse", help="Also fused plans of the K best.")] = 0,
+    baseline: Annotated[
+        bool, typer.Option("--baseline/--no-baseline", help="DMP baseline (bench extra).")
+    ] = True,
+    workers: Annotated[
+        int | None, typer.Option("--workers", help="Local processes [default: all cores].")
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", metavar="ADDRESS", help="Dask scheduler, or 'local'."),
+    ] = None,
+    radius: Annotated[float, typer.Option("--radius", help="Cloud radius in px.")] = 2.0,
+    route: Annotated[str, typer.Option("--route", help="dp or single.")] = "dp",
+) -> None:
+    """The paper's N×N cross-validation of the stored templates (Tables I–IV, plots)."""
+    from rich.progress import Progress
+
+    from tpi_logs.evaluation.crossval import StudyOptions
+    from tpi_logs.evaluation.crossval import evaluate as run_evaluation
+    from tpi_logs.evaluation.report import summary_lines
+
+    options = StudyOptions(radius=radius, route=route, fuse=fuse, baseline=baseline)
+    with Progress(transient=True) as bar:
+        task = bar.add_task("cross-validation", total=None)
+        done = run_evaluation(
+            store or default_store_path(),
+            out,
+            options,
+            task_paths=tasks or [],
+            workers=workers,
+            scheduler=scheduler,
+            progress=lambda n, total: bar.update(task, completed=n, total=total),
+        )
+    for line in done.warnings:
+        typer.echo(f"warning: {line}")
+    for line in summary_lines(done.summary):
+        typer.echo(line)
+    typer.echo(
+        f"{done.study.templates} templates x {done.study.tasks} tasks, {done.study.cells} cells "
+        f"in {done.seconds:.1f} s; wrote {len(done.files)} files into {out}"
+    )
+
+
 def run() -> None:
     """Console entry point: user errors become one line on stderr and exit code 1."""
     try:

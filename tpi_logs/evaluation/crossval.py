@@ -33,6 +33,8 @@ from tpi_logs.evaluation.report import (
     METRICS,
     NO_HUMAN,
     OK,
+    REPORT_FILES,
+    Summary,
     metric_key,
     read_cells,
 )
@@ -627,3 +629,106 @@ def iter_plans(path: Path) -> Iterator[tuple[int, int, np.ndarray]]:
         points = z["points"]
         for (a, b), end, n in zip(z["experiments"], ends, z["lengths"], strict=True):
             yield int(a), int(b), points[end - n : end]
+
+
+# -- the command ---------------------------------------------------------------------------------
+
+
+@dataclass
+class Evaluation:
+    """One ``tpi-logs evaluate`` run: the grouped results, the files written, the run time."""
+
+    summary: Summary
+    study: StudyResult
+    files: list[Path]
+    seconds: float
+    warnings: list[str]
+
+
+def task_cases(paths: Sequence[Path]) -> list[TaskCase]:
+    """Task scenes read from logs; a log whose arm never moves has no human path."""
+    from tpi_logs.ingest.build import read_scene
+    from tpi_logs.ingest.paths import find_logs
+
+    cases = []
+    for path in find_logs(paths):
+        scene, track, labels = read_scene(path)
+        human = None
+        if track is not None:
+            hand = len(track.marker_names) - 1
+            human = {c: np.asarray(track.paths[c][:, hand], float) for c in CAMERAS}
+            human["3d"] = np.asarray(track.path_3d[:, hand], float) * MM
+        cases.append(TaskCase(str(path), labels, scene, human))
+    return cases
+
+
+def evaluate(
+    store_path: Path,
+    out_dir: Path,
+    options: StudyOptions | None = None,
+    *,
+    task_paths: Sequence[Path] = (),
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Progress | None = None,
+    plots: bool = True,
+) -> Evaluation:
+    """The study on a store, its report in ``out_dir`` (see ``run_study`` and ``write_report``)."""
+    import time
+
+    from tpi_logs.evaluation.plots import figure3, heatmaps
+    from tpi_logs.evaluation.report import write_report
+    from tpi_logs.store import TemplateStore
+
+    clock = time.perf_counter()
+    options = options or StudyOptions()
+    warnings: list[str] = []
+    with TemplateStore(store_path, create=False) as store:
+        ids = [s.id for s in store.summaries()]
+        if not ids:
+            raise TpiError(
+                f"{store_path}: the template store is empty (run `tpi-logs ingest` first)"
+            )
+        tasks = task_cases(task_paths) if task_paths else cases_of_templates(store.load_all())
+        if len(ids) == 1:
+            warnings.append(
+                "only one template in the store: the matrix is its self-mapping alone"
+                + ("; --fuse needs other templates" if options.fuse > 1 else "")
+            )
+        blind = sum(t.human is None for t in tasks)
+        if blind:
+            warnings.append(
+                f"{blind} of {len(tasks)} task(s) have no human path: "
+                "plans are made, their metrics are marked missing"
+            )
+        if options.baseline and not dmp_available():
+            warnings.append("no DMP baseline: install the bench extra (movement_primitives)")
+        out_dir.mkdir(parents=True, exist_ok=True)
+        study = run_study(
+            ids,
+            store.get,
+            tasks,
+            out_dir,
+            options,
+            workers=workers,
+            scheduler=scheduler,
+            progress=progress,
+        )
+    summary = write_report(study.cells_path, out_dir)
+    files = [study.cells_path, *(out_dir / n for n in REPORT_FILES)]
+    if plots:
+        for space in ("left", "3d"):
+            for basis in BASES:
+                files += heatmaps(summary, out_dir, space=space, basis=basis)
+        if study.plans_path is not None:
+            human = [(t.labels.experiment, t.human["left"]) for t in tasks if t.human is not None]
+            left = tasks[0].scene.calibration.left
+            files.append(
+                figure3(
+                    human,
+                    iter_plans(study.plans_path),
+                    out_dir / "fig3_paths.png",
+                    image_size=(left.width, left.height),
+                )
+            )
+    return Evaluation(summary, study, files, time.perf_counter() - clock, warnings)

@@ -82,11 +82,13 @@ def figure3(
     path: Path,
     *,
     experiments: Sequence[int] = (1, 2, 3, 4, 5),
+    image_size: tuple[int, int] = (320, 240),
 ) -> Path:
     """Fig. 3: per experiment, the human paths' convex hull (blue) and generated points (red).
 
     ``human`` yields (experiment, (q, 2) px hand path); ``generated`` yields (input experiment,
     output experiment, (p, 2) px plan), left camera; points are drawn in their output experiment.
+    The axes show the image (``image_size`` width, height), so stray plans do not rescale them.
     """
     from scipy.spatial import ConvexHull, QhullError
 
@@ -117,10 +119,14 @@ def figure3(
             except QhullError:
                 ax.plot(pts[:, 0], pts[:, 1], color="tab:blue", lw=1)
         ax.set_title(f"Exp {exp}", fontsize=9)
-        ax.invert_yaxis()
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlim(0, image_size[0])
+        ax.set_ylim(image_size[1], 0)
+        ax.set_aspect("equal")
         ax.tick_params(labelsize=7)
-    np.atleast_1d(axes)[0].legend(fontsize=7, loc="best")
+    for ax in np.atleast_1d(axes):
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="best")
+            break
     fig.suptitle("Fig. 3 (as in the paper): human bounding polygon and generated paths, left px")
     _save(fig, path)
     plt.close(fig)

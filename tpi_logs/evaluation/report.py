@@ -31,7 +31,7 @@ BASIS_WORDS = {
     "time": "resampled over time (as the paper; human speed differences count as error)",
     "arc": "resampled over arc length (shape only; timing removed)",
 }
-SPACE_UNITS = {"left": "px", "right": "px", "3d": "m"}
+SPACE_UNITS = {"left": "px", "right": "px", "3d": "mm"}
 METHOD_WORDS = {
     "tpi": "single-template plans (template i → task j)",
     "fused": "fused plans (top-K templates per task, the task's own demonstration left out)",
@@ -52,6 +52,7 @@ CELL_KEYS: tuple[str, ...] = (
     "ipa_iterations",
 )
 OK, NO_HUMAN, FAILED = "ok", "no_human_path", "failed"
+REPORT_FILES: tuple[str, ...] = ("report.md", "summary.json", "cells.csv", "cells.json")
 
 
 def metric_key(metric: str, basis: str, space: str) -> str:
@@ -252,7 +253,7 @@ def markdown(summary: Summary, *, title: str = "tpi-logs cross-validation") -> s
         "",
         "Bases: **time** = " + BASIS_WORDS["time"] + "; **arc** = " + BASIS_WORDS["arc"] + ".",
         "Spaces: left and right camera in undistorted pixels (APD px, MSD px²), 3d in metres "
-        "(APD m, MSD m²), the left and right plans triangulated. The paper's numbers are the "
+        "(APD mm, MSD mm²), the left and right plans triangulated. The paper's numbers are the "
         "iCub's image-space results (time basis), printed for reference only.",
         "",
     ]
@@ -350,3 +351,28 @@ def write_report(cells_path: Path, out_dir: Path) -> Summary:
     with atomic_path(out_dir / "report.md") as tmp:
         tmp.write_text(markdown(summary), encoding="utf-8")
     return summary
+
+
+def summary_lines(summary: Summary, *, space: str = "left") -> list[str]:
+    """A short terminal summary: self-mapping R², the R² > 0.7 share and hit rate, per method."""
+    lines = []
+    for method, counts in summary.cells.items():
+        shown = ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
+        lines.append(f"{method}: {shown} cells")
+        for basis in BASES:
+            own = summary.self_mapping.get(method, {}).get(metric_key("r2", basis, space), {})
+            good = summary.good_share.get(method, {}).get(space, {}).get(basis)
+            per_exp = " ".join(f"exp{e} {_fmt(v, 'r2')}" for e, v in sorted(own.items()))
+            share = "–" if good is None else f"{100 * good:.1f}%"
+            lines.append(
+                f"  {space} {basis:>4} basis: R² > {R2_GOOD} in {share} of cells"
+                + (f"; self-mapping R² {per_exp}" if per_exp else "")
+            )
+        rate = summary.waypoint_hits.get(method)
+        if rate is not None:
+            lines.append(
+                f"  waypoint hit rate {100 * rate:.1f}% of {summary.waypoint_cases[method]} "
+                "experiment-5 cases"
+            )
+    lines.append(f"paper (iCub, image, time basis): R² > 0.7 in {100 * PAPER.share_r2_good:.0f}%")
+    return lines
