@@ -75,6 +75,8 @@ def test_frame_clock_groups_jittered_stamps_and_early_messages() -> None:
     assert clock.frame(150, opens=False) == 1  # marker of the next frame, image not yet here
     assert clock.frame(151, opens=True) == 1
     assert clock.frame(104, opens=False) == 0  # late message of frame 0
+    # planned steps past the last image continue at the frame rate (50 ns here)
+    assert [clock.frame(s, opens=False) for s in (201, 251, 402)] == [2, 3, 6]
 
 
 def test_sample_world_task_log(tmp_path: Path) -> None:
@@ -134,3 +136,4 @@ def test_plan_channels_of_an_output_log(tmp_path: Path) -> None:
     alternative = rec.entities["/metrics/alternatives/2/bending_energy"].values["Scalars:scalars"]
     assert (main, alternative) == ([[0.5]], [[0.9]])
     assert "/plan/left/control_pairs" in rec.entities
+    assert summary.spaces == {"plan/left"}

@@ -35,10 +35,10 @@ def scene_builder(
             summaries.append(log_scene_log(rec, log))
             echo(summaries[-1].describe())
         cameras = sorted({c for s in summaries for c in s.frames}) or list(CAMERAS)
-        spaces: list[str] = []
+        spaces = sorted({space for s in summaries for space in s.spaces})
         if template is not None:
             log_template(rec, template, rig=not logs)
-            spaces = [f"template/{c}" for c in template.paths]
+            spaces += [f"template/{c}" for c in template.paths]
             echo(
                 f"template {template.id}: {len(template.stamps)} steps, "
                 f"{len(template.marker_names)} markers"

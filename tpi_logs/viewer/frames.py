@@ -15,9 +15,10 @@ from tpi_logs.vision.undistort import undistort_points
 class FrameClock:
     """Frame indices from header stamps: image messages open frames, the rest join the nearest.
 
-    A stamp within ``tolerance`` of a frame's stamp belongs to it (left/right jitter); a
-    non-image message stamped after the last frame belongs to the next one, whose image has not
-    arrived yet. Keeps one integer per frame.
+    A stamp within ``tolerance`` of a frame's stamp belongs to it (left/right jitter). A
+    non-image message stamped after the last frame belongs to a frame still to come, counted on
+    at the frame rate seen so far (the next one when its image has not arrived yet; the planned
+    steps of an output log that outlast the task's frames). Keeps one integer per frame.
     """
 
     def __init__(self, tolerance_ns: int = DEFAULT_TOLERANCE_NS) -> None:
@@ -26,12 +27,16 @@ class FrameClock:
 
     def frame(self, stamp: int, *, opens: bool) -> int:
         """The frame index of a message stamped ``stamp``; ``opens`` for image messages."""
-        if not self.starts or stamp > self.starts[-1] + self.tolerance:
+        starts = self.starts
+        if not starts or stamp > starts[-1] + self.tolerance:
             if opens:
-                self.starts.append(stamp)
-                return len(self.starts) - 1
-            return len(self.starts)
-        return max(bisect_right(self.starts, stamp + self.tolerance) - 1, 0)
+                starts.append(stamp)
+                return len(starts) - 1
+            if len(starts) < 2:
+                return len(starts)
+            period = (starts[-1] - starts[0]) / (len(starts) - 1)
+            return len(starts) - 1 + max(round((stamp - starts[-1]) / period), 1)
+        return max(bisect_right(starts, stamp + self.tolerance) - 1, 0)
 
 
 class StereoFrames:

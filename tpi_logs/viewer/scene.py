@@ -64,6 +64,7 @@ class SceneSummary:
     frames: dict[str, int] = field(default_factory=dict)
     messages: int = 0
     skipped: dict[str, str] = field(default_factory=dict)
+    spaces: set[str] = field(default_factory=set)  # 2-D spaces besides the cameras' (plan/left)
 
     def describe(self) -> str:
         """One line for the terminal."""
@@ -242,6 +243,8 @@ class _Replay:
             for a, b in zip(msg.template_points, msg.task_points, strict=False)
         ]
         root = f"plan/{camera}" if camera else "world/plan"
+        if camera:
+            self.summary.spaces.add(root)
         if pairs:
             self.rec.log(f"{root}/control_pairs", strips(pairs, colors=PLAN_COLOURS["mapped"]))
 
