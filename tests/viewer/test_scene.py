@@ -26,11 +26,12 @@ def replay(log: Path, out: Path):  # type: ignore[no-untyped-def]
     return summaries[0], read_rrd(out)
 
 
-@pytest.mark.parametrize(("fmt", "compressed"), [("mcap", False), ("ros1", True)])
+NAMES = {"mcap": "s.mcap", "ros1": "s.bag", "ros2": "s_bag"}
+
+
+@pytest.mark.parametrize(("fmt", "compressed"), [("mcap", False), ("ros1", True), ("ros2", True)])
 def test_cameras_markers_and_ground_truth(tmp_path: Path, fmt: str, compressed: bool) -> None:
-    log = write_scene_log(
-        tmp_path / ("s.bag" if fmt == "ros1" else "s.mcap"), fmt, frames=6, compressed=compressed
-    )
+    log = write_scene_log(tmp_path / NAMES[fmt], fmt, frames=6, compressed=compressed)
     summary, rec = replay(log, tmp_path / "s.rrd")
     assert summary.frames == {"left": 6, "right": 6}
     image = "Image:buffer" if not compressed else "EncodedImage:blob"
