@@ -161,7 +161,7 @@ def imitate_batch(
 
 
 def _tasks(paths, sources, targets, waypoints, obstacles, starts) -> tuple[list[_Task], list[bool]]:
-    """Validate and normalise the inputs of a batch; paths become (p, m, d)."""
+    """Check the shapes of a batch's inputs; paths become (p, m, d). Values are checked later."""
     B = len(paths)
     waypoints = waypoints if waypoints is not None else [None] * B
     obstacles = obstacles if obstacles is not None else [None] * B
@@ -172,28 +172,34 @@ def _tasks(paths, sources, targets, waypoints, obstacles, starts) -> tuple[list[
     shape = None
     for b in range(B):
         path = np.asarray(paths[b], dtype=float)
-        if path.ndim not in (2, 3) or path.shape[-1] not in (2, 3) or len(path) == 0:
-            raise TpiError(f"template path {b}: shape {path.shape}, expected (p, d) or (p, m, d)")
-        single.append(path.ndim == 2)
-        path = path[:, None] if path.ndim == 2 else path
-        if shape is not None and path.shape[1:] != shape:
-            raise TpiError(f"template path {b}: shape {path.shape} differs from {shape}")
-        shape = path.shape[1:]
-        if not np.isfinite(path).all():
-            raise TpiError(f"template path {b}: contains NaN or inf")
+        if path.ndim == 2:
+            path = path[:, None]
+            single.append(True)
+        else:
+            single.append(False)
+        if shape is None:
+            shape = path.shape[1:]
+            if path.ndim != 3 or shape[1] not in (2, 3):
+                raise TpiError(f"template path {b}: shape {path.shape}, expected (p, d), (p, m, d)")
+        if path.shape[1:] != shape or len(path) == 0:
+            raise TpiError(f"template path {b}: shape {path.shape} does not fit (p, {shape})")
         src = np.asarray(sources[b], dtype=float)
         dst = np.asarray(targets[b], dtype=float)
-        d = path.shape[-1]
-        if src.ndim != 2 or src.shape != dst.shape or src.shape[1] != d or len(src) == 0:
+        if src.ndim != 2 or src.shape != dst.shape or src.shape[1] != shape[1] or not len(src):
             raise TpiError(
-                f"control points {b}: template {src.shape} and task {dst.shape} must be (k, {d})"
+                f"control points {b}: template {src.shape} and task {dst.shape}"
+                f" must be (k, {shape[1]})"
             )
         start = starts[b]
         if start is not None:
-            start = np.broadcast_to(np.asarray(start, dtype=float), path.shape[1:]).copy()
+            start = np.broadcast_to(np.asarray(start, dtype=float), shape).copy()
             if not np.isfinite(start).all():
                 raise TpiError(f"start {b}: contains NaN or inf")
-        wps, obs = as_constraints(waypoints[b], obstacles[b], d)
+        wps, obs = (
+            as_constraints(waypoints[b], obstacles[b], shape[1])
+            if waypoints[b] or obstacles[b]
+            else ([], [])
+        )
         tasks.append(_Task(path, src, dst, start, wps, obs, set()))
     return tasks, single
 
@@ -202,46 +208,47 @@ def _solve(tasks: list[_Task], results: list[dict], lam, radius, grid, method) -
     """Warp, cloud and route a padded batch of tasks; results go into ``results``."""
     n = len(tasks)
     m, d = tasks[0].path.shape[1:]
-    P = max(len(t.path) for t in tasks)
-    K = max(len(t.source) for t in tasks)
     lengths = np.array([len(t.path) for t in tasks])
+    counts = np.array([len(t.source) for t in tasks])
+    P, K = lengths.max(), counts.max()
     paths = np.empty((n, P, m, d))
     src = np.zeros((n, K, d))
     dst = np.zeros((n, K, d))
-    mask = np.zeros((n, K), bool)
     for i, t in enumerate(tasks):
-        paths[i, : len(t.path)] = t.path
-        paths[i, len(t.path) :] = t.path[-1]
-        src[i, : len(t.source)], dst[i, : len(t.source)] = t.source, t.target
-        mask[i, : len(t.source)] = True
-    warps = fit_warps(src, dst, mask, lam=lam)
+        paths[i, : lengths[i]] = t.path
+        src[i, : counts[i]] = t.source
+        dst[i, : counts[i]] = t.target
+    pad = np.arange(P)[None, :] >= lengths[:, None]
+    paths[pad] = paths[np.arange(n), lengths - 1].repeat(P - lengths, axis=0)
+    bad = ~np.isfinite(paths).all((1, 2, 3))
+    if bad.any():
+        raise TpiError(f"template path {int(np.flatnonzero(bad)[0])}: contains NaN or inf")
+    warps = fit_warps(src, dst, np.arange(K)[None, :] < counts[:, None], lam=lam)
     mapped = warps.apply(paths.reshape(n, P * m, d)).reshape(n, P, m, d)
     by_marker = mapped.transpose(0, 2, 1, 3)  # (n, m, P, d): one route per marker
     cloud = candidate_cloud(by_marker, radius, grid)
-    starts = np.stack(
-        [by_marker[i, :, 0] if t.start is None else t.start for i, t in enumerate(tasks)]
-    )
+    starts = by_marker[:, :, 0].copy()
+    for i, t in enumerate(tasks):
+        if t.start is not None:
+            starts[i] = t.start
     flat = Cloud(cloud.base.reshape(n * m, P, d), cloud.valid.reshape(n * m, P, -1), grid, radius)
     routed, cost = route(
         flat, starts.reshape(n * m, d), method=method, lengths=np.repeat(lengths, m)
     )
     routed = routed.reshape(n, m, P, d).transpose(0, 2, 1, 3)
+    base = cloud.base.swapaxes(1, 2)
+    valid = cloud.valid.swapaxes(1, 2)
+    cost = cost.reshape(n, m)
     for i, t in enumerate(tasks):
-        p = len(t.path)
-        results[i].update(
-            path=routed[i, :p],
-            mapped=mapped[i, :p],
-            cloud=Cloud(
-                cloud.base[i, :, :p].swapaxes(0, 1),
-                cloud.valid[i, :, :p].swapaxes(0, 1),
-                grid,
-                radius,
-            ),
-            cost=cost[i * m : (i + 1) * m],
-            warp=warps[i],
-            source=t.source,
-            target=t.target,
-        )
+        p = lengths[i]
+        res = results[i]
+        res["path"] = routed[i, :p]
+        res["mapped"] = mapped[i, :p]
+        res["cloud"] = Cloud(base[i, :p], valid[i, :p], grid, radius)
+        res["cost"] = cost[i]
+        res["warp"] = warps[i]
+        res["source"] = t.source
+        res["target"] = t.target
 
 
 def _add_pairs(task: _Task, check: Check, marker: int) -> bool:

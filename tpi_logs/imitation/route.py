@@ -146,8 +146,8 @@ def _dp_passes(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.
     S = 2 * R + 1
     box = (S,) * d
     side = np.arange(-R, R + 1, dtype=float)
-    far = np.moveaxis(invalid, (0, 1), (-1, 0)).reshape((p, *box, N)) * _FAR
-    acc = np.maximum(first.T.reshape((*box, N)), far[1])
+    out = np.moveaxis(invalid, (0, 1), (-1, 0)).reshape((p, *box, N))
+    acc = np.maximum(first.T.reshape((*box, N)), out[1] * _FAR)
     back: list[list[np.ndarray]] = [[] for _ in range(p)]
     shortest = lengths.min()
     for step in range(2, p):
@@ -156,7 +156,7 @@ def _dp_passes(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.
         for a in range(d):
             new, arg = _relax(new, _axis_costs(t[:, a], side), axis=a)
             back[step].append(arg)
-        np.maximum(new, far[step], out=new)
+        np.maximum(new, out[step] * _FAR, out=new)
         acc = new if step < shortest else np.where(step < lengths, new, acc)
     flat = acc.transpose((*range(d - 1, -1, -1), d)).reshape(c, N)  # Fortran order of cells
     best = flat.argmin(0)
@@ -177,7 +177,7 @@ def _dp_passes(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.
 
 def _single(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
     """The paper's single pass (10): each step takes the candidate nearest the previous point."""
-    N, p, c = invalid.shape
+    N, p, _ = invalid.shape
     rows = np.arange(N)
     cells = np.empty((N, p - 1), np.int64)
     cur = np.maximum(first, invalid[:, 1] * _FAR).argmin(1)

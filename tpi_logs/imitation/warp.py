@@ -26,17 +26,19 @@ _RANK_TOL = 1e-9  # relative singular value below which template points are affi
 _DUP_TOL = 1e-9  # relative distance below which two template points are duplicates
 
 
-def _kernel(r: np.ndarray, d: int) -> np.ndarray:
-    """φ(r): r² log r in 2-D (0 at r = 0), -r in 3-D."""
+def _kernel(sq: np.ndarray, d: int) -> np.ndarray:
+    """φ from squared distances: r² log r = ½ r² log r² in 2-D (0 at r = 0), -r in 3-D."""
     if d == 2:
-        return 0.5 * r * r * np.log(np.where(r > 0.0, r * r, 1.0))
-    return -r
+        return 0.5 * sq * np.log(np.where(sq > 0.0, sq, 1.0))
+    return -np.sqrt(sq)
 
 
-def _pairwise(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Euclidean distances between (..., n, d) and (..., k, d) → (..., n, k)."""
-    diff = a[..., :, None, :] - b[..., None, :, :]
-    return np.sqrt(np.einsum("...i,...i->...", diff, diff))
+def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Squared Euclidean distances between (..., n, d) and (..., k, d) → (..., n, k)."""
+    sq = np.zeros(a.shape[:-1] + b.shape[-2:-1])
+    for i in range(a.shape[-1]):
+        sq += (a[..., :, None, i] - b[..., None, :, i]) ** 2
+    return sq
 
 
 @dataclass
@@ -66,9 +68,7 @@ class Warp:
         """Map points (..., d) of template space into task space."""
         pts = np.asarray(points, dtype=float)
         x = (pts.reshape(-1, self.dim) - self.centre) / self.scale
-        out = _apply(
-            x[None], self.control[None], self.weights[None], self.affine[None], np.ones((1, 1))
-        )
+        out = _apply(x[None], self.control[None], self.weights[None], self.affine[None])
         return out[0].reshape(pts.shape)
 
 
@@ -90,12 +90,12 @@ class WarpBatch:
         return len(self.scale)
 
     def __getitem__(self, i: int) -> Warp:
-        keep = self.mask[i]
+        k = int(self.mask[i].sum())  # real rows come first
         return Warp(
             self.centre[i],
             float(self.scale[i]),
-            self.control[i][keep],
-            self.weights[i][keep],
+            self.control[i, :k],
+            self.weights[i, :k],
             self.affine[i],
             float(self.bending_energy[i]),
             self.kinds[i],
@@ -106,14 +106,14 @@ class WarpBatch:
         """Map points (B, n, d) of each template space through its own warp → (B, n, d)."""
         pts = np.asarray(points, dtype=float)
         x = (pts - self.centre[:, None, :]) / self.scale[:, None, None]
-        return _apply(x, self.control, self.weights, self.affine, self.mask)
+        return _apply(x, self.control, self.weights, self.affine)
 
 
-def _apply(x, control, weights, affine, mask) -> np.ndarray:
+def _apply(x, control, weights, affine) -> np.ndarray:
     """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) on normalised points x (B, n, d)."""
     d = x.shape[-1]
-    phi = _kernel(_pairwise(x, control), d)
-    return affine[:, None, 0, :] + x @ affine[:, 1:, :] + phi @ (weights * mask[..., None])
+    phi = _kernel(_sqdist(x, control), d)
+    return affine[:, None, 0, :] + x @ affine[:, 1:, :] + phi @ weights  # padded ω are 0
 
 
 def fit_warp(source: np.ndarray, target: np.ndarray, lam: float = 0.0) -> Warp:
@@ -136,6 +136,8 @@ def fit_warps(
 ) -> WarpBatch:
     """Fit B warps at once: ``sources``/``targets`` (B, k, d) padded, ``mask`` (B, k) real rows.
 
+    The real rows of each warp come first (``mask`` rows are True then False).
+
     Regular problems are solved as one stacked (k+d+1) linear system; degenerate ones (see the
     module docstring) are fitted one by one with their documented fallback.
     """
@@ -153,14 +155,16 @@ def fit_warps(
     if bad.any():
         b, i = np.argwhere(bad)[0]
         raise TpiError(f"control points: pair {i} of warp {b} contains NaN or inf")
+    if (mask[:, 1:] & ~mask[:, :-1]).any():
+        raise TpiError("control points: the mask must mark a prefix of each warp's rows")
     src = np.where(mask[..., None], src, 0.0)
     dst = np.where(mask[..., None], dst, 0.0)
     if (mask.sum(1) == 0).any():
         raise TpiError("control points: a warp needs at least one control pair")
     centre, scale, x = _normalise(src, mask)
-    dist = _pairwise(x, x)
+    dist = _sqdist(x, x)
     pair = mask[:, :, None] & mask[:, None, :] & ~np.eye(k, dtype=bool)
-    duplicate = (pair & (dist <= _DUP_TOL)).any((1, 2))
+    duplicate = (pair & (dist <= _DUP_TOL**2)).any((1, 2))
     sv = np.linalg.svd(x, compute_uv=False)  # padded rows are 0 and add nothing
     rank = (sv > _RANK_TOL * np.maximum(sv[:, :1], 1e-300)).sum(1)
     regular = ~duplicate & (rank == d)
@@ -200,12 +204,12 @@ def _normalise(src: np.ndarray, mask: np.ndarray):
     return centre, scale, centred / scale[:, None, None]
 
 
-def _solve_tps(x, dst, dist, mask, lam, scale):
+def _solve_tps(x, dst, sq, mask, lam, scale):
     """Solve the stacked systems of eq (8) (+λI) for normalised, regular control points."""
     B, k, d = x.shape
     m = mask.astype(float)
     A = np.zeros((B, k + d + 1, k + d + 1))
-    phi = _kernel(dist, d) * m[:, :, None] * m[:, None, :]
+    phi = _kernel(sq, d) * m[:, :, None] * m[:, None, :]
     eye = np.eye(k)
     # λ is in the units of the kernel in original coordinates; ours is normalised by `scale`.
     lam_n = lam / scale ** (4 - d)
@@ -226,7 +230,7 @@ def _fit_degenerate(src: np.ndarray, dst: np.ndarray, lam: float) -> Warp:
     d = src.shape[1]
     notes: list[str] = []
     _, _, x = _normalise(src[None], np.ones((1, len(src)), bool))
-    near = _pairwise(x[0], x[0]) <= _DUP_TOL
+    near = _sqdist(x[0], x[0]) <= _DUP_TOL**2
     groups = np.argmax(near, axis=1)  # each point's first near-duplicate (itself if none)
     reps = np.unique(groups)
     if len(reps) < len(src):
@@ -245,7 +249,7 @@ def _fit_degenerate(src: np.ndarray, dst: np.ndarray, lam: float) -> Warp:
     sv = np.linalg.svd(x[0], compute_uv=False)
     rank = int((sv > _RANK_TOL * max(sv[0], 1e-300)).sum()) if sv[0] > 0 else 0
     if rank == d:
-        w, a, e = _solve_tps(x, dst[None], _pairwise(x, x), mask, lam, scale)
+        w, a, e = _solve_tps(x, dst[None], _sqdist(x, x), mask, lam, scale)
         return Warp(centre[0], float(scale[0]), x[0], w[0], a[0], float(e[0]), "tps", tuple(notes))
     if rank == 0:
         M = np.eye(d)
