@@ -115,11 +115,15 @@ def cases_of_templates(templates: Sequence[Template]) -> list[TaskCase]:
     return [TaskCase(t.id, t.labels, t.scene, human_of(t), own=t.id) for t in templates]
 
 
+BY = {"time": "time", "arc": "arclength"}
+"""Report basis → the resampling of ``metrics.path_metrics``."""
+
+
 def compare(planned: np.ndarray, human: np.ndarray) -> dict[str, float | None]:
     """APD, MSD, R² of a planned path against a human one, over time and over arc length."""
     out: dict[str, float | None] = {}
     for basis in BASES:
-        values = path_metrics.compare(planned, human, basis=basis)
+        values = path_metrics.path_metrics(planned, human, by=BY[basis])
         out.update({f"{m}_{basis}": _finite(getattr(values, m)) for m in METRICS})
     return out
 
