@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import rerun as rr
 import rerun.blueprint as rrb
+from rich.console import Console
+from rich.progress import Progress
 
 from tpi_logs.errors import TpiError
 from tpi_logs.store import TemplateStore, default_store_path
@@ -21,7 +24,16 @@ from tpi_logs.viewer.output import (
     save_rrd,
     serve,
 )
+from tpi_logs.viewer.scene import Progress as OnProgress
 from tpi_logs.viewer.scene import SceneSummary, log_scene_log
+
+
+@contextmanager
+def progress_bar(label: str) -> Iterator[OnProgress]:
+    """A transient progress bar on stderr (silent when stderr is not a terminal)."""
+    with Progress(console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(label, total=None)
+        yield lambda done, total: bar.update(task, completed=done, total=total)
 
 
 def scene_builder(
@@ -32,7 +44,8 @@ def scene_builder(
     def build(rec: rr.RecordingStream) -> rrb.Blueprint:
         summaries: list[SceneSummary] = []
         for log in logs:
-            summaries.append(log_scene_log(rec, log))
+            with progress_bar(f"replaying {log}") as progress:
+                summaries.append(log_scene_log(rec, log, progress=progress))
             echo(summaries[-1].describe())
         cameras = sorted({c for s in summaries for c in s.frames}) or list(CAMERAS)
         spaces = sorted({space for s in summaries for space in s.spaces})
