@@ -414,8 +414,8 @@ def human_metrics(plan: TaskPlan, human: Any) -> dict[str, float]:
         if not (np.isfinite(planned).all() and np.isfinite(recorded).all()):
             plan.warnings.append(f"no {space} metrics: the plan or the human path has gaps")
             continue
-        for basis in ("time", "arc"):
-            values = metrics.compare(planned, recorded, basis=basis)
+        for basis, by in (("time", "time"), ("arc", "arclength")):
+            values = metrics.path_metrics(planned, recorded, by=by)
             for name in ("apd", "msd", "r2"):
                 out[f"{name}_{basis}_{space}"] = float(getattr(values, name))
     return out
