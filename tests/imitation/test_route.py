@@ -1,0 +1,128 @@
+"""Candidate clouds and the minimum-energy route: brute force, greedy vs exact, layouts."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tpi_logs.imitation.route as route_module
+from tpi_logs.errors import TpiError
+from tpi_logs.imitation import candidate_cloud
+from tpi_logs.imitation.route import route
+
+SETTINGS = settings(max_examples=30, deadline=None)
+
+
+def energy(path: np.ndarray) -> float:
+    return float((np.diff(path, axis=0) ** 2).sum())
+
+
+def brute_force(cloud, start: np.ndarray) -> float:
+    """Minimum of eq (9) over every choice of one candidate per step (route 0 of the cloud)."""
+    points, valid = cloud.points()[0], cloud.valid[0]
+    choices = [points[step][valid[step]] for step in range(1, len(points))]
+    return min(energy(np.array([start, *combo])) for combo in itertools.product(*choices))
+
+
+@st.composite
+def tiny_problem(draw):
+    d = draw(st.sampled_from([2, 3]))
+    p = draw(st.integers(2, 4 if d == 2 else 3))
+    seed = draw(st.integers(0, 10**6))
+    grid = draw(st.sampled_from([1.0, 0.5, 1e-3]))
+    radius = grid * draw(st.floats(0.3, 1.8))
+    rng = np.random.default_rng(seed)
+    mapped = np.cumsum(rng.normal(0, 2 * grid, (1, p, d)), axis=1) + rng.uniform(0, 5 * grid, d)
+    return candidate_cloud(mapped, radius, grid), mapped[:, 0]
+
+
+@SETTINGS
+@given(problem=tiny_problem())
+def test_dp_equals_brute_force_and_single_pass_is_never_better(problem) -> None:
+    cloud, start = problem
+    g2 = cloud.grid**2
+    path, cost = route(cloud, start)
+    _, greedy = route(cloud, start, method="single")
+    assert cost[0] == pytest.approx(brute_force(cloud, start[0]), abs=1e-5 * g2)
+    assert energy(path[0]) == pytest.approx(cost[0], abs=1e-5 * g2)
+    assert greedy[0] >= cost[0] - 1e-9 * g2
+    np.testing.assert_array_equal(path[0, 0], start[0])
+
+
+def test_every_routed_point_is_a_candidate_within_the_radius() -> None:
+    rng = np.random.default_rng(1)
+    mapped = np.cumsum(rng.normal(0, 1.5, (5, 30, 2)), axis=1) + 100
+    cloud = candidate_cloud(mapped, radius=2.0, grid=1.0)
+    path, _ = route(cloud, mapped[:, 0])
+    gap = np.linalg.norm(path[:, 1:] - mapped[:, 1:], axis=-1)
+    assert gap.max() <= 2.0 + 1e-9
+    np.testing.assert_array_equal(path[:, 1:], np.round(path[:, 1:]))  # on the 1 px grid
+
+
+def test_cloud_holds_exactly_the_grid_points_within_the_radius() -> None:
+    rng = np.random.default_rng(2)
+    mapped = rng.uniform(0, 50, (40, 2))
+    cloud = candidate_cloud(mapped, radius=2.0, grid=1.0)
+    grid = np.stack(np.meshgrid(np.arange(-5, 60), np.arange(-5, 60), indexing="ij"), -1)
+    grid = grid.reshape(-1, 2).astype(float)
+    for i in range(len(mapped)):
+        inside = np.linalg.norm(grid - mapped[i], axis=1) <= 2.0
+        ours = cloud.points()[i][cloud.valid[i]]
+        assert {tuple(q) for q in ours} == {tuple(q) for q in grid[inside]}
+    assert cloud.counts().min() >= 9 and cloud.counts().max() <= 16
+
+
+def test_a_radius_below_half_a_step_keeps_the_nearest_grid_point() -> None:
+    cloud = candidate_cloud(np.array([[3.4, 7.6]]), radius=0.1, grid=1.0)
+    np.testing.assert_array_equal(cloud.points()[0][cloud.valid[0]], [[3.0, 8.0]])
+
+
+def test_greedy_single_pass_can_be_strictly_worse_than_the_dp() -> None:
+    rng = np.random.default_rng(7)
+    mapped = np.cumsum(rng.normal(0, 1.0, (200, 12, 2)), axis=1)
+    cloud = candidate_cloud(mapped, radius=2.0, grid=1.0)
+    _, exact = route(cloud, mapped[:, 0])
+    _, greedy = route(cloud, mapped[:, 0], method="single")
+    assert (greedy >= exact - 1e-9).all()
+    assert (greedy > exact + 1e-6).mean() > 0.5
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_few_route_and_many_route_layouts_give_identical_routes(monkeypatch, d: int) -> None:
+    rng = np.random.default_rng(d)
+    mapped = np.cumsum(rng.normal(0, 1.5, (60, 25, d)), axis=1)
+    cloud = candidate_cloud(mapped, radius=1.7, grid=0.7)
+    lengths = rng.integers(2, 26, len(mapped))
+    monkeypatch.setattr(route_module, "_DIRECT_WORK", 0)
+    passes = route(cloud, mapped[:, 0], lengths=lengths)
+    monkeypatch.setattr(route_module, "_DIRECT_WORK", 10**12)
+    direct = route(cloud, mapped[:, 0], lengths=lengths)
+    np.testing.assert_array_equal(passes[0], direct[0])
+    np.testing.assert_array_equal(passes[1], direct[1])
+
+
+def test_padded_routes_equal_their_unpadded_selves() -> None:
+    rng = np.random.default_rng(3)
+    mapped = np.cumsum(rng.normal(0, 1.5, (4, 20, 2)), axis=1)
+    lengths = np.array([20, 7, 2, 13])
+    padded, cost = route(candidate_cloud(mapped), mapped[:, 0], lengths=lengths)
+    for i, p in enumerate(lengths):
+        alone, alone_cost = route(candidate_cloud(mapped[i : i + 1, :p]), mapped[i : i + 1, 0])
+        np.testing.assert_array_equal(padded[i, :p], alone[0])
+        assert cost[i] == alone_cost[0]
+        np.testing.assert_array_equal(
+            padded[i, p:], np.broadcast_to(alone[0, -1], padded[i, p:].shape)
+        )
+
+
+def test_bad_arguments_are_clear_errors() -> None:
+    with pytest.raises(TpiError, match="unknown method"):
+        route(candidate_cloud(np.zeros((1, 3, 2))), np.zeros((1, 2)), method="fast")
+    with pytest.raises(TpiError, match="radius"):
+        candidate_cloud(np.zeros((3, 2)), radius=1.0, grid=0.0)
+    with pytest.raises(TpiError, match="NaN"):
+        candidate_cloud(np.full((3, 2), np.nan))
