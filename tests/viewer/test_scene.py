@@ -51,6 +51,48 @@ def test_cameras_markers_and_ground_truth(tmp_path: Path, fmt: str, compressed: 
     assert {("2D", "world/rig/left"), ("2D", "world/rig/right"), ("3D", "world")} <= rec.views
 
 
+def test_tracker_markers_are_triangulated_and_shown_in_raw_pixels(tmp_path: Path) -> None:
+    from viewer_samples import calibration
+
+    from tpi_logs.vision.undistort import distort_points
+
+    log = write_scene_log(tmp_path / "s.mcap", frames=4, tracker=True)
+    _, rec = replay(log, tmp_path / "s.rrd")
+    stereo = calibration()
+    for frame in range(4):
+        truth = _by_frame(rec, "/world/ground_truth/markers/hand")[frame]
+        np.testing.assert_allclose(_by_frame(rec, "/world/markers/hand")[frame], truth, atol=1e-6)
+        X = np.append(truth, 1.0) @ stereo.left.P.T
+        raw = distort_points(X[:2] / X[2], stereo.left)
+        shown = _by_frame(rec, "/world/rig/left/markers/hand")[frame]
+        np.testing.assert_allclose(shown, raw, atol=1e-3)  # rerun stores float32
+
+
+def test_unsupported_image_encoding_is_skipped_and_reported(tmp_path: Path) -> None:
+    from tpi_logs.logs.schemas import typestore
+    from tpi_logs.logs.write import LogWriter
+
+    T = typestore().types
+    header = T["std_msgs/msg/Header"](
+        stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="depth"
+    )
+    depth = T["sensor_msgs/msg/Image"](
+        header=header,
+        height=2,
+        width=2,
+        encoding="16UC1",
+        is_bigendian=0,
+        step=4,
+        data=np.zeros(8, np.uint8),
+    )
+    with LogWriter(tmp_path / "d.mcap", "mcap") as writer:
+        writer.write("/depth/image_raw", "sensor_msgs/msg/Image", depth, 10**9)
+    summary, rec = replay(tmp_path / "d.mcap", tmp_path / "d.rrd")
+    assert summary.skipped == {"/depth/image_raw": "image encoding '16UC1' not shown"}
+    assert summary.frames == {}
+    assert not any(entity.endswith("/image") for entity in rec.entities)
+
+
 def test_log_without_cameras_shows_the_rest_and_says_so(tmp_path: Path) -> None:
     log = write_scene_log(tmp_path / "s.mcap", frames=4, cameras=False)
     summary, rec = replay(log, tmp_path / "s.rrd")

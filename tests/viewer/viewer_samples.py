@@ -145,8 +145,12 @@ def write_scene_log(
     frames: int = 5,
     cameras: bool = True,
     compressed: bool = False,
+    tracker: bool = False,
 ) -> Path:
-    """A small real log: stereo frames, CameraInfo, markers, ground truth, labels, waypoints."""
+    """A small real log: stereo frames, CameraInfo, markers, ground truth, labels, waypoints.
+
+    With ``tracker`` also ``/tpi/markers/<camera>``: the true projections as rectified pixels.
+    """
     import cv2
 
     from tpi_logs.logs.schemas import typestore
@@ -162,13 +166,15 @@ def write_scene_log(
     def point(x: float, y: float, z: float = 0.0) -> object:
         return T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z))
 
-    def markers(ns: int, frame: str, xyz: np.ndarray, visible: list[bool]) -> object:
+    def markers(
+        ns: int, frame: str, xyz: np.ndarray, visible: list[bool], rectified: bool = False
+    ) -> object:
         return T["tpi_msgs/msg/TrackedMarkers"](
             header=header(ns, frame),
             names=list(MARKERS),
             positions=[point(*p) for p in xyz],
             visible=np.array(visible),
-            rectified=False,
+            rectified=rectified,
         )
 
     with LogWriter(path, fmt) as log:
@@ -267,6 +273,13 @@ def write_scene_log(
                     markers(ns, frame, uv, [True, True, i % 2 == 0, True]),
                     ns,
                 )
+                if tracker:
+                    log.write(
+                        f"/tpi/markers/{cam}",
+                        "tpi_msgs/msg/TrackedMarkers",
+                        markers(ns, frame, uv, [True] * 4, rectified=True),
+                        ns,
+                    )
     return path
 
 

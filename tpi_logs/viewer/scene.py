@@ -2,7 +2,8 @@
 
 Messages are streamed from :class:`LogReader` and logged as they come, so memory stays flat
 however long the log; rerun's file sink writes chunks as they fill. What cannot be shown is
-counted per topic and reported, never an error.
+reported per topic (message types, image encodings), never an error; a file that cannot be
+read is a ``LogError``.
 """
 
 from __future__ import annotations
@@ -17,8 +18,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from tpi_logs.errors import LogError
-from tpi_logs.ingest.decode import calibration, image_rgb, stamp_ns
+from tpi_logs.ingest.decode import ENCODINGS, calibration, image_rgb, stamp_ns
 from tpi_logs.ingest.discover import side_of
 from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.template import MARKERS
@@ -32,6 +32,7 @@ from tpi_logs.viewer.layout import (
 )
 from tpi_logs.viewer.model import log_camera, points, strips
 from tpi_logs.vision.markers import detect_markers
+from tpi_logs.vision.undistort import distort_points
 
 FLUSH_EVERY = 256
 """Images between flushes: waiting for rerun's writer bounds its queue (memory stays flat)."""
@@ -117,16 +118,23 @@ class _Replay:
     def image(self, message: Message, msg: Any) -> None:
         camera = camera_name(message.topic)
         entity = f"{camera_entity(camera)}/image"
+        where = f"{self.summary.path}: {message.topic}"
         if hasattr(msg, "format"):
             fmt = str(msg.format).lower()
             media = next((m for key, m in MEDIA_TYPES.items() if key in fmt), None)
             if media is None:
-                raise LogError(self.summary.path, f"{message.topic}: image format {fmt!r}")
+                self.summary.skipped[message.topic] = f"image format {fmt!r} is not shown"
+                return
             self.rec.log(entity, rr.EncodedImage(contents=bytes(msg.data), media_type=media))
+            rgb = image_rgb(msg, where) if camera in self.detect else None
         else:
-            self.rec.log(entity, rr.Image(image_rgb(msg, f"{self.summary.path}: {message.topic}")))
-        if camera in self.detect:
-            raw = detect_markers(image_rgb(msg, f"{self.summary.path}: {message.topic}"))
+            if str(msg.encoding).lower() not in ENCODINGS:
+                self.summary.skipped[message.topic] = f"image encoding {msg.encoding!r} not shown"
+                return
+            rgb = image_rgb(msg, where)
+            self.rec.log(entity, rr.Image(rgb))
+        if rgb is not None and camera in self.detect:
+            raw = detect_markers(rgb)
             self._marker_points(camera_entity(camera), MARKERS, raw, truth=False)
             self._triangulated(camera, raw, rectified=False)
         self.summary.frames[camera] = self.summary.frames.get(camera, 0) + 1
@@ -167,7 +175,9 @@ class _Replay:
         xyz = xyz[:, :2] if side else xyz
         if len(msg.visible) == len(xyz):
             xyz[~np.asarray(msg.visible, dtype=bool)] = np.nan
-        self._marker_points(root, names, xyz, truth=truth)
+        cal = self.stereo.calibrations.get(side or "")
+        shown = distort_points(xyz, cal) if side and msg.rectified and cal else xyz  # raw px
+        self._marker_points(root, names, shown, truth=truth)
         if side and not truth and root == camera_entity(side):  # a tracker's markers
             self._triangulated(side, xyz, rectified=bool(msg.rectified))
 
@@ -206,11 +216,15 @@ class _Replay:
             self.rec.log(f"{root}/waypoints", points(xyz, radii=radii, colors=colour))
         if msg.obstacle_centres:
             centres = np.array([[p.x, p.y, p.z] for p in msg.obstacle_centres], dtype=np.float64)
-            half = np.repeat(np.asarray(msg.obstacle_radii, dtype=np.float64)[:, None], 3, axis=1)
-            self.rec.log(
-                f"{root}/obstacles",
-                rr.Ellipsoids3D(centers=centres, half_sizes=half, colors=PLAN_COLOURS["obstacles"]),
-            )
+            radii = np.asarray(msg.obstacle_radii, dtype=np.float64)
+            colour = PLAN_COLOURS["obstacles"]
+            shape = (
+                points(centres[:, :2], radii=radii, colors=colour)
+                if dim == 2
+                else rr.Ellipsoids3D(centers=centres, half_sizes=np.c_[radii, radii, radii],
+                                     colors=colour)
+            )  # fmt: skip
+            self.rec.log(f"{root}/obstacles", shape)
 
     def demo_info(self, message: Message, msg: Any) -> None:
         text = (
