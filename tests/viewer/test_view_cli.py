@@ -84,6 +84,23 @@ def test_nothing_to_view_and_bad_log(tmp_path: Path) -> None:
     assert not (tmp_path / "x.rrd").exists()
 
 
+def _listening(port: int) -> list[str]:
+    """IPv4/IPv6 addresses listening on TCP ``port``, from the kernel's socket tables."""
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.rsplit(":", 1)
+            if state == "0A" and int(hex_port, 16) == port:  # 0A: LISTEN
+                raw = bytes.fromhex(address)
+                if len(raw) == 4:
+                    found.append(socket.inet_ntop(socket.AF_INET, raw[::-1]))
+                else:  # four little-endian 32-bit words
+                    words = b"".join(raw[i : i + 4][::-1] for i in range(0, 16, 4))
+                    found.append(socket.inet_ntop(socket.AF_INET6, words))
+    return found
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -121,13 +138,10 @@ def test_serve_binds_to_localhost(tmp_path: Path) -> None:
                 time.sleep(0.2)
         else:
             raise AssertionError("web viewer never listened")
-        listening = subprocess.run(["ss", "-ltnH"], capture_output=True, text=True).stdout
-        bound = [line.split()[3] for line in listening.splitlines() if f":{web}" in line]
-        assert bound == [f"127.0.0.1:{web}"]
+        assert _listening(web) == ["127.0.0.1"]
     finally:
         proc.terminate()
         proc.wait(timeout=30)
     # stopping the command stops the rerun server and removes its temporary recording
-    listening = subprocess.run(["ss", "-ltnH"], capture_output=True, text=True).stdout
-    assert f":{web} " not in listening
+    assert _listening(web) == []
     assert not list(tmp_path.glob("tpi-logs-view-*"))
