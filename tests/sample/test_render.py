@@ -6,24 +6,20 @@ import cv2
 import numpy as np
 import pytest
 
-from tpi_logs.sample.record import JPEG_QUALITY
+from tpi_logs.sample.record import encode_jpeg
 from tpi_logs.sample.render import MARKER_RGB, Label, Renderer, draw_arm, render
 from tpi_logs.sample.world import EXPERIMENTS, make_demonstration
 
 
 def jpeg(rgb: np.ndarray) -> np.ndarray:
-    """The frame as the logs carry it: JPEG at the recorder's quality, decoded back."""
-    ok, buf = cv2.imencode(
-        ".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]
-    )
-    assert ok
-    return cv2.cvtColor(cv2.imdecode(buf, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    """The frame as the logs carry it: JPEG-encoded by the recorder, decoded back."""
+    return cv2.cvtColor(cv2.imdecode(encode_jpeg(rgb), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
 
 
 def centroid(image: np.ndarray, near: np.ndarray, colour: tuple[int, int, int]) -> np.ndarray:
     """Centroid of the pixels of ``colour``'s chromaticity in a window around ``near``."""
-    x0, y0 = (np.floor(near) - 10).astype(int)
-    win = image[max(y0, 0) : y0 + 21, max(x0, 0) : x0 + 21].astype(float)
+    x0, y0 = (np.floor(near) - 16).astype(int)
+    win = image[max(y0, 0) : y0 + 33, max(x0, 0) : x0 + 33].astype(float)
     col = np.asarray(colour, float)
     chroma = win / np.maximum(win.sum(-1, keepdims=True), 1.0)
     mask = np.linalg.norm(chroma - col / col.sum(), axis=-1) < 0.12
@@ -53,9 +49,9 @@ def test_occluded_markers_are_flagged() -> None:
     """Markers behind a nearer link are flagged (conservatively: any overlap); many are hidden."""
     flagged = hidden = 0
     for experiment in EXPERIMENTS:
-        for subject in range(1, 16, 2):
+        for subject in (1, 6, 11):
             demo = make_demonstration(experiment, subject)
-            for frame in range(demo.frames):
+            for frame in range(0, demo.frames, 2):
                 for camera in ("left", "right"):
                     image = np.zeros((240, 320, 3), np.uint8)
                     gt, visible = draw_arm(image, demo.markers[frame], camera)

@@ -25,7 +25,12 @@ from tpi_logs.sample.render import Renderer
 from tpi_logs.sample.world import SUBJECTS, Demonstration, make_demonstration
 from tpi_logs.template import CAMERAS, MARKERS, Calibration
 
-JPEG_QUALITY = 88
+JPEG_QUALITY = 85
+JPEG_PARAMS = [
+    cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY,
+    cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_444,
+]  # fmt: skip
+"""Full-resolution chroma keeps small marker discs' centroids within 0.5 px."""
 GENERATOR = f"tpi-logs {__version__} sample"
 EXTENSIONS: dict[LogFormat, str] = {
     LogFormat.MCAP: ".mcap",
@@ -63,17 +68,21 @@ def camera_info(cal: Calibration, stamp_ns: int) -> object:
     )  # fmt: skip
 
 
+def encode_jpeg(rgb: np.ndarray) -> np.ndarray:
+    """The JPEG bytes (uint8 array) of an RGB frame, as the sample logs carry it."""
+    ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), JPEG_PARAMS)
+    if not ok:
+        raise TpiError("JPEG encoding of a sample frame failed")
+    return buf.ravel()
+
+
 def image_message(rgb: np.ndarray, stamp_ns: int, frame_id: str, compressed: bool) -> object:
     """``CompressedImage`` (jpeg) or raw ``Image`` (rgb8) of an RGB frame."""
     t = typestore().types
     header = _header(stamp_ns, frame_id)
     if compressed:
-        ok, buf = cv2.imencode(
-            ".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]
-        )
-        if not ok:
-            raise TpiError(f"{frame_id}: JPEG encoding failed")
-        return t["sensor_msgs/msg/CompressedImage"](header=header, format="jpeg", data=buf.ravel())
+        data = encode_jpeg(rgb)
+        return t["sensor_msgs/msg/CompressedImage"](header=header, format="jpeg", data=data)
     h, w = rgb.shape[:2]
     return t["sensor_msgs/msg/Image"](
         header=header, height=h, width=w, encoding="rgb8", is_bigendian=0, step=3 * w,
@@ -215,17 +224,21 @@ def _run(args: tuple[Path, Job]) -> Written:
     return Written(path, frames, _size(path))
 
 
+def _format(name: LogFormat | str) -> LogFormat:
+    try:
+        return LogFormat(name)
+    except ValueError:
+        choices = ", ".join(f.value for f in LogFormat)
+        raise TpiError(f"--format {name!r}: unknown log format (choose {choices})") from None
+
+
 def sample_jobs(experiments: Iterable[int], subjects: int, fmt: LogFormat | str, seed: int,
                 tasks: bool, compressed: bool = True,
                 also: Sequence[LogFormat | str] = ()) -> list[Job]:  # fmt: skip
     """The logs of a sample set: demonstrations (and task logs) of every experiment x subject,
     plus the first demonstration again in each format of ``also``."""
     experiments = list(experiments)
-    try:
-        fmt, also = LogFormat(fmt), [LogFormat(f) for f in also]
-    except ValueError as exc:
-        choices = ", ".join(f.value for f in LogFormat)
-        raise TpiError(f"--format: {exc} (choose one of {choices})") from None
+    fmt, also = _format(fmt), [_format(f) for f in also]
     if subjects < 1 or subjects > SUBJECTS:
         raise TpiError(f"--subjects {subjects}: must be between 1 and {SUBJECTS}")
     if not experiments or any(e not in range(1, 6) for e in experiments):

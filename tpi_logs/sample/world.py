@@ -29,7 +29,9 @@ REST_S = 0.4  # s of rest before the motion (the task scene)
 HOLD_S = 0.3  # s of hold at the object
 TASK_S = 1.0  # s, length of a task log
 EPOCH_NS = 1_700_000_000_000_000_000  # deterministic start of every log's clock
-MARKER_RADIUS = 0.011  # m, physical radius of a marker disc
+MARKER_RADIUS = 0.014  # m, physical radius of a marker disc
+SHOULDER = np.array([0.27, 0.66, 0.14])  # W, the demonstrator's left shoulder (sits opposite)
+ELBOW_POLE = np.array([0.9, 0.0, -1.0])  # W, where elbows point: down and out to the side
 LINK_RADIUS = (0.045, 0.035, 0.030)  # m: upper arm, forearm, hand (half widths as drawn)
 
 
@@ -211,7 +213,7 @@ def make_subject(subject: int, seed: int = 0) -> Subject:
         upper_arm=float(rng.uniform(0.25, 0.30)),
         forearm=float(rng.uniform(0.23, 0.27)),
         hand=float(rng.uniform(0.065, 0.08)),
-        shoulder=np.array([0.27, 0.66, 0.14]) + rng.uniform(-0.015, 0.015, 3),
+        shoulder=SHOULDER + rng.uniform(-0.015, 0.015, 3),
         start_jitter=np.append(rng.uniform(-0.02, 0.02, 2), 0.0),
     )
 
@@ -307,8 +309,7 @@ def _elbow(shoulder: np.ndarray, wrist: np.ndarray, l1: float, l2: float, swivel
     u = axis / d
     a1 = (l1**2 + d**2 - l2**2) / (2 * d)
     r = np.sqrt(np.clip(l1**2 - a1**2, 0.0, None))
-    pole = np.array([0.45, 0.0, -1.0])
-    pole = pole - np.sum(pole * u, axis=-1, keepdims=True) * u
+    pole = ELBOW_POLE - np.sum(ELBOW_POLE * u, axis=-1, keepdims=True) * u
     pole = pole / np.linalg.norm(pole, axis=-1, keepdims=True)
     side = np.cross(u, pole)
     swung = np.cos(swivel) * pole + np.sin(swivel) * side
