@@ -48,7 +48,7 @@ def route(
         return path, np.zeros(N)
     offsets = cloud.offsets
     cells1 = cloud.base[:, 1, None, :] + offsets - start[:, None, :] / cloud.grid
-    first = np.round((cells1**2).sum(-1) / _QUANTUM) * _QUANTUM  # (N, c), grid² units
+    first = np.round(_norm2(cells1) / _QUANTUM) * _QUANTUM  # (N, c), grid² units
     invalid = ~cloud.valid  # (N, p, c)
     steps = np.diff(cloud.base, axis=1).astype(float)  # (N, p-1, d), integers
     solve = _single if method == "single" else _dp
@@ -60,6 +60,14 @@ def route(
     return path, cost * cloud.grid**2
 
 
+def _norm2(x: np.ndarray) -> np.ndarray:
+    """Squared norm over the last (short) axis, summed axis by axis: faster than ``sum(-1)``."""
+    out = x[..., 0] ** 2
+    for a in range(1, x.shape[-1]):
+        out += x[..., a] ** 2
+    return out
+
+
 def _dp(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
     """Exact Viterbi; returns the cost (N,) in grid² and the chosen cell (N, p-1) per step."""
     N, c = first.shape
@@ -68,42 +76,48 @@ def _dp(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray
 
 
 def _dp_direct(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
-    """Few routes: one (c', c) min-plus reduction per step; cells kept in Fortran order."""
-    N, p, c = invalid.shape
+    """Few routes: one min-plus reduction per step over the valid cells only, kept in Fortran
+    order (invalid cells never win, so dropping them keeps the passes' tie-breaks)."""
+    N, p, _ = invalid.shape
     order = np.lexsort(offsets.T)  # Fortran position → C index of the offsets
-    fortran = offsets[order]
-    delta = np.moveaxis(fortran[None, :, :] - fortran[:, None, :], -1, 0)  # (d, c', c)
-    quad = (delta**2).sum(0)  # (c', c)
-    far = invalid[:, :, order].transpose(1, 2, 0) * _FAR  # (p, c, N)
-    acc = np.maximum(first[:, order].T, far[1])  # (c, N)
-    back = np.empty((p, c, N), np.int64)
-    back[:] = np.arange(c)[:, None]
+    keep = ~invalid[:, :, order]  # (N, p, c) in Fortran order
+    width = int(keep.sum(-1).max())
+    rank = np.argsort(~keep, axis=-1, kind="stable")[..., :width]  # valid cells first, in order
+    cells = order[rank]  # (N, p, w) C indices of each step's valid cells, padded
+    real = np.take_along_axis(keep, rank, -1)  # (N, p, w) False on padding
+    where = offsets[cells].astype(float)  # (N, p, w, d)
+    acc = np.where(real[:, 1], np.take_along_axis(first, cells[:, 1], -1), _FAR).T.copy()
+    column = acc[:, None, :]  # (w, 1, N) view: updated in place below
+    terms = np.empty((width, width, N))
+    back = np.zeros((p, width, N), np.intp)
     shortest = lengths.min()
-    chunk = max(1, 2**20 // (c * c * N))
+    chunk = max(1, 2**20 // (width * width * N))
     for lo in range(2, p, chunk):
-        t = steps[:, lo - 1 : lo - 1 + chunk].transpose(1, 2, 0)  # (n, d, N), integers
-        moves = quad[None, :, :, None] + 2 * np.einsum("dij,sdn->sijn", delta, t)
-        moves += (t * t).sum(1)[:, None, None, :] + far[lo : lo + len(t), None]  # (n, c', c, N)
-        for i, move in enumerate(moves):
-            step = lo + i
-            terms = acc[:, None, :] + move
-            arg = terms.argmin(0)
-            if step < shortest:
-                acc = terms.min(0)
-                back[step] = arg
+        hi = min(p, lo + chunk)
+        moves = (~real[:, lo:hi, None, :]) * _FAR  # (N, n, w', w): exact squared steps
+        for a in range(where.shape[-1]):  # per axis: sums over a short last axis are slow
+            gap = steps[:, lo - 1 : hi - 1, None, None, a] - where[:, lo - 1 : hi - 1, :, None, a]
+            gap = gap + where[:, lo:hi, None, :, a]
+            moves = moves + gap * gap
+        moves = np.ascontiguousarray(moves.transpose(1, 2, 3, 0))  # (n, w', w, N)
+        for step in range(lo, hi):
+            np.add(column, moves[step - lo], out=terms)
+            if step < shortest:  # the hot loop: three calls per step
+                np.argmin(terms, axis=0, out=back[step])
+                np.minimum.reduce(terms, axis=0, out=acc)
             else:
                 active = step < lengths
-                acc = np.where(active, terms.min(0), acc)
-                back[step] = np.where(active, arg, back[step])
+                back[step] = np.where(active, terms.argmin(0), np.arange(width)[:, None])
+                acc[:] = np.where(active, terms.min(0), acc)
     best = acc.argmin(0)
-    cost = acc[best, np.arange(N)]
-    cells = np.empty((N, p - 1), np.int64)
-    cur = best
     columns = np.arange(N)
+    cost = acc[best, columns]
+    chosen = np.empty((N, p - 1), np.int64)
+    cur = best
     for step in range(p - 1, 0, -1):
-        cells[:, step - 1] = cur
+        chosen[:, step - 1] = cells[columns, step, cur]
         cur = back[step][cur, columns]
-    return cost, order[cells]
+    return cost, chosen
 
 
 def _axis_costs(t: np.ndarray, side: np.ndarray) -> np.ndarray:
@@ -185,7 +199,7 @@ def _single(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.nda
     cells[:, 0] = cur
     for step in range(2, p):
         gap = steps[:, step - 1, None, :] + offsets[None] - offsets[cur][:, None, :]
-        sq = np.maximum((gap**2).sum(-1), invalid[:, step] * _FAR)  # (N, c)
+        sq = np.maximum(_norm2(gap), invalid[:, step] * _FAR)  # (N, c)
         nxt = sq.argmin(1)
         active = step < lengths
         cost += np.where(active, sq[rows, nxt], 0.0)
