@@ -104,3 +104,21 @@ def test_background_is_far_and_task_frames_are_demo_frames() -> None:
     for frame in (0, demo.rest_frames - 1):
         assert np.array_equal(render(task, frame, "right")[0], render(demo, frame, "right")[0])
     assert not np.array_equal(render(demo, 1, "left")[0], render(demo, 2, "left")[0])  # noise
+
+
+def test_the_project_marker_detector_finds_every_visible_marker() -> None:
+    """The world works with the real downstream step: vision's colour segmentation on JPEG."""
+    from tpi_logs.vision.markers import detect_markers
+
+    errors = []
+    for experiment in EXPERIMENTS:
+        demo = make_demonstration(experiment, 12)
+        renderer = Renderer(demo)
+        for frame in range(0, demo.frames, 3):
+            for camera in ("left", "right"):
+                image, gt, visible = renderer.render(frame, camera)
+                found = detect_markers(jpeg(image))
+                errors += list(np.linalg.norm(found[visible] - gt[visible], axis=1))
+    errors = np.array(errors)
+    assert len(errors) > 500 and not np.isnan(errors).any()
+    assert np.median(errors) < 0.1 and errors.max() < 0.75
