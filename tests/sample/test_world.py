@@ -91,7 +91,8 @@ def test_task_is_the_scene_at_rest(demos) -> None:
     task = demo.task()
     assert task.kind == "task" and task.frames == 20
     assert np.array_equal(task.markers, np.repeat(demo.markers[:1], 20, axis=0))
-    assert np.array_equal(task.stamps[: demo.frames], demo.stamps[:20])
+    assert np.array_equal(task.stamps, demo.stamps[:20])
+    assert np.array_equal(task.stamps_right, demo.stamps_right[:20])
     assert task.scene == demo.scene
 
 

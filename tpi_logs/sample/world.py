@@ -96,13 +96,6 @@ class Box:
         c, s = np.cos(self.yaw), np.sin(self.yaw)
         return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
-    def corners_top(self) -> np.ndarray:
-        """The four top corners in W (4, 3)."""
-        hx, hy, hz = self.size / 2
-        local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
-        local = np.concatenate([local, np.full((4, 1), 2 * hz)], axis=1)
-        return local @ self.rotation().T + self.base
-
 
 @dataclass(frozen=True)
 class Patch:
@@ -170,26 +163,18 @@ class Demonstration:
         """The same scene with the arm at rest at its start: the task of (experiment, subject)."""
         n = round(seconds * RATE_HZ)
         rest = np.repeat(self.markers[:1], n, axis=0)
+        left, right = _stamps(self.seed, self.experiment, self.subject, n)
         return replace(
-            self, kind="task", stamps=self.stamps_of(n), stamps_right=self._right(n), markers=rest,
-            rest_frames=n,
-        )  # fmt: skip
-
-    def stamps_of(self, n: int) -> np.ndarray:
-        """Header stamps of ``n`` frames of this log's clock."""
-        return _epoch(self.experiment, self.subject) + FRAME_NS * np.arange(n, dtype=np.int64)
-
-    def _right(self, n: int) -> np.ndarray:
-        return _right_stamps(self.stamps_of(n), self.seed, self.experiment, self.subject)
+            self, kind="task", stamps=left, stamps_right=right, markers=rest, rest_frames=n
+        )
 
 
-def _epoch(experiment: int, subject: int) -> np.int64:
-    return np.int64(EPOCH_NS + (experiment * 100 + subject) * 60_000_000_000)
-
-
-def _right_stamps(stamps: np.ndarray, seed: int, experiment: int, subject: int) -> np.ndarray:
-    rng = np.random.default_rng([seed, experiment, subject, 7])
-    return stamps + rng.integers(-800_000, 800_001, len(stamps))
+def _stamps(seed: int, experiment: int, subject: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Left and right header stamps of ``n`` frames: a fixed epoch per log, 20 Hz, right jitter."""
+    epoch = EPOCH_NS + (experiment * 100 + subject) * 60_000_000_000
+    left = epoch + FRAME_NS * np.arange(n, dtype=np.int64)
+    jitter = np.random.default_rng([seed, experiment, subject, 7]).integers(-800_000, 800_001, n)
+    return left, left + jitter
 
 
 def _yaw(angle: float) -> np.ndarray:
@@ -365,7 +350,7 @@ def make_demonstration(experiment: int, subject: int, seed: int = 0) -> Demonstr
                    np.deg2rad(sub.swivel_deg))  # fmt: skip
     markers_w = np.stack([shoulder, elbow, wrist, hand], axis=1)
 
-    stamps = _epoch(experiment, subject) + FRAME_NS * np.arange(n, dtype=np.int64)
+    stamps, stamps_right = _stamps(seed, experiment, subject, n)
     return Demonstration(
         experiment=experiment,
         subject=subject,
@@ -374,7 +359,7 @@ def make_demonstration(experiment: int, subject: int, seed: int = 0) -> Demonstr
         calibration=RIG,
         scene=SceneGeometry(target, lay.support, strip, patch),
         stamps=stamps,
-        stamps_right=_right_stamps(stamps, seed, experiment, subject),
+        stamps_right=stamps_right,
         markers=to_camera(markers_w),
         waypoint=to_camera(np.zeros((0, 3)) if waypoint is None else waypoint[None]),
         grasp=to_camera(grasp),
