@@ -18,6 +18,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from tpi_logs.logs.write import LogFormat
 from tpi_logs.sample.record import log_name, sample_jobs, write_log, write_sample_set
+from tpi_logs.sample.render import render
 from tpi_logs.sample.world import make_demonstration
 from tpi_logs.template import MARKERS
 
@@ -206,3 +207,12 @@ def test_command_writes_demonstrations_and_tasks(tmp_path: Path) -> None:
     task = with_mcap(tmp_path / "task_exp4_subj01.mcap")
     assert task[0][2]["kind"] == "task"
     assert sum(topic == "/stereo/left/image_raw/compressed" for topic, _, _ in task) == 20
+
+
+def test_raw_images_are_the_rendered_frames(tmp_path: Path) -> None:
+    demo = make_demonstration(3, 5)
+    path = write_log(tmp_path / "raw.mcap", demo, "mcap", task=True, compressed=False)
+    frames = [m for t, _, m in canonical(with_mcap(path)) if t == "/stereo/right/image_raw"]
+    assert len(frames) == 20 and frames[0]["encoding"] == "rgb8"
+    image = np.array(frames[3]["data"], np.uint8).reshape(240, 320, 3)
+    assert np.array_equal(image, render(demo.task(), 3, "right")[0])
