@@ -38,7 +38,10 @@ def test_lambda_zero_interpolates_control_points(seed: int, k: int, d: int) -> N
     warp = fit_warp(src, dst)
     assert warp.kind == "tps"
     np.testing.assert_allclose(warp.apply(src), dst, atol=1e-8)
-    assert warp.bending_energy > 0
+    if k > d + 1:  # with exactly d + 1 points the interpolant is affine and does not bend
+        assert warp.bending_energy > 0
+    else:
+        assert warp.bending_energy < 1e-9
 
 
 @SETTINGS

@@ -72,11 +72,14 @@ def candidate_cloud(mapped: np.ndarray, radius: float = 2.0, grid: float = 1.0) 
     d = pts.shape[-1]
     lead = pts.shape[:-1]
     flat = frac.reshape(-1, d).T  # (d, M): points last, so inner loops are long
-    sq = np.zeros((1,) * d + (flat.shape[1],))
-    for a in range(d):
+    # Squared distance over all axes but the last, then one comparison against the last axis:
+    # the (S**d, M) result is written as booleans, without an (S**d, M) float temporary.
+    room = np.full((1,) * (d - 1) + (flat.shape[1],), (radius / grid) ** 2 * (1 + 1e-12))
+    for a in range(d - 1):
         e = (side[:, None] - flat[a]) ** 2  # (S, M)
-        sq = sq + e.reshape((1,) * a + (len(side),) + (1,) * (d - a - 1) + (-1,))
-    inside = sq.reshape(-1, flat.shape[1]) <= (radius / grid) ** 2 * (1 + 1e-12)
+        room = room - e.reshape((1,) * a + (len(side),) + (1,) * (d - a - 2) + (-1,))
+    last = (side[:, None] - flat[d - 1]) ** 2  # (S, M)
+    inside = (last <= room[..., None, :]).reshape(-1, flat.shape[1])
     inside[inside.shape[0] // 2] = True  # the nearest grid point, the box centre
     valid = np.ascontiguousarray(inside.T).reshape((*lead, -1))
     return Cloud(base, valid, float(grid), float(radius))

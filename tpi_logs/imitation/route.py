@@ -92,6 +92,7 @@ def _dp_direct(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.
     back = np.zeros((p, width, N), np.intp)
     shortest = lengths.min()
     chunk = max(1, 2**20 // (width * width * N))
+    minimum = np.minimum.reduce
     for lo in range(2, p, chunk):
         hi = min(p, lo + chunk)
         moves = (~real[:, lo:hi, None, :]) * _FAR  # (N, n, w', w): exact squared steps
@@ -103,20 +104,25 @@ def _dp_direct(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.
         for step in range(lo, hi):
             np.add(column, moves[step - lo], out=terms)
             if step < shortest:  # the hot loop: three calls per step
-                np.argmin(terms, axis=0, out=back[step])
-                np.minimum.reduce(terms, axis=0, out=acc)
+                terms.argmin(0, out=back[step])
+                minimum(terms, 0, None, acc)
             else:
                 active = step < lengths
                 back[step] = np.where(active, terms.argmin(0), np.arange(width)[:, None])
                 acc[:] = np.where(active, terms.min(0), acc)
     best = acc.argmin(0)
-    columns = np.arange(N)
-    cost = acc[best, columns]
+    cost = acc[best, np.arange(N)]
+    # Pointer chasing is sequential: plain Python lists beat p small fancy-index calls.
+    pointers = back.transpose(2, 0, 1).tolist()  # [route][step][cell]
+    names = cells.tolist()  # [route][step][cell] → C index
     chosen = np.empty((N, p - 1), np.int64)
-    cur = best
-    for step in range(p - 1, 0, -1):
-        chosen[:, step - 1] = cells[columns, step, cur]
-        cur = back[step][cur, columns]
+    for n in range(N):
+        cur, row, name = int(best[n]), pointers[n], names[n]
+        out = [0] * (p - 1)
+        for step in range(p - 1, 0, -1):
+            out[step - 1] = name[step][cur]
+            cur = row[step][cur]
+        chosen[n] = out
     return cost, chosen
 
 

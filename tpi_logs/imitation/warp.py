@@ -27,17 +27,24 @@ _DUP_TOL = 1e-9  # relative distance below which two template points are duplica
 
 
 def _kernel(sq: np.ndarray, d: int) -> np.ndarray:
-    """φ from squared distances: r² log r = ½ r² log r² in 2-D (0 at r = 0), -r in 3-D."""
+    """φ from squared distances, in place: r² log r = ½ r² log r² in 2-D (0 at r = 0), -r in 3-D."""
     if d == 2:
-        return 0.5 * sq * np.log(np.where(sq > 0.0, sq, 1.0))
-    return -np.sqrt(sq)
+        out = np.log(sq + 1e-300)  # finite at r = 0, where the factor r² makes φ exactly 0
+        out *= sq
+        out *= 0.5
+        return out
+    out = np.sqrt(sq)
+    out *= -1.0
+    return out
 
 
 def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Squared Euclidean distances between (..., n, d) and (..., k, d) → (..., n, k)."""
-    sq = np.zeros(a.shape[:-1] + b.shape[-2:-1])
+    sq = np.zeros((*np.broadcast_shapes(a.shape[:-2], b.shape[:-2]), a.shape[-2], b.shape[-2]))
     for i in range(a.shape[-1]):
-        sq += (a[..., :, None, i] - b[..., None, :, i]) ** 2
+        diff = np.subtract(a[..., :, None, i], b[..., None, :, i])
+        diff *= diff
+        sq += diff
     return sq
 
 
