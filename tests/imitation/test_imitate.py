@@ -132,7 +132,9 @@ def test_ipa_meets_a_reachable_waypoint_within_tolerance(
     plan = imitate(path, points, points @ A.T + t, waypoints=[waypoint])
     assert plan.converged and plan.waypoints_met.tolist() == [True]
     assert np.linalg.norm(plan.path - waypoint.position, axis=1).min() <= 2.5
-    assert 1 <= plan.ipa_iterations <= 10
+    plain = imitate(path, points, points @ A.T + t)
+    missed = np.linalg.norm(plain.path - waypoint.position, axis=1).min() > 2.5
+    assert (plan.ipa_iterations >= 1) == missed and plan.ipa_iterations <= 10
     assert len(plan.control_source) == len(points) + plan.ipa_iterations
 
 

@@ -12,7 +12,8 @@ marker, ``marker`` (default -1, the hand).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -26,7 +27,21 @@ from tpi_logs.imitation.adjust import (
 )
 from tpi_logs.imitation.cloud import Cloud, candidate_cloud
 from tpi_logs.imitation.route import ROUTES, route
-from tpi_logs.imitation.warp import Warp, fit_warps
+from tpi_logs.imitation.warp import Warp, WarpBatch, fit_warps
+
+_NONE = np.zeros(0, bool)
+_NONE.flags.writeable = False
+
+
+@dataclass
+class _Solved:
+    """The arrays of one solved batch, shared by its plans (so making a plan copies nothing)."""
+
+    warps: WarpBatch
+    base: np.ndarray  # (n, P, m, d) cloud base
+    valid: np.ndarray  # (n, P, m, S**d)
+    grid: float
+    radius: float
 
 
 @dataclass
@@ -35,21 +50,35 @@ class Plan:
 
     path: np.ndarray  # routed path, the template path's shape (p, d) or (p, m, d)
     mapped: np.ndarray  # warped template path before routing, same shape
-    cloud: Cloud  # candidates per path point; cloud.base has shape path.shape
     control_source: np.ndarray  # (k', d) template control points used, IPA pairs appended
     control_target: np.ndarray  # (k', d) their task positions
-    warp: Warp  # the final warp
     cost: np.ndarray  # route energy (eq 9) per marker: () for (p, d) paths, (m,) otherwise
     ipa_iterations: int  # re-warps done by Iterative Plan Adjustment (0: none needed)
     converged: bool  # every waypoint met and every obstacle clear (True without constraints)
     waypoints_met: np.ndarray  # (w,) bool
     obstacles_clear: np.ndarray  # (o,) bool
     warnings: tuple[str, ...] = ()
+    _solved: _Solved | None = field(default=None, repr=False, compare=False)
+    _index: int = field(default=0, repr=False, compare=False)
+
+    @cached_property
+    def warp(self) -> Warp:
+        """The final warp (template → task)."""
+        return self._solved.warps[self._index]
+
+    @cached_property
+    def cloud(self) -> Cloud:
+        """Candidates per path point; ``cloud.base`` has the shape of ``path``."""
+        solved, p = self._solved, len(self.path)
+        base, valid = solved.base[self._index, :p], solved.valid[self._index, :p]
+        if self.path.ndim == 2:
+            base, valid = base[:, 0], valid[:, 0]
+        return Cloud(base, valid, solved.grid, solved.radius)
 
     @property
     def bending_energy(self) -> float:
         """Bending energy of the final warp (``Warp.bending_energy``)."""
-        return self.warp.bending_energy
+        return float(self._solved.warps.bending_energy[self._index])
 
 
 def imitate(
@@ -236,17 +265,16 @@ def _solve(tasks: list[_Task], results: list[dict], lam, radius, grid, method) -
         flat, starts.reshape(n * m, d), method=method, lengths=np.repeat(lengths, m)
     )
     routed = routed.reshape(n, m, P, d).transpose(0, 2, 1, 3)
-    base = cloud.base.swapaxes(1, 2)
-    valid = cloud.valid.swapaxes(1, 2)
+    solved = _Solved(warps, cloud.base.swapaxes(1, 2), cloud.valid.swapaxes(1, 2), grid, radius)
     cost = cost.reshape(n, m)
     for i, t in enumerate(tasks):
         p = lengths[i]
         res = results[i]
         res["path"] = routed[i, :p]
         res["mapped"] = mapped[i, :p]
-        res["cloud"] = Cloud(base[i, :p], valid[i, :p], grid, radius)
         res["cost"] = cost[i]
-        res["warp"] = warps[i]
+        res["solved"] = solved
+        res["index"] = i
         res["source"] = t.source
         res["target"] = t.target
 
@@ -269,8 +297,9 @@ def _add_pairs(task: _Task, check: Check, marker: int) -> bool:
 def _plan(task: _Task, res: dict, single: bool) -> Plan:
     """Assemble the Plan of one finished task; (p, d) inputs get (p, d) outputs."""
     check: Check | None = res["check"]
-    warp: Warp = res["warp"]
-    notes = list(warp.warnings)
+    solved: _Solved = res["solved"]
+    index: int = res["index"]
+    notes = list(solved.warps.warnings[index])
     converged = check is None or check.satisfied
     if not converged:
         unmet = int((~check.waypoints_met).sum() + (~check.obstacles_clear).sum())
@@ -278,22 +307,20 @@ def _plan(task: _Task, res: dict, single: bool) -> Plan:
         notes.append(
             f"IPA: {unmet} constraint(s) unmet after {res['iterations']} re-warp(s) ({why})"
         )
-    cloud: Cloud = res["cloud"]
+    path, mapped, cost = res["path"], res["mapped"], res["cost"]
     if single:
-        cloud = Cloud(cloud.base[:, 0], cloud.valid[:, 0], cloud.grid, cloud.radius)
-    squeeze = (lambda a: a[:, 0]) if single else (lambda a: a)
-    none = np.zeros(0, bool)
+        path, mapped, cost = path[:, 0], mapped[:, 0], cost[0]
     return Plan(
-        path=squeeze(res["path"]),
-        mapped=squeeze(res["mapped"]),
-        cloud=cloud,
+        path=path,
+        mapped=mapped,
         control_source=res["source"],
         control_target=res["target"],
-        warp=warp,
-        cost=res["cost"][0] if single else res["cost"],
+        cost=cost,
         ipa_iterations=res["iterations"],
         converged=converged,
-        waypoints_met=none if check is None else check.waypoints_met,
-        obstacles_clear=none if check is None else check.obstacles_clear,
+        waypoints_met=_NONE if check is None else check.waypoints_met,
+        obstacles_clear=_NONE if check is None else check.obstacles_clear,
         warnings=tuple(notes),
+        _solved=solved,
+        _index=index,
     )

@@ -117,10 +117,20 @@ class WarpBatch:
 
 
 def _apply(x, control, weights, affine) -> np.ndarray:
-    """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) on normalised points x (B, n, d)."""
+    """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) on normalised points x (B, n, d).
+
+    The kernel matrix is built as (B, k, n), points last, so its inner loops run over n.
+    """
     d = x.shape[-1]
-    phi = _kernel(_sqdist(x, control), d)
-    return affine[:, None, 0, :] + x @ affine[:, 1:, :] + phi @ weights  # padded ω are 0
+    planes = np.moveaxis(x, -1, 0)  # (d, B, n)
+    sq = np.zeros((x.shape[0], control.shape[1], x.shape[1]))
+    for i in range(d):
+        diff = np.subtract(planes[i][:, None, :], control[:, :, i, None])
+        diff *= diff
+        sq += diff
+    phi = _kernel(sq, d)  # (B, k, n)
+    bend = np.matmul(weights.transpose(0, 2, 1), phi)  # (B, d, n); padded ω are 0
+    return affine[:, None, 0, :] + x @ affine[:, 1:, :] + bend.transpose(0, 2, 1)
 
 
 def fit_warp(source: np.ndarray, target: np.ndarray, lam: float = 0.0) -> Warp:
