@@ -116,11 +116,9 @@ def batch(dmp_us: float) -> None:
                 paths.append(path)
                 sources.append(points)
                 targets.append(tasks[75 * camera + j])
-    start = time.perf_counter()
-    plans = imitate_batch(paths, sources, targets)
-    total = time.perf_counter() - start
-    per_plan = total / len(plans) * 1e6
-    print(f"batch: {len(plans)} 2-D plans in {total:.3f} s = {per_plan:.1f} us/plan")
+    total = median_us(lambda: imitate_batch(paths, sources, targets), 3) * 1e-6
+    per_plan = total / len(paths) * 1e6
+    print(f"batch: {len(paths)} 2-D plans in {total:.3f} s (median of 3) = {per_plan:.1f} us/plan")
     print(f"  DMP per plan / batched per plan: {dmp_us / per_plan:.1f}x")
 
 
