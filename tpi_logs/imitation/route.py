@@ -25,6 +25,7 @@ from tpi_logs.imitation.cloud import Cloud
 ROUTES = ("dp", "single")
 _QUANTUM = 2.0**-20  # first-step costs are rounded to this (grid² units) to keep sums exact
 _FAR = 1e300  # cost of a non-candidate box cell; finite so that 0·_FAR stays 0
+_CHUNK = 4096  # routes per chunk of the axis passes (bounds memory)
 _DIRECT_WORK = 40_000  # N·c² up to which the c×c reduction per step beats the axis passes
 
 
@@ -71,8 +72,20 @@ def _norm2(x: np.ndarray) -> np.ndarray:
 def _dp(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
     """Exact Viterbi; returns the cost (N,) in grid² and the chosen cell (N, p-1) per step."""
     N, c = first.shape
-    solve = _dp_direct if N * c * c <= _DIRECT_WORK else _dp_passes
-    return solve(first, steps, invalid, offsets, lengths)
+    if N * c * c <= _DIRECT_WORK:
+        return _dp_direct(first, steps, invalid, offsets, lengths)
+    # Routes are independent: chunks bound the memory of the passes (back-pointers per step).
+    parts = [
+        _dp_passes(
+            first[i : i + _CHUNK],
+            steps[i : i + _CHUNK],
+            invalid[i : i + _CHUNK],
+            offsets,
+            lengths[i : i + _CHUNK],
+        )
+        for i in range(0, N, _CHUNK)
+    ]
+    return np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts])
 
 
 def _dp_direct(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
