@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from tpi_logs.errors import TpiError
+from tpi_logs.imitation.adjust import Waypoint
 from tpi_logs.imitation.fuse import fuse_paths, imitate_fused, normalised_weights, resample
+from tpi_logs.imitation.plan import imitate
 
 
 def _truth(steps: int) -> np.ndarray:
@@ -84,18 +86,16 @@ def similarity_map(angle: float, scale: float, shift: tuple[float, float]) -> np
 
 
 def test_fusing_copies_of_one_template_gives_its_single_plan():
-    plan = pytest.importorskip("tpi_logs.imitation.plan")
     rng = np.random.default_rng(22)
     source, target, _ = _scene_points(rng)
     path = _truth(50)
-    single = plan.imitate(path, source, target)
+    single = imitate(path, source, target)
     fused = imitate_fused([(path, source)] * 3, target)
     np.testing.assert_allclose(fused.path, single.path, atol=1e-6)
     assert fused.warnings[0].startswith("fused 3 templates, weights 0.333 0.333 0.333")
 
 
 def test_fused_plan_is_closer_to_the_truth_and_still_meets_the_waypoint():
-    plan = pytest.importorskip("tpi_logs.imitation.plan")
     rng = np.random.default_rng(23)
     source, target, task_map = _scene_points(rng)
     truth = _truth(60) @ task_map[:, :2].T + task_map[:, 2]  # the demonstrated reach, in the task
@@ -104,13 +104,12 @@ def test_fused_plan_is_closer_to_the_truth_and_still_meets_the_waypoint():
         steps = int(rng.integers(45, 75))
         t = np.linspace(0, 1, steps)[:, None]
         demos.append(resample(_truth(60), steps) + rng.normal(0, 7, (1, 2)) * np.sin(np.pi * t))
-    singles = [plan.imitate(d, source, target) for d in demos]
+    singles = [imitate(d, source, target) for d in demos]
     fused = imitate_fused([(d, source) for d in demos], target)
     single_msd = np.mean([_msd(resample(p.path, 60), truth) for p in singles])
     fused_msd = _msd(resample(fused.path, 60), truth)
     assert fused_msd < 0.6 * single_msd
-    adjust = pytest.importorskip("tpi_logs.imitation.adjust")
-    waypoint = adjust.Waypoint(truth[30] + np.array([0.0, 12.0]), tolerance=2.0)
+    waypoint = Waypoint(truth[30] + np.array([0.0, 12.0]), tolerance=2.0)
     assert np.linalg.norm(fused.path - waypoint.position, axis=1).min() > 5.0
     met = imitate_fused([(d, source) for d in demos], target, waypoints=[waypoint])
     assert met.converged and met.waypoints_met.all()

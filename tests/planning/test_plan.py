@@ -52,7 +52,6 @@ def test_same_experiment_template_reaches_r2_above_09(
 ) -> None:
     """Subject 2's recorded hand path, planned from subject 1's demonstration of the same
     experiment: the plan keeps APD/MSD/R² against it, R² > 0.9 in both cameras and in 3-D."""
-    pytest.importorskip("tpi_logs.evaluation.metrics")  # the metrics module lands separately
     task = read_task(samples[f"exp{experiment}_subj02"])
     assert task.human is not None
     plan = plan_task(
@@ -160,7 +159,6 @@ def test_overlays_are_in_raw_pixels(samples: dict[str, Path], store: Path, tmp_p
 
 
 def test_top_and_fuse(samples: dict[str, Path], store: Path) -> None:
-    pytest.importorskip("tpi_logs.evaluation.metrics")  # the metrics module lands separately
     task = read_task(samples["exp1_subj02"])
     templates = load_templates(store)
     top = plan_task(task.scene, templates, PlanOptions(top=2, experiment=1), human=task.human)
