@@ -206,3 +206,15 @@ def test_bad_inputs_are_clear_errors() -> None:
         imitate(path, points, points, route="astar")
     with pytest.raises(TpiError, match="waypoint"):
         imitate(path, points, points, waypoints=[Waypoint(np.zeros(3), 1.0)])
+
+
+def test_a_large_batch_routed_by_axis_passes_equals_single_plans() -> None:
+    path, points = template_case(11)
+    rng = np.random.default_rng(11)
+    tasks = [points + rng.normal(0, 6, points.shape) for _ in range(300)]  # many: axis passes
+    paths = [path[: 30 + i % 31] for i in range(300)]
+    batch = imitate_batch(paths, [points] * 300, tasks)
+    for i in (0, 17, 150, 299):
+        alone = imitate(paths[i], points, tasks[i])  # one route: the c×c reduction per step
+        np.testing.assert_array_equal(batch[i].path, alone.path)
+        assert batch[i].cost == alone.cost
