@@ -1,3 +1,5 @@
+import warnings
+
 import numpy as np
 
 from tpi_logs.vision.stereo import project, stereo_match, triangulate
@@ -50,3 +52,15 @@ def test_stereo_match_recovers_pairs_on_the_epipolar_line(rig):
     )
     assert len(i) >= 55
     assert np.array_equal(order[j], i)
+
+
+def test_parallel_rays_give_nan_without_a_warning(rig):
+    """Zero disparity (the same pixel in both views) has no finite point: NaN, not inf or 1e16."""
+    same = np.array([[160.0, 120.0], [0.0, 0.0], [100.0, 50.0], [3.0, 7.0], [319.0, 239.0]])
+    X = np.array([[0.1, -0.05, 0.8]])  # and one ordinary point beside them
+    left, right = np.vstack([same, project(X, rig.left)]), np.vstack([same, project(X, rig.right)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any RuntimeWarning (divide by zero, invalid) fails
+        points, error = triangulate(left, right, rig)
+    assert np.isnan(points[:-1]).all() and np.isnan(error[:-1]).all()
+    np.testing.assert_allclose(points[-1], X[0], atol=1e-9)

@@ -6,6 +6,9 @@ import numpy as np
 
 from tpi_logs.template import Calibration, StereoCalibration
 
+AT_INFINITY = 1e-12
+"""Homogeneous coordinate of a unit DLT solution below which the point is at infinity."""
+
 
 def project(points_3d: np.ndarray, cal: Calibration) -> np.ndarray:
     """Rectified pixels ``(..., 2)`` of left-optical-frame points ``(..., 3)`` through ``cal.P``."""
@@ -21,8 +24,9 @@ def triangulate(
     """3-D points ``(..., 3)`` (metres, left optical frame) and reprojection errors ``(...)``.
 
     Linear DLT per point pair, vectorised; the error is the mean over both cameras of the pixel
-    distance between the observation and the reprojection. NaN in either camera, or a point that
-    lands behind the cameras (a bad match), gives NaN for that point and its error.
+    distance between the observation and the reprojection. NaN in either camera, a point that
+    lands behind the cameras (a bad match) or at infinity (parallel rays, zero disparity) gives
+    NaN for that point and its error, without a floating-point warning.
     """
     left = np.asarray(left, dtype=np.float64)
     right = np.asarray(right, dtype=np.float64)
@@ -40,8 +44,9 @@ def triangulate(
         A = (obs[..., None] * P[None, :, 2:3, :] - P[None, :, :2, :]).reshape(-1, 4, 4)
         scale = np.linalg.norm(A, axis=2, keepdims=True)
         _, _, vt = np.linalg.svd(A / scale)
-        h = vt[:, -1, :]
-        X = h[:, :3] / h[:, 3:4]
+        h = vt[:, -1, :]  # unit norm: |w| = |h[3]| below AT_INFINITY is a point beyond 1e12 m
+        far = np.abs(h[:, 3]) < AT_INFINITY  # parallel rays (zero disparity): no finite point
+        X = np.divide(h[:, :3], h[:, 3:4], out=np.full((len(h), 3), np.nan), where=~far[:, None])
         err = np.mean(
             [
                 np.linalg.norm(project(X, cal) - obs[:, c], axis=1)
@@ -49,7 +54,7 @@ def triangulate(
             ],
             axis=0,
         )
-        front = X[:, 2] > 0
+        front = X[:, 2] > 0  # False for NaN: degenerate pairs are dropped with the ones behind
         X[~front] = np.nan
         err[~front] = np.nan
         points[ok], errors[ok] = X, err
