@@ -1,32 +1,107 @@
-"""``plan --rerun`` / ``--save-rrd``: the planned log replayed with each plan's construction."""
+"""``plan --rerun`` / ``--save-rrd``: the planned log replayed with each plan's construction.
+
+The plan is drawn on the raw camera frames (route, mapped path, each step's cloud, control
+points) and in its own rectified ``plan/<camera>`` spaces, with each IPA re-warp as
+``ipa/<iteration>``; the output log's Foxglove overlays are left out, as they would draw the same
+plan a second time.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from tpi_logs.imitation.correspond import WORLD
+from tpi_logs.imitation.plan import Plan
+from tpi_logs.planning.messages import ROOT, step_clouds
 from tpi_logs.planning.run import PlanRun
-from tpi_logs.template import CAMERAS
+from tpi_logs.planning.task import TaskPlan, _planner
+from tpi_logs.template import CAMERAS, Calibration
 from tpi_logs.viewer.layout import blueprint
-from tpi_logs.viewer.plan import log_plan, plan_root
+from tpi_logs.viewer.plan import ipa_history, log_plan, log_plan_on_image, plan_root
 from tpi_logs.viewer.scene import log_scene_log
+from tpi_logs.vision.stereo import project
+
+
+def ipa_steps(plan: TaskPlan, name: str) -> tuple[list[Plan], str]:
+    """The plan ``name`` (a camera or ``world``) after each IPA re-warp, and why there are none.
+
+    Re-plans with ``ipa_history`` from the plan's template, control pairs and constraints; the
+    route start is the plan's first point (the task's rest markers, or else the warped start).
+    Empty when IPA did not iterate, for fused plans, or when the replay does not reproduce the
+    plan (then the reason says so).
+    """
+    made = plan.plans[name]
+    if made.ipa_iterations == 0:
+        return [], ""
+    if len(plan.template_ids) > 1:
+        return [], f"plan {name}: the IPA steps of a fused plan are not replayed"
+    world = name == WORLD
+    template = plan.score.template
+    corr = plan.correspondences[name]
+    waypoints, obstacles = plan.constraints[name]
+    history = ipa_history(
+        template.path_3d if world else template.paths[name],
+        corr.template_points,
+        corr.task_points,
+        waypoints=waypoints,
+        obstacles=obstacles,
+        start=made.path[0],
+        **_planner(plan.options, world=world),
+    )
+    if not np.allclose(history[-1].path, made.path, equal_nan=True):
+        return [], f"plan {name}: re-planning did not reproduce the plan; IPA steps not shown"
+    return history, ""
+
+
+def _calibration(plan: TaskPlan, camera: str) -> Calibration:
+    return plan.calibration.left if camera == "left" else plan.calibration.right
+
+
+def _metrics_of(plan: TaskPlan, name: str) -> dict[str, float]:
+    """The human-path metrics of one plan space: ``apd_time_left`` for left, ``…_3d`` for world."""
+    suffix = "_3d" if name == WORLD else f"_{name}"
+    return {k: v for k, v in plan.metrics.items() if k.endswith(suffix)}
+
+
+def _world_on_images(rec: rr.RecordingStream, plan: TaskPlan, history: list[Plan]) -> None:
+    """A 3-D plan projected onto both cameras' raw frames."""
+    made = plan.plans[WORLD]
+    for camera in CAMERAS:
+        cal = _calibration(plan, camera)
+        log_plan_on_image(
+            rec,
+            camera,
+            cal,
+            stamps=plan.stamps,
+            route=plan.paths[camera],
+            mapped=project(made.mapped, cal),
+            clouds=step_clouds(plan, camera, cal),
+            control_points=project(made.control_target, cal),
+            names=plan.marker_names,
+            iterations=[project(adjusted.path, cal) for adjusted in history],
+        )
 
 
 def plan_builder(run: PlanRun) -> Callable[[rr.RecordingStream], rrb.Blueprint]:
-    """A viewer builder: the output log, then template, warp, clouds, route per plan space."""
+    """A viewer builder: the output log, then template, warp, clouds, route, IPA per plan space."""
 
     def build(rec: rr.RecordingStream) -> rrb.Blueprint:
-        log_scene_log(rec, run.out_path)
+        log_scene_log(rec, run.out_path, skip={f"{ROOT}/{c}/annotations" for c in CAMERAS})
         plan = run.plan
         single = len(plan.template_ids) == 1
         template = plan.score.template
         spaces = []
         for name, made in plan.plans.items():
-            camera = None if name == "world" else name
+            camera = None if name == WORLD else name
             source = template.path_3d if camera is None else template.paths[camera]
             waypoints, obstacles = plan.constraints[name]
+            history, note = ipa_steps(plan, name)
+            if note:
+                rec.log("log", rr.TextLog(note, level=rr.TextLogLevel.WARN))
             log_plan(
                 rec,
                 made,
@@ -36,9 +111,13 @@ def plan_builder(run: PlanRun) -> Callable[[rr.RecordingStream], rrb.Blueprint]:
                 names=plan.marker_names,
                 waypoints=waypoints,
                 obstacles=obstacles,
-                metrics={k: v for k, v in plan.metrics.items() if k.startswith(name)},
+                iterations=history,
+                metrics=_metrics_of(plan, name),
+                calibration=None if camera is None else _calibration(plan, camera),
             )
-            if camera is not None:
+            if camera is None:
+                _world_on_images(rec, plan, history)
+            else:
                 spaces.append(plan_root(camera))
         return blueprint(cameras=CAMERAS, plan_spaces=spaces)
 

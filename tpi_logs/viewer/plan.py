@@ -3,6 +3,9 @@
 Static entities hold the whole paths so they are always visible; on the timelines each step
 (``frame`` = step index, ``stamp`` = the planned stamp) shows that step's cloud of candidates,
 its mapped (sub-pixel) point and the routed point, so a user can play the plan against the scene.
+An image plan is drawn twice: in rectified px under ``plan/<camera>`` (the planner's numbers,
+beside the template's control points) and in raw px on the camera's frames under
+``world/rig/<camera>/plan`` (:func:`log_plan_on_image`), where it plays against the scene.
 """
 
 from __future__ import annotations
@@ -14,8 +17,16 @@ import numpy as np
 import rerun as rr
 
 from tpi_logs.errors import TpiError
-from tpi_logs.viewer.layout import PLAN_COLOURS, marker_colour, marker_names, set_step_time
+from tpi_logs.template import Calibration
+from tpi_logs.viewer.layout import (
+    PLAN_COLOURS,
+    camera_entity,
+    marker_colour,
+    marker_names,
+    set_step_time,
+)
 from tpi_logs.viewer.model import log_waypoints_3d, points, strips
+from tpi_logs.vision.undistort import distort_points
 
 if TYPE_CHECKING:  # the viewer shows plans; only ipa_history runs the planner
     from tpi_logs.imitation.adjust import Obstacle, Waypoint
@@ -32,6 +43,11 @@ def as_markers(path: np.ndarray) -> np.ndarray:
 def plan_root(camera: str | None) -> str:
     """``plan/<camera>`` for an image-space plan, ``world/plan`` for a 3-D one."""
     return f"plan/{camera}" if camera else "world/plan"
+
+
+def image_root(camera: str) -> str:
+    """Where a plan is drawn on the camera's raw frames: ``world/rig/<camera>/plan``."""
+    return f"{camera_entity(camera)}/plan"
 
 
 def cloud_steps(cloud: Cloud) -> list[np.ndarray]:
@@ -73,13 +89,15 @@ def log_plan(
     obstacles: Sequence[Obstacle] = (),
     iterations: Sequence[Plan] = (),
     metrics: Mapping[str, float] | None = None,
+    calibration: Calibration | None = None,
 ) -> str:
     """Log one plan of ``camera`` (None: a 3-D plan) at the planned ``stamps``; returns its root.
 
     ``template_path`` is the path that was imitated, ``waypoints``/``obstacles`` those given to
     ``imitate``, ``iterations`` the IPA history (:func:`ipa_history`), logged as
     ``ipa/<iteration>``; ``metrics`` (e.g. APD, MSD, R² against a human path) go beside the
-    plan's own (bending energy, control pairs, IPA iterations).
+    plan's own (bending energy, control pairs, IPA iterations). With the camera's
+    ``calibration`` an image plan is also drawn on its raw frames (:func:`log_plan_on_image`).
     """
     route, mapped = as_markers(plan.path), as_markers(plan.mapped)
     steps = len(route)
@@ -121,7 +139,86 @@ def log_plan(
         rec.log(
             f"{root}/step/route", points(route[step], colors=colours, labels=names, radii=small)
         )
+    if camera is not None and calibration is not None:
+        log_plan_on_image(
+            rec,
+            camera,
+            calibration,
+            stamps=stamps,
+            route=plan.path,
+            mapped=plan.mapped,
+            clouds=clouds,
+            control_points=plan.control_target,
+            names=names,
+            iterations=[adjusted.path for adjusted in iterations],
+        )
     _log_metrics(rec, camera or "world", plan, metrics or {}, stamps)
+    return root
+
+
+def log_plan_on_image(
+    rec: rr.RecordingStream,
+    camera: str,
+    calibration: Calibration,
+    *,
+    stamps: np.ndarray,
+    route: np.ndarray,
+    mapped: np.ndarray | None = None,
+    clouds: Sequence[np.ndarray] = (),
+    control_points: np.ndarray | None = None,
+    names: Sequence[str] = (),
+    iterations: Sequence[np.ndarray] = (),
+) -> str:
+    """Draw a plan given in rectified px on ``camera``'s raw frames; returns the entity root.
+
+    Every position goes through ``distort_points`` (the frames are raw, distorted) to
+    ``world/rig/<camera>/plan``: static ``route/<marker>``, ``mapped/<marker>``,
+    ``control_points`` (the task's) and ``ipa/<iteration>`` (the routed path of each IPA step);
+    per step, at ``stamps``, ``cloud`` (``clouds[step]``), ``step/mapped`` and ``step/route``.
+    """
+    raw_route = distort_points(as_markers(route), calibration)
+    raw_mapped = None if mapped is None else distort_points(as_markers(mapped), calibration)
+    stamps = np.asarray(stamps, dtype=np.int64)
+    if len(stamps) != len(raw_route) or (len(clouds) and len(clouds) != len(raw_route)):
+        raise TpiError(
+            f"plan on the {camera} image: {len(raw_route)} steps, {len(stamps)} stamps, "
+            f"{len(clouds)} clouds"
+        )
+    root = image_root(camera)
+    names = marker_names(raw_route.shape[1], names)
+    colours = [marker_colour(n) for n in names]
+    paths = {"route": raw_route, "mapped": raw_mapped}
+    for kind, path in paths.items():
+        for index, name in enumerate(names if path is not None else ()):
+            rec.log(
+                f"{root}/{kind}/{name}",
+                strips([path[:, index]], colors=PLAN_COLOURS[kind]),
+                static=True,
+            )
+    if control_points is not None and len(control_points):
+        raw_control = distort_points(control_points, calibration)
+        rec.log(
+            f"{root}/control_points",
+            points(raw_control, colors=PLAN_COLOURS["route"], radii=2.0),
+            static=True,
+        )
+    for iteration, path in enumerate(iterations):
+        raw = distort_points(as_markers(path), calibration).transpose(1, 0, 2)
+        rec.log(f"{root}/ipa/{iteration}", strips(list(raw), colors=colours), static=True)
+    for step, stamp in enumerate(stamps):
+        set_step_time(rec, step, int(stamp))
+        if len(clouds):
+            cloud = distort_points(clouds[step], calibration)
+            rec.log(f"{root}/cloud", points(cloud, colors=PLAN_COLOURS["cloud"], radii=0.3))
+        if raw_mapped is not None:
+            rec.log(
+                f"{root}/step/mapped",
+                points(raw_mapped[step], colors=PLAN_COLOURS["mapped"], radii=0.6),
+            )
+        rec.log(
+            f"{root}/step/route",
+            points(raw_route[step], colors=colours, labels=names, radii=1.0),
+        )
     return root
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import re
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -337,6 +337,7 @@ def log_scene_log(
     *,
     detect: bool = True,
     progress: Progress | None = None,
+    skip: Collection[str] = (),
 ) -> SceneSummary:
     """Stream every message of the log at ``path`` that can be shown into ``rec``.
 
@@ -345,12 +346,15 @@ def log_scene_log(
     own ``ground_truth`` entity), plan topics become plan entities and metrics. With ``detect``
     the markers are found in the images of each camera that has no tracker topic
     (``vision.markers``), and both cameras' markers are triangulated into ``world/markers``.
-    Returns what was shown and which topics were skipped.
+    Topics in ``skip`` are left out (e.g. overlays the caller draws itself). Returns what was
+    shown and which topics were skipped.
     """
     summary = SceneSummary(Path(path))
     with LogReader(Path(path)) as reader:
         shown = []
         for topic, info in reader.topics.items():
+            if topic in skip:
+                continue
             if info.msgtype in HANDLERS:
                 shown.append(topic)
             else:
