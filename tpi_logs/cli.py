@@ -224,6 +224,9 @@ def ingest(
     right: RightOption = None,
     config: ConfigOption = None,
     markers: MarkersOption = "auto",
+    verbose: Annotated[
+        bool, typer.Option("--verbose", "-v", help="Every warning and skipped log in full.")
+    ] = False,
 ) -> None:
     """Turn logs of stereo demonstrations into templates in the store (idempotent)."""
     from tpi_logs.ingest.config import config_from_options
@@ -233,7 +236,7 @@ def ingest(
     settings = config_from_options(config, left, right, markers)
     console = Console()
     outcomes = ingest_with_progress(paths, store or default_store_path(), settings, console)
-    print_outcomes(outcomes, console)
+    print_outcomes(outcomes, console, verbose=verbose)
     raise typer.Exit(1 if any(o.status == FAILED for o in outcomes) else 0)
 
 
@@ -354,56 +357,19 @@ def evaluate(
     )
 
 
-def _demo_logs(folder: Path) -> tuple[list[Path], list[Path]]:
-    """Demonstration logs and task logs (``task_*``) under ``folder``."""
-    from tpi_logs.ingest.paths import find_logs
-
-    found = find_logs([folder]) if folder.exists() else []
-    tasks = [p for p in found if p.name.startswith("task_")]
-    return [p for p in found if p not in tasks], tasks
-
-
 @app.command("demo")
 def demo(
     out: Annotated[Path, typer.Option("--out", metavar="DIR", help="Folder for every result.")],
     logs: Annotated[
-        Path, typer.Option("--logs", help="Demonstration logs [default: ./sample_logs].")
-    ] = Path("sample_logs"),
+        Path | None,
+        typer.Option("--logs", help="Demonstration and task logs [default: the bundled samples]."),
+    ] = None,
 ) -> None:
     """The whole pipeline in one go: ingest, plan a task, cross-validate, a rerun recording."""
-    from tpi_logs.evaluation.crossval import evaluate as run_evaluation
-    from tpi_logs.evaluation.report import summary_lines
-    from tpi_logs.ingest.run import FAILED, ingest_paths
-    from tpi_logs.logs.write import LogFormat
-    from tpi_logs.planning import run_plan
-    from tpi_logs.planning.show import plan_builder
-    from tpi_logs.sample.record import Job, write_sample_set
-    from tpi_logs.viewer import save_rrd
+    from tpi_logs.pipeline import BUNDLED_LOGS, run_demo
 
-    demos, tasks = _demo_logs(logs)
-    if not demos or not tasks:
-        logs = out / "sample_logs"
-        typer.echo(f"no demonstration and task logs found: writing a small sample set into {logs}")
-        jobs = [Job(e, s, LogFormat.MCAP, False, 0, True) for e in range(1, 6) for s in (1, 2)]
-        write_sample_set(logs, [*jobs, Job(5, 3, LogFormat.MCAP, True, 0, True)])
-        demos, tasks = _demo_logs(logs)
-    store = out / "templates.sqlite"
-    for suffix in ("", "-wal", "-shm"):  # a fresh store each run
-        store.with_name(store.name + suffix).unlink(missing_ok=True)
-    outcomes = ingest_paths(demos, store)
-    ok = sum(o.status != FAILED for o in outcomes)
-    typer.echo(f"ingested {ok} of {len(outcomes)} demonstrations into {store}")
-    for o in outcomes:
-        if o.status == FAILED:
-            typer.echo(f"  failed: {o.path}: {o.reason}")
-    planned = run_plan(tasks[0], store, out_path=out / f"{tasks[0].stem}.planned.mcap", force=True)
-    typer.echo(f"planned {tasks[0]} into {planned.out_path}")
-    typer.echo(f"rerun recording of the plan: {save_rrd(out / 'plan.rrd', plan_builder(planned))}")
-    report = out / "evaluation"
-    done = run_evaluation(store, report)
-    for line in [*done.warnings, *summary_lines(done.summary)]:
-        typer.echo(f"  {line}")
-    typer.echo(f"cross-validation report: {report / 'report.md'} ({len(done.files)} files)")
+    run_demo(out, logs or BUNDLED_LOGS, echo=typer.echo)
+
 
 def run() -> None:
     """Console entry point: user errors become one line on stderr and exit code 1."""

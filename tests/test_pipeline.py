@@ -1,0 +1,94 @@
+"""``run_demo`` on a tiny real folder of logs: every announced output exists and reads back."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from rerun.chunk import RrdReader
+
+from tpi_logs.ingest.run import INGESTED, PRESENT
+from tpi_logs.logs.read import LogReader
+from tpi_logs.logs.write import LogFormat
+from tpi_logs.pipeline import DemoResult, demo_logs, run_demo
+from tpi_logs.sample.record import Job, write_sample_set
+from tpi_logs.store import TemplateStore
+from tpi_logs.template import Labels
+
+MCAP, ROS1, ROS2 = LogFormat.MCAP, LogFormat.ROS1, LogFormat.ROS2
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[DemoResult, list[str]]:
+    """Experiments 1 and 5 of subject 1, experiment 1 again as ROS 1 and ROS 2 bag, one task."""
+    root = tmp_path_factory.mktemp("demo")
+    jobs = [
+        Job(e, 1, fmt, False, 0, True) for e, fmt in ((1, MCAP), (5, MCAP), (1, ROS1), (1, ROS2))
+    ]
+    write_sample_set(root / "logs", [*jobs, Job(5, 1, MCAP, True, 0, True)], workers=1)
+    lines: list[str] = []
+    return run_demo(root / "out", root / "logs", echo=lines.append), lines
+
+
+def test_demo_logs_lists_mcap_first_and_tasks_apart(tmp_path: Path) -> None:
+    folder = tmp_path / "logs"
+    (folder / "exp1_subj01_ros2").mkdir(parents=True)
+    (folder / "exp1_subj01_ros2" / "metadata.yaml").write_text("")
+    for name in ("exp1_subj01.bag", "exp1_subj01.mcap", "task_exp1_subj01.mcap", "a.mcap"):
+        (folder / name).write_bytes(b"")
+    demos, tasks = demo_logs(folder)
+    assert [p.name for p in demos] == ["a.mcap", "exp1_subj01.mcap", "exp1_subj01.bag",
+                                       "exp1_subj01_ros2"]  # fmt: skip
+    assert [p.name for p in tasks] == ["task_exp1_subj01.mcap"]
+    assert demo_logs(tmp_path / "missing") == ([], [])
+
+
+def test_every_announced_output_exists(demo_run: tuple[DemoResult, list[str]]) -> None:
+    result, lines = demo_run
+    assert not result.generated
+    text = "\n".join(lines)
+    for path in (result.store, result.planned, result.rrd, result.report):
+        assert str(path) in text
+    for path in result.outputs:
+        assert path.exists() and path.stat().st_size > 0, path
+
+
+def test_one_template_per_demonstration_and_every_log_accounted_for(
+    demo_run: tuple[DemoResult, list[str]],
+) -> None:
+    result, lines = demo_run
+    with TemplateStore(result.store, create=False) as store:
+        summaries = store.summaries()
+    assert sorted((s.labels.experiment, s.labels.subject) for s in summaries) == [(1, 1), (5, 1)]
+    assert {s.source for s in summaries} == {str(result.logs / n) for n in
+                                             ("exp1_subj01.mcap", "exp5_subj01.mcap")}  # fmt: skip
+    assert len(result.outcomes) == 4
+    repeated = {r.path for r in result.repeats}
+    made = [o for o in result.outcomes if o.status == INGESTED and o.path not in repeated]
+    assert {o.id for o in made} == {s.id for s in summaries}
+    copies = [o for o in result.outcomes if o.labels == Labels(1, 1, 1) and o not in made]
+    assert {o.path.name for o in copies} == {"exp1_subj01.bag", "exp1_subj01_ros2"}
+    for copy in copies:
+        assert copy.status == PRESENT or copy.path in repeated
+        assert any(line.startswith(f"  already present: {copy.path}") or
+                   line.startswith(f"  left out: {copy.path}") for line in lines)  # fmt: skip
+    assert lines[1] == f"ingested 2 templates from 4 demonstration logs into {result.store}"
+
+
+def test_planned_log_reads_back_with_the_plan(demo_run: tuple[DemoResult, list[str]]) -> None:
+    result, _ = demo_run
+    assert result.planned.name == "task_exp5_subj01.planned.mcap"
+    with LogReader(result.planned) as reader:
+        assert "/tpi/plan/info" in reader.topics
+        [info] = [reader.decode(m) for m in reader.messages(["/tpi/plan/info"])]
+    with TemplateStore(result.store, create=False) as store:
+        assert store.summary(info.template_id).labels.experiment == 5
+
+
+def test_recording_and_report_open(demo_run: tuple[DemoResult, list[str]]) -> None:
+    result, _ = demo_run
+    entities = {chunk.entity_path for chunk in RrdReader(result.rrd).stream()}
+    assert len(entities) > 3
+    report = result.report.read_text()
+    assert "## Table I" in report
+    assert result.report in result.evaluation_files

@@ -1,0 +1,153 @@
+"""``tpi-logs demo``: the whole pipeline on one folder of logs, every result under one folder.
+
+Ingest the demonstrations into a fresh store, plan the first task log, save a rerun recording of
+that plan and run the cross-validation with its report. A demonstration that a folder holds in
+several formats (the bundled ``exp1_subj01`` as MCAP, ROS 1 and ROS 2 bag) becomes one template.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tpi_logs.ingest.paths import find_logs
+from tpi_logs.ingest.run import INGESTED, PRESENT, Outcome, ingest_log
+from tpi_logs.store import TemplateStore
+from tpi_logs.template import Labels
+
+BUNDLED_LOGS = Path(__file__).resolve().parent.parent / "sample_logs"
+"""The sample logs that come with the project (10 demonstrations, 10 task logs, 2 bags)."""
+
+Echo = Callable[[str], None]
+
+
+@dataclass
+class Repeat:
+    """A log whose demonstration (same labels) is already a template, from another log."""
+
+    path: Path
+    labels: Labels
+    kept: Outcome  # the log whose template stays
+
+
+@dataclass
+class DemoResult:
+    """Every output of one demo run, and what ingest made of each log."""
+
+    logs: Path  # the folder the logs were read from
+    generated: bool  # it had no demonstration and task logs, so a small sample set was written
+    store: Path
+    outcomes: list[Outcome]
+    repeats: list[Repeat]
+    task: Path
+    planned: Path
+    rrd: Path
+    report: Path  # report.md
+    evaluation_files: list[Path] = field(default_factory=list)
+
+    @property
+    def outputs(self) -> list[Path]:
+        """Every file the run announced, in the order it announced them."""
+        return [self.store, self.planned, self.rrd, self.report, *self.evaluation_files]
+
+
+def demo_logs(folder: Path) -> tuple[list[Path], list[Path]]:
+    """Demonstration logs (MCAP first) and task logs (``task_*``) under ``folder``."""
+    found = find_logs([folder]) if folder.exists() else []
+    tasks = [p for p in found if p.name.startswith("task_")]
+    demos = [p for p in found if p not in tasks]
+    return sorted(demos, key=lambda p: (p.suffix != ".mcap", p)), tasks
+
+
+def write_demo_samples(folder: Path) -> None:
+    """A small sample set: 2 demonstrations of each experiment and one task log (exp. 5)."""
+    from tpi_logs.logs.write import LogFormat
+    from tpi_logs.sample.record import Job, sample_jobs, write_sample_set
+
+    jobs = sample_jobs(range(1, 6), 2, LogFormat.MCAP, 0, False)
+    write_sample_set(folder, [*jobs, Job(5, 3, LogFormat.MCAP, True, 0, True)])
+
+
+def fresh_store(path: Path) -> Path:
+    """Delete the store at ``path`` with its WAL files, so a run starts from nothing."""
+    for suffix in ("", "-wal", "-shm"):
+        path.with_name(path.name + suffix).unlink(missing_ok=True)
+    return path
+
+
+def ingest_once(logs: Sequence[Path], store_path: Path) -> tuple[list[Outcome], list[Repeat]]:
+    """Ingest ``logs`` in order; a new template with the labels of an earlier one is removed."""
+    outcomes: list[Outcome] = []
+    repeats: list[Repeat] = []
+    first: dict[Labels, Outcome] = {}
+    with TemplateStore(store_path) as store:
+        for path in logs:
+            outcome = ingest_log(path, store)
+            outcomes.append(outcome)
+            if outcome.status != INGESTED or outcome.labels is None:
+                continue
+            kept = first.setdefault(outcome.labels, outcome)
+            if kept is not outcome:
+                store.remove(outcome.id)
+                repeats.append(Repeat(path, outcome.labels, kept))
+    return outcomes, repeats
+
+
+def ingest_lines(outcomes: Sequence[Outcome], repeats: Sequence[Repeat], store: Path) -> list[str]:
+    """What ingest did, honestly: templates made, then every log that did not make one, and why."""
+    repeated = {r.path: r for r in repeats}
+    made = [o for o in outcomes if o.status == INGESTED and o.path not in repeated]
+    source = {o.id: o.path for o in made}
+    lines = [f"ingested {len(made)} templates from {len(outcomes)} demonstration logs into {store}"]
+    for o in outcomes:
+        if o.status == PRESENT:
+            lines.append(
+                f"  already present: {o.path}: the same messages as {source.get(o.id, o.id)}"
+            )
+        elif o.path in repeated:
+            r = repeated[o.path]
+            lines.append(
+                f"  left out: {o.path}: experiment {r.labels.experiment}, subject "
+                f"{r.labels.subject}, trial {r.labels.trial} is already template {r.kept.id} "
+                f"(from {r.kept.path})"
+            )
+        elif o.status != INGESTED:  # failed, or skipped by ingest
+            lines.append(f"  {o.status}: {o.path}: {o.reason}")
+    return lines
+
+
+def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) -> DemoResult:
+    """Run the pipeline on ``logs`` (a small sample set if it has none) into ``out_dir``."""
+    from tpi_logs.evaluation.crossval import evaluate
+    from tpi_logs.evaluation.report import summary_lines
+    from tpi_logs.planning import run_plan
+    from tpi_logs.planning.show import plan_builder
+    from tpi_logs.viewer import save_rrd
+
+    out_dir = Path(out_dir)
+    demos, tasks = demo_logs(logs)
+    generated = not demos or not tasks
+    if generated:
+        logs = out_dir / "sample_logs"
+        echo(f"no demonstration and task logs found: writing a small sample set into {logs}")
+        write_demo_samples(logs)
+        demos, tasks = demo_logs(logs)
+    echo(f"{len(demos)} demonstration logs and {len(tasks)} task logs in {logs}")
+    store = fresh_store(out_dir / "templates.sqlite")
+    outcomes, repeats = ingest_once(demos, store)
+    for line in ingest_lines(outcomes, repeats, store):
+        echo(line)
+    task = tasks[0]
+    planned = run_plan(task, store, out_path=out_dir / f"{task.stem}.planned.mcap", force=True)
+    echo(f"planned {task} into {planned.out_path}")
+    rrd = save_rrd(out_dir / "plan.rrd", plan_builder(planned))
+    echo(f"rerun recording of the plan: {rrd}")
+    done = evaluate(store, out_dir / "evaluation")
+    for line in [*done.warnings, *summary_lines(done.summary)]:
+        echo(f"  {line}")
+    report = out_dir / "evaluation" / "report.md"
+    echo(f"cross-validation report: {report} ({len(done.files)} files)")
+    return DemoResult(
+        logs, generated, store, outcomes, repeats, task, planned.out_path, rrd, report, done.files
+    )
