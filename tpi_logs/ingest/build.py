@@ -2,22 +2,30 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import warnings as python_warnings
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from tpi_logs.errors import LogError
+from tpi_logs.ingest import decode
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.discover import StreamSet, discover, require_stereo
-from tpi_logs.ingest.reduce import Track, motion_onset, track_of
+from tpi_logs.ingest.notes import Note
+from tpi_logs.ingest.reduce import NEVER_FOUND, Track, motion_onset, track_of
 from tpi_logs.ingest.scene import scene_of
 from tpi_logs.ingest.stream import Observations, observe
 from tpi_logs.logs.read import LogReader
 from tpi_logs.template import Labels, Provenance, Scene, Template
 
 UNKNOWN = Labels(0, 0, 0)
+NOT_A_DEMONSTRATION = "a task scene (DemoInfo kind 'task'), not a demonstration"
+
+
+class SceneWarning(UserWarning):
+    """A task scene read with something missing that a demonstration could not do without."""
 
 
 @dataclass
@@ -29,7 +37,18 @@ class Reading:
     track: Track
     labels: Labels
     onset: int | None  # first step of the motion, None if the hand never moves
-    warnings: list[str] = field(default_factory=list)
+    warnings: list[Note] = field(default_factory=list)
+
+
+def log_kind(path: Path, config: IngestConfig | None = None) -> tuple[str, Labels | None]:
+    """``(kind, labels)`` from the log's DemoInfo alone (``("", None)`` without one): cheap."""
+    config = config or IngestConfig()
+    with LogReader(Path(path)) as reader:
+        streams = discover(Path(path), reader.topics, config.overrides)
+        if streams.demo_info is not None:
+            for message in reader.messages([streams.demo_info]):
+                return decode.labels(reader.decode(message))
+    return "", None
 
 
 def read_log(
@@ -37,8 +56,12 @@ def read_log(
     config: IngestConfig | None = None,
     *,
     progress: Callable[[int, int], None] | None = None,
+    essential: Collection[str] | None = None,
 ) -> Reading:
-    """Discover, stream and reduce one log; ``progress(done, total)`` counts messages."""
+    """Discover, stream and reduce one log; ``progress(done, total)`` counts messages.
+
+    ``essential`` markers (all when None) must be found; see ``track_of``.
+    """
     config = config or IngestConfig()
     path = Path(path)
     with LogReader(path) as reader:
@@ -56,16 +79,18 @@ def read_log(
         names,
         rectified=obs.rectified,
         max_gap=config.max_gap,
+        essential=essential,
     )
     unpaired = sum(obs.unpaired.values())
     if unpaired:
-        warnings.insert(
-            0,
+        text = (
             f"{obs.unpaired['left']} left and {obs.unpaired['right']} right frames had no partner "
-            f"within {config.stream.tolerance_ns / 1e6:g} ms",
+            f"within {config.stream.tolerance_ns / 1e6:g} ms"
         )
+        warnings.insert(0, Note("frames without a stereo partner", text, unpaired))
     if obs.labels is None:
-        warnings.insert(0, "no /tpi/demo_info: labels unknown (experiment, subject, trial = 0)")
+        text = "no /tpi/demo_info: labels unknown (experiment, subject, trial = 0)"
+        warnings.insert(0, Note("no DemoInfo (labels 0)", text, None))
     onset = motion_onset(track, threshold_px=config.stream.onset_px, hand=config.stream.hand)
     return Reading(streams, obs, track, obs.labels or UNKNOWN, onset, warnings)
 
@@ -74,11 +99,11 @@ def _start(track: Track) -> tuple[dict[str, np.ndarray], np.ndarray]:
     return {c: p[0].copy() for c, p in track.paths.items()}, track.path_3d[0].copy()
 
 
-def template_of(reading: Reading) -> tuple[Template, list[str]]:
+def template_of(reading: Reading) -> tuple[Template, list[Note]]:
     """The ``Template`` of a demonstration; a log without motion or a task log is a LogError."""
     obs, track = reading.observations, reading.track
     if obs.kind == "task":
-        raise LogError(obs.path, "a task scene (DemoInfo kind 'task'), not a demonstration")
+        raise LogError(obs.path, NOT_A_DEMONSTRATION)
     if reading.onset is None:
         raise LogError(obs.path, "no motion: the hand marker never leaves its start position")
     start, start_3d = _start(track)
@@ -121,8 +146,15 @@ def read_scene(
 
     If the log also holds a motion (the hand leaves its start), its ``Track`` is returned as
     the human path for metrics; otherwise None. Labels are UNKNOWN (0) without ``DemoInfo``.
+    Only the hand must be seen: any other marker never found (an anchor such as the shoulder,
+    or the elbow hidden at rest) is NaN in the scene's start and a ``SceneWarning``.
     """
-    reading = read_log(path, config, progress=progress)
+    config = config or IngestConfig()
+    hand = config.stream.marker_names[config.stream.hand]
+    reading = read_log(path, config, progress=progress, essential=(hand,))
+    for note in reading.warnings:
+        if note.label == NEVER_FOUND:
+            python_warnings.warn(f"{path}: {note}", SceneWarning, stacklevel=2)
     obs, track = reading.observations, reading.track
     start, start_3d = _start(track)
     scene, _ = scene_of(

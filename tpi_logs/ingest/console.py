@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -11,7 +12,8 @@ from rich.table import Table
 
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.info import LogInfo
-from tpi_logs.ingest.run import FAILED, Outcome, ingest_paths
+from tpi_logs.ingest.notes import summary
+from tpi_logs.ingest.run import FAILED, SKIPPED, Outcome, ingest_paths
 
 
 def ingest_with_progress(
@@ -40,8 +42,16 @@ def ingest_with_progress(
     return outcomes
 
 
-def print_outcomes(outcomes: Sequence[Outcome], console: Console) -> None:
-    """The summary table, then one line per failed file and per warning."""
+def _line(console: Console, text: str) -> None:
+    console.print(text, markup=False, highlight=False, soft_wrap=True)
+
+
+def print_outcomes(outcomes: Sequence[Outcome], console: Console, *, verbose: bool = False) -> None:
+    """The summary table and counts, then warnings, skipped and failed files.
+
+    Each file's warnings are one line of counts (every warning with ``verbose``); skipped files
+    are one line per reason (one per file with ``verbose``); every failure is shown in full.
+    """
     table = Table(title="ingest")
     for column in ("log", "result", "id", "exp", "subj", "trial", "steps"):
         table.add_column(column, overflow="fold")
@@ -50,20 +60,24 @@ def print_outcomes(outcomes: Sequence[Outcome], console: Console) -> None:
         steps = str(o.steps) if o.steps else ""
         table.add_row(str(o.path), o.status, o.id, *map(str, labels), steps)
     console.print(table)
-    counts = {
-        s: sum(o.status == s for o in outcomes) for s in dict.fromkeys(o.status for o in outcomes)
-    }
+    counts = Counter(o.status for o in outcomes)
     console.print(", ".join(f"{n} {s}" for s, n in counts.items()))
     for o in outcomes:
-        for warning in o.warnings:
-            console.print(
-                f"warning: {o.path}: {warning}", markup=False, highlight=False, soft_wrap=True
-            )
+        if verbose:
+            for warning in o.warnings:
+                _line(console, f"warning: {o.path}: {warning}")
+        elif o.warnings:
+            _line(console, f"warning: {o.path}: {summary(o.warnings)} (-v for details)")
+    skipped = [o for o in outcomes if o.status == SKIPPED]
+    if verbose:
+        for o in skipped:
+            _line(console, f"skipped: {o.path}: {o.reason}")
+    else:
+        for reason, n in Counter(o.reason for o in skipped).items():
+            _line(console, f"skipped: {n} log{'s' if n > 1 else ''}: {reason}")
     for o in outcomes:
         if o.status == FAILED:
-            console.print(
-                f"failed: {o.path}: {o.reason}", markup=False, highlight=False, soft_wrap=True
-            )
+            _line(console, f"failed: {o.path}: {o.reason}")
 
 
 def print_info(info: LogInfo, console: Console) -> None:
@@ -79,6 +93,4 @@ def print_info(info: LogInfo, console: Console) -> None:
     if info.streams is not None:
         console.print(f"markers from: {info.streams.marker_source}", markup=False)
     if info.problem:
-        console.print(
-            f"ingest would fail: {info.problem}", markup=False, highlight=False, soft_wrap=True
-        )
+        _line(console, f"ingest would fail: {info.problem}")

@@ -7,12 +7,14 @@ the raw frames), fill gaps in the undistorted pixels, smooth (paper V-C, 0.5 px)
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from tpi_logs.errors import LogError, TpiError
+from tpi_logs.errors import LogError
+from tpi_logs.ingest.notes import Note
 from tpi_logs.template import CAMERAS, StereoCalibration
 from tpi_logs.vision.markers import Gap, fill_gaps
 from tpi_logs.vision.smoothing import SMOOTHING_PX, smooth_path
@@ -21,6 +23,9 @@ from tpi_logs.vision.undistort import undistort_points
 
 MAX_EPIPOLAR_PX = 2.0
 """A marker's rows in the two rectified images differ by more than 2 px: one of them is wrong."""
+
+NEVER_FOUND = "markers never found (start unknown)"
+"""The label of a non-essential marker that a task scene lacks (NaN in its start)."""
 
 MAX_GAP_FRAMES = 5
 """Gaps of at most 5 frames (0.25 s at 20 Hz) are interpolated; longer ones are also reported."""
@@ -33,16 +38,17 @@ class Track:
     stamps: np.ndarray  # (p,) int64 ns
     marker_names: tuple[str, ...]
     paths: dict[str, np.ndarray]  # per camera (p, m, 2) undistorted rectified px, smoothed
-    path_3d: np.ndarray  # (p, m, 3) metres, left optical frame
+    path_3d: np.ndarray  # (p, m, 3) metres, left optical frame (NaN: a non-essential marker lost)
     reprojection_error: np.ndarray  # (p, m) px, mean over both cameras
     gaps: dict[str, list[Gap]]  # per camera, every gap found (filled or bridged)
 
 
-def _gap_warning(camera: str, gap: Gap, stamps: np.ndarray) -> str:
+def _gap_note(camera: str, gap: Gap, stamps: np.ndarray, max_gap: int) -> Note:
     t = (stamps[gap.start] - stamps[0]) * 1e-9
-    return (
+    return Note(
+        f"marker gaps longer than {max_gap} frames bridged",
         f"{gap.marker} not found by the {camera} camera for {gap.length} frames from {t:.2f} s "
-        f"(longer than {MAX_GAP_FRAMES}): bridged by linear interpolation"
+        f"(longer than {max_gap}): bridged by linear interpolation",
     )
 
 
@@ -87,6 +93,36 @@ def stereo_consistent(
     return left, right, int(bad.sum())
 
 
+def _seen(
+    path: Path,
+    pixels: dict[str, np.ndarray],
+    marker_names: tuple[str, ...],
+    essential: Collection[str] | None,
+) -> tuple[dict[str, np.ndarray], list[Note]]:
+    """Per camera, the markers it ever finds; one that is never found is an error if essential.
+
+    A non-essential marker never found (e.g. the elbow hidden for a whole task scene at rest)
+    gives a warning and stays NaN in that camera.
+    """
+    needed = [essential is None or n in essential for n in marker_names]
+    seen, notes = {}, []
+    for camera in CAMERAS:
+        found = np.isfinite(pixels[camera]).all(axis=-1).any(axis=0)
+        never = [n for n, f, e in zip(marker_names, found, needed, strict=True) if not (f or e)]
+        lost = [n for n, f, e in zip(marker_names, found, needed, strict=True) if e and not f]
+        if lost:
+            raise LogError(path, f"marker never found: {', '.join(lost)} (by the {camera} camera)")
+        notes += [
+            Note(
+                NEVER_FOUND,
+                f"{n} never found by the {camera} camera: its start there is unknown (NaN)",
+            )
+            for n in never
+        ]
+        seen[camera] = found
+    return seen, notes
+
+
 def track_of(
     path: Path,
     stamps: np.ndarray,
@@ -97,51 +133,76 @@ def track_of(
     rectified: bool = False,
     max_gap: int = MAX_GAP_FRAMES,
     smoothing_px: float = SMOOTHING_PX,
-) -> tuple[Track, list[str]]:
+    essential: Collection[str] | None = None,
+) -> tuple[Track, list[Note]]:
     """The ``Track`` of per-camera marker pixels ``(p, m, 2)`` (raw unless ``rectified``).
 
     Gaps up to ``max_gap`` frames are interpolated; longer ones are bridged too (a template
-    needs a whole path) and each one is returned as a warning. A marker that one camera never
-    finds raises ``LogError`` naming the marker and the camera.
+    needs a whole path) and each one is returned as a warning. An ``essential`` marker (all
+    when None) that one camera never finds, or that never triangulates, raises ``LogError``
+    naming it (and the camera); any other such marker is a warning and NaN in the track.
     """
     cams = {"left": calibration.left, "right": calibration.right}
     paths: dict[str, np.ndarray] = {}
     gaps: dict[str, list[Gap]] = {}
-    warnings: list[str] = []
     pixels = {
         c: markers[c] if rectified else undistort_points(markers[c], cams[c]) for c in CAMERAS
     }
     pixels["left"], pixels["right"], dropped = stereo_consistent(pixels["left"], pixels["right"])
+    notes: list[Note] = []
     if dropped:
-        warnings.append(f"{dropped} marker detections off the epipolar line were dropped")
+        notes.append(
+            Note(
+                "marker detections off the epipolar line dropped",
+                f"{dropped} marker detections off the epipolar line were dropped",
+                dropped,
+            )
+        )
+    seen, unseen = _seen(path, pixels, marker_names, essential)
+    notes += unseen
     for camera in CAMERAS:
-        try:
-            filled, found = fill_gaps(pixels[camera], max_gap, marker_names)
-        except TpiError as exc:
-            raise LogError(path, f"{exc} (by the {camera} camera)") from None
+        names = tuple(n for n, s in zip(marker_names, seen[camera], strict=True) if s)
+        filled, found = fill_gaps(pixels[camera][:, seen[camera]], max_gap, names)
         long = [g for g in found if not g.filled]
         if long:
-            filled, _ = fill_gaps(filled, len(stamps), marker_names)
-            warnings += [_gap_warning(camera, g, stamps) for g in long]
+            filled, _ = fill_gaps(filled, len(stamps), names)
+            notes += [_gap_note(camera, g, stamps, max_gap) for g in long]
         gaps[camera] = found
-        paths[camera] = smooth_long(filled, smoothing_px)
+        paths[camera] = np.full_like(pixels[camera], np.nan)
+        paths[camera][:, seen[camera]] = smooth_long(filled, smoothing_px)
     path_3d, error = triangulate(paths["left"], paths["right"], calibration)
     failed = ~np.isfinite(path_3d).all(axis=-1)
-    if failed.any():
-        never = [marker_names[j] for j in np.flatnonzero(failed.all(axis=0))]
-        if never:
-            raise LogError(path, f"marker never triangulates in front of the cameras: {never}")
+    known = seen["left"] & seen["right"]
+    never = [marker_names[j] for j in np.flatnonzero(known & failed.all(axis=0))]
+    lost = [n for n in never if essential is None or n in essential]
+    if lost:
+        raise LogError(path, f"marker never triangulates in front of the cameras: {lost}")
+    notes += [
+        Note(
+            NEVER_FOUND,
+            f"{n} never triangulates in front of the cameras: its 3-D start is unknown (NaN)",
+        )
+        for n in never
+    ]
+    known &= ~np.isin(marker_names, never)
+    partly = known & failed.any(axis=0)
+    if partly.any():
         steps = np.arange(len(stamps))
-        for j in np.flatnonzero(failed.any(axis=0)):
+        for j in np.flatnonzero(partly):
             ok = ~failed[:, j]
             for d in range(3):
                 path_3d[~ok, j, d] = np.interp(steps[~ok], steps[ok], path_3d[ok, j, d])
-        warnings.append(
-            f"{int(failed.sum())} marker positions do not triangulate (their two cameras "
-            "disagree, e.g. over a bridged gap): interpolated in 3-D"
+        bad = int(failed[:, partly].sum())
+        notes.append(
+            Note(
+                "marker positions interpolated in 3-D",
+                f"{bad} marker positions do not triangulate (their two cameras "
+                "disagree, e.g. over a bridged gap): interpolated in 3-D",
+                bad,
+            )
         )
     track = Track(np.asarray(stamps, np.int64), marker_names, paths, path_3d, error, gaps)
-    return track, warnings
+    return track, notes
 
 
 def motion_onset(track: Track, *, threshold_px: float = 2.0, hand: int = -1) -> int | None:

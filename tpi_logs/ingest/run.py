@@ -7,13 +7,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tpi_logs.errors import LogError, TpiError
-from tpi_logs.ingest.build import read_log, template_of
+from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, log_kind, read_log, template_of
 from tpi_logs.ingest.config import IngestConfig
+from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.paths import find_logs
 from tpi_logs.store import TemplateStore
 from tpi_logs.template import Labels
 
-INGESTED, PRESENT, FAILED = "ingested", "already present", "failed"
+INGESTED, PRESENT, SKIPPED, FAILED = "ingested", "already present", "skipped", "failed"
 
 
 @dataclass
@@ -21,12 +22,12 @@ class Outcome:
     """What happened to one log."""
 
     path: Path
-    status: str  # INGESTED, PRESENT or FAILED
+    status: str  # INGESTED, PRESENT, SKIPPED (a task scene) or FAILED
     id: str = ""
-    reason: str = ""  # why it failed
+    reason: str = ""  # why it was skipped or failed
     labels: Labels | None = None
     steps: int = 0
-    warnings: list[str] = field(default_factory=list)
+    warnings: list[Note] = field(default_factory=list)
 
 
 def ingest_log(
@@ -36,8 +37,15 @@ def ingest_log(
     *,
     progress: Callable[[int, int], None] | None = None,
 ) -> Outcome:
-    """Read one demonstration and add its template; a file that cannot be used is FAILED."""
+    """Read one demonstration and add its template.
+
+    A task scene is SKIPPED before its frames are read (it is no demonstration, but belongs
+    beside them); a file that cannot be used is FAILED.
+    """
     try:
+        kind, labels = log_kind(path, config)
+        if kind == "task":
+            return Outcome(path, SKIPPED, reason=NOT_A_DEMONSTRATION, labels=labels)
         template, warnings = template_of(read_log(path, config, progress=progress))
         added = store.add(template)
     except LogError as exc:

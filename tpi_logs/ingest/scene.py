@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from tpi_logs.ingest.notes import Note
 from tpi_logs.template import CAMERAS, Features, Scene, StereoCalibration
 from tpi_logs.vision.features import scene_features
 from tpi_logs.vision.markers import detect_patch
@@ -55,13 +56,13 @@ def scene_of(
     *,
     goal_3d: np.ndarray | None = None,
     waypoints_msg: Any | None = None,
-) -> tuple[Scene, list[str]]:
+) -> tuple[Scene, list[Note]]:
     """The ``Scene`` of the rest images (raw RGB per camera, may be empty) and the rest markers.
 
     ``goal_3d`` (where the demonstrated hand ends) makes features near it TARGET; without it
     (a task) every scene feature off the arm and in the workspace is a TARGET candidate.
     """
-    warnings: list[str] = []
+    warnings: list[Note] = []
     cals = {"left": calibration.left, "right": calibration.right}
     waypoints: dict[str, np.ndarray] = {}
     waypoints_3d = np.zeros((0, 3))
@@ -85,7 +86,8 @@ def scene_of(
         )
     else:
         features = {c: _NO_FEATURES for c in CAMERAS}
-        warnings.append("no camera images: the scene has no features (markers from a tracker)")
+        text = "no camera images: the scene has no features (markers from a tracker)"
+        warnings.append(Note("no camera images (no scene features)", text, None))
     scene = Scene(
         calibration=calibration,
         features=features,
