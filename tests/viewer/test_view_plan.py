@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from viewer_samples import make_template, read_rrd
+from viewer_samples import Recording, by_step, make_template, read_rrd
 
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.adjust import Obstacle, Waypoint
@@ -14,6 +14,7 @@ from tpi_logs.imitation.plan import imitate
 from tpi_logs.template import MARKERS
 from tpi_logs.viewer import blueprint, save_rrd
 from tpi_logs.viewer.plan import cloud_steps, ipa_history, log_plan
+from tpi_logs.vision.undistort import distort_points
 
 
 def _rotate(points: np.ndarray, degrees: float, shift: tuple[float, ...]) -> np.ndarray:
@@ -54,6 +55,7 @@ def test_image_plan_entities_timeline_and_metrics(tmp_path: Path) -> None:
             obstacles=obstacles,
             iterations=history,
             metrics={"apd": 1.5, "msd": 2.0, "r2": 0.99},
+            calibration=template.scene.calibration.left,
         )
         return blueprint(plan_spaces=("plan/left",))
 
@@ -83,6 +85,36 @@ def test_image_plan_entities_timeline_and_metrics(tmp_path: Path) -> None:
     assert rec.entities["/metrics/left/r2"].values["Scalars:scalars"][0] == [0.99]
     assert "/viewport" in rec.blueprint_entities
     assert ("2D", "plan/left") in rec.views
+    _check_on_image(rec, template.scene.calibration.left, plan, history, stamps)
+
+
+def _close(logged: object, expected: np.ndarray) -> None:
+    np.testing.assert_allclose(np.array(logged), expected, atol=1e-3)
+
+
+def _check_on_image(rec: Recording, cal, plan, history, stamps) -> None:  # type: ignore[no-untyped-def]
+    """The plan on the raw frames: ``distort_points`` of its numbers, at the planned stamps."""
+    root = "/world/rig/left/plan"
+    raw, raw_mapped = distort_points(plan.path, cal), distort_points(plan.mapped, cal)
+    assert np.abs(raw - plan.path).max() > 1.0  # the lens distortion is not negligible here
+    for index, marker in enumerate(MARKERS):
+        _close(rec.entities[f"{root}/route/{marker}"].values["LineStrips2D:strips"][0][0],
+               raw[:, index])  # fmt: skip
+        _close(rec.entities[f"{root}/mapped/{marker}"].values["LineStrips2D:strips"][0][0],
+               raw_mapped[:, index])  # fmt: skip
+    route = by_step(rec, f"{root}/step/route", "stamp")
+    assert sorted(route) == stamps.tolist()
+    for step, stamp in enumerate(stamps):
+        _close(route[int(stamp)], raw[step])
+    clouds = by_step(rec, f"{root}/cloud")
+    for step, cloud in enumerate(cloud_steps(plan.cloud)):
+        _close(clouds[step], distort_points(cloud, cal))
+    control = rec.entities[f"{root}/control_points"].values["Points2D:positions"][0]
+    _close(control, distort_points(plan.control_target, cal))
+    for iteration, adjusted in enumerate(history):
+        hand = rec.entities[f"{root}/ipa/{iteration}"].values["LineStrips2D:strips"][0][-1]
+        _close(hand, distort_points(adjusted.path[:, -1], cal))
+    assert ("2D", "world/rig/left") in rec.views  # the camera view holds world/rig/left/**
 
 
 def test_world_plan(tmp_path: Path) -> None:

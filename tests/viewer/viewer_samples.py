@@ -78,6 +78,16 @@ def read_rrd(path: Path) -> Recording:
     return Recording(dict(entities), blueprint_entities, blueprint_components, views)
 
 
+def by_step(rec: Recording, entity: str, timeline: str = "frame") -> dict[int, np.ndarray]:
+    """Time → the positions logged then (one row per step)."""
+    e = rec.entities[entity]
+    column = next(c for c in e.values if c.endswith(":positions"))
+    rows = e.values[column]
+    return {
+        t: np.array(r).reshape(len(r), -1) for t, r in zip(e.times[timeline], rows, strict=True)
+    }
+
+
 def calibration(baseline: float = 0.068) -> StereoCalibration:
     K = np.array([[300.0, 0, 160], [0, 300.0, 120], [0, 0, 1]])
     D = np.array([-0.2, 0.05, 0, 0, 0])
