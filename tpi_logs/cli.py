@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.table import Table
 
 from tpi_logs import __version__
 from tpi_logs.errors import TpiError
 from tpi_logs.store import TemplateStore, default_store_path, template_details
+from tpi_logs.store_console import print_details, print_templates, removed_line
 
 app = typer.Typer(
     name="tpi-logs",
@@ -60,16 +59,6 @@ def _open_store(store: Path | None) -> TemplateStore:
     return TemplateStore(store or default_store_path(), create=False)
 
 
-def _print_tree(value: dict[str, Any], indent: str = "") -> None:
-    for key, item in value.items():
-        if isinstance(item, dict):
-            typer.echo(f"{indent}{key}:")
-            _print_tree(item, indent + "  ")
-        else:
-            shown = ", ".join(map(str, item)) if isinstance(item, list) else item
-            typer.echo(f"{indent}{key}: {shown}")
-
-
 @templates_app.command("list")
 def templates_list(
     store: StoreOption = None,
@@ -81,21 +70,7 @@ def templates_list(
     """List the stored templates as a table."""
     with _open_store(store) as opened:
         summaries = opened.summaries(experiment)
-    if as_json:
-        typer.echo(json.dumps([s.to_json() for s in summaries], indent=2))
-        return
-    table = Table("id", "exp", "subj", "trial", "steps", "s", "features", "created", "source")
-    for s in summaries:
-        table.add_row(
-            s.id,
-            *map(str, (s.labels.experiment, s.labels.subject, s.labels.trial, s.steps)),
-            f"{s.duration:.2f}",
-            "/".join(str(n) for n in s.features.values()),
-            s.created,
-            s.source,
-        )
-    Console(width=200).print(table)
-    typer.echo(f"{len(summaries)} template(s) in {opened.path}")
+    print_templates(summaries, opened.path, typer.echo, as_json=as_json)
 
 
 @templates_app.command("show")
@@ -107,10 +82,7 @@ def templates_show(
     """Show one template: provenance, labels, calibration, path and feature counts by role."""
     with _open_store(store) as opened:
         details = template_details(opened.get(template_id))
-    if as_json:
-        typer.echo(json.dumps(details, indent=2, allow_nan=False))
-    else:
-        _print_tree(details)
+    print_details(details, typer.echo, as_json=as_json)
 
 
 @templates_app.command("rm")
@@ -121,11 +93,7 @@ def templates_rm(
     """Remove one template from the store and print what was removed."""
     with _open_store(store) as opened:
         removed = opened.remove(template_id)
-    labels = removed.labels
-    typer.echo(
-        f"removed {removed.id} (experiment {labels.experiment}, subject {labels.subject}, "
-        f"trial {labels.trial}, {removed.steps} steps, from {removed.source})"
-    )
+    typer.echo(removed_line(removed))
 
 
 @app.command("view")
