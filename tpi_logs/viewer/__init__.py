@@ -19,6 +19,8 @@ Entity layout (3-D in metres in the left optical frame; 2-D in pixels):
 | ``world/paths/<topic>`` | 3-D paths (``nav_msgs/msg/Path``) and poses of other topics |
 | ``world/plan/...`` | an output log's ``/tpi/plan``: ``path``, ``pose``, ``markers/<name>`` |
 | ``world/rig/<camera>/plan/annotations`` | its Foxglove overlays (raw px): points, lines |
+| ``world/rig/<camera>/plan/...`` | a plan on the raw frames (``log_plan_on_image``, raw px): |
+|  | ``route``, ``mapped``, ``control_points``, ``ipa/<iteration>``, ``cloud``, ``step`` |
 | ``template/<camera>/...`` | a template (rectified px): ``path/<marker>``, ``features``, ``step`` |
 | ``world/template/...`` | the template's 3-D path, start, waypoints, obstacles, ``step`` |
 | ``plan/<space>/...`` | a plan: ``template``, ``mapped``, ``route``, ``cloud``, |
@@ -33,7 +35,7 @@ side on top, the 3-D view and the metrics below.
 from tpi_logs.viewer.layout import FRAME, STAMP, blueprint
 from tpi_logs.viewer.model import log_rig, log_template
 from tpi_logs.viewer.output import open_viewer, save_rrd, serve
-from tpi_logs.viewer.plan import ipa_history, log_plan
+from tpi_logs.viewer.plan import ipa_history, log_plan, log_plan_on_image
 from tpi_logs.viewer.scene import SceneSummary, log_scene_log
 
 __all__ = [
@@ -43,6 +45,7 @@ __all__ = [
     "blueprint",
     "ipa_history",
     "log_plan",
+    "log_plan_on_image",
     "log_rig",
     "log_scene_log",
     "log_template",
