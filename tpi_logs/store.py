@@ -26,11 +26,11 @@ from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 import numpy as np
 
+from tpi_logs.closing import Closing
 from tpi_logs.errors import TpiError
 from tpi_logs.template import (
     Calibration,
@@ -147,7 +147,7 @@ class TemplateSummary:
         }
 
 
-class TemplateStore:
+class TemplateStore(Closing):
     """An open template store; use as a context manager (``with TemplateStore(p) as s:``).
 
     With ``create=False`` a missing file is an error instead of a new, empty store.
@@ -194,17 +194,6 @@ class TemplateStore:
                 )
             if version != SCHEMA_VERSION:
                 raise TpiError(f"{self.path}: unknown store schema version {version}")
-
-    def __enter__(self) -> TemplateStore:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def close(self) -> None:
         """Close the database connection."""

@@ -10,7 +10,6 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from types import TracebackType
 from typing import IO, Any
 
 from mcap.reader import SeekingReader
@@ -20,6 +19,7 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import get_types_from_msg
 from ruamel.yaml import YAML
 
+from tpi_logs.closing import Closing
 from tpi_logs.errors import LogError
 from tpi_logs.logs.schemas import ros1_typestore, typestore
 from tpi_logs.logs.write import LogFormat, Schema, schema_for
@@ -102,7 +102,7 @@ def detect_format(path: Path) -> LogFormat:
     raise LogError(path, "not a log: neither MCAP, ROS 1 bag nor ROS 2 bag folder")
 
 
-class LogReader:
+class LogReader(Closing):
     """Read one log of any format; a context manager. Messages are streamed, never all loaded.
 
     ``topics`` (name → :class:`TopicInfo`), ``start_ns``/``end_ns`` (first and last log time)
@@ -136,14 +136,6 @@ class LogReader:
             self.close()
             raise LogError(self.path, f"corrupt or truncated {self.format} log ({exc})") from None
         return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def close(self) -> None:
         """Release the file; safe to call twice."""
