@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from tests.ingest.conftest import ground_truth
-from tpi_logs.ingest.build import read_log, read_scene, template_of
-from tpi_logs.ingest.run import INGESTED, PRESENT, ingest_log, ingest_paths
+from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, read_log, read_scene, template_of
+from tpi_logs.ingest.run import INGESTED, PRESENT, SKIPPED, ingest_log, ingest_paths
 from tpi_logs.sample.world import make_demonstration
 from tpi_logs.store import TemplateStore
 from tpi_logs.template import CAMERAS, MARKERS, Role, Template
@@ -134,7 +134,7 @@ def test_concurrent_ingests_store_one_template(logs: dict[str, Path], tmp_path: 
 def test_a_task_log_gives_a_scene_not_a_template(logs: dict[str, Path], tmp_path: Path) -> None:
     with TemplateStore(tmp_path / "s.sqlite") as store:
         outcome = ingest_log(logs["task"], store)
-    assert outcome.reason == "a task scene (DemoInfo kind 'task'), not a demonstration"
+    assert (outcome.status, outcome.reason) == (SKIPPED, NOT_A_DEMONSTRATION)
     scene, human, labels = read_scene(logs["task"])
     assert human is None and (labels.experiment, labels.subject) == (5, 2)
     truth = ground_truth(logs["task"])
