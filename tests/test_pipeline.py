@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -92,3 +94,22 @@ def test_recording_and_report_open(demo_run: tuple[DemoResult, list[str]]) -> No
     report = result.report.read_text()
     assert "## Table I" in report
     assert result.report in result.evaluation_files
+
+
+def test_the_demo_store_serves_the_evaluate_command(
+    demo_run: tuple[DemoResult, list[str]], tmp_path: Path
+) -> None:
+    result, _ = demo_run
+    out = tmp_path / "report"
+    args = ["evaluate", "--out", str(out), "--store", str(result.store), "--no-baseline"]
+    done = subprocess.run(
+        [sys.executable, "-m", "tpi_logs", *args, "--workers", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    last = done.stdout.splitlines()[-1]
+    assert last.startswith("2 templates x 2 tasks, 4 cells in ")
+    assert last.endswith(f"files into {out}")
+    assert "## Table I" in (out / "report.md").read_text()

@@ -152,20 +152,13 @@ def sample(
     ] = None,
 ) -> None:
     """Generate synthetic stereo demonstrations of the paper's five experiments as logs."""
-    import time
-
-    from rich.progress import Progress
-
-    from tpi_logs.sample.record import parse_experiments, sample_jobs, summary, write_sample_set
+    from tpi_logs.sample.console import write_with_progress
+    from tpi_logs.sample.record import parse_experiments, sample_jobs
 
     jobs = sample_jobs(
         parse_experiments(experiments), subjects, fmt, seed, tasks, not raw, also or []
     )
-    start = time.perf_counter()
-    with Progress(transient=True) as bar:
-        task = bar.add_task("sample logs", total=len(jobs))
-        written = write_sample_set(out_dir, jobs, progress=lambda _: bar.advance(task))
-    typer.echo(summary(written, time.perf_counter() - start) + f" into {out_dir}")
+    typer.echo(write_with_progress(out_dir, jobs))
 
 
 ConfigOption = Annotated[
@@ -297,32 +290,20 @@ def evaluate(
     route: Annotated[str, typer.Option("--route", help="dp or single.")] = "dp",
 ) -> None:
     """The paper's N×N cross-validation of the stored templates (Tables I–IV, plots)."""
-    from rich.progress import Progress
-
+    from tpi_logs.evaluation.console import evaluate_with_progress
     from tpi_logs.evaluation.crossval import StudyOptions
-    from tpi_logs.evaluation.crossval import evaluate as run_evaluation
-    from tpi_logs.evaluation.report import summary_lines
 
     options = StudyOptions(radius=radius, route=route, fuse=fuse, baseline=baseline)
-    with Progress(transient=True) as bar:
-        task = bar.add_task("cross-validation", total=None)
-        done = run_evaluation(
-            store or default_store_path(),
-            out,
-            options,
-            task_paths=tasks or [],
-            workers=workers,
-            scheduler=scheduler,
-            progress=lambda n, total: bar.update(task, completed=n, total=total),
-        )
-    for line in done.warnings:
-        typer.echo(f"warning: {line}")
-    for line in summary_lines(done.summary):
-        typer.echo(line)
-    typer.echo(
-        f"{done.study.templates} templates x {done.study.tasks} tasks, {done.study.cells} cells "
-        f"in {done.seconds:.1f} s; wrote {len(done.files)} files into {out}"
+    lines = evaluate_with_progress(
+        store or default_store_path(),
+        out,
+        options,
+        task_paths=tasks or [],
+        workers=workers,
+        scheduler=scheduler,
     )
+    for line in lines:
+        typer.echo(line)
 
 
 @app.command("demo")

@@ -1,0 +1,40 @@
+"""Terminal side of ``tpi-logs evaluate``: a progress bar over the cells, then the summary lines."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from rich.progress import Progress
+
+from tpi_logs.evaluation.crossval import StudyOptions, evaluate
+from tpi_logs.evaluation.report import summary_lines
+
+
+def evaluate_with_progress(
+    store: Path,
+    out: Path,
+    options: StudyOptions,
+    *,
+    task_paths: Sequence[Path] = (),
+    workers: int | None = None,
+    scheduler: str | None = None,
+) -> list[str]:
+    """Run the study under a transient bar; warnings, the summary and what was written."""
+    with Progress(transient=True) as bar:
+        task = bar.add_task("cross-validation", total=None)
+        done = evaluate(
+            store,
+            out,
+            options,
+            task_paths=task_paths,
+            workers=workers,
+            scheduler=scheduler,
+            progress=lambda n, total: bar.update(task, completed=n, total=total),
+        )
+    return [
+        *(f"warning: {line}" for line in done.warnings),
+        *summary_lines(done.summary),
+        f"{done.study.templates} templates x {done.study.tasks} tasks, {done.study.cells} cells "
+        f"in {done.seconds:.1f} s; wrote {len(done.files)} files into {out}",
+    ]
