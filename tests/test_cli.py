@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 from tpi_logs import __version__
 
@@ -24,3 +25,12 @@ def test_help_lists_the_program() -> None:
     result = tpi("--help")
     assert result.returncode == 0
     assert "Template path imitation" in result.stdout
+
+
+def test_demo_into_an_unwritable_folder_is_a_one_line_error(tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    result = tpi("demo", "--out", str(blocker / "out"))
+    assert result.returncode == 1
+    assert result.stderr == f"error: {blocker / 'out'}: cannot write there (Not a directory)\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["file"]

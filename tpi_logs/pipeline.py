@@ -11,6 +11,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tpi_logs.errors import TpiError
 from tpi_logs.ingest.paths import find_logs
 from tpi_logs.ingest.run import INGESTED, PRESENT, Outcome, ingest_log
 from tpi_logs.store import TemplateStore
@@ -126,6 +127,10 @@ def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) ->
     from tpi_logs.viewer import save_rrd
 
     out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise TpiError(f"{out_dir}: cannot write there ({exc.strerror})") from None
     demos, tasks = demo_logs(logs)
     generated = not demos or not tasks
     if generated:
