@@ -119,15 +119,6 @@ BY = {"time": "time", "arc": "arclength"}
 """Report basis → the resampling of ``metrics.path_metrics``."""
 
 
-def compare(planned: np.ndarray, human: np.ndarray) -> dict[str, float | None]:
-    """APD, MSD, R² of a planned path against a human one, over time and over arc length."""
-    out: dict[str, float | None] = {}
-    for basis in BASES:
-        values = path_metrics.path_metrics(planned, human, by=BY[basis])
-        out.update({f"{m}_{basis}": _finite(getattr(values, m)) for m in METRICS})
-    return out
-
-
 def _finite(value: float) -> float | None:
     value = float(value)
     return value if math.isfinite(value) else None
@@ -150,17 +141,29 @@ def _base_cell(template: Template, task: TaskCase, method: str) -> dict[str, Any
     }
 
 
-def _measure(cell: dict[str, Any], paths: dict[str, np.ndarray], task: TaskCase) -> None:
-    """Fill the metrics of ``cell`` from planned hand paths (per camera px, ``3d`` mm)."""
-    if task.human is None:
-        cell["status"] = NO_HUMAN
-        return
-    for space, planned in paths.items():
-        if not np.isfinite(planned).all():
+Measured = tuple[dict[str, Any], dict[str, np.ndarray], TaskCase]
+"""A cell, its planned hand paths (per camera px, ``3d`` mm) and its task."""
+
+
+def _measure(items: Sequence[Measured]) -> None:
+    """Fill the metrics of many cells: APD, MSD, R² against the human path, over time and arc
+    length, all pairs of one space in one batched resampling (``metrics.path_metrics_many``).
+    A space whose plan is not finite stays empty; a task without a human path has no metrics."""
+    pairs: dict[str, list[tuple[dict[str, Any], np.ndarray, np.ndarray]]] = {}
+    for cell, paths, task in items:
+        if task.human is None:
+            cell["status"] = NO_HUMAN
             continue
-        for name, value in compare(planned, task.human[space]).items():
-            metric, basis = name.split("_")
-            cell[metric_key(metric, basis, space)] = value
+        for space, planned in paths.items():
+            if np.isfinite(planned).all():
+                pairs.setdefault(space, []).append((cell, planned, task.human[space]))
+    for space, group in pairs.items():
+        plans, humans = [p for _, p, _ in group], [h for _, _, h in group]
+        for basis in BASES:
+            values = path_metrics.path_metrics_many(plans, humans, by=BY[basis])
+            for n, (cell, _, _) in enumerate(group):
+                for m in METRICS:
+                    cell[metric_key(m, basis, space)] = _finite(getattr(values, m)[n])
 
 
 def _failed(cell: dict[str, Any], problem: str) -> dict[str, Any]:
@@ -215,18 +218,21 @@ def template_row(
             if usable
             else []
         )
-    kept = []
+    kept, measured = [], []
     for n, j in enumerate(usable):
         task, cell = tasks[j], cells[j]
         made = {c: plans[c][n] for c in CAMERAS}
         cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
         if len(task.scene.waypoints.get("left", ())):
             cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())
-        _measure(cell, _with_3d({c: made[c].path for c in CAMERAS}, task.scene), task)
+        measured.append((cell, _with_3d({c: made[c].path for c in CAMERAS}, task.scene), task))
         if options.plan_paths:
             kept.append((template.labels.experiment, task.labels.experiment, made["left"].path))
     if options.baseline and dmp_available():
-        cells += _baseline_row(template, tasks, scores, usable)
+        baseline, more = _baseline_row(template, tasks, scores, usable)
+        cells += baseline
+        measured += more
+    _measure(measured)
     return cells, kept
 
 
@@ -295,13 +301,14 @@ def task_goal(template_end: np.ndarray, score: TemplateScore, camera: str) -> np
 
 def _baseline_row(
     template: Template, tasks: Sequence[TaskCase], scores: list[TemplateScore], usable: list[int]
-) -> list[dict[str, Any]]:
+) -> tuple[list[dict[str, Any]], list[Measured]]:
     """DMP cells: imitate the template's 3-D hand path, start at the task's rest hand, goal at the
-    template's end moved with the target (per camera, triangulated); projected for the images."""
+    template's end moved with the target (per camera, triangulated); projected for the images.
+    Returns the cells and those still to be measured."""
     hand = hand_index(template)
     dt = float(np.median(np.diff(template.stamps))) * 1e-9 if len(template.stamps) > 1 else 0.05
     dmp = LinearDMP.imitate(template.path_3d[:, hand], dt)
-    cells = []
+    cells, measured = [], []
     for j, task in enumerate(tasks):
         cell = _base_cell(template, task, "dmp")
         if j not in usable:
@@ -317,9 +324,9 @@ def _baseline_row(
         cals = {"left": task.scene.calibration.left, "right": task.scene.calibration.right}
         paths = {c: project(xyz, cals[c]) for c in CAMERAS}
         paths["3d"] = xyz * MM
-        _measure(cell, paths, task)
+        measured.append((cell, paths, task))
         cells.append(cell)
-    return cells
+    return cells, measured
 
 
 def fused_cell(
@@ -359,7 +366,7 @@ def fused_cell(
     cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
     if len(task.scene.waypoints.get("left", ())):
         cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())
-    _measure(cell, _with_3d({c: p.path[:steps] for c, p in made.items()}, task.scene), task)
+    _measure([(cell, _with_3d({c: p.path[:steps] for c, p in made.items()}, task.scene), task)])
     return cell
 
 
