@@ -14,9 +14,9 @@ from viewer_samples import by_step, read_rrd
 
 from tpi_logs.ingest.run import INGESTED, ingest_paths
 from tpi_logs.planning import PlanOptions, PlanRun, run_plan
-from tpi_logs.planning.show import ipa_steps, plan_builder
+from tpi_logs.planning.show import ipa_steps, log_world_plan_on_images, plan_builder
 from tpi_logs.template import CAMERAS, MARKERS
-from tpi_logs.viewer import save_rrd
+from tpi_logs.viewer import blueprint, save_rrd
 from tpi_logs.viewer.command import scene_builder
 from tpi_logs.vision.undistort import distort_points
 
@@ -27,8 +27,8 @@ TASK = SAMPLES / "task_exp5_subj01.mcap"
 @pytest.fixture(scope="module")
 def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("store") / "templates.sqlite"
-    outcomes = ingest_paths([SAMPLES / "exp5_subj01.mcap"], path)
-    assert [o.status for o in outcomes] == [INGESTED], [o.reason for o in outcomes]
+    outcomes = ingest_paths([SAMPLES / "exp5_subj01.mcap", SAMPLES / "exp5_subj02.mcap"], path)
+    assert [o.status for o in outcomes] == [INGESTED] * 2, [o.reason for o in outcomes]
     return path
 
 
@@ -102,9 +102,13 @@ def test_view_of_the_planned_log_shows_its_overlays_and_3d_path(
 
 def test_world_space_plan_is_projected_onto_both_frames(store: Path, tmp_path: Path) -> None:
     run = run_plan(TASK, store, PlanOptions(space="world"), out_path=tmp_path / "w.mcap")
-    rec = read_rrd(save_rrd(tmp_path / "w.rrd", plan_builder(run)))
     plan = run.plan
-    assert "/world/plan/route/hand" in rec.entities
+
+    def build(rec):  # type: ignore[no-untyped-def]  # the plan alone: no replay of the log
+        log_world_plan_on_images(rec, plan, [])
+        return blueprint()
+
+    rec = read_rrd(save_rrd(tmp_path / "w.rrd", build))
     for camera in CAMERAS:
         raw = distort_points(plan.paths[camera], getattr(plan.calibration, camera))
         root = f"/world/rig/{camera}/plan"
@@ -112,3 +116,18 @@ def test_world_space_plan_is_projected_onto_both_frames(store: Path, tmp_path: P
         clouds = [len(c) for c in rec.entities[f"{root}/cloud"].values["Points2D:positions"]]
         assert len(clouds) == len(plan.stamps) and min(clouds) > 0
         assert f"{root}/control_points" in rec.entities
+
+
+def test_ipa_steps_of_a_fused_plan_are_replayed(store: Path, tmp_path: Path) -> None:
+    run = run_plan(TASK, store, PlanOptions(fuse=2), out_path=tmp_path / "f.mcap")
+    plan = run.plan
+    assert len(plan.template_ids) == 2
+    for camera in CAMERAS:
+        made = plan.plans[camera]
+        history, note = ipa_steps(plan, camera)
+        assert not note
+        assert len(history) == (made.ipa_iterations + 1 if made.ipa_iterations else 0)
+        if history:
+            np.testing.assert_allclose(history[-1].path, made.path)
+            assert not np.allclose(history[0].path, made.path)
+    assert any(p.ipa_iterations for p in plan.plans.values())

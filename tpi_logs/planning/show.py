@@ -15,6 +15,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from tpi_logs.imitation.correspond import WORLD
+from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan
 from tpi_logs.planning.messages import ROOT, step_clouds
 from tpi_logs.planning.run import PlanRun
@@ -31,27 +32,38 @@ def ipa_steps(plan: TaskPlan, name: str) -> tuple[list[Plan], str]:
 
     Re-plans with ``ipa_history`` from the plan's template, control pairs and constraints; the
     route start is the plan's first point (the task's rest markers, or else the warped start).
-    Empty when IPA did not iterate, for fused plans, or when the replay does not reproduce the
-    plan (then the reason says so).
+    Fused plans are re-fused from the same templates and weights. Empty when IPA did not
+    iterate, or when the replay does not reproduce the plan (then the reason says so).
     """
     made = plan.plans[name]
     if made.ipa_iterations == 0:
         return [], ""
-    if len(plan.template_ids) > 1:
-        return [], f"plan {name}: the IPA steps of a fused plan are not replayed"
     world = name == WORLD
-    template = plan.score.template
-    corr = plan.correspondences[name]
     waypoints, obstacles = plan.constraints[name]
-    history = ipa_history(
-        template.path_3d if world else template.paths[name],
-        corr.template_points,
-        corr.task_points,
-        waypoints=waypoints,
-        obstacles=obstacles,
-        start=made.path[0],
-        **_planner(plan.options, world=world),
-    )
+    options = {"waypoints": waypoints, "obstacles": obstacles, "start": made.path[0]}
+    options.update(_planner(plan.options, world=world))
+    if len(plan.template_ids) > 1:  # fused: the same templates, weights and pairs again
+        scores = {s.template.id: s for s in plan.ranking}
+        used = [scores[i] for i in plan.template_ids]
+        items = [
+            (
+                s.template.paths[name],
+                s.cameras[name].correspondence.template_points,
+                s.cameras[name].correspondence.task_points,
+            )
+            for s in used
+        ]
+        weights = [s.score for s in used]
+        history = ipa_history(items, planner=imitate_fused, weights=weights, **options)
+    else:
+        template = plan.score.template
+        corr = plan.correspondences[name]
+        history = ipa_history(
+            template.path_3d if world else template.paths[name],
+            corr.template_points,
+            corr.task_points,
+            **options,
+        )
     if not np.allclose(history[-1].path, made.path, equal_nan=True):
         return [], f"plan {name}: re-planning did not reproduce the plan; IPA steps not shown"
     return history, ""
@@ -67,7 +79,7 @@ def _metrics_of(plan: TaskPlan, name: str) -> dict[str, float]:
     return {k: v for k, v in plan.metrics.items() if k.endswith(suffix)}
 
 
-def _world_on_images(rec: rr.RecordingStream, plan: TaskPlan, history: list[Plan]) -> None:
+def log_world_plan_on_images(rec: rr.RecordingStream, plan: TaskPlan, history: list[Plan]) -> None:
     """A 3-D plan projected onto both cameras' raw frames."""
     made = plan.plans[WORLD]
     for camera in CAMERAS:
@@ -116,7 +128,7 @@ def plan_builder(run: PlanRun) -> Callable[[rr.RecordingStream], rrb.Blueprint]:
                 calibration=None if camera is None else _calibration(plan, camera),
             )
             if camera is None:
-                _world_on_images(rec, plan, history)
+                log_world_plan_on_images(rec, plan, history)
             else:
                 spaces.append(plan_root(camera))
         return blueprint(cameras=CAMERAS, plan_spaces=spaces)

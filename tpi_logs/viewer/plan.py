@@ -10,7 +10,7 @@ beside the template's control points) and in raw px on the camera's frames under
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -58,23 +58,22 @@ def cloud_steps(cloud: Cloud) -> list[np.ndarray]:
 
 
 def ipa_history(
-    template_path: np.ndarray,
-    template_points: np.ndarray,
-    task_points: np.ndarray,
-    **options: Any,
+    *problem: Any, planner: Callable[..., Plan] | None = None, **options: Any
 ) -> list[Plan]:
     """The plan after 0, 1, … re-warps of Iterative Plan Adjustment, up to the final plan.
 
-    ``imitate`` is deterministic, so capping ``max_iterations`` at i reproduces iteration i.
+    ``problem`` and ``options`` are the arguments of ``planner`` (default ``imitate``: template
+    path, template points, task points; or e.g. ``imitate_fused``). Planning is deterministic,
+    so capping ``max_iterations`` at i reproduces iteration i.
     """
-    from tpi_logs.imitation.plan import imitate
+    if planner is None:
+        from tpi_logs.imitation.plan import imitate as planner
 
-    final = imitate(template_path, template_points, task_points, **options)
+    final = planner(*problem, **options)
     capped = {k: v for k, v in options.items() if k != "max_iterations"}
-    return [
-        imitate(template_path, template_points, task_points, max_iterations=i, **capped)
-        for i in range(final.ipa_iterations)
-    ] + [final]
+    return [planner(*problem, max_iterations=i, **capped) for i in range(final.ipa_iterations)] + [
+        final
+    ]
 
 
 def log_plan(
