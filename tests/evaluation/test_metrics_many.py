@@ -1,0 +1,63 @@
+"""The batched metrics (``resample_many``, ``path_metrics_many``) equal the one-pair functions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tpi_logs.errors import TpiError
+from tpi_logs.evaluation.metrics import path_metrics, path_metrics_many, resample, resample_many
+
+BY = st.sampled_from(["time", "arclength"])
+
+
+def paths(seed: int, count: int, shape: tuple[int, ...] = (2,)) -> list[np.ndarray]:
+    """Random walks of 2..80 points; some on a 1 px lattice (repeated points, as routes are),
+    some with a pause, one that never moves."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for n in range(count):
+        walk = np.cumsum(rng.normal(0, 3, (int(rng.integers(2, 80)), *shape)), axis=0)
+        if n % 3 == 0:
+            walk = np.round(walk)
+        if n % 5 == 1 and len(walk) > 8:
+            walk[3:7] = walk[3]
+        out.append(walk)
+    out.append(np.repeat(out[0][:1], 5, axis=0))
+    return out
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10**6), by=BY, markers=st.booleans())
+def test_resample_many_is_the_loop_bit_for_bit(seed: int, by: str, markers: bool) -> None:
+    batch = paths(seed, 40, (4, 3) if markers else (2,))
+    sizes = [int(n) for n in np.random.default_rng(seed).integers(2, 100, len(batch))]
+    many = resample_many(batch, sizes, by=by)
+    for path, n, got in zip(batch, sizes, many, strict=True):
+        assert got.shape == (n, *path.shape[1:])
+        np.testing.assert_array_equal(got, resample(path, n, by=by))
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10**6), by=BY)
+def test_path_metrics_many_is_the_loop(seed: int, by: str) -> None:
+    plans = paths(seed, 30, (3,))
+    humans = paths(seed + 1, 30, (3,))
+    many = path_metrics_many(plans, humans, by=by)
+    for n, (plan, human) in enumerate(zip(plans, humans, strict=True)):
+        one = path_metrics(plan, human, by=by)
+        for field in ("apd", "msd", "r2"):
+            np.testing.assert_array_equal(getattr(many, field)[n], getattr(one, field))
+
+
+def test_bad_input_is_named() -> None:
+    good = paths(1, 2)
+    with pytest.raises(TpiError, match="NaN"):
+        resample_many([good[0], np.full((4, 2), np.nan)], [10, 10])
+    with pytest.raises(TpiError, match="share"):
+        resample_many([good[0], np.zeros((4, 3))], [10, 10])
+    with pytest.raises(TpiError, match="not comparable"):
+        path_metrics_many([good[0]], [np.zeros((4, 3))])
+    assert resample_many([], []) == []
