@@ -209,3 +209,18 @@ def test_too_few_matches_is_a_clear_error(samples: dict[str, Path], store: Path)
     scene = replace(task.scene, features=empty)
     with pytest.raises(TpiError, match="control point pairs found"):
         plan_task(scene, load_templates(store), PlanOptions())
+
+
+def test_scene_warnings_become_plan_warnings(
+    store: Path, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    """A task whose elbow stays hidden at rest (left camera) is planned, and the plan says so."""
+    from tpi_logs.planning.run import read_task
+    from tpi_logs.sample.record import write_log
+    from tpi_logs.sample.world import make_demonstration
+
+    log = tmp_path_factory.mktemp("hidden") / "task_exp2_subj10.mcap"
+    write_log(log, make_demonstration(2, 10), "mcap", task=True)
+    task = read_task(log)
+    assert any("elbow never found by the left camera" in note for note in task.notes)
+    assert np.isnan(task.scene.start["left"]).any()

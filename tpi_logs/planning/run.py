@@ -6,11 +6,12 @@ Every input problem is checked before any output is opened, so a failing call le
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from tpi_logs.errors import TpiError
-from tpi_logs.ingest.build import read_scene
+from tpi_logs.ingest.build import SceneWarning, read_scene
 from tpi_logs.ingest.reduce import Track
 from tpi_logs.logs.read import LogReader
 from tpi_logs.planning.task import PlanOptions, TaskPlan, plan_task
@@ -39,14 +40,20 @@ class TaskInput:
     human: Track | None
     labels: Labels
     t_start: int
+    notes: list[str] = field(default_factory=list)  # what reading the scene warned about
 
 
 def read_task(task_path: Path) -> TaskInput:
     """The task scene (and human motion) of a log, with the stamp the plan's timeline starts at."""
-    scene, human, labels = read_scene(Path(task_path))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SceneWarning)
+        scene, human, labels = read_scene(Path(task_path))
     with LogReader(Path(task_path)) as reader:
         t_start = reader.start_ns
-    return TaskInput(scene, human, labels, t_start)
+    notes = [str(w.message) for w in caught if issubclass(w.category, SceneWarning)]
+    for other in (w for w in caught if not issubclass(w.category, SceneWarning)):
+        warnings.warn_explicit(other.message, other.category, other.filename, other.lineno)
+    return TaskInput(scene, human, labels, t_start, notes)
 
 
 def load_templates(store_path: Path, template_id: str | None = None) -> list[Template]:
@@ -80,6 +87,7 @@ def run_plan(
     task = read_task(task_path)
     reading = time.perf_counter() - clock
     plan = plan_task(task.scene, templates, options, t_start=task.t_start, human=task.human)
+    plan.warnings[:0] = task.notes
     if template_id and max(options.top, options.fuse) > 1:
         plan.warnings.append(f"--template {template_id}: only that template, no --top/--fuse")
     clock = time.perf_counter()
