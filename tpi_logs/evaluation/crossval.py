@@ -184,10 +184,23 @@ def _start(scene: Scene, camera: str, hand: int) -> np.ndarray | None:
     return point if np.isfinite(point).all() else None
 
 
-def _with_3d(paths: dict[str, np.ndarray], scene: Scene) -> dict[str, np.ndarray]:
-    """Per-camera hand plans plus their triangulation in mm (steps correspond across cameras)."""
-    xyz, _ = triangulate(paths["left"], paths["right"], scene.calibration)
-    return {**paths, "3d": xyz * MM}
+def _with_3d(items: Sequence[tuple[dict[str, np.ndarray], Scene]]) -> list[dict[str, np.ndarray]]:
+    """Per-camera hand plans plus their triangulation in mm (steps correspond across cameras);
+    the plans of all scenes with the same cameras in one ``triangulate`` call (it is per point)."""
+    groups: dict[bytes, list[int]] = {}
+    for n, (_, scene) in enumerate(items):
+        cal = scene.calibration
+        groups.setdefault(cal.left.P.tobytes() + cal.right.P.tobytes(), []).append(n)
+    out = [dict(paths) for paths, _ in items]
+    for group in groups.values():
+        left, right = ([items[n][0][c] for n in group] for c in CAMERAS)
+        xyz, _ = triangulate(
+            np.concatenate(left), np.concatenate(right), items[group[0]][1].calibration
+        )
+        ends = np.cumsum([len(p) for p in left])[:-1]
+        for n, part in zip(group, np.split(xyz * MM, ends), strict=True):
+            out[n]["3d"] = part
+    return out
 
 
 def template_row(
@@ -218,16 +231,19 @@ def template_row(
             if usable
             else []
         )
-    kept, measured = [], []
+    kept, planned = [], []
     for n, j in enumerate(usable):
         task, cell = tasks[j], cells[j]
         made = {c: plans[c][n] for c in CAMERAS}
         cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
         if len(task.scene.waypoints.get("left", ())):
             cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())
-        measured.append((cell, _with_3d({c: made[c].path for c in CAMERAS}, task.scene), task))
+        planned.append(({c: made[c].path for c in CAMERAS}, task.scene))
         if options.plan_paths:
             kept.append((template.labels.experiment, task.labels.experiment, made["left"].path))
+    measured = [
+        (cells[j], paths, tasks[j]) for j, paths in zip(usable, _with_3d(planned), strict=True)
+    ]
     if options.baseline and dmp_available():
         baseline, more = _baseline_row(template, tasks, scores, usable)
         cells += baseline
@@ -366,7 +382,8 @@ def fused_cell(
     cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
     if len(task.scene.waypoints.get("left", ())):
         cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())
-    _measure([(cell, _with_3d({c: p.path[:steps] for c, p in made.items()}, task.scene), task)])
+    paths = _with_3d([({c: p.path[:steps] for c, p in made.items()}, task.scene)])[0]
+    _measure([(cell, paths, task)])
     return cell
 
 
