@@ -62,18 +62,17 @@ def test_one_template_per_demonstration_and_every_log_accounted_for(
     with TemplateStore(result.store, create=False) as store:
         summaries = store.summaries()
     assert sorted((s.labels.experiment, s.labels.subject) for s in summaries) == [(1, 1), (5, 1)]
+    # the first copy in path order is the template's source (the ROS 1 bag sorts first)
     assert {s.source for s in summaries} == {str(result.logs / n) for n in
-                                             ("exp1_subj01.mcap", "exp5_subj01.mcap")}  # fmt: skip
+                                             ("exp1_subj01.bag", "exp5_subj01.mcap")}  # fmt: skip
     assert len(result.outcomes) == 4
-    repeated = {r.path for r in result.repeats}
-    made = [o for o in result.outcomes if o.status == INGESTED and o.path not in repeated]
+    made = [o for o in result.outcomes if o.status == INGESTED]
     assert {o.id for o in made} == {s.id for s in summaries}
     copies = [o for o in result.outcomes if o.labels == Labels(1, 1, 1) and o not in made]
     assert {o.path.name for o in copies} == {"exp1_subj01.bag", "exp1_subj01_ros2"}
-    for copy in copies:
-        assert copy.status == PRESENT or copy.path in repeated
-        assert any(line.startswith(f"  already present: {copy.path}") or
-                   line.startswith(f"  left out: {copy.path}") for line in lines)  # fmt: skip
+    for copy in copies:  # the same demonstration in other formats has the same identity
+        assert copy.status == PRESENT
+        assert f"  already present: {copy.path}: the same demonstration as " in "\n".join(lines)
     assert lines[1] == f"ingested 2 templates from 4 demonstration logs into {result.store}"
 
 

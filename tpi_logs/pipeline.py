@@ -2,7 +2,8 @@
 
 Ingest the demonstrations into a fresh store, plan the first task log, save a rerun recording of
 that plan and run the cross-validation with its report. A demonstration that a folder holds in
-several formats (the bundled ``exp1_subj01`` as MCAP, ROS 1 and ROS 2 bag) becomes one template.
+several formats (the bundled ``exp1_subj01`` as MCAP, ROS 1 and ROS 2 bag) becomes one template:
+ingest's content hash does not depend on the format, so the copies are "already present".
 """
 
 from __future__ import annotations
@@ -13,23 +14,12 @@ from pathlib import Path
 
 from tpi_logs.errors import TpiError
 from tpi_logs.ingest.paths import find_logs
-from tpi_logs.ingest.run import INGESTED, PRESENT, Outcome, ingest_log
-from tpi_logs.store import TemplateStore
-from tpi_logs.template import Labels
+from tpi_logs.ingest.run import INGESTED, PRESENT, Outcome, ingest_paths
 
 BUNDLED_LOGS = Path(__file__).resolve().parent.parent / "sample_logs"
 """The sample logs that come with the project (10 demonstrations, 10 task logs, 2 bags)."""
 
 Echo = Callable[[str], None]
-
-
-@dataclass
-class Repeat:
-    """A log whose demonstration (same labels) is already a template, from another log."""
-
-    path: Path
-    labels: Labels
-    kept: Outcome  # the log whose template stays
 
 
 @dataclass
@@ -40,7 +30,6 @@ class DemoResult:
     generated: bool  # it had no demonstration and task logs, so a small sample set was written
     store: Path
     outcomes: list[Outcome]
-    repeats: list[Repeat]
     task: Path
     planned: Path
     rrd: Path
@@ -77,41 +66,15 @@ def fresh_store(path: Path) -> Path:
     return path
 
 
-def ingest_once(logs: Sequence[Path], store_path: Path) -> tuple[list[Outcome], list[Repeat]]:
-    """Ingest ``logs`` in order; a new template with the labels of an earlier one is removed."""
-    outcomes: list[Outcome] = []
-    repeats: list[Repeat] = []
-    first: dict[Labels, Outcome] = {}
-    with TemplateStore(store_path) as store:
-        for path in logs:
-            outcome = ingest_log(path, store)
-            outcomes.append(outcome)
-            if outcome.status != INGESTED or outcome.labels is None:
-                continue
-            kept = first.setdefault(outcome.labels, outcome)
-            if kept is not outcome:
-                store.remove(outcome.id)
-                repeats.append(Repeat(path, outcome.labels, kept))
-    return outcomes, repeats
-
-
-def ingest_lines(outcomes: Sequence[Outcome], repeats: Sequence[Repeat], store: Path) -> list[str]:
+def ingest_lines(outcomes: Sequence[Outcome], store: Path) -> list[str]:
     """What ingest did, honestly: templates made, then every log that did not make one, and why."""
-    repeated = {r.path: r for r in repeats}
-    made = [o for o in outcomes if o.status == INGESTED and o.path not in repeated]
+    made = [o for o in outcomes if o.status == INGESTED]
     source = {o.id: o.path for o in made}
     lines = [f"ingested {len(made)} templates from {len(outcomes)} demonstration logs into {store}"]
     for o in outcomes:
         if o.status == PRESENT:
             lines.append(
-                f"  already present: {o.path}: the same messages as {source.get(o.id, o.id)}"
-            )
-        elif o.path in repeated:
-            r = repeated[o.path]
-            lines.append(
-                f"  left out: {o.path}: experiment {r.labels.experiment}, subject "
-                f"{r.labels.subject}, trial {r.labels.trial} is already template {r.kept.id} "
-                f"(from {r.kept.path})"
+                f"  already present: {o.path}: the same demonstration as {source.get(o.id, o.id)}"
             )
         elif o.status != INGESTED:  # failed, or skipped by ingest
             lines.append(f"  {o.status}: {o.path}: {o.reason}")
@@ -140,8 +103,8 @@ def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) ->
         demos, tasks = demo_logs(logs)
     echo(f"{len(demos)} demonstration logs and {len(tasks)} task logs in {logs}")
     store = fresh_store(out_dir / "templates.sqlite")
-    outcomes, repeats = ingest_once(demos, store)
-    for line in ingest_lines(outcomes, repeats, store):
+    outcomes = ingest_paths(demos, store)
+    for line in ingest_lines(outcomes, store):
         echo(line)
     task = tasks[0]
     planned = run_plan(task, store, out_path=out_dir / f"{task.stem}.planned.mcap", force=True)
@@ -154,5 +117,5 @@ def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) ->
     report = out_dir / "evaluation" / "report.md"
     echo(f"cross-validation report: {report} ({len(done.files)} files)")
     return DemoResult(
-        logs, generated, store, outcomes, repeats, task, planned.out_path, rrd, report, done.files
+        logs, generated, store, outcomes, task, planned.out_path, rrd, report, done.files
     )

@@ -78,8 +78,8 @@ def test_template_holds_scene_start_labels_and_provenance(
 def test_every_format_gives_the_same_paths(templates: dict[str, Template]) -> None:
     """The same JPEG frames in MCAP, ROS 1 and ROS 2 bags give identical markers.
 
-    The content hash is over the raw message bytes: CDR in MCAP and ROS 2 bags (one hash, so
-    the store keeps that demonstration once), ROS 1 serialisation in a bag (another hash).
+    The content hash is over the messages' CDR bytes (ROS 1 messages re-serialised), so all three
+    formats give one identity and the store keeps that demonstration once.
     """
     reference = templates["mcap"]
     for name in ("ros1", "ros2"):
@@ -88,7 +88,7 @@ def test_every_format_gives_the_same_paths(templates: dict[str, Template]) -> No
         for c in CAMERAS:
             np.testing.assert_allclose(other.paths[c], reference.paths[c], atol=1e-9)
     hashes = {n: templates[n].provenance.content_hash for n in ("mcap", "ros1", "ros2")}
-    assert hashes["mcap"] == hashes["ros2"] != hashes["ros1"]
+    assert hashes["mcap"] == hashes["ros2"] == hashes["ros1"]
 
 
 def test_store_round_trip_and_idempotency(logs: dict[str, Path], tmp_path: Path) -> None:

@@ -20,6 +20,7 @@ from tpi_logs.ingest import decode
 from tpi_logs.ingest.discover import CAMERA_INFO, DEMO_INFO, TRACKED, WAYPOINTS, StreamSet
 from tpi_logs.ingest.pairing import DEFAULT_TOLERANCE_NS, StampPairer
 from tpi_logs.logs.read import LogReader, Message
+from tpi_logs.logs.schemas import typestore
 from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration
 from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, detect_markers
 
@@ -124,13 +125,24 @@ class _Pass:
         self.kind = ""
         self.labels: Labels | None = None
         self.waypoints: Any | None = None
-        self.hash = hashlib.sha256()
+        self.digests: list[bytes] = []  # one per message used; sorted, they make the hash
+        self.cdr = reader.format.encoding == "cdr"
         self.t_range: list[int] = []
 
     def use(self, message: Message) -> None:
-        """Hash a message that goes into the template (topic name and raw bytes)."""
-        self.hash.update(message.topic.encode() + b"\0" + len(message.raw).to_bytes(8, "little"))
-        self.hash.update(message.raw)
+        """Hash a message that goes into the template (topic name and its CDR bytes).
+
+        ROS 1 messages are hashed in their CDR form (decoded and re-serialised, which is
+        lossless for the contract's types), and the content hash is taken over the sorted
+        per-message digests (formats order messages of equal stamps differently), so one
+        demonstration has one identity in every format.
+        """
+        raw = message.raw
+        if not self.cdr:
+            raw = typestore().serialize_cdr(self.reader.decode(message), message.msgtype)
+        digest = hashlib.sha256(message.topic.encode() + b"\0")
+        digest.update(raw)
+        self.digests.append(digest.digest())
         if not self.t_range:
             self.t_range = [message.stamp_ns, message.stamp_ns]
         self.t_range[0] = min(self.t_range[0], message.stamp_ns)
@@ -240,7 +252,7 @@ class _Pass:
             labels=self.labels,
             waypoints=self.waypoints,
             unpaired=dict(unpaired),
-            content_hash=self.hash.hexdigest(),
+            content_hash=hashlib.sha256(b"".join(sorted(self.digests))).hexdigest(),
             t_start=self.t_range[0],
             t_end=self.t_range[1],
         )
