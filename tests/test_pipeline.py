@@ -69,7 +69,7 @@ def test_one_template_per_demonstration_and_every_log_accounted_for(
     made = [o for o in result.outcomes if o.status == INGESTED]
     assert {o.id for o in made} == {s.id for s in summaries}
     copies = [o for o in result.outcomes if o.labels == Labels(1, 1, 1) and o not in made]
-    assert {o.path.name for o in copies} == {"exp1_subj01.bag", "exp1_subj01_ros2"}
+    assert {o.path.name for o in copies} == {"exp1_subj01.mcap", "exp1_subj01_ros2"}
     for copy in copies:  # the same demonstration in other formats has the same identity
         assert copy.status == PRESENT
         assert f"  already present: {copy.path}: the same demonstration as " in "\n".join(lines)
