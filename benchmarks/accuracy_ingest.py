@@ -16,27 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from tpi_logs.evaluation.ground_truth import read_ground_truth
 from tpi_logs.ingest.build import read_log, template_of
-from tpi_logs.ingest.decode import tracked_markers
-from tpi_logs.logs.read import LogReader
 from tpi_logs.sample.record import log_name, write_log
 from tpi_logs.sample.world import make_demonstration
 from tpi_logs.template import CAMERAS, MARKERS
 from tpi_logs.vision.undistort import undistort_points
-
-
-def truth_of(path: Path) -> dict[str, np.ndarray]:
-    topics = {f"/tpi/ground_truth/{c}/markers": c for c in CAMERAS}
-    topics["/tpi/ground_truth/markers"] = "3d"
-    found: dict[str, list[np.ndarray]] = {k: [] for k in topics.values()}
-    with LogReader(path) as reader:
-        for message in reader.messages(topics):
-            msg = reader.decode(message)
-            if topics[message.topic] == "3d":
-                found["3d"].append(np.array([[p.x, p.y, p.z] for p in msg.positions]))
-            else:
-                found[topics[message.topic]].append(tracked_markers(msg, MARKERS, "")[0])
-    return {k: np.array(v) for k, v in found.items()}
 
 
 def main() -> None:
@@ -55,7 +40,7 @@ def main() -> None:
                                  make_demonstration(e, s), args.format)  # fmt: skip
                 reading = read_log(path)
                 template, _ = template_of(reading)
-                truth = truth_of(path)
+                truth = read_ground_truth(path)
                 stereo = template.scene.calibration
                 cals = {"left": stereo.left, "right": stereo.right}
                 for c in CAMERAS:

@@ -6,15 +6,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 
-from tpi_logs.ingest.decode import tracked_markers
 from tpi_logs.logs.read import LogReader
 from tpi_logs.logs.write import LogWriter
 from tpi_logs.sample.record import write_log
 from tpi_logs.sample.world import make_demonstration
-from tpi_logs.template import CAMERAS, MARKERS
 
 Transform = Callable[[str, str, Any], list[tuple[str, str, Any]]]
 
@@ -43,18 +40,3 @@ def rewrite(src: Path, dst: Path, fmt: str, transform: Transform) -> Path:
             ):
                 writer.write(topic, msgtype, msg, message.stamp_ns)
     return dst
-
-
-def ground_truth(path: Path) -> dict[str, np.ndarray]:
-    """The log's true marker pixels (raw, NaN when occluded) per camera and 3-D positions."""
-    topics = {f"/tpi/ground_truth/{c}/markers": c for c in CAMERAS}
-    topics["/tpi/ground_truth/markers"] = "3d"
-    found: dict[str, list[np.ndarray]] = {k: [] for k in topics.values()}
-    with LogReader(path) as reader:
-        for message in reader.messages(topics):
-            msg = reader.decode(message)
-            if topics[message.topic] == "3d":
-                found["3d"].append(np.array([[p.x, p.y, p.z] for p in msg.positions]))
-            else:
-                found[topics[message.topic]].append(tracked_markers(msg, MARKERS, "")[0])
-    return {k: np.array(v) for k, v in found.items()}

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.ingest.conftest import ground_truth
+from tpi_logs.evaluation.ground_truth import read_ground_truth as ground_truth
 from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, read_log, read_scene, template_of
 from tpi_logs.ingest.run import INGESTED, PRESENT, SKIPPED, ingest_log, ingest_paths
 from tpi_logs.sample.world import make_demonstration

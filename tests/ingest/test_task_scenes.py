@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 from rich.console import Console
 
-from tests.ingest.conftest import ground_truth, rewrite
+from tests.ingest.conftest import rewrite
+from tpi_logs.evaluation.ground_truth import read_ground_truth as ground_truth
 from tpi_logs.imitation.correspond import start_pairs
 from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, SceneWarning, read_scene
 from tpi_logs.ingest.console import print_outcomes
