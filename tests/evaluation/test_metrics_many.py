@@ -45,6 +45,7 @@ def test_resample_many_is_the_loop_bit_for_bit(seed: int, by: str, markers: bool
 def test_path_metrics_many_is_the_loop(seed: int, by: str) -> None:
     plans = paths(seed, 30, (3,))
     humans = paths(seed + 1, 30, (3,))
+    humans[-10:] = [humans[0]] * 10  # one human path shared by plans of different lengths
     many = path_metrics_many(plans, humans, by=by)
     for n, (plan, human) in enumerate(zip(plans, humans, strict=True)):
         one = path_metrics(plan, human, by=by)

@@ -529,7 +529,8 @@ def run_study(
     if not tasks:
         raise TpiError("no task scenes to evaluate")
     workers = workers or os.cpu_count() or 1
-    size = chunk_rows or max(1, math.ceil(len(template_ids) / (4 * workers)))
+    # small chunks: a worker that finishes early takes the next, so none idles for long at the end
+    size = chunk_rows or max(1, math.ceil(len(template_ids) / (32 * workers)))
     parts = work_dir / "parts"
     shutil.rmtree(parts, ignore_errors=True)
     parts.mkdir(parents=True)

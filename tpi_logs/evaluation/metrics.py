@@ -252,9 +252,12 @@ def path_metrics_many(
     sizes = [max(len(p), len(h)) for p, h in zip(a, b, strict=True)]
     both = a + b
     todo = [i for i, p in enumerate(both) if by == "arclength" or len(p) != sizes[i % len(a)]]
-    made = resample_many([both[i] for i in todo], [sizes[i % len(a)] for i in todo], by=by)
-    for i, path in zip(todo, made, strict=True):
-        both[i] = path
+    keys = [(id(both[i]), sizes[i % len(a)]) for i in todo]
+    unique = dict(zip(keys, todo, strict=True))  # a path shared by several pairs: resampled once
+    made = resample_many([both[i] for i in unique.values()], [n for _, n in unique], by=by)
+    resampled = dict(zip(unique, made, strict=True))
+    for i, key in zip(todo, keys, strict=True):
+        both[i] = resampled[key]
     values = np.full((3, len(a)), np.nan)
     for n in set(sizes):
         group = [i for i, m in enumerate(sizes) if m == n]
