@@ -90,53 +90,55 @@ def _dp(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray
 
 def _dp_direct(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
     """Few routes: one min-plus reduction per step over the valid cells only, kept in Fortran
-    order (invalid cells never win, so dropping them keeps the passes' tie-breaks)."""
+    order (invalid cells never win, so dropping them keeps the passes' tie-breaks). The forward
+    pass keeps only costs; the back-pointers follow in one arg-min per chunk of steps."""
     N, p, _ = invalid.shape
+    d = offsets.shape[1]
     order = np.lexsort(offsets.T)  # Fortran position → C index of the offsets
     keep = ~invalid[:, :, order]  # (N, p, c) in Fortran order
-    width = int(keep.sum(-1).max())
+    counts = keep.sum(-1)
+    width = int(counts.max())
     rank = np.argsort(~keep, axis=-1, kind="stable")[..., :width]  # valid cells first, in order
     cells = order[rank]  # (N, p, w) C indices of each step's valid cells, padded
-    real = np.take_along_axis(keep, rank, -1)  # (N, p, w) False on padding
-    where = offsets[cells].astype(float)  # (N, p, w, d)
-    acc = np.where(real[:, 1], np.take_along_axis(first, cells[:, 1], -1), _FAR).T.copy()
-    column = acc[:, None, :]  # (w, 1, N) view: updated in place below
-    terms = np.empty((width, width, N))
-    back = np.zeros((p, width, N), np.intp)
-    shortest = lengths.min()
+    far = np.where(np.arange(width) < counts[..., None], 0.0, _FAR).swapaxes(0, 1)  # (p, N, w)
+    where = offsets[cells].transpose(3, 1, 0, 2).astype(float)  # (d, p, N, w)
+    shift = steps.transpose(2, 1, 0)[..., None, None]  # (d, p-1, N, 1, 1)
+    # Cells last: with routes last the inner loops of a single route would run over 1 element.
+    cost = np.empty((p, N, width))  # cost[l, n, j]: cheapest route n to cell j of step l
+    cost[1] = first[np.arange(N)[:, None], cells[:, 1]] + far[1]
+    back = np.empty((p, N, width), np.intp)
+    terms = np.empty((N, width, width))
     chunk = max(1, 2**20 // (width * width * N))
-    minimum = np.minimum.reduce
+    add, minimum = np.add, np.minimum.reduce
     for lo in range(2, p, chunk):
         hi = min(p, lo + chunk)
-        moves = (~real[:, lo:hi, None, :]) * _FAR  # (N, n, w', w): exact squared steps
-        for a in range(where.shape[-1]):  # per axis: sums over a short last axis are slow
-            gap = steps[:, lo - 1 : hi - 1, None, None, a] - where[:, lo - 1 : hi - 1, :, None, a]
-            gap = gap + where[:, lo:hi, None, :, a]
+        moves = far[lo:hi, :, None, :]  # (n, N, w', w): exact squared steps, cell w' → cell w
+        for a in range(d):  # per axis: sums over a short last axis are slow
+            gap = shift[a, lo - 1 : hi - 1] - where[a, lo - 1 : hi - 1, :, :, None]
+            gap = gap + where[a, lo:hi, :, None, :]
             moves = moves + gap * gap
-        moves = np.ascontiguousarray(moves.transpose(1, 2, 3, 0))  # (n, w', w, N)
-        for step in range(lo, hi):
-            np.add(column, moves[step - lo], out=terms)
-            if step < shortest:  # the hot loop: three calls per step
-                terms.argmin(0, out=back[step])
-                minimum(terms, 0, None, acc)
-            else:
-                active = step < lengths
-                back[step] = np.where(active, terms.argmin(0), np.arange(width)[:, None])
-                acc[:] = np.where(active, terms.min(0), acc)
-    best = acc.argmin(0)
-    cost = acc[best, np.arange(N)]
+        steps_here = zip(cost[lo - 1 : hi - 1, :, :, None], moves, cost[lo:hi], strict=True)
+        for prev, move, new in steps_here:
+            add(prev, move, out=terms)  # the hot loop: two calls per step
+            minimum(terms, 1, None, new)
+        back[lo:hi] = (cost[lo - 1 : hi - 1, :, :, None] + moves).argmin(2)
+    last = np.maximum(lengths, 2) - 1  # lengths <= p
+    rows = np.arange(N)
+    best = cost[last, rows].argmin(1)
+    total = cost[last, rows, best]
     # Pointer chasing is sequential: plain Python lists beat p small fancy-index calls.
-    pointers = back.transpose(2, 0, 1).tolist()  # [route][step][cell]
+    pointers = back.swapaxes(0, 1).tolist()  # [route][step][cell]
     names = cells.tolist()  # [route][step][cell] → C index
     chosen = np.empty((N, p - 1), np.int64)
     for n in range(N):
-        cur, row, name = int(best[n]), pointers[n], names[n]
-        out = [0] * (p - 1)
-        for step in range(p - 1, 0, -1):
+        cur, row, name, end = int(best[n]), pointers[n], names[n], int(last[n])
+        out = [name[end][cur]] * (p - 1)  # steps past the route's end repeat its last cell
+        for step in range(end, 1, -1):
             out[step - 1] = name[step][cur]
             cur = row[step][cur]
+        out[0] = name[1][cur]
         chosen[n] = out
-    return cost, chosen
+    return total, chosen
 
 
 def _axis_costs(t: np.ndarray, side: np.ndarray) -> np.ndarray:
