@@ -184,23 +184,29 @@ def _start(scene: Scene, camera: str, hand: int) -> np.ndarray | None:
     return point if np.isfinite(point).all() else None
 
 
-def _with_3d(items: Sequence[tuple[dict[str, np.ndarray], Scene]]) -> list[dict[str, np.ndarray]]:
-    """Per-camera hand plans plus their triangulation in mm (steps correspond across cameras);
-    the plans of all scenes with the same cameras in one ``triangulate`` call (it is per point)."""
+def _triangulate_many(pairs: Sequence[tuple[np.ndarray, np.ndarray, Scene]]) -> list[np.ndarray]:
+    """``triangulate`` (metres) of many runs of (left, right) points, each in its scene: one call
+    for all runs of scenes with the same cameras (it works point by point: the same result)."""
     groups: dict[bytes, list[int]] = {}
-    for n, (_, scene) in enumerate(items):
+    for n, (_, _, scene) in enumerate(pairs):
         cal = scene.calibration
         groups.setdefault(cal.left.P.tobytes() + cal.right.P.tobytes(), []).append(n)
-    out = [dict(paths) for paths, _ in items]
+    out: list[np.ndarray] = [np.empty((0, 3))] * len(pairs)
     for group in groups.values():
-        left, right = ([items[n][0][c] for n in group] for c in CAMERAS)
+        left, right = ([pairs[n][c] for n in group] for c in (0, 1))
         xyz, _ = triangulate(
-            np.concatenate(left), np.concatenate(right), items[group[0]][1].calibration
+            np.concatenate(left), np.concatenate(right), pairs[group[0]][2].calibration
         )
         ends = np.cumsum([len(p) for p in left])[:-1]
-        for n, part in zip(group, np.split(xyz * MM, ends), strict=True):
-            out[n]["3d"] = part
+        for n, part in zip(group, np.split(xyz, ends), strict=True):
+            out[n] = part
     return out
+
+
+def _with_3d(items: Sequence[tuple[dict[str, np.ndarray], Scene]]) -> list[dict[str, np.ndarray]]:
+    """Per-camera hand plans plus their triangulation in mm (steps correspond across cameras)."""
+    xyz = _triangulate_many([(paths["left"], paths["right"], scene) for paths, scene in items])
+    return [{**paths, "3d": x * MM} for (paths, _), x in zip(items, xyz, strict=True)]
 
 
 def template_row(
@@ -324,14 +330,20 @@ def _baseline_row(
     hand = hand_index(template)
     dt = float(np.median(np.diff(template.stamps))) * 1e-9 if len(template.stamps) > 1 else 0.05
     dmp = LinearDMP.imitate(template.path_3d[:, hand], dt)
+    ends = {
+        j: [task_goal(template.paths[c][-1, hand], scores[j], c)[None] for c in CAMERAS]
+        for j in usable
+    }
+    goals = dict(
+        zip(ends, _triangulate_many([(*e, tasks[j].scene) for j, e in ends.items()]), strict=True)
+    )
     cells, measured = [], []
     for j, task in enumerate(tasks):
         cell = _base_cell(template, task, "dmp")
-        if j not in usable:
+        if j not in goals:
             cells.append(_failed(cell, scores[j].problem))
             continue
-        ends = [task_goal(template.paths[c][-1, hand], scores[j], c)[None] for c in CAMERAS]
-        goal, _ = triangulate(*ends, task.scene.calibration)
+        goal = goals[j]
         start = np.asarray(task.scene.start_3d, float)[hand]
         if not (np.isfinite(goal).all() and np.isfinite(start).all()):
             cells.append(_failed(cell, "dmp: the task start or goal does not triangulate"))
