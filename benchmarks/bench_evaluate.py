@@ -7,7 +7,8 @@ Prints the wall time of ``tpi_logs.evaluation.crossval.evaluate`` (store read, s
 plots), the CPU seconds it used (this process and its workers) and the load average around the
 run, and the headline numbers. The machine is shared: when other jobs hold the cores, wall time
 grows while CPU time stays, so compare CPU seconds between versions and wall time on a quiet
-machine. The README's cross-validation section records the results on a 2-core machine.
+machine. The README's cross-validation section records the results on a 2-core machine
+(75×75 sample store: 37.2 s wall / 66.4 s CPU before the batched metrics, 16.8 s / 28.7 s after).
 """
 
 from __future__ import annotations
