@@ -15,11 +15,14 @@ from tpi_logs.evaluation.crossval import (
     cases_of_templates,
     evaluate,
     run_study,
+    template_row,
 )
+from tpi_logs.evaluation.metrics import path_metrics
 from tpi_logs.evaluation.report import (
     METRIC_KEYS,
     NO_HUMAN,
     OK,
+    metric_key,
     read_cells,
     summarise,
 )
@@ -94,6 +97,22 @@ def test_grouped_tables_are_the_means_of_their_cells(local: list[dict]) -> None:
         r2 = [c["r2_time_left"] for c in ok if c.get("r2_time_left") is not None]
         share = summary.good_share[method]["left"]["time"]
         assert share == pytest.approx(np.mean(np.array(r2) > 0.7))
+
+
+def test_a_rows_batched_metrics_are_those_of_each_plan_alone(sample: dict[str, Path]) -> None:
+    """The row's metrics come from one batched resampling; each equals ``path_metrics`` of that
+    cell's own left-camera plan against the task's human path, bit for bit."""
+    with TemplateStore(sample["store"], create=False) as opened:
+        templates = opened.load_all()
+    tasks = cases_of_templates(templates)
+    cells, kept = template_row(templates[2], tasks, StudyOptions(baseline=False))
+    ok = [(c, t) for c, t in zip(cells, tasks, strict=True) if c["status"] == OK]
+    assert len(ok) == len(kept) >= 2
+    for (cell, task), (_, _, plan) in zip(ok, kept, strict=True):
+        for basis, by in (("time", "time"), ("arc", "arclength")):
+            want = path_metrics(plan, task.human["left"], by=by)
+            for metric in ("apd", "msd", "r2"):
+                assert cell[metric_key(metric, basis, "left")] == getattr(want, metric)
 
 
 def test_process_pool_and_dask_cluster_equal_the_local_run(
