@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache
 
 import numpy as np
 
@@ -37,12 +37,10 @@ class Cloud:
         """Half-width R of the offset box, in grid steps (box side S = 2R + 1)."""
         return box_half(self.radius, self.grid)
 
-    @cached_property
+    @property
     def offsets(self) -> np.ndarray:
-        """(S**d, d) integer offsets of the box around ``base``, C order."""
-        side = np.arange(-self.half, self.half + 1)
-        mesh = np.meshgrid(*([side] * self.dim), indexing="ij")
-        return np.stack([m.ravel() for m in mesh], axis=-1)
+        """(S**d, d) integer offsets of the box around ``base``, C order (read-only, shared)."""
+        return box_offsets(self.half, self.dim)
 
     def points(self) -> np.ndarray:
         """Positions (..., S**d, d) of all box cells; only those with ``valid`` are candidates."""
@@ -51,6 +49,16 @@ class Cloud:
     def counts(self) -> np.ndarray:
         """Number of candidates (...,) of each path point."""
         return self.valid.sum(-1)
+
+
+@cache
+def box_offsets(half: int, dim: int) -> np.ndarray:
+    """(S**d, d) integer offsets of the box of half-width ``half``, C order; made once per box."""
+    side = np.arange(-half, half + 1)
+    mesh = np.meshgrid(*([side] * dim), indexing="ij")
+    out = np.stack([m.ravel() for m in mesh], axis=-1)
+    out.flags.writeable = False
+    return out
 
 
 def box_half(radius: float, grid: float) -> int:

@@ -18,6 +18,7 @@ C = Σ_l |m'_l - m'_{l+1}|² (eq 9). Two methods:
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.cloud import Cloud
@@ -89,55 +90,77 @@ def _dp(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray
 
 
 def _dp_direct(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.ndarray]:
-    """Few routes: one min-plus reduction per step over the valid cells only, kept in Fortran
-    order (invalid cells never win, so dropping them keeps the passes' tie-breaks). The forward
-    pass keeps only costs; the back-pointers follow in one arg-min per chunk of steps."""
-    N, p, _ = invalid.shape
-    d = offsets.shape[1]
+    """Few routes: the compiled kernel, over each step's valid cells in Fortran order."""
     order = np.lexsort(offsets.T)  # Fortran position → C index of the offsets
-    keep = ~invalid[:, :, order]  # (N, p, c) in Fortran order
-    counts = keep.sum(-1)
-    width = int(counts.max())
-    rank = np.argsort(~keep, axis=-1, kind="stable")[..., :width]  # valid cells first, in order
-    cells = order[rank]  # (N, p, w) C indices of each step's valid cells, padded
-    far = np.where(np.arange(width) < counts[..., None], 0.0, _FAR).swapaxes(0, 1)  # (p, N, w)
-    where = offsets[cells].transpose(3, 1, 0, 2).astype(float)  # (d, p, N, w)
-    shift = steps.transpose(2, 1, 0)[..., None, None]  # (d, p-1, N, 1, 1)
-    # Cells last: with routes last the inner loops of a single route would run over 1 element.
-    cost = np.empty((p, N, width))  # cost[l, n, j]: cheapest route n to cell j of step l
-    cost[1] = first[np.arange(N)[:, None], cells[:, 1]] + far[1]
-    back = np.empty((p, N, width), np.intp)
-    terms = np.empty((N, width, width))
-    chunk = max(1, 2**20 // (width * width * N))
-    add, minimum = np.add, np.minimum.reduce
-    for lo in range(2, p, chunk):
-        hi = min(p, lo + chunk)
-        moves = far[lo:hi, :, None, :]  # (n, N, w', w): exact squared steps, cell w' → cell w
-        for a in range(d):  # per axis: sums over a short last axis are slow
-            gap = shift[a, lo - 1 : hi - 1] - where[a, lo - 1 : hi - 1, :, :, None]
-            gap = gap + where[a, lo:hi, :, None, :]
-            moves = moves + gap * gap
-        steps_here = zip(cost[lo - 1 : hi - 1, :, :, None], moves, cost[lo:hi], strict=True)
-        for prev, move, new in steps_here:
-            add(prev, move, out=terms)  # the hot loop: two calls per step
-            minimum(terms, 1, None, new)
-        back[lo:hi] = (cost[lo - 1 : hi - 1, :, :, None] + moves).argmin(2)
-    last = np.maximum(lengths, 2) - 1  # lengths <= p
-    rows = np.arange(N)
-    best = cost[last, rows].argmin(1)
-    total = cost[last, rows, best]
-    # Pointer chasing is sequential: plain Python lists beat p small fancy-index calls.
-    pointers = back.swapaxes(0, 1).tolist()  # [route][step][cell]
-    names = cells.tolist()  # [route][step][cell] → C index
+    # Cell positions relative to the route's first base point: integers, so every sum is exact.
+    reach = np.zeros((*steps.shape[:2], steps.shape[2]))
+    np.cumsum(steps, axis=1, out=reach)
+    return _dp_kernel(
+        first,
+        reach,
+        np.ascontiguousarray(invalid),
+        np.ascontiguousarray(offsets.T, dtype=np.float64),
+        order,
+        np.maximum(lengths, 2).astype(np.int64) - 1,  # lengths <= p
+    )
+
+
+@njit(cache=True, nogil=True)
+def _dp_kernel(first, reach, invalid, offsets, order, last):  # pragma: no cover - compiled
+    """Viterbi per route over the valid cells only (invalid cells never win, so dropping them
+    keeps the passes' tie-breaks): the first of equal-cost choices in Fortran order wins."""
+    N, p, c = invalid.shape
+    d = offsets.shape[0]
+    total = np.empty(N)
     chosen = np.empty((N, p - 1), np.int64)
+    names = np.empty((p, c), np.int64)  # names[l, j]: C index of step l's j-th valid cell
+    counts = np.empty(p, np.int64)
+    back = np.empty((p, c), np.int64)
+    where = np.empty((2, d, c))  # positions of the previous and this step's valid cells
+    cost = np.empty((2, c))
     for n in range(N):
-        cur, row, name, end = int(best[n]), pointers[n], names[n], int(last[n])
-        out = [name[end][cur]] * (p - 1)  # steps past the route's end repeat its last cell
+        end = last[n]
+        for step in range(1, end + 1):
+            w = 0
+            for f in range(c):
+                if not invalid[n, step, order[f]]:
+                    names[step, w] = order[f]
+                    w += 1
+            counts[step] = w
+        for j in range(counts[1]):
+            cost[1, j] = first[n, names[1, j]]
+            for a in range(d):
+                where[1, a, j] = reach[n, 0, a] + offsets[a, names[1, j]]
+        for step in range(2, end + 1):
+            old, new = (step - 1) % 2, step % 2
+            for j in range(counts[step]):
+                for a in range(d):
+                    where[new, a, j] = reach[n, step - 1, a] + offsets[a, names[step, j]]
+            for j in range(counts[step]):
+                best = np.inf
+                arg = 0
+                for i in range(counts[step - 1]):
+                    move = 0.0
+                    for a in range(d):
+                        gap = where[new, a, j] - where[old, a, i]
+                        move += gap * gap
+                    value = cost[old, i] + move
+                    if value < best:
+                        best = value
+                        arg = i
+                cost[new, j] = best
+                back[step, j] = arg
+        here = cost[end % 2]
+        cur = 0
+        for j in range(1, counts[end]):
+            if here[j] < here[cur]:
+                cur = j
+        total[n] = here[cur]
+        for step in range(end, p):  # steps past the route's end repeat its last cell
+            chosen[n, step - 1] = names[end, cur]
         for step in range(end, 1, -1):
-            out[step - 1] = name[step][cur]
-            cur = row[step][cur]
-        out[0] = name[1][cur]
-        chosen[n] = out
+            cur = back[step, cur]
+            chosen[n, step - 2] = names[step - 1, cur]
     return total, chosen
 
 
