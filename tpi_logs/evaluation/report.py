@@ -146,6 +146,7 @@ class Summary:
     waypoint_cases: dict[str, int] = field(default_factory=dict)
     problems: dict[str, int] = field(default_factory=dict)  # failure message → count
     experiments: tuple[int, ...] = ()
+    fusion: dict[str, dict[str, float | None]] = field(default_factory=dict)  # see _FusionGain
 
     def to_json(self) -> dict[str, Any]:
         """Plain JSON (string keys, ``null`` for missing)."""
@@ -163,6 +164,7 @@ class Summary:
             "waypoint_hit_rate": self.waypoint_hits,
             "waypoint_cases": self.waypoint_cases,
             "problems": self.problems,
+            "fusion_vs_single": self.fusion,
             "paper": {
                 "table1": PAPER.table1,
                 "matrix": PAPER.matrix,
@@ -179,12 +181,59 @@ def read_cells(path: Path) -> Iterator[dict[str, Any]]:
                 yield json.loads(line)
 
 
+FUSION_KEYS: tuple[str, ...] = tuple(
+    metric_key(m, b, s) for s in ("left", "3d") for m in ("msd", "r2") for b in BASES
+)
+
+
+class _FusionGain:
+    """Per task, the fused plan beside the single-template plans of the same task.
+
+    Fused plans leave the task's own demonstration out, so the singles compared are the other
+    templates' plans: the one that selection scores best (what ``plan`` would use) and the mean
+    of those of the task's own experiment. Memory: one row per task, not per cell.
+    """
+
+    def __init__(self) -> None:
+        self.fused: dict[str, dict[str, Any]] = {}
+        self.best: dict[str, dict[str, Any]] = {}
+        self.same: dict[str, dict[str, _Mean]] = {}
+
+    def add(self, cell: dict[str, Any]) -> None:
+        task = cell["task"]
+        if cell["method"] == "fused":
+            self.fused[task] = cell
+        elif cell["method"] == "tpi" and cell["template"] != task:
+            best = self.best.get(task)
+            if best is None or (cell.get("score") or 0.0) > (best.get("score") or 0.0):
+                self.best[task] = cell
+            if cell["template_experiment"] == cell["task_experiment"]:
+                same = self.same.setdefault(task, {k: _Mean() for k in FUSION_KEYS})
+                for key in FUSION_KEYS:
+                    same[key].add(cell.get(key))
+
+    def means(self) -> dict[str, dict[str, float | None]]:
+        """key → {"fused", "best_single", "same_experiment_single", "tasks"} over shared tasks."""
+        tasks = [t for t in self.fused if t in self.best]
+        out: dict[str, dict[str, float | None]] = {}
+        for key in FUSION_KEYS:
+            acc = {"fused": _Mean(), "best_single": _Mean(), "same_experiment_single": _Mean()}
+            for task in tasks:
+                acc["fused"].add(self.fused[task].get(key))
+                acc["best_single"].add(self.best[task].get(key))
+                if task in self.same:
+                    acc["same_experiment_single"].add(self.same[task][key].value)
+            out[key] = {name: mean.value for name, mean in acc.items()} | {"tasks": len(tasks)}
+        return out
+
+
 def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
     """Group cell rows into Tables I–IV, the R² > 0.7 share and the waypoint hit rate, streaming."""
     self_acc: dict[str, dict[str, dict[int, _Mean]]] = {}
     cross_acc: dict[str, dict[str, dict[tuple[int, int], _Mean]]] = {}
     good_acc: dict[str, dict[str, dict[str, _Mean]]] = {}
     hit_acc: dict[str, _Mean] = {}
+    fusion = _FusionGain()
     summary = Summary()
     experiments: set[int] = set()
     for cell in cells:
@@ -199,6 +248,7 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
             hit_acc.setdefault(method, _Mean()).add(float(cell["waypoint_hit"]))
         if status != OK:
             continue
+        fusion.add(cell)
         own = cell["template"] == cell["task"]
         for key in METRIC_KEYS:
             value = cell.get(key)
@@ -219,6 +269,8 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
     summary.good_share = _values(good_acc)
     summary.waypoint_hits = {m: acc.value for m, acc in hit_acc.items()}
     summary.waypoint_cases = {m: acc.count for m, acc in hit_acc.items()}
+    if fusion.fused:
+        summary.fusion = fusion.means()
     return summary
 
 
@@ -258,6 +310,7 @@ def markdown(summary: Summary, *, title: str = "tpi-logs cross-validation") -> s
         "",
     ]
     lines += _good_lines(summary)
+    lines += _fusion_lines(summary)
     for method in summary.matrix:
         for space in SPACES:
             for basis in BASES:
@@ -286,6 +339,29 @@ def _good_lines(summary: Summary) -> list[str]:
         for m, r in summary.waypoint_hits.items()
     ]
     return [*lines, *_table(["method", "hit rate", "cases"], hit_rows), ""]
+
+
+def _fusion_lines(summary: Summary) -> list[str]:
+    """Fused plans beside single-template plans of the same tasks (the gain of fusion)."""
+    if not summary.fusion:
+        return []
+    tasks = next(iter(summary.fusion.values()))["tasks"]
+    lines = [
+        "## Fused vs single-template plans (same tasks, the task's own demonstration left out)",
+        "",
+        f"Mean over {tasks} tasks. *best single*: the template selection scores first (what "
+        "`plan` uses without `--fuse`); *same-experiment single*: the mean over the task's own "
+        "experiment's other templates.",
+        "",
+    ]
+    rows = []
+    for key, means in summary.fusion.items():
+        metric = key.split("_")[0]
+        rows.append(
+            [key]
+            + [_fmt(means[n], metric) for n in ("fused", "best_single", "same_experiment_single")]
+        )
+    return [*lines, *_table(["metric", "fused", "best single", "same-experiment single"], rows), ""]
 
 
 def _tables(summary: Summary, method: str, space: str, basis: str, exps: list[int]) -> list[str]:
