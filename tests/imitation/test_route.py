@@ -9,7 +9,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import tpi_logs.imitation.route as route_module
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation import candidate_cloud
 from tpi_logs.imitation.route import route
@@ -91,18 +90,46 @@ def test_greedy_single_pass_can_be_strictly_worse_than_the_dp() -> None:
     assert (greedy > exact + 1e-6).mean() > 0.5
 
 
+def reference_dp(cloud, start: np.ndarray) -> tuple[np.ndarray, float]:
+    """Plain Viterbi over route 0's candidates in Fortran order of the box offsets, exact costs
+    in grid units, first minimum on ties: the rule the compiled kernel documents."""
+    order = np.lexsort(cloud.offsets.T)
+    cells = [
+        cloud.base[0, s] + cloud.offsets[order][cloud.valid[0, s, order]]
+        for s in range(1, cloud.base.shape[1])
+    ]
+    sq = np.round(((cells[0] - start / cloud.grid) ** 2).sum(1) * 2.0**20) / 2.0**20
+    back = []
+    for prev, here in itertools.pairwise(cells):
+        total = sq[:, None] + ((here[None] - prev[:, None]) ** 2).sum(-1)  # (prev, here)
+        back.append(total.argmin(0))
+        sq = total.min(0)
+    cur = int(sq.argmin())
+    cost = float(sq[cur])
+    chosen = [cur]
+    for arg in reversed(back):
+        cur = int(arg[cur])
+        chosen.append(cur)
+    points = [step[j] for step, j in zip(cells, reversed(chosen), strict=True)]
+    return np.vstack([start, cloud.grid * np.array(points)]), cost * cloud.grid**2
+
+
 @pytest.mark.parametrize("d", [2, 3])
-def test_few_route_and_many_route_layouts_give_identical_routes(monkeypatch, d: int) -> None:
+def test_batched_routes_equal_a_plain_viterbi_and_their_unbatched_selves(d: int) -> None:
     rng = np.random.default_rng(d)
     mapped = np.cumsum(rng.normal(0, 1.5, (60, 25, d)), axis=1)
     cloud = candidate_cloud(mapped, radius=1.7, grid=0.7)
     lengths = rng.integers(2, 26, len(mapped))
-    monkeypatch.setattr(route_module, "_DIRECT_WORK", 0)
-    passes = route(cloud, mapped[:, 0], lengths=lengths)
-    monkeypatch.setattr(route_module, "_DIRECT_WORK", 10**12)
-    direct = route(cloud, mapped[:, 0], lengths=lengths)
-    np.testing.assert_array_equal(passes[0], direct[0])
-    np.testing.assert_array_equal(passes[1], direct[1])
+    path, cost = route(cloud, mapped[:, 0], lengths=lengths)
+    for n in range(len(mapped)):
+        p = lengths[n]
+        alone = candidate_cloud(mapped[n : n + 1, :p], radius=1.7, grid=0.7)
+        ref_path, ref_cost = reference_dp(alone, mapped[n, 0])
+        np.testing.assert_array_equal(path[n, :p], ref_path)
+        assert cost[n] == ref_cost
+        one_path, one_cost = route(alone, mapped[n : n + 1, 0])
+        np.testing.assert_array_equal(path[n, :p], one_path[0])
+        assert cost[n] == one_cost[0]
 
 
 def test_padded_routes_equal_their_unpadded_selves() -> None:
