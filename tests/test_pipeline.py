@@ -25,7 +25,14 @@ def demo_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[DemoResult, list
     """Experiments 1 and 5 of subject 1, experiment 1 again as ROS 1 and ROS 2 bag, one task."""
     root = tmp_path_factory.mktemp("demo")
     jobs = [
-        Job(e, 1, fmt, False, 0, True) for e, fmt in ((1, MCAP), (5, MCAP), (1, ROS1), (1, ROS2))
+        Job(e, subject, fmt, False, 0, True)
+        for e, subject, fmt in (
+            (1, 1, MCAP),
+            (5, 1, MCAP),
+            (5, 2, MCAP),
+            (1, 1, ROS1),
+            (1, 1, ROS2),
+        )
     ]
     write_sample_set(root / "logs", [*jobs, Job(5, 1, MCAP, True, 0, True)], workers=1)
     lines: list[str] = []
@@ -61,11 +68,15 @@ def test_one_template_per_demonstration_and_every_log_accounted_for(
     result, lines = demo_run
     with TemplateStore(result.store, create=False) as store:
         summaries = store.summaries()
-    assert sorted((s.labels.experiment, s.labels.subject) for s in summaries) == [(1, 1), (5, 1)]
+    assert sorted((s.labels.experiment, s.labels.subject) for s in summaries) == [
+        (1, 1),
+        (5, 1),
+        (5, 2),
+    ]
     # the first copy in path order is the template's source (the ROS 1 bag sorts first)
-    assert {s.source for s in summaries} == {str(result.logs / n) for n in
-                                             ("exp1_subj01.bag", "exp5_subj01.mcap")}  # fmt: skip
-    assert len(result.outcomes) == 4
+    sources = ("exp1_subj01.bag", "exp5_subj01.mcap", "exp5_subj02.mcap")
+    assert {s.source for s in summaries} == {str(result.logs / n) for n in sources}
+    assert len(result.outcomes) == 5
     made = [o for o in result.outcomes if o.status == INGESTED]
     assert {o.id for o in made} == {s.id for s in summaries}
     copies = [o for o in result.outcomes if o.labels == Labels(1, 1, 1) and o not in made]
@@ -73,7 +84,7 @@ def test_one_template_per_demonstration_and_every_log_accounted_for(
     for copy in copies:  # the same demonstration in other formats has the same identity
         assert copy.status == PRESENT
         assert f"  already present: {copy.path}: the same demonstration as " in "\n".join(lines)
-    assert lines[1] == f"ingested 2 templates from 4 demonstration logs into {result.store}"
+    assert lines[1] == f"ingested 3 templates from 5 demonstration logs into {result.store}"
 
 
 def test_planned_log_reads_back_with_the_plan(demo_run: tuple[DemoResult, list[str]]) -> None:
@@ -83,7 +94,8 @@ def test_planned_log_reads_back_with_the_plan(demo_run: tuple[DemoResult, list[s
         assert "/tpi/plan/info" in reader.topics
         [info] = [reader.decode(m) for m in reader.messages(["/tpi/plan/info"])]
     with TemplateStore(result.store, create=False) as store:
-        assert store.summary(info.template_id).labels.experiment == 5
+        used = store.summary(info.template_id).labels
+    assert (used.experiment, used.subject) == (5, 2)  # another subject's demonstration, not its own
 
 
 def test_recording_and_report_open(demo_run: tuple[DemoResult, list[str]]) -> None:
@@ -109,6 +121,6 @@ def test_the_demo_store_serves_the_evaluate_command(
     )
     assert done.returncode == 0, done.stderr
     last = done.stdout.splitlines()[-1]
-    assert last.startswith("2 templates x 2 tasks, 4 cells in ")
+    assert last.startswith("3 templates x 3 tasks, 9 cells in ")
     assert last.endswith(f"files into {out}")
     assert "## Table I" in (out / "report.md").read_text()

@@ -1,9 +1,10 @@
 """``tpi-logs demo``: the whole pipeline on one folder of logs, every result under one folder.
 
-Ingest the demonstrations into a fresh store, plan the first task log, save a rerun recording of
-that plan and run the cross-validation with its report. A demonstration that a folder holds in
-several formats (the bundled ``exp1_subj01`` as MCAP, ROS 1 and ROS 2 bag) becomes one template:
-ingest's content hash does not depend on the format, so the copies are "already present".
+Ingest the demonstrations into a fresh store, plan a task log from another subject's template
+(an experiment-5 task, with its waypoint, when there is one), save a rerun recording of that
+plan and run the cross-validation with its report. A demonstration that a folder holds in several
+formats (the bundled ``exp1_subj01`` as MCAP, ROS 1 and ROS 2 bag) becomes one template: ingest's
+content hash does not depend on the format, so the copies are "already present".
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from pathlib import Path
 from tpi_logs.errors import TpiError
 from tpi_logs.ingest.paths import find_logs
 from tpi_logs.ingest.run import INGESTED, PRESENT, Outcome, ingest_paths
+from tpi_logs.store import TemplateStore
 
 BUNDLED_LOGS = Path(__file__).resolve().parent.parent / "sample_logs"
 """The sample logs that come with the project (10 demonstrations, 10 task logs, 2 bags)."""
@@ -81,6 +83,27 @@ def ingest_lines(outcomes: Sequence[Outcome], store: Path) -> list[str]:
     return lines
 
 
+def demo_task(tasks: Sequence[Path], store_path: Path) -> tuple[Path, str | None]:
+    """The task to plan and the template to plan it from: not the task's own demonstration.
+
+    The last experiment-5 task when there is one (it has a waypoint for IPA), else the last
+    task; the template is the first stored one of the task's experiment by another subject
+    (``None``: let selection choose among all templates).
+    """
+    from tpi_logs.ingest.build import log_kind
+
+    labelled = [(path, log_kind(path)[1]) for path in tasks]
+    waypoint = [(p, lab) for p, lab in labelled if lab is not None and lab.experiment == 5]
+    task, labels = (waypoint or labelled)[-1]
+    if labels is None:
+        return task, None
+    with TemplateStore(store_path, create=False) as store:
+        others = [
+            s.id for s in store.summaries(labels.experiment) if s.labels.subject != labels.subject
+        ]
+    return task, (others[0] if others else None)
+
+
 def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) -> DemoResult:
     """Run the pipeline on ``logs`` (a small sample set if it has none) into ``out_dir``."""
     from tpi_logs.evaluation.crossval import evaluate
@@ -106,11 +129,16 @@ def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) ->
     outcomes = ingest_paths(demos, store)
     for line in ingest_lines(outcomes, store):
         echo(line)
-    task = tasks[0]
-    planned = run_plan(task, store, out_path=out_dir / f"{task.stem}.planned.mcap", force=True)
-    echo(f"planned {task} into {planned.out_path}")
+    task, template = demo_task(tasks, store)
+    out_path = out_dir / f"{task.stem}.planned.mcap"
+    planned = run_plan(task, store, template_id=template, out_path=out_path, force=True)
+    used = planned.plan.score.template
+    echo(
+        f"planned {task} from template {used.id} (experiment {used.labels.experiment}, subject "
+        f"{used.labels.subject}) into {planned.out_path}"
+    )
     rrd = save_rrd(out_dir / "plan.rrd", plan_builder(planned))
-    echo(f"rerun recording of the plan: {rrd}")
+    echo(f"rerun recording of the plan: {rrd} (open it with `rerun {rrd}`)")
     done = evaluate(store, out_dir / "evaluation")
     for line in [*done.warnings, *summary_lines(done.summary)]:
         echo(f"  {line}")
