@@ -247,8 +247,9 @@ def _solve(tasks: list[_Task], results: list[dict], lam, radius, grid, method) -
         paths[i, : lengths[i]] = t.path
         src[i, : counts[i]] = t.source
         dst[i, : counts[i]] = t.target
-    pad = np.arange(P)[None, :] >= lengths[:, None]
-    paths[pad] = paths[np.arange(n), lengths - 1].repeat(P - lengths, axis=0)
+    if lengths.min() < P:
+        pad = np.arange(P)[None, :] >= lengths[:, None]
+        paths[pad] = paths[np.arange(n), lengths - 1].repeat(P - lengths, axis=0)
     bad = ~np.isfinite(paths).all((1, 2, 3))
     if bad.any():
         raise TpiError(f"template path {int(np.flatnonzero(bad)[0])}: contains NaN or inf")

@@ -122,7 +122,7 @@ def _apply(x, control, weights, affine) -> np.ndarray:
     The kernel matrix is built as (B, k, n), points last, so its inner loops run over n.
     """
     d = x.shape[-1]
-    planes = np.moveaxis(x, -1, 0)  # (d, B, n)
+    planes = x.transpose(2, 0, 1)  # (d, B, n)
     sq = np.zeros((x.shape[0], control.shape[1], x.shape[1]))
     for i in range(d):
         diff = np.subtract(planes[i][:, None, :], control[:, :, i, None])
@@ -168,15 +168,14 @@ def fit_warps(
         raise TpiError(f"warp: regularisation λ must be finite and >= 0, got {lam}")
     B, k, d = src.shape
     mask = np.ones((B, k), bool) if mask is None else np.array(mask, bool)
-    bad = ~(np.isfinite(src).all(-1) & np.isfinite(dst).all(-1)) & mask
-    if bad.any():
-        b, i = np.argwhere(bad)[0]
+    src = np.where(mask[..., None], src, 0.0)  # padded rows may hold anything
+    dst = np.where(mask[..., None], dst, 0.0)
+    if not (np.isfinite(src).all() and np.isfinite(dst).all()):
+        b, i = np.argwhere(~(np.isfinite(src).all(-1) & np.isfinite(dst).all(-1)))[0]
         raise TpiError(f"control points: pair {i} of warp {b} contains NaN or inf")
     if (mask[:, 1:] & ~mask[:, :-1]).any():
         raise TpiError("control points: the mask must mark a prefix of each warp's rows")
-    src = np.where(mask[..., None], src, 0.0)
-    dst = np.where(mask[..., None], dst, 0.0)
-    if (mask.sum(1) == 0).any():
+    if not k or not mask[:, 0].all():  # a prefix mask is empty exactly when its first row is off
         raise TpiError("control points: a warp needs at least one control pair")
     centre, scale, x = _normalise(src, mask)
     dist = _sqdist(x, x)
@@ -190,7 +189,7 @@ def fit_warps(
     affine = np.zeros((B, d + 1, d))
     energy = np.zeros(B)
     if regular.any():
-        r = regular
+        r = slice(None) if regular.all() else regular  # views, not copies, in the usual case
         weights[r], affine[r], energy[r] = _solve_tps(x[r], dst[r], dist[r], mask[r], lam, scale[r])
     kinds = ["tps"] * B
     warnings: list[tuple[str, ...]] = [()] * B
