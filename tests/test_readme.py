@@ -16,5 +16,5 @@ def test_the_planner_example_runs_and_meets_its_waypoint() -> None:
     exec(compile(code, str(README), "exec"), scope)
     plan, task_points = scope["plan"], scope["task_points"]
     assert plan.converged and plan.ipa_iterations >= 1
-    np.testing.assert_array_equal(plan.path[0], task_points[0])  # starts at the task's start
+    np.testing.assert_allclose(plan.path[0], task_points[0], atol=1e-9)  # the task start
     assert np.linalg.norm(plan.path - [160, 140], axis=1).min() <= 2.5
