@@ -2,7 +2,7 @@ import warnings
 
 import numpy as np
 
-from tpi_logs.vision.stereo import project, stereo_match, triangulate
+from tpi_logs.vision.stereo import project, stereo_match, triangulate, triangulate_path
 
 
 def _points(rng, n):
@@ -64,3 +64,57 @@ def test_parallel_rays_give_nan_without_a_warning(rig):
         points, error = triangulate(left, right, rig)
     assert np.isnan(points[:-1]).all() and np.isnan(error[:-1]).all()
     np.testing.assert_allclose(points[-1], X[0], atol=1e-9)
+
+
+def _reach(steps: int = 60) -> np.ndarray:
+    """A smooth hand reach (steps, 1, 3) in metres: 0.3 m sideways, 0.15 m deeper, a lift."""
+    s = 0.5 - 0.5 * np.cos(np.linspace(0.0, np.pi, steps))  # minimum-jerk-like timing
+    xyz = np.column_stack([-0.15 + 0.3 * s, 0.05 - 0.08 * np.sin(np.pi * s), 0.35 + 0.15 * s])
+    return xyz[:, None, :]
+
+
+def _length(path: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=-1).sum())
+
+
+def test_triangulate_path_removes_lattice_depth_jitter(rig):
+    """Plans snapped to the 1 px lattice: the 3-D path length error (APD) drops by a large
+    factor, the points move from the raw triangulation only within the quantisation bound."""
+    from tpi_logs.evaluation.metrics import path_metrics
+
+    truth = _reach()
+    left, right = (np.round(project(truth, cal)) for cal in (rig.left, rig.right))
+    raw, _ = triangulate(left, right, rig)
+    path, error = triangulate_path(left, right, rig, grid=1.0)
+    assert path.shape == truth.shape and error.shape == truth.shape[:-1]
+    apd_raw = abs(_length(raw) - _length(truth))
+    apd = abs(_length(path) - _length(truth))
+    assert apd_raw > 0.02  # the zig-zag in depth: > 20 mm on a ~0.36 m path
+    assert apd < apd_raw / 5
+    # each camera's coordinates move by at most one step: 2 px of disparity at most
+    fb = rig.left.P[0, 0] * rig.baseline
+    z = raw[..., 2]
+    bound = z * z * 2.0 / (fb - 2.0 * z)
+    assert (np.abs(path[..., 2] - z) <= bound).all()
+    assert error.max() <= np.sqrt(2.0) + 1e-9
+    mm = {k: 1000.0 * v[:, 0] for k, v in (("raw", raw), ("path", path), ("truth", truth))}
+    r2_raw = path_metrics(mm["raw"], mm["truth"]).r2
+    assert path_metrics(mm["path"], mm["truth"]).r2 >= r2_raw
+    assert path_metrics(mm["path"], mm["truth"]).msd < path_metrics(mm["raw"], mm["truth"]).msd
+
+
+def test_triangulate_path_columns_are_separate_paths(rig):
+    """Plans padded with NaN to one length as columns give each plan's own reconstruction."""
+    long_, short = _reach(60), _reach(41) + np.array([0.02, 0.0, 0.05])
+    views = {
+        c: [np.round(project(p, cal)) for p in (long_, short)]
+        for c, cal in (("left", rig.left), ("right", rig.right))
+    }
+    alone = [triangulate_path(views["left"][k], views["right"][k], rig)[0] for k in (0, 1)]
+    padded = {c: np.full((60, 2, 2), np.nan) for c in views}
+    for c, (a, b) in views.items():
+        padded[c][:, 0], padded[c][:41, 1] = a[:, 0], b[:, 0]
+    both, _ = triangulate_path(padded["left"], padded["right"], rig)
+    np.testing.assert_allclose(both[:, 0], alone[0][:, 0], atol=1e-12)
+    np.testing.assert_allclose(both[:41, 1], alone[1][:, 0], atol=1e-12)
+    assert np.isnan(both[41:, 1]).all()

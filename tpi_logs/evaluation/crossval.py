@@ -43,7 +43,7 @@ from tpi_logs.imitation.plan import imitate_batch
 from tpi_logs.imitation.select import TemplateScore, score_template
 from tpi_logs.planning.task import camera_mismatch, obstacles_in, waypoints_in
 from tpi_logs.template import CAMERAS, Labels, Role, Scene, Template
-from tpi_logs.vision.stereo import project, triangulate
+from tpi_logs.vision.stereo import project, triangulate, triangulate_path
 
 MM = 1000.0
 """3-D paths are compared in millimetres."""
@@ -184,9 +184,13 @@ def _start(scene: Scene, camera: str, hand: int) -> np.ndarray | None:
     return point if np.isfinite(point).all() else None
 
 
-def _triangulate_many(pairs: Sequence[tuple[np.ndarray, np.ndarray, Scene]]) -> list[np.ndarray]:
-    """``triangulate`` (metres) of many runs of (left, right) points, each in its scene: one call
-    for all runs of scenes with the same cameras (it works point by point: the same result)."""
+def _triangulate_many(
+    pairs: Sequence[tuple[np.ndarray, np.ndarray, Scene]], *, grid: float | None = None
+) -> list[np.ndarray]:
+    """3-D points (metres) of many runs of (left, right) points, each in its scene, one call for
+    all runs of scenes with the same cameras. ``grid`` None: single points (``triangulate``);
+    otherwise the runs are lattice plans of that step (``triangulate_path``, the runs padded
+    with NaN to one length as its columns, which it smooths and triangulates separately)."""
     groups: dict[bytes, list[int]] = {}
     for n, (_, _, scene) in enumerate(pairs):
         cal = scene.calibration
@@ -194,18 +198,35 @@ def _triangulate_many(pairs: Sequence[tuple[np.ndarray, np.ndarray, Scene]]) -> 
     out: list[np.ndarray] = [np.empty((0, 3))] * len(pairs)
     for group in groups.values():
         left, right = ([pairs[n][c] for n in group] for c in (0, 1))
-        xyz, _ = triangulate(
-            np.concatenate(left), np.concatenate(right), pairs[group[0]][2].calibration
-        )
-        ends = np.cumsum([len(p) for p in left])[:-1]
-        for n, part in zip(group, np.split(xyz, ends), strict=True):
+        stereo = pairs[group[0]][2].calibration
+        if grid is None:
+            xyz, _ = triangulate(np.concatenate(left), np.concatenate(right), stereo)
+            ends = np.cumsum([len(p) for p in left])[:-1]
+            parts = np.split(xyz, ends)
+        else:
+            xyz, _ = triangulate_path(_columns(left), _columns(right), stereo, grid=grid)
+            parts = [xyz[: len(p), k] for k, p in enumerate(left)]
+        for n, part in zip(group, parts, strict=True):
             out[n] = part
     return out
 
 
-def _with_3d(items: Sequence[tuple[dict[str, np.ndarray], Scene]]) -> list[dict[str, np.ndarray]]:
-    """Per-camera hand plans plus their triangulation in mm (steps correspond across cameras)."""
-    xyz = _triangulate_many([(paths["left"], paths["right"], scene) for paths, scene in items])
+def _columns(runs: Sequence[np.ndarray]) -> np.ndarray:
+    """Runs (p_k, 2) as the columns of one (max p_k, k, 2) array, padded with NaN."""
+    stacked = np.full((max(len(r) for r in runs), len(runs), 2), np.nan)
+    for k, run in enumerate(runs):
+        stacked[: len(run), k] = run
+    return stacked
+
+
+def _with_3d(
+    items: Sequence[tuple[dict[str, np.ndarray], Scene]], grid: float
+) -> list[dict[str, np.ndarray]]:
+    """Per-camera hand plans on a ``grid``-px lattice plus their 3-D path in mm (steps correspond
+    across cameras)."""
+    xyz = _triangulate_many(
+        [(paths["left"], paths["right"], scene) for paths, scene in items], grid=grid
+    )
     return [{**paths, "3d": x * MM} for (paths, _), x in zip(items, xyz, strict=True)]
 
 
@@ -247,9 +268,8 @@ def template_row(
         planned.append(({c: made[c].path for c in CAMERAS}, task.scene))
         if options.plan_paths:
             kept.append((template.labels.experiment, task.labels.experiment, made["left"].path))
-    measured = [
-        (cells[j], paths, tasks[j]) for j, paths in zip(usable, _with_3d(planned), strict=True)
-    ]
+    with_3d = _with_3d(planned, options.grid)
+    measured = [(cells[j], paths, tasks[j]) for j, paths in zip(usable, with_3d, strict=True)]
     if options.baseline and dmp_available():
         baseline, more = _baseline_row(template, tasks, scores, usable)
         cells += baseline
@@ -394,7 +414,8 @@ def fused_cell(
     cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
     if len(task.scene.waypoints.get("left", ())):
         cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())
-    paths = _with_3d([({c: p.path[:steps] for c, p in made.items()}, task.scene)])[0]
+    steps_made = {c: p.path[:steps] for c, p in made.items()}
+    paths = _with_3d([(steps_made, task.scene)], options.grid)[0]
     _measure([(cell, paths, task)])
     return cell
 

@@ -24,7 +24,7 @@ from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan, imitate
 from tpi_logs.imitation.select import TemplateScore, score_templates
 from tpi_logs.template import CAMERAS, Calibration, Scene, StereoCalibration, Template
-from tpi_logs.vision.stereo import project, triangulate
+from tpi_logs.vision.stereo import project, triangulate_path
 
 SPACES = ("image", "world")
 ROUTES = {"dp": "dp", "single-pass": "single"}
@@ -373,7 +373,9 @@ def _assemble(
 ) -> TaskPlan:
     """Triangulate (unless given), measure the epipolar disagreement, gather the warnings."""
     if path_3d is None:
-        path_3d, _ = triangulate(paths["left"], paths["right"], task.calibration)
+        path_3d, _ = triangulate_path(
+            paths["left"], paths["right"], task.calibration, grid=options.grid
+        )
     epipolar = np.abs(paths["left"][..., 1] - paths["right"][..., 1])
     warnings = [f"{name}: {w}" for name, plan in plans.items() for w in plan.warnings]
     for name, plan in plans.items():
