@@ -30,6 +30,15 @@ _QUANTUM = 2.0**-20  # first-step costs are rounded to this (grid² units) to ke
 _FAR = 1e300  # cost of a non-candidate box cell; finite so that 0·_FAR stays 0
 
 
+def _compiled(func):
+    """``njit`` cached on disk (``__pycache__``, else ``~/.cache/numba`` or ``NUMBA_CACHE_DIR``);
+    where none is writable numba refuses ``cache=True``, so compile once per process instead."""
+    try:
+        return njit(cache=True, nogil=True)(func)
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        return njit(nogil=True)(func)
+
+
 def route(
     cloud: Cloud, start: np.ndarray, *, method: str = "dp", lengths: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -64,7 +73,7 @@ def _fortran(half: int, d: int) -> np.ndarray:
     return np.lexsort(box_offsets(half, d).T)
 
 
-@njit(cache=True, nogil=True)
+@_compiled
 def _first_costs(base, start, grid, offsets):  # pragma: no cover - compiled
     """(N, c) squared steps from the sub-grid start to each cell of step 1, in grid² units,
     rounded to ``_QUANTUM`` so that every later sum is exact."""
@@ -81,7 +90,7 @@ def _first_costs(base, start, grid, offsets):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True, nogil=True)
+@_compiled
 def _assemble(base, cells, offsets, grid, start, lengths):  # pragma: no cover - compiled
     """The path (N, p, d): the start, then each step's chosen cell (``cells`` (N, p-1)); steps
     past a route's end repeat its last real point."""
@@ -98,7 +107,7 @@ def _assemble(base, cells, offsets, grid, start, lengths):  # pragma: no cover -
     return path
 
 
-@njit(cache=True, nogil=True)
+@_compiled
 def _dp_kernel(first, base, valid, offsets, order, lengths):  # pragma: no cover - compiled
     """Exact Viterbi, route by route over each step's valid cells in Fortran order (invalid
     cells never win, so dropping them keeps the passes' tie-breaks: among equal costs the first
