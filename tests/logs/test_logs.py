@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import Entry, plain
+from log_entries import Entry, plain
 from mcap.reader import make_reader
 from mcap.records import Schema as McapSchema
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory

@@ -7,7 +7,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import Entry
+from log_entries import Entry
 
 from tpi_logs.logs import LogFormat, LogWriter
 

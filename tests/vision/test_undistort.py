@@ -1,5 +1,6 @@
 import cv2
 import numpy as np
+from calibrations import camera
 
 from tpi_logs.vision.undistort import distort_points, undistort_image, undistort_points
 
@@ -28,8 +29,6 @@ def test_undistort_matches_projection(rig):
 
 def test_raw_pixels_beyond_the_lens_fold_are_nan():
     """k1 = -0.38 folds over before the raw corners: those cannot be undistorted."""
-    from conftest import camera
-
     cal = camera([-0.38, 0.16, 1e-3, -8e-4, -0.03])
     out = undistort_points(np.array([[0.0, 0.0], [160.0, 120.0], [319.0, 239.0]]), cal)
     assert np.isnan(out[[0, 2]]).all() and np.isfinite(out[1]).all()
