@@ -5,7 +5,9 @@ dynamic programme over the same candidate clouds; (b) movement_primitives' ``DMP
 template path, then run open loop to the task's start and goal. Cases: 2-D paper-like (p = 80,
 k = 8, ρ = 2 px on a 1 px grid) and 3-D (p = 500, k = 6, ρ = 2 mm on a 1 mm grid), and the batched
 form on 11,250 2-D cases (75 × 75 templates × tasks, both cameras). Prints median µs per plan and
-ratios; the last line is ``imitate vs DMP speedup: <x>`` (2-D, single plans).
+ratios; the last line is ``imitate vs DMP speedup: <x>`` (2-D, single plans). Every timing follows
+a warm-up call, so the route kernel's numba JIT compile (or its load from numba's on-disk cache)
+is excluded; the first call of the process is timed and printed separately.
 
     python benchmarks/bench_imitate.py [--repeats 30]
 """
@@ -23,6 +25,7 @@ from scipy.interpolate import RBFInterpolator
 
 from tpi_logs import imitate, imitate_batch
 from tpi_logs.imitation.cloud import candidate_cloud
+from tpi_logs.imitation.route import _dp_kernel
 
 RATE = 20.0  # Hz, the sample world's frame rate
 
@@ -122,10 +125,22 @@ def batch(dmp_us: float) -> None:
     print(f"  DMP per plan / batched per plan: {dmp_us / per_plan:.1f}x")
 
 
+def first_call() -> None:
+    """Time the process's first ``imitate``: numba compiles the route kernels or loads them."""
+    path, points, task = case(1, 80, 8, 2, 1.0)
+    start = time.perf_counter()
+    imitate(path, points, task)
+    took = time.perf_counter() - start
+    stats = _dp_kernel.stats
+    how = "loaded from the cache" if stats.cache_hits else "JIT compiled (cache empty or stale)"
+    print(f"first imitate call: {took:.2f} s, route kernel {how}; excluded from the timings")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30)
     args = parser.parse_args()
+    first_call()
     two = single("2-D", 80, 8, 2, 1.0, args.repeats)
     single("3-D", 500, 6, 3, 0.001, max(5, args.repeats // 3))
     batch(two["dmp"])
