@@ -51,19 +51,22 @@ def route(
     if method not in ROUTES:
         raise TpiError(f"route: unknown method {method!r}, expected one of {ROUTES}")
     N, p, d = cloud.base.shape
-    start = np.asarray(start, dtype=float).reshape(N, d)
-    lengths = np.full(N, p, np.int64) if lengths is None else np.asarray(lengths, np.int64)
+    # Contiguous, fixed dtypes: one compiled specialisation of each kernel serves every call.
+    contiguous = np.ascontiguousarray
+    base, valid = contiguous(cloud.base, np.int64), contiguous(cloud.valid, bool)
+    start = contiguous(np.asarray(start, dtype=float).reshape(N, d))
+    lengths = np.full(N, p, np.int64) if lengths is None else contiguous(lengths, np.int64)
     if p == 1:
         return start[:, None].copy(), np.zeros(N)
     offsets = cloud.offsets
-    first = _first_costs(cloud.base, start, cloud.grid, offsets)  # (N, c), grid² units
+    first = _first_costs(base, start, cloud.grid, offsets)  # (N, c), grid² units
     if method == "dp":
         order = _fortran(cloud.half, d)
-        cost, cells = _dp_kernel(first, cloud.base, cloud.valid, offsets, order, lengths)
+        cost, cells = _dp_kernel(first, base, valid, offsets, order, lengths)
     else:
-        steps = np.diff(cloud.base, axis=1).astype(float)  # (N, p-1, d), integers
-        cost, cells = _single(first, steps, ~cloud.valid, offsets, lengths)
-    path = _assemble(cloud.base, cells, offsets, cloud.grid, start, lengths)
+        steps = np.diff(base, axis=1).astype(float)  # (N, p-1, d), integers
+        cost, cells = _single(first, steps, ~valid, offsets, lengths)
+    path = _assemble(base, cells, offsets, cloud.grid, start, lengths)
     return path, cost * cloud.grid**2
 
 
