@@ -37,3 +37,24 @@ def test_straight_line_is_kept():
     t = np.arange(40.0)
     line = np.column_stack([3.0 * t + 1.0, -0.5 * t + 7.0])
     assert np.allclose(smooth_path(line), line)
+
+
+def test_batched_runs_equal_each_run_smoothed_alone():
+    """Columns and NaN-separated runs of one length are smoothed together; each must come out
+    as if it were smoothed on its own (same ridge, same fit)."""
+    rng = np.random.default_rng(2)
+    path = np.stack([_reach(rng, 70) for _ in range(9)], axis=1)  # (p, m, 2)
+    path = np.round(path + rng.normal(0, 0.2, path.shape))
+    path[30:33, 1] = path[:25, 2] = path[10, 3, 0] = path[60:, 4] = np.nan  # runs of many lengths
+    path[:, 5] = path[:, 6] + 40.0  # identical shapes: equal ridges, batched side by side
+    for tolerance in (0.5, 1.0):
+        batched = smooth_path(path, smoothing_px=tolerance)
+        assert np.array_equal(np.isnan(batched), np.isnan(path))
+        for j in range(path.shape[1]):
+            ok = np.isfinite(path[:, j]).all(axis=1)
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], ok, [0]])))
+            for start, stop in zip(edges[::2], edges[1::2], strict=True):
+                alone = smooth_path(path[start:stop, j], smoothing_px=tolerance)
+                np.testing.assert_allclose(batched[start:stop, j], alone, rtol=0, atol=1e-9)
+        assert np.abs(batched - path)[np.isfinite(path)].max() <= tolerance + 1e-9
+        assert not np.allclose(batched, path, equal_nan=True)  # it did smooth
