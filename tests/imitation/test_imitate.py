@@ -78,6 +78,19 @@ def test_route_starts_at_the_given_start() -> None:
     np.testing.assert_array_equal(plan.path[0], [30.25, 40.5])
 
 
+def test_a_marker_with_an_unknown_start_takes_its_warped_start() -> None:
+    """A marker hidden at rest has a NaN start row: it starts where the warp puts it."""
+    path, points = template_case(4)
+    markers = np.stack([path + np.array([0, -40]), path], axis=1)  # (p, 2, 2)
+    given = np.array([[np.nan, np.nan], [33.5, 41.0]])
+    plan = imitate(markers, points, points + 4.0, start=given)
+    default = imitate(markers, points, points + 4.0)
+    np.testing.assert_array_equal(plan.path[0, 1], [33.5, 41.0])
+    np.testing.assert_array_equal(plan.path[:, 0], default.path[:, 0])
+    with pytest.raises(TpiError, match="only some coordinates NaN"):
+        imitate(markers, points, points, start=np.array([[np.nan, 1.0], [33.5, 41.0]]))
+
+
 def test_each_marker_is_routed_as_if_alone() -> None:
     path, points = template_case(2)
     markers = np.stack(

@@ -5,7 +5,8 @@ pixels, d = 3 world metres); control points are (k, d), the template's P_i and t
 (paper, IV-A), conventionally with the start pair first. Every marker is warped by the same warp
 and routed independently (the paper's "each point-of-interest independently"). The route of each
 marker starts exactly at ``start`` (default: the warped first path point, which is the task start
-when the start pair is among the control points and λ = 0). Waypoints and obstacles act on one
+when the start pair is among the control points and λ = 0; a marker whose ``start`` row is NaN,
+e.g. one hidden at rest, takes that default). Waypoints and obstacles act on one
 marker, ``marker`` (default -1, the hand).
 """
 
@@ -222,8 +223,8 @@ def _tasks(paths, sources, targets, waypoints, obstacles, starts) -> tuple[list[
         start = starts[b]
         if start is not None:
             start = np.broadcast_to(np.asarray(start, dtype=float), shape).copy()
-            if not np.isfinite(start).all():
-                raise TpiError(f"start {b}: contains NaN or inf")
+            if np.isinf(start).any() or (np.isnan(start).any(-1) != np.isnan(start).all(-1)).any():
+                raise TpiError(f"start {b}: inf, or a marker with only some coordinates NaN")
         wps, obs = (
             as_constraints(waypoints[b], obstacles[b], shape[1])
             if waypoints[b] or obstacles[b]
@@ -260,7 +261,8 @@ def _solve(tasks: list[_Task], results: list[dict], lam, radius, grid, method) -
     starts = by_marker[:, :, 0].copy()
     for i, t in enumerate(tasks):
         if t.start is not None:
-            starts[i] = t.start
+            known = ~np.isnan(t.start.reshape(m, d)).any(-1)  # NaN rows keep the warped start
+            starts[i, known] = t.start.reshape(m, d)[known]
     flat = Cloud(cloud.base.reshape(n * m, P, d), cloud.valid.reshape(n * m, P, -1), grid, radius)
     routed, cost = route(
         flat, starts.reshape(n * m, d), method=method, lengths=np.repeat(lengths, m)

@@ -238,9 +238,10 @@ def _calibration(stereo: StereoCalibration, camera: str) -> Calibration:
 
 
 def _start(points: np.ndarray) -> np.ndarray | None:
-    """The task's rest markers as the route start, when every one of them is known."""
+    """The task's rest markers as the route start; a marker not seen at rest (NaN) is left to
+    the warp (its warped template start)."""
     points = np.asarray(points, float)
-    return points if np.isfinite(points).all() else None
+    return None if np.isnan(points).all() else points
 
 
 def _timing(template: Template, t_start: int) -> np.ndarray:
