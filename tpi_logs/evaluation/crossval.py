@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from tpi_logs.errors import TpiError
 from tpi_logs.evaluation import metrics as path_metrics
@@ -426,7 +427,12 @@ _TASKS: list[TaskCase] = []
 
 
 def _init_worker(tasks: list[TaskCase]) -> None:
-    """Process pool initialiser: the task scenes, sent once per worker."""
+    """Process pool initialiser: the task scenes, sent once per worker, and one BLAS thread.
+
+    The pool already puts one worker on each core; BLAS threads on top of that only contend
+    (an 80x80 ``eigh`` of the smoother took 30-64 ms threaded against 0.35 ms on one thread).
+    """
+    threadpool_limits(1, user_api="blas")
     _TASKS[:] = tasks
 
 
