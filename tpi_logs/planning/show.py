@@ -19,7 +19,7 @@ from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan
 from tpi_logs.planning.messages import ROOT, step_clouds
 from tpi_logs.planning.run import PlanRun
-from tpi_logs.planning.task import TaskPlan, _planner
+from tpi_logs.planning.task import TaskPlan, planner_options
 from tpi_logs.template import CAMERAS, Calibration
 from tpi_logs.viewer.layout import blueprint
 from tpi_logs.viewer.plan import ipa_history, log_plan, log_plan_on_image, plan_root
@@ -41,7 +41,7 @@ def ipa_steps(plan: TaskPlan, name: str) -> tuple[list[Plan], str]:
     world = name == WORLD
     waypoints, obstacles = plan.constraints[name]
     options = {"waypoints": waypoints, "obstacles": obstacles, "start": made.path[0]}
-    options.update(_planner(plan.options, world=world))
+    options.update(planner_options(plan.options, world=world))
     if len(plan.template_ids) > 1:  # fused: the same templates, weights and pairs again
         scores = {s.template.id: s for s in plan.ranking}
         used = [scores[i] for i in plan.template_ids]

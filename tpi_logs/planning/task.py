@@ -265,7 +265,7 @@ def _single(task: Scene, score: TemplateScore, options: PlanOptions, t_start: in
                 waypoints=constraints[camera][0],
                 obstacles=constraints[camera][1],
                 start=_start(task.start[camera]),
-                **_planner(options),
+                **planner_options(options),
             )
             corrs[camera] = corr
     except TpiError as exc:
@@ -279,7 +279,9 @@ def _image_constraints(task: Scene) -> dict[str, tuple[list[Waypoint], list[Obst
     return {c: (waypoints_in(task, c), obstacles_in(task, c)) for c in CAMERAS}
 
 
-def _planner(options: PlanOptions, *, world: bool = False) -> dict[str, Any]:
+def planner_options(options: PlanOptions, *, world: bool = False) -> dict[str, Any]:
+    """The ``imitate`` keyword arguments of ``options`` (the 3-D radius and grid when ``world``);
+    shared by planning and its rerun replay so both plan with the same settings."""
     return {
         "lam": options.lam,
         "radius": options.world_radius if world else options.radius,
@@ -307,7 +309,7 @@ def _world(task: Scene, score: TemplateScore, options: PlanOptions, t_start: int
         waypoints=waypoints,
         obstacles=obstacles,
         start=_start(task.start_3d),
-        **_planner(options, world=True),
+        **planner_options(options, world=True),
     )
     cals = {"left": task.calibration.left, "right": task.calibration.right}
     paths = {c: project(plan.path, cals[c]) for c in CAMERAS}
@@ -347,7 +349,7 @@ def _fused(
             weights=weights,
             obstacles=constraints[camera][1],
             start=_start(task.start[camera]),
-            **_planner(options),
+            **planner_options(options),
         )
         corrs[camera] = scores[0].cameras[camera].correspondence
     w = np.asarray(weights) / np.sum(weights)
