@@ -25,7 +25,7 @@ from scipy.interpolate import RBFInterpolator
 
 from tpi_logs import imitate, imitate_batch
 from tpi_logs.imitation.cloud import candidate_cloud
-from tpi_logs.imitation.route import _dp_kernel
+from tpi_logs.imitation.route import dp_kernel
 
 RATE = 20.0  # Hz, the sample world's frame rate
 
@@ -131,7 +131,7 @@ def first_call() -> None:
     start = time.perf_counter()
     imitate(path, points, task)
     took = time.perf_counter() - start
-    stats = _dp_kernel.stats
+    stats = dp_kernel.stats
     how = "loaded from the cache" if stats.cache_hits else "JIT compiled (cache empty or stale)"
     print(f"first imitate call: {took:.2f} s, route kernel {how}; excluded from the timings")
 

@@ -62,7 +62,7 @@ def route(
     first = _first_costs(base, start, cloud.grid, offsets)  # (N, c), grid² units
     if method == "dp":
         order = _fortran(cloud.half, d)
-        cost, cells = _dp_kernel(first, base, valid, offsets, order, lengths)
+        cost, cells = dp_kernel(first, base, valid, offsets, order, lengths)
     else:
         steps = np.diff(base, axis=1).astype(float)  # (N, p-1, d), integers
         cost, cells = _single(first, steps, ~valid, offsets, lengths)
@@ -111,8 +111,17 @@ def _assemble(base, cells, offsets, grid, start, lengths):  # pragma: no cover -
 
 
 @_compiled
-def _dp_kernel(first, base, valid, offsets, order, lengths):  # pragma: no cover - compiled
-    """Exact Viterbi, route by route over each step's valid cells in Fortran order (invalid
+def dp_kernel(  # pragma: no cover - compiled
+    first: np.ndarray,
+    base: np.ndarray,
+    valid: np.ndarray,
+    offsets: np.ndarray,
+    order: np.ndarray,
+    lengths: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``"dp"`` route kernel (public so benchmarks can read its numba cache stats).
+
+    Exact Viterbi, route by route over each step's valid cells in Fortran order (invalid
     cells never win, so dropping them keeps the passes' tie-breaks: among equal costs the first
     in Fortran order wins). Cell positions are integers (grid units), so every sum is exact.
     Returns the cost (N,) in grid² and the chosen cell (N, p-1) per step."""
