@@ -511,7 +511,9 @@ class _Runner:
                 raise TpiError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         self.tasks_arg = self.client.scatter(tasks, broadcast=True)
 
-    def map(self, fn: Callable[..., Chunk], jobs: list[tuple], options: StudyOptions):
+    def map(
+        self, fn: Callable[..., Chunk], jobs: list[tuple], options: StudyOptions
+    ) -> Iterator[Chunk]:
         """Yield each job's ``Chunk`` as it completes."""
         if self.client is not None:
             from dask.distributed import as_completed as dask_completed
