@@ -1,7 +1,7 @@
 """``tpi-logs plan``: a task log → template selection → imitation per camera → 3-D → output log.
 
 ``plan_task`` is the pure pipeline, ``write_planned_log`` the write-back, ``run_plan`` both with
-the reading of the task and the store (see ``docs/design.md``, the plan issue).
+the reading of the task and the store (channels: ``schemas/README.md``).
 """
 
 from tpi_logs.planning.console import summary_lines
