@@ -11,21 +11,16 @@ from pathlib import Path
 
 
 @contextmanager
-def atomic_path(final: Path, *, directory: bool = False, force: bool = True) -> Iterator[Path]:
+def atomic_path(final: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``final``; on success rename it onto ``final``.
 
-    On an exception the temporary file or folder is removed and ``final`` is left as it was.
-    With ``force=False`` an existing ``final`` is an error (``FileExistsError``).
+    On an exception the temporary file is removed and ``final`` is left as it was.
     """
     final = Path(final)
-    if final.exists() and not force:
-        raise FileExistsError(f"{final}: exists (use --force to overwrite)")
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp_root = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
     tmp = tmp_root / final.name
     try:
-        if directory:
-            tmp.mkdir()
         yield tmp
         if final.is_dir() and not final.is_symlink():
             shutil.rmtree(final)
