@@ -47,8 +47,8 @@ StoreOption = Annotated[
     Path | None,
     typer.Option(
         "--store",
-        help="Template store file [default: $TPI_LOGS_STORE, else "
-        "$XDG_DATA_HOME/tpi-logs/templates.sqlite].",
+        help="Template store file (default: $TPI_LOGS_STORE, else "
+        "$XDG_DATA_HOME/tpi-logs/templates.sqlite).",
         show_default=False,
     ),
 ]
@@ -233,7 +233,7 @@ def plan(
     fuse: Annotated[int, typer.Option("--fuse", help="Fuse the K best templates.")] = 1,
     space: Annotated[str, typer.Option("--space", help="image or world.")] = "image",
     out: Annotated[
-        Path | None, typer.Option("--out", help="Output log [default: beside the task, .planned].")
+        Path | None, typer.Option("--out", help="Output log (default: beside the task, .planned).")
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     lam: Annotated[float, typer.Option("--lam", help="Warp regularisation lambda.")] = 0.0,
@@ -273,14 +273,14 @@ def evaluate(
     store: StoreOption = None,
     tasks: Annotated[
         list[Path] | None,
-        typer.Option("--tasks", metavar="PATH", help="Task logs [default: the stored scenes]."),
+        typer.Option("--tasks", metavar="PATH", help="Task logs (default: the stored scenes)."),
     ] = None,
     fuse: Annotated[int, typer.Option("--fuse", help="Also fused plans of the K best.")] = 0,
     baseline: Annotated[
         bool, typer.Option("--baseline/--no-baseline", help="DMP baseline (bench extra).")
     ] = True,
     workers: Annotated[
-        int | None, typer.Option("--workers", help="Local processes [default: all cores].")
+        int | None, typer.Option("--workers", help="Local processes (default: all cores).")
     ] = None,
     scheduler: Annotated[
         str | None,
@@ -311,7 +311,7 @@ def demo(
     out: Annotated[Path, typer.Option("--out", metavar="DIR", help="Folder for every result.")],
     logs: Annotated[
         Path | None,
-        typer.Option("--logs", help="Demonstration and task logs [default: the bundled samples]."),
+        typer.Option("--logs", help="Demonstration and task logs (default: the bundled samples)."),
     ] = None,
 ) -> None:
     """The whole pipeline in one go: ingest, plan a task, cross-validate, a rerun recording."""
