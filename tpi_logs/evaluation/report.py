@@ -23,7 +23,6 @@ EXPERIMENTS: tuple[int, ...] = (1, 2, 3, 4, 5)
 METRICS: tuple[str, ...] = ("apd", "msd", "r2")
 BASES: tuple[str, ...] = ("time", "arc")
 SPACES: tuple[str, ...] = ("left", "right", "3d")
-METHODS: tuple[str, ...] = ("tpi", "fused", "dmp")
 R2_GOOD = 0.7
 """The paper's threshold for a path "close enough" to the human one (VI)."""
 
