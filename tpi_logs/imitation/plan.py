@@ -187,7 +187,7 @@ def imitate_batch(
         todo = again
         if not todo:
             break
-    return [_plan(t, r, one) for t, r, one in zip(tasks, results, single, strict=True)]
+    return [_plan(r, one) for r, one in zip(results, single, strict=True)]
 
 
 def _tasks(paths, sources, targets, waypoints, obstacles, starts) -> tuple[list[_Task], list[bool]]:
@@ -297,7 +297,7 @@ def _add_pairs(task: _Task, check: Check, marker: int) -> bool:
     return added
 
 
-def _plan(task: _Task, res: dict, single: bool) -> Plan:
+def _plan(res: dict, single: bool) -> Plan:
     """Assemble the Plan of one finished task; (p, d) inputs get (p, d) outputs."""
     check: Check | None = res["check"]
     solved: _Solved = res["solved"]
