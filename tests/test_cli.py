@@ -34,3 +34,14 @@ def test_demo_into_an_unwritable_folder_is_a_one_line_error(tmp_path: Path) -> N
     assert result.returncode == 1
     assert result.stderr == f"error: {blocker / 'out'}: cannot write there (Not a directory)\n"
     assert [p.name for p in tmp_path.iterdir()] == ["file"]
+
+
+def test_the_package_exports_load_on_first_use() -> None:
+    """``import tpi_logs`` stays light; every name in ``__all__`` resolves when asked for."""
+    code = (
+        "import sys, tpi_logs; light = 'numba' not in sys.modules and 'cv2' not in sys.modules; "
+        "[getattr(tpi_logs, n) for n in tpi_logs.__all__]; print(light, 'numba' in sys.modules)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["True", "True"]
