@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from tpi_logs.atomic import atomic_path
 from tpi_logs.errors import TpiError
 from tpi_logs.evaluation import metrics as path_metrics
 from tpi_logs.evaluation.report import (
@@ -613,36 +614,33 @@ def run_study(
 
 
 def _write_part(path: Path, cells: list[dict[str, Any]]) -> None:
-    tmp = path.with_suffix(".tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as f:
         for cell in cells:
             f.write(json.dumps(cell, allow_nan=False) + "\n")
-    os.replace(tmp, path)
 
 
 def _write_plans(path: Path, plans: list[tuple[int, int, np.ndarray]]) -> None:
     if not plans:
         return
     lengths = np.array([len(p) for _, _, p in plans])
-    np.savez(
-        path,
-        experiments=np.array([(a, b) for a, b, _ in plans], dtype=np.int16),
-        lengths=lengths,
-        points=np.concatenate([p for _, _, p in plans]),
-    )
+    with atomic_path(path) as tmp:
+        np.savez(
+            tmp,
+            experiments=np.array([(a, b) for a, b, _ in plans], dtype=np.int16),
+            lengths=lengths,
+            points=np.concatenate([p for _, _, p in plans]),
+        )
 
 
 def _join(parts: list[Path], out: Path) -> int:
     """Concatenate JSONL parts into ``out`` (temp file + rename); returns the number of lines."""
     count = 0
-    tmp = out.with_suffix(".tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
+    with atomic_path(out) as tmp, open(tmp, "w", encoding="utf-8") as f:
         for part in parts:
             with open(part, encoding="utf-8") as src:
                 for line in src:
                     f.write(line)
                     count += 1
-    os.replace(tmp, out)
     return count
 
 
@@ -651,12 +649,14 @@ def _join_plans(parts: list[Path], out: Path) -> Path | None:
     if not parts:
         return None
     loaded = [np.load(p) for p in parts]
-    tmp = out.with_name(out.stem + ".tmp.npz")
-    np.savez(
-        tmp,
-        **{k: np.concatenate([z[k] for z in loaded]) for k in ("experiments", "lengths", "points")},
-    )
-    os.replace(tmp, out)
+    with atomic_path(out) as tmp:
+        np.savez(
+            tmp,
+            **{
+                k: np.concatenate([z[k] for z in loaded])
+                for k in ("experiments", "lengths", "points")
+            },
+        )
     return out
 
 
