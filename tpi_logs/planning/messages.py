@@ -15,6 +15,7 @@ import numpy as np
 
 from tpi_logs import __version__
 from tpi_logs.imitation.correspond import WORLD, Correspondence
+from tpi_logs.logs.messages import header, points, time_msg
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.planning.task import TaskPlan
 from tpi_logs.template import CAMERAS, Calibration
@@ -48,20 +49,6 @@ def _t() -> Any:
     return typestore().types
 
 
-def _time(stamp_ns: int) -> object:
-    sec, nanosec = divmod(int(stamp_ns), 10**9)
-    return _t()["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
-
-
-def _header(stamp_ns: int, frame_id: str) -> object:
-    return _t()["std_msgs/msg/Header"](stamp=_time(stamp_ns), frame_id=frame_id)
-
-
-def _point(xyz: np.ndarray) -> object:
-    x, y, z = (float(v) for v in xyz)
-    return _t()["geometry_msgs/msg/Point"](x=x, y=y, z=z)
-
-
 def _color(rgba: tuple[float, float, float, float]) -> object:
     r, g, b, a = rgba
     return _t()["foxglove_msgs/msg/Color"](r=r, g=g, b=b, a=a)
@@ -80,9 +67,9 @@ def _points2(xy: np.ndarray) -> list[object]:
 def _pose(stamp_ns: int, frame_id: str, xyz: np.ndarray) -> object:
     t = _t()
     pose = t["geometry_msgs/msg/Pose"](
-        position=_point(xyz), orientation=t["geometry_msgs/msg/Quaternion"](x=0, y=0, z=0, w=1)
+        position=points([xyz])[0], orientation=t["geometry_msgs/msg/Quaternion"](x=0, y=0, z=0, w=1)
     )
-    return t["geometry_msgs/msg/PoseStamped"](header=_header(stamp_ns, frame_id), pose=pose)
+    return t["geometry_msgs/msg/PoseStamped"](header=header(stamp_ns, frame_id), pose=pose)
 
 
 def step_clouds(plan: TaskPlan, camera: str, cal: Calibration) -> list[np.ndarray]:
@@ -114,7 +101,7 @@ def annotations(plan: TaskPlan, camera: str, cal: Calibration) -> Iterator[Outgo
     colours = [_marker_rgba(n) for n in plan.marker_names]
     topic = f"{ROOT}/{camera}/annotations"
     for step, stamp in enumerate(plan.stamps):
-        when = _time(int(stamp))
+        when = time_msg(int(stamp))
         shapes = [
             points_type(
                 timestamp=when, type=3, points=_points2(raw[:, m]), outline_color=_color(c),
@@ -156,7 +143,7 @@ def path_messages(plan: TaskPlan, frame_id: str, prefix: str = ROOT) -> Iterator
     ]
     poses = [_pose(s, frame_id, xyz) for s, xyz in steps]
     start = int(plan.stamps[0])
-    path = _t()["nav_msgs/msg/Path"](header=_header(start, frame_id), poses=poses)
+    path = _t()["nav_msgs/msg/Path"](header=header(start, frame_id), poses=poses)
     yield Outgoing(f"{prefix}/path", "nav_msgs/msg/Path", path, start)
     for pose, (stamp, _) in zip(poses, steps, strict=True):
         yield Outgoing(f"{prefix}/pose", "geometry_msgs/msg/PoseStamped", pose, stamp)
@@ -169,10 +156,10 @@ def control_pairs(plan: TaskPlan, frame_id: str) -> Iterator[Outgoing]:
         d = p.control_source.shape[1]
         pad = (lambda a: np.hstack([a, np.zeros((len(a), 1))])) if d == 2 else (lambda a: a)
         message = _t()["tpi_msgs/msg/ControlPairs"](
-            header=_header(int(plan.stamps[0]), frame_id if name == WORLD else ""),
+            header=header(int(plan.stamps[0]), frame_id if name == WORLD else ""),
             camera="" if name == WORLD else name,
-            template_points=[_point(x) for x in pad(p.control_source)],
-            task_points=[_point(x) for x in pad(p.control_target)],
+            template_points=points(pad(p.control_source)),
+            task_points=points(pad(p.control_target)),
             roles=roles,
         )
         yield Outgoing(
@@ -197,7 +184,7 @@ def plan_info(plan: TaskPlan, topic: str = f"{ROOT}/info") -> Outgoing:
     world = plan.space == "world"
     names = sorted(plan.metrics)
     message = _t()["tpi_msgs/msg/PlanInfo"](
-        header=_header(int(plan.stamps[0]), ""),
+        header=header(int(plan.stamps[0]), ""),
         template_id=plan.template_id,
         generator=GENERATOR,
         space=plan.space,
@@ -222,9 +209,9 @@ def markers_3d(plan: TaskPlan, frame_id: str) -> Iterator[Outgoing]:
     for stamp, xyz in zip(plan.stamps, plan.path_3d, strict=True):
         seen = np.isfinite(xyz).all(1)
         message = t["tpi_msgs/msg/TrackedMarkers"](
-            header=_header(int(stamp), frame_id),
+            header=header(int(stamp), frame_id),
             names=list(plan.marker_names),
-            positions=[_point(np.where(ok, x, 0.0)) for x, ok in zip(xyz, seen, strict=True)],
+            positions=points(np.where(seen[:, None], xyz, 0.0)),
             visible=seen,
             rectified=True,
         )

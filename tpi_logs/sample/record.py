@@ -19,6 +19,7 @@ import numpy as np
 
 from tpi_logs import __version__
 from tpi_logs.errors import TpiError
+from tpi_logs.logs.messages import header, points
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.logs.write import LogFormat, LogWriter
 from tpi_logs.sample.render import Renderer
@@ -42,18 +43,6 @@ EXTENSIONS: dict[LogFormat, str] = {
 WAYPOINT_TOLERANCE = 0.03  # m, half the patch's side
 
 
-def _header(stamp_ns: int, frame_id: str) -> object:
-    t = typestore().types
-    sec, nanosec = divmod(int(stamp_ns), 10**9)
-    stamp = t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
-    return t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
-
-
-def _points(xyz: np.ndarray) -> list[object]:
-    point = typestore().types["geometry_msgs/msg/Point"]
-    return [point(x=float(x), y=float(y), z=float(z)) for x, y, z in xyz]
-
-
 def camera_info(cal: Calibration, stamp_ns: int) -> object:
     """The ``sensor_msgs/msg/CameraInfo`` of one camera."""
     t = typestore().types
@@ -61,7 +50,7 @@ def camera_info(cal: Calibration, stamp_ns: int) -> object:
         x_offset=0, y_offset=0, height=0, width=0, do_rectify=False
     )
     return t["sensor_msgs/msg/CameraInfo"](
-        header=_header(stamp_ns, cal.frame_id), height=cal.height, width=cal.width,
+        header=header(stamp_ns, cal.frame_id), height=cal.height, width=cal.width,
         distortion_model=cal.distortion_model, d=np.asarray(cal.D, np.float64),
         k=cal.K.astype(np.float64).ravel(), r=cal.R.astype(np.float64).ravel(),
         p=cal.P.astype(np.float64).ravel(), binning_x=0, binning_y=0, roi=roi,
@@ -79,13 +68,13 @@ def encode_jpeg(rgb: np.ndarray) -> np.ndarray:
 def image_message(rgb: np.ndarray, stamp_ns: int, frame_id: str, compressed: bool) -> object:
     """``CompressedImage`` (jpeg) or raw ``Image`` (rgb8) of an RGB frame."""
     t = typestore().types
-    header = _header(stamp_ns, frame_id)
+    head = header(stamp_ns, frame_id)
     if compressed:
         data = encode_jpeg(rgb)
-        return t["sensor_msgs/msg/CompressedImage"](header=header, format="jpeg", data=data)
+        return t["sensor_msgs/msg/CompressedImage"](header=head, format="jpeg", data=data)
     h, w = rgb.shape[:2]
     return t["sensor_msgs/msg/Image"](
-        header=header, height=h, width=w, encoding="rgb8", is_bigendian=0, step=3 * w,
+        header=head, height=h, width=w, encoding="rgb8", is_bigendian=0, step=3 * w,
         data=np.ascontiguousarray(rgb).ravel(),
     )  # fmt: skip
 
@@ -95,14 +84,14 @@ def markers_message(xyz: np.ndarray, visible: np.ndarray, stamp_ns: int, frame_i
     if xyz.shape[1] == 2:
         xyz = np.concatenate([xyz, np.zeros((len(xyz), 1))], axis=1)
     return typestore().types["tpi_msgs/msg/TrackedMarkers"](
-        header=_header(stamp_ns, frame_id), names=list(MARKERS), positions=_points(xyz),
+        header=header(stamp_ns, frame_id), names=list(MARKERS), positions=points(xyz),
         visible=np.asarray(visible, bool), rectified=False,
     )  # fmt: skip
 
 
 def _demo_info(demo: Demonstration, stamp_ns: int) -> object:
     return typestore().types["tpi_msgs/msg/DemoInfo"](
-        header=_header(stamp_ns, ""), kind=demo.kind, experiment=demo.experiment,
+        header=header(stamp_ns, ""), kind=demo.kind, experiment=demo.experiment,
         subject=demo.subject, trial=1, seed=demo.seed, scene=f"sample experiment {demo.experiment}",
         generator=GENERATOR,
     )  # fmt: skip
@@ -110,7 +99,7 @@ def _demo_info(demo: Demonstration, stamp_ns: int) -> object:
 
 def _waypoints(demo: Demonstration, stamp_ns: int) -> object:
     return typestore().types["tpi_msgs/msg/Waypoints"](
-        header=_header(stamp_ns, demo.calibration.left.frame_id), points=_points(demo.waypoint),
+        header=header(stamp_ns, demo.calibration.left.frame_id), points=points(demo.waypoint),
         tolerances=np.full(len(demo.waypoint), WAYPOINT_TOLERANCE), obstacle_centres=[],
         obstacle_radii=np.zeros(0),
     )  # fmt: skip
