@@ -14,7 +14,7 @@ from tpi_logs.ingest import decode
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.discover import StreamSet, discover, require_stereo
 from tpi_logs.ingest.notes import Note
-from tpi_logs.ingest.reduce import NEVER_FOUND, Track, motion_onset, track_of
+from tpi_logs.ingest.reduce import NEVER_FOUND, Track, hand_index, motion_onset, track_of
 from tpi_logs.ingest.scene import scene_of
 from tpi_logs.ingest.stream import Observations, observe
 from tpi_logs.logs.read import LogReader
@@ -107,7 +107,7 @@ def template_of(reading: Reading) -> tuple[Template, list[Note]]:
     if reading.onset is None:
         raise LogError(obs.path, "no motion: the hand marker never leaves its start position")
     start, start_3d = _start(track)
-    hand = track.marker_names.index("hand") if "hand" in track.marker_names else -1
+    hand = hand_index(track.marker_names)
     scene, warnings = scene_of(
         obs.rest_images,
         obs.calibration,

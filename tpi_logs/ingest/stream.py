@@ -19,6 +19,7 @@ from tpi_logs.errors import LogError
 from tpi_logs.ingest import decode
 from tpi_logs.ingest.discover import CAMERA_INFO, DEMO_INFO, TRACKED, WAYPOINTS, StreamSet
 from tpi_logs.ingest.pairing import DEFAULT_TOLERANCE_NS, StampPairer
+from tpi_logs.ingest.reduce import hand_index
 from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration
@@ -42,8 +43,7 @@ class StreamOptions:
     @property
     def hand(self) -> int:
         """Index of the path marker: ``hand``, else the last (most distal) class."""
-        names = self.marker_names
-        return names.index("hand") if "hand" in names else len(names) - 1
+        return hand_index(self.marker_names)
 
 
 @dataclass
