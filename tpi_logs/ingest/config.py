@@ -16,7 +16,7 @@ tolerance_ms = 5.0
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -81,7 +81,7 @@ def load_config(path: Path) -> IngestConfig:
         tolerance = pairing["tolerance_ms"]
         if not isinstance(tolerance, int | float) or tolerance <= 0:
             raise TpiError(f"{path}: pairing.tolerance_ms must be a positive number")
-        stream = StreamOptions(tolerance_ns=round(tolerance * 1e6), classes=stream.classes)
+        stream = replace(stream, tolerance_ns=round(tolerance * 1e6))
     max_gap = markers.get("max_gap_frames", MAX_GAP_FRAMES)
     if not isinstance(max_gap, int) or max_gap < 0:
         raise TpiError(f"{path}: markers.max_gap_frames must be a non-negative integer")
