@@ -161,17 +161,13 @@ def write_scene_log(
 
     With ``tracker`` also ``/tpi/markers/<camera>``: the true projections as rectified pixels.
     """
-    import cv2
-
+    from tpi_logs.logs.messages import header
     from tpi_logs.logs.schemas import typestore
     from tpi_logs.logs.write import LogWriter
+    from tpi_logs.sample.record import camera_info, image_message
 
     T = typestore().types
     stereo = calibration()
-
-    def header(ns: int, frame: str) -> object:
-        stamp = T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
-        return T["std_msgs/msg/Header"](stamp=stamp, frame_id=frame)
 
     def point(x: float, y: float, z: float = 0.0) -> object:
         return T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z))
@@ -228,53 +224,12 @@ def write_scene_log(
                 frame = f"stereo_{cam}_optical"
                 if cameras:
                     pixels = np.full((240, 320, 3), (40 * i) % 256, dtype=np.uint8)
-                    if compressed:
-                        ok, jpeg = cv2.imencode(".jpg", pixels)
-                        assert ok
-                        log.write(
-                            f"/stereo/{cam}/image_raw/compressed",
-                            "sensor_msgs/msg/CompressedImage",
-                            T["sensor_msgs/msg/CompressedImage"](
-                                header=header(ns, frame), format="jpeg", data=jpeg.reshape(-1)
-                            ),
-                            ns,
-                        )
-                    else:
-                        log.write(
-                            f"/stereo/{cam}/image_raw",
-                            "sensor_msgs/msg/Image",
-                            T["sensor_msgs/msg/Image"](
-                                header=header(ns, frame),
-                                height=240,
-                                width=320,
-                                encoding="rgb8",
-                                is_bigendian=0,
-                                step=960,
-                                data=pixels.reshape(-1),
-                            ),
-                            ns,
-                        )
-                    roi = T["sensor_msgs/msg/RegionOfInterest"](
-                        x_offset=0, y_offset=0, height=0, width=0, do_rectify=False
-                    )
-                    log.write(
-                        f"/stereo/{cam}/camera_info",
-                        "sensor_msgs/msg/CameraInfo",
-                        T["sensor_msgs/msg/CameraInfo"](
-                            header=header(ns, frame),
-                            height=240,
-                            width=320,
-                            distortion_model="plumb_bob",
-                            d=calib.D,
-                            k=calib.K.ravel(),
-                            r=calib.R.ravel(),
-                            p=calib.P.ravel(),
-                            binning_x=0,
-                            binning_y=0,
-                            roi=roi,
-                        ),
-                        ns,
-                    )
+                    topic = f"/stereo/{cam}/image_raw" + ("/compressed" if compressed else "")
+                    msgtype = "CompressedImage" if compressed else "Image"
+                    image = image_message(pixels, ns, frame, compressed)
+                    log.write(topic, f"sensor_msgs/msg/{msgtype}", image, ns)
+                    info = camera_info(calib, ns)
+                    log.write(f"/stereo/{cam}/camera_info", "sensor_msgs/msg/CameraInfo", info, ns)
                 X = np.concatenate([xyz, np.ones((4, 1))], axis=1) @ calib.P.T
                 uv = np.concatenate([X[:, :2] / X[:, 2:], np.zeros((4, 1))], axis=1)
                 log.write(
@@ -295,16 +250,14 @@ def write_scene_log(
 
 def write_plan_log(path: Path, *, steps: int = 4) -> Path:
     """The /tpi/plan channels of an output log: info, control pairs, path, poses, overlays."""
+    from tpi_logs.logs import messages
     from tpi_logs.logs.schemas import typestore
     from tpi_logs.logs.write import LogWriter
 
     T = typestore().types
 
-    def stamp(ns: int) -> object:
-        return T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
-
     def header(ns: int, frame: str = "stereo_left_optical") -> object:
-        return T["std_msgs/msg/Header"](stamp=stamp(ns), frame_id=frame)
+        return messages.header(ns, frame)
 
     def point(xyz: np.ndarray) -> object:
         x, y, z = (float(v) for v in np.resize(np.append(xyz, 0.0), 3))
@@ -366,7 +319,7 @@ def write_plan_log(path: Path, *, steps: int = 4) -> Path:
         for i in range(steps):
             log.write("/tpi/plan/pose", "geometry_msgs/msg/PoseStamped", pose(i), stamps[i])
             line = T["foxglove_msgs/msg/PointsAnnotation"](
-                timestamp=stamp(stamps[i]),
+                timestamp=messages.time_msg(stamps[i]),
                 type=3,
                 points=[T["foxglove_msgs/msg/Point2"](x=float(x), y=20.0) for x in range(3)],
                 outline_color=colour,
@@ -375,7 +328,7 @@ def write_plan_log(path: Path, *, steps: int = 4) -> Path:
                 thickness=1.0,
             )
             dots = T["foxglove_msgs/msg/PointsAnnotation"](
-                timestamp=stamp(stamps[i]),
+                timestamp=messages.time_msg(stamps[i]),
                 type=1,
                 points=[T["foxglove_msgs/msg/Point2"](x=5.0, y=float(y)) for y in range(i + 1)],
                 outline_color=colour,
@@ -384,7 +337,7 @@ def write_plan_log(path: Path, *, steps: int = 4) -> Path:
                 thickness=2.0,
             )
             circle = T["foxglove_msgs/msg/CircleAnnotation"](
-                timestamp=stamp(stamps[i]),
+                timestamp=messages.time_msg(stamps[i]),
                 position=T["foxglove_msgs/msg/Point2"](x=1.0, y=2.0),
                 diameter=6.0,
                 thickness=1.0,
@@ -392,7 +345,7 @@ def write_plan_log(path: Path, *, steps: int = 4) -> Path:
                 outline_color=colour,
             )
             label = T["foxglove_msgs/msg/TextAnnotation"](
-                timestamp=stamp(stamps[i]),
+                timestamp=messages.time_msg(stamps[i]),
                 position=T["foxglove_msgs/msg/Point2"](x=4.0, y=12.0),
                 text=f"step {i}",
                 font_size=10.0,
