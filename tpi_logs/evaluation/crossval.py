@@ -41,7 +41,7 @@ from tpi_logs.evaluation.report import (
     read_cells,
 )
 from tpi_logs.imitation.fuse import imitate_fused
-from tpi_logs.imitation.plan import imitate_batch
+from tpi_logs.imitation.plan import Plan, imitate_batch
 from tpi_logs.imitation.select import TemplateScore, score_template
 from tpi_logs.planning.task import camera_mismatch, obstacles_in, waypoints_in
 from tpi_logs.template import CAMERAS, Labels, Role, Scene, Template
@@ -106,9 +106,15 @@ def hand_index(template: Template) -> int:
 
 def human_of(template: Template) -> dict[str, np.ndarray]:
     """The hand path of a demonstration: per camera px and 3-D mm."""
-    hand = hand_index(template)
-    human = {c: np.asarray(template.paths[c][:, hand], float) for c in CAMERAS}
-    human["3d"] = np.asarray(template.path_3d[:, hand], float) * MM
+    return _hand_paths(template.paths, template.path_3d, hand_index(template))
+
+
+def _hand_paths(
+    paths: dict[str, np.ndarray], path_3d: np.ndarray, hand: int
+) -> dict[str, np.ndarray]:
+    """Marker ``hand`` of tracked paths (p, m, ·): per camera px and ``3d`` mm."""
+    human = {c: np.asarray(paths[c][:, hand], float) for c in CAMERAS}
+    human["3d"] = np.asarray(path_3d[:, hand], float) * MM
     return human
 
 
@@ -171,6 +177,14 @@ def _measure(items: Sequence[Measured]) -> None:
 def _failed(cell: dict[str, Any], problem: str) -> dict[str, Any]:
     cell.update(status=FAILED, problem=problem)
     return cell
+
+
+def _record_adjustment(cell: dict[str, Any], task: TaskCase, made: dict[str, Plan]) -> None:
+    """The plan adjustment of a cell's camera plans: most re-warps, and whether every camera met
+    the waypoints (only for tasks that have waypoints)."""
+    cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
+    if len(task.scene.waypoints.get("left", ())):
+        cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())
 
 
 def _score(template: Template, task: TaskCase) -> TemplateScore:
@@ -264,9 +278,7 @@ def template_row(
     for n, j in enumerate(usable):
         task, cell = tasks[j], cells[j]
         made = {c: plans[c][n] for c in CAMERAS}
-        cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
-        if len(task.scene.waypoints.get("left", ())):
-            cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())
+        _record_adjustment(cell, task, made)
         planned.append(({c: made[c].path for c in CAMERAS}, task.scene))
         if options.plan_paths:
             kept.append((template.labels.experiment, task.labels.experiment, made["left"].path))
@@ -413,9 +425,7 @@ def fused_cell(
     except TpiError as exc:
         return _failed(cell, f"fusion: {exc}")
     steps = min(len(p.path) for p in made.values())
-    cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
-    if len(task.scene.waypoints.get("left", ())):
-        cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())
+    _record_adjustment(cell, task, made)
     steps_made = {c: p.path[:steps] for c, p in made.items()}
     paths = _with_3d([(steps_made, task.scene)], options.grid)[0]
     _measure([(cell, paths, task)])
@@ -725,9 +735,7 @@ def task_cases(paths: Sequence[Path]) -> list[TaskCase]:
         scene, track, labels = read_scene(path)
         human = None
         if track is not None:
-            hand = len(track.marker_names) - 1
-            human = {c: np.asarray(track.paths[c][:, hand], float) for c in CAMERAS}
-            human["3d"] = np.asarray(track.path_3d[:, hand], float) * MM
+            human = _hand_paths(track.paths, track.path_3d, len(track.marker_names) - 1)
         cases.append(TaskCase(str(path), labels, scene, human))
     return cases
 
