@@ -121,14 +121,7 @@ def _apply(x, control, weights, affine) -> np.ndarray:
 
     The kernel matrix is built as (B, k, n), points last, so its inner loops run over n.
     """
-    d = x.shape[-1]
-    planes = x.transpose(2, 0, 1)  # (d, B, n)
-    sq = np.zeros((x.shape[0], control.shape[1], x.shape[1]))
-    for i in range(d):
-        diff = np.subtract(planes[i][:, None, :], control[:, :, i, None])
-        diff *= diff
-        sq += diff
-    phi = _kernel(sq, d)  # (B, k, n)
+    phi = _kernel(_sqdist(control, x), x.shape[-1])  # (B, k, n)
     bend = np.matmul(weights.transpose(0, 2, 1), phi)  # (B, d, n); padded ω are 0
     return affine[:, None, 0, :] + x @ affine[:, 1:, :] + bend.transpose(0, 2, 1)
 
