@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from tpi_logs.planning.run import PlanRun
+from tpi_logs.planning.task import finite_max
 
 
 def summary_lines(run: PlanRun) -> list[str]:
@@ -23,7 +24,7 @@ def summary_lines(run: PlanRun) -> list[str]:
         + "; IPA iterations: "
         + ", ".join(f"{name} {p.ipa_iterations}" for name, p in plan.plans.items())
         + ("" if plan.converged else " (not converged)"),
-        f"epipolar disagreement (hand): max {_max(plan.epipolar[:, -1]):.2f} px, "
+        f"epipolar disagreement (hand): max {_or_nan(finite_max(plan.epipolar[:, -1])):.2f} px, "
         f"mean {float(abs(plan.epipolar[:, -1]).mean()):.2f} px",
     ]
     for rank, alt in enumerate(plan.alternatives, start=2):
@@ -41,6 +42,5 @@ def summary_lines(run: PlanRun) -> list[str]:
     return lines
 
 
-def _max(values) -> float:
-    finite = values[abs(values) < float("inf")]
-    return float(finite.max()) if finite.size else float("nan")
+def _or_nan(value: float | None) -> float:
+    return float("nan") if value is None else value

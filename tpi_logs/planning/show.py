@@ -19,7 +19,7 @@ from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan
 from tpi_logs.planning.messages import ROOT, step_clouds
 from tpi_logs.planning.run import PlanRun
-from tpi_logs.planning.task import TaskPlan, planner_options
+from tpi_logs.planning.task import TaskPlan, fused_items, planner_options
 from tpi_logs.template import CAMERAS, Calibration
 from tpi_logs.viewer.layout import blueprint
 from tpi_logs.viewer.plan import ipa_history, log_plan, log_plan_on_image, plan_root
@@ -45,15 +45,8 @@ def ipa_steps(plan: TaskPlan, name: str) -> tuple[list[Plan], str]:
     if len(plan.template_ids) > 1:  # fused: the same templates, weights and pairs again
         scores = {s.template.id: s for s in plan.ranking}
         used = [scores[i] for i in plan.template_ids]
-        items = [
-            (
-                s.template.paths[name],
-                s.cameras[name].correspondence.template_points,
-                s.cameras[name].correspondence.task_points,
-            )
-            for s in used
-        ]
         weights = [s.score for s in used]
+        items = fused_items(used, name)
         history = ipa_history(items, planner=imitate_fused, weights=weights, **options)
     else:
         template = plan.score.template

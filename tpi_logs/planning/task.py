@@ -135,7 +135,7 @@ class TaskPlan:
             "k": self.k,
             "ipa_iterations": {n: p.ipa_iterations for n, p in self.plans.items()},
             "converged": self.converged,
-            "epipolar_px_max": _finite_max(self.epipolar[:, -1]),
+            "epipolar_px_max": finite_max(self.epipolar[:, -1]),
             "metrics": self.metrics,
         }
 
@@ -335,16 +335,8 @@ def _fused(
     plans, corrs = {}, {}
     constraints = _image_constraints(task)
     for camera in CAMERAS:
-        items = [
-            (
-                s.template.paths[camera],
-                s.cameras[camera].correspondence.template_points,
-                s.cameras[camera].correspondence.task_points,
-            )
-            for s in scores
-        ]
         plans[camera] = imitate_fused(
-            items,
+            fused_items(scores, camera),
             waypoints=constraints[camera][0],
             weights=weights,
             obstacles=constraints[camera][1],
@@ -359,6 +351,19 @@ def _fused(
     paths = {c: plans[c].path for c in CAMERAS}
     ids = tuple(s.template.id for s in scores)
     return _assemble(task, ids, scores[0], options, stamps, paths, plans, corrs, constraints)
+
+
+def fused_items(scores: Sequence[TemplateScore], camera: str) -> list[tuple[Any, Any, Any]]:
+    """``imitate_fused``'s items for one camera: each template's path and control point pairs;
+    shared by planning and its rerun replay so both fuse the same problem."""
+    return [
+        (
+            s.template.paths[camera],
+            s.cameras[camera].correspondence.template_points,
+            s.cameras[camera].correspondence.task_points,
+        )
+        for s in scores
+    ]
 
 
 def _assemble(
@@ -426,6 +431,7 @@ def human_metrics(plan: TaskPlan, human: Any) -> dict[str, float]:
     return out
 
 
-def _finite_max(values: np.ndarray) -> float | None:
+def finite_max(values: np.ndarray) -> float | None:
+    """The largest finite value, ``None`` when there is none."""
     finite = np.asarray(values)[np.isfinite(values)]
     return float(finite.max()) if finite.size else None
