@@ -16,7 +16,7 @@ from pathlib import Path
 from tpi_logs.errors import TpiError
 from tpi_logs.ingest.paths import find_logs
 from tpi_logs.ingest.run import INGESTED, PRESENT, Outcome, ingest_paths
-from tpi_logs.store import TemplateStore
+from tpi_logs.store import TemplateStore, delete_store
 
 BUNDLED_LOGS = Path(__file__).resolve().parent.parent / "sample_logs"
 """The sample logs that come with the project (10 demonstrations, 10 task logs, 2 bags)."""
@@ -59,13 +59,6 @@ def write_demo_samples(folder: Path) -> None:
 
     jobs = sample_jobs(range(1, 6), 2, LogFormat.MCAP, 0, False)
     write_sample_set(folder, [*jobs, Job(5, 3, LogFormat.MCAP, True, 0, True)])
-
-
-def fresh_store(path: Path) -> Path:
-    """Delete the store at ``path`` with its WAL files, so a run starts from nothing."""
-    for suffix in ("", "-wal", "-shm"):
-        path.with_name(path.name + suffix).unlink(missing_ok=True)
-    return path
 
 
 def ingest_lines(outcomes: Sequence[Outcome], store: Path) -> list[str]:
@@ -125,7 +118,8 @@ def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) ->
         write_demo_samples(logs)
         demos, tasks = demo_logs(logs)
     echo(f"{len(demos)} demonstration logs and {len(tasks)} task logs in {logs}")
-    store = fresh_store(out_dir / "templates.sqlite")
+    store = out_dir / "templates.sqlite"
+    delete_store(store)  # a fresh store: the run starts from nothing
     outcomes = ingest_paths(demos, store)
     for line in ingest_lines(outcomes, store):
         echo(line)

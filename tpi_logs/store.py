@@ -362,8 +362,13 @@ def _create_store(path: Path) -> None:
         with suppress(FileExistsError):  # another process created the store first
             os.link(tmp, path)
     finally:
-        for leftover in (tmp, Path(f"{tmp}-wal"), Path(f"{tmp}-shm")):
-            leftover.unlink(missing_ok=True)
+        delete_store(tmp)
+
+
+def delete_store(path: Path) -> None:
+    """Delete the store file at ``path`` with its WAL files (``-wal``, ``-shm``), if present."""
+    for suffix in ("", "-wal", "-shm"):
+        path.with_name(path.name + suffix).unlink(missing_ok=True)
 
 
 def _now() -> str:
