@@ -177,7 +177,6 @@ class LogReader(Closing):
         bag: Bag1Reader | Bag2Reader
         if self.format is LogFormat.ROS1:
             bag = Bag1Reader(self.path)
-            encoding = "ros1"
         else:
             custom = _bag2_metadata(self.path).get("custom_data") or {}
             for key, value in custom.items():
@@ -186,8 +185,8 @@ class LogReader(Closing):
             if self.format is LogFormat.ROS2:
                 _check_sqlite_size(self.path)
             bag = Bag2Reader(self.path)
-            encoding = "cdr"
         bag.open()
+        encoding = self.format.encoding
         self._bag = bag
         for conn in bag.connections:
             self._connections.setdefault(conn.topic, []).append(conn)
