@@ -2,7 +2,13 @@ import cv2
 import numpy as np
 
 from tpi_logs.template import Role
-from tpi_logs.vision.features import assign_roles, extract_features, match_features
+from tpi_logs.vision.features import assign_roles, extract_features
+from tpi_logs.vision.stereo import best_matches, descriptor_distances
+
+
+def match_features(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ratio-test (0.75), mutual nearest-neighbour matches of two descriptor sets."""
+    return best_matches(descriptor_distances(a, b), ratio=0.75, mutual=True)
 
 
 def _texture(seed: int) -> np.ndarray:

@@ -1,6 +1,6 @@
 """From pixels to points: undistortion, marker colours, scene features, stereo triangulation."""
 
-from tpi_logs.vision.features import assign_roles, extract_features, match_features, scene_features
+from tpi_logs.vision.features import assign_roles, extract_features, scene_features
 from tpi_logs.vision.markers import (
     DEFAULT_MARKER_CLASSES,
     ColourClass,
@@ -26,7 +26,6 @@ __all__ = [
     "distort_points",
     "extract_features",
     "fill_gaps",
-    "match_features",
     "project",
     "scene_features",
     "smooth_path",

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from tpi_logs.template import CAMERAS, Calibration, Features, Role, StereoCalibration
-from tpi_logs.vision.stereo import best_matches, descriptor_distances, stereo_match, triangulate
+from tpi_logs.vision.stereo import stereo_match, triangulate
 from tpi_logs.vision.undistort import undistort_points
 
 MAX_DEPTH = 1.0  # m: farther is beyond the workspace
@@ -46,13 +46,6 @@ def extract_features(
         return np.zeros((0, 2)), np.zeros((0, 128), np.float32), np.zeros((0, 2))
     raw = np.array([kp.pt for kp in keypoints], dtype=np.float64).reshape(-1, 2)
     return undistort_points(raw, cal), descriptors.astype(np.float32), raw
-
-
-def match_features(
-    template_desc: np.ndarray, task_desc: np.ndarray, *, ratio: float = 0.75, mutual: bool = True
-) -> tuple[np.ndarray, np.ndarray]:
-    """Indices ``(i, j)``: template feature ``i`` matches task feature ``j`` (ratio test)."""
-    return best_matches(descriptor_distances(template_desc, task_desc), ratio=ratio, mutual=mutual)
 
 
 def _polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
