@@ -48,18 +48,34 @@ def _parameter(path: np.ndarray, by: str) -> np.ndarray:
 def resample(path: np.ndarray, n: int, *, by: str = "time") -> np.ndarray:
     """Resample a path (p, ...) to n points on a cubic spline through it (see module docs)."""
     pts = np.asarray(path, dtype=float)
-    if by not in BY:
-        raise TpiError(f"resample: by must be one of {BY}, got {by!r}")
-    if pts.ndim < 2 or len(pts) < 2 or n < 2:
-        raise TpiError(f"resample: need a path of >= 2 points and n >= 2, got {pts.shape}, {n}")
-    if not np.isfinite(pts).all():
-        raise TpiError("resample: path contains NaN or inf")
+    _check_basis("resample", by)
+    _check_resample(pts, n)
     u = _parameter(pts, by)
     keep = np.concatenate([[True], np.diff(u) > 0])  # drop points that do not advance
     if keep.sum() < 2:
         return np.repeat(pts[:1], n, axis=0)
     spline = CubicSpline(u[keep], pts[keep], axis=0)
     return spline(np.linspace(0.0, 1.0, n))
+
+
+def _check_basis(name: str, by: str) -> None:
+    """``by`` is a resampling basis of ``BY``."""
+    if by not in BY:
+        raise TpiError(f"{name}: by must be one of {BY}, got {by!r}")
+
+
+def _check_resample(pts: np.ndarray, n: int) -> None:
+    """A path to resample has >= 2 finite points and goes to n >= 2 points."""
+    if pts.ndim < 2 or len(pts) < 2 or n < 2:
+        raise TpiError(f"resample: need a path of >= 2 points and n >= 2, got {pts.shape}, {n}")
+    if not np.isfinite(pts).all():
+        raise TpiError("resample: path contains NaN or inf")
+
+
+def _check_comparable(a: np.ndarray, b: np.ndarray) -> None:
+    """Plan and human path are both (p, d) or (p, m, d) with the same trailing shape."""
+    if a.shape[1:] != b.shape[1:] or a.ndim not in (2, 3):
+        raise TpiError(f"path_metrics: paths {a.shape} and {b.shape} are not comparable")
 
 
 def equal_length_metrics(plan: np.ndarray, human: np.ndarray) -> PathMetrics:
@@ -89,12 +105,10 @@ def path_metrics(plan_path: np.ndarray, human_path: np.ndarray, *, by: str = "ti
     ``by="arclength"`` resamples both to that number of points, uniformly in length. With
     several markers (p, m, d) each point is the stacked (m·d) vector of all markers.
     """
-    if by not in BY:
-        raise TpiError(f"path_metrics: by must be one of {BY}, got {by!r}")
+    _check_basis("path_metrics", by)
     a = np.asarray(plan_path, dtype=float)
     b = np.asarray(human_path, dtype=float)
-    if a.shape[1:] != b.shape[1:] or a.ndim not in (2, 3):
-        raise TpiError(f"path_metrics: paths {a.shape} and {b.shape} are not comparable")
+    _check_comparable(a, b)
     n = max(len(a), len(b))
     if by == "arclength" or len(a) != n:
         a = resample(a, n, by=by)
@@ -117,16 +131,12 @@ def resample_many(
     the same LAPACK call ``CubicSpline`` makes, so the evaluation's thousands of short paths do
     not each pay scipy's per-call set-up. Paths must share their trailing shape.
     """
-    if by not in BY:
-        raise TpiError(f"resample: by must be one of {BY}, got {by!r}")
+    _check_basis("resample", by)
     pts = [np.asarray(p, dtype=float) for p in paths]
     if len(pts) != len(sizes):
         raise TpiError(f"resample: {len(pts)} paths but {len(sizes)} sizes")
     for p, n in zip(pts, sizes, strict=True):
-        if p.ndim < 2 or len(p) < 2 or n < 2:
-            raise TpiError(f"resample: need a path of >= 2 points and n >= 2, got {p.shape}, {n}")
-        if not np.isfinite(p).all():
-            raise TpiError("resample: path contains NaN or inf")
+        _check_resample(p, n)
     if not pts:
         return []
     if len({p.shape[1:] for p in pts}) > 1:
@@ -240,15 +250,13 @@ def path_metrics_many(
     plans: Sequence[np.ndarray], humans: Sequence[np.ndarray], *, by: str = "time"
 ) -> PathMetrics:
     """``path_metrics`` of many (plan, human) pairs at once, arrays (B,); equal to the loop."""
-    if by not in BY:
-        raise TpiError(f"path_metrics: by must be one of {BY}, got {by!r}")
+    _check_basis("path_metrics", by)
     a = [np.asarray(p, dtype=float) for p in plans]
     b = [np.asarray(h, dtype=float) for h in humans]
     if len(a) != len(b):
         raise TpiError(f"path_metrics: {len(a)} plans but {len(b)} human paths")
     for p, h in zip(a, b, strict=True):
-        if p.shape[1:] != h.shape[1:] or p.ndim not in (2, 3):
-            raise TpiError(f"path_metrics: paths {p.shape} and {h.shape} are not comparable")
+        _check_comparable(p, h)
     sizes = [max(len(p), len(h)) for p, h in zip(a, b, strict=True)]
     both = a + b
     todo = [i for i, p in enumerate(both) if by == "arclength" or len(p) != sizes[i % len(a)]]
