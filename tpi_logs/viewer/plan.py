@@ -105,39 +105,14 @@ def log_plan(
         raise TpiError(f"plan has {steps} steps but {len(stamps)} stamps were given")
     root = plan_root(camera)
     names = marker_names(route.shape[1], names)
-    colours = [marker_colour(n) for n in names]
-    paths = {"route": route, "mapped": mapped}
-    if template_path is not None:
-        paths["template"] = as_markers(template_path)
-    for kind, path in paths.items():
-        for index, name in enumerate(names):
-            rec.log(
-                f"{root}/{kind}/{name}",
-                strips([path[:, index]], colors=PLAN_COLOURS[kind]),
-                static=True,
-            )
+    template = None if template_path is None else as_markers(template_path)
+    _log_paths(rec, root, {"route": route, "mapped": mapped, "template": template}, names)
     _log_control_pairs(rec, root, plan.control_source, plan.control_target)
     _log_constraints(rec, root, route.shape[-1], waypoints, obstacles)
-    for iteration, adjusted in enumerate(iterations):
-        rec.log(
-            f"{root}/ipa/{iteration}",
-            strips(list(as_markers(adjusted.path).transpose(1, 0, 2)), colors=colours),
-            static=True,
-        )
+    _log_iterations(rec, root, [as_markers(adjusted.path) for adjusted in iterations], names)
     clouds = cloud_steps(plan.cloud)
     small = 1.0 if route.shape[-1] == 2 else 0.002
-    for step in range(steps):
-        set_step_time(rec, step, int(stamps[step]))
-        rec.log(
-            f"{root}/cloud", points(clouds[step], colors=PLAN_COLOURS["cloud"], radii=small * 0.3)
-        )
-        rec.log(
-            f"{root}/step/mapped",
-            points(mapped[step], colors=PLAN_COLOURS["mapped"], radii=small * 0.6),
-        )
-        rec.log(
-            f"{root}/step/route", points(route[step], colors=colours, labels=names, radii=small)
-        )
+    _log_steps(rec, root, stamps, route, mapped, clouds, names, small)
     if camera is not None and calibration is not None:
         log_plan_on_image(
             rec,
@@ -185,15 +160,7 @@ def log_plan_on_image(
         )
     root = image_root(camera)
     names = marker_names(raw_route.shape[1], names)
-    colours = [marker_colour(n) for n in names]
-    paths = {"route": raw_route, "mapped": raw_mapped}
-    for kind, path in paths.items():
-        for index, name in enumerate(names if path is not None else ()):
-            rec.log(
-                f"{root}/{kind}/{name}",
-                strips([path[:, index]], colors=PLAN_COLOURS[kind]),
-                static=True,
-            )
+    _log_paths(rec, root, {"route": raw_route, "mapped": raw_mapped}, names)
     if control_points is not None and len(control_points):
         raw_control = distort_points(control_points, calibration)
         rec.log(
@@ -201,24 +168,63 @@ def log_plan_on_image(
             points(raw_control, colors=PLAN_COLOURS["route"], radii=2.0),
             static=True,
         )
-    for iteration, path in enumerate(iterations):
-        raw = distort_points(as_markers(path), calibration).transpose(1, 0, 2)
-        rec.log(f"{root}/ipa/{iteration}", strips(list(raw), colors=colours), static=True)
+    raw_iterations = [distort_points(as_markers(path), calibration) for path in iterations]
+    _log_iterations(rec, root, raw_iterations, names)
+    raw_clouds = [distort_points(cloud, calibration) for cloud in clouds]
+    _log_steps(rec, root, stamps, raw_route, raw_mapped, raw_clouds, names, 1.0)
+    return root
+
+
+def _log_paths(
+    rec: rr.RecordingStream, root: str, paths: Mapping[str, np.ndarray | None], names: list[str]
+) -> None:
+    """Each given (p, m, d) path as one static line strip per marker: ``<root>/<kind>/<name>``."""
+    for kind, path in paths.items():
+        for index, name in enumerate(names if path is not None else ()):
+            rec.log(
+                f"{root}/{kind}/{name}",
+                strips([path[:, index]], colors=PLAN_COLOURS[kind]),
+                static=True,
+            )
+
+
+def _log_iterations(
+    rec: rr.RecordingStream, root: str, paths: Sequence[np.ndarray], names: list[str]
+) -> None:
+    """The routed (p, m, d) path of each IPA step, static, as ``<root>/ipa/<iteration>``."""
+    colours = [marker_colour(n) for n in names]
+    for iteration, path in enumerate(paths):
+        strip = strips(list(path.transpose(1, 0, 2)), colors=colours)
+        rec.log(f"{root}/ipa/{iteration}", strip, static=True)
+
+
+def _log_steps(
+    rec: rr.RecordingStream,
+    root: str,
+    stamps: np.ndarray,
+    route: np.ndarray,
+    mapped: np.ndarray | None,
+    clouds: Sequence[np.ndarray],
+    names: list[str],
+    radius: float,
+) -> None:
+    """Per step, at ``stamps``: its ``cloud``, ``step/mapped`` and ``step/route`` points."""
+    colours = [marker_colour(n) for n in names]
     for step, stamp in enumerate(stamps):
         set_step_time(rec, step, int(stamp))
         if len(clouds):
-            cloud = distort_points(clouds[step], calibration)
-            rec.log(f"{root}/cloud", points(cloud, colors=PLAN_COLOURS["cloud"], radii=0.3))
-        if raw_mapped is not None:
+            rec.log(
+                f"{root}/cloud",
+                points(clouds[step], colors=PLAN_COLOURS["cloud"], radii=radius * 0.3),
+            )
+        if mapped is not None:
             rec.log(
                 f"{root}/step/mapped",
-                points(raw_mapped[step], colors=PLAN_COLOURS["mapped"], radii=0.6),
+                points(mapped[step], colors=PLAN_COLOURS["mapped"], radii=radius * 0.6),
             )
         rec.log(
-            f"{root}/step/route",
-            points(raw_route[step], colors=colours, labels=names, radii=1.0),
+            f"{root}/step/route", points(route[step], colors=colours, labels=names, radii=radius)
         )
-    return root
 
 
 def _log_control_pairs(
