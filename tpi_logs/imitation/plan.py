@@ -225,11 +225,7 @@ def _tasks(paths, sources, targets, waypoints, obstacles, starts) -> tuple[list[
             start = np.broadcast_to(np.asarray(start, dtype=float), shape).copy()
             if np.isinf(start).any() or (np.isnan(start).any(-1) != np.isnan(start).all(-1)).any():
                 raise TpiError(f"start {b}: inf, or a marker with only some coordinates NaN")
-        wps, obs = (
-            as_constraints(waypoints[b], obstacles[b], shape[1])
-            if waypoints[b] or obstacles[b]
-            else ([], [])
-        )
+        wps, obs = as_constraints(waypoints[b], obstacles[b], shape[1])
         tasks.append(_Task(path, src, dst, start, wps, obs, set()))
     return tasks, single
 
