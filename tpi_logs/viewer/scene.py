@@ -178,7 +178,7 @@ class _Replay:
         cal = self.stereo.calibrations.get(side or "")
         shown = distort_points(xyz, cal) if side and msg.rectified and cal else xyz  # raw px
         self._marker_points(root, names, shown, truth=truth)
-        if side and not truth and root == camera_entity(side):  # a tracker's markers
+        if side and _is_tracker(message.topic, message.msgtype):
             self._triangulated(side, xyz, rectified=bool(msg.rectified))
 
     def _marker_points(
