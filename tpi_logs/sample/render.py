@@ -213,18 +213,18 @@ def draw_arm(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Draw the arm onto ``image`` in place; return marker pixels (4, 2) and visibility (4,)."""
     f = _focal(camera)
-    cam = markers_c - ([world.RIG.baseline, 0.0, 0.0] if camera == "right" else 0.0)
+    depth = markers_c[:, 2]  # the same in both cameras of the parallel rig (x shifts only)
     gt = world.project(markers_c, camera)
     elements = []  # (depth key, kind, payload)
     for pts, radius, colour, adj in _links(markers_c):
-        z = (pts - ([world.RIG.baseline, 0, 0] if camera == "right" else 0.0))[:, 2]
         px = world.project(pts, camera)
-        width = max(2.0, 2 * radius * f / float(z.mean()))
-        elements.append((float(z.mean()), "link", (px, width, colour, adj)))
+        z = float(pts[:, 2].mean())
+        width = max(2.0, 2 * radius * f / z)
+        elements.append((z, "link", (px, width, colour, adj)))
     for m in range(len(markers_c)):
         adjacent = [k for k, (_, kind, p) in enumerate(elements) if kind == "link" and m in p[3]]
-        key = min([cam[m, 2] - 0.03] + [elements[k][0] - 1e-6 for k in adjacent])
-        radius = max(1.5, world.MARKER_RADIUS * f / cam[m, 2])
+        key = min([depth[m] - 0.03] + [elements[k][0] - 1e-6 for k in adjacent])
+        radius = max(1.5, world.MARKER_RADIUS * f / depth[m])
         elements.append((float(key), "marker", (m, radius)))
     elements.sort(key=lambda e: -e[0])
 
@@ -253,7 +253,7 @@ def draw_arm(
                 covered |= _seg_dist(gt[m], later[0]) < later[1] / 2 + radius + 1.5
             else:
                 covered |= bool(np.linalg.norm(gt[later[0]] - gt[m]) < later[1] + radius + 1.5)
-        visible[m] = inside and not covered and cam[m, 2] > 0
+        visible[m] = inside and not covered and depth[m] > 0
     return gt, visible
 
 
