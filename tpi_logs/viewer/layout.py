@@ -9,19 +9,14 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from tpi_logs.template import MARKERS, Role
+from tpi_logs.vision.markers import MARKER_RGB
 
 APPLICATION_ID = "tpi-logs"
 STAMP = "stamp"  # timestamp timeline: header stamps (ns); rerun reserves "log_time" for itself
 FRAME = "frame"  # sequence timeline: frame index of a log, step index of a template or plan
 
-MARKER_COLOURS: dict[str, tuple[int, int, int]] = {
-    "shoulder": (220, 40, 40),
-    "elbow": (40, 190, 60),
-    "wrist": (235, 215, 40),
-    "hand": (220, 40, 210),
-}
-"""The sample world's marker colours (docs/design.md); other names get a neutral grey."""
 OTHER_COLOUR = (200, 200, 200)
+"""The colour of a marker the sample world does not have (``MARKER_RGB`` names the others)."""
 GROUND_TRUTH_COLOUR = (255, 255, 255)
 ROLE_COLOURS: dict[int, tuple[int, int, int]] = {
     Role.TARGET: (255, 140, 0),
@@ -41,8 +36,8 @@ PLAN_COLOURS: dict[str, tuple[int, int, int]] = {
 
 
 def marker_colour(name: str) -> tuple[int, int, int]:
-    """The display colour of a marker, by name."""
-    return MARKER_COLOURS.get(name, OTHER_COLOUR)
+    """The display colour of a marker, by name: the sample world's, the one it is detected by."""
+    return MARKER_RGB.get(name, OTHER_COLOUR)
 
 
 def marker_names(count: int, names: Iterable[str] = ()) -> list[str]:
