@@ -41,6 +41,7 @@ from tpi_logs.template import (
     Scene,
     StereoCalibration,
     Template,
+    hand_index,
 )
 
 SCHEMA_VERSION = 1
@@ -532,7 +533,11 @@ def _summary(row: sqlite3.Row) -> TemplateSummary:
 def template_details(template: Template) -> dict[str, Any]:
     """What ``templates show`` prints: provenance, labels, calibration, path and feature stats."""
     scene, prov = template.scene, template.provenance
-    hand = template.path_3d[:, -1, :] if template.path_3d.size else np.zeros((0, 3))
+    hand = (
+        template.path_3d[:, hand_index(template.marker_names), :]
+        if template.path_3d.size
+        else np.zeros((0, 3))
+    )
     steps = len(template.stamps)
     tracked = template.reprojection_error[np.isfinite(template.reprojection_error)]
     return {

@@ -7,6 +7,7 @@ coordinates are metres in the left camera's optical frame (x right, y down, z fo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -15,6 +16,19 @@ import numpy as np
 CAMERAS: tuple[str, str] = ("left", "right")
 MARKERS: tuple[str, ...] = ("shoulder", "elbow", "wrist", "hand")
 """Tracked markers on the demonstrator's left arm, proximal to distal; ``hand`` is the path."""
+MARKER_RGB: dict[str, tuple[int, int, int]] = {
+    "shoulder": (220, 40, 40),
+    "elbow": (40, 190, 60),
+    "wrist": (235, 215, 40),
+    "hand": (220, 40, 210),
+}
+"""The markers' colours in the sample world; the default colour classes and overlays use them."""
+
+
+def hand_index(marker_names: Sequence[str]) -> int:
+    """Index of the path marker: ``hand``, else the last (most distal) marker."""
+    names = tuple(marker_names)
+    return names.index("hand") if "hand" in names else len(names) - 1
 
 
 class Role(IntEnum):
@@ -56,6 +70,17 @@ class StereoCalibration:
 
     left: Calibration
     right: Calibration
+
+    def camera(self, name: str) -> Calibration:
+        """The calibration of camera ``name`` (``left`` or ``right``)."""
+        if name not in CAMERAS:
+            raise KeyError(f"no camera {name!r} (cameras: {', '.join(CAMERAS)})")
+        return getattr(self, name)
+
+    @property
+    def cameras(self) -> dict[str, Calibration]:
+        """``{"left": left, "right": right}``."""
+        return {name: getattr(self, name) for name in CAMERAS}
 
     @property
     def baseline(self) -> float:

@@ -44,7 +44,7 @@ from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan, imitate_batch
 from tpi_logs.imitation.select import TemplateScore, score_template
 from tpi_logs.planning.task import camera_mismatch, obstacles_in, waypoints_in
-from tpi_logs.template import CAMERAS, Labels, Role, Scene, Template
+from tpi_logs.template import CAMERAS, Labels, Role, Scene, Template, hand_index
 from tpi_logs.vision.stereo import project, triangulate, triangulate_path
 
 MM = 1000.0
@@ -98,15 +98,9 @@ class Chunk:
     plans: list[tuple[int, int, np.ndarray]] = field(default_factory=list)  # (in, out, (p, 2))
 
 
-def hand_index(template: Template) -> int:
-    """Position of the hand, the imitated path, among the template's markers."""
-    names = tuple(template.marker_names)
-    return names.index("hand") if "hand" in names else len(names) - 1
-
-
 def human_of(template: Template) -> dict[str, np.ndarray]:
     """The hand path of a demonstration: per camera px and 3-D mm."""
-    return _hand_paths(template.paths, template.path_3d, hand_index(template))
+    return _hand_paths(template.paths, template.path_3d, hand_index(template.marker_names))
 
 
 def _hand_paths(
@@ -250,7 +244,7 @@ def template_row(
     template: Template, tasks: Sequence[TaskCase], options: StudyOptions
 ) -> tuple[list[dict[str, Any]], list[tuple[int, int, np.ndarray]]]:
     """Cells of one template against every task: its single-template plans and the baseline."""
-    hand = hand_index(template)
+    hand = hand_index(template.marker_names)
     scores = [_score(template, task) for task in tasks]
     usable = [j for j, s in enumerate(scores) if s.usable]
     cells = []
@@ -361,7 +355,7 @@ def _baseline_row(
     """DMP cells: imitate the template's 3-D hand path, start at the task's rest hand, goal at the
     template's end moved with the target (per camera, triangulated); projected for the images.
     Returns the cells and those still to be measured."""
-    hand = hand_index(template)
+    hand = hand_index(template.marker_names)
     dt = float(np.median(np.diff(template.stamps))) * 1e-9 if len(template.stamps) > 1 else 0.05
     dmp = LinearDMP.imitate(template.path_3d[:, hand], dt)
     ends = {
@@ -383,7 +377,7 @@ def _baseline_row(
             cells.append(_failed(cell, "dmp: the task start or goal does not triangulate"))
             continue
         xyz = dmp(start, goal[0])
-        cals = {"left": task.scene.calibration.left, "right": task.scene.calibration.right}
+        cals = task.scene.calibration.cameras
         paths = {c: project(xyz, cals[c]) for c in CAMERAS}
         paths["3d"] = xyz * MM
         measured.append((cell, paths, task))
@@ -408,7 +402,7 @@ def fused_cell(
         for camera in CAMERAS:
             items = [
                 (
-                    t.paths[camera][:, hand_index(t)],
+                    t.paths[camera][:, hand_index(t.marker_names)],
                     s.cameras[camera].correspondence.template_points,
                     s.cameras[camera].correspondence.task_points,
                 )
@@ -419,7 +413,7 @@ def fused_cell(
                 waypoints=waypoints_in(task.scene, camera),
                 obstacles=obstacles_in(task.scene, camera),
                 weights=weights,
-                start=_start(task.scene, camera, hand_index(best)),
+                start=_start(task.scene, camera, hand_index(best.marker_names)),
                 **options.planner(),
             )
     except TpiError as exc:
@@ -735,7 +729,7 @@ def task_cases(paths: Sequence[Path]) -> list[TaskCase]:
         scene, track, labels = read_scene(path)
         human = None
         if track is not None:
-            human = _hand_paths(track.paths, track.path_3d, len(track.marker_names) - 1)
+            human = _hand_paths(track.paths, track.path_3d, hand_index(track.marker_names))
         cases.append(TaskCase(str(path), labels, scene, human))
     return cases
 

@@ -14,11 +14,11 @@ from tpi_logs.ingest import decode
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.discover import StreamSet, discover, require_stereo
 from tpi_logs.ingest.notes import Note
-from tpi_logs.ingest.reduce import NEVER_FOUND, Track, hand_index, motion_onset, track_of
+from tpi_logs.ingest.reduce import NEVER_FOUND, Track, motion_onset, track_of
 from tpi_logs.ingest.scene import scene_of
 from tpi_logs.ingest.stream import Observations, observe
 from tpi_logs.logs.read import LogReader
-from tpi_logs.template import Labels, Provenance, Scene, Template
+from tpi_logs.template import Labels, Provenance, Scene, Template, hand_index
 
 UNKNOWN = Labels(0, 0, 0)
 NOT_A_DEMONSTRATION = "a task scene (DemoInfo kind 'task'), not a demonstration"

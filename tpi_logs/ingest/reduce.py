@@ -31,11 +31,6 @@ MAX_GAP_FRAMES = 5
 """Gaps of at most 5 frames (0.25 s at 20 Hz) are interpolated; longer ones are also reported."""
 
 
-def hand_index(marker_names: tuple[str, ...]) -> int:
-    """Index of the path marker: ``hand``, else the last (most distal) marker."""
-    return marker_names.index("hand") if "hand" in marker_names else len(marker_names) - 1
-
-
 @dataclass
 class Track:
     """The tracked markers of a motion: per-camera pixel paths, 3-D path, reprojection error."""
@@ -147,7 +142,7 @@ def track_of(
     when None) that one camera never finds, or that never triangulates, raises ``LogError``
     naming it (and the camera); any other such marker is a warning and NaN in the track.
     """
-    cams = {"left": calibration.left, "right": calibration.right}
+    cams = calibration.cameras
     paths: dict[str, np.ndarray] = {}
     gaps: dict[str, list[Gap]] = {}
     pixels = {

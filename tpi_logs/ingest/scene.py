@@ -36,7 +36,7 @@ def patch_waypoint(
     images: dict[str, np.ndarray], calibration: StereoCalibration
 ) -> tuple[dict[str, np.ndarray], np.ndarray, float] | None:
     """The black patch seen by both cameras: per-camera px ``(1, 2)``, 3-D ``(1, 3)``, radius px."""
-    cals = {"left": calibration.left, "right": calibration.right}
+    cals = calibration.cameras
     patches = {c: detect_patch(images[c]) for c in CAMERAS}
     if any(p is None for p in patches.values()):
         return None
@@ -63,7 +63,7 @@ def scene_of(
     (a task) every scene feature off the arm and in the workspace is a TARGET candidate.
     """
     warnings: list[Note] = []
-    cals = {"left": calibration.left, "right": calibration.right}
+    cals = calibration.cameras
     waypoints: dict[str, np.ndarray] = {}
     waypoints_3d = np.zeros((0, 3))
     obstacles_3d = np.zeros((0, 4))

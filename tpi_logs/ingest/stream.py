@@ -19,10 +19,9 @@ from tpi_logs.errors import LogError
 from tpi_logs.ingest import decode
 from tpi_logs.ingest.discover import CAMERA_INFO, DEMO_INFO, TRACKED, WAYPOINTS, StreamSet
 from tpi_logs.ingest.pairing import DEFAULT_TOLERANCE_NS, StampPairer
-from tpi_logs.ingest.reduce import hand_index
 from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.logs.schemas import typestore
-from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration
+from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration, hand_index
 from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, detect_markers
 
 

@@ -18,19 +18,12 @@ from tpi_logs.imitation.correspond import WORLD, Correspondence
 from tpi_logs.logs.messages import header, points, time_msg
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.planning.task import TaskPlan
-from tpi_logs.template import CAMERAS, Calibration
+from tpi_logs.template import CAMERAS, MARKER_RGB, Calibration
 from tpi_logs.vision.stereo import project
 from tpi_logs.vision.undistort import distort_points
 
 GENERATOR = f"tpi-logs {__version__} plan"
 ROOT = "/tpi/plan"
-MARKER_RGB: dict[str, tuple[int, int, int]] = {
-    "shoulder": (220, 40, 40),
-    "elbow": (40, 190, 60),
-    "wrist": (235, 215, 40),
-    "hand": (220, 40, 210),
-}
-"""The sample world's marker colours (design.md), so overlays match the markers they follow."""
 CLOUD_RGBA = (1.0, 1.0, 1.0, 0.6)
 CONTROL_RGBA = (0.1, 0.6, 1.0, 1.0)
 
@@ -220,7 +213,7 @@ def markers_3d(plan: TaskPlan, frame_id: str) -> Iterator[Outgoing]:
 
 def plan_messages(plan: TaskPlan) -> Iterator[Outgoing]:
     """All new channels of a plan, its alternatives under ``/tpi/plan/alternatives/<rank>``."""
-    cals = {"left": plan.calibration.left, "right": plan.calibration.right}
+    cals = plan.calibration.cameras
     frame = plan.calibration.left.frame_id or "stereo_left_optical"
     yield plan_info(plan)
     yield from control_pairs(plan, frame)

@@ -63,7 +63,7 @@ def ipa_steps(plan: TaskPlan, name: str) -> tuple[list[Plan], str]:
 
 
 def _calibration(plan: TaskPlan, camera: str) -> Calibration:
-    return plan.calibration.left if camera == "left" else plan.calibration.right
+    return plan.calibration.camera(camera)
 
 
 def _metrics_of(plan: TaskPlan, name: str) -> dict[str, float]:

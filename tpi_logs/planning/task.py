@@ -23,7 +23,7 @@ from tpi_logs.imitation.correspond import Correspondence, correspond_3d
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan, imitate
 from tpi_logs.imitation.select import TemplateScore, score_templates
-from tpi_logs.template import CAMERAS, Calibration, Scene, StereoCalibration, Template
+from tpi_logs.template import CAMERAS, Calibration, Scene, StereoCalibration, Template, hand_index
 from tpi_logs.vision.stereo import project, triangulate_path
 
 SPACES = ("image", "world")
@@ -234,7 +234,7 @@ def obstacles_in(task: Scene, camera: str) -> list[Obstacle]:
 
 
 def _calibration(stereo: StereoCalibration, camera: str) -> Calibration:
-    return stereo.left if camera == "left" else stereo.right
+    return stereo.camera(camera)
 
 
 def _start(points: np.ndarray) -> np.ndarray | None:
@@ -311,7 +311,7 @@ def _world(task: Scene, score: TemplateScore, options: PlanOptions, t_start: int
         start=_start(task.start_3d),
         **planner_options(options, world=True),
     )
-    cals = {"left": task.calibration.left, "right": task.calibration.right}
+    cals = task.calibration.cameras
     paths = {c: project(plan.path, cals[c]) for c in CAMERAS}
     return _assemble(
         task,
@@ -416,7 +416,7 @@ def human_metrics(plan: TaskPlan, human: Any) -> dict[str, float]:
     length, per camera (px) and in 3-D (mm); keys as the evaluation's, e.g. ``r2_time_3d``."""
     from tpi_logs.evaluation import metrics
 
-    hand = plan.marker_names.index("hand") if "hand" in plan.marker_names else -1
+    hand = hand_index(plan.marker_names)
     pairs = {c: (plan.paths[c][:, hand], human.paths[c][:, hand]) for c in CAMERAS}
     pairs["3d"] = (plan.path_3d[:, hand] * 1000.0, human.path_3d[:, hand] * 1000.0)
     out: dict[str, float] = {}

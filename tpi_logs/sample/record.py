@@ -118,7 +118,7 @@ def write_log(path: Path, demo: Demonstration, fmt: LogFormat | str, *, task: bo
     renderer = Renderer(demo)
     image_type = "sensor_msgs/msg/" + ("CompressedImage" if compressed else "Image")
     markers_type = "tpi_msgs/msg/TrackedMarkers"
-    cals = {"left": demo.calibration.left, "right": demo.calibration.right}
+    cals = demo.calibration.cameras
     with LogWriter(Path(path), fmt) as log:
         t0 = int(min(demo.stamps[0], demo.stamps_right[0]))
         log.write("/tpi/demo_info", "tpi_msgs/msg/DemoInfo", _demo_info(demo, t0), t0)

@@ -16,14 +16,11 @@ import numpy as np
 
 from tpi_logs.sample import world
 from tpi_logs.sample.world import Box, Demonstration
-from tpi_logs.template import CAMERAS
+from tpi_logs.template import CAMERAS, MARKERS
+from tpi_logs.template import MARKER_RGB as MARKER_COLOURS
 
-MARKER_RGB: tuple[tuple[int, int, int], ...] = (
-    (220, 40, 40),  # shoulder
-    (40, 190, 60),  # elbow
-    (235, 215, 40),  # wrist
-    (220, 40, 210),  # hand
-)
+MARKER_RGB: tuple[tuple[int, int, int], ...] = tuple(MARKER_COLOURS[name] for name in MARKERS)
+"""The marker colours in ``MARKERS`` order, as the renderer indexes them."""
 LINK_RGB: tuple[tuple[int, int, int], ...] = ((112, 112, 124), (196, 168, 150), (202, 174, 156))
 NOISE_SIGMA = 1.0  # grey levels
 SHIFT = 4  # sub-pixel bits for cv2 drawing
@@ -79,7 +76,7 @@ def _textures() -> dict[str, np.ndarray]:
 @lru_cache(maxsize=2)
 def _rays(camera: str) -> tuple[np.ndarray, np.ndarray]:
     """Origin (3,) and unit directions (H, W, 3) in the table frame of every raw pixel's ray."""
-    cal = world.RIG.left if camera == "left" else world.RIG.right
+    cal = world.RIG.camera(camera)
     u, v = np.meshgrid(np.arange(world.WIDTH, dtype=np.float64), np.arange(world.HEIGHT))
     px = np.stack([u.ravel(), v.ravel()], axis=1)[:, None, :]
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 60, 1e-10)
@@ -185,7 +182,7 @@ def render_static(demo: Demonstration, camera: str) -> StaticView:
 
 
 def _focal(camera: str) -> float:
-    cal = world.RIG.left if camera == "left" else world.RIG.right
+    cal = world.RIG.camera(camera)
     return float(cal.K[0, 0])
 
 

@@ -75,7 +75,7 @@ def project(points_c: np.ndarray, camera: str, calibration: StereoCalibration = 
     """Raw (distorted) pixels (..., 2) of left-camera points (..., 3) in ``camera``."""
     import cv2  # local: the world stays importable without OpenCV's start-up cost
 
-    cal = calibration.left if camera == "left" else calibration.right
+    cal = calibration.camera(camera)
     pts = np.asarray(points_c, float).reshape(-1, 3)
     if camera == "right":
         pts = pts - [calibration.baseline, 0.0, 0.0]

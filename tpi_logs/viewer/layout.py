@@ -8,8 +8,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from tpi_logs.template import MARKERS, Role
-from tpi_logs.vision.markers import MARKER_RGB
+from tpi_logs.template import MARKER_RGB, MARKERS, Role
 
 APPLICATION_ID = "tpi-logs"
 STAMP = "stamp"  # timestamp timeline: header stamps (ns); rerun reserves "log_time" for itself

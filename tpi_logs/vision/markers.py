@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from tpi_logs.errors import TpiError
-from tpi_logs.template import MARKERS
+from tpi_logs.template import MARKER_RGB, MARKERS
 
 _RGB_TO_YUV = np.array(
     [[0.299, 0.587, 0.114], [-0.14713, -0.28886, 0.436], [0.615, -0.51499, -0.10001]]
@@ -71,14 +71,6 @@ class ColourClass:
         hi = np.array([self.y[1], self.u[1], self.v[1]])
         return cv2.inRange(yuv, np.ceil(lo), np.floor(hi))
 
-
-MARKER_RGB: dict[str, tuple[int, int, int]] = {
-    "shoulder": (220, 40, 40),
-    "elbow": (40, 190, 60),
-    "wrist": (235, 215, 40),
-    "hand": (220, 40, 210),
-}
-"""The marker colours of the sample world (docs/design.md)."""
 
 DEFAULT_MARKER_CLASSES: tuple[ColourClass, ...] = tuple(
     ColourClass.around(name, MARKER_RGB[name]) for name in MARKERS
