@@ -1,0 +1,499 @@
+"""Foreign logs: the sample logs rewritten the way real camera drivers and tools write them.
+
+Nothing here uses tpi-logs' own reader or writer. A sample log is read with mcap's reader and
+decoded with rosbags' typestore; the rewritten log is written with mcap's writer (``.mcap``, CDR
+from rosbags' serializer, or ROS 1 bytes for ``mcap-ros1``) or with rosbags' own bag writers
+(``ros2`` sqlite3, ``ros2-mcap``, ``ros1``). ``Rig`` says how: topic names, image encoding,
+extra topics of a record-all bag, image scale, lens model, how CameraInfo is published, the
+baseline. The pixels stay those of the sample (a JPEG decoded once) unless the rig asks for a
+transform that must resample them (``scale`` is exact: nearest-neighbour blocks; ``equidistant``
+remaps the image to the fisheye model, which blurs it slightly).
+
+Typical use::
+
+    source = sample_records(SAMPLES / "exp1_subj01.mcap")
+    path = build(tmp / "zed.mcap", source, ZED)           # or write_log(path, records, fmt, store)
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from mcap.reader import make_reader
+from mcap.writer import Writer as McapWriter
+from rosbags.rosbag1 import Writer as Bag1Writer
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Bag2Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
+IMAGE = "sensor_msgs/msg/Image"
+COMPRESSED = "sensor_msgs/msg/CompressedImage"
+CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
+SIDES = ("left", "right")
+GROUND_TRUTH = "/tpi/ground_truth"
+
+
+@dataclass
+class Record:
+    """One message: topic, type, log time (ns) and a rosbags (ROS 2 Humble) message object."""
+
+    topic: str
+    msgtype: str
+    log_ns: int
+    msg: Any
+
+
+def typestore(extra: dict[str, str] | None = None) -> Any:
+    """rosbags' ROS 2 Humble typestore with the message definitions ``extra`` registered."""
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    for name, text in (extra or {}).items():
+        if name not in store.types:
+            store.register(get_types_from_msg(text, name))
+    return store
+
+
+@dataclass
+class Source:
+    """A sample log decoded: its records and the typestore that knows their types."""
+
+    records: list[Record]
+    store: Any
+
+
+def sample_records(path: Path, *, ground_truth: bool = False) -> Source:
+    """Every message of a sample MCAP (mcap's reader, rosbags' CDR deserializer)."""
+    with open(path, "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        assert summary is not None
+        extra = {s.name: s.data.decode() for s in summary.schemas.values()}
+        store = typestore({n: t for n, t in extra.items() if not n.startswith("sensor_msgs/")})
+        records = []
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            if channel.topic.startswith(GROUND_TRUTH) and not ground_truth:
+                continue
+            msg = store.deserialize_cdr(message.data, schema.name)
+            records.append(Record(channel.topic, schema.name, message.log_time, msg))
+    return Source(records, store)
+
+
+# -- how a rig writes its cameras ------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Stream:
+    """One image topic of a side: its name and encoding.
+
+    ``encoding`` is an ``Image`` encoding (rgb8, bgra8, bayer_rggb8, mono16, ...) or
+    ``compressed:<format string>`` for a ``CompressedImage`` (``compressed:png``,
+    ``compressed:rgb8; jpeg compressed bgr8``; jpeg keeps the sample's JPEG bytes).
+    """
+
+    topic: str
+    encoding: str
+
+
+@dataclass(frozen=True)
+class Rig:
+    """How a real driver would have written the sample's stereo pair.
+
+    ``images[side]`` are that side's image topics (the first is the one the rig is "about",
+    the others are what a record-all bag adds); ``infos[side]`` its CameraInfo topic (None: no
+    CameraInfo, the calibration lives in a file). ``info`` is "frame" (one per image) or "once"
+    (latched, before the first image). ``scale`` enlarges the images by an integer factor
+    (nearest neighbour; K and P follow exactly). ``lens`` "equidistant" rewrites the raw images
+    and CameraInfo for the fisheye model. ``baseline`` multiplies the right ``P[0, 3]``
+    (0: zero baseline, -1: wrong sign). ``demo_info`` keeps the sample's DemoInfo labels.
+    """
+
+    images: dict[str, tuple[Stream, ...]]
+    infos: dict[str, str | None]
+    info: str = "frame"
+    scale: int = 1
+    lens: str = "plumb_bob"
+    baseline: float = 1.0
+    demo_info: bool = True
+    frame_ids: dict[str, str] = field(
+        default_factory=lambda: {"left": "left_optical", "right": "right_optical"}
+    )
+
+    def with_encoding(self, encoding: str) -> Rig:
+        """The same rig with its main image topics in ``encoding``."""
+        images = {s: (replace(v[0], encoding=encoding), *v[1:]) for s, v in self.images.items()}
+        return replace(self, images=images)
+
+
+def _pair(left: str, right: str, encoding: str) -> dict[str, tuple[Stream, ...]]:
+    return {"left": (Stream(left, encoding),), "right": (Stream(right, encoding),)}
+
+
+ZED = Rig(
+    images=_pair(
+        "/zed2/zed_node/left/image_rect_color", "/zed2/zed_node/right/image_rect_color", "bgra8"
+    ),
+    infos={"left": "/zed2/zed_node/left/camera_info", "right": "/zed2/zed_node/right/camera_info"},
+    frame_ids={
+        "left": "zed2_left_camera_optical_frame",
+        "right": "zed2_right_camera_optical_frame",
+    },
+)
+"""The ZED ROS 2 wrapper: bgra8 images, one CameraInfo per side."""
+
+
+def _zed_all(side: str) -> tuple[Stream, ...]:
+    ns = f"/zed2/zed_node/{side}"
+    return (
+        Stream(f"{ns}/image_rect_color", "bgra8"),
+        Stream(f"{ns}/image_rect_gray", "mono8"),
+        Stream(f"{ns}_raw/image_raw_color", "bgra8"),
+        Stream(f"{ns}_raw/image_raw_gray", "mono8"),
+        Stream(f"{ns}/image_rect_color/compressed", "compressed:bgra8; jpeg compressed bgr8"),
+    )
+
+
+ZED_RECORD_ALL = replace(ZED, images={s: _zed_all(s) for s in SIDES})
+"""``ros2 bag record -a`` on a ZED: rectified and raw, colour and grey, compressed, per side."""
+
+REALSENSE = Rig(
+    images=_pair("/camera/infra1/image_rect_raw", "/camera/infra2/image_rect_raw", "mono8"),
+    infos={"left": "/camera/infra1/camera_info", "right": "/camera/infra2/camera_info"},
+    frame_ids={"left": "camera_infra1_optical_frame", "right": "camera_infra2_optical_frame"},
+)
+"""RealSense D4xx infrared pair (mono8, as the driver publishes it)."""
+
+KALIBR = Rig(
+    images=_pair("/cam0/image_raw", "/cam1/image_raw", "rgb8"),
+    infos={"left": None, "right": None},
+    frame_ids={"left": "cam0", "right": "cam1"},
+)
+"""Kalibr / EuRoC naming, no CameraInfo: the calibration is a camchain file."""
+
+STEREO = Rig(
+    images=_pair("/stereo/left/image_raw", "/stereo/right/image_raw", "rgb8"),
+    infos={"left": "/stereo/left/camera_info", "right": "/stereo/right/camera_info"},
+)
+"""The sample's own names with raw ``Image`` messages (for encoding and calibration rows)."""
+
+
+# -- pixels ----------------------------------------------------------------------------------
+
+
+def encode(rgb: np.ndarray, encoding: str) -> tuple[np.ndarray, str]:
+    """``(pixel array as the message holds it, Image encoding)`` of an RGB uint8 image."""
+    if encoding in ("rgb8", "bgr8", "rgba8", "bgra8"):
+        order = rgb if encoding.startswith("rgb") else rgb[..., ::-1]
+        if len(encoding) == 5:  # with alpha
+            alpha = np.full((*rgb.shape[:2], 1), 255, np.uint8)
+            order = np.concatenate([order, alpha], axis=2)
+        return np.ascontiguousarray(order), encoding
+    if encoding in ("rgb16", "bgr16"):
+        order = rgb if encoding.startswith("rgb") else rgb[..., ::-1]
+        return np.ascontiguousarray(order.astype("<u2") * 257), encoding
+    if encoding in ("mono8", "mono16"):
+        grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+        return (grey if encoding == "mono8" else grey.astype("<u2") * 257), encoding
+    if encoding.startswith("bayer_") and encoding.endswith("8"):
+        pattern = encoding[6:10]
+        channel = {"r": 0, "g": 1, "b": 2}
+        out = np.empty(rgb.shape[:2], np.uint8)
+        for i, letter in enumerate(pattern):
+            dy, dx = divmod(i, 2)
+            out[dy::2, dx::2] = rgb[dy::2, dx::2, channel[letter]]
+        return out, encoding
+    raise ValueError(f"encoding {encoding!r} not written by the foreign-log builder")
+
+
+def _image_msg(store: Any, header: Any, rgb: np.ndarray, encoding: str) -> Any:
+    pixels, enc = encode(rgb, encoding)
+    height, width = pixels.shape[:2]
+    data = pixels.reshape(height, -1).view(np.uint8).reshape(-1)
+    cls = store.types[IMAGE]
+    step = data.size // height
+    return cls(header, height, width, enc, 0, step, np.ascontiguousarray(data))
+
+
+def _compressed_msg(store: Any, header: Any, rgb: np.ndarray, fmt: str, jpeg: bytes | None) -> Any:
+    cls = store.types[COMPRESSED]
+    if "png" in fmt:
+        ok, buf = cv2.imencode(".png", rgb[..., ::-1])
+        assert ok
+        data = buf.reshape(-1)
+    elif jpeg is not None:
+        data = np.frombuffer(jpeg, np.uint8)
+    else:
+        ok, buf = cv2.imencode(".jpg", rgb[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, 95])
+        assert ok
+        data = buf.reshape(-1)
+    return cls(header, fmt, np.ascontiguousarray(data))
+
+
+# -- lenses ----------------------------------------------------------------------------------
+
+
+def equidistant_coefficients(K: np.ndarray, D: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Fisheye (k1..k4) closest to a plumb_bob lens's radial distortion over the image."""
+    w, h = size
+    corners = np.array([[0, 0], [w, 0], [0, h], [w, h]], np.float64)
+    r_max = np.max(np.linalg.norm((corners - K[:2, 2]) / np.diag(K)[:2], axis=1)) * 1.05
+    r = np.linspace(1e-3, r_max, 400)
+    r_d = r * (1 + D[0] * r**2 + D[1] * r**4 + (D[4] if len(D) > 4 else 0) * r**6)
+    theta = np.arctan(r)
+    A = np.stack([theta**3, theta**5, theta**7, theta**9], axis=1)
+    return np.linalg.lstsq(A, r_d - theta, rcond=None)[0]
+
+
+def to_equidistant(rgb: np.ndarray, K: np.ndarray, D: np.ndarray, D_eq: np.ndarray) -> np.ndarray:
+    """Re-render a plumb_bob raw image as the equidistant lens ``(K, D_eq)`` would see it."""
+    h, w = rgb.shape[:2]
+    grid = np.stack(np.meshgrid(np.arange(w), np.arange(h)), axis=2).reshape(-1, 1, 2)
+    rays = cv2.fisheye.undistortPoints(grid.astype(np.float64), K, D_eq).reshape(-1, 2)
+    rays3 = np.column_stack([rays, np.ones(len(rays))]).reshape(-1, 1, 3)
+    src, _ = cv2.projectPoints(rays3, np.zeros(3), np.zeros(3), K, D)
+    maps = src.reshape(h, w, 2).astype(np.float32)
+    return cv2.remap(
+        rgb, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+    )
+
+
+# -- the rewrite -----------------------------------------------------------------------------
+
+
+def _side(topic: str) -> str | None:
+    return next((s for s in SIDES if f"/{s}/" in topic), None)
+
+
+def rig_records(source: Source, rig: Rig) -> list[Record]:
+    """The sample's messages rewritten for ``rig`` (images, CameraInfo and DemoInfo only)."""
+    store = source.store
+    infos: dict[str, Any] = {}
+    for record in source.records:
+        if record.msgtype == CAMERA_INFO:
+            infos.setdefault(_side(record.topic) or "", record.msg)
+    eq = {
+        s: equidistant_coefficients(
+            infos[s].k.reshape(3, 3), infos[s].d, (infos[s].width, infos[s].height)
+        )
+        for s in SIDES
+    }
+    out: list[Record] = []
+    sent_info: set[str] = set()
+    for record in source.records:
+        side = _side(record.topic)
+        if record.msgtype == CAMERA_INFO and side is not None:
+            topic = rig.infos[side]
+            if topic is None or (rig.info == "once" and side in sent_info):
+                continue
+            sent_info.add(side)
+            info = camera_info(store, record.msg, rig, side, eq[side])
+            out.append(Record(topic, CAMERA_INFO, record.log_ns, info))
+        elif record.msgtype == COMPRESSED and side is not None:
+            jpeg = bytes(record.msg.data)
+            rgb = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)[..., ::-1]
+            if rig.lens == "equidistant":
+                cal = infos[side]
+                rgb = to_equidistant(rgb, cal.k.reshape(3, 3), cal.d, eq[side])
+                jpeg = None
+            if rig.scale != 1:
+                rgb = np.repeat(np.repeat(rgb, rig.scale, axis=0), rig.scale, axis=1)
+                jpeg = None
+            header = copy.copy(record.msg.header)
+            header.frame_id = rig.frame_ids[side]
+            for stream in rig.images[side]:
+                if stream.encoding.startswith("compressed:"):
+                    fmt = stream.encoding.split(":", 1)[1]
+                    msg = _compressed_msg(store, header, rgb, fmt, jpeg)
+                    out.append(Record(stream.topic, COMPRESSED, record.log_ns, msg))
+                else:
+                    msg = _image_msg(store, header, rgb, stream.encoding)
+                    out.append(Record(stream.topic, IMAGE, record.log_ns, msg))
+        elif record.topic == "/tpi/demo_info" and rig.demo_info:
+            out.append(record)
+    return out
+
+
+def camera_info(store: Any, msg: Any, rig: Rig, side: str, d_eq: np.ndarray) -> Any:
+    """The sample's CameraInfo for ``rig``: scaled, lens model, baseline, frame id."""
+    K = np.array(msg.k, np.float64).reshape(3, 3)
+    P = np.array(msg.p, np.float64).reshape(3, 4)
+    s = rig.scale
+    for M in (K, P):
+        M[:2, :] *= s
+        M[:2, 2] += (s - 1) / 2  # pixel centres: old pixel i covers new pixels s*i .. s*i+s-1
+    if side == "right":
+        P[0, 3] *= rig.baseline
+    model, D = str(msg.distortion_model), np.array(msg.d, np.float64)
+    if rig.lens == "equidistant":
+        model, D = "equidistant", np.asarray(d_eq, np.float64)
+    header = copy.copy(msg.header)
+    header.frame_id = rig.frame_ids[side]
+    return store.types[CAMERA_INFO](
+        header,
+        msg.height * s,
+        msg.width * s,
+        model,
+        D,
+        K.reshape(-1),
+        np.array(msg.r, np.float64),
+        P.reshape(-1),
+        msg.binning_x,
+        msg.binning_y,
+        msg.roi,
+    )
+
+
+# -- calibration files (what camera_calibration and Kalibr write) ----------------------------
+
+
+@dataclass(frozen=True)
+class SideCalibration:
+    """One camera's calibration as a file writes it."""
+
+    width: int
+    height: int
+    K: np.ndarray
+    D: np.ndarray
+    R: np.ndarray
+    P: np.ndarray
+    model: str
+
+
+def calibrations(records: Iterable[Record], rig: Rig | None = None) -> dict[str, SideCalibration]:
+    """The first CameraInfo of each side of ``records`` (e.g. of a rig with CameraInfo)."""
+    out: dict[str, SideCalibration] = {}
+    for r in records:
+        side = _side(r.topic) or ("left" if "0" in r.topic else "right")
+        if r.msgtype == CAMERA_INFO and side not in out:
+            m = r.msg
+            out[side] = SideCalibration(
+                int(m.width),
+                int(m.height),
+                np.array(m.k).reshape(3, 3),
+                np.array(m.d),
+                np.array(m.r).reshape(3, 3),
+                np.array(m.p).reshape(3, 4),
+                str(m.distortion_model),
+            )
+    return out
+
+
+def _yaml_matrix(name: str, rows: int, cols: int, values: np.ndarray) -> str:
+    data = ", ".join(repr(float(v)) for v in np.asarray(values).reshape(-1))
+    return f"{name}:\n  rows: {rows}\n  cols: {cols}\n  data: [{data}]\n"
+
+
+def ros_yaml(cal: SideCalibration, name: str) -> str:
+    """A ROS camera_calibration YAML file (``camera_info_manager`` format)."""
+    return (
+        f"image_width: {cal.width}\nimage_height: {cal.height}\ncamera_name: {name}\n"
+        + _yaml_matrix("camera_matrix", 3, 3, cal.K)
+        + f"distortion_model: {cal.model}\n"
+        + _yaml_matrix("distortion_coefficients", 1, len(cal.D), cal.D)
+        + _yaml_matrix("rectification_matrix", 3, 3, cal.R)
+        + _yaml_matrix("projection_matrix", 3, 4, cal.P)
+    )
+
+
+def kalibr_camchain(
+    left: SideCalibration, right: SideCalibration, topics: Sequence[str], baseline: float
+) -> str:
+    """A Kalibr camchain YAML: cam0 and cam1, ``T_cn_cnm1`` of a parallel pair ``baseline`` apart.
+
+    pinhole-radtan for plumb_bob lenses, pinhole-equidistant for fisheye ones.
+    """
+    parts = []
+    for i, (cal, topic) in enumerate(zip((left, right), topics, strict=True)):
+        model = "equidistant" if cal.model == "equidistant" else "radtan"
+        K = cal.K
+        coeffs = cal.D[:4]
+        lines = [
+            f"cam{i}:",
+            "  camera_model: pinhole",
+            f"  intrinsics: [{K[0, 0]!r}, {K[1, 1]!r}, {K[0, 2]!r}, {K[1, 2]!r}]",
+            f"  distortion_model: {model}",
+            f"  distortion_coeffs: [{', '.join(repr(float(c)) for c in coeffs)}]",
+            f"  resolution: [{cal.width}, {cal.height}]",
+            f"  rostopic: {topic}",
+        ]
+        if i == 1:
+            lines += [
+                "  T_cn_cnm1:",
+                f"  - [1.0, 0.0, 0.0, {-baseline!r}]",
+                "  - [0.0, 1.0, 0.0, 0.0]",
+                "  - [0.0, 0.0, 1.0, 0.0]",
+                "  - [0.0, 0.0, 0.0, 1.0]",
+            ]
+        parts.append("\n".join(lines))
+    return "\n".join(parts) + "\n"
+
+
+# -- writers (mcap's and rosbags' own) -------------------------------------------------------
+
+FORMATS = ("mcap", "mcap-ros1", "ros2", "ros2-mcap", "ros1")
+
+
+def write_log(path: Path, records: Sequence[Record], fmt: str = "mcap", store: Any = None) -> Path:
+    """Write ``records`` with mcap's writer (``mcap``, ``mcap-ros1``) or rosbags' (bags)."""
+    store = store or typestore()
+    _register(store, records)
+    if fmt in ("mcap", "mcap-ros1"):
+        _write_mcap(path, records, store, ros1=fmt == "mcap-ros1")
+    elif fmt in ("ros2", "ros2-mcap"):
+        plugin = StoragePlugin.MCAP if fmt == "ros2-mcap" else StoragePlugin.SQLITE3
+        with Bag2Writer(path, version=8, storage_plugin=plugin) as writer:
+            conns: dict[str, Any] = {}
+            for r in records:
+                if r.topic not in conns:
+                    conns[r.topic] = writer.add_connection(r.topic, r.msgtype, typestore=store)
+                writer.write(conns[r.topic], r.log_ns, store.serialize_cdr(r.msg, r.msgtype))
+    elif fmt == "ros1":
+        with Bag1Writer(path) as writer:
+            conns = {}
+            for r in records:
+                if r.topic not in conns:
+                    conns[r.topic] = writer.add_connection(r.topic, r.msgtype, typestore=store)
+                raw = store.cdr_to_ros1(store.serialize_cdr(r.msg, r.msgtype), r.msgtype)
+                writer.write(conns[r.topic], r.log_ns, raw)
+    else:
+        raise ValueError(f"format {fmt!r} not one of {FORMATS}")
+    return path
+
+
+def build(path: Path, source: Source, rig: Rig, fmt: str = "mcap") -> Path:
+    """``source`` rewritten for ``rig`` into a log of format ``fmt`` at ``path``."""
+    return write_log(path, rig_records(source, rig), fmt, source.store)
+
+
+def _register(store: Any, records: Sequence[Record]) -> None:
+    """Make sure ``store`` knows the records' types (the source's typestore may differ)."""
+    missing = {r.msgtype for r in records} - set(store.types)
+    if missing:
+        raise ValueError(f"typestore lacks {sorted(missing)}; pass the Source's store")
+
+
+def _write_mcap(path: Path, records: Sequence[Record], store: Any, *, ros1: bool) -> None:
+    with open(path, "wb") as stream:
+        writer = McapWriter(stream)
+        writer.start(profile="ros1" if ros1 else "ros2", library="tests/foreign.py")
+        channels: dict[str, int] = {}
+        for r in records:
+            if r.topic not in channels:
+                text, _ = store.generate_msgdef(r.msgtype, ros_version=1 if ros1 else 2)
+                name = r.msgtype.replace("/msg/", "/") if ros1 else r.msgtype
+                schema = writer.register_schema(
+                    name, "ros1msg" if ros1 else "ros2msg", text.encode()
+                )
+                channels[r.topic] = writer.register_channel(
+                    r.topic, "ros1" if ros1 else "cdr", schema
+                )
+            raw = store.serialize_cdr(r.msg, r.msgtype)
+            if ros1:
+                raw = store.cdr_to_ros1(raw, r.msgtype)
+            writer.add_message(channels[r.topic], r.log_ns, bytes(raw), r.log_ns)
+        writer.finish()
