@@ -185,9 +185,10 @@ def test_write_raw_copies_byte_identically(
 
 
 def test_write_raw_refuses_other_encodings(logs: dict[LogFormat, Path], tmp_path: Path) -> None:
-    with LogReader(logs[LogFormat.ROS1]) as reader, LogWriter(tmp_path / "x.mcap", "mcap") as w:
+    """A bag holds one message encoding; an MCAP file any (tests/logs/test_mcap_variants.py)."""
+    with LogReader(logs[LogFormat.MCAP]) as reader, LogWriter(tmp_path / "x.bag", "ros1") as w:
         message = next(reader.messages())
-        with pytest.raises(LogError, match="cannot copy ros1 bytes"):
+        with pytest.raises(LogError, match="cannot copy cdr bytes"):
             w.write_raw(message)
 
 

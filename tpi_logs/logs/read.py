@@ -13,6 +13,12 @@ from pathlib import Path
 from typing import IO, Any
 
 from mcap.reader import SeekingReader
+from mcap.records import Channel as McapChannel
+from mcap.records import Message as McapMessage
+from mcap.records import Metadata as McapMetadata
+from mcap.records import Schema as McapSchema
+from mcap.stream_reader import StreamReader
+from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.rosbag1 import Reader as Bag1Reader
 from rosbags.rosbag2 import Reader as Bag2Reader
 from rosbags.serde import SerdeError
@@ -26,6 +32,9 @@ from tpi_logs.logs.write import LogFormat, Schema, schema_for
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
+
+MCAP_ENCODINGS: dict[str, tuple[str, ...]] = {"cdr": ("ros2msg", "ros2idl"), "ros1": ("ros1msg",)}
+"""MCAP message encodings ingest decodes, with the schema encodings each may come with."""
 
 
 @dataclass(frozen=True)
@@ -122,6 +131,7 @@ class LogReader(Closing):
         self._bag: Bag1Reader | Bag2Reader | None = None
         self._connections: dict[str, list[Any]] = {}
         self._checked: set[str] = set()
+        self._sequential = False  # an MCAP without summary: messages in file order
 
     def __enter__(self) -> LogReader:
         try:
@@ -148,30 +158,78 @@ class LogReader(Closing):
             self._file = None
 
     def _open_mcap(self) -> None:
+        """Topics from the summary section; a complete file without one is scanned once.
+
+        A file whose footer is missing (cut short while recording) raises in ``get_summary``
+        and is refused as truncated. A complete file written without a summary, statistics
+        or chunk index (a streaming writer) is read sequentially, in file order.
+        """
         self._file = self.path.open("rb")
         self._mcap = SeekingReader(self._file)
         summary = self._mcap.get_summary()
-        if summary is None or summary.statistics is None:
-            raise LogError(self.path, "truncated or unfinished MCAP file (no summary section)")
+        if summary is None or summary.statistics is None or not summary.chunk_indexes:
+            self._scan_mcap()
+            return
         counts = summary.statistics.channel_message_counts
         for channel in summary.channels.values():
-            schema = summary.schemas.get(channel.schema_id)
-            if schema is None:
-                raise LogError(self.path, f"topic {channel.topic} has no schema")
-            if channel.message_encoding != "cdr":
-                raise LogError(
-                    self.path,
-                    f"topic {channel.topic}: encoding {channel.message_encoding!r}"
-                    " (only ROS 2 CDR MCAP files are logs of the contract)",
-                )
-            self._add_topic(
-                channel.topic,
-                counts.get(channel.id, 0),
-                Schema(schema.name, "cdr", schema.data.decode("utf-8"), ""),
-            )
+            self._add_mcap_channel(channel, summary.schemas.get(channel.schema_id))
+            self._add_topic(channel.topic, counts.get(channel.id, 0), self._schemas[channel.topic])
         self.start_ns = summary.statistics.message_start_time
         self.end_ns = summary.statistics.message_end_time
         self.metadata = {m.name: dict(m.metadata) for m in self._mcap.iter_metadata()}
+
+    def _add_mcap_channel(self, channel: McapChannel, schema: McapSchema | None) -> None:
+        """Check one MCAP channel and remember its ``Schema`` (message type, encodings)."""
+        if schema is None:
+            raise LogError(self.path, f"topic {channel.topic} has no schema")
+        allowed = MCAP_ENCODINGS.get(channel.message_encoding, ())
+        if schema.encoding not in allowed:
+            raise LogError(
+                self.path,
+                f"topic {channel.topic}: message encoding {channel.message_encoding!r} with "
+                f"{schema.encoding!r} schemas (readable: cdr with ros2msg or ros2idl, ros1 with "
+                "ros1msg)",
+            )
+        msgtype = schema.name
+        if channel.message_encoding == "ros1" and "/msg/" not in msgtype:
+            package, _, name = msgtype.partition("/")
+            msgtype = f"{package}/msg/{name}"  # ROS 1 names have no /msg/; rosbags' have
+        definition = schema.data.decode("utf-8")
+        self._schemas[channel.topic] = Schema(
+            msgtype, channel.message_encoding, definition, "", schema.encoding
+        )
+
+    def _scan_mcap(self) -> None:
+        """Read a summary-less MCAP once, start to end, for its channels, counts and times."""
+        assert self._file is not None
+        self._file.seek(0)
+        self._sequential = True
+        schemas: dict[int, McapSchema] = {}
+        channels: dict[int, McapChannel] = {}
+        counts: dict[str, int] = {}
+        times: list[int] = []
+        for record in StreamReader(self._file).records:
+            if isinstance(record, McapMessage):
+                channel = channels.get(record.channel_id)
+                if channel is None:
+                    raise LogError(self.path, f"message on unknown channel {record.channel_id}")
+                counts[channel.topic] += 1
+                times = (
+                    [min(times[0], record.log_time), max(times[1], record.log_time)]
+                    if (times)
+                    else [record.log_time, record.log_time]
+                )
+            elif isinstance(record, McapSchema):
+                schemas[record.id] = record
+            elif isinstance(record, McapChannel) and record.id not in channels:
+                channels[record.id] = record
+                self._add_mcap_channel(record, schemas.get(record.schema_id))
+                counts.setdefault(record.topic, 0)
+            elif isinstance(record, McapMetadata):
+                self.metadata[record.name] = dict(record.metadata)
+        for topic, count in counts.items():
+            self._add_topic(topic, count, self._schemas[topic])
+        self.start_ns, self.end_ns = times or (0, 0)
 
     def _open_bag(self) -> None:
         bag: Bag1Reader | Bag2Reader
@@ -190,7 +248,10 @@ class LogReader(Closing):
         self._bag = bag
         for conn in bag.connections:
             self._connections.setdefault(conn.topic, []).append(conn)
-            schema = Schema(conn.msgtype, encoding, conn.msgdef.data, conn.digest)
+            idl = conn.msgdef.format is MessageDefinitionFormat.IDL
+            schema = Schema(
+                conn.msgtype, encoding, conn.msgdef.data, conn.digest, "ros2idl" if idl else ""
+            )
             if not schema.definition and conn.msgtype in typestore().fielddefs:
                 schema = schema_for(conn.msgtype, encoding)  # old bags carry no definitions
             self._add_topic(conn.topic, conn.msgcount, schema)
@@ -226,7 +287,9 @@ class LogReader(Closing):
 
     def _stream(self, wanted: list[str]) -> Iterator[Message]:
         try:
-            if self._mcap is not None:
+            if self._mcap is not None and self._sequential:
+                yield from self._stream_sequential(set(wanted))
+            elif self._mcap is not None:
                 for _, channel, record in self._mcap.iter_messages(topics=wanted):
                     schema = self._schemas[channel.topic]
                     yield Message(
@@ -243,6 +306,20 @@ class LogReader(Closing):
             raise
         except Exception as exc:
             raise LogError(self.path, f"corrupt or truncated {self.format} log ({exc})") from None
+
+    def _stream_sequential(self, wanted: set[str]) -> Iterator[Message]:
+        """Messages of a summary-less MCAP in file order (a recorder writes them as they come)."""
+        assert self._file is not None
+        self._file.seek(0)
+        channels: dict[int, str] = {}
+        for record in StreamReader(self._file).records:
+            if isinstance(record, McapChannel):
+                channels[record.id] = record.topic
+            elif isinstance(record, McapMessage):
+                topic = channels[record.channel_id]
+                if topic in wanted:
+                    schema = self._schemas[topic]
+                    yield Message(topic, schema.msgtype, record.log_time, record.data, schema)
 
     def _check_definition(self, topic: str, schema: Schema) -> None:
         """Refuse to decode a topic whose embedded definition differs from the contract's."""

@@ -66,8 +66,14 @@ class Schema:
 
     msgtype: str  # e.g. "sensor_msgs/msg/Image"
     encoding: str  # "cdr" or "ros1"
-    definition: str  # ros2msg or ros1msg text, dependencies included
+    definition: str  # ros2msg, ros2idl or ros1msg text, dependencies included
     digest: str = ""  # ROS 2: RIHS01 hash (may be empty), ROS 1: md5sum
+    schema_encoding: str = ""  # how ``definition`` is written; "": ros1msg or ros2msg
+
+    @property
+    def definition_encoding(self) -> str:
+        """The MCAP schema encoding of ``definition``: ros2msg, ros2idl or ros1msg."""
+        return self.schema_encoding or ("ros1msg" if self.encoding == "ros1" else "ros2msg")
 
 
 def schema_for(msgtype: str, encoding: str) -> Schema:
@@ -86,7 +92,11 @@ class _Backend(Protocol):
 
 
 class _McapBackend:
-    """A single .mcap file, ros2 profile, chunked and compressed."""
+    """A single .mcap file, ros2 profile, chunked and compressed.
+
+    A copied channel keeps its message and schema encodings (CDR with ros2msg or ros2idl,
+    ros1 with ros1msg, whose schema name is the ROS 1 ``pkg/Name``), so one file may hold both.
+    """
 
     def __init__(self, path: Path, compression: str) -> None:
         self._file: BinaryIO = path.open("xb")
@@ -99,10 +109,13 @@ class _McapBackend:
 
     def channel(self, topic: str, schema: Schema) -> int:
         if schema not in self._schemas:
+            name = schema.msgtype
+            if schema.encoding == "ros1":
+                name = name.replace("/msg/", "/")
             self._schemas[schema] = self._writer.register_schema(
-                schema.msgtype, "ros2msg", schema.definition.encode()
+                name, schema.definition_encoding, schema.definition.encode()
             )
-        return self._writer.register_channel(topic, "cdr", self._schemas[schema])
+        return self._writer.register_channel(topic, schema.encoding, self._schemas[schema])
 
     def write(self, channel: int, stamp_ns: int, data: bytes | memoryview) -> None:
         self._writer.add_message(channel, stamp_ns, bytes(data), stamp_ns)
@@ -270,10 +283,11 @@ class LogWriter:
     def write_raw(self, message: Message) -> None:
         """Copy a message read by :class:`~tpi_logs.logs.read.LogReader` byte for byte.
 
-        The copy keeps the original's definition; the input must be in this writer's encoding
-        (the plan output is written in the format of its input).
+        The copy keeps the original's definition and encodings. A bag holds one message
+        encoding, which the input must have; an MCAP file holds any mix (the plan output is
+        written in the format of its input).
         """
-        if message.schema.encoding != self.format.encoding:
+        if self.format is not LogFormat.MCAP and message.schema.encoding != self.format.encoding:
             raise LogError(
                 self.path,
                 f"{message.topic}: cannot copy {message.schema.encoding} bytes into a "
@@ -281,8 +295,11 @@ class LogWriter:
             )
         channel = self._channel(message.topic, message.schema)
         self._backend.write(channel, message.stamp_ns, message.raw)  # type: ignore[union-attr]
-        if message.msgtype == DEMO_INFO and message.schema.encoding == "cdr":
-            decoded = typestore().deserialize_cdr(message.raw, DEMO_INFO)
+        if message.msgtype == DEMO_INFO:
+            raw = message.raw
+            if message.schema.encoding == "ros1":
+                raw = typestore().ros1_to_cdr(raw, DEMO_INFO)
+            decoded = typestore().deserialize_cdr(raw, DEMO_INFO)
             self.set_metadata(LABELS_METADATA, demo_info_labels(decoded))
 
     def set_metadata(self, name: str, data: Mapping[str, str]) -> None:
