@@ -7,6 +7,7 @@ whatever the format. Any problem with the file is a one-line :class:`LogError`.
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,10 +15,11 @@ from typing import IO, Any
 
 from mcap.reader import SeekingReader
 from mcap.records import Channel as McapChannel
+from mcap.records import DataEnd
 from mcap.records import Message as McapMessage
 from mcap.records import Metadata as McapMetadata
 from mcap.records import Schema as McapSchema
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import CRCValidationError, StreamReader
 from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.rosbag1 import Reader as Bag1Reader
 from rosbags.rosbag2 import Reader as Bag2Reader
@@ -32,6 +34,11 @@ from tpi_logs.logs.write import LogFormat, Schema, schema_for
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
+_MCAP_FOOTER = 1 + 8 + 8 + 8 + 4  # opcode, length, summary start, summary offset start, crc
+_MCAP_DATA_END = 1 + 8 + 4  # opcode, length, data section crc
+_MCAP_DATA_END_OPCODE = 0x0F
+_MCAP_FOOTER_OPCODE = 0x02
+_CRC_BLOCK = 1 << 20
 
 MCAP_ENCODINGS: dict[str, tuple[str, ...]] = {"cdr": ("ros2msg", "ros2idl"), "ros1": ("ros1msg",)}
 """MCAP message encodings ingest decodes, with the schema encodings each may come with."""
@@ -88,6 +95,80 @@ def _check_sqlite_size(bag: Path) -> None:
             )
 
 
+def _crc32(f: IO[bytes], start: int, stop: int) -> int:
+    """CRC-32 of the bytes ``[start, stop)`` of an open file, read in blocks."""
+    f.seek(start)
+    crc, left = 0, stop - start
+    while left > 0:
+        block = f.read(min(_CRC_BLOCK, left))
+        if not block:
+            break
+        crc, left = zlib.crc32(block, crc), left - len(block)
+    return crc
+
+
+def _mcap_footer(f: IO[bytes]) -> tuple[int, int, int] | None:
+    """``(file size, summary start, summary crc)`` from an MCAP file's footer; None if absent.
+
+    A file without a well-formed footer is left to the MCAP reader to refuse.
+    """
+    size = f.seek(0, 2)
+    if size < len(MCAP_MAGIC) * 2 + _MCAP_FOOTER:
+        return None
+    f.seek(size - len(MCAP_MAGIC) - _MCAP_FOOTER)
+    footer = f.read(_MCAP_FOOTER + len(MCAP_MAGIC))
+    if (
+        footer[0] != _MCAP_FOOTER_OPCODE
+        or int.from_bytes(footer[1:9], "little") != _MCAP_FOOTER - 9
+        or footer[_MCAP_FOOTER:] != MCAP_MAGIC
+    ):
+        return None
+    return size, int.from_bytes(footer[9:17], "little"), int.from_bytes(footer[25:29], "little")
+
+
+def _crc_problem(exc: CRCValidationError) -> str:
+    part = "data section" if isinstance(exc.record, DataEnd) else "chunk"
+    return f"an MCAP {part} fails its CRC check (corrupt file)"
+
+
+def check_mcap_summary(path: Path, f: IO[bytes]) -> None:
+    """Refuse an MCAP file whose summary section fails its CRC (zero: the writer kept none).
+
+    The summary's CRC covers the summary section and the footer up to the CRC field.
+    """
+    footer = _mcap_footer(f)
+    if footer is None:
+        return
+    size, summary_start, summary_crc = footer
+    if summary_crc and summary_start:
+        stop = size - len(MCAP_MAGIC) - 4
+        if not 0 < summary_start < stop or _crc32(f, summary_start, stop) != summary_crc:
+            raise LogError(path, "the MCAP summary section fails its CRC check (corrupt file)")
+
+
+def check_mcap_data(path: Path, f: IO[bytes]) -> None:
+    """Refuse an MCAP file whose data section fails its CRC (zero: the writer kept none).
+
+    The DataEnd record ends the data section, right before the summary (or the footer); its
+    CRC covers every byte from the start of the file up to the DataEnd record.
+    """
+    footer = _mcap_footer(f)
+    if footer is None:
+        return
+    size, summary_start, _ = footer
+    end = summary_start or size - len(MCAP_MAGIC) - _MCAP_FOOTER
+    data_end = end - _MCAP_DATA_END
+    if data_end < len(MCAP_MAGIC):
+        return
+    f.seek(data_end)
+    record = f.read(_MCAP_DATA_END)
+    if record[0] != _MCAP_DATA_END_OPCODE or int.from_bytes(record[1:9], "little") != 4:
+        return  # not where a plain DataEnd record would be: nothing to check against
+    crc = int.from_bytes(record[9:13], "little")
+    if crc and _crc32(f, 0, data_end) != crc:
+        raise LogError(path, "the MCAP data section fails its CRC check (corrupt file)")
+
+
 def detect_format(path: Path) -> LogFormat:
     """Which format ``path`` holds: by content (magic bytes, ROS 2 bag metadata), not by name."""
     path = Path(path)
@@ -142,6 +223,9 @@ class LogReader(Closing):
         except LogError:
             self.close()
             raise
+        except CRCValidationError as exc:
+            self.close()
+            raise LogError(self.path, _crc_problem(exc)) from None
         except Exception as exc:
             self.close()
             raise LogError(self.path, f"corrupt or truncated {self.format} log ({exc})") from None
@@ -165,7 +249,9 @@ class LogReader(Closing):
         or chunk index (a streaming writer) is read sequentially, in file order.
         """
         self._file = self.path.open("rb")
-        self._mcap = SeekingReader(self._file)
+        check_mcap_summary(self.path, self._file)
+        self._file.seek(0)
+        self._mcap = SeekingReader(self._file, validate_crcs=True)
         summary = self._mcap.get_summary()
         if summary is None or summary.statistics is None or not summary.chunk_indexes:
             self._scan_mcap()
@@ -208,7 +294,7 @@ class LogReader(Closing):
         channels: dict[int, McapChannel] = {}
         counts: dict[str, int] = {}
         times: list[int] = []
-        for record in StreamReader(self._file).records:
+        for record in StreamReader(self._file, validate_crcs=True).records:
             if isinstance(record, McapMessage):
                 channel = channels.get(record.channel_id)
                 if channel is None:
@@ -277,6 +363,8 @@ class LogReader(Closing):
         for message in self._stream(wanted):
             seen[message.topic] += 1
             yield message
+        if self._file is not None and self.format is LogFormat.MCAP:
+            check_mcap_data(self.path, self._file)
         for topic, count in seen.items():
             if count != self.topics[topic].count:
                 raise LogError(
@@ -304,6 +392,8 @@ class LogReader(Closing):
                 raise LogError(self.path, "LogReader used outside its `with` block")
         except LogError:
             raise
+        except CRCValidationError as exc:
+            raise LogError(self.path, _crc_problem(exc)) from None
         except Exception as exc:
             raise LogError(self.path, f"corrupt or truncated {self.format} log ({exc})") from None
 
@@ -312,7 +402,7 @@ class LogReader(Closing):
         assert self._file is not None
         self._file.seek(0)
         channels: dict[int, str] = {}
-        for record in StreamReader(self._file).records:
+        for record in StreamReader(self._file, validate_crcs=True).records:
             if isinstance(record, McapChannel):
                 channels[record.id] = record.topic
             elif isinstance(record, McapMessage):
