@@ -9,13 +9,18 @@ marked with ``PRAGMA application_id``): table ``templates`` holds one row per te
 labels and provenance as columns, so listing and filtering are SQL queries, plus a small JSON
 document of the remaining scalars; table ``arrays`` holds every numpy array of a template as
 raw little-endian bytes with its dtype and shape. Nothing is pickled, so reading a store never
-executes code. The file runs in WAL mode; each template is written in one ``BEGIN IMMEDIATE``
-transaction, so a failed add leaves nothing behind and concurrent adds of the same
-demonstration (identity: ``provenance.content_hash``) store it once.
+executes code. SQLite keeps no checksums of its own, so every template row and every array row
+carries one (BLAKE2b-128 of its values, :func:`row_checksum`), verified whenever it is read: a
+flipped byte is a ``StoreError`` naming the store and the template, never a changed number.
+Older schema versions are migrated in place, in one transaction, when a store is opened.
+The file runs in WAL mode; each template is written in one ``BEGIN IMMEDIATE`` transaction,
+so a failed add leaves nothing behind and concurrent adds of the same demonstration
+(identity: ``provenance.content_hash``) store it once.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -31,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from tpi_logs.closing import Closing
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import StoreError, TpiError
 from tpi_logs.template import (
     Calibration,
     Features,
@@ -44,7 +49,8 @@ from tpi_logs.template import (
     hand_index,
 )
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""Version 2 added the ``checksum`` column of both tables (version 1 is migrated on open)."""
 APPLICATION_ID = 0x5450494C  # "TPIL"
 ID_LENGTH = 12
 """Hex characters of the content hash that make a template's short id."""
@@ -71,7 +77,8 @@ CREATE TABLE templates (
     marker_names TEXT NOT NULL,
     feature_counts TEXT NOT NULL,
     document TEXT NOT NULL,
-    created TEXT NOT NULL
+    created TEXT NOT NULL,
+    checksum TEXT NOT NULL
 );
 CREATE INDEX templates_labels ON templates (experiment, subject, trial);
 CREATE TABLE arrays (
@@ -81,6 +88,7 @@ CREATE TABLE arrays (
     dtype TEXT NOT NULL,
     shape TEXT NOT NULL,
     data BLOB NOT NULL,
+    checksum TEXT NOT NULL,
     PRIMARY KEY (template_key, seq)
 );
 PRAGMA application_id = {APPLICATION_ID};
@@ -89,8 +97,33 @@ PRAGMA user_version = {SCHEMA_VERSION};
 
 _SUMMARY_COLUMNS = (
     "key, id, content_hash, experiment, subject, trial, source, topics, t_start, t_end, "
-    "steps, duration, marker_names, feature_counts, document, created"
+    "steps, duration, marker_names, feature_counts, document, created, checksum"
 )
+CHECKSUM_COLUMNS = _SUMMARY_COLUMNS.removeprefix("key, ").removesuffix(", checksum").split(", ")
+"""The columns of a template row its checksum covers, in order."""
+_ARRAY_COLUMNS = ("name", "dtype", "shape", "data")
+"""The columns of an array row its checksum covers, in order."""
+
+
+def row_checksum(values: tuple[Any, ...] | list[Any]) -> str:
+    """BLAKE2b-128 (hex) of a row's values: each typed and length-prefixed, so none can blur.
+
+    Integers, floats (their exact ``repr``), text and bytes are the only values a row holds.
+    """
+    digest = hashlib.blake2b(digest_size=16)
+    for value in values:
+        if isinstance(value, bytes | memoryview):
+            kind, data = b"b", bytes(value)
+        elif isinstance(value, str):
+            kind, data = b"s", value.encode("utf-8")
+        elif isinstance(value, float):
+            kind, data = b"f", repr(value).encode()
+        elif isinstance(value, int):
+            kind, data = b"i", str(value).encode()
+        else:
+            raise TypeError(f"cannot checksum a {type(value).__name__}")
+        digest.update(kind + len(data).to_bytes(8, "little") + data)
+    return digest.hexdigest()
 
 
 def default_store_path() -> Path:
@@ -193,8 +226,32 @@ class TemplateStore(Closing):
                     f"{self.path}: store schema version {version} is newer than this tpi-logs "
                     f"reads ({SCHEMA_VERSION}); upgrade tpi-logs"
                 )
-            if version != SCHEMA_VERSION:
+            if version == 1:
+                self._migrate_from_1()
+            elif version != SCHEMA_VERSION:
                 raise TpiError(f"{self.path}: unknown store schema version {version}")
+
+    def _migrate_from_1(self) -> None:
+        """Version 1 → 2: add the checksum columns and fill them from the rows as they are."""
+        db = self._db
+        for table in ("templates", "arrays"):
+            db.execute(f"ALTER TABLE {table} ADD COLUMN checksum TEXT NOT NULL DEFAULT ''")
+        for row in db.execute(
+            f"SELECT key, {', '.join(CHECKSUM_COLUMNS)} FROM templates"
+        ).fetchall():
+            db.execute(
+                "UPDATE templates SET checksum = ? WHERE key = ?",
+                (row_checksum(tuple(row)[1:]), row["key"]),
+            )
+        arrays = db.execute(
+            f"SELECT template_key, seq, {', '.join(_ARRAY_COLUMNS)} FROM arrays"
+        ).fetchall()
+        for row in arrays:
+            db.execute(
+                "UPDATE arrays SET checksum = ? WHERE template_key = ? AND seq = ?",
+                (row_checksum(tuple(row)[2:]), row["template_key"], row["seq"]),
+            )
+        db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
 
     def close(self) -> None:
         """Close the database connection."""
@@ -233,16 +290,18 @@ class TemplateStore(Closing):
             if existing:
                 return AddResult(existing[0], created=False)
             new_id = self._free_id(content_hash)
+            values = (new_id, content_hash, *row, json.dumps(document), _now())
             key = self._db.execute(
                 f"INSERT INTO templates ({_SUMMARY_COLUMNS.removeprefix('key, ')}) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (new_id, content_hash, *row, json.dumps(document), _now()),
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (*values, row_checksum(values)),
             ).lastrowid
             for seq, (name, value) in enumerate(_arrays(template)):
+                stored = (name, *_encode_array(template.provenance.source, name, value))
                 self._db.execute(
-                    "INSERT INTO arrays (template_key, seq, name, dtype, shape, data) "
-                    "VALUES (?, ?, ?, ?, ?, ?)",
-                    (key, seq, name, *_encode_array(template.provenance.source, name, value)),
+                    "INSERT INTO arrays (template_key, seq, name, dtype, shape, data, checksum) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?)",
+                    (key, seq, *stored, row_checksum(stored)),
                 )
         return AddResult(new_id, created=True)
 
@@ -288,11 +347,11 @@ class TemplateStore(Closing):
 
     def summary(self, id_or_prefix: str) -> TemplateSummary:
         """The summary of one template, without loading its arrays."""
-        return _summary(self._resolve(id_or_prefix))
+        return self._verified(self._resolve(id_or_prefix))
 
     def summaries(self, experiment: int | None = None) -> list[TemplateSummary]:
         """Every template's summary (of one experiment if given), ordered by labels and id."""
-        return [_summary(row) for row in self._rows(experiment)]
+        return [self._verified(row) for row in self._rows(experiment)]
 
     def templates(self, experiment: int | None = None) -> Iterator[Template]:
         """Every template (of one experiment if given), loaded one at a time, in summary order."""
@@ -311,29 +370,65 @@ class TemplateStore(Closing):
             row = self._resolve(id_or_prefix)
             self._db.execute("DELETE FROM arrays WHERE template_key = ?", (row["key"],))
             self._db.execute("DELETE FROM templates WHERE key = ?", (row["key"],))
-        return _summary(row)
+        try:
+            return _summary(row)
+        except (ValueError, TypeError):  # a corrupt row can still be removed
+            return _damaged_summary(row)
 
     def _rows(self, experiment: int | None) -> list[sqlite3.Row]:
         where, args = (
             ("WHERE experiment = ?", (experiment,)) if experiment is not None else ("", ())
         )
-        return self._db.execute(
-            f"SELECT {_SUMMARY_COLUMNS} FROM templates {where} "
-            "ORDER BY experiment, subject, trial, id",
-            args,
-        ).fetchall()
+        try:
+            return self._db.execute(
+                f"SELECT {_SUMMARY_COLUMNS} FROM templates {where} "
+                "ORDER BY experiment, subject, trial, id",
+                args,
+            ).fetchall()
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(self.path, f"cannot read the template list ({exc})") from None
+
+    def _corrupt(self, row: sqlite3.Row, what: str) -> StoreError:
+        return StoreError(
+            self.path,
+            f"template {row['id']}: {what} (corrupt store; remove it with "
+            f"`tpi-logs templates rm {row['id']}` and ingest its log again)",
+        )
+
+    def _verified(self, row: sqlite3.Row) -> TemplateSummary:
+        """The summary of a row whose checksum holds; a ``StoreError`` naming it if not."""
+        if row_checksum([row[c] for c in CHECKSUM_COLUMNS]) != row["checksum"]:
+            raise self._corrupt(row, "its row fails its checksum")
+        try:
+            return _summary(row)
+        except (ValueError, TypeError) as exc:
+            raise self._corrupt(row, f"unreadable row ({exc})") from None
 
     def _load(self, row: sqlite3.Row) -> Template | None:
-        arrays = {
-            name: _decode_array(dtype, shape, data)
-            for name, dtype, shape, data in self._db.execute(
-                "SELECT name, dtype, shape, data FROM arrays WHERE template_key = ? ORDER BY seq",
+        """The template of a summary row, every array checked; None if it was just removed."""
+        summary = self._verified(row)
+        arrays: dict[str, np.ndarray] = {}
+        try:
+            stored = self._db.execute(
+                "SELECT name, dtype, shape, data, checksum FROM arrays "
+                "WHERE template_key = ? ORDER BY seq",
                 (row["key"],),
-            )
-        }
+            ).fetchall()
+        except sqlite3.DatabaseError as exc:
+            raise self._corrupt(row, f"unreadable arrays ({exc})") from None
+        for name, dtype, shape, data, checksum in stored:
+            if row_checksum((name, dtype, shape, data)) != checksum:
+                raise self._corrupt(row, f"array {name!r} fails its checksum")
+            try:
+                arrays[name] = _decode_array(dtype, shape, data)
+            except (ValueError, TypeError) as exc:
+                raise self._corrupt(row, f"array {name!r} is unreadable ({exc})") from None
         if not arrays:
             return None
-        return _template(_summary(row), json.loads(row["document"]), arrays)
+        try:
+            return _template(summary, json.loads(row["document"]), arrays)
+        except (KeyError, ValueError, TypeError) as exc:
+            raise self._corrupt(row, f"incomplete or inconsistent ({exc!r})") from None
 
 
 def _create_schema(db: sqlite3.Connection) -> None:
@@ -528,6 +623,14 @@ def _summary(row: sqlite3.Row) -> TemplateSummary:
         features=json.loads(row["feature_counts"]),
         created=row["created"],
     )
+
+
+def _damaged_summary(row: sqlite3.Row) -> TemplateSummary:
+    """What can be told of a row too damaged to parse: its id and hash."""
+    return TemplateSummary(
+        str(row["id"]), str(row["content_hash"]), Labels(0, 0, 0), "(corrupt row)",
+        (), 0, 0, 0, 0.0, (), {}, str(row["created"]),
+    )  # fmt: skip
 
 
 def template_details(template: Template) -> dict[str, Any]:

@@ -10,10 +10,13 @@ silently different one.
 
 from __future__ import annotations
 
+import shutil
+import sqlite3
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType
@@ -21,13 +24,13 @@ from mcap.writer import Writer as McapWriter
 from rosbags.rosbag1 import Writer as Bag1Writer
 from rosbags.rosbag2 import Writer as Bag2Writer
 
-from tpi_logs.errors import LogError
+from tpi_logs.errors import LogError, StoreError
 from tpi_logs.ingest.run import INGESTED, ingest_paths
 from tpi_logs.logs.read import LogReader
 from tpi_logs.logs.schemas import ros1_typestore, typestore
 from tpi_logs.sample.record import write_log
 from tpi_logs.sample.world import make_demonstration
-from tpi_logs.store import TemplateStore
+from tpi_logs.store import CHECKSUM_COLUMNS, SCHEMA_VERSION, TemplateStore, row_checksum
 
 IMAGE_TOPIC = "/stereo/left/image_raw/compressed"
 FLIPS = (0.5, 0.7, 0.9)
@@ -62,12 +65,28 @@ def sample(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def intact_id(sample: Path, tmp_path_factory: pytest.TempPathFactory) -> str:
-    """The template id of the intact sample (the oracle a damaged copy may only equal)."""
+def task(sample: Path) -> Path:
+    """The task scene of the sample demonstration (for ``plan``)."""
+    return write_log(sample.with_name("task.mcap"), make_demonstration(1, 1), "mcap", task=True)
+
+
+@pytest.fixture(scope="module")
+def intact(sample: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """A store holding the intact sample's template, and its id (the oracle)."""
     store = tmp_path_factory.mktemp("oracle") / "store.sqlite"
     (outcome,) = ingest_paths([sample], store)
     assert outcome.status == INGESTED, outcome.reason
-    return outcome.id
+    with sqlite3.connect(store) as db:
+        db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    return store, outcome.id
+
+
+@pytest.fixture
+def store_copy(intact: tuple[Path, str], tmp_path: Path) -> Path:
+    """A private copy of the intact store, to damage."""
+    copy = tmp_path / "store.sqlite"
+    shutil.copyfile(intact[0], copy)
+    return copy
 
 
 def copy_mcap(src: Path, dst: Path, *, chunk_crcs: bool = True, data_crcs: bool = False) -> Path:
@@ -219,3 +238,78 @@ def test_a_flipped_chunk_of_a_summary_less_mcap_fails_its_crc(sample: Path, tmp_
     flip(log, int(log.stat().st_size * 0.5))
     with pytest.raises(LogError, match="chunk fails its CRC check"):
         read_all(log)
+
+
+# --- the template store: checksummed rows, verified on every load --------------------------
+
+
+def stored_array(store: Path, name: str) -> bytes:
+    with sqlite3.connect(store) as db:
+        return bytes(db.execute("SELECT data FROM arrays WHERE name = ?", (name,)).fetchone()[0])
+
+
+def test_a_flipped_byte_of_a_stored_array_is_refused_by_plan_and_show(
+    store_copy: Path, intact: tuple[Path, str], task: Path, tmp_path: Path
+) -> None:
+    """The byte is flipped in the file itself, where SQLite keeps the path's float64 values."""
+    _, template_id = intact
+    blob = stored_array(store_copy, "path_3d")
+    content = store_copy.read_bytes()
+    at = content.find(blob[:64])
+    while at >= 0:  # the live page, and any stale copy SQLite keeps in a free page
+        flip(store_copy, at + 7, 1)  # the top byte of the first float: a wildly different value
+        at = content.find(blob[:64], at + 1)
+    assert stored_array(store_copy, "path_3d") != blob
+    for args in (
+        ("plan", "--task", str(task), "--out", str(tmp_path / "p.mcap")),
+        ("templates", "show", template_id),
+    ):
+        result = tpi(*args, "--store", str(store_copy))
+        assert result.returncode != 0, args
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1, result.stderr
+        assert str(store_copy) in lines[0] and template_id in lines[0]
+        assert "checksum" in lines[0]
+    assert not (tmp_path / "p.mcap").exists()
+
+
+def test_a_changed_label_column_is_refused(store_copy: Path, intact: tuple[Path, str]) -> None:
+    with sqlite3.connect(store_copy) as db:
+        db.execute("UPDATE templates SET experiment = experiment + 4")
+    with TemplateStore(store_copy) as store, pytest.raises(StoreError, match=intact[1]):
+        store.summaries()
+
+
+def test_an_unreadable_document_is_a_store_error(store_copy: Path) -> None:
+    """Even with a matching checksum (a bug, not a flip), a broken row is a StoreError."""
+    with sqlite3.connect(store_copy) as db:
+        row = db.execute(f"SELECT {', '.join(CHECKSUM_COLUMNS)} FROM templates").fetchone()
+        broken = list(row)
+        broken[CHECKSUM_COLUMNS.index("document")] = "{not json"
+        db.execute(
+            "UPDATE templates SET document = ?, checksum = ?",
+            (broken[CHECKSUM_COLUMNS.index("document")], row_checksum(broken)),
+        )
+    with TemplateStore(store_copy) as store, pytest.raises(StoreError, match="unreadable"):
+        store.load_all()
+
+
+def test_a_version_1_store_is_migrated_and_reads_the_same(
+    store_copy: Path, intact: tuple[Path, str]
+) -> None:
+    with TemplateStore(intact[0]) as store:
+        (expected,) = store.load_all()
+    with sqlite3.connect(store_copy) as db:  # what a version 1 store looked like
+        db.execute("ALTER TABLE templates DROP COLUMN checksum")
+        db.execute("ALTER TABLE arrays DROP COLUMN checksum")
+        db.execute("PRAGMA user_version = 1")
+    with TemplateStore(store_copy) as store:
+        (migrated,) = store.load_all()
+    with sqlite3.connect(store_copy) as db:
+        assert db.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+        assert db.execute("SELECT count(*) FROM arrays WHERE checksum = ''").fetchone()[0] == 0
+    assert migrated.id == expected.id
+    np.testing.assert_array_equal(migrated.path_3d, expected.path_3d)
+    np.testing.assert_array_equal(
+        migrated.scene.features["left"].descriptors, expected.scene.features["left"].descriptors
+    )
