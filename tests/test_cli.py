@@ -6,7 +6,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tpi_logs import __version__
+
+pytestmark = pytest.mark.slow  # end-to-end: whole commands
 
 
 def tpi(*args: str) -> subprocess.CompletedProcess[str]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -9,34 +10,40 @@ from pathlib import Path
 import pytest
 from rerun.chunk import RrdReader
 
+from tests.conftest import SampleLogs
 from tpi_logs.ingest.run import INGESTED, PRESENT
 from tpi_logs.logs.read import LogReader
 from tpi_logs.logs.write import LogFormat
 from tpi_logs.pipeline import DemoResult, demo_logs, run_demo
-from tpi_logs.sample.record import Job, write_sample_set
 from tpi_logs.store import TemplateStore
 from tpi_logs.template import Labels
+
+pytestmark = pytest.mark.slow  # end-to-end: whole commands
 
 MCAP, ROS1, ROS2 = LogFormat.MCAP, LogFormat.ROS1, LogFormat.ROS2
 
 
 @pytest.fixture(scope="module")
-def demo_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[DemoResult, list[str]]:
+def demo_run(
+    sample_logs: SampleLogs, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[DemoResult, list[str]]:
     """Experiments 1 and 5 of subject 1, experiment 1 again as ROS 1 and ROS 2 bag, one task."""
     root = tmp_path_factory.mktemp("demo")
-    jobs = [
-        Job(e, subject, fmt, False, 0, True)
-        for e, subject, fmt in (
-            (1, 1, MCAP),
-            (5, 1, MCAP),
-            (5, 2, MCAP),
-            (1, 1, ROS1),
-            (1, 1, ROS2),
-        )
-    ]
-    write_sample_set(root / "logs", [*jobs, Job(5, 1, MCAP, True, 0, True)], workers=1)
+    logs = root / "logs"
+    logs.mkdir()
+    for experiment, subject, fmt, task in (
+        (1, 1, MCAP, False),
+        (5, 1, MCAP, False),
+        (5, 2, MCAP, False),
+        (1, 1, ROS1, False),
+        (1, 1, ROS2, False),
+        (5, 1, MCAP, True),
+    ):
+        log = sample_logs.log(experiment, subject, fmt, task=task)
+        copy = shutil.copytree if log.is_dir() else shutil.copyfile
+        copy(log, logs / log.name)
     lines: list[str] = []
-    return run_demo(root / "out", root / "logs", echo=lines.append), lines
+    return run_demo(root / "out", logs, echo=lines.append), lines
 
 
 def test_demo_logs_lists_mcap_first_and_tasks_apart(tmp_path: Path) -> None:

@@ -1,4 +1,4 @@
-"""A small real sample set for the evaluation tests: logs written by the sample world, ingested."""
+"""A small real sample set for the evaluation tests: sample logs, ingested (tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -6,9 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tpi_logs.ingest.run import FAILED, ingest_paths
-from tpi_logs.sample.record import write_log
-from tpi_logs.sample.world import make_demonstration
+from tests.conftest import SampleLogs
 
 DEMOS = ((1, 1), (1, 2), (4, 1), (4, 2), (5, 1), (5, 2))
 """(experiment, subject) of the demonstrations: straight reaches, warped scenes, a waypoint."""
@@ -21,17 +19,11 @@ def demos() -> tuple[tuple[int, int], ...]:
 
 
 @pytest.fixture(scope="session")
-def sample(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+def sample(sample_logs: SampleLogs, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """``store`` with the ingested demonstrations, ``logs`` their folder, ``task`` a task log."""
     root = tmp_path_factory.mktemp("evaluation")
-    logs = root / "logs"
-    for experiment, subject in DEMOS:
-        demo = make_demonstration(experiment, subject)
-        write_log(logs / f"exp{experiment}_subj{subject:02d}.mcap", demo, "mcap")
-    task = write_log(
-        root / "tasks" / "task_exp5_subj01.mcap", make_demonstration(5, 1), "mcap", task=True
-    )
-    store = root / "templates.sqlite"
-    outcomes = ingest_paths([logs], store)
-    assert not [o.reason for o in outcomes if o.status == FAILED]
-    return {"store": store, "logs": logs, "task": task}
+    return {
+        "store": sample_logs.store(root / "templates.sqlite", DEMOS),
+        "logs": sample_logs.folder("evaluation", DEMOS),
+        "task": sample_logs.log(5, 1, task=True),
+    }

@@ -115,6 +115,7 @@ def test_a_rows_batched_metrics_are_those_of_each_plan_alone(sample: dict[str, P
                 assert cell[metric_key(metric, basis, "left")] == getattr(want, metric)
 
 
+@pytest.mark.slow
 def test_process_pool_and_dask_cluster_equal_the_local_run(
     sample: dict[str, Path], local: list[dict], tmp_path: Path
 ) -> None:

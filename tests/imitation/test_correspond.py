@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scenes import apply, rigid, similarity, stereo_scene, task_scene, template_scene
 
+from tests.factories import apply, rigid, similarity, stereo_scene, task_scene, template_scene
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.correspond import correspond, correspond_3d, distinct_pairs
 from tpi_logs.template import CAMERAS, Features, Role, Scene

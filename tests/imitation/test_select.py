@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scenes import similarity, task_scene, template_of, template_scene
 
+from tests.factories import similarity, task_scene, template_of, template_scene
 from tpi_logs.imitation.correspond import correspond
 from tpi_logs.imitation.select import layout_bending, score_templates
 from tpi_logs.template import Features, Scene

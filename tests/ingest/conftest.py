@@ -1,4 +1,4 @@
-"""Real logs for the ingest tests: written by the sample world's recorder into a session folder."""
+"""Real logs for the ingest tests (the session's sample logs) and a log rewriter."""
 
 from __future__ import annotations
 
@@ -8,26 +8,23 @@ from typing import Any
 
 import pytest
 
+from tests.conftest import SampleLogs
 from tpi_logs.logs.read import LogReader
 from tpi_logs.logs.write import LogWriter
-from tpi_logs.sample.record import write_log
-from tpi_logs.sample.world import make_demonstration
 
 Transform = Callable[[str, str, Any], list[tuple[str, str, Any]]]
 
 
 @pytest.fixture(scope="session")
-def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+def logs(sample_logs: SampleLogs) -> dict[str, Path]:
     """Two demonstrations in all formats (JPEG and raw rgb8 frames) and one task scene."""
-    out = tmp_path_factory.mktemp("logs")
-    demo1, demo5 = make_demonstration(1, 1), make_demonstration(5, 2)
     return {
-        "mcap": write_log(out / "exp1_subj01.mcap", demo1, "mcap"),
-        "ros1": write_log(out / "exp1_subj01.bag", demo1, "ros1"),
-        "ros2": write_log(out / "exp1_subj01_ros2", demo1, "ros2"),
-        "exp5": write_log(out / "exp5_subj02.mcap", demo5, "mcap"),
-        "exp5_raw": write_log(out / "exp5_subj02_raw", demo5, "ros2-mcap", compressed=False),
-        "task": write_log(out / "task_exp5_subj02.mcap", demo5, "mcap", task=True),
+        "mcap": sample_logs.log(1, 1, "mcap"),
+        "ros1": sample_logs.log(1, 1, "ros1"),
+        "ros2": sample_logs.log(1, 1, "ros2"),
+        "exp5": sample_logs.log(5, 2, "mcap"),
+        "exp5_raw": sample_logs.log(5, 2, "ros2-mcap", compressed=False),
+        "task": sample_logs.log(5, 2, "mcap", task=True),
     }
 
 

@@ -102,6 +102,7 @@ def test_unusable_logs_name_the_problem(
     assert reason in failure(log, tmp_path)
 
 
+@pytest.mark.slow
 def test_the_cli_reports_failures_in_one_line_and_goes_on(
     logs: dict[str, Path], tmp_path: Path
 ) -> None:

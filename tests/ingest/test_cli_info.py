@@ -12,6 +12,7 @@ from tpi_logs.errors import TpiError
 from tpi_logs.ingest.config import config_from_options, load_config
 
 
+@pytest.mark.slow
 def test_info_lists_topics_counts_and_uses(logs: dict[str, Path]) -> None:
     result = subprocess.run(
         [sys.executable, "-m", "tpi_logs", "info", str(logs["ros1"])],

@@ -116,6 +116,7 @@ def test_store_round_trip_and_idempotency(logs: dict[str, Path], tmp_path: Path)
         )
 
 
+@pytest.mark.slow
 def test_concurrent_ingests_store_one_template(logs: dict[str, Path], tmp_path: Path) -> None:
     store = tmp_path / "shared.sqlite"
     command = [sys.executable, "-m", "tpi_logs", "ingest", "--store", str(store), str(logs["mcap"])]

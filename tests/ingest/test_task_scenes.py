@@ -16,14 +16,13 @@ import numpy as np
 import pytest
 from rich.console import Console
 
+from tests.conftest import SampleLogs
 from tests.ingest.conftest import rewrite
 from tpi_logs.evaluation.ground_truth import read_ground_truth as ground_truth
 from tpi_logs.imitation.correspond import start_pairs
 from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, SceneWarning, read_scene
 from tpi_logs.ingest.console import print_outcomes
 from tpi_logs.ingest.run import FAILED, INGESTED, SKIPPED, ingest_log, ingest_paths
-from tpi_logs.sample.record import write_log
-from tpi_logs.sample.world import make_demonstration
 from tpi_logs.store import TemplateStore
 from tpi_logs.template import MARKERS
 from tpi_logs.vision.undistort import undistort_points
@@ -32,17 +31,15 @@ ELBOW, HAND = MARKERS.index("elbow"), MARKERS.index("hand")
 
 
 @pytest.fixture(scope="module")
-def hidden_elbow(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def hidden_elbow(sample_logs: SampleLogs) -> Path:
     """Experiment 2, subject 10 at rest: the left camera never sees the elbow (as in the 75-set)."""
-    out = tmp_path_factory.mktemp("task")
-    return write_log(out / "task_exp2_subj10.mcap", make_demonstration(2, 10), "mcap", task=True)
+    return sample_logs.log(2, 10, task=True)
 
 
 @pytest.fixture(scope="module")
-def exp3(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def exp3(sample_logs: SampleLogs) -> Path:
     """Experiment 3: the shoulder is hidden for more than 5 frames (long gaps, warnings)."""
-    out = tmp_path_factory.mktemp("exp3")
-    return write_log(out / "exp3_subj01.mcap", make_demonstration(3, 1), "mcap")
+    return sample_logs.log(3, 1)
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -52,6 +49,7 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
     )  # fmt: skip
 
 
+@pytest.mark.slow
 def test_ingest_skips_task_logs_beside_demonstrations(
     logs: dict[str, Path], hidden_elbow: Path, tmp_path: Path
 ) -> None:
@@ -111,6 +109,7 @@ def test_a_demonstration_without_a_marker_still_fails_naming_it(
     assert outcome.reason == "marker never found: elbow (by the left camera)"
 
 
+@pytest.mark.slow
 def test_warnings_are_one_line_per_file_and_all_with_verbose(exp3: Path, tmp_path: Path) -> None:
     [outcome] = ingest_paths([exp3], tmp_path / "s.sqlite")
     assert outcome.status == INGESTED

@@ -2,14 +2,9 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-
-from log_entries import Entry, contract_messages
+from tests.logs.log_entries import Entry, contract_messages
 
 
 @pytest.fixture(scope="session")

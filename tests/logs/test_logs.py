@@ -5,13 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from log_entries import Entry, plain
 from mcap.reader import make_reader
 from mcap.records import Schema as McapSchema
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 from rosbags.highlevel import AnyReader
 
+from tests.logs.log_entries import Entry, plain
 from tpi_logs.errors import LogError, TpiError
 from tpi_logs.logs import LogFormat, LogReader, LogWriter, detect_format, typestore
 from tpi_logs.logs.write import LABELS_METADATA

@@ -7,9 +7,11 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from log_entries import Entry
 
+from tests.logs.log_entries import Entry
 from tpi_logs.logs import LogFormat, LogWriter
+
+pytestmark = pytest.mark.slow  # end-to-end: whole commands
 
 RERUN = shutil.which("rerun")
 

@@ -12,6 +12,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 from rosbags.highlevel import AnyReader
 
+from tests.conftest import SampleLogs
 from tpi_logs.errors import TpiError
 from tpi_logs.logs import LogFormat, LogReader
 from tpi_logs.planning import PlanOptions, load_templates, plan_task, read_task, run_plan
@@ -211,16 +212,10 @@ def test_too_few_matches_is_a_clear_error(samples: dict[str, Path], store: Path)
         plan_task(scene, load_templates(store), PlanOptions())
 
 
-def test_scene_warnings_become_plan_warnings(
-    store: Path, tmp_path_factory: pytest.TempPathFactory
-) -> None:
+def test_scene_warnings_become_plan_warnings(store: Path, sample_logs: SampleLogs) -> None:
     """A task whose elbow stays hidden at rest (left camera) is planned, and the plan says so."""
     from tpi_logs.planning.run import read_task
-    from tpi_logs.sample.record import write_log
-    from tpi_logs.sample.world import make_demonstration
 
-    log = tmp_path_factory.mktemp("hidden") / "task_exp2_subj10.mcap"
-    write_log(log, make_demonstration(2, 10), "mcap", task=True)
-    task = read_task(log)
+    task = read_task(sample_logs.log(2, 10, task=True))
     assert any("elbow never found by the left camera" in note for note in task.notes)
     assert np.isnan(task.scene.start["left"]).any()

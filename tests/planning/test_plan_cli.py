@@ -6,8 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tpi_logs.logs import LogReader, LogWriter
 from tpi_logs.store import TemplateStore
+
+pytestmark = pytest.mark.slow  # end-to-end: whole commands
 
 
 def tpi(*args: object) -> subprocess.CompletedProcess[str]:

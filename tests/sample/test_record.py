@@ -170,6 +170,7 @@ def tpi(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -187,6 +188,7 @@ def test_bad_input_one_line_error_and_nothing_written(tmp_path, args, message) -
     assert not out.exists() or not any(out.iterdir())
 
 
+@pytest.mark.slow
 def test_unwritable_directory(tmp_path: Path) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
@@ -196,6 +198,7 @@ def test_unwritable_directory(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["file"]
 
 
+@pytest.mark.slow
 def test_command_writes_demonstrations_and_tasks(tmp_path: Path) -> None:
     result = tpi("sample", str(tmp_path), "--experiments", "4", "--subjects", "1", "--tasks")
     assert result.returncode == 0, result.stderr

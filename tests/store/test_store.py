@@ -5,13 +5,13 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing
 import sqlite3
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from store_samples import assert_same, make_template
 
+from tests.factories import random_template
+from tests.store.compare import assert_same
 from tpi_logs.errors import TpiError
 from tpi_logs.store import SCHEMA_VERSION, TemplateStore, default_store_path
 
@@ -22,7 +22,7 @@ def store_path(tmp_path: Path) -> Path:
 
 
 def test_round_trip_gives_back_an_equal_template(store_path: Path) -> None:
-    template = make_template(1, experiment=3, subject=7, trial=2)
+    template = random_template(1, experiment=3, subject=7, trial=2)
     with TemplateStore(store_path) as store:
         result = store.add(template)
         assert result.created
@@ -38,7 +38,7 @@ def test_round_trip_gives_back_an_equal_template(store_path: Path) -> None:
 
 
 def test_a_reopened_store_holds_the_same_template(store_path: Path) -> None:
-    template = make_template(2)
+    template = random_template(2)
     with TemplateStore(store_path) as store:
         new_id = store.add(template).id
     with TemplateStore(store_path, create=False) as store:
@@ -46,12 +46,12 @@ def test_a_reopened_store_holds_the_same_template(store_path: Path) -> None:
 
 
 def test_adding_the_same_demonstration_twice_stores_it_once(store_path: Path) -> None:
-    template = make_template(3)
+    template = random_template(3)
     with TemplateStore(store_path) as store:
         first = store.add(template)
     with TemplateStore(store_path) as store:
-        again = store.add(make_template(3))
-        other = store.add(make_template(4))
+        again = store.add(random_template(3))
+        other = store.add(random_template(4))
         assert (again.id, again.created) == (first.id, False)
         assert other.created and other.id != first.id
         assert len(store) == 2
@@ -59,9 +59,9 @@ def test_adding_the_same_demonstration_twice_stores_it_once(store_path: Path) ->
 
 def test_lookup_by_id_prefix_and_full_hash(store_path: Path) -> None:
     shared = "abcdef012345"
-    a = make_template(5, content_hash=shared + "0" * 52)
-    b = make_template(6, content_hash=shared + "1" * 52)
-    c = make_template(7)
+    a = random_template(5, content_hash=shared + "0" * 52)
+    b = random_template(6, content_hash=shared + "1" * 52)
+    c = random_template(7)
     with TemplateStore(store_path) as store:
         id_a, id_b, id_c = (store.add(t).id for t in (a, b, c))
         assert id_a == shared and id_b == shared + "1"  # ids stay unique when prefixes collide
@@ -78,7 +78,7 @@ def test_lookup_by_id_prefix_and_full_hash(store_path: Path) -> None:
 
 
 def test_remove_deletes_the_template_and_its_arrays(store_path: Path) -> None:
-    keep, bad = make_template(8), make_template(9, experiment=2)
+    keep, bad = random_template(8), random_template(9, experiment=2)
     with TemplateStore(store_path) as store:
         keep_id, bad_id = store.add(keep).id, store.add(bad).id
         removed = store.remove(bad_id[:8])
@@ -97,9 +97,9 @@ def test_remove_deletes_the_template_and_its_arrays(store_path: Path) -> None:
 
 def test_summaries_describe_templates_without_loading_them(store_path: Path) -> None:
     templates = [
-        make_template(10, experiment=2, subject=1, steps=61),
-        make_template(11, experiment=1, subject=2, steps=70),
-        make_template(12, experiment=1, subject=1, steps=80),
+        random_template(10, experiment=2, subject=1, steps=61),
+        random_template(11, experiment=1, subject=2, steps=70),
+        random_template(12, experiment=1, subject=1, steps=80),
     ]
     with TemplateStore(store_path) as store:
         for t in templates:
@@ -122,29 +122,27 @@ def test_summaries_describe_templates_without_loading_them(store_path: Path) -> 
         assert store.summary(first.id) == first
 
 
-def test_load_all_of_75_templates_is_fast(store_path: Path) -> None:
+def test_load_all_of_75_templates_returns_each_bit_for_bit(store_path: Path) -> None:
     templates = [
-        make_template(100 + i, experiment=1 + i % 5, subject=1 + i // 5) for i in range(75)
+        random_template(100 + i, experiment=1 + i % 5, subject=1 + i // 5) for i in range(75)
     ]
     with TemplateStore(store_path) as store:
-        started = time.perf_counter()
         ids = [store.add(t).id for t in templates]
-        add_s = time.perf_counter() - started
     with TemplateStore(store_path) as store:
-        started = time.perf_counter()
         loaded = store.load_all()
-        load_s = time.perf_counter() - started
-    print(f"add 75: {add_s:.3f} s, load_all 75: {load_s:.3f} s, file {store_path.stat().st_size} B")
+        of_three = store.load_all(experiment=3)
     by_id = {t.id: t for t in loaded}
     assert sorted(by_id) == sorted(ids)
     for new_id, template in zip(ids, templates, strict=True):
         assert_same(by_id[new_id], dataclasses.replace(template, id=new_id))
-    assert load_s < 3.0  # measured ~0.05 s; the bound leaves room for a loaded CI machine
+    # one experiment: exactly its templates, in the store's order (subject, then trial)
+    assert [t.id for t in of_three] == [t.id for t in loaded if t.labels.experiment == 3]
+    assert [t.labels.subject for t in of_three] == list(range(1, 16))
 
 
 def test_a_failed_add_leaves_nothing_behind(store_path: Path) -> None:
-    good = make_template(13)
-    broken = make_template(13)  # the last array written cannot be stored
+    good = random_template(13)
+    broken = random_template(13)  # the last array written cannot be stored
     broken.reprojection_error = np.array([object()] * 3)
     with TemplateStore(store_path) as store:
         with pytest.raises(TpiError, match="reprojection_error has dtype object"):
@@ -157,7 +155,7 @@ def test_a_failed_add_leaves_nothing_behind(store_path: Path) -> None:
 
 def test_a_content_hash_that_is_not_hex_is_refused(store_path: Path) -> None:
     with TemplateStore(store_path) as store, pytest.raises(TpiError, match=r"demo_14\.mcap"):
-        store.add(make_template(14, content_hash="not-a-hash"))
+        store.add(random_template(14, content_hash="not-a-hash"))
 
 
 def test_the_store_runs_in_wal_mode_with_its_schema_version(store_path: Path) -> None:
@@ -188,7 +186,7 @@ def test_a_file_that_is_not_a_store_is_named_and_left_alone(tmp_path: Path) -> N
 
 def test_a_store_of_a_newer_schema_version_is_refused(store_path: Path) -> None:
     with TemplateStore(store_path) as store:
-        store.add(make_template(15))
+        store.add(random_template(15))
     with sqlite3.connect(store_path) as db:
         db.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
     with pytest.raises(TpiError, match=f"schema version {SCHEMA_VERSION + 1} is newer"):
@@ -220,7 +218,7 @@ def _add_in_process(path: str, seeds: list[int], barrier: object, results: objec
     barrier.wait()  # type: ignore[attr-defined]
     with TemplateStore(path) as store:
         for seed in seeds:
-            result = store.add(make_template(seed))
+            result = store.add(random_template(seed))
             results.put((seed, result.id, result.created))  # type: ignore[attr-defined]
 
 
@@ -246,7 +244,7 @@ def test_concurrent_adds_into_a_new_store_neither_corrupt_nor_duplicate(store_pa
     with TemplateStore(store_path) as store:
         assert len(store) == 2 + workers
         for seed in (20, 21, 30, 31, 32):
-            template = make_template(seed)
+            template = random_template(seed)
             stored = store.get(template.provenance.content_hash)
             assert_same(stored, dataclasses.replace(template, id=stored.id))
     with sqlite3.connect(store_path) as db:

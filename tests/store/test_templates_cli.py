@@ -9,9 +9,11 @@ import sys
 from pathlib import Path
 
 import pytest
-from store_samples import make_template
 
+from tests.factories import random_template
 from tpi_logs.store import TemplateStore
+
+pytestmark = pytest.mark.slow  # end-to-end: whole commands
 
 
 def tpi(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
@@ -33,7 +35,7 @@ def store(tmp_path: Path) -> tuple[Path, list[str]]:
     path = tmp_path / "templates.sqlite"
     with TemplateStore(path) as opened:
         ids = [
-            opened.add(make_template(seed, experiment=experiment, subject=seed)).id
+            opened.add(random_template(seed, experiment=experiment, subject=seed)).id
             for seed, experiment in ((1, 1), (2, 1), (3, 4))
         ]
     return path, ids
@@ -65,7 +67,7 @@ def test_show_reports_provenance_and_feature_counts_by_role(
     store: tuple[Path, list[str]],
 ) -> None:
     path, ids = store
-    template = make_template(2)
+    template = random_template(2)
     result = tpi("templates", "show", ids[1][:6], "--store", str(path), "--json")
     assert result.returncode == 0, result.stderr
     details = json.loads(result.stdout, parse_constant=_refuse)  # strict JSON, no NaN

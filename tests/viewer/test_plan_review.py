@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from viewer_samples import by_step, read_rrd
 
-from tpi_logs.ingest.run import INGESTED, ingest_paths
+from tests.conftest import SampleLogs
+from tests.viewer.viewer_samples import by_step, read_rrd
 from tpi_logs.planning import PlanOptions, PlanRun, run_plan
 from tpi_logs.planning.show import ipa_steps, log_world_plan_on_images, plan_builder
 from tpi_logs.template import CAMERAS, MARKERS
@@ -25,11 +25,10 @@ TASK = SAMPLES / "task_exp5_subj01.mcap"
 
 
 @pytest.fixture(scope="module")
-def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("store") / "templates.sqlite"
-    outcomes = ingest_paths([SAMPLES / "exp5_subj01.mcap", SAMPLES / "exp5_subj02.mcap"], path)
-    assert [o.status for o in outcomes] == [INGESTED] * 2, [o.reason for o in outcomes]
-    return path
+def store(sample_logs: SampleLogs, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return sample_logs.store(
+        tmp_path_factory.mktemp("store") / "templates.sqlite", [(5, 1), (5, 2)]
+    )
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from viewer_samples import STEP, T0, read_rrd, write_plan_log, write_scene_log
 
+from tests.viewer.viewer_samples import STEP, T0, read_rrd, write_plan_log, write_scene_log
 from tpi_logs.errors import LogError
 from tpi_logs.template import MARKERS
 from tpi_logs.viewer import blueprint, save_rrd
@@ -52,13 +52,12 @@ def test_cameras_markers_and_ground_truth(tmp_path: Path, fmt: str, compressed: 
 
 
 def test_tracker_markers_are_triangulated_and_shown_in_raw_pixels(tmp_path: Path) -> None:
-    from viewer_samples import calibration
-
+    from tests.factories import distorted_pair
     from tpi_logs.vision.undistort import distort_points
 
     log = write_scene_log(tmp_path / "s.mcap", frames=4, tracker=True)
     _, rec = replay(log, tmp_path / "s.rrd")
-    stereo = calibration()
+    stereo = distorted_pair()
     for frame in range(4):
         truth = _by_frame(rec, "/world/ground_truth/markers/hand")[frame]
         np.testing.assert_allclose(_by_frame(rec, "/world/markers/hand")[frame], truth, atol=1e-6)

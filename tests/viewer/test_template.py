@@ -7,15 +7,16 @@ import sys
 from pathlib import Path
 
 import pytest
-from viewer_samples import make_template, read_rrd
 
+from tests.factories import reach_template
+from tests.viewer.viewer_samples import read_rrd
 from tpi_logs.errors import TpiError
 from tpi_logs.template import MARKERS
 from tpi_logs.viewer import blueprint, log_template, save_rrd
 
 
 def test_template_entities_timeline_and_blueprint(tmp_path: Path) -> None:
-    template = make_template(steps=12)
+    template = reach_template(steps=12)
 
     def build(rec):  # type: ignore[no-untyped-def]
         log_template(rec, template, rig=True)
@@ -46,8 +47,9 @@ def test_template_entities_timeline_and_blueprint(tmp_path: Path) -> None:
     assert list(tmp_path.iterdir()) == [out]
 
 
+@pytest.mark.slow
 def test_rerun_verifies_the_file(tmp_path: Path) -> None:
-    template = make_template(steps=4)
+    template = reach_template(steps=4)
     out = save_rrd(tmp_path / "t.rrd", lambda rec: (log_template(rec, template), blueprint())[1])
     result = subprocess.run(
         [sys.executable, "-m", "rerun_cli", "rrd", "verify", str(out)],
@@ -60,7 +62,7 @@ def test_rerun_verifies_the_file(tmp_path: Path) -> None:
 
 def test_failed_build_leaves_nothing(tmp_path: Path) -> None:
     def build(rec):  # type: ignore[no-untyped-def]
-        log_template(rec, make_template(steps=3))
+        log_template(rec, reach_template(steps=3))
         raise RuntimeError("boom")
 
     with pytest.raises(RuntimeError):

@@ -9,9 +9,13 @@ import sys
 import time
 from pathlib import Path
 
-from viewer_samples import make_template, read_rrd, write_scene_log
+import pytest
 
+from tests.factories import reach_template
+from tests.viewer.viewer_samples import read_rrd, write_scene_log
 from tpi_logs.store import TemplateStore
+
+pytestmark = pytest.mark.slow  # end-to-end: whole commands
 
 
 def tpi(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
@@ -48,7 +52,7 @@ def test_view_log_save(tmp_path: Path) -> None:
 
 
 def test_view_template_from_store(tmp_path: Path) -> None:
-    template = make_template(steps=5)
+    template = reach_template(steps=5)
     with TemplateStore(tmp_path / "store.sqlite") as store:
         added = store.add(template)
     out = tmp_path / "t.rrd"

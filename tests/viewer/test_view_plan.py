@@ -6,8 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from viewer_samples import Recording, by_step, make_template, read_rrd
 
+from tests.factories import reach_template
+from tests.viewer.viewer_samples import Recording, by_step, read_rrd
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.adjust import Obstacle, Waypoint
 from tpi_logs.imitation.plan import imitate
@@ -25,7 +26,7 @@ def _rotate(points: np.ndarray, degrees: float, shift: tuple[float, ...]) -> np.
 
 
 def _image_problem():  # type: ignore[no-untyped-def]
-    template = make_template(steps=20)
+    template = reach_template(steps=20)
     path = template.paths["left"]  # (20, 4, 2) px
     source = np.vstack([path[0, -1], path[-1, -1], template.scene.features["left"].points])
     target = _rotate(source, 8.0, (5.0, -3.0))
@@ -118,7 +119,7 @@ def _check_on_image(rec: Recording, cal, plan, history, stamps) -> None:  # type
 
 
 def test_world_plan(tmp_path: Path) -> None:
-    template = make_template(steps=15)
+    template = reach_template(steps=15)
     source = np.vstack(
         [
             template.path_3d[0, -1],

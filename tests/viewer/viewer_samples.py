@@ -1,4 +1,4 @@
-"""Real recordings read back with rerun's own reader; small in-memory templates."""
+"""Real recordings read back with rerun's own reader; small real scene and plan logs."""
 
 from __future__ import annotations
 
@@ -9,16 +9,9 @@ from pathlib import Path
 import numpy as np
 from rerun.chunk import RrdReader
 
+from tests.factories import distorted_pair
 from tpi_logs.template import (
     MARKERS,
-    Calibration,
-    Features,
-    Labels,
-    Provenance,
-    Role,
-    Scene,
-    StereoCalibration,
-    Template,
 )
 
 
@@ -88,62 +81,6 @@ def by_step(rec: Recording, entity: str, timeline: str = "frame") -> dict[int, n
     }
 
 
-def calibration(baseline: float = 0.068) -> StereoCalibration:
-    K = np.array([[300.0, 0, 160], [0, 300.0, 120], [0, 0, 1]])
-    D = np.array([-0.2, 0.05, 0, 0, 0])
-    P_left = np.hstack([K, np.zeros((3, 1))])
-    P_right = P_left.copy()
-    P_right[0, 3] = -300.0 * baseline
-    left = Calibration(320, 240, K, D, np.eye(3), P_left, frame_id="stereo_left_optical")
-    right = Calibration(320, 240, K, D, np.eye(3), P_right, frame_id="stereo_right_optical")
-    return StereoCalibration(left, right)
-
-
-def make_template(steps: int = 12, t0: int = 1_700_000_000_000_000_000) -> Template:
-    """A small straight reach of four markers, seen by both cameras."""
-    rng = np.random.default_rng(1)
-    s = np.linspace(0.0, 1.0, steps)
-    offsets = np.array([[-0.15, -0.05, 0.0], [-0.1, 0.0, 0.0], [-0.05, 0.0, 0.0], [0, 0, 0]])
-    hand = np.stack([0.05 * s - 0.02, 0.02 * s, 0.4 + 0.02 * s], axis=1)
-    path_3d = hand[:, None, :] + offsets[None, :, :]
-    stereo = calibration()
-    paths = {}
-    for camera, calib in (("left", stereo.left), ("right", stereo.right)):
-        X = np.concatenate([path_3d, np.ones((*path_3d.shape[:2], 1))], axis=2)
-        x = X @ calib.P.T
-        paths[camera] = x[..., :2] / x[..., 2:]
-    features = Features(
-        rng.uniform(0, 320, (6, 2)),
-        rng.normal(size=(6, 128)).astype(np.float32),
-        np.array(
-            [Role.TARGET, Role.TARGET, Role.START, Role.WAYPOINT, Role.BACKGROUND, Role.OBSTACLE],
-            dtype=np.uint8,
-        ),
-    )
-    scene = Scene(
-        stereo,
-        {"left": features, "right": features},
-        {c: p[0] for c, p in paths.items()},
-        path_3d[0],
-        waypoints_3d=np.array([[0.0, 0.01, 0.41]]),
-        obstacles_3d=np.array([[0.01, 0.0, 0.42, 0.01]]),
-    )
-    stamps = t0 + 50_000_000 * np.arange(steps, dtype=np.int64)
-    return Template(
-        scene=scene,
-        labels=Labels(1, 2, 1),
-        provenance=Provenance(
-            "mem", ("/stereo/left/image_raw",), int(stamps[0]), int(stamps[-1]), "ab" * 32
-        ),
-        marker_names=MARKERS,
-        stamps=stamps,
-        paths=paths,
-        path_3d=path_3d,
-        reprojection_error=np.full((steps, 4), 0.1),
-        id="abababababab",
-    )
-
-
 T0 = 1_700_000_000_000_000_000
 STEP = 50_000_000  # 20 Hz
 
@@ -167,7 +104,7 @@ def write_scene_log(
     from tpi_logs.sample.record import camera_info, image_message
 
     T = typestore().types
-    stereo = calibration()
+    stereo = distorted_pair()
 
     def point(x: float, y: float, z: float = 0.0) -> object:
         return T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z))

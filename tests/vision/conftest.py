@@ -2,17 +2,11 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from tests.factories import camera
 from tpi_logs.template import Calibration, StereoCalibration
-
-sys.path.insert(0, str(Path(__file__).parent))  # the drawing and calibration helpers
-
-from calibrations import camera
 
 
 @pytest.fixture

@@ -1,8 +1,8 @@
 import cv2
 import numpy as np
 import pytest
-from drawing import background, draw_disc, finish
 
+from tests.vision.drawing import background, draw_disc, finish
 from tpi_logs.errors import TpiError
 from tpi_logs.template import MARKERS
 from tpi_logs.vision.markers import (

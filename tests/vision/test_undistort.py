@@ -1,7 +1,7 @@
 import cv2
 import numpy as np
-from calibrations import camera
 
+from tests.factories import camera
 from tpi_logs.vision.undistort import distort_points, undistort_image, undistort_points
 
 
