@@ -497,3 +497,110 @@ def _write_mcap(path: Path, records: Sequence[Record], store: Any, *, ros1: bool
                 raw = store.cdr_to_ros1(raw, r.msgtype)
             writer.add_message(channels[r.topic], r.log_ns, bytes(raw), r.log_ns)
         writer.finish()
+
+
+# -- how a rig stamps its frames (header stamps, log time, frame rate) ---------------------------
+
+FRAME_TYPES = (IMAGE, COMPRESSED, CAMERA_INFO)
+
+
+def _stamp_ns(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec)
+
+
+def _restamped(store: Any, msg: Any, stamp_ns: int) -> Any:
+    """A copy of ``msg`` whose header stamp is ``stamp_ns`` (the original is left alone)."""
+    out = copy.copy(msg)
+    out.header = copy.copy(msg.header)
+    sec, nanosec = divmod(int(stamp_ns), 10**9)
+    out.header.stamp = store.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
+    return out
+
+
+def lagged(source: Source, side: str = "right", lag_ns: int = 8_000_000) -> list[Record]:
+    """``side``'s frames (images and CameraInfo) stamped and logged ``lag_ns`` later: a camera
+    that is not hardware-synchronised with the other."""
+    out = []
+    for r in source.records:
+        if r.msgtype in FRAME_TYPES and _side(r.topic) == side:
+            msg = _restamped(source.store, r.msg, _stamp_ns(r.msg) + lag_ns)
+            r = Record(r.topic, r.msgtype, r.log_ns + lag_ns, msg)
+        out.append(r)
+    return sorted(out, key=lambda r: r.log_ns)
+
+
+def header_stamps(source: Source, how: str) -> list[Record]:
+    """The frames with header stamps a broken driver writes; log times stay as recorded.
+
+    ``how``: "zero" (never set), "constant" (set once: the first frame's stamp on every frame),
+    "backwards" (the camera clock steps back by 1 s after the first 20 frames of each side).
+    """
+    first: dict[str, int] = {}
+    seen: dict[str, int] = {}
+    out = []
+    for r in source.records:
+        if r.msgtype in FRAME_TYPES and _side(r.topic) is not None:
+            stamp = _stamp_ns(r.msg)
+            first.setdefault(r.topic, stamp)
+            seen[r.topic] = seen.get(r.topic, 0) + 1
+            if how == "zero":
+                stamp = 0
+            elif how == "constant":
+                stamp = first[r.topic]
+            elif how == "backwards":
+                stamp -= 10**9 if seen[r.topic] > 20 else 0
+            else:
+                raise ValueError(f"how {how!r} not one of zero, constant, backwards")
+            r = Record(r.topic, r.msgtype, r.log_ns, _restamped(source.store, r.msg, stamp))
+        out.append(r)
+    return out
+
+
+def dropped(records: Sequence[Record], side: str, frame: int) -> list[Record]:
+    """``records`` without ``side``'s ``frame``-th image (and the CameraInfo logged with it)."""
+    images = [r for r in records if r.msgtype in (IMAGE, COMPRESSED) and _side(r.topic) == side]
+    gone = images[frame]
+    return [
+        r
+        for r in records
+        if not (_side(r.topic) == side and r.msgtype in FRAME_TYPES and r.log_ns == gone.log_ns)
+    ]
+
+
+def resampled(source: Source, rate_hz: float) -> list[Record]:
+    """The sample (20 Hz) as a ``rate_hz`` camera would have recorded the same motion.
+
+    Frame k of the new log is at ``t0 + k / rate_hz`` (header stamp and log time; the right
+    camera keeps its offset from the left) and shows the sample frame nearest that time (off by
+    at most half the sample's 50 ms, as often early as late): above 20 Hz frames are repeated
+    (30 Hz: every other frame twice; 60 Hz: each three times), below it some are dropped (15 Hz:
+    every fourth). The motion keeps its timing in seconds, so a template of it is the sample's
+    at the frames both logs hold, up to what the repeated frames change in the smoothed fit.
+    """
+    by_stamp: dict[str, dict[int, list[Record]]] = {s: {} for s in SIDES}
+    others = []
+    for r in source.records:
+        side = _side(r.topic)
+        if r.msgtype in FRAME_TYPES and side is not None:
+            by_stamp[side].setdefault(_stamp_ns(r.msg), []).append(r)  # image + its CameraInfo
+        else:
+            others.append(r)
+    frames = {s: list(by_stamp[s].values()) for s in SIDES}
+    t0 = min(r.log_ns for r in frames["left"][0])
+    period = 50_000_000  # the sample's 20 Hz
+    n = len(frames["left"])
+    out = list(others)
+    for side in SIDES:
+        offset = min(r.log_ns for r in frames[side][0]) - t0
+        k = 0
+        while True:
+            t = round(k * 1e9 / rate_hz)
+            i = int(np.floor(t / period + 0.5))  # the nearest sample frame
+            if i >= min(n, len(frames[side])):
+                break
+            for r in frames[side][i]:
+                stamp = t0 + offset + t
+                msg = _restamped(source.store, r.msg, stamp)
+                out.append(Record(r.topic, r.msgtype, stamp, msg))
+            k += 1
+    return sorted(out, key=lambda r: r.log_ns)

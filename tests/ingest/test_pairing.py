@@ -27,7 +27,7 @@ def run(left: list[int], right: list[int], order: list[bool], tol: int = 5 * MS)
     while ri < len(right):
         pairs += pairer.push("right", right[ri], ri)
         ri += 1
-    pairer.finish()
+    pairs += pairer.finish()
     return pairs, pairer.unpaired
 
 

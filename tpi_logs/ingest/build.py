@@ -85,9 +85,10 @@ def read_log(
     if unpaired:
         text = (
             f"{obs.unpaired['left']} left and {obs.unpaired['right']} right frames had no partner "
-            f"within {config.stream.tolerance_ns / 1e6:g} ms"
+            f"within {obs.tolerance_ns / 1e6:g} ms"
         )
         warnings.insert(0, Note("frames without a stereo partner", text, unpaired))
+    warnings[:0] = obs.notes
     if obs.labels is None:
         text = "no /tpi/demo_info: labels unknown (experiment, subject, trial = 0)"
         warnings.insert(0, Note("no DemoInfo (labels 0)", text, None))

@@ -5,11 +5,11 @@
 left = "/cam/left/image_raw"
 [markers]
 source = "auto"     # auto | images | tracker
-max_gap_frames = 5
+max_gap_frames = 5  # default: as many frames as 0.25 s at the log's frame rate
 [markers.colours]   # name = [r, g, b], proximal to distal; the path marker is "hand" or the last
 hand = [220, 40, 210]
 [pairing]
-tolerance_ms = 5.0
+tolerance_ms = 8.0  # default: 0.4 x the frame period measured from the log's first stamps
 ```
 """
 
@@ -22,7 +22,6 @@ from typing import Any
 
 from tpi_logs.errors import TpiError
 from tpi_logs.ingest.discover import Overrides
-from tpi_logs.ingest.reduce import MAX_GAP_FRAMES
 from tpi_logs.ingest.stream import StreamOptions
 from tpi_logs.vision.markers import ColourClass
 
@@ -33,7 +32,7 @@ class IngestConfig:
 
     overrides: Overrides = field(default_factory=Overrides)
     stream: StreamOptions = field(default_factory=StreamOptions)
-    max_gap: int = MAX_GAP_FRAMES
+    max_gap: int | None = None  # frames; None: ``reduce.MAX_GAP_S`` at the log's frame rate
 
 
 _SECTIONS = {"topics", "markers", "pairing"}
@@ -82,8 +81,8 @@ def load_config(path: Path) -> IngestConfig:
         if not isinstance(tolerance, int | float) or tolerance <= 0:
             raise TpiError(f"{path}: pairing.tolerance_ms must be a positive number")
         stream = replace(stream, tolerance_ns=round(tolerance * 1e6))
-    max_gap = markers.get("max_gap_frames", MAX_GAP_FRAMES)
-    if not isinstance(max_gap, int) or max_gap < 0:
+    max_gap = markers.get("max_gap_frames")
+    if max_gap is not None and (not isinstance(max_gap, int) or max_gap < 0):
         raise TpiError(f"{path}: markers.max_gap_frames must be a non-negative integer")
     return IngestConfig(overrides, stream, max_gap)
 

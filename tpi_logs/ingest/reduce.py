@@ -17,7 +17,7 @@ from tpi_logs.errors import LogError
 from tpi_logs.ingest.notes import Note
 from tpi_logs.template import CAMERAS, StereoCalibration
 from tpi_logs.vision.markers import Gap, fill_gaps
-from tpi_logs.vision.smoothing import SMOOTHING_PX, smooth_path
+from tpi_logs.vision.smoothing import KERNEL_S, SMOOTHING_PX, smooth_path
 from tpi_logs.vision.stereo import triangulate
 from tpi_logs.vision.undistort import undistort_points
 
@@ -27,8 +27,18 @@ MAX_EPIPOLAR_PX = 2.0
 NEVER_FOUND = "markers never found (start unknown)"
 """The label of a non-essential marker that a task scene lacks (NaN in its start)."""
 
-MAX_GAP_FRAMES = 5
-"""Gaps of at most 5 frames (0.25 s at 20 Hz) are interpolated; longer ones are also reported."""
+MAX_GAP_S = 0.25
+"""Gaps of at most 0.25 s are interpolated (5 frames at 20 Hz, 15 at 60 Hz: ``gap_frames``);
+longer ones are bridged too, and reported."""
+
+
+def gap_frames(stamps: np.ndarray, max_gap_s: float = MAX_GAP_S) -> int:
+    """The longest gap in frames that ``max_gap_s`` allows at the frame period of ``stamps``."""
+    steps = np.diff(np.asarray(stamps, dtype=np.int64))
+    steps = steps[steps > 0]
+    if not steps.size:
+        return 0
+    return int(np.floor(max_gap_s / (np.median(steps) * 1e-9) + 1e-9))
 
 
 @dataclass
@@ -54,23 +64,36 @@ def _gap_note(camera: str, gap: Gap, stamps: np.ndarray, max_gap: int) -> Note:
 
 SMOOTH_WINDOW = 256
 """Frames smoothed at once. The RBF fit costs O(n^3) time and O(n^2) memory in its length, so a
-long log is smoothed in overlapping windows (the kernel is 3 frames wide: 32 frames of overlap on
-each side make the seams invisible) and every window keeps the 0.5 px bound on its own."""
+long log is smoothed in overlapping windows (at least 32 frames and 10 kernel widths of overlap
+on each side make the seams invisible) and every window keeps the 0.5 px bound on its own."""
 _OVERLAP = 32
+_OVERLAP_KERNELS = 10
 
 
-def smooth_long(path: np.ndarray, smoothing_px: float = SMOOTHING_PX) -> np.ndarray:
-    """``smooth_path`` over windows of ``SMOOTH_WINDOW`` frames, stitched at their centres."""
+def smooth_long(
+    path: np.ndarray, smoothing_px: float = SMOOTHING_PX, times: np.ndarray | None = None
+) -> np.ndarray:
+    """``smooth_path`` over windows of ``SMOOTH_WINDOW`` frames, stitched at their centres.
+
+    ``times`` (p,) are the frames' stamps in seconds (see ``smooth_path``)."""
     n = len(path)
     if n <= SMOOTH_WINDOW:
-        return smooth_path(path, smoothing_px=smoothing_px)
+        return smooth_path(path, smoothing_px=smoothing_px, times=times)
+    overlap, window = _OVERLAP, SMOOTH_WINDOW
+    if times is not None:
+        period = float(np.median(np.diff(times)))
+        overlap = max(_OVERLAP, int(np.ceil(_OVERLAP_KERNELS * KERNEL_S / period)))
+        window = max(SMOOTH_WINDOW, 4 * overlap)
+    if n <= window:
+        return smooth_path(path, smoothing_px=smoothing_px, times=times)
     out = np.empty_like(path, dtype=np.float64)
-    step = SMOOTH_WINDOW - 2 * _OVERLAP
+    step = window - 2 * overlap
     for start in range(0, n, step):
-        lo, hi = max(start - _OVERLAP, 0), min(start + step + _OVERLAP, n)
-        lo = max(min(lo, hi - SMOOTH_WINDOW), 0)  # equal window lengths share one basis
+        lo, hi = max(start - overlap, 0), min(start + step + overlap, n)
+        lo = max(min(lo, hi - window), 0)  # equal window lengths share one basis
         stop = min(start + step, n)
-        out[start:stop] = smooth_path(path[lo:hi], smoothing_px=smoothing_px)[
+        at = None if times is None else times[lo:hi]
+        out[start:stop] = smooth_path(path[lo:hi], smoothing_px=smoothing_px, times=at)[
             start - lo : stop - lo
         ]
     return out
@@ -131,18 +154,21 @@ def track_of(
     marker_names: tuple[str, ...],
     *,
     rectified: bool = False,
-    max_gap: int = MAX_GAP_FRAMES,
+    max_gap: int | None = None,
     smoothing_px: float = SMOOTHING_PX,
     essential: Collection[str] | None = None,
 ) -> tuple[Track, list[Note]]:
     """The ``Track`` of per-camera marker pixels ``(p, m, 2)`` (raw unless ``rectified``).
 
-    Gaps up to ``max_gap`` frames are interpolated; longer ones are bridged too (a template
+    Gaps up to ``max_gap`` frames (None: ``MAX_GAP_S`` at the frame rate of ``stamps``) are
+    interpolated over the stamps; longer ones are bridged too (a template
     needs a whole path) and each one is returned as a warning. An ``essential`` marker (all
     when None) that one camera never finds, or that never triangulates, raises ``LogError``
     naming it (and the camera); any other such marker is a warning and NaN in the track.
     """
     cams = calibration.cameras
+    seconds = (np.asarray(stamps, np.int64) - (stamps[0] if len(stamps) else 0)) * 1e-9
+    max_gap = gap_frames(stamps) if max_gap is None else max_gap
     paths: dict[str, np.ndarray] = {}
     gaps: dict[str, list[Gap]] = {}
     pixels = {
@@ -162,14 +188,14 @@ def track_of(
     notes += unseen
     for camera in CAMERAS:
         names = tuple(n for n, s in zip(marker_names, seen[camera], strict=True) if s)
-        filled, found = fill_gaps(pixels[camera][:, seen[camera]], max_gap, names)
+        filled, found = fill_gaps(pixels[camera][:, seen[camera]], max_gap, names, seconds)
         long = [g for g in found if not g.filled]
         if long:
-            filled, _ = fill_gaps(filled, len(stamps), names)
+            filled, _ = fill_gaps(filled, len(stamps), names, seconds)
             notes += [_gap_note(camera, g, stamps, max_gap) for g in long]
         gaps[camera] = found
         paths[camera] = np.full_like(pixels[camera], np.nan)
-        paths[camera][:, seen[camera]] = smooth_long(filled, smoothing_px)
+        paths[camera][:, seen[camera]] = smooth_long(filled, smoothing_px, seconds)
     path_3d, error = triangulate(paths["left"], paths["right"], calibration)
     failed = ~np.isfinite(path_3d).all(axis=-1)
     known = seen["left"] & seen["right"]
@@ -187,7 +213,7 @@ def track_of(
     known &= ~np.isin(marker_names, never)
     partly = known & failed.any(axis=0)
     if partly.any():
-        steps = np.arange(len(stamps))
+        steps = seconds
         for j in np.flatnonzero(partly):
             ok = ~failed[:, j]
             for d in range(3):

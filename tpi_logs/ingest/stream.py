@@ -3,6 +3,11 @@
 Only what a template needs survives a frame: the marker positions (a few numbers) and, until the
 hand starts to move, a running sum of the frames (the scene at rest, averaged to lower the
 sensor noise SIFT sees). Raw messages are hashed as they pass, so nothing is held twice.
+
+Frames are paired and timed by their header stamps. A camera whose header stamps are zero, or
+do not increase (constant, repeated or going backwards: a driver that never sets them, a clock
+reset), cannot be paired or timed by them: the pass starts again on the log times, with a
+warning, rather than build a template of zero duration or mismatched pairs.
 """
 
 from __future__ import annotations
@@ -18,7 +23,8 @@ import numpy as np
 from tpi_logs.errors import LogError
 from tpi_logs.ingest import decode
 from tpi_logs.ingest.discover import CAMERA_INFO, DEMO_INFO, TRACKED, WAYPOINTS, StreamSet
-from tpi_logs.ingest.pairing import DEFAULT_TOLERANCE_NS, StampPairer
+from tpi_logs.ingest.notes import Note
+from tpi_logs.ingest.pairing import StampPairer
 from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration, hand_index
@@ -29,7 +35,7 @@ from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, detect_
 class StreamOptions:
     """How the pass reads frames: pairing tolerance, colour classes, the rest-scene rule."""
 
-    tolerance_ns: int = DEFAULT_TOLERANCE_NS
+    tolerance_ns: int | None = None  # None: a fraction of the measured frame period (pairing.py)
     classes: tuple[ColourClass, ...] = DEFAULT_MARKER_CLASSES
     onset_px: float = 2.0  # the hand moved this far from its first position: motion started
     max_rest_frames: int = 10  # frames averaged into the scene at rest
@@ -63,6 +69,10 @@ class Observations:
     content_hash: str
     t_start: int  # ns log time of the first message used
     t_end: int
+    tolerance_ns: int  # the pairing tolerance used (given, or from the frame period)
+    period_ns: int | None  # the frame period measured for the tolerance (None if given)
+    clock: str = "header"  # "header" stamps, or "log" time where the header stamps are unusable
+    notes: list[Note] = field(default_factory=list)  # e.g. why the log time was used
 
 
 @dataclass
@@ -98,11 +108,23 @@ class _Rest:
         return {c: np.rint(s / self.count).astype(np.uint8) for c, s in self.sums.items()}
 
 
+class _HeaderStampsError(Exception):
+    """One camera's header stamps cannot pair or time its frames: use the log time instead."""
+
+    def __init__(self, topic: str, why: str) -> None:
+        super().__init__(f"{topic}: header stamps {why}")
+        self.topic, self.why = topic, why
+
+
 class _Pass:
     """State of one pass; ``feed`` takes each message of the log once, in log order."""
 
-    def __init__(self, reader: LogReader, streams: StreamSet, options: StreamOptions) -> None:
+    def __init__(
+        self, reader: LogReader, streams: StreamSet, options: StreamOptions, clock: str
+    ) -> None:
         self.reader, self.streams, self.options = reader, streams, options
+        self.clock = clock  # "header" or "log"
+        self.last: dict[str, int] = {}  # per topic, the stamp of its latest frame
         self.path = reader.path
         self.tracking = streams.marker_source == "tracker"
         self.by_topic: dict[str, tuple[str, str]] = {}
@@ -115,6 +137,7 @@ class _Pass:
                 self.by_topic[cam.markers] = ("tracker", side)
         self.images: StampPairer[Any] = StampPairer(tolerance=options.tolerance_ns)
         self.tracker: StampPairer[Any] = StampPairer(tolerance=options.tolerance_ns)
+        self.pairer = self.tracker if self.tracking else self.images  # the one that times frames
         self.rest = _Rest(options)
         self.calibration: dict[str, Calibration] = {}
         self.bad_info: dict[str, LogError] = {}
@@ -147,6 +170,26 @@ class _Pass:
         self.t_range[0] = min(self.t_range[0], message.stamp_ns)
         self.t_range[1] = max(self.t_range[1], message.stamp_ns)
 
+    def _stamp(self, message: Message, msg: Any) -> int:
+        """The frame's stamp on this pass's clock; each camera's must increase."""
+        topic = message.topic
+        stamp = decode.stamp_ns(msg) if self.clock == "header" else message.stamp_ns
+        last = self.last.get(topic)
+        why = ""
+        if stamp <= 0:
+            why = "are zero" if stamp == 0 else "are negative"
+        elif last is not None and stamp == last:
+            why = f"repeat ({stamp} ns twice in a row)"
+        elif last is not None and stamp < last:
+            why = f"go backwards ({last} ns, then {stamp} ns)"
+        if why and self.clock == "header":
+            raise _HeaderStampsError(topic, why)
+        if why:
+            problem = f"neither header stamps nor log times increase (log times {why})"
+            raise LogError(self.path, f"{topic}: {problem}")
+        self.last[topic] = stamp
+        return stamp
+
     def feed(self, message: Message) -> None:
         topic = message.topic
         if message.msgtype == DEMO_INFO and topic == self.streams.demo_info:
@@ -174,14 +217,14 @@ class _Pass:
             if message.msgtype != TRACKED:
                 raise LogError(self.path, f"{topic} carries {message.msgtype}, not TrackedMarkers")
             msg = self.reader.decode(message)
-            pairs = self.tracker.push(side, decode.stamp_ns(msg), (message, msg))
+            pairs = self.tracker.push(side, self._stamp(message, msg), (message, msg))
             for stamp, left, right in pairs:
                 self._tracked(stamp, left, right)
             return
         if self.tracking and self.rest.done:
             return  # the tracker gives the path, the first stereo pair gives the scene
         msg = self.reader.decode(message)
-        for stamp, left, right in self.images.push(side, decode.stamp_ns(msg), (message, msg)):
+        for stamp, left, right in self.images.push(side, self._stamp(message, msg), (message, msg)):
             self._frame(stamp, left, right)
 
     def _tracked(self, stamp: int, *pair: tuple[Message, Any]) -> None:
@@ -219,18 +262,22 @@ class _Pass:
         self.rectified.add(False)
 
     def result(self) -> Observations:
-        self.images.finish()
-        self.tracker.finish()
+        for stamp, left, right in self.images.finish():
+            if not (self.tracking and self.rest.done):
+                self._frame(stamp, left, right)
+        for stamp, left, right in self.tracker.finish():
+            self._tracked(stamp, left, right)
         for side in CAMERAS:
             if side not in self.calibration:
                 raise self.bad_info.get(side) or LogError(
                     self.path, f"missing calibration: no CameraInfo message for the {side} camera"
                 )
-        unpaired = self.tracker.unpaired if self.tracking else self.images.unpaired
+        unpaired = self.pairer.unpaired
+        tolerance = self.pairer.tolerance or 0
         if not self.stamps:
             raise LogError(
                 self.path,
-                f"no stereo frame pairs within {self.options.tolerance_ns / 1e6:g} ms "
+                f"no stereo frame pairs within {tolerance / 1e6:g} ms "
                 f"({unpaired['left']} left and {unpaired['right']} right frames unpaired)",
             )
         if len(self.rectified) > 1:
@@ -254,6 +301,9 @@ class _Pass:
             content_hash=hashlib.sha256(b"".join(sorted(self.digests))).hexdigest(),
             t_start=self.t_range[0],
             t_end=self.t_range[1],
+            tolerance_ns=tolerance,
+            period_ns=self.pairer.period,
+            clock=self.clock,
         )
 
 
@@ -264,9 +314,29 @@ def observe(
     *,
     progress: Callable[[int], None] | None = None,
 ) -> Observations:
-    """Stream the log once and collect its ``Observations``; ``progress(n)`` after n messages."""
-    run = _Pass(reader, streams, options or StreamOptions())
-    for n, message in enumerate(reader.messages(streams.topics()), start=1):
+    """Stream the log once and collect its ``Observations``; ``progress(n)`` after n messages.
+
+    If a camera's header stamps are unusable (module docstring), the log is streamed a second
+    time on its log times and the observations carry a note saying so.
+    """
+    options = options or StreamOptions()
+    try:
+        return _observe(_Pass(reader, streams, options, "header"), progress)
+    except _HeaderStampsError as bad:
+        why = str(bad)
+    observations = _observe(_Pass(reader, streams, options, "log"), progress)
+    observations.notes.append(
+        Note(
+            "header stamps unusable: frames timed by log time",
+            f"{why}: frames paired and timed by their log time instead",
+            None,
+        )
+    )
+    return observations
+
+
+def _observe(run: _Pass, progress: Callable[[int], None] | None) -> Observations:
+    for n, message in enumerate(run.reader.messages(run.streams.topics()), start=1):
         run.feed(message)
         if progress is not None and n % 16 == 0:
             progress(n)

@@ -6,7 +6,7 @@ from bisect import bisect_right
 
 import numpy as np
 
-from tpi_logs.ingest.pairing import DEFAULT_TOLERANCE_NS
+from tpi_logs.ingest.pairing import FALLBACK_TOLERANCE_NS
 from tpi_logs.template import CAMERAS, Calibration, StereoCalibration
 from tpi_logs.vision.stereo import triangulate
 from tpi_logs.vision.undistort import undistort_points
@@ -21,7 +21,7 @@ class FrameClock:
     steps of an output log that outlast the task's frames). Keeps one integer per frame.
     """
 
-    def __init__(self, tolerance_ns: int = DEFAULT_TOLERANCE_NS) -> None:
+    def __init__(self, tolerance_ns: int = FALLBACK_TOLERANCE_NS) -> None:
         self.tolerance = tolerance_ns
         self.starts: list[int] = []
 

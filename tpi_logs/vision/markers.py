@@ -169,11 +169,15 @@ def runs(missing: np.ndarray) -> list[tuple[int, int]]:
 
 
 def fill_gaps(
-    track: np.ndarray, max_gap: int, names: tuple[str, ...] = MARKERS
+    track: np.ndarray,
+    max_gap: int,
+    names: tuple[str, ...] = MARKERS,
+    times: np.ndarray | None = None,
 ) -> tuple[np.ndarray, list[Gap]]:
     """Interpolate gaps of at most ``max_gap`` frames in a ``(p, m, 2)`` track; report every gap.
 
-    Interior gaps are filled linearly between the frames around them; a gap at the start or the
+    Interior gaps are filled linearly between the frames around them, over the frames' ``times``
+    (p,) if given (a dropped frame is a longer step), else their indices; a gap at the start or the
     end (the arm is at rest there) takes the nearest found position. Longer gaps stay NaN and are
     reported with ``filled=False``. A marker that is never found raises ``TpiError`` naming it.
     """
@@ -186,7 +190,7 @@ def fill_gaps(
         raise TpiError(f"marker never found: {', '.join(never)}")
     filled = track.copy()
     gaps: list[Gap] = []
-    frames = np.arange(track.shape[0])
+    frames = np.arange(track.shape[0]) if times is None else np.asarray(times, np.float64)
     for j, name in enumerate(names):
         seen = ~missing[:, j]
         for start, stop in runs(missing[:, j]):

@@ -1,0 +1,131 @@
+"""Time as real rigs record it: a lagging right camera, broken header stamps, 15-60 Hz cameras.
+
+Each log is a sample log rewritten by ``tests/foreign.py`` (mcap's writer, rosbags' messages).
+Ingest must give the sample's own template (to 0.01 px where the frames are the same frames),
+and ``plan`` must take the task log rewritten the same way.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.foreign import (
+    SAMPLES,
+    dropped,
+    header_stamps,
+    lagged,
+    resampled,
+    sample_records,
+    write_log,
+)
+from tpi_logs.ingest.build import read_log, template_of
+from tpi_logs.ingest.pairing import PERIOD_FRACTION
+from tpi_logs.ingest.run import INGESTED, ingest_paths
+from tpi_logs.planning.run import run_plan
+from tpi_logs.vision.smoothing import SMOOTHING_PX
+
+MS = 1_000_000
+STAMPS_NOTE = "header stamps unusable: frames timed by log time"
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return sample_records(SAMPLES / "exp1_subj01.mcap")
+
+
+@pytest.fixture(scope="module")
+def task():
+    return sample_records(SAMPLES / "task_exp1_subj01.mcap")
+
+
+@pytest.fixture(scope="module")
+def original():
+    return template_of(read_log(SAMPLES / "exp1_subj01.mcap"))[0]
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("store") / "templates.db"
+    (outcome,) = ingest_paths([SAMPLES / "exp1_subj01.mcap"], path)
+    assert outcome.status == INGESTED
+    return path
+
+
+ROWS = {
+    "right camera 8 ms late": lambda s: lagged(s, "right", 8 * MS),
+    "header stamps zero": lambda s: header_stamps(s, "zero"),
+    "header stamps constant": lambda s: header_stamps(s, "constant"),
+    "header stamps going backwards": lambda s: header_stamps(s, "backwards"),
+}
+
+
+@pytest.mark.parametrize("row", list(ROWS))
+def test_same_template_as_the_sample(row: str, demo, original, tmp_path: Path) -> None:
+    path = write_log(tmp_path / "log.mcap", ROWS[row](demo), "mcap", demo.store)
+    reading = read_log(path)
+    template, warnings = template_of(reading)
+    np.testing.assert_array_equal(template.stamps, original.stamps)
+    for camera, pixels in original.paths.items():
+        np.testing.assert_allclose(template.paths[camera], pixels, atol=0.01, rtol=0)
+    np.testing.assert_allclose(template.path_3d, original.path_3d, atol=1e-5, rtol=0)
+    labels = [w.label for w in warnings]
+    assert (STAMPS_NOTE in labels) == row.startswith("header stamps")
+    assert "frames without a stereo partner" not in labels
+    # the tolerance came from the 20 Hz frame period, not from a fixed 5 ms
+    assert reading.observations.tolerance_ns == round(PERIOD_FRACTION * 50 * MS)
+
+
+@pytest.mark.parametrize("row", list(ROWS))
+def test_plan_takes_the_task_log(row: str, task, store: Path, tmp_path: Path) -> None:
+    path = write_log(tmp_path / "task.mcap", ROWS[row](task), "mcap", task.store)
+    run = run_plan(path, store)
+    assert run.out_path.exists()
+    assert np.all(np.diff(run.plan.stamps) > 0)  # not every pose on one stamp
+
+
+def _at_common_stamps(template, original):
+    common, mine, theirs = np.intersect1d(template.stamps, original.stamps, return_indices=True)
+    return common, mine, theirs
+
+
+def test_zero_stamps_with_a_dropped_frame_do_not_shift_the_pairs(demo, original, tmp_path):
+    """Paired by position (all stamps 0), one dropped right frame shifted every later pair by a
+    frame (67 mm off); paired by log time, only the dropped frame's pair is missing."""
+    records = dropped(header_stamps(demo, "zero"), "right", 30)
+    path = write_log(tmp_path / "log.mcap", records, "mcap", demo.store)
+    template, warnings = template_of(read_log(path))
+    assert len(template.stamps) == len(original.stamps) - 1
+    assert original.stamps[30] not in template.stamps
+    _, mine, theirs = _at_common_stamps(template, original)
+    assert len(mine) == len(template.stamps)
+    off = np.linalg.norm(template.path_3d[mine] - original.path_3d[theirs], axis=-1)
+    assert off.max() < 0.002  # metres: smoothing over one missing frame, not a shifted pair
+    gap = {w.label: w.count for w in warnings}["frames without a stereo partner"]
+    assert gap == 1
+
+
+@pytest.mark.parametrize("rate", [15, 30, 60])
+def test_frame_rates_of_real_cameras(rate: int, demo, task, original, store, tmp_path) -> None:
+    """The sample's motion recorded at ``rate`` Hz (frames repeated or dropped, see
+    ``resampled``): the template follows the sample's at the frames both hold, within the
+    smoothing parameter (the frames differ, so the smoothed fits may too)."""
+    path = write_log(tmp_path / "log.mcap", resampled(demo, rate), "mcap", demo.store)
+    reading = read_log(path)
+    template, warnings = template_of(reading)
+    assert "frames without a stereo partner" not in [w.label for w in warnings]
+    period = reading.observations.period_ns
+    assert period is not None and abs(period - 1e9 / rate) < 1000
+    assert template.stamps[-1] - template.stamps[0] == pytest.approx(
+        original.stamps[-1] - original.stamps[0],
+        abs=25 * MS + 1e9 / rate,  # see resampled
+    )
+    _, mine, theirs = _at_common_stamps(template, original)
+    assert len(mine) >= len(original.stamps) // 4
+    for camera, pixels in original.paths.items():
+        error = np.abs(template.paths[camera][mine] - pixels[theirs])
+        assert np.nanmax(error) < 2 * SMOOTHING_PX, (camera, np.nanmax(error))
+    task_path = write_log(tmp_path / "task.mcap", resampled(task, rate), "mcap", task.store)
+    assert run_plan(task_path, store).out_path.exists()
