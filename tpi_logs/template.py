@@ -127,7 +127,7 @@ class Provenance:
     topics: tuple[str, ...]  # topics read
     t_start: int  # ns, first message used
     t_end: int  # ns, last message used
-    content_hash: str  # sha256 of the demonstration content, the template's identity
+    content_hash: str  # sha256 of the log content and the ingest settings: the identity
 
 
 @dataclass

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import warnings as python_warnings
 from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
@@ -38,6 +41,42 @@ class Reading:
     labels: Labels
     onset: int | None  # first step of the motion, None if the hand never moves
     warnings: list[Note] = field(default_factory=list)
+    settings: str = ""  # JSON of the settings that shaped it (see ``settings_of``)
+
+
+def settings_of(config: IngestConfig, streams: StreamSet) -> str:
+    """Canonical JSON of every setting that shapes a template read with ``config``.
+
+    The topics and marker source are taken as resolved (``streams``), not as given, so naming
+    the topics discovery would pick anyway is no new setting; everything else in the config
+    (pairing, colour classes, gap rule, ...) is taken whole, so a setting added to
+    ``IngestConfig`` later is covered without a change here.
+    """
+    settings = {
+        f.name: getattr(config, f.name) for f in dataclasses.fields(config) if f.name != "overrides"
+    }
+    settings["streams"] = streams
+    return json.dumps(_plain(settings), sort_keys=True, separators=(",", ":"))
+
+
+def _plain(value: object) -> object:
+    """``value`` as JSON-ready data: dataclasses as dicts, tuples as lists, the rest as text."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    return repr(value)
+
+
+def template_identity(content_hash: str, settings: str) -> str:
+    """The identity of a template: its log content and the settings it was read with (sha256)."""
+    return hashlib.sha256(f"{content_hash}\0{settings}".encode()).hexdigest()
 
 
 def log_kind(path: Path, config: IngestConfig | None = None) -> tuple[str, Labels | None]:
@@ -93,7 +132,8 @@ def read_log(
         text = "no /tpi/demo_info: labels unknown (experiment, subject, trial = 0)"
         warnings.insert(0, Note("no DemoInfo (labels 0)", text, None))
     onset = motion_onset(track, threshold_px=config.stream.onset_px, hand=config.stream.hand)
-    return Reading(streams, obs, track, obs.labels or UNKNOWN, onset, warnings)
+    settings = settings_of(config, streams)
+    return Reading(streams, obs, track, obs.labels or UNKNOWN, onset, warnings, settings)
 
 
 def _start(track: Track) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -122,7 +162,7 @@ def template_of(reading: Reading) -> tuple[Template, list[Note]]:
         topics=reading.streams.topics(),
         t_start=obs.t_start,
         t_end=obs.t_end,
-        content_hash=obs.content_hash,
+        content_hash=template_identity(obs.content_hash, reading.settings),
     )
     template = Template(
         scene=scene,
