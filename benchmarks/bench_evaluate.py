@@ -3,7 +3,7 @@
     tpi-logs sample SAMPLES --subjects 15 && tpi-logs ingest SAMPLES --store STORE
     python benchmarks/bench_evaluate.py STORE OUT [--workers N] [--fuse K] [--no-baseline]
 
-Prints the wall time of ``tpi_logs.evaluation.crossval.evaluate`` (store read, study, report,
+Prints the wall time of ``tpi_logs.evaluation.command.evaluate`` (store read, study, report,
 plots), the CPU seconds it used (this process and its workers) and the load average around the
 run, and the headline numbers. The machine is shared: when other jobs hold the cores, wall time
 grows while CPU time stays, so compare CPU seconds between versions and wall time on a quiet
@@ -19,7 +19,8 @@ import resource
 import time
 from pathlib import Path
 
-from tpi_logs.evaluation.crossval import StudyOptions, evaluate
+from tpi_logs.evaluation.cases import StudyOptions
+from tpi_logs.evaluation.command import evaluate
 from tpi_logs.evaluation.report import summary_lines
 
 

@@ -290,8 +290,8 @@ def evaluate(
     route: Annotated[str, typer.Option("--route", help="dp or single.")] = "dp",
 ) -> None:
     """The paper's N×N cross-validation of the stored templates (Tables I–IV, plots)."""
+    from tpi_logs.evaluation.cases import StudyOptions
     from tpi_logs.evaluation.console import evaluate_with_progress
-    from tpi_logs.evaluation.crossval import StudyOptions
 
     options = StudyOptions(radius=radius, route=route, fuse=fuse, baseline=baseline)
     lines = evaluate_with_progress(

@@ -99,7 +99,7 @@ def demo_task(tasks: Sequence[Path], store_path: Path) -> tuple[Path, str | None
 
 def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) -> DemoResult:
     """Run the pipeline on ``logs`` (a small sample set if it has none) into ``out_dir``."""
-    from tpi_logs.evaluation.crossval import evaluate
+    from tpi_logs.evaluation.command import evaluate
     from tpi_logs.evaluation.report import summary_lines
     from tpi_logs.planning import run_plan
     from tpi_logs.planning.show import plan_builder

@@ -7,7 +7,8 @@ from pathlib import Path
 
 from rich.progress import Progress
 
-from tpi_logs.evaluation.crossval import StudyOptions, evaluate
+from tpi_logs.evaluation.cases import StudyOptions
+from tpi_logs.evaluation.command import evaluate
 from tpi_logs.evaluation.report import summary_lines
 
 

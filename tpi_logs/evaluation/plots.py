@@ -13,7 +13,8 @@ import numpy as np
 
 from tpi_logs.atomic import atomic_path
 from tpi_logs.errors import TpiError
-from tpi_logs.evaluation.report import METRICS, Summary, metric_key
+from tpi_logs.evaluation.cells import METRICS, metric_key
+from tpi_logs.evaluation.report import Summary
 
 TITLES = {"apd": "Table II: mean APD", "msd": "Table III: mean MSD", "r2": "Table IV: mean R²"}
 FIG3_POINTS = 4000

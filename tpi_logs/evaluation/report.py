@@ -1,6 +1,6 @@
 """The cross-validation report: the paper's published tables as data, our grouped tables, outputs.
 
-The study streams one row per (template, task, method) into ``cells.jsonl`` (see ``crossval``);
+The study streams one row per (template, task, method) into ``cells.jsonl`` (see ``study``);
 everything here is computed from that file in one streaming pass, so memory does not grow with
 the N×N matrix. Tables follow the paper's layout: Table I is the self-mapping per experiment,
 Tables II–IV the mean APD, MSD and R² from input experiment (columns) to output experiment (rows).
@@ -18,11 +18,17 @@ from pathlib import Path
 from typing import Any
 
 from tpi_logs.atomic import atomic_path
+from tpi_logs.evaluation.cells import (
+    BASES,
+    COLUMNS,
+    METRIC_KEYS,
+    METRICS,
+    OK,
+    SPACES,
+    metric_key,
+)
 
 EXPERIMENTS: tuple[int, ...] = (1, 2, 3, 4, 5)
-METRICS: tuple[str, ...] = ("apd", "msd", "r2")
-BASES: tuple[str, ...] = ("time", "arc")
-SPACES: tuple[str, ...] = ("left", "right", "3d")
 R2_GOOD = 0.7
 """The paper's threshold for a path "close enough" to the human one (VI)."""
 
@@ -36,33 +42,7 @@ METHOD_WORDS = {
     "fused": "fused plans (top-K templates per task, the task's own demonstration left out)",
     "dmp": "baseline: movement_primitives DMP (template imitated, task start and goal)",
 }
-CELL_KEYS: tuple[str, ...] = (
-    "template",
-    "template_experiment",
-    "template_subject",
-    "task",
-    "task_experiment",
-    "task_subject",
-    "method",
-    "status",
-    "problem",
-    "score",
-    "waypoint_hit",
-    "ipa_iterations",
-)
-OK, NO_HUMAN, FAILED = "ok", "no_human_path", "failed"
 REPORT_FILES: tuple[str, ...] = ("report.md", "summary.json", "cells.csv", "cells.json")
-
-
-def metric_key(metric: str, basis: str, space: str) -> str:
-    """Column name of one metric in a cell row, e.g. ``r2_time_left``."""
-    return f"{metric}_{basis}_{space}"
-
-
-METRIC_KEYS: tuple[str, ...] = tuple(
-    metric_key(m, b, s) for s in SPACES for b in BASES for m in METRICS
-)
-COLUMNS: tuple[str, ...] = CELL_KEYS + METRIC_KEYS
 
 
 @dataclass(frozen=True)

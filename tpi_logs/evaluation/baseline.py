@@ -1,0 +1,118 @@
+"""The DMP baseline of the study (``movement_primitives``, the ``bench`` extra).
+
+The template's 3-D hand path is imitated by a DMP, started at the task's rest hand and aimed at
+the template's end moved with the target; the 3-D path is projected for the image spaces.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from tpi_logs.evaluation.cases import MM, TaskCase
+from tpi_logs.evaluation.cells import Cell, Measured, failed, new_cell
+from tpi_logs.evaluation.geometry import triangulate_many
+from tpi_logs.imitation.select import TemplateScore
+from tpi_logs.template import CAMERAS, Role, Template, hand_index
+from tpi_logs.vision.stereo import project
+
+
+def dmp_available() -> bool:
+    """True when the ``bench`` extra (movement_primitives) is installed."""
+    try:
+        import movement_primitives.dmp  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@dataclass
+class LinearDMP:
+    """A DMP imitating one path, evaluated for any start and goal by superposition.
+
+    The DMP's transformation system is linear in (start, goal) for fixed weights, dimension by
+    dimension, so three ``open_loop`` runs (as imitated, start + 1, goal + 1) give every other
+    start and goal exactly: Y = Y₀ + a(t)·Δstart + b(t)·Δgoal.
+    """
+
+    start: np.ndarray  # (d,)
+    goal: np.ndarray  # (d,)
+    base: np.ndarray  # (p, d)
+    per_start: np.ndarray  # (p, d)
+    per_goal: np.ndarray  # (p, d)
+
+    @classmethod
+    def imitate(cls, path: np.ndarray, dt: float) -> LinearDMP:
+        """Imitate ``path`` (p, d) sampled every ``dt`` seconds (movement_primitives ``DMP``)."""
+        from movement_primitives.dmp import DMP
+
+        path = np.asarray(path, float)
+        p, d = path.shape
+        duration = dt * (p - 1)
+        dmp = DMP(n_dims=d, execution_time=duration, dt=dt, n_weights_per_dim=20, int_dt=dt / 10)
+        dmp.imitate(np.linspace(0.0, duration, p), path)
+        start, goal = path[0], path[-1]
+
+        def run(y0: np.ndarray, g: np.ndarray) -> np.ndarray:
+            dmp.configure(start_y=y0, goal_y=g)
+            return dmp.open_loop()[1][:p]
+
+        base = run(start, goal)
+        ones = np.ones(d)
+        return cls(
+            start, goal, base, run(start + ones, goal) - base, run(start, goal + ones) - base
+        )
+
+    def __call__(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The DMP path (p, d) from ``start`` to ``goal``."""
+        return (
+            self.base + self.per_start * (start - self.start) + self.per_goal * (goal - self.goal)
+        )
+
+
+def task_goal(template_end: np.ndarray, score: TemplateScore, camera: str) -> np.ndarray:
+    """The template's end point moved with the target: by the mean displacement of its matches."""
+    corr = score.cameras[camera].correspondence
+    target = corr.roles == int(Role.TARGET)
+    if not target.any():
+        return np.asarray(template_end, float)
+    shift = (corr.task_points[target] - corr.template_points[target]).mean(0)
+    return np.asarray(template_end, float) + shift
+
+
+def baseline_row(
+    template: Template, tasks: Sequence[TaskCase], scores: list[TemplateScore], usable: list[int]
+) -> tuple[list[Cell], list[Measured]]:
+    """DMP cells: imitate the template's 3-D hand path, start at the task's rest hand, goal at the
+    template's end moved with the target (per camera, triangulated); projected for the images.
+    Returns the cells and those still to be measured."""
+    hand = hand_index(template.marker_names)
+    dt = float(np.median(np.diff(template.stamps))) * 1e-9 if len(template.stamps) > 1 else 0.05
+    dmp = LinearDMP.imitate(template.path_3d[:, hand], dt)
+    ends = {
+        j: [task_goal(template.paths[c][-1, hand], scores[j], c)[None] for c in CAMERAS]
+        for j in usable
+    }
+    goals = dict(
+        zip(ends, triangulate_many([(*e, tasks[j].scene) for j, e in ends.items()]), strict=True)
+    )
+    cells, measured = [], []
+    for j, task in enumerate(tasks):
+        cell = new_cell(template, task, "dmp")
+        if j not in goals:
+            cells.append(failed(cell, scores[j].problem))
+            continue
+        goal = goals[j]
+        start = np.asarray(task.scene.start_3d, float)[hand]
+        if not (np.isfinite(goal).all() and np.isfinite(start).all()):
+            cells.append(failed(cell, "dmp: the task start or goal does not triangulate"))
+            continue
+        xyz = dmp(start, goal[0])
+        cals = task.scene.calibration.cameras
+        paths = {c: project(xyz, cals[c]) for c in CAMERAS}
+        paths["3d"] = xyz * MM
+        measured.append((cell, paths, task))
+        cells.append(cell)
+    return cells, measured

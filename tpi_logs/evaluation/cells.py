@@ -1,0 +1,121 @@
+"""One cell of the study: a (template, task, method) row, its fields and its metrics.
+
+A cell is a plain dict (one JSON line of ``cells.jsonl``): the fields ``CELL_KEYS`` (made by
+``new_cell``) and one metric per ``metric_key(metric, basis, space)``. ``measure`` fills the
+metrics of many cells against their tasks' human paths.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from tpi_logs.evaluation import metrics as path_metrics
+from tpi_logs.evaluation.cases import TaskCase
+from tpi_logs.imitation.plan import Plan
+from tpi_logs.template import Template
+
+Cell = dict[str, Any]
+"""One row of ``cells.jsonl``: ``CELL_KEYS`` and the ``METRIC_KEYS`` that could be measured."""
+
+METRICS: tuple[str, ...] = ("apd", "msd", "r2")
+BASES: tuple[str, ...] = ("time", "arc")
+SPACES: tuple[str, ...] = ("left", "right", "3d")
+CELL_KEYS: tuple[str, ...] = (
+    "template",
+    "template_experiment",
+    "template_subject",
+    "task",
+    "task_experiment",
+    "task_subject",
+    "method",
+    "status",
+    "problem",
+    "score",
+    "waypoint_hit",
+    "ipa_iterations",
+)
+OK, NO_HUMAN, FAILED = "ok", "no_human_path", "failed"
+
+
+def metric_key(metric: str, basis: str, space: str) -> str:
+    """Column name of one metric in a cell row, e.g. ``r2_time_left``."""
+    return f"{metric}_{basis}_{space}"
+
+
+METRIC_KEYS: tuple[str, ...] = tuple(
+    metric_key(m, b, s) for s in SPACES for b in BASES for m in METRICS
+)
+COLUMNS: tuple[str, ...] = CELL_KEYS + METRIC_KEYS
+
+
+def new_cell(template: Template, task: TaskCase, method: str) -> Cell:
+    """The cell of ``template`` planned into ``task`` by ``method``, not yet measured."""
+    cell: Cell = dict.fromkeys(CELL_KEYS)
+    cell.update(
+        template=template.id,
+        template_experiment=template.labels.experiment,
+        template_subject=template.labels.subject,
+        task=task.name,
+        task_experiment=task.labels.experiment,
+        task_subject=task.labels.subject,
+        method=method,
+        status=OK,
+        problem="",
+    )
+    return cell
+
+
+BY = {"time": "time", "arc": "arclength"}
+"""Report basis → the resampling of ``metrics.path_metrics``."""
+
+
+def _finite(value: float) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _finite(value: float) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+Measured = tuple[Cell, dict[str, np.ndarray], TaskCase]
+"""A cell, its planned hand paths (per camera px, ``3d`` mm) and its task."""
+
+
+def measure(items: Sequence[Measured]) -> None:
+    """Fill the metrics of many cells: APD, MSD, R² against the human path, over time and arc
+    length, all pairs of one space in one batched resampling (``metrics.path_metrics_many``).
+    A space whose plan is not finite stays empty; a task without a human path has no metrics."""
+    pairs: dict[str, list[tuple[dict[str, Any], np.ndarray, np.ndarray]]] = {}
+    for cell, paths, task in items:
+        if task.human is None:
+            cell["status"] = NO_HUMAN
+            continue
+        for space, planned in paths.items():
+            if np.isfinite(planned).all():
+                pairs.setdefault(space, []).append((cell, planned, task.human[space]))
+    for space, group in pairs.items():
+        plans, humans = [p for _, p, _ in group], [h for _, _, h in group]
+        for basis in BASES:
+            values = path_metrics.path_metrics_many(plans, humans, by=BY[basis])
+            for n, (cell, _, _) in enumerate(group):
+                for m in METRICS:
+                    cell[metric_key(m, basis, space)] = _finite(getattr(values, m)[n])
+
+
+def failed(cell: dict[str, Any], problem: str) -> dict[str, Any]:
+    cell.update(status=FAILED, problem=problem)
+    return cell
+
+
+def record_adjustment(cell: dict[str, Any], task: TaskCase, made: dict[str, Plan]) -> None:
+    """The plan adjustment of a cell's camera plans: most re-warps, and whether every camera met
+    the waypoints (only for tasks that have waypoints)."""
+    cell["ipa_iterations"] = max(p.ipa_iterations for p in made.values())
+    if len(task.scene.waypoints.get("left", ())):
+        cell["waypoint_hit"] = all(bool(p.waypoints_met.all()) for p in made.values())

@@ -1,0 +1,57 @@
+"""Plans in 3-D for the study: many runs triangulated in few calls, in millimetres."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from tpi_logs.evaluation.cases import MM
+from tpi_logs.template import Scene
+from tpi_logs.vision.stereo import triangulate, triangulate_path
+
+
+def triangulate_many(
+    pairs: Sequence[tuple[np.ndarray, np.ndarray, Scene]], *, grid: float | None = None
+) -> list[np.ndarray]:
+    """3-D points (metres) of many runs of (left, right) points, each in its scene, one call for
+    all runs of scenes with the same cameras. ``grid`` None: single points (``triangulate``);
+    otherwise the runs are lattice plans of that step (``triangulate_path``, the runs padded
+    with NaN to one length as its columns, which it smooths and triangulates separately)."""
+    groups: dict[bytes, list[int]] = {}
+    for n, (_, _, scene) in enumerate(pairs):
+        cal = scene.calibration
+        groups.setdefault(cal.left.P.tobytes() + cal.right.P.tobytes(), []).append(n)
+    out: list[np.ndarray] = [np.empty((0, 3))] * len(pairs)
+    for group in groups.values():
+        left, right = ([pairs[n][c] for n in group] for c in (0, 1))
+        stereo = pairs[group[0]][2].calibration
+        if grid is None:
+            xyz, _ = triangulate(np.concatenate(left), np.concatenate(right), stereo)
+            ends = np.cumsum([len(p) for p in left])[:-1]
+            parts = np.split(xyz, ends)
+        else:
+            xyz, _ = triangulate_path(_columns(left), _columns(right), stereo, grid=grid)
+            parts = [xyz[: len(p), k] for k, p in enumerate(left)]
+        for n, part in zip(group, parts, strict=True):
+            out[n] = part
+    return out
+
+
+def _columns(runs: Sequence[np.ndarray]) -> np.ndarray:
+    """Runs (p_k, 2) as the columns of one (max p_k, k, 2) array, padded with NaN."""
+    stacked = np.full((max(len(r) for r in runs), len(runs), 2), np.nan)
+    for k, run in enumerate(runs):
+        stacked[: len(run), k] = run
+    return stacked
+
+
+def with_3d(
+    items: Sequence[tuple[dict[str, np.ndarray], Scene]], grid: float
+) -> list[dict[str, np.ndarray]]:
+    """Per-camera hand plans on a ``grid``-px lattice plus their 3-D path in mm (steps correspond
+    across cameras)."""
+    xyz = triangulate_many(
+        [(paths["left"], paths["right"], scene) for paths, scene in items], grid=grid
+    )
+    return [{**paths, "3d": x * MM} for (paths, _), x in zip(items, xyz, strict=True)]

@@ -1,0 +1,145 @@
+"""The paper's N×N cross-validation (VI): every stored template planned into every task scene.
+
+For template i and task j the hand path of i is imitated in each camera, the two image plans are
+triangulated, and each is compared with the human path recorded in scene j: APD, MSD and R²
+resampled over time and over arc length (``rows``, ``cells``). Rows are computed in chunks by the
+runner's executor (in this process, a process pool or a Dask cluster) and each chunk's cells are
+written to its own part file as it arrives (``parts``). Optional extra rows per task: fused plans
+(``fuse`` best templates other than the task's own demonstration) and a DMP baseline
+(``baseline``).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import os
+import shutil
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tpi_logs.errors import InvalidArgumentError
+from tpi_logs.evaluation.cases import StudyOptions, TaskCase
+from tpi_logs.evaluation.parts import join, join_plans, write_part, write_plans
+from tpi_logs.evaluation.report import read_cells
+from tpi_logs.evaluation.rows import run_fused, run_rows
+from tpi_logs.evaluation.runner import open_executor, run_jobs
+from tpi_logs.template import Template
+
+
+@dataclass
+class StudyResult:
+    """Where a study's cells went and how many there are."""
+
+    cells_path: Path
+    plans_path: Path | None
+    templates: int
+    tasks: int
+    cells: int
+    chunks: int
+
+
+Progress = Callable[[int, int], None]
+"""Called with (template rows or fused tasks done, total) as chunks arrive."""
+
+
+def chunked(items: Sequence[Any], size: int) -> list[list[Any]]:
+    """``items`` cut into consecutive chunks of ``size`` (the last may be shorter)."""
+    return [list(items[i : i + size]) for i in range(0, len(items), size)]
+
+
+def run_study(
+    template_ids: Sequence[str],
+    load: Callable[[str], Template],
+    tasks: list[TaskCase],
+    work_dir: Path,
+    options: StudyOptions | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    chunk_rows: int | None = None,
+    progress: Progress | None = None,
+) -> StudyResult:
+    """Run the study and write ``work_dir/cells.jsonl`` (and ``plans.npz``), chunk order.
+
+    ``load`` fetches a template by id (the store's ``get``), so only the templates of the chunks
+    in flight are in memory. ``workers`` defaults to the machine's cores; ``scheduler`` is a Dask
+    scheduler address or ``"local"`` (a ``LocalCluster``). Deterministic whatever the schedule.
+    """
+    options = options or StudyOptions()
+    if not template_ids:
+        raise InvalidArgumentError("template_ids is empty: the study needs at least one template")
+    if not tasks:
+        raise InvalidArgumentError("tasks is empty: the study needs at least one task scene")
+    workers = workers or os.cpu_count() or 1
+    # small chunks: a worker that finishes early takes the next, so none idles for long at the end
+    size = chunk_rows or max(1, math.ceil(len(template_ids) / (32 * workers)))
+    parts = work_dir / "parts"
+    shutil.rmtree(parts, ignore_errors=True)
+    parts.mkdir(parents=True)
+    row_jobs = [[load(i) for i in ids] for ids in chunked(list(template_ids), size)]
+    done, total = 0, len(template_ids) + (len(tasks) if options.fuse > 1 else 0)
+    with open_executor(tasks, workers=workers, scheduler=scheduler) as (executor, shared, ahead):
+        for chunk in run_jobs(executor, run_rows, row_jobs, shared, options, in_flight=ahead):
+            write_part(parts / f"rows-{chunk.index:06d}.jsonl", chunk.cells)
+            write_plans(parts / f"plans-{chunk.index:06d}.npz", chunk.plans)
+            done += len(row_jobs[chunk.index])
+            if progress:
+                progress(done, total)
+        del row_jobs
+        if options.fuse > 1:
+            order = {name: n for n, name in enumerate(template_ids)}
+            fuse_jobs = chunked(_fusion_jobs(parts, tasks, options.fuse, order, load), size)
+            for chunk in run_jobs(executor, run_fused, fuse_jobs, shared, options, in_flight=ahead):
+                write_part(parts / f"fused-{chunk.index:06d}.jsonl", chunk.cells)
+                done += len(fuse_jobs[chunk.index])
+                if progress:
+                    progress(done, total)
+    cells_path = work_dir / "cells.jsonl"
+    count = join(
+        sorted(parts.glob("rows-*.jsonl")) + sorted(parts.glob("fused-*.jsonl")), cells_path
+    )
+    plans_path = join_plans(sorted(parts.glob("plans-*.npz")), work_dir / "plans.npz")
+    shutil.rmtree(parts, ignore_errors=True)
+    return StudyResult(
+        cells_path,
+        plans_path,
+        len(template_ids),
+        len(tasks),
+        count,
+        math.ceil(len(template_ids) / size),
+    )
+
+
+def _fusion_jobs(
+    parts: Path,
+    tasks: list[TaskCase],
+    k: int,
+    order: dict[str, int],
+    load: Callable[[str], Template],
+) -> list[tuple[int, list[Template]]]:
+    """Per task: the ``k`` best-scored usable templates other than its own demonstration.
+
+    Ties go to the template listed first, so the choice is deterministic."""
+    index = {t.name: j for j, t in enumerate(tasks)}
+    best: dict[int, list[tuple[float, str]]] = {j: [] for j in range(len(tasks))}
+    for path in sorted(parts.glob("rows-*.jsonl")):
+        for cell in read_cells(path):
+            j = index[cell["task"]]
+            if cell["method"] != "tpi" or cell["score"] is None or cell["template"] == tasks[j].own:
+                continue
+            heap = best[j]
+            item = (cell["score"], -order[cell["template"]])
+            if len(heap) < k:
+                heapq.heappush(heap, item)
+            else:
+                heapq.heappushpop(heap, item)
+    names = list(order)
+    jobs = []
+    for j, heap in best.items():
+        ids = [names[-neg] for _, neg in sorted(heap, reverse=True)]
+        if ids:
+            jobs.append((j, [load(i) for i in ids]))
+    return jobs
