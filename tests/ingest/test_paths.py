@@ -30,3 +30,31 @@ def test_missing_paths_and_non_logs_are_errors(tmp_path: Path) -> None:
     (tmp_path / "notes.txt").write_text("x")
     with pytest.raises(TpiError, match="not a log"):
         find_logs([tmp_path / "notes.txt"])
+
+
+def test_symlink_loops_end_and_each_log_is_found_once(tmp_path: Path) -> None:
+    """Two loops (a folder linking to its parent, two folders linking to each other) and a
+    second link to a log: every log once, under the first name it is reached by."""
+    root = tmp_path / "logs"
+    (root / "a").mkdir(parents=True)
+    (root / "b").mkdir()
+    (root / "a" / "one.mcap").write_bytes(b"")
+    (root / "b" / "two.bag").write_bytes(b"")
+    (root / "a" / "up").symlink_to(root, target_is_directory=True)
+    (root / "a" / "to_b").symlink_to(root / "b", target_is_directory=True)
+    (root / "b" / "to_a").symlink_to(root / "a", target_is_directory=True)
+    (root / "b" / "again.mcap").symlink_to(root / "a" / "one.mcap")
+    found = find_logs([root, root / "a" / "up" / "b"])
+    assert found == [root / "a" / "one.mcap", root / "a" / "to_b" / "two.bag"]
+    assert len({p.resolve() for p in found}) == len(found)
+
+
+def test_a_linked_bag_folder_outside_the_tree_is_read_once(tmp_path: Path) -> None:
+    bag = tmp_path / "elsewhere" / "bag2"
+    bag.mkdir(parents=True)
+    (bag / "metadata.yaml").write_text("x")
+    root = tmp_path / "logs"
+    root.mkdir()
+    (root / "link1").symlink_to(bag, target_is_directory=True)
+    (root / "link2").symlink_to(bag, target_is_directory=True)
+    assert find_logs([root]) == [root / "link1"]

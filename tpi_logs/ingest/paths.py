@@ -19,23 +19,31 @@ def find_logs(paths: Iterable[Path | str]) -> list[Path]:
     """Every log under ``paths``, searched recursively, sorted, each once.
 
     Files inside a ROS 2 bag directory belong to that bag and are not listed on their own.
-    A named path that does not exist is an error; a named file that is not a log is one too.
+    Symbolic links are followed, each folder once by its real path, so a link loop ends and a
+    log reached by two routes (a link, or two named paths) is listed once, under the name it
+    was first reached by. A named path that does not exist is an error; a named file that is
+    not a log is one too.
     """
-    found: dict[Path, None] = {}
+    found: dict[Path, Path] = {}  # real path → the path it was first reached by
+    visited: set[Path] = set()
     for given in map(Path, paths):
         if not given.exists():
             raise TpiError(f"{given}: no such file or directory")
         if given.is_file():
             if given.suffix not in LOG_SUFFIXES:
                 raise TpiError(f"{given}: not a log (expected .mcap, .bag or a ROS 2 bag folder)")
-            found[given] = None
+            found.setdefault(given.resolve(), given)
             continue
-        for log in _walk(given):
-            found[log] = None
-    return sorted(found)
+        for log in _walk(given, visited):
+            found.setdefault(log.resolve(), log)
+    return sorted(found.values())
 
 
-def _walk(folder: Path) -> Iterable[Path]:
+def _walk(folder: Path, visited: set[Path]) -> Iterable[Path]:
+    real = folder.resolve()
+    if real in visited:
+        return
+    visited.add(real)
     if is_ros2_bag(folder):
         yield folder
         return
@@ -43,6 +51,6 @@ def _walk(folder: Path) -> Iterable[Path]:
         if child.name.startswith("."):
             continue
         if child.is_dir():
-            yield from _walk(child)
+            yield from _walk(child, visited)
         elif child.suffix in LOG_SUFFIXES and child.is_file():
             yield child
