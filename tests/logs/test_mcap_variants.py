@@ -10,23 +10,28 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from foreign_mcap import COMPRESSED_IMAGE_IDL, mcap_ros1, mcap_ros2idl, mcap_without_summary
 from mcap.reader import make_reader
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 from rosbags.typesys import Stores, get_types_from_idl, get_typestore
 
+from tests.foreign import (
+    COMPRESSED_IMAGE_IDL,
+    SAMPLES,
+    mcap_ros1,
+    mcap_ros2idl,
+    mcap_without_summary,
+)
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.logs import LogReader, LogWriter
 
 LEFT_IMAGES = "/stereo/left/image_raw/compressed"
-SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs"
 
 
 @pytest.fixture(scope="module")
 def original():
-    template, _ = template_of(read_log(SAMPLE / "exp1_subj01.mcap"))
+    template, _ = template_of(read_log(SAMPLES / "exp1_subj01.mcap"))
     return template
 
 
@@ -39,10 +44,10 @@ def same_template(path: Path, original) -> None:
 
 
 def test_mcap_without_summary_is_read_sequentially(tmp_path: Path, original) -> None:
-    path = mcap_without_summary(SAMPLE / "exp1_subj01.mcap", tmp_path / "streamed.mcap")
+    path = mcap_without_summary(SAMPLES / "exp1_subj01.mcap", tmp_path / "streamed.mcap")
     with path.open("rb") as f:
         assert make_reader(f).get_summary() is None  # really written without one
-    with LogReader(SAMPLE / "exp1_subj01.mcap") as ours, LogReader(path) as streamed:
+    with LogReader(SAMPLES / "exp1_subj01.mcap") as ours, LogReader(path) as streamed:
         assert streamed.topics == ours.topics
         assert (streamed.start_ns, streamed.end_ns) == (ours.start_ns, ours.end_ns)
         assert streamed.metadata == ours.metadata
@@ -51,7 +56,7 @@ def test_mcap_without_summary_is_read_sequentially(tmp_path: Path, original) -> 
 
 @pytest.mark.parametrize("keep", [0.5, 0.97])
 def test_truncated_mcap_without_summary_is_still_refused(tmp_path: Path, keep: float) -> None:
-    path = mcap_without_summary(SAMPLE / "exp1_subj01.mcap", tmp_path / "streamed.mcap")
+    path = mcap_without_summary(SAMPLES / "exp1_subj01.mcap", tmp_path / "streamed.mcap")
     data = path.read_bytes()
     path.write_bytes(data[: int(len(data) * keep)])
     with pytest.raises(LogError, match="corrupt or truncated") as err, LogReader(path) as reader:
@@ -61,7 +66,7 @@ def test_truncated_mcap_without_summary_is_still_refused(tmp_path: Path, keep: f
 
 
 def test_ros1_encoded_mcap_gives_the_same_template(tmp_path: Path, original) -> None:
-    path = mcap_ros1(SAMPLE / "exp1_subj01.bag", tmp_path / "ros1.mcap")
+    path = mcap_ros1(SAMPLES / "exp1_subj01.bag", tmp_path / "ros1.mcap")
     with path.open("rb") as f:
         summary = make_reader(f).get_summary()
     assert {c.message_encoding for c in summary.channels.values()} == {"ros1"}
@@ -77,7 +82,7 @@ def copy_through_ours(src: Path, dst: Path) -> Path:
 
 
 def test_ros1_encoded_mcap_survives_a_copy(tmp_path: Path) -> None:
-    src = mcap_ros1(SAMPLE / "exp1_subj01.bag", tmp_path / "ros1.mcap")
+    src = mcap_ros1(SAMPLES / "exp1_subj01.bag", tmp_path / "ros1.mcap")
     out = copy_through_ours(src, tmp_path / "copy.mcap")
     with src.open("rb") as f:
         before = {(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages()}
@@ -92,7 +97,7 @@ def test_ros1_encoded_mcap_survives_a_copy(tmp_path: Path) -> None:
 
 
 def test_ros2idl_schemas_keep_their_encoding_in_a_copy(tmp_path: Path) -> None:
-    src = mcap_ros2idl(SAMPLE / "task_exp1_subj01.mcap", tmp_path / "idl.mcap")
+    src = mcap_ros2idl(SAMPLES / "task_exp1_subj01.mcap", tmp_path / "idl.mcap")
     out = copy_through_ours(src, tmp_path / "copy.mcap")
     with out.open("rb") as f:
         summary = make_reader(f).get_summary()

@@ -96,10 +96,12 @@ def read_log(
     *,
     progress: Callable[[int, int], None] | None = None,
     essential: Collection[str] | None = None,
+    max_pairs: int | None = None,
 ) -> Reading:
     """Discover, stream and reduce one log; ``progress(done, total)`` counts messages.
 
-    ``essential`` markers (all when None) must be found; see ``track_of``.
+    ``essential`` markers (all when None) must be found; see ``track_of``. ``max_pairs`` reads
+    only the first stereo pairs (``info``).
     """
     config = config or IngestConfig()
     path = Path(path)
@@ -108,7 +110,7 @@ def read_log(
         require_stereo(path, streams, reader.topics)
         total = sum(reader.topics[t].count for t in streams.topics())
         report = (lambda n: progress(n, total)) if progress else None
-        obs = observe(reader, streams, config.stream, progress=report)
+        obs = observe(reader, streams, config.stream, progress=report, max_pairs=max_pairs)
     names = config.stream.marker_names
     track, warnings = track_of(
         path,

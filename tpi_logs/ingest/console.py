@@ -13,6 +13,7 @@ from rich.table import Table
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.info import LogInfo
 from tpi_logs.ingest.notes import summary
+from tpi_logs.ingest.pairing import PERIOD_FRACTION
 from tpi_logs.ingest.run import FAILED, SKIPPED, Outcome, ingest_paths
 
 
@@ -92,5 +93,22 @@ def print_info(info: LogInfo, console: Console) -> None:
     console.print(table)
     if info.streams is not None:
         console.print(f"markers from: {info.streams.marker_source}", markup=False)
+    check = info.prediction
+    if check is not None and check.pairs:
+        period = ""
+        if check.period_ns:
+            period = f" ({PERIOD_FRACTION:g} x the {check.period_ns / 1e6:g} ms frame period)"
+        clock = "header stamps" if check.clock == "header" else "log time"
+        console.print(
+            f"first {check.pairs} stereo pairs read: paired by {clock} within "
+            f"{check.tolerance_ns / 1e6:g} ms{period}",
+            markup=False,
+        )
+        for note in check.notes:
+            _line(console, f"warning: {note}")
     if info.problem:
         _line(console, f"ingest would fail: {info.problem}")
+    elif check is not None and check.status == SKIPPED:
+        _line(console, f"ingest will skip it: {check.reason} (plan can read it)")
+    elif check is not None:
+        _line(console, "ingest will succeed (from its first frames)")

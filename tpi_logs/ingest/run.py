@@ -30,6 +30,15 @@ class Outcome:
     warnings: list[Note] = field(default_factory=list)
 
 
+def failure_reason(exc: Exception) -> str:
+    """What a FAILED outcome says about ``exc`` (``info`` predicts with the same words)."""
+    if isinstance(exc, LogError):
+        return exc.problem
+    if isinstance(exc, TpiError):
+        return str(exc)
+    return f"cannot be read ({type(exc).__name__}: {exc})"
+
+
 def ingest_log(
     path: Path,
     store: TemplateStore,
@@ -48,12 +57,8 @@ def ingest_log(
             return Outcome(path, SKIPPED, reason=NOT_A_DEMONSTRATION, labels=labels)
         template, warnings = template_of(read_log(path, config, progress=progress))
         added = store.add(template)
-    except LogError as exc:
-        return Outcome(path, FAILED, reason=exc.problem)
-    except TpiError as exc:
-        return Outcome(path, FAILED, reason=str(exc))
     except Exception as exc:  # a damaged file can break a decoder in ways nobody planned for
-        return Outcome(path, FAILED, reason=f"cannot be read ({type(exc).__name__}: {exc})")
+        return Outcome(path, FAILED, reason=failure_reason(exc))
     status = INGESTED if added.created else PRESENT
     return Outcome(path, status, added.id, "", template.labels, len(template.stamps), warnings)
 

@@ -313,18 +313,20 @@ def observe(
     options: StreamOptions | None = None,
     *,
     progress: Callable[[int], None] | None = None,
+    max_pairs: int | None = None,
 ) -> Observations:
     """Stream the log once and collect its ``Observations``; ``progress(n)`` after n messages.
 
     If a camera's header stamps are unusable (module docstring), the log is streamed a second
-    time on its log times and the observations carry a note saying so.
+    time on its log times and the observations carry a note saying so. ``max_pairs`` stops
+    after that many stereo pairs (``info``'s look at the first frames).
     """
     options = options or StreamOptions()
     try:
-        return _observe(_Pass(reader, streams, options, "header"), progress)
+        return _observe(_Pass(reader, streams, options, "header"), progress, max_pairs)
     except _HeaderStampsError as bad:
         why = str(bad)
-    observations = _observe(_Pass(reader, streams, options, "log"), progress)
+    observations = _observe(_Pass(reader, streams, options, "log"), progress, max_pairs)
     observations.notes.append(
         Note(
             "header stamps unusable: frames timed by log time",
@@ -335,9 +337,13 @@ def observe(
     return observations
 
 
-def _observe(run: _Pass, progress: Callable[[int], None] | None) -> Observations:
+def _observe(
+    run: _Pass, progress: Callable[[int], None] | None, max_pairs: int | None
+) -> Observations:
     for n, message in enumerate(run.reader.messages(run.streams.topics()), start=1):
         run.feed(message)
         if progress is not None and n % 16 == 0:
             progress(n)
+        if max_pairs is not None and len(run.stamps) >= max_pairs:
+            break
     return run.result()
