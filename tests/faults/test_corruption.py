@@ -24,12 +24,10 @@ from mcap.writer import Writer as McapWriter
 from rosbags.rosbag1 import Writer as Bag1Writer
 from rosbags.rosbag2 import Writer as Bag2Writer
 
+from tests.conftest import SampleLogs
 from tpi_logs.errors import LogError, StoreError
-from tpi_logs.ingest.run import INGESTED, ingest_paths
 from tpi_logs.logs.read import LogReader
 from tpi_logs.logs.schemas import ros1_typestore, typestore
-from tpi_logs.sample.record import write_log
-from tpi_logs.sample.world import make_demonstration
 from tpi_logs.store import CHECKSUM_COLUMNS, SCHEMA_VERSION, TemplateStore, row_checksum
 
 IMAGE_TOPIC = "/stereo/left/image_raw/compressed"
@@ -58,27 +56,26 @@ def read_all(path: Path) -> int:
 
 
 @pytest.fixture(scope="module")
-def sample(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def sample(sample_logs: SampleLogs) -> Path:
     """One demonstration recorded by the sample recorder (our MCAP, zstd chunks)."""
-    out = tmp_path_factory.mktemp("corpus")
-    return write_log(out / "demo.mcap", make_demonstration(1, 1), "mcap")
+    return sample_logs.log(1, 1)
 
 
 @pytest.fixture(scope="module")
-def task(sample: Path) -> Path:
+def task(sample_logs: SampleLogs) -> Path:
     """The task scene of the sample demonstration (for ``plan``)."""
-    return write_log(sample.with_name("task.mcap"), make_demonstration(1, 1), "mcap", task=True)
+    return sample_logs.log(1, 1, task=True)
 
 
 @pytest.fixture(scope="module")
-def intact(sample: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+def intact(sample_logs: SampleLogs, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
     """A store holding the intact sample's template, and its id (the oracle)."""
-    store = tmp_path_factory.mktemp("oracle") / "store.sqlite"
-    (outcome,) = ingest_paths([sample], store)
-    assert outcome.status == INGESTED, outcome.reason
+    store = sample_logs.store(tmp_path_factory.mktemp("oracle") / "store.sqlite", [(1, 1)])
     with sqlite3.connect(store) as db:
         db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
-    return store, outcome.id
+    with TemplateStore(store) as opened:
+        (summary,) = opened.summaries()
+    return store, summary.id
 
 
 @pytest.fixture
