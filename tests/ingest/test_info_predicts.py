@@ -1,0 +1,93 @@
+"""``info`` predicts ingest: over the whole foreign corpus, its verdict is what ingest then does.
+
+The corpus is a demonstration rewritten every way ``tests/foreign.py`` knows (rigs, encodings,
+calibration, stamps, frame rates, MCAP variants), plus a task scene and a truncated file; some
+ingest, some are refused. For each, ``predict`` (first frames) and ``ingest_log`` (all of them)
+must agree on success, skip or failure, and a failure must carry ingest's own words.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from tests import foreign
+from tests.foreign import SAMPLES, Source, build, sample_records, write_log
+from tpi_logs.errors import LogError
+from tpi_logs.ingest.info import describe, predict
+from tpi_logs.ingest.run import FAILED, INGESTED, PRESENT, SKIPPED, ingest_log
+from tpi_logs.store import TemplateStore
+
+MS = 1_000_000
+DEMO = SAMPLES / "exp1_subj01.mcap"
+
+
+def _rig(rig: foreign.Rig, fmt: str = "mcap") -> Callable[[Source, Path], Path]:
+    return lambda source, path: build(path, source, rig, fmt)
+
+
+def _records(make: Callable[[Source], list]) -> Callable[[Source, Path], Path]:
+    return lambda source, path: write_log(path, make(source), "mcap", source.store)
+
+
+def _truncated(source: Source, path: Path) -> Path:
+    data = DEMO.read_bytes()
+    path.write_bytes(data[: len(data) * 3 // 4])
+    return path
+
+
+CORPUS: dict[str, Callable[[Source, Path], Path]] = {
+    "zed bgra8": _rig(foreign.ZED),
+    "zed record-all ros2": _rig(foreign.ZED_RECORD_ALL, "ros2"),
+    "realsense infra mono8": _rig(foreign.REALSENSE),
+    "kalibr without calibration file": _rig(foreign.KALIBR),
+    "rgba8": _rig(foreign.STEREO.with_encoding("rgba8")),
+    "bayer_rggb8": _rig(foreign.STEREO.with_encoding("bayer_rggb8")),
+    "mono8": _rig(foreign.STEREO.with_encoding("mono8")),
+    "camera info once": _rig(replace(foreign.STEREO, info="once")),
+    "zero baseline": _rig(replace(foreign.STEREO, baseline=0.0)),
+    "right 8 ms late": _records(lambda s: foreign.lagged(s, "right", 8 * MS)),
+    "header stamps zero": _records(lambda s: foreign.header_stamps(s, "zero")),
+    "header stamps zero, a dropped frame": _records(
+        lambda s: foreign.dropped(foreign.header_stamps(s, "zero"), "right", 30)
+    ),
+    "header stamps constant": _records(lambda s: foreign.header_stamps(s, "constant")),
+    "header stamps backwards": _records(lambda s: foreign.header_stamps(s, "backwards")),
+    "60 Hz": _records(lambda s: foreign.resampled(s, 60)),
+    "15 Hz": _records(lambda s: foreign.resampled(s, 15)),
+    "mcap without summary": lambda s, p: foreign.mcap_without_summary(DEMO, p),
+    "mcap ros1": lambda s, p: foreign.mcap_ros1(SAMPLES / "exp1_subj01.bag", p),
+    "mcap ros2idl": lambda s, p: foreign.mcap_ros2idl(DEMO, p),
+    "mcap truncated": _truncated,
+    "task scene": lambda s, p: foreign.mcap_without_summary(SAMPLES / "task_exp1_subj01.mcap", p),
+}
+
+
+@pytest.fixture(scope="module")
+def source() -> Source:
+    return sample_records(DEMO)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("row", list(CORPUS))
+def test_info_verdict_is_what_ingest_does(row: str, source: Source, tmp_path: Path) -> None:
+    name = "log" if row == "zed record-all ros2" else "log.mcap"
+    path = CORPUS[row](source, tmp_path / name)
+    prediction = predict(path)
+    with TemplateStore(tmp_path / "store.db") as store:
+        outcome = ingest_log(path, store)
+    status = INGESTED if outcome.status == PRESENT else outcome.status
+    assert (prediction.status, prediction.reason) == (status, outcome.reason), row
+    try:
+        problem = describe(path).problem
+    except LogError as exc:  # a log that does not even open: the CLI prints this one line
+        problem = exc.problem
+    assert problem == outcome.reason if status == FAILED else problem == ""
+    assert "\n" not in outcome.reason
+    if status != FAILED:
+        assert prediction.pairs > 0
+    if status == SKIPPED:
+        assert prediction.reason == outcome.reason
