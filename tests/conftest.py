@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from tpi_logs.ingest.build import read_log, template_of
-from tpi_logs.logs.write import LogFormat
+from tpi_logs.logs.formats import LogFormat
 from tpi_logs.sample.record import log_name, write_log
 from tpi_logs.sample.world import Demonstration, make_demonstration
 from tpi_logs.store import TemplateStore

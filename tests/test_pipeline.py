@@ -12,8 +12,8 @@ from rerun.chunk import RrdReader
 
 from tests.conftest import SampleLogs
 from tpi_logs.ingest.run import INGESTED, PRESENT
+from tpi_logs.logs.formats import LogFormat
 from tpi_logs.logs.read import LogReader
-from tpi_logs.logs.write import LogFormat
 from tpi_logs.pipeline import DemoResult, demo_logs, run_demo
 from tpi_logs.store import TemplateStore
 from tpi_logs.template import Labels

@@ -54,7 +54,7 @@ def demo_logs(folder: Path) -> tuple[list[Path], list[Path]]:
 
 def write_demo_samples(folder: Path) -> None:
     """A small sample set: 2 demonstrations of each experiment and one task log (exp. 5)."""
-    from tpi_logs.logs.write import LogFormat
+    from tpi_logs.logs.formats import LogFormat
     from tpi_logs.sample.record import Job, sample_jobs, write_sample_set
 
     jobs = sample_jobs(range(1, 6), 2, LogFormat.MCAP, 0, False)
@@ -102,8 +102,8 @@ def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) ->
     from tpi_logs.evaluation.command import evaluate
     from tpi_logs.evaluation.report import summary_lines
     from tpi_logs.planning import run_plan
-    from tpi_logs.planning.show import plan_builder
     from tpi_logs.viewer import save_rrd
+    from tpi_logs.viewer.review import plan_builder
 
     out_dir = Path(out_dir)
     try:

@@ -13,10 +13,10 @@ from tpi_logs.evaluation.baseline import LinearDMP
 from tpi_logs.evaluation.cases import StudyOptions, cases_of_templates
 from tpi_logs.evaluation.cells import METRIC_KEYS, NO_HUMAN, OK, metric_key
 from tpi_logs.evaluation.command import evaluate
-from tpi_logs.evaluation.metrics import path_metrics
 from tpi_logs.evaluation.report import read_cells, summarise
 from tpi_logs.evaluation.rows import template_row
 from tpi_logs.evaluation.study import run_study
+from tpi_logs.metrics import path_metrics
 from tpi_logs.store import TemplateStore
 
 
@@ -100,8 +100,8 @@ def test_a_rows_batched_metrics_are_those_of_each_plan_alone(sample: dict[str, P
     ok = [(c, t) for c, t in zip(cells, tasks, strict=True) if c["status"] == OK]
     assert len(ok) == len(kept) >= 2
     for (cell, task), (_, _, plan) in zip(ok, kept, strict=True):
-        for basis, by in (("time", "time"), ("arc", "arclength")):
-            want = path_metrics(plan, task.human["left"], by=by)
+        for basis in ("time", "arc"):
+            want = path_metrics(plan, task.human["left"], basis=basis)
             for metric in ("apd", "msd", "r2"):
                 assert cell[metric_key(metric, basis, "left")] == getattr(want, metric)
 

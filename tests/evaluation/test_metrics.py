@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tpi_logs.errors import TpiError
-from tpi_logs.evaluation.metrics import compare, equal_length_metrics, path_metrics, resample
+from tpi_logs.metrics import equal_length_metrics, path_metrics
+from tpi_logs.resample import resample
 
 SETTINGS = settings(max_examples=30, deadline=None)
 
@@ -22,10 +23,10 @@ def curve(seed: int, p: int, d: int = 2) -> np.ndarray:
 
 
 @SETTINGS
-@given(seed=st.integers(0, 10**6), p=st.integers(4, 120), by=st.sampled_from(["time", "arclength"]))
-def test_a_path_against_itself_is_perfect(seed: int, p: int, by: str) -> None:
+@given(seed=st.integers(0, 10**6), p=st.integers(4, 120), basis=st.sampled_from(["time", "arc"]))
+def test_a_path_against_itself_is_perfect(seed: int, p: int, basis: str) -> None:
     path = curve(seed, p)
-    m = path_metrics(path, path, by=by)
+    m = path_metrics(path, path, basis=basis)
     assert m.apd == 0.0 and m.msd == 0.0 and m.r2 == pytest.approx(1.0, abs=1e-12)
 
 
@@ -52,20 +53,18 @@ def test_the_shorter_path_is_lengthened_on_a_cubic_spline() -> None:
 def test_arclength_resampling_spaces_points_evenly_whatever_the_speed() -> None:
     s = np.linspace(0.0, 1.0, 30) ** 3  # slow start, fast end
     line = np.outer(s, [60.0, 80.0])
-    even = resample(line, 30, by="arclength")
+    even = resample(line, 30, basis="arc")
     np.testing.assert_allclose(np.linalg.norm(np.diff(even, axis=0), axis=1), 100.0 / 29, rtol=1e-6)
     uniform = np.outer(np.linspace(0.0, 1.0, 30), [60.0, 80.0])
-    assert path_metrics(line, uniform, by="arclength").msd < 1e-9
-    assert path_metrics(line, uniform, by="time").msd > 10.0
+    assert path_metrics(line, uniform, basis="arc").msd < 1e-9
+    assert path_metrics(line, uniform, basis="time").msd > 10.0
 
 
-def test_markers_are_stacked_and_compare_names_the_basis_as_the_evaluation_does() -> None:
+def test_markers_are_stacked() -> None:
     a = np.stack([curve(1, 40), curve(2, 40)], axis=1)  # (p, 2 markers, 2)
     b = a + np.array([1.0, 0.0])
     m = path_metrics(a, b)
     assert m.msd == pytest.approx(2.0)  # both markers off by 1 px
-    assert compare(a[:, 0], b[:, 0], basis="arc") == path_metrics(a[:, 0], b[:, 0], by="arclength")
-    assert compare(a[:, 0], b[:, 0], basis="time") == path_metrics(a[:, 0], b[:, 0])
 
 
 def test_vectorised_metrics_equal_one_by_one() -> None:
@@ -85,8 +84,8 @@ def test_a_path_that_does_not_move_has_no_correlation() -> None:
 
 
 def test_bad_inputs_are_clear_errors() -> None:
-    with pytest.raises(TpiError, match="by must be"):
-        path_metrics(curve(0, 5), curve(0, 5), by="speed")
+    with pytest.raises(TpiError, match="basis must be"):
+        path_metrics(curve(0, 5), curve(0, 5), basis="speed")
     with pytest.raises(TpiError, match="not comparable"):
         path_metrics(curve(0, 5, d=2), curve(0, 5, d=3))
     with pytest.raises(TpiError, match="NaN"):

@@ -8,9 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tpi_logs.errors import TpiError
-from tpi_logs.evaluation.metrics import path_metrics, path_metrics_many, resample, resample_many
+from tpi_logs.metrics import path_metrics, path_metrics_many
+from tpi_logs.resample import resample, resample_many
 
-BY = st.sampled_from(["time", "arclength"])
+BASES = st.sampled_from(["time", "arc"])
 
 
 def paths(seed: int, count: int, shape: tuple[int, ...] = (2,)) -> list[np.ndarray]:
@@ -30,25 +31,25 @@ def paths(seed: int, count: int, shape: tuple[int, ...] = (2,)) -> list[np.ndarr
 
 
 @settings(max_examples=15, deadline=None)
-@given(seed=st.integers(0, 10**6), by=BY, markers=st.booleans())
+@given(seed=st.integers(0, 10**6), by=BASES, markers=st.booleans())
 def test_resample_many_is_the_loop_bit_for_bit(seed: int, by: str, markers: bool) -> None:
     batch = paths(seed, 40, (4, 3) if markers else (2,))
     sizes = [int(n) for n in np.random.default_rng(seed).integers(2, 100, len(batch))]
-    many = resample_many(batch, sizes, by=by)
+    many = resample_many(batch, sizes, basis=by)
     for path, n, got in zip(batch, sizes, many, strict=True):
         assert got.shape == (n, *path.shape[1:])
-        np.testing.assert_array_equal(got, resample(path, n, by=by))
+        np.testing.assert_array_equal(got, resample(path, n, basis=by))
 
 
 @settings(max_examples=15, deadline=None)
-@given(seed=st.integers(0, 10**6), by=BY)
+@given(seed=st.integers(0, 10**6), by=BASES)
 def test_path_metrics_many_is_the_loop(seed: int, by: str) -> None:
     plans = paths(seed, 30, (3,))
     humans = paths(seed + 1, 30, (3,))
     humans[-10:] = [humans[0]] * 10  # one human path shared by plans of different lengths
-    many = path_metrics_many(plans, humans, by=by)
+    many = path_metrics_many(plans, humans, basis=by)
     for n, (plan, human) in enumerate(zip(plans, humans, strict=True)):
-        one = path_metrics(plan, human, by=by)
+        one = path_metrics(plan, human, basis=by)
         for field in ("apd", "msd", "r2"):
             np.testing.assert_array_equal(getattr(many, field)[n], getattr(one, field))
 

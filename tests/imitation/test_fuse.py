@@ -7,8 +7,9 @@ import pytest
 
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.adjust import Waypoint
-from tpi_logs.imitation.fuse import fuse_paths, imitate_fused, normalised_weights, resample
+from tpi_logs.imitation.fuse import fuse_paths, imitate_fused, normalised_weights
 from tpi_logs.imitation.plan import imitate
+from tpi_logs.resample import resample
 
 
 def _truth(steps: int) -> np.ndarray:

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import SampleLogs
-from tpi_logs.logs.write import LogFormat
+from tpi_logs.logs.formats import LogFormat
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tpi_logs.logs.write import LogFormat
+from tpi_logs.logs.formats import LogFormat
 from tpi_logs.sample.record import log_name, write_log
 from tpi_logs.sample.world import Demonstration, make_demonstration
 

@@ -16,7 +16,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from tpi_logs.logs.write import LogFormat
+from tpi_logs.logs.formats import LogFormat
 from tpi_logs.sample.record import log_name, sample_jobs, write_log, write_sample_set
 from tpi_logs.sample.render import render
 from tpi_logs.sample.world import make_demonstration

@@ -14,10 +14,10 @@ import pytest
 from tests.conftest import SampleLogs
 from tests.viewer.viewer_samples import by_step, read_rrd
 from tpi_logs.planning import PlanOptions, PlanRun, run_plan
-from tpi_logs.planning.show import ipa_steps, log_world_plan_on_images, plan_builder
 from tpi_logs.template import CAMERAS, MARKERS
 from tpi_logs.viewer import blueprint, save_rrd
 from tpi_logs.viewer.command import scene_builder
+from tpi_logs.viewer.review import ipa_steps, log_world_plan_on_images, plan_builder
 from tpi_logs.vision.undistort import distort_points
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"

@@ -80,7 +80,7 @@ def _length(path: np.ndarray) -> float:
 def test_triangulate_path_removes_lattice_depth_jitter(rig):
     """Plans snapped to the 1 px lattice: the 3-D path length error (APD) drops by a large
     factor, the points move from the raw triangulation only within the quantisation bound."""
-    from tpi_logs.evaluation.metrics import path_metrics
+    from tpi_logs.metrics import path_metrics
 
     truth = _reach()
     left, right = (np.round(project(truth, cal)) for cal in (rig.left, rig.right))

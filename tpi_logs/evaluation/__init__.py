@@ -1,11 +1,8 @@
-"""Path metrics (APD, MSD, R²) and the cross-validation study of the paper."""
+"""The paper's N×N cross-validation study (VI): plans of every template in every task scene,
+measured against the human paths (``tpi_logs.metrics``), reported as the paper's tables."""
 
-from tpi_logs.evaluation.metrics import (
-    PathMetrics,
-    compare,
-    equal_length_metrics,
-    path_metrics,
-    resample,
-)
+from tpi_logs.evaluation.cases import StudyOptions, TaskCase
+from tpi_logs.evaluation.command import Evaluation, evaluate
+from tpi_logs.evaluation.study import StudyResult, run_study
 
-__all__ = ["PathMetrics", "compare", "equal_length_metrics", "path_metrics", "resample"]
+__all__ = ["Evaluation", "StudyOptions", "StudyResult", "TaskCase", "evaluate", "run_study"]

@@ -13,17 +13,15 @@ from typing import Any
 
 import numpy as np
 
-from tpi_logs.evaluation import metrics as path_metrics
+from tpi_logs.choices import BASES, METRIC_SPACES, METRICS, Basis, Method, Metric, MetricSpace
 from tpi_logs.evaluation.cases import TaskCase
 from tpi_logs.imitation.plan import Plan
+from tpi_logs.metrics import path_metrics_many
 from tpi_logs.template import Template
 
 Cell = dict[str, Any]
 """One row of ``cells.jsonl``: ``CELL_KEYS`` and the ``METRIC_KEYS`` that could be measured."""
 
-METRICS: tuple[str, ...] = ("apd", "msd", "r2")
-BASES: tuple[str, ...] = ("time", "arc")
-SPACES: tuple[str, ...] = ("left", "right", "3d")
 CELL_KEYS: tuple[str, ...] = (
     "template",
     "template_experiment",
@@ -41,18 +39,18 @@ CELL_KEYS: tuple[str, ...] = (
 OK, NO_HUMAN, FAILED = "ok", "no_human_path", "failed"
 
 
-def metric_key(metric: str, basis: str, space: str) -> str:
+def metric_key(metric: Metric, basis: Basis, space: MetricSpace) -> str:
     """Column name of one metric in a cell row, e.g. ``r2_time_left``."""
     return f"{metric}_{basis}_{space}"
 
 
 METRIC_KEYS: tuple[str, ...] = tuple(
-    metric_key(m, b, s) for s in SPACES for b in BASES for m in METRICS
+    metric_key(m, b, s) for s in METRIC_SPACES for b in BASES for m in METRICS
 )
 COLUMNS: tuple[str, ...] = CELL_KEYS + METRIC_KEYS
 
 
-def new_cell(template: Template, task: TaskCase, method: str) -> Cell:
+def new_cell(template: Template, task: TaskCase, method: Method) -> Cell:
     """The cell of ``template`` planned into ``task`` by ``method``, not yet measured."""
     cell: Cell = dict.fromkeys(CELL_KEYS)
     cell.update(
@@ -67,10 +65,6 @@ def new_cell(template: Template, task: TaskCase, method: str) -> Cell:
         problem="",
     )
     return cell
-
-
-BY = {"time": "time", "arc": "arclength"}
-"""Report basis → the resampling of ``metrics.path_metrics``."""
 
 
 def _finite(value: float) -> float | None:
@@ -102,7 +96,7 @@ def measure(items: Sequence[Measured]) -> None:
     for space, group in pairs.items():
         plans, humans = [p for _, p, _ in group], [h for _, _, h in group]
         for basis in BASES:
-            values = path_metrics.path_metrics_many(plans, humans, by=BY[basis])
+            values = path_metrics_many(plans, humans, basis=basis)
             for n, (cell, _, _) in enumerate(group):
                 for m in METRICS:
                     cell[metric_key(m, basis, space)] = _finite(getattr(values, m)[n])

@@ -7,10 +7,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from tpi_logs.choices import BASES
 from tpi_logs.errors import NoTemplateError
 from tpi_logs.evaluation.baseline import dmp_available
 from tpi_logs.evaluation.cases import StudyOptions, cases_of_templates, task_cases
-from tpi_logs.evaluation.cells import BASES
 from tpi_logs.evaluation.parts import iter_plans
 from tpi_logs.evaluation.report import REPORT_FILES, Summary, write_report
 from tpi_logs.evaluation.study import Progress, StudyResult, run_study

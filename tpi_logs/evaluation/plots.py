@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from tpi_logs.atomic import atomic_path
+from tpi_logs.choices import METRICS
 from tpi_logs.errors import TpiError
-from tpi_logs.evaluation.cells import METRICS, metric_key
+from tpi_logs.evaluation.cells import metric_key
 from tpi_logs.evaluation.report import Summary
 
 TITLES = {"apd": "Table II: mean APD", "msd": "Table III: mean MSD", "r2": "Table IV: mean R²"}

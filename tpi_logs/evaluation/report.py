@@ -18,15 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from tpi_logs.atomic import atomic_path
-from tpi_logs.evaluation.cells import (
-    BASES,
-    COLUMNS,
-    METRIC_KEYS,
-    METRICS,
-    OK,
-    SPACES,
-    metric_key,
-)
+from tpi_logs.choices import BASES, METRIC_SPACES, METRICS
+from tpi_logs.evaluation.cells import COLUMNS, METRIC_KEYS, OK, metric_key
 
 EXPERIMENTS: tuple[int, ...] = (1, 2, 3, 4, 5)
 R2_GOOD = 0.7
@@ -236,7 +229,7 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
                 self_acc[method][key][out].add(value)
             cross = cross_acc.setdefault(method, {}).setdefault(key, {})
             cross.setdefault((out, inp), _Mean()).add(value)
-        for space in SPACES:
+        for space in METRIC_SPACES:
             for basis in BASES:
                 r2 = cell.get(metric_key("r2", basis, space))
                 if r2 is not None:
@@ -291,7 +284,7 @@ def markdown(summary: Summary, *, title: str = "tpi-logs cross-validation") -> s
     lines += _good_lines(summary)
     lines += _fusion_lines(summary)
     for method in summary.matrix:
-        for space in SPACES:
+        for space in METRIC_SPACES:
             for basis in BASES:
                 lines += _tables(summary, method, space, basis, exps)
     if summary.problems:

@@ -14,11 +14,11 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.correspond import distinct_pairs
 from tpi_logs.imitation.warp import fit_warp
+from tpi_logs.resample import resample
 
 if TYPE_CHECKING:
     from tpi_logs.imitation.adjust import Waypoint
@@ -35,19 +35,6 @@ def normalised_weights(weights: Sequence[float] | np.ndarray | None, count: int)
     if not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
         raise TpiError(f"fusion: weights must be finite, >= 0 and not all 0, got {w.tolist()}")
     return w / w.sum()
-
-
-def resample(path: np.ndarray, steps: int) -> np.ndarray:
-    """``path`` (p, ...) at ``steps`` equal normalised times, by a cubic spline (paper, V-D).
-
-    The end points are kept exactly; a single-step path is repeated.
-    """
-    path = np.asarray(path, dtype=np.float64)
-    if len(path) == steps:
-        return path.copy()
-    if len(path) == 1:
-        return np.repeat(path, steps, axis=0)
-    return CubicSpline(np.linspace(0.0, 1.0, len(path)), path, axis=0)(np.linspace(0, 1, steps))
 
 
 def fuse_paths(paths: Sequence[np.ndarray], weights: Sequence[float] | None = None) -> np.ndarray:

@@ -29,8 +29,8 @@ from ruamel.yaml import YAML
 
 from tpi_logs.closing import Closing
 from tpi_logs.errors import LogError
+from tpi_logs.logs.formats import LogFormat, Message, Schema, schema_for
 from tpi_logs.logs.schemas import ros1_typestore, typestore
-from tpi_logs.logs.write import LogFormat, Schema, schema_for
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
@@ -51,17 +51,6 @@ class TopicInfo:
     name: str
     msgtype: str
     count: int
-
-
-@dataclass(frozen=True)
-class Message:
-    """One message as stored: raw bytes in ``schema.encoding``, decoded only on request."""
-
-    topic: str
-    msgtype: str
-    stamp_ns: int  # log time
-    raw: bytes
-    schema: Schema
 
 
 def _bag2_metadata(path: Path) -> dict[str, Any]:

@@ -17,12 +17,14 @@ from typing import Any
 
 import numpy as np
 
+from tpi_logs.choices import BASES, METRICS
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.adjust import Obstacle, Waypoint
 from tpi_logs.imitation.correspond import Correspondence, correspond_3d
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan, imitate
 from tpi_logs.imitation.select import TemplateScore, score_templates
+from tpi_logs.metrics import path_metrics
 from tpi_logs.template import CAMERAS, Calibration, Scene, StereoCalibration, Template, hand_index
 from tpi_logs.vision.stereo import project, triangulate_path
 
@@ -414,8 +416,6 @@ def _assemble(
 def human_metrics(plan: TaskPlan, human: Any) -> dict[str, float]:
     """APD, MSD and R² of the plan's hand path against the human's, time-resampled and by arc
     length, per camera (px) and in 3-D (mm); keys as the evaluation's, e.g. ``r2_time_3d``."""
-    from tpi_logs.evaluation import metrics
-
     hand = hand_index(plan.marker_names)
     pairs = {c: (plan.paths[c][:, hand], human.paths[c][:, hand]) for c in CAMERAS}
     pairs["3d"] = (plan.path_3d[:, hand] * 1000.0, human.path_3d[:, hand] * 1000.0)
@@ -424,9 +424,9 @@ def human_metrics(plan: TaskPlan, human: Any) -> dict[str, float]:
         if not (np.isfinite(planned).all() and np.isfinite(recorded).all()):
             plan.warnings.append(f"no {space} metrics: the plan or the human path has gaps")
             continue
-        for basis, by in (("time", "time"), ("arc", "arclength")):
-            values = metrics.path_metrics(planned, recorded, by=by)
-            for name in ("apd", "msd", "r2"):
+        for basis in BASES:
+            values = path_metrics(planned, recorded, basis=basis)
+            for name in METRICS:
                 out[f"{name}_{basis}_{space}"] = float(getattr(values, name))
     return out
 

@@ -19,9 +19,10 @@ import numpy as np
 
 from tpi_logs import __version__
 from tpi_logs.errors import TpiError
+from tpi_logs.logs.formats import LogFormat
 from tpi_logs.logs.messages import header, points
 from tpi_logs.logs.schemas import typestore
-from tpi_logs.logs.write import LogFormat, LogWriter
+from tpi_logs.logs.write import LogWriter
 from tpi_logs.sample.render import Renderer
 from tpi_logs.sample.world import SUBJECTS, Demonstration, make_demonstration
 from tpi_logs.template import CAMERAS, MARKERS, Calibration

@@ -1,0 +1,51 @@
+"""Every choice of tpi-logs as one ``Literal`` type, its values and the check of an argument.
+
+The library, the command line and the report take these spellings and no others: a ``Literal``
+for the type checker, the tuple of its values for messages and option help, and ``check`` for
+the value at run time (an ``InvalidArgumentError`` naming the argument).
+"""
+
+from __future__ import annotations
+
+from typing import Literal, TypeVar, get_args
+
+from tpi_logs.errors import InvalidArgumentError
+
+Route = Literal["dp", "single-pass"]
+"""How the route through the candidate clouds is found: the exact dynamic programme, or the
+paper's single-pass rule (eq 10)."""
+ROUTES: tuple[Route, ...] = get_args(Route)
+
+Space = Literal["image", "world"]
+"""Where planning warps the template path: per camera image, or the triangulated 3-D points."""
+SPACES: tuple[Space, ...] = get_args(Space)
+
+Basis = Literal["time", "arc"]
+"""How paths are resampled before they are compared: uniform in step index, or in arc length."""
+BASES: tuple[Basis, ...] = get_args(Basis)
+
+MarkerSource = Literal["auto", "images", "tracker"]
+"""Where ingest takes the marker paths from: a tracker topic when present, the images, or the
+tracker topic only."""
+MARKER_SOURCES: tuple[MarkerSource, ...] = get_args(MarkerSource)
+
+MetricSpace = Literal["left", "right", "3d"]
+"""Where the study compares a plan with the human path: either camera (px) or 3-D (mm)."""
+METRIC_SPACES: tuple[MetricSpace, ...] = get_args(MetricSpace)
+
+Metric = Literal["apd", "msd", "r2"]
+"""The paper's path metrics (eqs 12-14)."""
+METRICS: tuple[Metric, ...] = get_args(Metric)
+
+Method = Literal["tpi", "fused", "dmp"]
+"""How a cell of the study was planned: one template, fused templates, or the DMP baseline."""
+METHODS: tuple[Method, ...] = get_args(Method)
+
+T = TypeVar("T", bound=str)
+
+
+def check(name: str, value: str, choices: tuple[T, ...]) -> T:
+    """``value`` if it is one of ``choices``, else an ``InvalidArgumentError`` naming ``name``."""
+    if value not in choices:
+        raise InvalidArgumentError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+    return value  # type: ignore[return-value]

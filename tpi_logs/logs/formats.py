@@ -1,0 +1,66 @@
+"""The log formats of the contract, how a channel's messages are defined, one stored message."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+from tpi_logs.logs.schemas import msgdef, ros1_msgdef, typestore
+
+
+class LogFormat(StrEnum):
+    """The log formats of the contract."""
+
+    MCAP = "mcap"  # a single .mcap file, ROS 2 CDR messages, ros2msg schemas
+    ROS2 = "ros2"  # a ROS 2 bag directory, sqlite3 storage
+    ROS2_MCAP = "ros2-mcap"  # a ROS 2 bag directory, mcap storage
+    ROS1 = "ros1"  # a ROS 1 .bag file
+
+    @property
+    def encoding(self) -> str:
+        """How messages are serialised in this format: ``"cdr"`` or ``"ros1"``."""
+        return "ros1" if self is LogFormat.ROS1 else "cdr"
+
+
+COMPRESSIONS: dict[LogFormat, tuple[str, ...]] = {
+    LogFormat.MCAP: ("zstd", "lz4", "none"),
+    LogFormat.ROS2: ("none", "zstd"),
+    LogFormat.ROS2_MCAP: ("zstd", "none"),
+    LogFormat.ROS1: ("lz4", "bz2", "none"),
+}
+"""Compressions each format can hold; the first is the default."""
+
+
+@dataclass(frozen=True)
+class Schema:
+    """How one channel's messages are defined: what a copy needs to stay decodable."""
+
+    msgtype: str  # e.g. "sensor_msgs/msg/Image"
+    encoding: str  # "cdr" or "ros1"
+    definition: str  # ros2msg, ros2idl or ros1msg text, dependencies included
+    digest: str = ""  # ROS 2: RIHS01 hash (may be empty), ROS 1: md5sum
+    schema_encoding: str = ""  # how ``definition`` is written; "": ros1msg or ros2msg
+
+    @property
+    def definition_encoding(self) -> str:
+        """The MCAP schema encoding of ``definition``: ros2msg, ros2idl or ros1msg."""
+        return self.schema_encoding or ("ros1msg" if self.encoding == "ros1" else "ros2msg")
+
+
+def schema_for(msgtype: str, encoding: str) -> Schema:
+    """The contract's own schema of ``msgtype`` in ``encoding``."""
+    if encoding == "ros1":
+        definition, md5 = ros1_msgdef(msgtype)
+        return Schema(msgtype, encoding, definition, md5)
+    return Schema(msgtype, encoding, msgdef(msgtype), typestore().hash_rihs01(msgtype))
+
+
+@dataclass(frozen=True)
+class Message:
+    """One message as stored: raw bytes in ``schema.encoding``, decoded only on request."""
+
+    topic: str
+    msgtype: str
+    stamp_ns: int  # log time
+    raw: bytes
+    schema: Schema
