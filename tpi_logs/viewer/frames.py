@@ -6,7 +6,7 @@ from bisect import bisect_right
 
 import numpy as np
 
-from tpi_logs.ingest.pairing import FALLBACK_TOLERANCE_NS
+from tpi_logs.ingest.pairing import FALLBACK_TOLERANCE_NS, PERIOD_FRACTION
 from tpi_logs.template import CAMERAS, Calibration, StereoCalibration
 from tpi_logs.vision.stereo import triangulate
 from tpi_logs.vision.undistort import undistort_points
@@ -15,22 +15,48 @@ from tpi_logs.vision.undistort import undistort_points
 class FrameClock:
     """Frame indices from header stamps: image messages open frames, the rest join the nearest.
 
-    A stamp within ``tolerance`` of a frame's stamp belongs to it (left/right jitter). A
-    non-image message stamped after the last frame belongs to a frame still to come, counted on
-    at the frame rate seen so far (the next one when its image has not arrived yet; the planned
-    steps of an output log that outlast the task's frames). Keeps one integer per frame.
+    A stamp within ``tolerance`` of a frame's stamp belongs to it (left/right jitter, a camera
+    some milliseconds behind the other). ``tolerance_ns`` None measures it as ingest does:
+    ``PERIOD_FRACTION`` of the frame period seen so far (``FALLBACK_TOLERANCE_NS`` before two
+    frames). An image of a ``source`` (topic) that the newest frame lacks joins that frame
+    within the tolerance (before the period is known: always), so the second camera's image
+    never opens a frame of its own. A non-image message stamped after the last frame belongs
+    to a frame still to come, counted on at the frame rate seen so far (the next one when its
+    image has not arrived yet; the planned steps of an output log that outlast the task's
+    frames). Keeps one integer per frame.
     """
 
-    def __init__(self, tolerance_ns: int = FALLBACK_TOLERANCE_NS) -> None:
-        self.tolerance = tolerance_ns
+    def __init__(self, tolerance_ns: int | None = None) -> None:
+        self.given = tolerance_ns
         self.starts: list[int] = []
+        self.sources: set[str] = set()  # the images of the newest frame
 
-    def frame(self, stamp: int, *, opens: bool) -> int:
-        """The frame index of a message stamped ``stamp``; ``opens`` for image messages."""
+    @property
+    def tolerance(self) -> int:
+        """Stamps this close to a frame's belong to it (ns)."""
+        if self.given is not None:
+            return self.given
+        if len(self.starts) < 2:
+            return FALLBACK_TOLERANCE_NS
+        period = (self.starts[-1] - self.starts[0]) / (len(self.starts) - 1)
+        return round(PERIOD_FRACTION * period)
+
+    def frame(self, stamp: int, *, opens: bool, source: str | None = None) -> int:
+        """The frame index of a message stamped ``stamp``; ``opens`` for image messages of
+        ``source``."""
         starts = self.starts
-        if not starts or stamp > starts[-1] + self.tolerance:
+        joins = opens and source is not None and starts and source not in self.sources
+        if joins and (len(starts) < 2 or abs(stamp - starts[-1]) <= self.tolerance):
+            self.sources.add(source)
+            return len(starts) - 1
+        if (
+            not starts
+            or stamp > starts[-1] + self.tolerance
+            or (opens and source is not None and source in self.sources)
+        ):
             if opens:
                 starts.append(stamp)
+                self.sources = {source} if source is not None else set()
                 return len(starts) - 1
             if len(starts) < 2:
                 return len(starts)

@@ -108,9 +108,11 @@ class _Replay:
 
     def handle(self, message: Message, msg: Any) -> None:
         msgtype = message.msgtype
-        stamp = stamp_ns(msg) if hasattr(msg, "header") else message.stamp_ns
+        stamp = stamp_ns(msg) if hasattr(msg, "header") else 0
+        stamp = stamp or message.stamp_ns  # a header stamp never set: the log time
         opens = msgtype in IMAGE_TYPES or not self.has_images
-        self.frame = self.clock.frame(stamp, opens=opens)
+        source = message.topic if msgtype in IMAGE_TYPES else None
+        self.frame = self.clock.frame(stamp, opens=opens, source=source)
         set_step_time(self.rec, self.frame, stamp)
         getattr(self, HANDLERS[msgtype])(message, msg)
         self.summary.messages += 1
