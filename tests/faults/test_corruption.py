@@ -12,47 +12,24 @@ from __future__ import annotations
 
 import shutil
 import sqlite3
-import subprocess
-import sys
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
-from mcap.reader import make_reader
+import simplejpeg
 from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
-from rosbags.rosbag1 import Writer as Bag1Writer
-from rosbags.rosbag2 import Writer as Bag2Writer
 
 from tests.conftest import SampleLogs
+from tests.faults.corpus import chunk_ranges, copy_bag, copy_mcap, flip, read_all, tpi
 from tpi_logs.errors import LogError, StoreError
+from tpi_logs.ingest.run import FAILED, ingest_paths
 from tpi_logs.logs.read import LogReader
-from tpi_logs.logs.schemas import ros1_typestore, typestore
 from tpi_logs.store import CHECKSUM_COLUMNS, SCHEMA_VERSION, TemplateStore, row_checksum
 
 IMAGE_TOPIC = "/stereo/left/image_raw/compressed"
 FLIPS = (0.5, 0.7, 0.9)
-
-
-def tpi(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *args], capture_output=True, text=True, timeout=300
-    )
-
-
-def flip(path: Path, offset: int, count: int = 4) -> None:
-    """Invert ``count`` bytes of ``path`` from ``offset`` on, in place."""
-    with path.open("r+b") as f:
-        f.seek(offset)
-        data = bytearray(f.read(count))
-        f.seek(offset)
-        f.write(bytes(b ^ 0xFF for b in data))
-
-
-def read_all(path: Path) -> int:
-    """Stream every message of a log through our reader; the number of messages."""
-    with LogReader(path) as reader:
-        return sum(1 for _ in reader.messages())
 
 
 @pytest.fixture(scope="module")
@@ -84,64 +61,6 @@ def store_copy(intact: tuple[Path, str], tmp_path: Path) -> Path:
     copy = tmp_path / "store.sqlite"
     shutil.copyfile(intact[0], copy)
     return copy
-
-
-def copy_mcap(src: Path, dst: Path, *, chunk_crcs: bool = True, data_crcs: bool = False) -> Path:
-    """``src``'s messages rewritten by mcap's own writer, uncompressed chunks."""
-    with LogReader(src) as reader, dst.open("wb") as f:
-        writer = McapWriter(
-            f,
-            compression=CompressionType.NONE,
-            chunk_size=256 * 1024,
-            enable_crcs=chunk_crcs,
-            enable_data_crcs=data_crcs,
-        )
-        writer.start(profile="ros2", library="test-corpus")
-        channels: dict[str, int] = {}
-        for message in reader.messages():
-            if message.topic not in channels:
-                schema = writer.register_schema(
-                    message.msgtype, "ros2msg", message.schema.definition.encode()
-                )
-                channels[message.topic] = writer.register_channel(message.topic, "cdr", schema)
-            writer.add_message(
-                channels[message.topic], message.stamp_ns, message.raw, message.stamp_ns
-            )
-        writer.finish()
-    return dst
-
-
-def copy_bag(src: Path, dst: Path, fmt: str) -> Path:
-    """``src``'s messages rewritten by rosbags' ROS 2 (sqlite3) or ROS 1 writer, uncompressed."""
-    writer: Bag1Writer | Bag2Writer
-    if fmt == "ros2":
-        writer, types = Bag2Writer(dst, version=9), typestore()
-    else:
-        writer, types = Bag1Writer(dst), ros1_typestore()
-    writer.open()
-    connections = {}
-    with LogReader(src) as reader:
-        for message in reader.messages():
-            if message.topic not in connections:
-                connections[message.topic] = writer.add_connection(
-                    message.topic, message.msgtype, typestore=types
-                )
-            raw = message.raw
-            if fmt == "ros1":
-                raw = typestore().cdr_to_ros1(raw, message.msgtype)
-            writer.write(connections[message.topic], message.stamp_ns, raw)
-    writer.close()
-    return dst
-
-
-def chunk_ranges(path: Path) -> list[tuple[int, int]]:
-    """``(start, end)`` file offsets of every chunk record of an MCAP file."""
-    with path.open("rb") as f:
-        summary = make_reader(f).get_summary()
-    assert summary is not None
-    return [
-        (c.chunk_start_offset, c.chunk_start_offset + c.chunk_length) for c in summary.chunk_indexes
-    ]
 
 
 # --- MCAP: chunk, summary and data-section CRCs -------------------------------------------
@@ -310,3 +229,77 @@ def test_a_version_1_store_is_migrated_and_reads_the_same(
     np.testing.assert_array_equal(
         migrated.scene.features["left"].descriptors, expected.scene.features["left"].descriptors
     )
+
+
+# --- ROS bags (no checksum): decode warnings and content plausibility ----------------------
+
+
+def damaged_jpeg(jpeg: bytes) -> tuple[int, bytes]:
+    """The first 4-byte flip in the entropy-coded data that libjpeg warns about (it still
+    decodes, with OpenCV, to a plausible frame), and the damaged JPEG."""
+    for offset in range(len(jpeg) // 2, len(jpeg) - 16, 97):
+        damaged = bytearray(jpeg)
+        damaged[offset : offset + 4] = bytes(b ^ 0xFF for b in damaged[offset : offset + 4])
+        try:
+            simplejpeg.decode_jpeg(bytes(damaged), strict=True)
+        except ValueError:
+            decoded = cv2.imdecode(np.frombuffer(bytes(damaged), np.uint8), cv2.IMREAD_COLOR)
+            if decoded is not None:
+                return offset, bytes(damaged)
+    raise AssertionError("no flip that libjpeg warns about")
+
+
+def flip_in_file(path: Path, original: bytes, damaged: bytes) -> None:
+    """Replace the one occurrence of ``original`` in ``path`` by ``damaged`` (same length)."""
+    content = path.read_bytes()
+    assert len(original) == len(damaged) and content.count(original) == 1
+    at = content.index(original)
+    with path.open("r+b") as f:
+        f.seek(at)
+        f.write(damaged)
+
+
+def jpeg_of(bag: Path, index: int) -> bytes:
+    with LogReader(bag) as reader:
+        for i, message in enumerate(reader.messages([IMAGE_TOPIC])):
+            if i == index:
+                return bytes(reader.decode(message).data)
+    raise AssertionError("no such frame")
+
+
+def storage_file(bag: Path) -> Path:
+    return next(bag.glob("*.db3")) if bag.is_dir() else bag
+
+
+@pytest.mark.parametrize("fmt", ["ros2", "ros1"])
+def test_a_jpeg_frame_that_decodes_with_a_warning_is_refused(
+    sample: Path, tmp_path: Path, fmt: str
+) -> None:
+    bag = copy_bag(sample, tmp_path / ("bag" if fmt == "ros2" else "demo.bag"), fmt)
+    jpeg = jpeg_of(bag, 20)
+    offset, damaged = damaged_jpeg(jpeg)
+    flip_in_file(
+        storage_file(bag), jpeg[offset - 32 : offset + 32], damaged[offset - 32 : offset + 32]
+    )
+    (outcome,) = ingest_paths([bag], tmp_path / "store.sqlite")
+    assert outcome.status == FAILED
+    assert "corrupt JPEG frame" in outcome.reason and IMAGE_TOPIC in outcome.reason
+    with TemplateStore(tmp_path / "store.sqlite") as store:
+        assert len(store) == 0
+
+
+def test_a_camera_info_that_changes_mid_log_is_refused(sample: Path, tmp_path: Path) -> None:
+    """A flipped byte in a later CameraInfo's K of a ROS 2 bag: no CRC, but not plausible."""
+    bag = copy_bag(sample, tmp_path / "bag", "ros2")
+    topic = "/stereo/left/camera_info"
+    with LogReader(bag) as reader:
+        raw = [m.raw for m in reader.messages([topic])][30]
+        k = np.asarray(reader.decode([m for m in reader.messages([topic])][30]).k)
+    fx = k[0].tobytes()
+    at = raw.index(fx)
+    damaged = bytearray(raw)
+    damaged[at + 6] ^= 0x01  # a slightly different focal length, still plausible on its own
+    flip_in_file(storage_file(bag), raw, bytes(damaged))
+    (outcome,) = ingest_paths([bag], tmp_path / "store.sqlite")
+    assert outcome.status == FAILED
+    assert "CameraInfo changes mid-log (K" in outcome.reason

@@ -14,6 +14,7 @@ import numpy as np
 
 from tpi_logs.errors import LogError
 from tpi_logs.ingest import decode
+from tpi_logs.ingest.compressed import MAX_IMAGE_SIZE
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.discover import StreamSet, discover, require_stereo
 from tpi_logs.ingest.notes import Note
@@ -50,11 +51,14 @@ def settings_of(config: IngestConfig, streams: StreamSet) -> str:
     The topics and marker source are taken as resolved (``streams``), not as given, so naming
     the topics discovery would pick anyway is no new setting; everything else in the config
     (pairing, colour classes, gap rule, ...) is taken whole, so a setting added to
-    ``IngestConfig`` later is covered without a change here.
+    ``IngestConfig`` later is covered without a change here. The frame size limit is left
+    out: it refuses logs but never changes a template.
     """
     settings = {
         f.name: getattr(config, f.name) for f in dataclasses.fields(config) if f.name != "overrides"
     }
+    # a frame size limit only refuses logs, it never changes a template
+    settings["stream"] = dataclasses.replace(config.stream, max_image_size=MAX_IMAGE_SIZE)
     settings["streams"] = streams
     return json.dumps(_plain(settings), sort_keys=True, separators=(",", ":"))
 

@@ -10,6 +10,8 @@ max_gap_frames = 5  # default: as many frames as 0.25 s at the log's frame rate
 hand = [220, 40, 210]
 [pairing]
 tolerance_ms = 8.0  # default: 0.4 x the frame period measured from the log's first stamps
+[images]
+max_size = [8192, 8192]  # largest [width, height] of a frame; larger ones are refused undecoded
 ```
 """
 
@@ -25,6 +27,9 @@ from tpi_logs.ingest.discover import Overrides
 from tpi_logs.ingest.stream import StreamOptions
 from tpi_logs.vision.markers import ColourClass
 
+MAX_SIDE = 65535
+"""Largest width or height ``[images] max_size`` may allow (a JPEG's own limit)."""
+
 
 @dataclass(frozen=True)
 class IngestConfig:
@@ -35,7 +40,7 @@ class IngestConfig:
     max_gap: int | None = None  # frames; None: ``reduce.MAX_GAP_S`` at the log's frame rate
 
 
-_SECTIONS = {"topics", "markers", "pairing"}
+_SECTIONS = {"topics", "markers", "pairing", "images"}
 _TOPIC_KEYS = {f.name for f in fields(Overrides)} - {"marker_source"}
 
 
@@ -64,9 +69,11 @@ def load_config(path: Path) -> IngestConfig:
     topics = data.get("topics", {})
     markers = data.get("markers", {})
     pairing = data.get("pairing", {})
+    images = data.get("images", {})
     _unknown(path, "topics", topics, _TOPIC_KEYS)
     _unknown(path, "markers", markers, {"source", "max_gap_frames", "colours"})
     _unknown(path, "pairing", pairing, {"tolerance_ms"})
+    _unknown(path, "images", images, {"max_size"})
     if not all(isinstance(v, str) for v in topics.values()):
         raise TpiError(f"{path}: [topics] values must be topic names (strings)")
     overrides = Overrides(**topics, marker_source=str(markers.get("source", "auto")))
@@ -81,6 +88,14 @@ def load_config(path: Path) -> IngestConfig:
         if not isinstance(tolerance, int | float) or tolerance <= 0:
             raise TpiError(f"{path}: pairing.tolerance_ms must be a positive number")
         stream = replace(stream, tolerance_ns=round(tolerance * 1e6))
+    if "max_size" in images:
+        size = images["max_size"]
+        ok = isinstance(size, list) and len(size) == 2
+        if not ok or not all(type(v) is int and 0 < v <= MAX_SIDE for v in size):
+            raise TpiError(
+                f"{path}: images.max_size must be [width, height] with integers 1-{MAX_SIDE}"
+            )
+        stream = replace(stream, max_image_size=(size[0], size[1]))
     max_gap = markers.get("max_gap_frames")
     if max_gap is not None and (not isinstance(max_gap, int) or max_gap < 0):
         raise TpiError(f"{path}: markers.max_gap_frames must be a non-negative integer")

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 
 from tpi_logs.errors import LogError
+from tpi_logs.ingest import compressed
 from tpi_logs.template import Calibration, Labels
 
 ENCODINGS: dict[str, int] = {"rgb8": 3, "bgr8": 3, "mono8": 1}
@@ -28,16 +29,15 @@ def _field(msg: Any, name: str) -> Any:
     return getattr(msg, name) if hasattr(msg, name) else getattr(msg, name.upper())
 
 
-def image_rgb(msg: Any, where: str) -> np.ndarray:
-    """An ``Image`` (rgb8, bgr8, mono8) or ``CompressedImage`` (jpeg, png) as RGB (H, W, 3)."""
+def image_rgb(
+    msg: Any, where: str, max_size: tuple[int, int] = compressed.MAX_IMAGE_SIZE
+) -> np.ndarray:
+    """An ``Image`` (rgb8, bgr8, mono8) or ``CompressedImage`` (jpeg, png) as RGB (H, W, 3).
+
+    Frames larger than ``max_size`` ``(width, height)`` are refused before they are decoded.
+    """
     if hasattr(msg, "format"):
-        buffer = np.frombuffer(bytes(msg.data), dtype=np.uint8)
-        if buffer.size == 0:
-            raise LogError(where, "empty compressed image")
-        bgr = cv2.imdecode(buffer, cv2.IMREAD_COLOR)
-        if bgr is None:
-            raise LogError(where, f"cannot decode compressed image (format {msg.format!r})")
-        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+        return compressed.decode_rgb(bytes(msg.data), where, max_size)
     encoding = str(msg.encoding).lower()
     if encoding not in ENCODINGS:
         raise LogError(
@@ -49,6 +49,7 @@ def image_rgb(msg: Any, where: str) -> np.ndarray:
         int(msg.step),
         ENCODINGS[encoding],
     )
+    compressed.check_size(width, height, max_size, where)
     data = np.asarray(msg.data, dtype=np.uint8).reshape(-1)
     if height <= 0 or width <= 0 or step < width * channels or data.size < step * height:
         raise LogError(

@@ -22,6 +22,7 @@ import numpy as np
 
 from tpi_logs.errors import LogError
 from tpi_logs.ingest import decode
+from tpi_logs.ingest.compressed import MAX_IMAGE_SIZE
 from tpi_logs.ingest.discover import CAMERA_INFO, DEMO_INFO, TRACKED, WAYPOINTS, StreamSet
 from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.pairing import StampPairer
@@ -39,6 +40,7 @@ class StreamOptions:
     classes: tuple[ColourClass, ...] = DEFAULT_MARKER_CLASSES
     onset_px: float = 2.0  # the hand moved this far from its first position: motion started
     max_rest_frames: int = 10  # frames averaged into the scene at rest
+    max_image_size: tuple[int, int] = MAX_IMAGE_SIZE  # (width, height) px; larger is refused
 
     @property
     def marker_names(self) -> tuple[str, ...]:
@@ -141,6 +143,8 @@ class _Pass:
         self.rest = _Rest(options)
         self.calibration: dict[str, Calibration] = {}
         self.bad_info: dict[str, LogError] = {}
+        self.sizes: dict[str, tuple[int, int]] = {}  # per camera, (width, height) of its frames
+        self.first_info: dict[str, Calibration] = {}  # per camera, its first valid CameraInfo
         self.stamps: list[int] = []
         self.markers: dict[str, list[np.ndarray]] = {c: [] for c in CAMERAS}
         self.rectified: set[bool] = set()
@@ -203,15 +207,18 @@ class _Pass:
         what, side = self.by_topic[topic]
         where = f"{self.path}: {topic}"
         if what == "info":
-            if side in self.calibration:
-                return
             if message.msgtype != CAMERA_INFO:
                 raise LogError(self.path, f"{topic} carries {message.msgtype}, not CameraInfo")
+            if side in self.first_info:
+                self._same_calibration(side, message, where)
+                return
             try:
-                self.calibration[side] = decode.calibration(self.reader.decode(message), where)
-                self.use(message)
+                self.first_info[side] = decode.calibration(self.reader.decode(message), where)
             except LogError as exc:
                 self.bad_info.setdefault(side, exc)
+                return
+            self.calibration.setdefault(side, self.first_info[side])
+            self.use(message)
             return
         if what == "tracker":
             if message.msgtype != TRACKED:
@@ -227,6 +234,38 @@ class _Pass:
         for stamp, left, right in self.images.push(side, self._stamp(message, msg), (message, msg)):
             self._frame(stamp, left, right)
 
+    def _same_calibration(self, side: str, message: Message, where: str) -> None:
+        """Refuse a CameraInfo that differs from the camera's first: a template has one.
+
+        Logs carry no checksum of their own (ROS bags) or may be damaged before a CRC was taken,
+        so a calibration that changes mid-log is taken for what it most likely is, damage (or
+        a re-calibration the template could not follow), and never silently ignored.
+        """
+        at = f"{where} at {message.stamp_ns / 1e9:.3f} s"
+        first = self.first_info[side]
+        try:
+            again = decode.calibration(self.reader.decode(message), at)
+        except LogError as exc:
+            raise LogError(
+                self.path, f"{message.topic}: CameraInfo changes mid-log ({exc.problem})"
+            ) from None
+        changed = [
+            name
+            for name in ("K", "D", "R", "P")
+            if not np.array_equal(getattr(first, name), getattr(again, name))
+        ]
+        if (first.width, first.height) != (again.width, again.height):
+            changed.append("image size")
+        if first.distortion_model != again.distortion_model:
+            changed.append("distortion model")
+        if changed:
+            raise LogError(
+                self.path,
+                f"{message.topic}: CameraInfo changes mid-log ({', '.join(changed)} at "
+                f"{message.stamp_ns / 1e9:.3f} s differ from the first; a template holds one "
+                "calibration, so the log is damaged or was re-calibrated while recording)",
+            )
+
     def _tracked(self, stamp: int, *pair: tuple[Message, Any]) -> None:
         names = self.options.marker_names
         for cam, (message, msg) in zip(CAMERAS, pair, strict=True):
@@ -239,7 +278,18 @@ class _Pass:
     def _frame(self, stamp: int, *pair: tuple[Message, Any]) -> None:
         images = {}
         for cam, (message, msg) in zip(CAMERAS, pair, strict=True):
-            images[cam] = decode.image_rgb(msg, f"{self.path}: {message.topic}")
+            at = f"{message.topic}, frame at {message.stamp_ns / 1e9:.3f} s"
+            try:
+                images[cam] = decode.image_rgb(msg, at, self.options.max_image_size)
+            except LogError as exc:  # named by the log, so a failed ingest says which frame
+                raise LogError(self.path, str(exc)) from None
+            h, w = images[cam].shape[:2]
+            if self.sizes.setdefault(cam, (w, h)) != (w, h):
+                first = self.sizes[cam]
+                raise LogError(
+                    self.path,
+                    f"{at}: a {w}x{h} frame where earlier frames are {first[0]}x{first[1]}",
+                )
             cal = self.calibration.get(cam)
             if cal is not None and images[cam].shape[:2] != (cal.height, cal.width):
                 h, w = images[cam].shape[:2]
@@ -271,6 +321,13 @@ class _Pass:
             if side not in self.calibration:
                 raise self.bad_info.get(side) or LogError(
                     self.path, f"missing calibration: no CameraInfo message for the {side} camera"
+                )
+            cal, size = self.calibration[side], self.sizes.get(side)
+            if size is not None and size != (cal.width, cal.height):
+                raise LogError(
+                    self.path,
+                    f"{side} frames are {size[0]}x{size[1]} but CameraInfo says "
+                    f"{cal.width}x{cal.height}",
                 )
         unpaired = self.pairer.unpaired
         tolerance = self.pairer.tolerance or 0
