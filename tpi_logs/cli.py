@@ -260,10 +260,13 @@ def plan(
         from tpi_logs.viewer import open_viewer
         from tpi_logs.viewer import save_rrd as write_rrd
         from tpi_logs.viewer.review import plan_builder
+        from tpi_logs.viewer.output import has_display, viewer_hint
 
         if save_rrd is not None:
             typer.echo(f"wrote {write_rrd(save_rrd, plan_builder(done))}")
-        if show:
+        if show and not has_display():  # the plan is written: say how to look at it, exit 0
+            typer.echo(viewer_hint(done.out_path, save_rrd), err=True)
+        elif show:
             open_viewer(plan_builder(done))
 
 

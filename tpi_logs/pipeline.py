@@ -132,7 +132,9 @@ def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) ->
         f"{used.labels.subject}) into {planned.out_path}"
     )
     rrd = save_rrd(out_dir / "plan.rrd", plan_builder(planned))
-    echo(f"rerun recording of the plan: {rrd} (open it with `rerun {rrd}`)")
+    from tpi_logs.viewer.output import viewer_hint
+
+    echo(f"rerun recording of the plan: {rrd}; {viewer_hint(planned.out_path, rrd)}")
     done = evaluate(store, out_dir / "evaluation")
     for line in [*done.warnings, *summary_lines(done.summary)]:
         echo(f"  {line}")

@@ -20,7 +20,7 @@ def replay(log: Path, out: Path):  # type: ignore[no-untyped-def]
 
     def build(rec):  # type: ignore[no-untyped-def]
         summaries.append(log_scene_log(rec, log))
-        return blueprint()
+        return blueprint(cameras=sorted(summaries[0].frames), facts=summaries[0].facts)
 
     save_rrd(out, build)
     return summaries[0], read_rrd(out)
@@ -163,7 +163,10 @@ def _by_frame(rec, entity: str) -> dict[int, np.ndarray]:  # type: ignore[no-unt
 def test_plan_channels_of_an_output_log(tmp_path: Path) -> None:
     log = write_plan_log(tmp_path / "out.mcap", steps=4)
     summary, rec = replay(log, tmp_path / "out.rrd")
-    assert summary.skipped == {"cameras": "no image topics in the log"}
+    assert summary.skipped == {
+        "cameras": "no image topics in the log",
+        "left calibration": "control pairs drawn undistorted",  # the log has no CameraInfo
+    }
     # overlays in the left camera's image space, one row per planned step
     points = rec.entities["/world/rig/left/plan/annotations/points"]
     assert [len(row) for row in points.values["Points2D:positions"]] == [2, 3, 4, 5]
@@ -173,9 +176,14 @@ def test_plan_channels_of_an_output_log(tmp_path: Path) -> None:
     assert rec.frames("/world/plan/pose", "stamp") == [T0 + i * STEP for i in range(4)]
     strip = rec.entities["/world/plan/path"].values["LineStrips3D:strips"][0][0]
     assert len(strip) == 4
-    # the chosen plan's metrics and an alternative's do not collide
-    main = rec.entities["/metrics/bending_energy"].values["Scalars:scalars"]
-    alternative = rec.entities["/metrics/alternatives/2/bending_energy"].values["Scalars:scalars"]
-    assert (main, alternative) == ([[0.5]], [[0.9]])
-    assert "/plan/left/control_pairs" in rec.entities
-    assert summary.spaces == {"plan/left"}
+    # the chosen plan's facts and an alternative's do not collide: tables, not flat series
+    assert summary.facts == ["facts/plan", "facts/alternatives/2"]
+    main = rec.entities["/facts/plan"].values["TextDocument:text"][0][0]
+    alternative = rec.entities["/facts/alternatives/2"].values["TextDocument:text"][0][0]
+    assert "| bending_energy | 0.50 |" in main and "| bending_energy | 0.90 |" in alternative
+    assert main.startswith("# plan") and alternative.startswith("# alternative 2")
+    assert "| IPA iterations |" in main
+    assert not any(e.startswith("/metrics") for e in rec.entities)
+    # control pairs are drawn with the plan on the camera's frames: no near-empty plan panel
+    assert "/world/rig/left/plan/control_pairs" in rec.entities
+    assert summary.spaces == set()

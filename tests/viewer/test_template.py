@@ -20,7 +20,7 @@ def test_template_entities_timeline_and_blueprint(tmp_path: Path) -> None:
 
     def build(rec):  # type: ignore[no-untyped-def]
         log_template(rec, template, rig=True)
-        return blueprint(plan_spaces=("template/left", "template/right"))
+        return blueprint(plan_spaces=("template/left", "template/right"), series=True)
 
     out = save_rrd(tmp_path / "t.rrd", build)
     rec = read_rrd(out)
@@ -35,14 +35,13 @@ def test_template_entities_timeline_and_blueprint(tmp_path: Path) -> None:
     assert len(rec.frames("/metrics/reprojection_error/hand")) == 12
     # the blueprint is its own store, with the views we asked for
     assert "/viewport" in rec.blueprint_entities
-    assert rec.views == {
-        ("2D", "world/rig/left"),
-        ("2D", "world/rig/right"),
+    assert rec.views == {  # no camera panel: a template alone has no frames to show
         ("2D", "template/left"),
         ("2D", "template/right"),
         ("3D", "world"),
         ("TimeSeries", "metrics"),
         ("TextLog", "log"),
+        ("TextDocument", "legend"),
     }
     assert list(tmp_path.iterdir()) == [out]
 

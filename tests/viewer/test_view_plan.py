@@ -58,7 +58,7 @@ def test_image_plan_entities_timeline_and_metrics(tmp_path: Path) -> None:
             metrics={"apd": 1.5, "msd": 2.0, "r2": 0.99},
             calibration=template.scene.calibration.left,
         )
-        return blueprint(plan_spaces=("plan/left",))
+        return blueprint(cameras=("left",), plan_spaces=("plan/left",), facts=("facts/left",))
 
     rec = read_rrd(save_rrd(tmp_path / "plan.rrd", build))
     for kind in ("template", "mapped", "route"):
@@ -77,13 +77,15 @@ def test_image_plan_entities_timeline_and_metrics(tmp_path: Path) -> None:
     # the routed points are the plan's path
     route = rec.entities["/plan/left/step/route"].values["Points2D:positions"]
     np.testing.assert_allclose(np.array(route), plan.path, atol=1e-4)
-    # metrics: the plan's own and the given ones, over the plan's first and last stamp
-    energy = rec.entities["/metrics/left/bending_energy"]
-    assert energy.values["Scalars:scalars"] == [[pytest.approx(plan.bending_energy)]] * 2
-    assert sorted(energy.times["stamp"]) == [stamps[0], stamps[-1]]
-    pairs = rec.entities["/metrics/left/control_pairs"].values["Scalars:scalars"][0]
-    assert pairs == [len(source) + plan.ipa_iterations]
-    assert rec.entities["/metrics/left/r2"].values["Scalars:scalars"][0] == [0.99]
+    # the plan's own numbers and the given metrics as one facts table (not flat time series)
+    facts = rec.entities["/facts/left"]
+    assert facts.static
+    text = facts.values["TextDocument:text"][0][0]
+    assert f"| control pairs | {len(source) + plan.ipa_iterations} |" in text
+    assert f"| bending energy | {plan.bending_energy:.4f} |" in text
+    assert f"| IPA iterations | {plan.ipa_iterations} (converged: {plan.converged}) |" in text
+    assert "| r2 | 0.990 |" in text and "| apd | 1.50 |" in text
+    assert not any(e.startswith("/metrics") for e in rec.entities)
     assert "/viewport" in rec.blueprint_entities
     assert ("2D", "plan/left") in rec.views
     _check_on_image(rec, template.scene.calibration.left, plan, history, stamps)

@@ -13,8 +13,8 @@ from rich.progress import Progress
 
 from tpi_logs.errors import TpiError
 from tpi_logs.store import TemplateStore, default_store_path
-from tpi_logs.template import CAMERAS, Template
-from tpi_logs.viewer.layout import blueprint
+from tpi_logs.template import Template
+from tpi_logs.viewer.layout import blueprint, log_legend
 from tpi_logs.viewer.model import log_template
 from tpi_logs.viewer.output import (
     DEFAULT_BIND,
@@ -42,13 +42,16 @@ def scene_builder(
     """A builder that replays ``logs`` (overlaid on their stamps) and shows ``template``."""
 
     def build(rec: rr.RecordingStream) -> rrb.Blueprint:
+        log_legend(rec)
         summaries: list[SceneSummary] = []
         for log in logs:
             with progress_bar(f"replaying {log}") as progress:
                 summaries.append(log_scene_log(rec, log, progress=progress))
             echo(summaries[-1].describe())
-        cameras = sorted({c for s in summaries for c in s.frames}) or list(CAMERAS)
+        cameras = sorted({c for s in summaries for c, n in s.frames.items() if n})
         spaces = sorted({space for s in summaries for space in s.spaces})
+        facts = [f for s in summaries for f in s.facts]
+        sizes = {c: size for s in summaries for c, size in s.sizes.items()}
         if template is not None:
             log_template(rec, template, rig=not logs)
             spaces += [f"template/{c}" for c in template.paths]
@@ -56,7 +59,13 @@ def scene_builder(
                 f"template {template.id}: {len(template.stamps)} steps, "
                 f"{len(template.marker_names)} markers"
             )
-        return blueprint(cameras=cameras, plan_spaces=spaces)
+        return blueprint(
+            cameras=cameras,
+            plan_spaces=spaces,
+            facts=facts,
+            series=template is not None,  # the template's per-step reprojection error
+            image_sizes=sizes,
+        )
 
     return build
 

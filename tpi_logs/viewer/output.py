@@ -26,6 +26,10 @@ Builder = Callable[[rr.RecordingStream], rrb.Blueprint]
 DEFAULT_BIND = "127.0.0.1"
 DEFAULT_GRPC_PORT = 9876
 DEFAULT_WEB_PORT = 9090
+NO_DISPLAY = (
+    "no display ($DISPLAY is unset): `tpi-logs view --serve LOG` prints a URL that opens it in a "
+    "browser; `tpi-logs view --save FILE.rrd LOG` writes a recording to open elsewhere"
+)
 
 
 def new_recording() -> rr.RecordingStream:
@@ -61,10 +65,21 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def viewer_hint(log: Path, rrd: Path | None = None) -> str:
+    """How to look at ``log`` (and the recording ``rrd``, if one was saved) right now."""
+    if has_display():
+        shown = f"`rerun {rrd}`" if rrd is not None else f"`tpi-logs view {log}`"
+        return f"view it: {shown}, or in a browser: `tpi-logs view --serve {log}`"
+    text = f"no display: `tpi-logs view --serve {log}` prints a URL that opens it in a browser"
+    if rrd is not None:
+        text += f"; copy {rrd} to a machine with a display and run `rerun {rrd}`"
+    return text
+
+
 def open_viewer(build: Builder, *, port: int = DEFAULT_GRPC_PORT) -> None:
     """Spawn the native rerun viewer and stream the recording into it."""
     if not has_display():
-        raise TpiError("no display ($DISPLAY is unset): use --save FILE.rrd, or --serve")
+        raise TpiError(NO_DISPLAY)
     rec = new_recording()
     rec.spawn(port=port)
     _record(rec, build)
@@ -79,6 +94,23 @@ def rerun_executable() -> list[str]:
 
     path = os.environ.get("RERUN_CLI_PATH") or str(Path(rerun_cli.__file__).parent / "rerun")
     return [path]
+
+
+def viewer_url(
+    bind: str = DEFAULT_BIND, *, port: int = DEFAULT_GRPC_PORT, web_port: int = DEFAULT_WEB_PORT
+) -> str:
+    """The address that opens the served recording in a browser (not rerun's welcome screen).
+
+    The web viewer on ``web_port`` loads the recording from the gRPC proxy on ``port``, named in
+    its ``url`` query parameter: ``http://HOST:WEB/?url=rerun%2Bhttp%3A%2F%2FHOST%3APORT%2Fproxy``
+    (rerun 0.41). A wildcard ``bind`` (0.0.0.0, ::) is shown as 127.0.0.1.
+    """
+    from urllib.parse import quote
+
+    host = "127.0.0.1" if bind in ("", "0.0.0.0", "::") else bind
+    host = f"[{host}]" if ":" in host else host
+    proxy = quote(f"rerun+http://{host}:{port}/proxy", safe="")
+    return f"http://{host}:{web_port}/?url={proxy}"
 
 
 def serve_command(
@@ -116,7 +148,8 @@ def serve(
     """
     with tempfile.TemporaryDirectory(prefix="tpi-logs-view-") as folder:
         rrd = save_rrd(save if save is not None else Path(folder) / "view.rrd", build)
-        print(f"web viewer on http://{bind}:{web_port} (Ctrl-C to stop)", file=sys.stderr)
+        url = viewer_url(bind, port=port, web_port=web_port)
+        print(f"open {url} in a browser (Ctrl-C to stop)", file=sys.stderr)
         server = subprocess.Popen(serve_command(rrd, bind=bind, port=port, web_port=web_port))
         previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
         try:

@@ -21,6 +21,7 @@ from tpi_logs.template import Calibration
 from tpi_logs.viewer.layout import (
     PLAN_COLOURS,
     camera_entity,
+    log_facts,
     marker_colour,
     marker_names,
     set_step_time,
@@ -223,7 +224,8 @@ def _log_steps(
                 points(mapped[step], colors=PLAN_COLOURS["mapped"], radii=radius * 0.6),
             )
         rec.log(
-            f"{root}/step/route", points(route[step], colors=colours, labels=names, radii=radius)
+            f"{root}/step/route",
+            points(route[step], colors=colours, labels=names, radii=radius, show_labels=False),
         )
 
 
@@ -237,7 +239,7 @@ def _log_control_pairs(
     labels = [str(i) for i in range(len(template))]
     rec.log(
         f"{root}/control_pairs",
-        strips(segments, colors=PLAN_COLOURS["mapped"], labels=labels),
+        strips(segments, colors=PLAN_COLOURS["mapped"], labels=labels, show_labels=False),
         static=True,
     )
     rec.log(
@@ -287,20 +289,22 @@ def _log_metrics(
     plan: Plan,
     metrics: Mapping[str, float],
     stamps: np.ndarray,
-) -> None:
-    """Scalars at the plan's first and last stamp (a segment over the plan), warnings as text."""
-    values = {
-        "bending_energy": float(plan.bending_energy),
-        "control_pairs": float(len(plan.control_source)),
-        "ipa_iterations": float(plan.ipa_iterations),
-        **{name: float(value) for name, value in metrics.items()},
-    }
-    for step in sorted({0, len(stamps) - 1}):
-        set_step_time(rec, step, int(stamps[step]))
-        for name, value in values.items():
-            rec.log(f"metrics/{space}/{name}", rr.Scalars(value))
-    summary = ", ".join(f"{n} {v:.4g}" for n, v in values.items())
+) -> str:
+    """The plan's numbers as a facts table ``facts/<space>`` (they are no time series), warnings
+    as text; returns the facts entity."""
+    from tpi_logs.evaluation.units import fixed, key_label, split_key
+
+    rows = [
+        ("steps", f"{len(stamps)} over {(int(stamps[-1]) - int(stamps[0])) * 1e-9:.2f} s"),
+        ("control pairs", str(len(plan.control_source))),
+        ("bending energy", f"{float(plan.bending_energy):.4f}"),
+        ("IPA iterations", f"{plan.ipa_iterations} (converged: {plan.converged})"),
+        *((key_label(n), fixed(float(v), split_key(n)[0])) for n, v in sorted(metrics.items())),
+    ]
+    entity = log_facts(rec, space, f"plan {space}", rows, [f"warning: {w}" for w in plan.warnings])
+    summary = ", ".join(f"{n} {v}" for n, v in rows)
     level = rr.TextLogLevel.INFO if plan.converged else rr.TextLogLevel.WARN
-    rec.log("log", rr.TextLog(f"plan {space}: {summary}, converged {plan.converged}", level=level))
+    rec.log("log", rr.TextLog(f"plan {space}: {summary}", level=level))
     for warning in plan.warnings:
         rec.log("log", rr.TextLog(f"plan {space}: {warning}", level=rr.TextLogLevel.WARN))
+    return entity

@@ -21,7 +21,7 @@ from tpi_logs.planning.messages import ROOT, step_clouds
 from tpi_logs.planning.run import PlanRun
 from tpi_logs.planning.task import TaskPlan, fused_items, planner_options
 from tpi_logs.template import CAMERAS, Calibration
-from tpi_logs.viewer.layout import blueprint
+from tpi_logs.viewer.layout import FACTS, blueprint, log_legend
 from tpi_logs.viewer.plan import ipa_history, log_plan, log_plan_on_image, plan_root
 from tpi_logs.viewer.scene import log_scene_log
 from tpi_logs.vision.stereo import project
@@ -95,11 +95,14 @@ def plan_builder(run: PlanRun) -> Callable[[rr.RecordingStream], rrb.Blueprint]:
     """A viewer builder: the output log, then template, warp, clouds, route, IPA per plan space."""
 
     def build(rec: rr.RecordingStream) -> rrb.Blueprint:
-        log_scene_log(rec, run.out_path, skip={f"{ROOT}/{c}/annotations" for c in CAMERAS})
+        log_legend(rec)
+        scene = log_scene_log(
+            rec, run.out_path, skip={f"{ROOT}/{c}/annotations" for c in CAMERAS}
+        )
         plan = run.plan
         single = len(plan.template_ids) == 1
         template = plan.score.template
-        spaces = []
+        spaces, facts = [], list(scene.facts)
         for name, made in plan.plans.items():
             camera = None if name == WORLD else name
             source = template.path_3d if camera is None else template.paths[camera]
@@ -120,10 +123,16 @@ def plan_builder(run: PlanRun) -> Callable[[rr.RecordingStream], rrb.Blueprint]:
                 metrics=_metrics_of(plan, name),
                 calibration=None if camera is None else _calibration(plan, camera),
             )
+            facts.append(f"{FACTS}/{camera or WORLD}")
             if camera is None:
                 log_world_plan_on_images(rec, plan, history)
             else:
                 spaces.append(plan_root(camera))
-        return blueprint(cameras=CAMERAS, plan_spaces=spaces)
+        return blueprint(
+            cameras=[c for c in CAMERAS if scene.frames.get(c)] or CAMERAS,
+            plan_spaces=spaces,
+            facts=facts,
+            image_sizes=scene.sizes,
+        )
 
     return build

@@ -27,6 +27,7 @@ from tpi_logs.viewer.layout import (
     GROUND_TRUTH_COLOUR,
     PLAN_COLOURS,
     camera_entity,
+    log_facts,
     marker_colour,
     set_step_time,
 )
@@ -66,6 +67,8 @@ class SceneSummary:
     messages: int = 0
     skipped: dict[str, str] = field(default_factory=dict)
     spaces: set[str] = field(default_factory=set)  # 2-D spaces besides the cameras' (plan/left)
+    facts: list[str] = field(default_factory=list)  # facts documents logged (facts/plan, ...)
+    sizes: dict[str, tuple[int, int]] = field(default_factory=dict)  # camera → (width, height)
 
     def describe(self) -> str:
         """One line for the terminal."""
@@ -105,6 +108,7 @@ class _Replay:
         self.stereo = StereoFrames()
         self.pinholes: dict[str, np.ndarray] = {}
         self.tails: dict[str, deque[np.ndarray]] = {}
+        self.pending_pairs: dict[str, list[list[np.ndarray]]] = {}  # until the camera's info
 
     def handle(self, message: Message, msg: Any) -> None:
         msgtype = message.msgtype
@@ -152,6 +156,9 @@ class _Replay:
             log_camera(self.rec, camera, calib, rectified=False)
             self.pinholes[camera] = key
         self.stereo.calibrations[camera] = calib
+        self.summary.sizes[camera] = (int(calib.width), int(calib.height))
+        for pairs in self.pending_pairs.pop(camera, []):
+            self._log_pairs(camera, pairs)
 
     def _root(self, topic: str) -> tuple[str, bool]:
         """Where a topic's entities go, and whether it is ground truth.
@@ -195,7 +202,9 @@ class _Replay:
                 self.rec.log(entity, rr.Clear(recursive=False))
                 continue
             radius = 1.5 if dim == 2 else 0.004
-            self.rec.log(entity, points(at, colors=colour, labels=name, radii=radius))
+            self.rec.log(  # labels on hover only: four markers close together overlap
+                entity, points(at, colors=colour, labels=name, radii=radius, show_labels=False)
+            )
             tail = self.tails.setdefault(entity, deque(maxlen=TRACK_TAIL))
             tail.append(at)
             if len(tail) > 1:
@@ -236,11 +245,25 @@ class _Replay:
         self.rec.log("log", rr.TextLog(text, level=rr.TextLogLevel.INFO))
 
     def plan_info(self, message: Message, msg: Any) -> None:
+        """The plan's facts as a table (``facts/plan``, ``facts/alternatives/<rank>``)."""
+        from tpi_logs.evaluation.units import fixed, key_label, split_key
+
         root, _ = self._root(message.topic)
-        metrics = "/".join(["metrics", *root.split("/")[2:]])  # world/plan/x → metrics/x
-        for name, value in zip(msg.metric_names, msg.metric_values, strict=False):
-            self.rec.log(f"{metrics}/{_entity_name(str(name))}", rr.Scalars(float(value)))
-        self.rec.log(f"{metrics}/ipa_iterations", rr.Scalars(float(msg.ipa_iterations)))
+        name = "/".join(root.split("/")[2:]) or "plan"  # world/plan/alternatives/2 → …/2
+        rows = [
+            ("template", str(msg.template_id)),
+            ("space, route", f"{msg.space}, {msg.route}"),
+            ("λ, cloud radius", f"{msg.lam:g}, {msg.radius:g}"),
+            ("nearest features k", str(msg.k)),
+            ("IPA iterations", f"{msg.ipa_iterations} (converged: {bool(msg.converged)})"),
+        ]
+        rows += [
+            (key_label(str(n)), fixed(float(v), split_key(str(n))[0]))
+            for n, v in zip(msg.metric_names, msg.metric_values, strict=False)
+        ]
+        title = "plan" if name == "plan" else name.replace("alternatives/", "alternative ")
+        notes = [f"warning: {w}" for w in msg.warnings]
+        self.summary.facts.append(log_facts(self.rec, name, title, rows, notes))
         self.rec.log(
             "log",
             rr.TextLog(
@@ -252,17 +275,30 @@ class _Replay:
             self.rec.log("log", rr.TextLog(str(warning), level=rr.TextLogLevel.WARN))
 
     def control_pairs(self, message: Message, msg: Any) -> None:
+        """Image pairs on the camera's raw frames (distorted once its calibration is known)."""
         camera = str(msg.camera)
         dim = 2 if camera else 3
         pairs = [
             np.array([[a.x, a.y, a.z][:dim], [b.x, b.y, b.z][:dim]])
             for a, b in zip(msg.template_points, msg.task_points, strict=False)
         ]
-        root = f"plan/{camera}" if camera else "world/plan"
-        if camera:
-            self.summary.spaces.add(root)
-        if pairs:
-            self.rec.log(f"{root}/control_pairs", strips(pairs, colors=PLAN_COLOURS["mapped"]))
+        if not pairs:
+            return
+        if not camera:
+            self.rec.log("world/plan/control_pairs", strips(pairs, colors=PLAN_COLOURS["mapped"]))
+        elif camera in self.stereo.calibrations:
+            self._log_pairs(camera, pairs)
+        else:
+            self.pending_pairs.setdefault(camera, []).append(pairs)
+
+    def _log_pairs(self, camera: str, pairs: list[np.ndarray]) -> None:
+        cal = self.stereo.calibrations.get(camera)
+        raw = [distort_points(pair, cal) for pair in pairs] if cal else pairs  # → raw px
+        self.rec.log(
+            f"{camera_entity(camera)}/plan/control_pairs",
+            strips(raw, colors=PLAN_COLOURS["mapped"]),
+            static=True,
+        )
 
     def _leaf(self, topic: str) -> str:
         """The entity of a whole-topic shape: under its plan root, or ``world/paths/<topic>``."""
@@ -372,6 +408,10 @@ def log_scene_log(
             replay.handle(message, reader.decode(message))
             if progress is not None:
                 progress(done, total)
+        for camera, waiting in replay.pending_pairs.items():  # no CameraInfo: as written
+            summary.skipped.setdefault(f"{camera} calibration", "control pairs drawn undistorted")
+            for pairs in waiting:
+                replay._log_pairs(camera, pairs)
     for topic, why in summary.skipped.items():
         rec.log(
             "log", rr.TextLog(f"skipped {topic}: {why}", level=rr.TextLogLevel.WARN), static=False
