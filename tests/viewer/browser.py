@@ -71,7 +71,7 @@ class Browser:
         port = active.read_text().split()[0]
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as r:
             pages = [t for t in json.load(r) if t["type"] == "page"]
-        return websocket.create_connection(pages[0]["webSocketDebuggerUrl"], timeout=120)
+        return websocket.create_connection(pages[0]["webSocketDebuggerUrl"], timeout=30)
 
     def call(self, method: str, **params: Any) -> dict[str, Any]:
         """Send one command and wait for its answer (events in between are dropped)."""
@@ -97,16 +97,30 @@ class Browser:
 
     def wait_for(self, expression: str, timeout: float, interval: float = 1.0) -> Any:
         """Poll ``expression`` until it is truthy; its value, or ``None`` after ``timeout`` s."""
+        import websocket
+
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            value = self.evaluate(expression)
+            try:
+                value = self.evaluate(expression)
+            except websocket.WebSocketTimeoutException:  # the page is busy (loading, drawing)
+                continue
             if value:
                 return value
             time.sleep(interval)
         return None
 
-    def screenshot(self, path: Path) -> Path:
-        data = self.call("Page.captureScreenshot", format="png")["data"]
+    def screenshot(self, path: Path, *, timeout: float = 120) -> Path:
+        import websocket
+
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                data = self.call("Page.captureScreenshot", format="png")["data"]
+                break
+            except websocket.WebSocketTimeoutException:
+                if time.monotonic() > deadline:
+                    raise
         Path(path).write_bytes(base64.b64decode(data))
         return Path(path)
 
