@@ -259,8 +259,8 @@ def plan(
     if save_rrd is not None or show:
         from tpi_logs.viewer import open_viewer
         from tpi_logs.viewer import save_rrd as write_rrd
-        from tpi_logs.viewer.review import plan_builder
         from tpi_logs.viewer.output import has_display, viewer_hint
+        from tpi_logs.viewer.review import plan_builder
 
         if save_rrd is not None:
             typer.echo(f"wrote {write_rrd(save_rrd, plan_builder(done))}")
