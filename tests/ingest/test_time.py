@@ -23,7 +23,6 @@ from tests.foreign import (
 )
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.pairing import PERIOD_FRACTION
-from tpi_logs.ingest.run import INGESTED, ingest_paths
 from tpi_logs.planning.run import run_plan
 from tpi_logs.vision.smoothing import SMOOTHING_PX
 
@@ -42,16 +41,13 @@ def task():
 
 
 @pytest.fixture(scope="module")
-def original():
-    return template_of(read_log(SAMPLES / "exp1_subj01.mcap"))[0]
+def original(sample_logs):
+    return sample_logs.template(1, 1)  # of the committed sample_logs/exp1_subj01.mcap
 
 
 @pytest.fixture(scope="module")
-def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("store") / "templates.db"
-    (outcome,) = ingest_paths([SAMPLES / "exp1_subj01.mcap"], path)
-    assert outcome.status == INGESTED
-    return path
+def store(sample_logs, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return sample_logs.store(tmp_path_factory.mktemp("store") / "templates.db", [(1, 1)])
 
 
 ROWS = {

@@ -16,7 +16,6 @@ from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from tests.foreign import SAMPLES, mcap_ros1, mcap_ros2idl, mcap_without_summary
-from tpi_logs.ingest.run import INGESTED, ingest_paths
 from tpi_logs.planning.run import run_plan
 
 TASK = SAMPLES / "task_exp1_subj01.mcap"
@@ -30,11 +29,8 @@ VARIANTS: dict[str, Callable[[Path], Path]] = {
 
 
 @pytest.fixture(scope="module")
-def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("store") / "templates.db"
-    (outcome,) = ingest_paths([SAMPLES / "exp1_subj01.mcap"], path)
-    assert outcome.status == INGESTED
-    return path
+def store(sample_logs, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return sample_logs.store(tmp_path_factory.mktemp("store") / "templates.db", [(1, 1)])
 
 
 def _schemas(path: Path) -> dict[str, tuple[str, str]]:
