@@ -24,13 +24,12 @@ from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.rosbag1 import Reader as Bag1Reader
 from rosbags.rosbag2 import Reader as Bag2Reader
 from rosbags.serde import SerdeError
-from rosbags.typesys import get_types_from_msg
 from ruamel.yaml import YAML
 
 from tpi_logs.closing import Closing
 from tpi_logs.errors import LogError
 from tpi_logs.logs.formats import LogFormat, Message, Schema, schema_for
-from tpi_logs.logs.schemas import ros1_typestore, typestore
+from tpi_logs.logs.schemas import parse_definition, ros1_typestore, typestore
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
@@ -406,8 +405,8 @@ class LogReader(Closing):
             return
         ours = ros1_typestore() if schema.encoding == "ros1" else typestore()
         try:
-            theirs = get_types_from_msg(schema.definition, schema.msgtype)
-        except Exception:  # e.g. an IDL definition: nothing to compare with, trust the name
+            theirs = parse_definition(schema.definition, schema.msgtype, schema.definition_encoding)
+        except Exception:  # a definition rosbags cannot parse: nothing to compare, trust the name
             theirs = {}
         for name, (_, fields) in theirs.items():
             if name in ours.fielddefs and _fields(fields) != _fields(ours.fielddefs[name][1]):

@@ -11,7 +11,7 @@ from functools import cache
 from pathlib import Path
 
 from rosbags.interfaces import Nodetype
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 SCHEMA_DIR = Path(__file__).resolve().parent / "msg"
@@ -39,6 +39,21 @@ def _with_ours(store: Stores) -> Typestore:
     for name, text in schema_texts().items():
         parsed.update(get_types_from_msg(text, name))
     types.register(parsed)
+    return types
+
+
+IDL_SEPARATOR = SEPARATOR + "\nIDL: "
+"""Starts each definition of a concatenated ``ros2idl`` text (MCAP, rosbag2 IDL definitions)."""
+
+
+def parse_definition(text: str, msgtype: str, encoding: str = "ros2msg") -> dict:
+    """The types a schema's ``text`` defines (rosbags' parsers), by its schema ``encoding``:
+    ``ros2msg``/``ros1msg`` (``msgtype`` first, then ``MSG:`` sections) or ``ros2idl``."""
+    if encoding != "ros2idl":
+        return get_types_from_msg(text, msgtype)
+    types: dict = {}
+    for part in text.split(IDL_SEPARATOR)[1:]:
+        types.update(get_types_from_idl(part.split("\n", 1)[1] if "\n" in part else ""))
     return types
 
 

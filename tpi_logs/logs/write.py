@@ -19,13 +19,13 @@ from rosbags.rosbag1 import Writer as Bag1Writer
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Bag2Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores, get_typestore
 
 from tpi_logs import __version__
 from tpi_logs.atomic import atomic_path
 from tpi_logs.errors import LogError, TpiError
 from tpi_logs.logs.formats import COMPRESSIONS, LogFormat, Message, Schema, schema_for
-from tpi_logs.logs.schemas import typestore
+from tpi_logs.logs.schemas import parse_definition, typestore
 
 DEMO_INFO = "tpi_msgs/msg/DemoInfo"
 LABELS_METADATA = "tpi_labels"
@@ -82,7 +82,7 @@ class _McapBackend:
 def _rihs01(schema: Schema) -> str:
     """The RIHS01 hash of a definition that came without one (e.g. from a bare .mcap file)."""
     store = get_typestore(Stores.EMPTY)
-    store.register(get_types_from_msg(schema.definition, schema.msgtype))
+    store.register(parse_definition(schema.definition, schema.msgtype, schema.definition_encoding))
     return store.hash_rihs01(schema.msgtype)
 
 

@@ -96,9 +96,7 @@ def plan_builder(run: PlanRun) -> Callable[[rr.RecordingStream], rrb.Blueprint]:
 
     def build(rec: rr.RecordingStream) -> rrb.Blueprint:
         log_legend(rec)
-        scene = log_scene_log(
-            rec, run.out_path, skip={f"{ROOT}/{c}/annotations" for c in CAMERAS}
-        )
+        scene = log_scene_log(rec, run.out_path, skip={f"{ROOT}/{c}/annotations" for c in CAMERAS})
         plan = run.plan
         single = len(plan.template_ids) == 1
         template = plan.score.template
