@@ -125,3 +125,13 @@ def test_ros2idl_schemas_keep_their_encoding_in_a_copy(tmp_path: Path) -> None:
     assert set(decoded) == set(msg_topics) and len(decoded) == sum(
         counts[c.id] for c in msg_channels
     )
+
+
+def test_a_ros2idl_definition_unlike_the_contract_is_refused(tmp_path: Path) -> None:
+    wrong = COMPRESSED_IMAGE_IDL.replace("string format;", "string encoding;")
+    idl = {"sensor_msgs/msg/CompressedImage": wrong}
+    path = mcap_ros2idl(SAMPLES / "task_exp1_subj01.mcap", tmp_path / "idl.mcap", idl)
+    with LogReader(path) as reader:
+        message = next(reader.messages([LEFT_IMAGES]))
+        with pytest.raises(LogError, match="definition of sensor_msgs/msg/CompressedImage differs"):
+            reader.decode(message)
