@@ -4,18 +4,25 @@ Descriptor matches (ratio test, mutual check) between the steering features of t
 verified per role by RANSAC on a low-order model, so that one wrong match cannot tear the warp;
 background features never steer (paper, III). The start pair, hand to hand at rest, is always
 included, and so are the rest positions of anchor markers such as the nearly fixed shoulder.
+
+When too few verified pairs are found, the planner still plans from the evidence there is, and
+says what the plan rests on (``Correspondence.evidence``, a ``confidence``): ``"relaxed"`` matches
+(Lowe's ratio ``RELAXED_RATIO``, no mutual check, still verified by RANSAC), else the scene
+``"layout"`` (the median position of each steering role's features in both scenes paired, with the
+start pairs: the target moved as a whole), else the ``"start"`` pairs alone (the template path
+moved with the resting arm). ``fallback=False`` keeps only verified feature matches.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import cv2
 import numpy as np
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import NoTemplateError, TpiError
 from tpi_logs.template import CAMERAS, MARKERS, Features, Role, Scene
 from tpi_logs.vision.stereo import best_matches, descriptor_distances, stereo_match, triangulate
 
@@ -37,6 +44,20 @@ WORLD = "world"
 Model = Literal["similarity", "affine"]
 _MIN_SAMPLE: dict[str, int] = {"similarity": 2, "affine": 3}
 
+Evidence = Literal["features", "relaxed", "layout", "start"]
+"""What a correspondence rests on, most reliable first (see the module docstring)."""
+EVIDENCE: tuple[Evidence, ...] = ("features", "relaxed", "layout", "start")
+CONFIDENCE: dict[Evidence, float] = {
+    "features": 1.0,
+    "relaxed": 0.75,
+    "layout": 0.5,
+    "start": 0.1,
+}
+"""Confidence of a plan by the evidence it rests on, in [0, 1]: an ordinal prior, documented with
+the share of such cells whose R² exceeded 0.7 in the sample study (README, "Every cell planned")."""
+RELAXED_RATIO = 0.95
+"""Lowe's ratio of the relaxed matching tier (no mutual check; RANSAC still verifies)."""
+
 
 @dataclass
 class Correspondence:
@@ -56,6 +77,13 @@ class Correspondence:
     checked: np.ndarray  # (k,) bool: confirmed by more matches than the model's minimal sample
     candidates: int = 0
     rejected: dict[str, int] = field(default_factory=lambda: dict.fromkeys(REJECTION_REASONS, 0))
+    evidence: Evidence = "features"
+    problem: str = ""  # why the verified feature matches did not suffice ("" when they did)
+
+    @property
+    def confidence(self) -> float:
+        """The confidence of a plan resting on this correspondence (``CONFIDENCE``)."""
+        return CONFIDENCE[self.evidence]
 
     @property
     def k(self) -> int:
@@ -195,6 +223,7 @@ def correspond(
     anchors: Sequence[str] = ("shoulder",),
     min_separation: float = 1.0,
     min_pairs: int = 3,
+    fallback: bool = True,
 ) -> Correspondence:
     """Control point pairs template → task in one camera's image (the paper's k pairs).
 
@@ -202,7 +231,8 @@ def correspond(
     ``model`` (an object moves rigidly, but the waypoint patch need not move with the target).
     Pairs whose template or task point lies within ``min_separation`` px of an earlier pair are
     dropped (coincident control points make the thin-plate spline singular). Fewer than
-    ``min_pairs`` pairs is a ``TpiError``.
+    ``min_pairs`` pairs falls back to weaker evidence (module docstring) or, with
+    ``fallback=False``, is a ``NoTemplateError``.
     """
     if camera not in CAMERAS:
         raise TpiError(f"unknown camera {camera!r} (cameras: {', '.join(CAMERAS)})")
@@ -213,7 +243,7 @@ def correspond(
     t_keep, k_keep = _steering(t_all), _steering(k_all)
     rejected = dict.fromkeys(REJECTION_REASONS, 0)
     rejected["background"] = len(t_all) - len(t_keep)
-    return _assemble(
+    return _ladder(
         template,
         task,
         camera,
@@ -227,6 +257,7 @@ def correspond(
         anchors=anchors,
         min_separation=min_separation,
         min_pairs=min_pairs,
+        fallback=fallback,
     )
 
 
@@ -241,13 +272,15 @@ def correspond_3d(
     min_separation: float = 0.005,
     min_pairs: int = 4,
     max_dy: float = 1.5,
+    fallback: bool = True,
 ) -> Correspondence:
     """3-D control point pairs in metres (left optical frame) for ``--space world``.
 
     Steering features with a stereo partner (rectified epipolar match) are triangulated in each
     scene; their left descriptors are matched as in ``correspond`` and verified per role by a 3-D
     affine RANSAC (``ransac_threshold`` in metres, so depth changes do not count as outliers).
-    Indices refer to the left camera's features. Start pairs come from ``start_3d``.
+    Indices refer to the left camera's features. Start pairs come from ``start_3d``. Too few
+    pairs falls back as ``correspond`` does.
     """
     rejected = dict.fromkeys(REJECTION_REASONS, 0)
     left = template.features["left"]
@@ -255,7 +288,7 @@ def correspond_3d(
     rejected["background"] = len(left) - len(steering)
     t_side, k_side = _stereo_side(template, max_dy), _stereo_side(task, max_dy)
     rejected["stereo"] = len(steering) - len(t_side.index)
-    return _assemble(
+    return _ladder(
         template,
         task,
         WORLD,
@@ -269,6 +302,7 @@ def correspond_3d(
         anchors=anchors,
         min_separation=min_separation,
         min_pairs=min_pairs,
+        fallback=fallback,
     )
 
 
@@ -314,9 +348,8 @@ def _assemble(
     threshold: float,
     anchors: Sequence[str],
     min_separation: float,
-    min_pairs: int,
 ) -> Correspondence:
-    """Match per role, verify, put the start pairs first, drop near twins, check the count."""
+    """Match per role, verify, put the start pairs first, drop near twins."""
     t_roles = t_side.features.roles[t_side.index]
     k_roles = k_side.features.roles[k_side.index]
     found: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
@@ -361,13 +394,103 @@ def _assemble(
         candidates=candidates,
         rejected=rejected,
     )
-    if result.k < min_pairs:
-        raise TpiError(
-            f"{camera}: {result.k} control point pairs found ({result.matched} feature matches "
-            f"+ start), at least {min_pairs} needed; "
-            f"rejected: {_summary(rejected)}"
-        )
     return result
+
+
+def _ladder(
+    template: Scene,
+    task: Scene,
+    camera: str,
+    t_side: _Side,
+    k_side: _Side,
+    rejected: dict[str, int],
+    *,
+    ratio: float,
+    mutual: bool,
+    model: Model,
+    threshold: float,
+    anchors: Sequence[str],
+    min_separation: float,
+    min_pairs: int,
+    fallback: bool,
+) -> Correspondence:
+    """Verified feature matches; if too few, the relaxed, layout and start tiers in turn."""
+    options: dict[str, Any] = {
+        "model": model,
+        "threshold": threshold,
+        "anchors": anchors,
+        "min_separation": min_separation,
+    }
+    strict = _assemble(
+        template, task, camera, t_side, k_side, rejected, ratio=ratio, mutual=mutual, **options
+    )
+    if strict.k >= min_pairs:
+        return strict
+    problem = (
+        f"{camera}: {strict.k} control point pairs found ({strict.matched} feature matches "
+        f"+ start), at least {min_pairs} needed; rejected: {_summary(rejected)}"
+    )
+    if not fallback:
+        raise NoTemplateError(problem)
+    relaxed = _assemble(
+        template,
+        task,
+        camera,
+        t_side,
+        k_side,
+        dict.fromkeys(REJECTION_REASONS, 0),
+        ratio=max(ratio, RELAXED_RATIO),
+        mutual=False,
+        **options,
+    )
+    if relaxed.k >= min_pairs and relaxed.verified > 0:
+        relaxed.evidence, relaxed.problem = "relaxed", problem
+        return relaxed
+    return _layout(template, task, camera, t_side, k_side, strict, problem, min_separation)
+
+
+def _layout(
+    template: Scene,
+    task: Scene,
+    camera: str,
+    t_side: _Side,
+    k_side: _Side,
+    strict: Correspondence,
+    problem: str,
+    min_separation: float,
+) -> Correspondence:
+    """The start pairs plus, per steering role seen in both scenes, its features' median point."""
+    n_start = int(np.count_nonzero(strict.template_index < 0))
+    t_roles = t_side.features.roles[t_side.index]
+    k_roles = k_side.features.roles[k_side.index]
+    t_rows, k_rows, roles = [], [], []
+    for role in STEERING_ROLES:
+        a, b = t_side.points[t_roles == role], k_side.points[k_roles == role]
+        if len(a) and len(b):
+            t_rows.append(np.median(a, axis=0))
+            k_rows.append(np.median(b, axis=0))
+            roles.append(int(role))
+    dim = strict.template_points.shape[1]
+    template_points = np.concatenate(
+        [strict.template_points[:n_start], np.reshape(t_rows, (-1, dim))]
+    )
+    task_points = np.concatenate([strict.task_points[:n_start], np.reshape(k_rows, (-1, dim))])
+    keep = distinct_pairs(template_points, task_points, min_separation)
+    all_roles = np.concatenate([strict.roles[:n_start], np.asarray(roles, dtype=np.uint8)])
+    k = len(template_points)
+    return Correspondence(
+        camera=camera,
+        template_points=template_points[keep],
+        task_points=task_points[keep],
+        roles=all_roles.astype(np.uint8)[keep],
+        template_index=np.full(k, -1, dtype=np.int64)[keep],
+        task_index=np.full(k, -1, dtype=np.int64)[keep],
+        checked=np.zeros(k, dtype=bool)[keep],
+        candidates=strict.candidates,
+        rejected=strict.rejected,
+        evidence="layout" if roles and keep[n_start:].any() else "start",
+        problem=problem,
+    )
 
 
 def distinct_pairs(template_points: np.ndarray, task_points: np.ndarray, tol: float) -> np.ndarray:

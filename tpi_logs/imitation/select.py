@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tpi_logs.errors import TpiError
-from tpi_logs.imitation.correspond import Correspondence, correspond
+from tpi_logs.imitation.correspond import EVIDENCE, Correspondence, Evidence, correspond
 from tpi_logs.imitation.warp import fit_warp
 from tpi_logs.template import CAMERAS, Scene, Template
 
@@ -60,6 +60,17 @@ class TemplateScore:
     def verified(self) -> int:
         """Verified feature matches summed over the cameras."""
         return sum(c.correspondence.verified for c in self.cameras.values())
+
+    @property
+    def evidence(self) -> Evidence:
+        """The weakest evidence any camera's correspondence rests on (``correspond.EVIDENCE``)."""
+        found = [c.correspondence.evidence for c in self.cameras.values()] or ["start"]
+        return max(found, key=EVIDENCE.index)
+
+    @property
+    def confidence(self) -> float:
+        """The lowest confidence over the cameras (1 for verified feature matches)."""
+        return min((c.correspondence.confidence for c in self.cameras.values()), default=0.0)
 
 
 def score_template(
@@ -111,7 +122,9 @@ def score_templates(
     cameras: Sequence[str] = CAMERAS,
     **correspond_options: object,
 ) -> list[TemplateScore]:
-    """Every template scored for ``task`` (see ``score_template``), usable ones first, best first.
+    """Every template scored for ``task`` (see ``score_template``), usable ones first, then by
+    the evidence they rest on (verified feature matches before relaxed ones, before the scene
+    layout, before the start pairs alone), then best first.
 
     Ties keep the input order, so the ranking is deterministic.
     """
@@ -121,7 +134,12 @@ def score_templates(
         )
         for n, t in enumerate(templates)
     ]
-    return sorted(scores, key=lambda s: (not s.usable, -s.score, s.index))
+    return sorted(scores, key=rank_key)
+
+
+def rank_key(score: TemplateScore) -> tuple[bool, int, float, int]:
+    """The sort key of ``score_templates``: usable, evidence, score (high first), input order."""
+    return (not score.usable, EVIDENCE.index(score.evidence), -score.score, score.index)
 
 
 def layout_bending(corr: Correspondence) -> float:

@@ -23,7 +23,7 @@ from tpi_logs.imitation.adjust import Obstacle, Waypoint
 from tpi_logs.imitation.correspond import Correspondence, correspond_3d
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan, imitate
-from tpi_logs.imitation.select import TemplateScore, score_templates
+from tpi_logs.imitation.select import TemplateScore, rank_key, score_templates
 from tpi_logs.metrics import path_metrics
 from tpi_logs.template import CAMERAS, Calibration, Scene, StereoCalibration, Template, hand_index
 from tpi_logs.vision.stereo import project, triangulate_path
@@ -192,7 +192,7 @@ def rank(task: Scene, templates: Sequence[Template], experiment: int | None) -> 
         problem = camera_mismatch(score.template.scene.calibration, task.calibration)
         if problem and score.usable:
             score.problem = problem
-    return sorted(ranking, key=lambda s: (not s.usable, -s.score, s.index))
+    return sorted(ranking, key=rank_key)
 
 
 def camera_mismatch(template: StereoCalibration, task: StereoCalibration) -> str:
