@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tests.factories import apply, rigid, similarity, stereo_scene, task_scene, template_scene
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import NoTemplateError, TpiError
 from tpi_logs.imitation.correspond import correspond, correspond_3d, distinct_pairs
 from tpi_logs.template import CAMERAS, Features, Role, Scene
 
@@ -90,14 +90,14 @@ def test_affine_model_keeps_sheared_scenes_that_similarity_rejects():
         correspond(template, task, "left", model="projective")  # type: ignore[arg-type]
 
 
-def test_too_few_pairs_is_a_clear_error():
+def test_too_few_pairs_without_fallback_is_a_clear_error():
     rng = np.random.default_rng(6)
     template = template_scene(rng, targets=10, background=5)
     task = task_scene(template, rng, feature_map=similarity(0, 1, (0, 0)), drop=1.0)
-    with pytest.raises(TpiError, match=r"left: 2 control point pairs found .* at least 3 needed"):
-        correspond(template, task, "left")
+    with pytest.raises(NoTemplateError, match=r"left: 2 control point pairs found .* at least 3"):
+        correspond(template, task, "left", fallback=False)
     with pytest.raises(TpiError, match=r"1 control point pairs found"):
-        correspond(template, task, "left", anchors=())
+        correspond(template, task, "left", anchors=(), fallback=False)
 
 
 def test_coincident_control_points_are_dropped():

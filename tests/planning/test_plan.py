@@ -202,14 +202,43 @@ def test_template_of_another_rig_is_refused(samples: dict[str, Path], store: Pat
         plan_task(task.scene, [moved], PlanOptions())
 
 
-def test_too_few_matches_is_a_clear_error(samples: dict[str, Path], store: Path) -> None:
+def test_a_scene_without_features_is_planned_from_the_start_and_says_so(
+    samples: dict[str, Path], store: Path
+) -> None:
     from dataclasses import replace
 
     task = read_task(samples["task_exp5_subj02.mcap"])
     empty = {c: f.with_role() for c, f in task.scene.features.items()}  # no features at all
     scene = replace(task.scene, features=empty)
-    with pytest.raises(TpiError, match="control point pairs found"):
-        plan_task(scene, load_templates(store), PlanOptions())
+    plan = plan_task(scene, load_templates(store), PlanOptions())
+    assert (plan.evidence, plan.confidence) == ("start", 0.1)
+    assert plan.parameters()["evidence"] == "start"
+    assert any("rests on the start evidence" in w and "control point pairs found" in w
+               for w in plan.warnings), plan.warnings  # fmt: skip
+    assert np.allclose(plan.paths["left"][0, -1], task.scene.start["left"][-1], atol=1.0)
+
+
+def test_a_template_whose_target_matches_nothing_is_planned_from_the_layout(
+    sample_logs: SampleLogs, tmp_path: Path
+) -> None:
+    """Experiment 3's raised object matches no feature of experiment 4's turned one (the sample
+    study's unplannable cells): the plan rests on the scene layout, is marked so in PlanInfo and
+    on the console, and still follows the human reach (R² > 0.7 in both cameras)."""
+    store = sample_logs.store(tmp_path / "exp3.sqlite", [(3, 1)])
+    demo = sample_logs.log(4, 1)
+    task = read_task(demo)
+    templates = load_templates(store)
+    plan = plan_task(task.scene, templates, PlanOptions(), t_start=task.t_start, human=task.human)
+    assert (plan.evidence, plan.confidence) == ("layout", 0.5)
+    for camera in CAMERAS:
+        assert plan.correspondences[camera].matched == 0
+        assert plan.metrics[f"r2_time_{camera}"] > 0.7, plan.metrics
+    out = tmp_path / "planned.mcap"
+    run_plan(demo, store, out_path=out)
+    with LogReader(out) as reader:
+        (info,) = [reader.decode(m) for m in reader.messages(["/tpi/plan/info"])]
+    assert (info.evidence, info.confidence) == ("layout", 0.5)
+    assert json.loads(info.parameters_json)["evidence"] == "layout"
 
 
 def test_scene_warnings_become_plan_warnings(store: Path, sample_logs: SampleLogs) -> None:

@@ -33,6 +33,8 @@ CELL_KEYS: tuple[str, ...] = (
     "status",
     "problem",
     "score",
+    "evidence",
+    "confidence",
     "waypoint_hit",
     "ipa_iterations",
 )

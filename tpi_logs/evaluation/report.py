@@ -19,7 +19,7 @@ from typing import Any
 
 from tpi_logs.atomic import atomic_path
 from tpi_logs.choices import BASES, METRIC_SPACES, METRICS
-from tpi_logs.evaluation.cells import COLUMNS, METRIC_KEYS, OK, metric_key
+from tpi_logs.evaluation.cells import COLUMNS, METRIC_KEYS, NO_HUMAN, OK, metric_key
 
 EXPERIMENTS: tuple[int, ...] = (1, 2, 3, 4, 5)
 R2_GOOD = 0.7
@@ -117,6 +117,10 @@ class Summary:
     waypoint_hits: dict[str, float | None] = field(default_factory=dict)  # method → rate
     waypoint_cases: dict[str, int] = field(default_factory=dict)
     problems: dict[str, int] = field(default_factory=dict)  # failure message → count
+    evidence: dict[str, dict[str, int]] = field(default_factory=dict)  # method → evidence → cells
+    good_share_verified: dict[str, dict[str, dict[str, float | None]]] = field(
+        default_factory=dict
+    )  # as good_share, over the cells resting on verified feature matches only
     experiments: tuple[int, ...] = ()
     fusion: dict[str, dict[str, float | None]] = field(default_factory=dict)  # see _FusionGain
 
@@ -136,6 +140,8 @@ class Summary:
             "waypoint_hit_rate": self.waypoint_hits,
             "waypoint_cases": self.waypoint_cases,
             "problems": self.problems,
+            "evidence": self.evidence,
+            "share_r2_above_0.7_verified_features": self.good_share_verified,
             "fusion_vs_single": self.fusion,
             "paper": {
                 "table1": PAPER.table1,
@@ -204,6 +210,7 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
     self_acc: dict[str, dict[str, dict[int, _Mean]]] = {}
     cross_acc: dict[str, dict[str, dict[tuple[int, int], _Mean]]] = {}
     good_acc: dict[str, dict[str, dict[str, _Mean]]] = {}
+    verified_acc: dict[str, dict[str, dict[str, _Mean]]] = {}
     hit_acc: dict[str, _Mean] = {}
     fusion = _FusionGain()
     summary = Summary()
@@ -220,6 +227,9 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
             hit_acc.setdefault(method, _Mean()).add(float(cell["waypoint_hit"]))
         if status != OK:
             continue
+        evidence = cell.get("evidence") or "features"
+        by_evidence = summary.evidence.setdefault(method, {})
+        by_evidence[evidence] = by_evidence.get(evidence, 0) + 1
         fusion.add(cell)
         own = cell["template"] == cell["task"]
         for key in METRIC_KEYS:
@@ -233,12 +243,14 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
             for basis in BASES:
                 r2 = cell.get(metric_key("r2", basis, space))
                 if r2 is not None:
-                    good = good_acc.setdefault(method, {}).setdefault(space, {})
-                    good.setdefault(basis, _Mean()).add(float(r2 > R2_GOOD))
+                    for acc in (good_acc, verified_acc) if evidence == "features" else (good_acc,):
+                        good = acc.setdefault(method, {}).setdefault(space, {})
+                        good.setdefault(basis, _Mean()).add(float(r2 > R2_GOOD))
     summary.experiments = tuple(sorted(experiments))
     summary.self_mapping = _values(self_acc)
     summary.matrix = _values(cross_acc)
     summary.good_share = _values(good_acc)
+    summary.good_share_verified = _values(verified_acc)
     summary.waypoint_hits = {m: acc.value for m, acc in hit_acc.items()}
     summary.waypoint_cases = {m: acc.count for m, acc in hit_acc.items()}
     if fusion.fused:
@@ -282,6 +294,7 @@ def markdown(summary: Summary, *, title: str = "tpi-logs cross-validation") -> s
         "",
     ]
     lines += _good_lines(summary)
+    lines += _evidence_lines(summary)
     lines += _fusion_lines(summary)
     for method in summary.matrix:
         for space in METRIC_SPACES:
@@ -311,6 +324,44 @@ def _good_lines(summary: Summary) -> list[str]:
         for m, r in summary.waypoint_hits.items()
     ]
     return [*lines, *_table(["method", "hit rate", "cases"], hit_rows), ""]
+
+
+def planned_share(summary: Summary, method: str) -> float | None:
+    """Share of a method's cells that got a plan (status ``ok`` or ``no_human_path``)."""
+    counts = summary.cells.get(method, {})
+    total = sum(counts.values())
+    return (counts.get(OK, 0) + counts.get(NO_HUMAN, 0)) / total if total else None
+
+
+def _evidence_lines(summary: Summary) -> list[str]:
+    """Planned share, what the plans rest on, and the R² > 0.7 share without the fallbacks."""
+    lines = [
+        "## Planned share and what the plans rest on",
+        "",
+        "Where too few verified feature matches are found, the planner still plans: from "
+        "relaxed matches (a looser ratio test, still RANSAC-verified), else the scene layout "
+        "(each steering role's median feature position paired), else the start pairs alone; "
+        "each such cell says so (`evidence`, `confidence` in the cells).",
+        "",
+    ]
+    rows = []
+    for method, counts in summary.evidence.items():
+        share = planned_share(summary, method)
+        verified = summary.good_share_verified.get(method, {}).get("left", {})
+        good = summary.good_share.get(method, {}).get("left", {})
+        rows.append(
+            [
+                method,
+                "–" if share is None else f"{100 * share:.1f}%",
+                ", ".join(f"{n} {e}" for e, n in sorted(counts.items())),
+                *("–" if good.get(b) is None else f"{100 * good[b]:.1f}%" for b in BASES),
+                *("–" if verified.get(b) is None else f"{100 * verified[b]:.1f}%" for b in BASES),
+            ]
+        )
+    header = ["method", "planned", "cells by evidence"]
+    header += [f"R² > 0.7, {b} (all)" for b in BASES]
+    header += [f"R² > 0.7, {b} (verified features only)" for b in BASES]
+    return [*lines, *_table(header, rows), ""]
 
 
 def _fusion_lines(summary: Summary) -> list[str]:
@@ -407,6 +458,10 @@ def summary_lines(summary: Summary, *, space: str = "left") -> list[str]:
     for method, counts in summary.cells.items():
         shown = ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
         lines.append(f"{method}: {shown} cells")
+        share, by_evidence = planned_share(summary, method), summary.evidence.get(method, {})
+        if share is not None and by_evidence:
+            kinds = ", ".join(f"{n} {e}" for e, n in sorted(by_evidence.items()))
+            lines.append(f"  planned {100 * share:.1f}% ({kinds})")
         for basis in BASES:
             own = summary.self_mapping.get(method, {}).get(metric_key("r2", basis, space), {})
             good = summary.good_share.get(method, {}).get(space, {}).get(basis)

@@ -20,9 +20,10 @@ from tpi_logs.evaluation.cases import StudyOptions, TaskCase
 from tpi_logs.evaluation.cells import Cell, failed, measure, new_cell, record_adjustment
 from tpi_logs.evaluation.geometry import with_3d
 from tpi_logs.evaluation.runner import shared_value
+from tpi_logs.imitation.correspond import EVIDENCE
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import imitate_batch
-from tpi_logs.imitation.select import TemplateScore, score_template
+from tpi_logs.imitation.select import TemplateScore, fusion_weights, score_template
 from tpi_logs.planning.task import camera_mismatch, obstacles_in, waypoints_in
 from tpi_logs.template import CAMERAS, Scene, Template, hand_index
 
@@ -60,6 +61,8 @@ def template_row(
     for task, score in zip(tasks, scores, strict=True):
         cell = new_cell(template, task, "tpi")
         cell["score"] = score.score if score.usable else None
+        if score.usable:
+            cell.update(evidence=score.evidence, confidence=score.confidence)
         cells.append(cell if score.usable else failed(cell, score.problem))
     plans: dict[str, list] = {}
     for camera in CAMERAS:
@@ -103,8 +106,10 @@ def fused_cell(task: TaskCase, templates: Sequence[Template], options: StudyOpti
     scores = [_score(t, task) for t in templates]
     if not all(s.usable for s in scores):
         return failed(cell, next(s.problem for s in scores if not s.usable))
-    weights = [s.score for s in scores]
+    weights = fusion_weights(scores)
     cell["score"] = float(np.mean(weights))
+    weakest = max(scores, key=lambda s: EVIDENCE.index(s.evidence))
+    cell.update(evidence=weakest.evidence, confidence=min(s.confidence for s in scores))
     made = {}
     try:
         for camera in CAMERAS:

@@ -7,7 +7,8 @@ included, and so are the rest positions of anchor markers such as the nearly fix
 
 When too few verified pairs are found, the planner still plans from the evidence there is, and
 says what the plan rests on (``Correspondence.evidence``, a ``confidence``): ``"relaxed"`` matches
-(Lowe's ratio ``RELAXED_RATIO``, no mutual check, still verified by RANSAC), else the scene
+(Lowe's ratio ``RELAXED_RATIO``, mutual, more distinct verified pairs than RANSAC's minimal
+sample), else the scene
 ``"layout"`` (the median position of each steering role's features in both scenes paired, with the
 start pairs: the target moved as a whole), else the ``"start"`` pairs alone (the template path
 moved with the resting arm). ``fallback=False`` keeps only verified feature matches.
@@ -56,7 +57,7 @@ CONFIDENCE: dict[Evidence, float] = {
 """Confidence of a plan by the evidence it rests on, in [0, 1]: an ordinal prior, documented with
 the share of such cells whose R² exceeded 0.7 in the sample study (README, "Every cell planned")."""
 RELAXED_RATIO = 0.95
-"""Lowe's ratio of the relaxed matching tier (no mutual check; RANSAC still verifies)."""
+"""Lowe's ratio of the relaxed matching tier (mutual check and RANSAC as in the strict one)."""
 
 
 @dataclass
@@ -440,10 +441,11 @@ def _ladder(
         k_side,
         dict.fromkeys(REJECTION_REASONS, 0),
         ratio=max(ratio, RELAXED_RATIO),
-        mutual=False,
+        mutual=True,
         **options,
     )
-    if relaxed.k >= min_pairs and relaxed.verified > 0:
+    minimal = minimal_sample(model, t_side.points.shape[1])
+    if relaxed.k >= min_pairs and relaxed.verified > minimal:
         relaxed.evidence, relaxed.problem = "relaxed", problem
         return relaxed
     return _layout(template, task, camera, t_side, k_side, strict, problem, min_separation)

@@ -142,6 +142,13 @@ def rank_key(score: TemplateScore) -> tuple[bool, int, float, int]:
     return (not score.usable, EVIDENCE.index(score.evidence), -score.score, score.index)
 
 
+def fusion_weights(scores: Sequence[TemplateScore]) -> list[float]:
+    """The scores as fusion weights; equal weights when every score is 0 (all plans rest on the
+    scene layout or the start pairs, where the match term is 0)."""
+    weights = [max(float(s.score), 0.0) for s in scores]
+    return weights if sum(weights) > 0 else [1.0] * len(weights)
+
+
 def layout_bending(corr: Correspondence) -> float:
     """Bending energy of the warp through the start pairs and a few spread-out verified pairs.
 

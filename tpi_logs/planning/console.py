@@ -17,6 +17,7 @@ def summary_lines(run: PlanRun) -> list[str]:
         f"template {plan.template_id} (experiment {labels.experiment}, subject {labels.subject}, "
         f"trial {labels.trial}): score {score.score:.3f}, {score.verified} verified matches"
         + (", label match" if score.label_match else ""),
+        f"evidence: {plan.evidence} (confidence {plan.confidence:.2f})",
         f"space {plan.space}, route {plan.options.route}, {len(plan.stamps)} steps over "
         f"{(plan.stamps[-1] - plan.stamps[0]) * 1e-9:.2f} s",
         "k: "

@@ -20,10 +20,10 @@ import numpy as np
 from tpi_logs.choices import BASES, METRICS
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.adjust import Obstacle, Waypoint
-from tpi_logs.imitation.correspond import Correspondence, correspond_3d
+from tpi_logs.imitation.correspond import EVIDENCE, Correspondence, Evidence, correspond_3d
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan, imitate
-from tpi_logs.imitation.select import TemplateScore, rank_key, score_templates
+from tpi_logs.imitation.select import TemplateScore, fusion_weights, rank_key, score_templates
 from tpi_logs.metrics import path_metrics
 from tpi_logs.template import CAMERAS, Calibration, Scene, StereoCalibration, Template, hand_index
 from tpi_logs.vision.stereo import project, triangulate_path
@@ -97,6 +97,8 @@ class TaskPlan:
     alternatives: list[TaskPlan] = field(default_factory=list)
     ranking: list[TemplateScore] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)  # s: matching (scoring), planning
+    evidence: Evidence = "features"  # what the control pairs rest on (correspond.EVIDENCE)
+    confidence: float = 1.0  # of a plan resting on that evidence (correspond.CONFIDENCE)
 
     @property
     def template_id(self) -> str:
@@ -137,6 +139,8 @@ class TaskPlan:
             "k": self.k,
             "ipa_iterations": {n: p.ipa_iterations for n, p in self.plans.items()},
             "converged": self.converged,
+            "evidence": self.evidence,
+            "confidence": self.confidence,
             "epipolar_px_max": finite_max(self.epipolar[:, -1]),
             "metrics": self.metrics,
         }
@@ -333,7 +337,7 @@ def _fused(
     task: Scene, scores: Sequence[TemplateScore], options: PlanOptions, t_start: int
 ) -> TaskPlan:
     """One plan per camera from the K best templates, fused with their scores as weights."""
-    weights = [s.score for s in scores]
+    weights = fusion_weights(scores)
     plans, corrs = {}, {}
     constraints = _image_constraints(task)
     for camera in CAMERAS:
@@ -352,7 +356,11 @@ def _fused(
     stamps = t_start + np.rint(np.linspace(0.0, duration, steps)).astype(np.int64)
     paths = {c: plans[c].path for c in CAMERAS}
     ids = tuple(s.template.id for s in scores)
-    return _assemble(task, ids, scores[0], options, stamps, paths, plans, corrs, constraints)
+    plan = _assemble(task, ids, scores[0], options, stamps, paths, plans, corrs, constraints)
+    weakest = max(scores, key=lambda s: EVIDENCE.index(s.evidence))
+    plan.evidence = max(plan.evidence, weakest.evidence, key=EVIDENCE.index)
+    plan.confidence = min(plan.confidence, *(s.confidence for s in scores))
+    return plan
 
 
 def fused_items(scores: Sequence[TemplateScore], camera: str) -> list[tuple[Any, Any, Any]]:
@@ -395,6 +403,12 @@ def _assemble(
             warnings.append(f"{name}: obstacle {i} not cleared")
     if not np.isfinite(path_3d).all():
         warnings.append(f"{int(np.isnan(path_3d[..., 0]).sum())} plan points do not triangulate")
+    weakest = max(corrs.values(), key=lambda c: EVIDENCE.index(c.evidence))
+    if weakest.evidence != "features":
+        warnings.append(
+            f"the plan rests on the {weakest.evidence} evidence (confidence "
+            f"{weakest.confidence:.2f}), not on verified feature matches: {weakest.problem}"
+        )
     return TaskPlan(
         template_ids=ids,
         score=score,
@@ -410,6 +424,8 @@ def _assemble(
         calibration=task.calibration,
         constraints=constraints,
         warnings=warnings,
+        evidence=weakest.evidence,
+        confidence=weakest.confidence,
     )
 
 

@@ -16,6 +16,12 @@ float64 radius
 uint32 grid
 string route
 
+# What the control point pairs rest on: "features" (verified feature matches), "relaxed"
+# (a looser ratio test, still RANSAC-verified), "layout" (each steering role's median feature paired)
+# or "start" (the resting arm alone); the confidence of such a plan in [0, 1]
+string evidence
+float64 confidence
+
 # Number of nearest features used, Iterative Plan Adjustment iterations, whether IPA converged
 uint32 k
 uint32 ipa_iterations
