@@ -53,8 +53,10 @@ def test_the_task_layout_ranks_first_and_every_decoy_loses_on_its_own_term(setup
     assert order[0] == "same"
     assert order[-1] == "other"
     by = {names[s.index]: s for s in ranking}
-    assert not by["other"].usable and "control point pairs found" in by["other"].problem
-    assert all(by[n].usable for n in ("same", "few", "bent"))
+    # "other" matches nothing: it is still usable, from the scene layout, and ranks last
+    other = by["other"].cameras["left"].correspondence
+    assert by["other"].evidence == "layout" and "control point pairs found" in other.problem
+    assert all(by[n].usable and by[n].evidence == "features" for n in ("same", "few", "bent"))
     same = by["same"].cameras["left"]
     assert by["few"].cameras["left"].match < same.match - 0.2
     assert by["bent"].cameras["left"].smoothness < same.smoothness - 0.2
