@@ -20,23 +20,14 @@ from __future__ import annotations
 from functools import cache
 
 import numpy as np
-from numba import njit
 
+from tpi_logs.compiled import compiled
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.cloud import Cloud, box_offsets
 
 ROUTES = ("dp", "single")
 _QUANTUM = 2.0**-20  # first-step costs are rounded to this (grid² units) to keep sums exact
 _FAR = 1e300  # cost of a non-candidate box cell; finite so that 0·_FAR stays 0
-
-
-def _compiled(func):
-    """``njit`` cached on disk (``__pycache__``, else ``~/.cache/numba`` or ``NUMBA_CACHE_DIR``);
-    where none is writable numba refuses ``cache=True``, so compile once per process instead."""
-    try:
-        return njit(cache=True, nogil=True)(func)
-    except RuntimeError:  # "cannot cache function ...: no locator available"
-        return njit(nogil=True)(func)
 
 
 def route(
@@ -76,7 +67,7 @@ def _fortran(half: int, d: int) -> np.ndarray:
     return np.lexsort(box_offsets(half, d).T)
 
 
-@_compiled
+@compiled
 def _first_costs(base, start, grid, offsets):  # pragma: no cover - compiled
     """(N, c) squared steps from the sub-grid start to each cell of step 1, in grid² units,
     rounded to ``_QUANTUM`` so that every later sum is exact."""
@@ -93,7 +84,7 @@ def _first_costs(base, start, grid, offsets):  # pragma: no cover - compiled
     return out
 
 
-@_compiled
+@compiled
 def _assemble(base, cells, offsets, grid, start, lengths):  # pragma: no cover - compiled
     """The path (N, p, d): the start, then each step's chosen cell (``cells`` (N, p-1)); steps
     past a route's end repeat its last real point."""
@@ -110,7 +101,7 @@ def _assemble(base, cells, offsets, grid, start, lengths):  # pragma: no cover -
     return path
 
 
-@_compiled
+@compiled
 def dp_kernel(  # pragma: no cover - compiled
     first: np.ndarray,
     base: np.ndarray,

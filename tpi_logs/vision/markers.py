@@ -20,6 +20,7 @@ import numpy as np
 
 from tpi_logs.errors import TpiError
 from tpi_logs.template import MARKER_RGB, MARKERS
+from tpi_logs.vision import blobs
 
 _RGB_TO_YUV = np.array(
     [[0.299, 0.587, 0.114], [-0.14713, -0.28886, 0.436], [0.615, -0.51499, -0.10001]]
@@ -82,36 +83,26 @@ _RING = 2  # px of background ring beyond the margin
 _FULL_PERCENTILE = 75.0  # core pixels at or above this percentile count as fully covered
 _YUV_WEIGHTS = np.array([1.0, 3.0, 3.0])
 """Coverage is measured mostly in chroma: shading and the table vary in luminance, not hue."""
+_SUPPORT_KERNEL = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _MARGIN + 1,) * 2)
+_RING_KERNEL = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * _RING + 1,) * 2)
+_LUTS: dict[tuple[ColourClass, ...], tuple[np.ndarray, np.ndarray]] = {}
 
 
-def _component_centroid(
-    rgb: np.ndarray, label_mask: np.ndarray, others: np.ndarray, box: tuple[int, int, int, int]
-) -> tuple[float, float]:
-    """Coverage-weighted centroid of one component (see the module docstring)."""
-    x0, y0, w, h = box
-    pad = _MARGIN + _RING
-    xa, ya = max(x0 - pad, 0), max(y0 - pad, 0)
-    xb, yb = min(x0 + w + pad, rgb.shape[1]), min(y0 + h + pad, rgb.shape[0])
-    core = label_mask[ya:yb, xa:xb]
-    patch = rgb_to_yuv(rgb[ya:yb, xa:xb]) * _YUV_WEIGHTS
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _MARGIN + 1, 2 * _MARGIN + 1))
-    support = cv2.dilate(core, kernel)
-    outer = cv2.dilate(support, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * _RING + 1,) * 2))
-    foreign = others[ya:yb, xa:xb] > 0
-    ring = (outer > 0) & (support == 0) & ~foreign
-    marker = patch[core > 0].mean(axis=0)
-    background = np.median(patch[ring], axis=0) if ring.any() else np.zeros(3)
-    direction = marker - background
-    norm = float(direction @ direction)
-    if norm < 1e-6:
-        alpha = (core > 0).astype(np.float64)
-    else:
-        alpha = (patch - background) @ direction / norm
-        alpha = np.clip(alpha / np.percentile(alpha[core > 0], _FULL_PERCENTILE), 0.0, 1.0)
-        alpha[(support == 0) | (foreign & (core == 0))] = 0.0
-    rows, cols = np.mgrid[ya:yb, xa:xb]
-    total = alpha.sum()
-    return float((alpha * cols).sum() / total), float((alpha * rows).sum() / total)
+def _tables(classes: tuple[ColourClass, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Per-channel bit tables ``(3, 256)`` uint64 (bit k of ``[c, v]`` set iff class k's box
+    holds value v in channel c, the bounds of ``ColourClass.mask``) and the minimum areas."""
+    cached = _LUTS.get(classes)
+    if cached is not None:
+        return cached
+    if len(classes) > blobs.MAX_CLASSES:
+        raise ValueError(f"classes: at most {blobs.MAX_CLASSES} colour classes, got {len(classes)}")
+    luts = np.zeros((3, 256), np.uint64)
+    values = np.arange(256)
+    for k, cls in enumerate(classes):
+        for c, (lo, hi) in enumerate((cls.y, cls.u, cls.v)):
+            luts[c, (values >= np.ceil(lo)) & (values <= np.floor(hi))] |= np.uint64(1 << k)
+    areas = np.array([c.min_area for c in classes], np.int64)
+    return _LUTS.setdefault(classes, (luts, areas))
 
 
 def detect_markers(
@@ -120,31 +111,21 @@ def detect_markers(
     """Raw-pixel positions ``(m, 2)`` of the markers of ``classes`` in one RGB frame; NaN if absent.
 
     The largest connected component (8-connected) of each class with at least ``min_area``
-    pixels is the marker.
+    pixels is the marker. All classes are found in one compiled pass over the frame (per-channel
+    lookup tables), components are labelled only inside each class's bounding box: see
+    ``tpi_logs.vision.blobs``.
     """
     image_rgb = np.asarray(image_rgb)
     if image_rgb.ndim != 3 or image_rgb.shape[2] != 3 or image_rgb.dtype != np.uint8:
         raise ValueError(
             f"expected an RGB uint8 image (H, W, 3), got {image_rgb.dtype} {image_rgb.shape}"
         )
-    yuv = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2YUV)
-    masks = [c.mask(yuv) for c in classes]
-    out = np.full((len(classes), 2), np.nan)
-    for k, (cls, mask) in enumerate(zip(classes, masks, strict=True)):
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        if n < 2:
-            continue
-        best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        if stats[best, cv2.CC_STAT_AREA] < cls.min_area:
-            continue
-        others = np.zeros_like(mask)
-        for j, other in enumerate(masks):
-            if j != k:
-                others |= other
-        box = tuple(int(v) for v in stats[best, :4])
-        label_mask = (labels == best).astype(np.uint8)
-        out[k] = _component_centroid(image_rgb, label_mask, others, box)
-    return out
+    image_rgb = np.ascontiguousarray(image_rgb)
+    luts, areas = _tables(tuple(classes))
+    return blobs.detect(
+        image_rgb, luts, areas, _RGB_TO_YUV, _YUV_WEIGHTS, _SUPPORT_KERNEL, _RING_KERNEL,
+        _MARGIN + _RING, _FULL_PERCENTILE,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)

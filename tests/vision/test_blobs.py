@@ -1,0 +1,95 @@
+"""The compiled marker kernel against OpenCV: class pixels, the component it picks, the sorts."""
+
+import cv2
+import numpy as np
+import pytest
+
+from tpi_logs.template import MARKER_RGB, MARKERS
+from tpi_logs.vision import blobs
+from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, _tables, detect_markers
+
+
+def test_class_bits_equal_opencv_masks_for_every_colour():
+    """One table pass gives each class exactly its ``cv2.inRange`` mask, for all 2^24 colours."""
+    classes = (*DEFAULT_MARKER_CLASSES, ColourClass("grey", (40, 200), (118, 138), (118, 138)))
+    luts, _ = _tables(classes)
+    codes = np.arange(2**24, dtype=np.uint32)
+    for chunk in np.split(codes, 8):
+        rgb = np.stack([chunk >> 16, (chunk >> 8) & 255, chunk & 255], axis=-1).astype(np.uint8)
+        rgb = rgb.reshape(1024, -1, 3)
+        bits = blobs.class_bits(rgb, luts)
+        yuv = cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV)
+        for k, cls in enumerate(classes):
+            mine = (bits >> np.uint64(k)) & np.uint64(1)
+            assert np.array_equal(mine.astype(bool), cls.mask(yuv) > 0), cls.name
+
+
+_SHAPES = [  # four pixels each: squares, lines, L and S shapes, diagonals (8-connected)
+    [(0, 0), (0, 1), (1, 0), (1, 1)],
+    [(0, 0), (0, 1), (0, 2), (0, 3)],
+    [(0, 0), (1, 0), (2, 0), (3, 0)],
+    [(0, 0), (1, 0), (2, 0), (2, 1)],
+    [(0, 1), (1, 1), (1, 0), (2, 0)],
+    [(0, 0), (1, 1), (2, 2), (3, 3)],
+]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_picks_the_component_opencv_labels_first_among_the_largest(seed):
+    """Blobs of one marker colour, the largest a many-way tie at odd and even rows and columns:
+    the marker found is the largest component of ``connectedComponentsWithStats`` that it
+    numbers first."""
+    rng = np.random.default_rng(seed)
+    image = np.full((240, 320, 3), 128, np.uint8)
+    cells = [(y, x) for y in range(8, 224, 9) for x in range(8, 304, 9)]
+    for i in rng.permutation(len(cells))[:60]:
+        y, x = cells[i][0] + rng.integers(0, 3), cells[i][1] + rng.integers(0, 3)
+        shape = _SHAPES[rng.integers(len(_SHAPES))] if rng.random() < 0.3 else [(0, 0), (0, 1)]
+        for dy, dx in shape:
+            image[y + dy, x + dx] = MARKER_RGB["hand"]
+    hand = MARKERS.index("hand")
+    _, _, stats, centroids = cv2.connectedComponentsWithStats(
+        DEFAULT_MARKER_CLASSES[hand].mask(cv2.cvtColor(image, cv2.COLOR_RGB2YUV)), connectivity=8
+    )
+    area = stats[1:, cv2.CC_STAT_AREA]
+    assert area.max() == 4 and (area == 4).sum() > 3
+    best = 1 + int(np.argmax(area))
+    found = detect_markers(image)[hand]
+    distance = np.linalg.norm(centroids[1:] - found, axis=1)
+    assert 1 + int(np.argmin(distance)) == best
+    assert distance.min() < 1.0
+
+
+def test_tie_goes_to_the_earlier_2x2_block_not_the_earlier_pixel():
+    """Two equal squares in one block row: the one starting a row lower but further left is
+    OpenCV's label 1 (its first 2x2 block comes first), so it is the marker."""
+    image = np.full((240, 320, 3), 128, np.uint8)
+    image[11:13, 50:52] = MARKER_RGB["hand"]  # first pixel (50, 11), block (25, 5)
+    image[10:12, 100:102] = MARKER_RGB["hand"]  # first pixel (100, 10), block (50, 5)
+    hand = MARKERS.index("hand")
+    mask = DEFAULT_MARKER_CLASSES[hand].mask(cv2.cvtColor(image, cv2.COLOR_RGB2YUV))
+    centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)[3]
+    found = detect_markers(image)[hand]
+    assert np.allclose(found, centroids[1], atol=0.05)
+    assert np.allclose(found, [50.5, 11.5], atol=0.05)
+
+
+def test_sort_median_and_percentile_are_numpy_s():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3, 10, 101, 1000):
+        values = rng.normal(size=n)
+        values[: n // 3] = values[n // 2]  # repeated values
+        mine = values.copy()
+        blobs._sort(mine)
+        assert np.array_equal(mine, np.sort(values))
+        assert blobs._median(values.copy()) == np.median(values)
+        for q in (0.0, 25.0, 50.0, 75.0, 100.0):
+            assert blobs._percentile(values.copy(), q) == np.percentile(values, q)
+
+
+def test_absent_class_and_too_many_classes():
+    image = np.full((40, 50, 3), 128, np.uint8)
+    assert np.isnan(detect_markers(image)).all()
+    many = tuple(ColourClass(f"c{k}", (0, 1), (0, 1), (0, 1)) for k in range(65))
+    with pytest.raises(ValueError, match="classes: at most 64"):
+        detect_markers(image, many)
