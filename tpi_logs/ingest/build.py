@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from tpi_logs.errors import LogError
 from tpi_logs.ingest import decode
@@ -109,6 +110,17 @@ def read_log(
     """
     config = config or IngestConfig()
     path = Path(path)
+    with threadpool_limits(1, user_api="blas"):  # small products: threads only cost here
+        return _read_log(path, config, progress, essential, max_pairs)
+
+
+def _read_log(
+    path: Path,
+    config: IngestConfig,
+    progress: Callable[[int, int], None] | None,
+    essential: Collection[str] | None,
+    max_pairs: int | None,
+) -> Reading:
     with LogReader(path) as reader:
         streams = discover(path, reader.topics, config.overrides)
         require_stereo(path, streams, reader.topics)

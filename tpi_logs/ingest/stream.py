@@ -4,6 +4,10 @@ Only what a template needs survives a frame: the marker positions (a few numbers
 hand starts to move, a running sum of the frames (the scene at rest, averaged to lower the
 sensor noise SIFT sees). Raw messages are hashed as they pass, so nothing is held twice.
 
+The reading thread reads and deserialises; decoding a pair's images, hashing them and finding
+their markers run on ``LOOKERS`` threads beside it (OpenCV, hashlib and the compiled marker
+kernel release the GIL), a few pairs ahead at most, their results taken back in log order.
+
 Frames are paired and timed by their header stamps. A camera whose header stamps are zero, or
 do not increase (constant, repeated or going backwards: a driver that never sets them, a clock
 reset), cannot be paired or timed by them: the pass starts again on the log times, with a
@@ -13,7 +17,10 @@ warning, rather than build a template of zero duration or mismatched pairs.
 from __future__ import annotations
 
 import hashlib
+import os
+from collections import deque
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,6 +37,10 @@ from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration, hand_index
 from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, detect_markers
+
+LOOKERS = min(2, os.cpu_count() or 1)
+"""Threads that decode, hash and search frames beside the reading thread (0: all in one)."""
+_AHEAD = 6  # stereo pairs in flight at most: memory stays flat on any log
 
 
 @dataclass(frozen=True)
@@ -118,6 +129,10 @@ class _HeaderStampsError(Exception):
         self.topic, self.why = topic, why
 
 
+_Looked = tuple[dict[str, "np.ndarray | LogError"], dict[str, np.ndarray], list[bytes]]
+"""What a looker found in a pair: images (or why not), markers per camera, message digests."""
+
+
 class _Pass:
     """State of one pass; ``feed`` takes each message of the log once, in log order."""
 
@@ -154,25 +169,32 @@ class _Pass:
         self.digests: list[bytes] = []  # one per message used; sorted, they make the hash
         self.cdr = reader.format.encoding == "cdr"
         self.t_range: list[int] = []
+        self.pool = ThreadPoolExecutor(LOOKERS) if LOOKERS and not self.tracking else None
+        self.ahead: deque[tuple[int, tuple[tuple[Message, Any], ...], dict, Future]] = deque()
 
-    def use(self, message: Message) -> None:
+    def close(self) -> None:
+        """Stop the looker threads (pending work is dropped)."""
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def use(self, message: Message, digest: bytes | None = None) -> None:
         """Hash a message that goes into the template (topic name and its CDR bytes).
 
         ROS 1 messages are hashed in their CDR form (decoded and re-serialised, which is
         lossless for the contract's types), and the content hash is taken over the sorted
         per-message digests (formats order messages of equal stamps differently), so one
-        demonstration has one identity in every format.
+        demonstration has one identity in every format. ``digest`` is ``_digest``'s, if taken.
         """
-        raw = message.raw
-        if not self.cdr:
-            raw = typestore().serialize_cdr(self.reader.decode(message), message.msgtype)
-        digest = hashlib.sha256(message.topic.encode() + b"\0")
-        digest.update(raw)
-        self.digests.append(digest.digest())
+        self.digests.append(digest or _digest(message.topic, self._cdr(message)))
         if not self.t_range:
             self.t_range = [message.stamp_ns, message.stamp_ns]
         self.t_range[0] = min(self.t_range[0], message.stamp_ns)
         self.t_range[1] = max(self.t_range[1], message.stamp_ns)
+
+    def _cdr(self, message: Message) -> bytes:
+        if self.cdr:
+            return message.raw
+        return typestore().serialize_cdr(self.reader.decode(message), message.msgtype)
 
     def _stamp(self, message: Message, msg: Any) -> int:
         """The frame's stamp on this pass's clock; each camera's must increase."""
@@ -276,37 +298,84 @@ class _Pass:
         self.stamps.append(stamp)
 
     def _frame(self, stamp: int, *pair: tuple[Message, Any]) -> None:
-        images = {}
-        for cam, (message, msg) in zip(CAMERAS, pair, strict=True):
-            at = f"{message.topic}, frame at {message.stamp_ns / 1e9:.3f} s"
-            try:
-                images[cam] = decode.image_rgb(msg, at, self.options.max_image_size)
-            except LogError as exc:  # named by the log, so a failed ingest says which frame
-                raise LogError(self.path, str(exc)) from None
-            h, w = images[cam].shape[:2]
-            if self.sizes.setdefault(cam, (w, h)) != (w, h):
-                first = self.sizes[cam]
-                raise LogError(
-                    self.path,
-                    f"{at}: a {w}x{h} frame where earlier frames are {first[0]}x{first[1]}",
-                )
-            cal = self.calibration.get(cam)
-            if cal is not None and images[cam].shape[:2] != (cal.height, cal.width):
-                h, w = images[cam].shape[:2]
-                raise LogError(
-                    self.path,
-                    f"{message.topic}: {w}x{h} images but CameraInfo says {cal.width}x{cal.height}",
-                )
+        calibration = {cam: self.calibration.get(cam) for cam in CAMERAS}
         if self.tracking:
+            images = self._checked(pair, calibration, self._look(pair, [])[0])
             self.rest.add(images, None)
             self.rest.done = True
             for message, _ in pair:
                 self.use(message)
             return
+        raws = [(message.topic, self._cdr(message)) for message, _ in pair]
+        if self.pool is None:
+            self._take(stamp, pair, calibration, self._look(pair, raws))
+            return
+        looked = self.pool.submit(self._look, pair, raws)
+        self.ahead.append((stamp, pair, calibration, looked))
+        while self.ahead and (len(self.ahead) > _AHEAD or self.ahead[0][-1].done()):
+            self._take_next()
+
+    def _take_next(self) -> None:
+        stamp, pair, calibration, looked = self.ahead.popleft()
+        self._take(stamp, pair, calibration, looked.result())
+
+    def _look(
+        self, pair: tuple[tuple[Message, Any], ...], raws: list[tuple[str, bytes]]
+    ) -> _Looked:
+        """A pair's images (or why one cannot be decoded), markers and digests: the work that
+        runs on the looker threads. Nothing of the pass changes here (``_take`` does that)."""
+        images: dict[str, np.ndarray | LogError] = {}
+        for cam, (message, msg) in zip(CAMERAS, pair, strict=True):
+            try:
+                images[cam] = decode.image_rgb(msg, _at(message), self.options.max_image_size)
+            except LogError as exc:  # named by the log, so a failed ingest says which frame
+                images[cam] = LogError(self.path, str(exc))
+        if self.tracking or any(isinstance(i, LogError) for i in images.values()):
+            return images, {}, []
         found = {cam: detect_markers(images[cam], self.options.classes) for cam in CAMERAS}
-        self.rest.add(images, {cam: found[cam][self.options.hand] for cam in CAMERAS})
+        return images, found, [_digest(topic, raw) for topic, raw in raws]
+
+    def _checked(
+        self,
+        pair: tuple[tuple[Message, Any], ...],
+        calibration: dict[str, Calibration | None],
+        images: dict[str, np.ndarray | LogError],
+    ) -> dict[str, np.ndarray]:
+        """The pair's images once each is decoded, as large as the camera's earlier frames and
+        its CameraInfo (as known when the pair was read), camera by camera; else the LogError."""
         for cam, (message, _) in zip(CAMERAS, pair, strict=True):
-            self.use(message)
+            image = images[cam]
+            if isinstance(image, LogError):
+                raise image
+            h, w = image.shape[:2]
+            if self.sizes.setdefault(cam, (w, h)) != (w, h):
+                first = self.sizes[cam]
+                raise LogError(
+                    self.path,
+                    f"{_at(message)}: a {w}x{h} frame where earlier frames are "
+                    f"{first[0]}x{first[1]}",
+                )
+            cal = calibration[cam]
+            if cal is not None and (h, w) != (cal.height, cal.width):
+                raise LogError(
+                    self.path,
+                    f"{message.topic}: {w}x{h} images but CameraInfo says {cal.width}x{cal.height}",
+                )
+        return images  # type: ignore[return-value]  # every one checked above
+
+    def _take(
+        self,
+        stamp: int,
+        pair: tuple[tuple[Message, Any], ...],
+        calibration: dict[str, Calibration | None],
+        looked: _Looked,
+    ) -> None:
+        """Fold one looked-at pair into the pass, in log order."""
+        images, found, digests = looked
+        images = self._checked(pair, calibration, images)
+        self.rest.add(images, {cam: found[cam][self.options.hand] for cam in CAMERAS})
+        for cam, (message, _), digest in zip(CAMERAS, pair, digests, strict=True):
+            self.use(message, digest)
             self.markers[cam].append(found[cam])
         self.stamps.append(stamp)
         self.rectified.add(False)
@@ -315,6 +384,8 @@ class _Pass:
         for stamp, left, right in self.images.finish():
             if not (self.tracking and self.rest.done):
                 self._frame(stamp, left, right)
+        while self.ahead:
+            self._take_next()
         for stamp, left, right in self.tracker.finish():
             self._tracked(stamp, left, right)
         for side in CAMERAS:
@@ -397,10 +468,24 @@ def observe(
 def _observe(
     run: _Pass, progress: Callable[[int], None] | None, max_pairs: int | None
 ) -> Observations:
-    for n, message in enumerate(run.reader.messages(run.streams.topics()), start=1):
-        run.feed(message)
-        if progress is not None and n % 16 == 0:
-            progress(n)
-        if max_pairs is not None and len(run.stamps) >= max_pairs:
-            break
-    return run.result()
+    try:
+        for n, message in enumerate(run.reader.messages(run.streams.topics()), start=1):
+            run.feed(message)
+            if progress is not None and n % 16 == 0:
+                progress(n)
+            if max_pairs is not None and len(run.stamps) + len(run.ahead) >= max_pairs:
+                break
+        return run.result()
+    finally:
+        run.close()
+
+
+def _at(message: Message) -> str:
+    return f"{message.topic}, frame at {message.stamp_ns / 1e9:.3f} s"
+
+
+def _digest(topic: str, cdr: bytes) -> bytes:
+    """One message's digest: sha256 of its topic, a NUL and its CDR bytes."""
+    digest = hashlib.sha256(topic.encode() + b"\0")
+    digest.update(cdr)
+    return digest.digest()
