@@ -173,6 +173,14 @@ RightOption = Annotated[
 MarkersOption = Annotated[
     str, typer.Option("--markers", help="Where markers come from: auto, images or tracker.")
 ]
+PairToleranceOption = Annotated[
+    float | None,
+    typer.Option(
+        "--pair-tolerance-ms",
+        metavar="MS",
+        help="Left/right stamps this close are a stereo pair (default: 0.4 x the frame period).",
+    ),
+]
 
 
 @app.command("ingest")
@@ -185,6 +193,7 @@ def ingest(
     right: RightOption = None,
     config: ConfigOption = None,
     markers: MarkersOption = "auto",
+    pair_tolerance_ms: PairToleranceOption = None,
     verbose: Annotated[
         bool, typer.Option("--verbose", "-v", help="Every warning and skipped log in full.")
     ] = False,
@@ -194,7 +203,7 @@ def ingest(
     from tpi_logs.ingest.console import ingest_with_progress, print_outcomes
     from tpi_logs.ingest.run import FAILED
 
-    settings = config_from_options(config, left, right, markers)
+    settings = config_from_options(config, left, right, markers, pair_tolerance_ms)
     console = Console()
     outcomes = ingest_with_progress(paths, store or default_store_path(), settings, console)
     print_outcomes(outcomes, console, verbose=verbose)
@@ -208,13 +217,14 @@ def info(
     right: RightOption = None,
     config: ConfigOption = None,
     markers: MarkersOption = "auto",
+    pair_tolerance_ms: PairToleranceOption = None,
 ) -> None:
     """Show a log's topics with counts and which of them ingest would use, and how."""
     from tpi_logs.ingest.config import config_from_options
     from tpi_logs.ingest.console import print_info
     from tpi_logs.ingest.info import describe
 
-    details = describe(log, config_from_options(config, left, right, markers))
+    details = describe(log, config_from_options(config, left, right, markers, pair_tolerance_ms))
     print_info(details, Console())
     raise typer.Exit(1 if details.problem else 0)
 

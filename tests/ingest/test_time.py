@@ -125,3 +125,20 @@ def test_frame_rates_of_real_cameras(rate: int, demo, task, original, store, tmp
         assert np.nanmax(error) < 2 * SMOOTHING_PX, (camera, np.nanmax(error))
     task_path = write_log(tmp_path / "task.mcap", resampled(task, rate), "mcap", task.store)
     assert run_plan(task_path, store).out_path.exists()
+
+
+def test_pair_tolerance_is_settable_on_the_command_line(demo, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from tpi_logs.cli import app
+
+    path = write_log(tmp_path / "lag.mcap", lagged(demo, "right", 8 * MS), "mcap", demo.store)
+    runner = CliRunner()
+    strict = runner.invoke(app, ["info", str(path), "--pair-tolerance-ms", "5"])
+    assert strict.exit_code == 1 and "no stereo frame pairs within 5 ms" in strict.output
+    loose = runner.invoke(app, ["info", str(path), "--pair-tolerance-ms", "9"])
+    assert loose.exit_code == 0 and "within 9 ms" in loose.output
+    store = tmp_path / "store.db"
+    args = ["ingest", str(path), "--store", str(store), "--pair-tolerance-ms", "9"]
+    done = runner.invoke(app, args)
+    assert done.exit_code == 0, done.output

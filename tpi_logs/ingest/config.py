@@ -103,9 +103,19 @@ def load_config(path: Path) -> IngestConfig:
 
 
 def config_from_options(
-    path: Path | None, left: str | None, right: str | None, marker_source: str = "auto"
+    path: Path | None,
+    left: str | None,
+    right: str | None,
+    marker_source: str = "auto",
+    pair_tolerance_ms: float | None = None,
 ) -> IngestConfig:
-    """The config file (if any) with the command line's ``--left/--right/--markers`` on top."""
+    """The config file (if any) with the command line's ``--left/--right/--markers`` and
+    ``--pair-tolerance-ms`` on top."""
     base = load_config(path) if path is not None else IngestConfig()
     given = Overrides(left=left, right=right, marker_source=marker_source)
-    return IngestConfig(base.overrides.merged(given), base.stream, base.max_gap)
+    stream = base.stream
+    if pair_tolerance_ms is not None:
+        if not pair_tolerance_ms > 0:
+            raise TpiError(f"--pair-tolerance-ms must be positive, not {pair_tolerance_ms}")
+        stream = replace(stream, tolerance_ns=round(pair_tolerance_ms * 1e6))
+    return IngestConfig(base.overrides.merged(given), stream, base.max_gap)
