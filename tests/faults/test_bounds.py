@@ -1,4 +1,5 @@
-"""Bounded work on hostile input: frame sizes checked from the header before any decoding."""
+"""Bounded work on hostile input: frame sizes checked from the header before any decoding,
+planner and command-line options range-checked with the argument named."""
 
 from __future__ import annotations
 
@@ -9,13 +10,18 @@ import numpy as np
 import pytest
 
 from tests.conftest import SampleLogs
-from tests.faults.corpus import copy_mcap
-from tpi_logs.errors import LogError, TpiError
+from tests.faults.corpus import copy_mcap, tpi
+from tpi_logs.errors import InvalidArgumentError, LogError, TpiError
+from tpi_logs.evaluation.cases import StudyOptions
+from tpi_logs.evaluation.command import evaluate
+from tpi_logs.imitation.cloud import MAX_CLOUD_CELLS, candidate_cloud
 from tpi_logs.ingest.compressed import PNG_MAGIC, decode_rgb, image_size
 from tpi_logs.ingest.config import load_config
 from tpi_logs.ingest.run import FAILED, INGESTED, ingest_paths
 from tpi_logs.logs.read import Message
 from tpi_logs.logs.schemas import typestore
+from tpi_logs.planning.task import PlanOptions
+from tpi_logs.viewer.command import view
 
 COMPRESSED = "sensor_msgs/msg/CompressedImage"
 
@@ -82,3 +88,83 @@ def test_a_bad_maximum_is_refused(tmp_path: Path, value: str) -> None:
     config.write_text(f"[images]\nmax_size = {value}\n")
     with pytest.raises(TpiError, match=r"images\.max_size must be \[width, height\]"):
         load_config(config)
+
+
+# --- planner and command-line options: range-checked, the argument named -------------------
+
+
+@pytest.mark.parametrize("radius", [1e9, 50.0, 16.5, -1.0, float("nan"), float("inf")])
+def test_a_cloud_radius_beyond_its_bound_is_refused(radius: float) -> None:
+    with pytest.raises(InvalidArgumentError, match=r"^radius .*between 0 and 16 \(16 steps"):
+        candidate_cloud(np.zeros((3, 2)), radius=radius, grid=1.0)
+
+
+def test_the_bound_is_relative_to_the_grid_and_the_dimension() -> None:
+    assert candidate_cloud(np.zeros((3, 2)), radius=16.0).counts().max() <= MAX_CLOUD_CELLS
+    assert candidate_cloud(np.zeros((3, 2)), radius=160.0, grid=10.0).half == 16
+    assert candidate_cloud(np.zeros((3, 3)), radius=0.004, grid=0.001).half == 4
+    with pytest.raises(InvalidArgumentError, match=r"between 0 and 0\.004 .* in 3-D"):
+        candidate_cloud(np.zeros((3, 3)), radius=0.005, grid=0.001)
+    for grid in (0.0, -1.0, float("nan")):
+        with pytest.raises(InvalidArgumentError, match=r"^grid"):
+            candidate_cloud(np.zeros((3, 2)), radius=0.0, grid=grid)
+    with pytest.raises(InvalidArgumentError, match=r"^grid .*too fine"):
+        candidate_cloud(np.full((3, 2), 100.0), radius=0.0, grid=1e-300)
+
+
+@pytest.mark.parametrize(
+    ("options", "named"),
+    [
+        ({"radius": 1e9}, "--radius"),
+        ({"radius": 50.0}, "--radius"),
+        ({"lam": float("inf")}, "--lam"),
+        ({"lam": float("nan")}, "--lam"),
+        ({"top": 0}, "--top"),
+        ({"top": 10_000}, "--top"),
+        ({"fuse": 1000}, "--fuse"),
+        ({"max_iterations": 0}, "max_iterations"),
+        ({"world_radius": 1.0}, "world_radius"),
+    ],
+)
+def test_plan_options_out_of_range_are_refused(options: dict[str, float], named: str) -> None:
+    with pytest.raises(InvalidArgumentError, match=f"^{named} "):
+        PlanOptions(**options).check()  # type: ignore[arg-type]
+
+
+def test_plan_with_a_huge_radius_is_one_line_and_writes_nothing(
+    sample_logs: SampleLogs, tmp_path: Path
+) -> None:
+    store = sample_logs.store(tmp_path / "store.sqlite", [(1, 1)])
+    out = tmp_path / "plan.mcap"
+    task = sample_logs.log(1, 1, task=True)
+    result = tpi(
+        "plan", "--task", str(task), "--store", str(store), "--radius", "1e9", "--out", str(out)
+    )
+    assert result.returncode == 1
+    assert result.stderr.startswith("error: --radius 1000000000.0: must be between 0 and 16")
+    assert len(result.stderr.splitlines()) == 1 and not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("options", "named"),
+    [({"radius": 1e9}, "--radius"), ({"fuse": -1}, "--fuse"), ({"lam": -1.0}, "lam")],
+)
+def test_study_options_out_of_range_are_refused(options: dict[str, float], named: str) -> None:
+    with pytest.raises(InvalidArgumentError, match=f"^{named} "):
+        StudyOptions(**options).check()  # type: ignore[arg-type]
+
+
+def test_evaluate_refuses_zero_workers_before_touching_anything(tmp_path: Path) -> None:
+    with pytest.raises(InvalidArgumentError, match=r"^--workers 0: must be between 1 and"):
+        evaluate(tmp_path / "no-store.sqlite", tmp_path / "out", workers=0)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("port", "web_port", "named"), [(0, 9090, "--port"), (9876, 70000, "--web-port")]
+)
+def test_view_ports_out_of_range_are_refused(
+    tmp_path: Path, port: int, web_port: int, named: str
+) -> None:
+    with pytest.raises(InvalidArgumentError, match=f"^{named} "):
+        view([tmp_path / "log.mcap"], port=port, web_port=web_port)

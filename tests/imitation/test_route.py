@@ -149,7 +149,7 @@ def test_padded_routes_equal_their_unpadded_selves() -> None:
 def test_bad_arguments_are_clear_errors() -> None:
     with pytest.raises(TpiError, match="unknown method"):
         route(candidate_cloud(np.zeros((1, 3, 2))), np.zeros((1, 2)), method="fast")
-    with pytest.raises(TpiError, match="radius"):
+    with pytest.raises(TpiError, match=r"^grid 0\.0: must be a positive"):
         candidate_cloud(np.zeros((3, 2)), radius=1.0, grid=0.0)
     with pytest.raises(TpiError, match="NaN"):
         candidate_cloud(np.full((3, 2), np.nan))

@@ -7,6 +7,7 @@ the stored demonstrations' own scenes (``cases_of_templates``), or scenes read f
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,10 +15,14 @@ from typing import Any
 
 import numpy as np
 
+from tpi_logs.errors import InvalidArgumentError
+from tpi_logs.imitation.cloud import check_cloud
 from tpi_logs.template import CAMERAS, Labels, Scene, Template, hand_index
 
 MM = 1000.0
 """3-D paths are compared in millimetres."""
+MAX_FUSE = 100
+"""Most templates a fused plan of the study may combine."""
 
 
 @dataclass
@@ -47,6 +52,18 @@ class StudyOptions:
     fuse: int = 0  # K > 1: also a fused plan of the K best other templates per task
     baseline: bool = True  # also the DMP baseline, when movement_primitives is installed
     plan_paths: bool = True  # keep the left-camera plans (for the Fig. 3 plot)
+
+    def check(self) -> None:
+        """Refuse settings that cannot make bounded plans, with one line naming the option."""
+        check_cloud(self.radius, self.grid, 2, names=("--radius", "grid"))
+        if not (math.isfinite(self.lam) and self.lam >= 0):
+            raise InvalidArgumentError(f"lam {self.lam!r}: must be a finite number >= 0")
+        if not 0 <= self.fuse <= MAX_FUSE:
+            raise InvalidArgumentError(f"--fuse {self.fuse}: must be between 0 and {MAX_FUSE}")
+        if not 1 <= self.max_iterations <= 1000:
+            raise InvalidArgumentError(
+                f"max_iterations {self.max_iterations}: must be between 1 and 1000"
+            )
 
     def planner(self) -> dict[str, Any]:
         return {

@@ -8,12 +8,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tpi_logs.choices import BASES
-from tpi_logs.errors import NoTemplateError
+from tpi_logs.errors import InvalidArgumentError, NoTemplateError
 from tpi_logs.evaluation.baseline import dmp_available
 from tpi_logs.evaluation.cases import StudyOptions, cases_of_templates, task_cases
 from tpi_logs.evaluation.parts import iter_plans
 from tpi_logs.evaluation.report import REPORT_FILES, Summary, write_report
 from tpi_logs.evaluation.study import Progress, StudyResult, run_study
+
+MAX_WORKERS = 1024
+"""Most local worker processes ``--workers`` may ask for."""
 
 
 @dataclass
@@ -44,6 +47,9 @@ def evaluate(
 
     clock = time.perf_counter()
     options = options or StudyOptions()
+    options.check()
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise InvalidArgumentError(f"--workers {workers}: must be between 1 and {MAX_WORKERS}")
     warnings: list[str] = []
     with TemplateStore(store_path, create=False) as store:
         ids = [s.id for s in store.summaries()]

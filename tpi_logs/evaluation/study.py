@@ -69,6 +69,7 @@ def run_study(
     scheduler address or ``"local"`` (a ``LocalCluster``). Deterministic whatever the schedule.
     """
     options = options or StudyOptions()
+    options.check()
     if not template_ids:
         raise InvalidArgumentError("template_ids is empty: the study needs at least one template")
     if not tasks:

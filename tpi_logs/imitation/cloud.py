@@ -15,7 +15,11 @@ from functools import cache
 
 import numpy as np
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError, TpiError
+
+MAX_CLOUD_CELLS = 33 * 33
+"""Most grid cells a candidate cloud's box may hold (a radius of 16 grid steps in 2-D, 4 in 3-D):
+the route's work grows with the square of it, so a larger box runs for minutes or out of memory."""
 
 
 @dataclass
@@ -66,13 +70,46 @@ def box_half(radius: float, grid: float) -> int:
     return math.floor(radius / grid + 0.5 + 1e-9)
 
 
+def max_radius_steps(dim: int) -> int:
+    """Largest cloud radius, in grid steps, whose box of ``dim`` dimensions fits the limit."""
+    half = 0
+    while (2 * half + 3) ** dim <= MAX_CLOUD_CELLS:
+        half += 1
+    return half
+
+
+def check_cloud(
+    radius: float, grid: float, dim: int, *, names: tuple[str, str] = ("radius", "grid")
+) -> None:
+    """Refuse a ``radius``/``grid`` pair whose clouds would be unbounded; names the argument.
+
+    ``grid`` must be a positive finite step and ``radius`` lie in ``[0, k * grid]`` with ``k``
+    from :func:`max_radius_steps` (16 in 2-D, 4 in 3-D), so no cloud holds more than
+    :data:`MAX_CLOUD_CELLS` candidates.
+    """
+    if not (math.isfinite(grid) and grid > 0):
+        raise InvalidArgumentError(f"{names[1]} {grid!r}: must be a positive finite step")
+    steps = max_radius_steps(dim)
+    if not (math.isfinite(radius) and 0 <= radius <= steps * grid):
+        raise InvalidArgumentError(
+            f"{names[0]} {radius!r}: must be between 0 and {steps * grid:g} ({steps} steps of "
+            f"{names[1]} {grid:g}) in {dim}-D, so a cloud holds at most {MAX_CLOUD_CELLS} "
+            "candidates"
+        )
+
+
 def candidate_cloud(mapped: np.ndarray, radius: float = 2.0, grid: float = 1.0) -> Cloud:
-    """Candidates around mapped points (..., d): grid points at distance ≤ ``radius``."""
-    if not (math.isfinite(radius) and math.isfinite(grid) and radius >= 0 and grid > 0):
-        raise TpiError(f"cloud: radius {radius} must be >= 0 and grid {grid} > 0")
-    pts = np.asarray(mapped, dtype=float) / grid
+    """Candidates around mapped points (..., d): grid points at distance ≤ ``radius``.
+
+    ``radius`` and ``grid`` are checked by :func:`check_cloud`.
+    """
+    mapped = np.asarray(mapped, dtype=float)
+    check_cloud(radius, grid, mapped.shape[-1] if mapped.ndim else 0)
+    pts = mapped / grid
     if not np.isfinite(pts).all():
         raise TpiError("cloud: the mapped path contains NaN or inf")
+    if pts.size and np.abs(pts).max() > 2.0**52:
+        raise InvalidArgumentError(f"grid {grid!r}: too fine for coordinates of {mapped.max():g}")
     base = np.rint(pts).astype(np.int64)
     frac = pts - base  # in [-0.5, 0.5] per axis
     half = box_half(radius, grid)

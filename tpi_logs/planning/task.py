@@ -10,6 +10,7 @@ task steer the Iterative Plan Adjustment. A human path recorded in the task scen
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -18,8 +19,9 @@ from typing import Any
 import numpy as np
 
 from tpi_logs.choices import BASES, METRICS
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.imitation.adjust import Obstacle, Waypoint
+from tpi_logs.imitation.cloud import check_cloud
 from tpi_logs.imitation.correspond import EVIDENCE, Correspondence, Evidence, correspond_3d
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan, imitate
@@ -31,6 +33,10 @@ from tpi_logs.vision.stereo import project, triangulate_path
 SPACES = ("image", "world")
 ROUTES = {"dp": "dp", "single-pass": "single"}
 """Route names of the command line → the planner's route methods."""
+MAX_TEMPLATES = 100
+"""Most templates ``--top`` and ``--fuse`` may ask for (each costs one plan)."""
+MAX_ITERATIONS = 1000
+"""Most IPA re-warps a plan may be allowed."""
 CAMERA_TOLERANCE = 0.01
 """Relative difference of focal length, principal point or baseline at which two rigs differ."""
 
@@ -54,15 +60,22 @@ class PlanOptions:
     def check(self) -> None:
         """Refuse options that cannot make a plan, with one line naming the option."""
         if self.space not in SPACES:
-            raise TpiError(f"--space {self.space!r}: use one of {', '.join(SPACES)}")
+            raise InvalidArgumentError(f"--space {self.space!r}: use one of {', '.join(SPACES)}")
         if self.route not in ROUTES:
-            raise TpiError(f"--route {self.route!r}: use one of {', '.join(ROUTES)}")
-        if self.top < 1 or self.fuse < 1:
-            raise TpiError(f"--top {self.top} and --fuse {self.fuse} must be at least 1")
-        if not (self.lam >= 0 and self.radius >= 0 and self.world_radius >= 0):
-            raise TpiError(f"--lam {self.lam} and --radius {self.radius} must be >= 0")
+            raise InvalidArgumentError(f"--route {self.route!r}: use one of {', '.join(ROUTES)}")
+        for name, value in (("--top", self.top), ("--fuse", self.fuse)):
+            if not 1 <= value <= MAX_TEMPLATES:
+                raise InvalidArgumentError(f"{name} {value}: must be between 1 and {MAX_TEMPLATES}")
+        if not (math.isfinite(self.lam) and self.lam >= 0):
+            raise InvalidArgumentError(f"--lam {self.lam!r}: must be a finite number >= 0")
+        if not 1 <= self.max_iterations <= MAX_ITERATIONS:
+            raise InvalidArgumentError(
+                f"max_iterations {self.max_iterations}: must be between 1 and {MAX_ITERATIONS}"
+            )
+        check_cloud(self.radius, self.grid, 2, names=("--radius", "grid"))
+        check_cloud(self.world_radius, self.world_grid, 3, names=("world_radius", "world_grid"))
         if self.space == "world" and self.fuse > 1:
-            raise TpiError("--fuse works in image space only (drop --space world)")
+            raise InvalidArgumentError("--fuse works in image space only (drop --space world)")
 
     @property
     def method(self) -> str:

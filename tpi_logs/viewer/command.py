@@ -11,7 +11,7 @@ import rerun.blueprint as rrb
 from rich.console import Console
 from rich.progress import Progress
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.store import TemplateStore, default_store_path
 from tpi_logs.template import Template
 from tpi_logs.viewer.layout import blueprint, log_legend
@@ -89,6 +89,9 @@ def view(
     """
     if not logs and template_id is None:
         raise TpiError("nothing to view: give LOG… and/or --template ID")
+    for name, value in (("--port", port), ("--web-port", web_port)):
+        if not 1 <= value <= 65535:
+            raise InvalidArgumentError(f"{name} {value}: must be a TCP port, 1-65535")
     template = None
     if template_id is not None:
         with TemplateStore(store or default_store_path(), create=False) as opened:
