@@ -162,7 +162,10 @@ def test_tasks_without_a_human_path_are_planned_with_metrics_missing(
         assert cell["ipa_iterations"] is not None  # a plan was made
         assert all(cell.get(k) is None for k in METRIC_KEYS)
     report = (tmp_path / "out" / "report.md").read_text()
-    assert "no_human_path" in report
+    assert f"{len(planned)} no human path" in report.split("## Summary")[1]  # in the summary
+    assert "Note**: " in report and "have no human path" in report  # the warning, in the report
+    page = (tmp_path / "out" / "report.html").read_text()
+    assert "<table>" in page and "have no human path" in page
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["cells"]["tpi"]
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from tpi_logs.evaluation.report import FUSION_KEYS, markdown, summarise
+from tpi_logs.evaluation.document import markdown
+from tpi_logs.evaluation.report import FUSION_KEYS, summarise
 
 
 def _cell(template: str, task: str, method: str, score: float, msd: float, exp_in: int = 1):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,6 +11,7 @@ from tpi_logs.choices import BASES
 from tpi_logs.errors import InvalidArgumentError, NoTemplateError
 from tpi_logs.evaluation.baseline import dmp_available
 from tpi_logs.evaluation.cases import StudyOptions, cases_of_templates, task_cases
+from tpi_logs.evaluation.document import write_documents
 from tpi_logs.evaluation.parts import iter_plans
 from tpi_logs.evaluation.report import REPORT_FILES, Summary, write_report
 from tpi_logs.evaluation.study import Progress, StudyResult, run_study
@@ -39,9 +40,14 @@ def evaluate(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Progress | None = None,
+    phase: Callable[[str], None] | None = None,
     plots: bool = True,
 ) -> Evaluation:
-    """The study on a store, its report in ``out_dir`` (see ``run_study`` and ``write_report``)."""
+    """The study on a store, its report in ``out_dir`` (see ``run_study`` and ``write_report``).
+
+    ``progress(done, total)`` follows the cells; ``phase(words)`` is told when the report
+    phase starts (tables, plots, documents: seconds without a cell count).
+    """
     from tpi_logs.evaluation.plots import figure3, heatmaps
     from tpi_logs.store import TemplateStore
 
@@ -82,16 +88,19 @@ def evaluate(
             scheduler=scheduler,
             progress=progress,
         )
+    if phase is not None:
+        phase("writing the report and plots")
     summary = write_report(study.cells_path, out_dir)
     files = [study.cells_path, *(out_dir / n for n in REPORT_FILES)]
+    figures: list[Path] = []
     if plots:
         for space in ("left", "3d"):
             for basis in BASES:
-                files += heatmaps(summary, out_dir, space=space, basis=basis)
+                figures += heatmaps(summary, out_dir, space=space, basis=basis)
         if study.plans_path is not None:
             human = [(t.labels.experiment, t.human["left"]) for t in tasks if t.human is not None]
             left = tasks[0].scene.calibration.left
-            files.append(
+            figures.append(
                 figure3(
                     human,
                     iter_plans(study.plans_path),
@@ -99,4 +108,6 @@ def evaluate(
                     image_size=(left.width, left.height),
                 )
             )
+    write_documents(summary, out_dir, figures=figures, notes=warnings)
+    files += figures
     return Evaluation(summary, study, files, time.perf_counter() - clock, warnings)

@@ -32,6 +32,7 @@ def evaluate_with_progress(
             workers=workers,
             scheduler=scheduler,
             progress=lambda n, total: bar.update(task, completed=n, total=total),
+            phase=lambda words: bar.update(task, description=words, completed=0, total=None),
         )
     return [
         *(f"warning: {line}" for line in done.warnings),

@@ -16,6 +16,7 @@ from tpi_logs.choices import METRICS
 from tpi_logs.errors import TpiError
 from tpi_logs.evaluation.cells import metric_key
 from tpi_logs.evaluation.report import Summary
+from tpi_logs.units import METRIC_NAMES, SPACE_WORDS, fixed, unit
 
 TITLES = {"apd": "Table II: mean APD", "msd": "Table III: mean MSD", "r2": "Table IV: mean R²"}
 FIG3_POINTS = 4000
@@ -38,6 +39,64 @@ def _save(fig, path: Path) -> None:
         fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
 
 
+def heatmap_figure(summary: Summary, metric: str, *, method: str = "tpi", space: str = "left",
+                   basis: str = "time"):  # fmt: skip
+    """The matplotlib figure of one of Tables II–IV: rows output, columns input experiment.
+
+    The colour bar names the metric and its unit; each cell prints its value with the metric's
+    fixed decimals, in black or white by the cell's luminance; a cell without a value is
+    hatched grey and marked "no data".
+    """
+    from matplotlib.patches import Rectangle
+
+    plt = _pyplot()
+    exps = list(summary.experiments)
+    values = summary.matrix.get(method, {}).get(metric_key(metric, basis, space), {})
+    grid = np.array(
+        [[np.nan if values.get((o, i)) is None else values[(o, i)] for i in exps] for o in exps]
+    )
+    fig, ax = plt.subplots(figsize=(4.8, 4.0))
+    cmap = plt.get_cmap("viridis" if metric == "r2" else "magma_r")
+    finite = grid[np.isfinite(grid)]
+    low, high = (0.0, 1.0) if metric == "r2" else (
+        (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    )  # fmt: skip
+    high = high if high > low else low + 1.0
+    image = ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, vmin=low, vmax=high)
+    for (o, i), v in np.ndenumerate(grid):
+        if np.isfinite(v):
+            r, g, b, _ = cmap((v - low) / (high - low))
+            dark = 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5  # a light cell gets black text
+            ax.text(i, o, fixed(v, metric), ha="center", va="center", fontsize=7,
+                    color="black" if dark else "white")  # fmt: skip
+        else:
+            ax.add_patch(Rectangle((i - 0.5, o - 0.5), 1, 1, facecolor="0.85", hatch="///",
+                                   edgecolor="0.6", linewidth=0))  # fmt: skip
+            ax.text(i, o, "no data", ha="center", va="center", fontsize=6, color="0.25")
+    ticks = [f"Exp {e}" for e in exps]
+    ax.set_xticks(range(len(exps)), ticks, fontsize=8)
+    ax.set_yticks(range(len(exps)), ticks, fontsize=8)
+    ax.set_xlabel("input experiment (template)")
+    ax.set_ylabel("output experiment (task)")
+    where = f"{SPACE_WORDS.get(space, space)}, {basis} basis, {method}"
+    ax.set_title(f"{TITLES[metric]}\n{where}", fontsize=9)
+    u = unit(metric, space)
+    bar = fig.colorbar(image, ax=ax, shrink=0.8)
+    bar.set_label(f"{METRIC_NAMES[metric]} ({u})" if u else f"{METRIC_NAMES[metric]} (no unit)")
+    bar.formatter = _plain_formatter()
+    bar.update_ticks()
+    return fig
+
+
+def _plain_formatter():
+    """Tick labels without scientific notation or offset (``1830``, not ``1.83e+03``)."""
+    from matplotlib.ticker import ScalarFormatter
+
+    formatter = ScalarFormatter(useOffset=False)
+    formatter.set_scientific(False)
+    return formatter
+
+
 def heatmaps(
     summary: Summary,
     out_dir: Path,
@@ -46,31 +105,11 @@ def heatmaps(
     space: str = "left",
     basis: str = "time",
 ) -> list[Path]:
-    """``heatmap_<metric>_<space>_<basis>.png`` for APD, MSD and R²: rows output, columns input."""
+    """``heatmap_<metric>_<space>_<basis>.png`` for APD, MSD and R² (see ``heatmap_figure``)."""
     plt = _pyplot()
-    exps = list(summary.experiments)
-    cells = summary.matrix.get(method, {})
     written = []
     for metric in METRICS:
-        values = cells.get(metric_key(metric, basis, space), {})
-        grid = np.array(
-            [[np.nan if values.get((o, i)) is None else values[(o, i)] for i in exps] for o in exps]
-        )
-        fig, ax = plt.subplots(figsize=(4.6, 3.9))
-        cmap = "viridis" if metric == "r2" else "magma_r"
-        image = ax.imshow(
-            grid, cmap=cmap, vmin=0 if metric == "r2" else None, vmax=1 if metric == "r2" else None
-        )
-        for (o, i), v in np.ndenumerate(grid):
-            if np.isfinite(v):
-                text = f"{v:.2f}" if metric == "r2" else f"{v:.3g}"
-                ax.text(i, o, text, ha="center", va="center", fontsize=7, color="white")
-        ax.set_xticks(range(len(exps)), [f"Exp {e}" for e in exps], fontsize=8)
-        ax.set_yticks(range(len(exps)), [f"Exp {e}" for e in exps], fontsize=8)
-        ax.set_xlabel("input (template) experiment")
-        ax.set_ylabel("output (task) experiment")
-        ax.set_title(f"{TITLES[metric]} ({method}, {space}, {basis})", fontsize=9)
-        fig.colorbar(image, ax=ax, shrink=0.8)
+        fig = heatmap_figure(summary, metric, method=method, space=space, basis=basis)
         path = out_dir / f"heatmap_{metric}_{space}_{basis}.png"
         _save(fig, path)
         plt.close(fig)
@@ -92,6 +131,23 @@ def figure3(
     output experiment, (p, 2) px plan), left camera; points are drawn in their output experiment.
     The axes show the image (``image_size`` width, height), so stray plans do not rescale them.
     """
+    plt = _pyplot()
+    fig = paths_figure(human, generated, experiments=experiments, image_size=image_size)
+    _save(fig, path)
+    plt.close(fig)
+    return path
+
+
+def paths_figure(
+    human: Iterable[tuple[int, np.ndarray]],
+    generated: Iterable[tuple[int, int, np.ndarray]],
+    *,
+    experiments: Sequence[int] = (1, 2, 3, 4, 5),
+    image_size: tuple[int, int] = (320, 240),
+):
+    """The figure of ``figure3``: one panel per experiment, axes in px, one legend below."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
     from scipy.spatial import ConvexHull, QhullError
 
     plt = _pyplot()
@@ -103,33 +159,42 @@ def figure3(
     for _, out, points in generated:
         if out in made:
             made[out].append(np.asarray(points, float))
-    fig, axes = plt.subplots(1, len(experiments), figsize=(3.2 * len(experiments), 3.0))
-    for ax, exp in zip(np.atleast_1d(axes), experiments, strict=True):
+    fig, axes = plt.subplots(1, len(experiments), figsize=(3.2 * len(experiments), 3.3),
+                             squeeze=False)  # fmt: skip
+    for index, (ax, exp) in enumerate(zip(axes[0], experiments, strict=True)):
         if made[exp]:
             pts = np.concatenate(made[exp])
             pts = pts[np.isfinite(pts).all(1)]
             step = max(1, len(pts) // FIG3_POINTS)
-            ax.scatter(pts[::step, 0], pts[::step, 1], s=1, c="red", alpha=0.4, label="generated")
+            ax.scatter(pts[::step, 0], pts[::step, 1], s=1, c="red", alpha=0.4)
         if hull_points[exp]:
             pts = np.concatenate(hull_points[exp])
             pts = pts[np.isfinite(pts).all(1)]
             try:
                 ring = pts[ConvexHull(pts).vertices]
                 ring = np.vstack([ring, ring[:1]])
-                ax.fill(ring[:, 0], ring[:, 1], color="tab:blue", alpha=0.25, label="human hull")
+                ax.fill(ring[:, 0], ring[:, 1], color="tab:blue", alpha=0.25)
                 ax.plot(ring[:, 0], ring[:, 1], color="tab:blue", lw=1)
             except QhullError:
                 ax.plot(pts[:, 0], pts[:, 1], color="tab:blue", lw=1)
-        ax.set_title(f"Exp {exp}", fontsize=9)
+        if not made[exp] and not hull_points[exp]:
+            ax.text(image_size[0] / 2, image_size[1] / 2, "no data", ha="center", va="center",
+                    color="0.4")  # fmt: skip
+        ax.set_title(f"Exp {exp} (output)", fontsize=9)
         ax.set_xlim(0, image_size[0])
         ax.set_ylim(image_size[1], 0)
         ax.set_aspect("equal")
         ax.tick_params(labelsize=7)
-    for ax in np.atleast_1d(axes):
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, loc="best")
-            break
-    fig.suptitle("Fig. 3 (as in the paper): human bounding polygon and generated paths, left px")
-    _save(fig, path)
-    plt.close(fig)
-    return path
+        ax.set_xlabel("x (px, left camera)", fontsize=8)
+        if index == 0:
+            ax.set_ylabel("y (px, left camera)", fontsize=8)
+    handles = [
+        Patch(facecolor="tab:blue", alpha=0.4, edgecolor="tab:blue",
+              label="human demonstrations: bounding polygon (convex hull)"),
+        Line2D([], [], marker="o", linestyle="", color="red", markersize=4,
+               label="generated paths (every input experiment)"),
+    ]  # fmt: skip
+    fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    fig.suptitle("Fig. 3 (as in the paper): human bounding polygon and generated hand paths")
+    fig.subplots_adjust(bottom=0.25, top=0.82, wspace=0.3)
+    return fig

@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from tpi_logs.atomic import atomic_path
-from tpi_logs.choices import BASES, METRIC_SPACES, METRICS
+from tpi_logs.choices import BASES, METRIC_SPACES
 from tpi_logs.evaluation.cells import COLUMNS, METRIC_KEYS, NO_HUMAN, OK, metric_key
+from tpi_logs.units import fixed
 
 EXPERIMENTS: tuple[int, ...] = (1, 2, 3, 4, 5)
 R2_GOOD = 0.7
@@ -35,7 +36,14 @@ METHOD_WORDS = {
     "fused": "fused plans (top-K templates per task, the task's own demonstration left out)",
     "dmp": "baseline: movement_primitives DMP (template imitated, task start and goal)",
 }
-REPORT_FILES: tuple[str, ...] = ("report.md", "summary.json", "cells.csv", "cells.json")
+REPORT_FILES: tuple[str, ...] = (
+    "report.md",
+    "report.html",
+    "summary.json",
+    "cells.csv",
+    "cells.json",
+)
+"""What ``write_report`` (data) and ``document.write_documents`` (the report) write."""
 
 
 @dataclass(frozen=True)
@@ -123,11 +131,15 @@ class Summary:
     )  # as good_share, over the cells resting on verified feature matches only
     experiments: tuple[int, ...] = ()
     fusion: dict[str, dict[str, float | None]] = field(default_factory=dict)  # see _FusionGain
+    templates: int = 0  # distinct templates of the single-template plans (N of N×M)
+    tasks: int = 0  # distinct tasks (M)
 
     def to_json(self) -> dict[str, Any]:
         """Plain JSON (string keys, ``null`` for missing)."""
         return {
             "cells": self.cells,
+            "templates": self.templates,
+            "tasks": self.tasks,
             "experiments": list(self.experiments),
             "self_mapping": self.self_mapping,
             "matrix": {
@@ -215,8 +227,13 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
     fusion = _FusionGain()
     summary = Summary()
     experiments: set[int] = set()
+    templates: set[str] = set()
+    tasks: set[str] = set()
     for cell in cells:
         method, status = cell["method"], cell["status"]
+        if method == "tpi":
+            templates.add(cell["template"])
+            tasks.add(cell["task"])
         counts = summary.cells.setdefault(method, {})
         counts[status] = counts.get(status, 0) + 1
         if cell.get("problem"):
@@ -247,6 +264,7 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
                         good = acc.setdefault(method, {}).setdefault(space, {})
                         good.setdefault(basis, _Mean()).add(float(r2 > R2_GOOD))
     summary.experiments = tuple(sorted(experiments))
+    summary.templates, summary.tasks = len(templates), len(tasks)
     summary.self_mapping = _values(self_acc)
     summary.matrix = _values(cross_acc)
     summary.good_share = _values(good_acc)
@@ -263,161 +281,11 @@ def _values(tree: dict) -> dict:
     return {k: (v.value if isinstance(v, _Mean) else _values(v)) for k, v in tree.items()}
 
 
-def _fmt(value: float | None, metric: str) -> str:
-    if value is None:
-        return "–"
-    if metric == "r2":
-        return f"{value:.3f}"
-    return (
-        f"{value:.3g}" if abs(value) < 1e-2 else f"{value:.4g}" if value < 1e4 else f"{value:.0f}"
-    )
-
-
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return lines + ["| " + " | ".join(r) + " |" for r in rows]
-
-
-def markdown(summary: Summary, *, title: str = "tpi-logs cross-validation") -> str:
-    """The report: Tables I–IV per space and basis, beside the paper's numbers (labelled)."""
-    exps = [e for e in summary.experiments if e in EXPERIMENTS] or list(EXPERIMENTS)
-    lines = [f"# {title}", ""]
-    for method, counts in summary.cells.items():
-        shown = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
-        lines.append(f"- **{method}** — {METHOD_WORDS.get(method, method)}: {shown}")
-    lines += [
-        "",
-        "Bases: **time** = " + BASIS_WORDS["time"] + "; **arc** = " + BASIS_WORDS["arc"] + ".",
-        "Spaces: left and right camera in undistorted pixels (APD px, MSD px²), 3d in metres "
-        "(APD mm, MSD mm²), the left and right plans triangulated. The paper's numbers are the "
-        "iCub's image-space results (time basis), printed for reference only.",
-        "",
-    ]
-    lines += _good_lines(summary)
-    lines += _evidence_lines(summary)
-    lines += _fusion_lines(summary)
-    for method in summary.matrix:
-        for space in METRIC_SPACES:
-            for basis in BASES:
-                lines += _tables(summary, method, space, basis, exps)
-    if summary.problems:
-        lines += ["## Cells that could not be planned", ""]
-        top = sorted(summary.problems.items(), key=lambda kv: -kv[1])[:10]
-        lines += [*_table(["count", "problem"], [[str(n), p] for p, n in top]), ""]
-    return "\n".join(lines) + "\n"
-
-
-def _good_lines(summary: Summary) -> list[str]:
-    rows = []
-    for method, by_space in summary.good_share.items():
-        for space, by_basis in by_space.items():
-            row = [method, space] + [
-                "–" if by_basis.get(b) is None else f"{100 * by_basis[b]:.1f}%" for b in BASES
-            ]
-            rows.append(row)
-    lines = ["## Share of cases with R² > 0.7 (all cells, self-mappings included)", ""]
-    lines += _table(["method", "space", "time basis", "arc basis"], rows)
-    lines += ["", f"Paper (iCub, image space, time basis): {100 * PAPER.share_r2_good:.0f}%.", ""]
-    lines += ["## Waypoint hit rate (experiment-5 tasks; the plan passes the waypoint)", ""]
-    hit_rows = [
-        [m, "–" if r is None else f"{100 * r:.1f}%", str(summary.waypoint_cases.get(m, 0))]
-        for m, r in summary.waypoint_hits.items()
-    ]
-    return [*lines, *_table(["method", "hit rate", "cases"], hit_rows), ""]
-
-
 def planned_share(summary: Summary, method: str) -> float | None:
     """Share of a method's cells that got a plan (status ``ok`` or ``no_human_path``)."""
     counts = summary.cells.get(method, {})
     total = sum(counts.values())
     return (counts.get(OK, 0) + counts.get(NO_HUMAN, 0)) / total if total else None
-
-
-def _evidence_lines(summary: Summary) -> list[str]:
-    """Planned share, what the plans rest on, and the R² > 0.7 share without the fallbacks."""
-    lines = [
-        "## Planned share and what the plans rest on",
-        "",
-        "Where too few verified feature matches are found, the planner still plans: from "
-        "relaxed matches (a looser ratio test, still RANSAC-verified), else the scene layout "
-        "(each steering role's median feature position paired), else the start pairs alone; "
-        "each such cell says so (`evidence`, `confidence` in the cells).",
-        "",
-    ]
-    rows = []
-    for method, counts in summary.evidence.items():
-        share = planned_share(summary, method)
-        verified = summary.good_share_verified.get(method, {}).get("left", {})
-        good = summary.good_share.get(method, {}).get("left", {})
-        rows.append(
-            [
-                method,
-                "–" if share is None else f"{100 * share:.1f}%",
-                ", ".join(f"{n} {e}" for e, n in sorted(counts.items())),
-                *("–" if good.get(b) is None else f"{100 * good[b]:.1f}%" for b in BASES),
-                *("–" if verified.get(b) is None else f"{100 * verified[b]:.1f}%" for b in BASES),
-            ]
-        )
-    header = ["method", "planned", "cells by evidence"]
-    header += [f"R² > 0.7, {b} (all)" for b in BASES]
-    header += [f"R² > 0.7, {b} (verified features only)" for b in BASES]
-    return [*lines, *_table(header, rows), ""]
-
-
-def _fusion_lines(summary: Summary) -> list[str]:
-    """Fused plans beside single-template plans of the same tasks (the gain of fusion)."""
-    if not summary.fusion:
-        return []
-    tasks = next(iter(summary.fusion.values()))["tasks"]
-    lines = [
-        "## Fused vs single-template plans (same tasks, the task's own demonstration left out)",
-        "",
-        f"Mean over {tasks} tasks. *best single*: the template selection scores first (what "
-        "`plan` uses without `--fuse`); *same-experiment single*: the mean over the task's own "
-        "experiment's other templates.",
-        "",
-    ]
-    rows = []
-    for key, means in summary.fusion.items():
-        metric = key.split("_")[0]
-        rows.append(
-            [key]
-            + [_fmt(means[n], metric) for n in ("fused", "best_single", "same_experiment_single")]
-        )
-    return [*lines, *_table(["metric", "fused", "best single", "same-experiment single"], rows), ""]
-
-
-def _tables(summary: Summary, method: str, space: str, basis: str, exps: list[int]) -> list[str]:
-    """Table I and Tables II–IV of one method, space and basis, with the paper's beside."""
-    unit = SPACE_UNITS[space]
-    tag = f"{method}, {space} ({unit}), {basis} basis"
-    own = summary.self_mapping.get(method, {})
-    header = ["indicator", *(f"Exp {e}" for e in exps)]
-    rows = []
-    for metric in METRICS:
-        values = own.get(metric_key(metric, basis, space), {})
-        rows.append([metric.upper(), *(_fmt(values.get(e), metric) for e in exps)])
-        if space != "3d" and basis == "time":
-            paper = PAPER.table1[metric]
-            rows.append([f"{metric.upper()} (paper)", *(_fmt(paper[e - 1], metric) for e in exps)])
-    lines = [f"## Table I — self-mapping per experiment — {tag}", "", *_table(header, rows), ""]
-    names = {"apd": "II — mean APD", "msd": "III — mean MSD", "r2": "IV — mean R²"}
-    cross = summary.matrix.get(method, {})
-    for metric in METRICS:
-        cells = cross.get(metric_key(metric, basis, space), {})
-        head = ["out \\ in", *(f"Exp {e}" for e in exps)]
-        body = [[f"Exp {o}", *(_fmt(cells.get((o, i)), metric) for i in exps)] for o in exps]
-        lines += [
-            f"### Table {names[metric]} — {tag}; columns input, rows output",
-            "",
-            *_table(head, body),
-            "",
-        ]
-        if space != "3d" and basis == "time" and method == "tpi":
-            paper = PAPER.matrix[metric]
-            body = [[f"Exp {o}", *(_fmt(paper[o - 1][i - 1], metric) for i in exps)] for o in exps]
-            lines += ["The paper's published table (iCub):", "", *_table(head, body), ""]
-    return lines
 
 
 def write_csv(cells: Iterable[dict[str, Any]], path: Path) -> None:
@@ -440,15 +308,17 @@ def write_json(cells: Iterable[dict[str, Any]], path: Path) -> None:
 
 
 def write_report(cells_path: Path, out_dir: Path) -> Summary:
-    """From ``cells.jsonl``: ``report.md``, ``summary.json``, ``cells.csv``, ``cells.json``."""
+    """From ``cells.jsonl``: ``summary.json``, ``cells.csv``, ``cells.json``; the summary.
+
+    The report itself (``report.md``, ``report.html``) is ``document.write_documents``, once the
+    figures it links exist.
+    """
     summary = summarise(read_cells(cells_path))
     out_dir.mkdir(parents=True, exist_ok=True)
     write_csv(read_cells(cells_path), out_dir / "cells.csv")
     write_json(read_cells(cells_path), out_dir / "cells.json")
     with atomic_path(out_dir / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary.to_json(), indent=1, allow_nan=False) + "\n")
-    with atomic_path(out_dir / "report.md") as tmp:
-        tmp.write_text(markdown(summary), encoding="utf-8")
     return summary
 
 
@@ -465,7 +335,7 @@ def summary_lines(summary: Summary, *, space: str = "left") -> list[str]:
         for basis in BASES:
             own = summary.self_mapping.get(method, {}).get(metric_key("r2", basis, space), {})
             good = summary.good_share.get(method, {}).get(space, {}).get(basis)
-            per_exp = " ".join(f"exp{e} {_fmt(v, 'r2')}" for e, v in sorted(own.items()))
+            per_exp = " ".join(f"exp{e} {fixed(v, 'r2')}" for e, v in sorted(own.items()))
             share = "–" if good is None else f"{100 * good:.1f}%"
             lines.append(
                 f"  {space} {basis:>4} basis: R² > {R2_GOOD} in {share} of cells"

@@ -1,5 +1,7 @@
 """What a metric key means: its unit, its words and how many decimals it is printed with.
 
+One spelling for the report, the plots, the plan console and the viewer's facts tables.
+
 Keys are ``<metric>_<basis>_<space>`` (e.g. ``apd_time_left``, ``r2_arc_3d``): metric ``apd``,
 ``msd`` or ``r2`` (eqs 12–14 of the paper), basis ``time`` or ``arc`` (how both paths were
 resampled), space ``left``/``right`` (undistorted pixels) or ``3d`` (millimetres).
@@ -9,9 +11,9 @@ from __future__ import annotations
 
 METRIC_NAMES = {"apd": "APD", "msd": "MSD", "r2": "R²"}
 METRIC_WORDS = {
-    "apd": "average point distance",
-    "msd": "mean squared distance",
-    "r2": "coefficient of determination",
+    "apd": "absolute path difference (the difference of the two path lengths)",
+    "msd": "mean squared difference of corresponding points",
+    "r2": "correlation coefficient (the vector correlation of eq. 14, not squared)",
 }
 SPACE_UNITS = {"left": "px", "right": "px", "3d": "mm"}
 SPACE_WORDS = {"left": "left camera", "right": "right camera", "3d": "3-D"}

@@ -1,0 +1,158 @@
+"""The report and the plots, checked on their content: what a reader of the paper looks for."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tpi_logs.choices import BASES, METRIC_SPACES, METRICS
+from tpi_logs.evaluation.cells import metric_key
+from tpi_logs.evaluation.document import html, markdown, slug, write_documents
+from tpi_logs.evaluation.plots import heatmap_figure, paths_figure
+from tpi_logs.evaluation.report import summarise
+
+VALUES = {"apd": 1834.56789, "msd": 123456.789, "r2": 0.87654321}
+"""Values that a %g format would print as 1.83e+03 or round away."""
+
+
+def _cells(experiments=(1, 2), dmp: bool = True) -> list[dict]:  # type: ignore[no-untyped-def]
+    """Two subjects per experiment, every template to every task; one failure, one blind task."""
+    cells = []
+    names = [(e, s) for e in experiments for s in (1, 2)]
+    for te, ts in names:
+        for ke, ks in names:
+            for method in ("tpi", "dmp") if dmp else ("tpi",):
+                cell = {
+                    "template": f"e{te}s{ts}", "template_experiment": te, "template_subject": ts,
+                    "task": f"e{ke}s{ks}", "task_experiment": ke, "task_subject": ks,
+                    "method": method, "status": "ok", "problem": "", "score": 0.5,
+                }  # fmt: skip
+                for m, b, s in ((m, b, s) for m in METRICS for b in BASES for s in METRIC_SPACES):
+                    cell[metric_key(m, b, s)] = VALUES[m] * (1 + 0.1 * te + 0.01 * ke)
+                cells.append(cell)
+    cells[0] |= {"status": "failed", "problem": "no features matched"}  # tpi e1s1 → e1s1
+    return [c for c in cells if not (c["template_experiment"] == 2 and c["task_experiment"] == 1)]
+
+
+def _numbers(text: str) -> list[str]:
+    return re.findall(r"(?<![\w.])-?\d+(?:\.\d+)?(?:e[+-]?\d+)?", text)
+
+
+@pytest.fixture
+def report(tmp_path: Path) -> tuple[str, list[Path]]:
+    figures = [tmp_path / "heatmap_apd_left_time.png", tmp_path / "fig3_paths.png"]
+    text = markdown(summarise(_cells()), figures=figures, notes=["only a test"])
+    return text, figures
+
+
+def test_summary_contents_and_definitions(report: tuple[str, list[Path]]) -> None:
+    text, _ = report
+    headings = re.findall(r"^## (.+)$", text, re.M)
+    assert headings[:3] == ["Contents", "Summary", "How to read this report"]
+    for heading in headings[1:]:  # every section is in the contents, with a working anchor
+        assert f"- [{heading}](#{slug(heading)})" in text
+    summary = text.split("## Summary")[1].split("\n## ")[0]
+    assert "4 templates × 4 tasks = 12 single-template plans" in summary  # 2 → 1 left out
+    assert "11 of 12 (91.7%)" in summary and "1 failed" in summary
+    assert "**Baseline**: movement_primitives DMP, 12 cells" in summary
+    assert "**Fusion**: not run (`tpi-logs evaluate --fuse K`" in summary
+    assert "only a test" in summary
+    for eq in ("(eq. 12)", "(eq. 13)", "(eq. 14)"):
+        assert eq in text
+    assert "**–** in a table:" in text  # the dash is explained
+
+
+def test_tables_put_ours_beside_the_papers_with_fixed_decimals(
+    report: tuple[str, list[Path]],
+) -> None:
+    text, _ = report
+    assert not re.search(r"\de[+-]\d", text), "no number in exponent notation"
+    for name in ("Table I, APD", "Table I, MSD", "Table I, R²"):
+        header = text.split(f"### {name}\n\n")[1].splitlines()[0]
+        assert "ours left" in header and "paper (iCub" in header and "DMP left" in header
+    for name in ("Table II, mean APD (px)", "Table III, mean MSD (px²)", "Table IV, mean R²"):
+        table = text.split(f"### {name}\n\n")[1].split("\n\n")[0].splitlines()
+        assert table[0].count(" ours |") == 2 and table[0].count(" paper |") == 2  # Exp 1, 2
+        assert len(table) == 2 + 2  # header, rule, one row per output experiment
+    # every number in a metric's tables has that metric's decimals
+    for metric, decimals in (("APD", 2), ("MSD", 1), ("R²", 3)):
+        table = text.split(f"### Table I, {metric}\n\n")[1].split("\n\n")[0]
+        cells = [c.strip() for row in table.splitlines()[2:] for c in row.split("|")[2:-1]]
+        assert cells and all(re.fullmatch(rf"\d+\.\d{{{decimals}}}", c) for c in cells), cells
+    assert "| Exp 1 | 2036.37 |" in text.split("### Table I, APD")[1]  # 1834.568 × 1.11, rounded
+    # one table per metric, not one per camera and basis
+    assert len(re.findall(r"^### Table II,", text, re.M)) == 1 and text.count("### Table I,") == 3
+
+
+def test_missing_values_are_dashes_and_figures_are_linked(
+    report: tuple[str, list[Path]], tmp_path: Path
+) -> None:
+    text, figures = report
+    table = text.split("### Table II, mean APD (px)\n\n")[1].split("\n\n")[0]
+    assert "| Exp 1 | 2036.37 | 4.00 | – | 3.40 |" in table  # no cell from experiment 2 to 1
+    for figure in figures:
+        assert f"]({figure.name})" in text and "![" in text
+    assert "Table II heatmap: APD, left camera, time basis" in text
+    # the HTML: the same sections, tables and the figures inline
+    page = html(text)
+    assert page.count("<table>") == len(re.findall(r"^\|---", text, re.M)) > 10
+    for figure in figures:
+        assert f'src="{figure.name}"' in page
+    assert 'id="summary"' in page and 'href="#summary"' in page
+    written = write_documents(summarise(_cells()), tmp_path, figures=figures)
+    assert [p.name for p in written] == ["report.md", "report.html"]
+    assert written[1].read_text(encoding="utf-8").startswith("<!doctype html>")
+
+
+def test_fused_rows_are_named_in_words() -> None:
+    cells = _cells(dmp=False)
+    for cell in [c for c in cells if c["template"] != c["task"]][:3]:
+        cells.append(cell | {"method": "fused"})
+    text = markdown(summarise(cells))
+    fused = text.split("## Fused vs single-template plans")[1]
+    assert "MSD over time, left camera (px²)" in fused and "msd_time_left" not in fused
+    assert "**Baseline**: not run" in text
+
+
+def test_heatmap_units_contrast_and_missing_cells() -> None:
+    summary = summarise(_cells())
+    for metric, label in (("apd", "APD (px)"), ("msd", "MSD (px²)"), ("r2", "R² (no unit)")):
+        fig = heatmap_figure(summary, metric)
+        ax, bar = fig.axes
+        assert bar.get_ylabel() == label
+        assert ax.get_xlabel() == "input experiment (template)"
+        assert ax.get_ylabel() == "output experiment (task)"
+        texts = [t for t in ax.texts]
+        assert "no data" in [t.get_text() for t in texts]  # out 1 ← in 2 has no cell
+        shown = [t.get_text() for t in texts if t.get_text() != "no data"]
+        assert all("e+" not in t for t in shown) and len(shown) == 3
+        fig.canvas.draw()
+        ticks = [t.get_text() for t in bar.get_yticklabels()]
+        assert ticks and all("e+" not in t and "×10" not in t for t in ticks), ticks
+        image = ax.images[0]
+        for t in texts:
+            if t.get_text() == "no data":
+                continue
+            x, y = t.get_position()
+            r, g, b, _ = image.cmap(image.norm(image.get_array()[int(y), int(x)]))
+            light = 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5
+            assert t.get_color() == ("black" if light else "white")
+
+
+def test_fig3_axes_and_one_shared_legend() -> None:
+    hand = np.c_[np.linspace(50, 200, 30), np.linspace(100, 150, 30)]
+    fig = paths_figure([(1, hand), (1, hand + 5), (2, hand)], [(1, 1, hand + 2), (1, 2, hand)],
+                       experiments=(1, 2, 3))  # fmt: skip
+    axes = fig.axes
+    assert [ax.get_xlabel() for ax in axes] == ["x (px, left camera)"] * 3
+    assert axes[0].get_ylabel() == "y (px, left camera)"
+    assert all(ax.get_legend() is None for ax in axes) and len(fig.legends) == 1
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == [
+        "human demonstrations: bounding polygon (convex hull)",
+        "generated paths (every input experiment)",
+    ]
+    assert "no data" in [t.get_text() for t in axes[2].texts]
