@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from tpi_logs.evaluation.cells import CELL_KEYS, FAILED, OK, metric_key
-from tpi_logs.evaluation.report import markdown, planned_share, summarise, summary_lines
+from tpi_logs.evaluation.document import markdown
+from tpi_logs.evaluation.report import planned_share, summarise, summary_lines
 
 
 def _cell(n: int, status: str, evidence: str | None, r2: float | None) -> dict:
