@@ -17,8 +17,8 @@ from rosbags.rosbag2 import Writer as Bag2Writer
 from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.logs.schemas import ros1_typestore, typestore
 
-Transform = Callable[[Message], bytes]
-"""A message's new raw (CDR) bytes."""
+Transform = Callable[[Message], bytes | None]
+"""A message's new raw (CDR) bytes; None drops it."""
 
 
 def tpi(*args: str) -> subprocess.CompletedProcess[str]:
@@ -52,7 +52,7 @@ def copy_mcap(
 ) -> Path:
     """``src``'s messages rewritten by mcap's own writer, uncompressed chunks.
 
-    ``transform`` gives each message's new CDR bytes (default: unchanged).
+    ``transform`` gives each message's new CDR bytes, or None to drop it (default: unchanged).
     """
     with LogReader(src) as reader, dst.open("wb") as f:
         writer = McapWriter(
@@ -71,6 +71,8 @@ def copy_mcap(
                 )
                 channels[message.topic] = writer.register_channel(message.topic, "cdr", schema)
             raw = transform(message) if transform is not None else message.raw
+            if raw is None:
+                continue
             writer.add_message(channels[message.topic], message.stamp_ns, raw, message.stamp_ns)
         writer.finish()
     return dst

@@ -25,7 +25,8 @@ from tests.conftest import SampleLogs
 from tests.faults.corpus import chunk_ranges, copy_bag, copy_mcap, flip, read_all, tpi
 from tpi_logs.errors import LogError, StoreError
 from tpi_logs.ingest.run import FAILED, ingest_paths
-from tpi_logs.logs.read import LogReader
+from tpi_logs.logs.read import LogReader, Message
+from tpi_logs.logs.schemas import typestore
 from tpi_logs.store import CHECKSUM_COLUMNS, SCHEMA_VERSION, TemplateStore, row_checksum
 
 IMAGE_TOPIC = "/stereo/left/image_raw/compressed"
@@ -303,3 +304,43 @@ def test_a_camera_info_that_changes_mid_log_is_refused(sample: Path, tmp_path: P
     (outcome,) = ingest_paths([bag], tmp_path / "store.sqlite")
     assert outcome.status == FAILED
     assert "CameraInfo changes mid-log (K" in outcome.reason
+
+
+def test_frames_that_change_size_before_any_camera_info_are_refused(
+    sample: Path, tmp_path: Path
+) -> None:
+    """CameraInfo only at the end, one frame late in the log re-encoded at another size."""
+    counts: dict[str, int] = {}
+    with LogReader(sample) as reader:
+        infos = {t: reader.topics[t].count for t in reader.topics if t.endswith("camera_info")}
+
+    def late_info_and_a_smaller_frame(message: Message) -> bytes | None:
+        n = counts[message.topic] = counts.get(message.topic, 0) + 1
+        if message.topic in infos and n < infos[message.topic]:
+            return None  # keep only the last CameraInfo of each camera
+        if message.topic == IMAGE_TOPIC and n == 40:
+            msg = typestore().deserialize_cdr(message.raw, message.msgtype)
+            rgb = simplejpeg.decode_jpeg(bytes(msg.data), colorspace="RGB")
+            small = cv2.resize(rgb, (rgb.shape[1] // 2, rgb.shape[0] // 2))
+            msg.data = np.frombuffer(simplejpeg.encode_jpeg(small, colorspace="RGB"), np.uint8)
+            return bytes(typestore().serialize_cdr(msg, message.msgtype))
+        return message.raw
+
+    log = copy_mcap(sample, tmp_path / "resized.mcap", transform=late_info_and_a_smaller_frame)
+    (outcome,) = ingest_paths([log], tmp_path / "store.sqlite")
+    assert outcome.status == FAILED
+    assert "frame where earlier frames are" in outcome.reason and IMAGE_TOPIC in outcome.reason
+
+
+@pytest.mark.parametrize("fmt", ["mcap", "ros2", "ros1"])
+def test_a_truncated_log_is_refused(sample: Path, tmp_path: Path, fmt: str) -> None:
+    if fmt == "mcap":
+        log = copy_mcap(sample, tmp_path / "cut.mcap")
+    else:
+        log = copy_bag(sample, tmp_path / ("cut" if fmt == "ros2" else "cut.bag"), fmt)
+    data = storage_file(log)
+    with data.open("r+b") as f:
+        f.truncate(data.stat().st_size // 2)
+    (outcome,) = ingest_paths([log], tmp_path / "store.sqlite")
+    assert outcome.status == FAILED, outcome
+    assert "truncated" in outcome.reason
