@@ -531,6 +531,19 @@ def lagged(source: Source, side: str = "right", lag_ns: int = 8_000_000) -> list
     return sorted(out, key=lambda r: r.log_ns)
 
 
+def own_clock(source: Source, side: str = "right", offset_ns: int = 2 * 10**9) -> list[Record]:
+    """``side``'s header stamps on a clock of its own (``offset_ns`` ahead: 2 s, less than the
+    log lasts, so some frames of the two cameras still fall within a pairing tolerance of each
+    other); log times as recorded: two cameras stamped by unsynchronised drivers."""
+    out = []
+    for r in source.records:
+        if r.msgtype in FRAME_TYPES and _side(r.topic) == side:
+            msg = _restamped(source.store, r.msg, _stamp_ns(r.msg) + offset_ns)
+            r = Record(r.topic, r.msgtype, r.log_ns, msg)
+        out.append(r)
+    return out
+
+
 def header_stamps(source: Source, how: str) -> list[Record]:
     """The frames with header stamps a broken driver writes; log times stay as recorded.
 

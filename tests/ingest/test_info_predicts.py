@@ -56,6 +56,7 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
     ),
     "header stamps constant": _records(lambda s: foreign.header_stamps(s, "constant")),
     "header stamps backwards": _records(lambda s: foreign.header_stamps(s, "backwards")),
+    "right on a clock of its own": _records(lambda s: foreign.own_clock(s, "right")),
     "60 Hz": _records(lambda s: foreign.resampled(s, 60)),
     "15 Hz": _records(lambda s: foreign.resampled(s, 15)),
     "mcap without summary": lambda s, p: foreign.mcap_without_summary(DEMO, p),

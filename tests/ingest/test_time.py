@@ -17,6 +17,7 @@ from tests.foreign import (
     dropped,
     header_stamps,
     lagged,
+    own_clock,
     resampled,
     sample_records,
     write_log,
@@ -55,6 +56,8 @@ ROWS = {
     "header stamps zero": lambda s: header_stamps(s, "zero"),
     "header stamps constant": lambda s: header_stamps(s, "constant"),
     "header stamps going backwards": lambda s: header_stamps(s, "backwards"),
+    "header stamps of the right on a clock of its own": lambda s: own_clock(s, "right"),
+    "header stamps of the right since boot": lambda s: own_clock(s, "right", -1_699 * 10**15),
 }
 
 
@@ -68,7 +71,7 @@ def test_same_template_as_the_sample(row: str, demo, original, tmp_path: Path) -
         np.testing.assert_allclose(template.paths[camera], pixels, atol=0.01, rtol=0)
     np.testing.assert_allclose(template.path_3d, original.path_3d, atol=1e-5, rtol=0)
     labels = [w.label for w in warnings]
-    assert (STAMPS_NOTE in labels) == row.startswith("header stamps")
+    assert (STAMPS_NOTE in labels) == row.startswith("header stamps")  # said, never silent
     assert "frames without a stereo partner" not in labels
     # the tolerance came from the 20 Hz frame period, not from a fixed 5 ms
     assert reading.observations.tolerance_ns == round(PERIOD_FRACTION * 50 * MS)

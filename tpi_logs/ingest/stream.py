@@ -11,7 +11,8 @@ kernel release the GIL), a few pairs ahead at most, their results taken back in 
 Frames are paired and timed by their header stamps. A camera whose header stamps are zero, or
 do not increase (constant, repeated or going backwards: a driver that never sets them, a clock
 reset), cannot be paired or timed by them: the pass starts again on the log times, with a
-warning, rather than build a template of zero duration or mismatched pairs.
+warning, rather than build a template of zero duration or mismatched pairs. So it does when no
+left stamp comes near a right one (two cameras on clocks of their own).
 """
 
 from __future__ import annotations
@@ -124,9 +125,10 @@ class _Rest:
 class _HeaderStampsError(Exception):
     """One camera's header stamps cannot pair or time its frames: use the log time instead."""
 
-    def __init__(self, topic: str, why: str) -> None:
+    def __init__(self, topic: str, why: str, observations: Observations | None = None) -> None:
         super().__init__(f"{topic}: header stamps {why}")
         self.topic, self.why = topic, why
+        self.observations = observations  # what the header stamps gave, if anything
 
 
 _Looked = tuple[dict[str, "np.ndarray | LogError"], dict[str, np.ndarray], list[bytes]]
@@ -402,6 +404,10 @@ class _Pass:
                 )
         unpaired = self.pairer.unpaired
         tolerance = self.pairer.tolerance or 0
+        left = self.streams.cameras["left"]
+        topic = (left.markers if self.tracking else left.image) or "left"
+        if not self.stamps and self.clock == "header" and all(unpaired.values()):
+            raise _HeaderStampsError(topic, "never come within the tolerance of the right's")
         if not self.stamps:
             raise LogError(
                 self.path,
@@ -411,7 +417,7 @@ class _Pass:
         if len(self.rectified) > 1:
             raise LogError(self.path, "tracker mixes raw and rectified marker pixels")
         m = len(self.options.classes)
-        return Observations(
+        observations = Observations(
             path=self.path,
             stamps=np.asarray(self.stamps, dtype=np.int64),
             markers={
@@ -433,6 +439,10 @@ class _Pass:
             period_ns=self.pairer.period,
             clock=self.clock,
         )
+        if self.clock == "header" and min(unpaired.values()) > len(self.stamps):
+            why = "leave more frames of both cameras unpaired than they pair"
+            raise _HeaderStampsError(topic, why, observations)  # the log time may do better
+        return observations
 
 
 def observe(
@@ -446,15 +456,24 @@ def observe(
     """Stream the log once and collect its ``Observations``; ``progress(n)`` after n messages.
 
     If a camera's header stamps are unusable (module docstring), the log is streamed a second
-    time on its log times and the observations carry a note saying so. ``max_pairs`` stops
-    after that many stereo pairs (``info``'s look at the first frames).
+    time on its log times and the observations carry a note saying so. Where the header stamps
+    pair some frames but leave most of both cameras' unpaired, the log time is tried too and
+    kept only if it pairs more. ``max_pairs`` stops after that many stereo pairs (``info``'s
+    look at the first frames).
     """
     options = options or StreamOptions()
     try:
         return _observe(_Pass(reader, streams, options, "header"), progress, max_pairs)
     except _HeaderStampsError as bad:
-        why = str(bad)
-    observations = _observe(_Pass(reader, streams, options, "log"), progress, max_pairs)
+        why, by_header = str(bad), bad.observations
+    try:
+        observations = _observe(_Pass(reader, streams, options, "log"), progress, max_pairs)
+    except LogError:
+        if by_header is None:
+            raise
+        return by_header
+    if by_header is not None and len(observations.stamps) <= len(by_header.stamps):
+        return by_header
     observations.notes.append(
         Note(
             "header stamps unusable: frames timed by log time",
