@@ -344,3 +344,19 @@ def test_a_truncated_log_is_refused(sample: Path, tmp_path: Path, fmt: str) -> N
     (outcome,) = ingest_paths([log], tmp_path / "store.sqlite")
     assert outcome.status == FAILED, outcome
     assert "truncated" in outcome.reason
+
+
+@pytest.mark.parametrize("where", FLIPS)
+def test_the_issue_flips_of_a_sample_log_never_make_a_different_template(
+    sample: Path, store_copy: Path, intact: tuple[Path, str], tmp_path: Path, where: float
+) -> None:
+    """The issue's case: 4 bytes flipped at 50/70/90% of a recorded (zstd) sample log, ingested
+    beside its intact template: refused, or (bytes no reader uses) the same template."""
+    log = tmp_path / sample.name
+    shutil.copyfile(sample, log)
+    flip(log, int(log.stat().st_size * where))
+    result = tpi("ingest", str(log), "--store", str(store_copy))
+    assert "Traceback" not in result.stderr
+    with TemplateStore(store_copy) as store:
+        assert [s.id for s in store.summaries()] == [intact[1]], result.stdout
+    assert result.returncode != 0 or "already present" in result.stdout
