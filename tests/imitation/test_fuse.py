@@ -7,7 +7,12 @@ import pytest
 
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.adjust import Waypoint
-from tpi_logs.imitation.fuse import fuse_paths, imitate_fused, normalised_weights
+from tpi_logs.imitation.fuse import (
+    fuse_paths,
+    imitate_fused,
+    normalised_weights,
+    progress,
+)
 from tpi_logs.imitation.plan import imitate
 from tpi_logs.resample import resample
 
@@ -31,9 +36,10 @@ def test_resample_keeps_ends_and_reproduces_a_smooth_path():
     assert resample(fine[:1], 5).shape == (5, 2)
 
 
-def test_fusing_copies_returns_the_path():
+@pytest.mark.parametrize("align", ["arclength", "time"])
+def test_fusing_copies_returns_the_path(align):
     path = _truth(47)
-    np.testing.assert_allclose(fuse_paths([path, path, path], [0.2, 0.5, 0.3]), path)
+    np.testing.assert_allclose(fuse_paths([path, path, path], [0.2, 0.5, 0.3], align=align), path)
 
 
 def test_weights_pull_towards_their_template():
@@ -115,3 +121,38 @@ def test_fused_plan_is_closer_to_the_truth_and_still_meets_the_waypoint():
     met = imitate_fused([(d, source) for d in demos], target, waypoints=[waypoint])
     assert met.converged and met.waypoints_met.all()
     assert np.linalg.norm(met.path - waypoint.position, axis=1).min() <= 2.0
+
+
+def test_arclength_alignment_keeps_the_shape_of_paths_timed_differently():
+    truth = _truth(400)
+    t = np.linspace(0, 1, 90)
+    early = resample(truth, 400)[np.rint((t**0.6) * 399).astype(int)]  # fast, then slow
+    late = resample(truth, 400)[np.rint((t**1.6) * 399).astype(int)]  # slow, then fast
+    by_time = fuse_paths([early, late], align="time")
+    by_arc = fuse_paths([early, late])  # default: arc length
+
+    def off_shape(path):  # distance of each point to the true curve
+        return np.linalg.norm(path[:, None] - truth[None], axis=2).min(1).max()
+
+    assert off_shape(by_arc) < 1.0 < 0.2 * off_shape(by_time)
+    # the fused timing is the mean one: its half-length point comes between the two paths'
+    halfway = [np.searchsorted(progress(p), 0.5) / (len(p) - 1) for p in (early, by_arc, late)]
+    assert halfway[0] < halfway[1] < halfway[2]
+    with pytest.raises(TpiError, match="align must be one of"):
+        fuse_paths([early, late], align="dtw")
+
+
+def test_bending_weights_favour_the_templates_bent_least():
+    rng = np.random.default_rng(24)
+    source, target, _ = _scene_points(rng)
+    path = _truth(50)
+    bent = target.copy()
+    bent[0] += [0.0, 40.0]  # this template's scene needs a strong bend to fit the task
+    items = [(path, source, target), (path + np.array([0.0, 30.0]), source, bent)]
+    fused = imitate_fused(items, bending=True)
+    even = imitate_fused(items, bending=False)
+    weights = [float(x) for x in fused.warnings[0].split("weights ")[1].split()]
+    assert weights[0] > 0.6 > weights[1]
+    assert even.warnings[0].endswith("weights 0.500 0.500")
+    straight = imitate(path, source, target).path
+    assert _msd(resample(fused.path, 50), straight) < _msd(resample(even.path, 50), straight)

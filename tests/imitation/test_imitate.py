@@ -8,8 +8,9 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from tpi_logs import Obstacle, Plan, Waypoint, imitate
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.imitation import imitate_batch
+from tpi_logs.imitation.adjust import spread_shift
 
 SETTINGS = settings(max_examples=25, deadline=None)
 SHIFT_2D = np.array([10.0, -5.0])
@@ -133,22 +134,110 @@ def test_batch_equals_looping_imitate() -> None:
 
 
 @SETTINGS
-@given(seed=st.integers(0, 10**6), shift=st.floats(10.0, 40.0), where=st.floats(0.2, 0.8))
+@given(
+    seed=st.integers(0, 10**6),
+    shift=st.floats(10.0, 40.0),
+    where=st.floats(0.2, 0.8),
+    adjust=st.sampled_from(["spread", "pair"]),
+)
 def test_ipa_meets_a_reachable_waypoint_within_tolerance(
-    seed: int, shift: float, where: float
+    seed: int, shift: float, where: float, adjust: str
 ) -> None:
     path, points = template_case(seed)
     A, t = affine(seed)
     step = int(where * (len(path) - 1))
     normal = np.array([-1.0, 1.0]) / np.sqrt(2.0)
     waypoint = Waypoint(path[step] @ A.T + t + shift * normal, tolerance=2.5)
-    plan = imitate(path, points, points @ A.T + t, waypoints=[waypoint])
+    plan = imitate(path, points, points @ A.T + t, waypoints=[waypoint], adjust=adjust)
     assert plan.converged and plan.waypoints_met.tolist() == [True]
     assert np.linalg.norm(plan.path - waypoint.position, axis=1).min() <= 2.5
     plain = imitate(path, points, points @ A.T + t)
     missed = np.linalg.norm(plain.path - waypoint.position, axis=1).min() > 2.5
     assert (plan.ipa_iterations >= 1) == missed and plan.ipa_iterations <= 10
-    assert len(plan.control_source) == len(points) + plan.ipa_iterations
+    if adjust == "pair":  # one control pair per re-warp
+        assert len(plan.control_source) == len(points) + plan.ipa_iterations
+        return
+    # spread: the warp is untouched; the warped path moves by one smooth bump, 0 at both ends,
+    # growing up to the waypoint's step and shrinking after it, all along one direction
+    assert len(plan.control_source) == len(points)
+    bump = plan.mapped - plain.mapped
+    size = np.linalg.norm(bump, axis=1)
+    np.testing.assert_allclose(bump[[0, -1]], 0.0, atol=1e-9)
+    top = int(np.argmax(size))
+    assert (np.diff(size[: top + 1]) >= -1e-9).all() and (np.diff(size[top:]) <= 1e-9).all()
+    if missed:
+        direction = bump[top] / size[top]
+        np.testing.assert_allclose(bump, np.outer(bump @ direction, direction), atol=1e-9)
+
+
+def test_spread_shift_meets_its_knots_with_zero_slope() -> None:
+    shifts = {20: np.array([3.0, -1.0]), 55: np.array([-2.0, 4.0])}
+    out = spread_shift(80, shifts)
+    np.testing.assert_array_equal(out[[0, 79]], 0.0)
+    for step, value in shifts.items():
+        np.testing.assert_allclose(out[step], value)
+        slope = (out[step + 1] - out[step - 1]) / 2  # central difference at the knot
+        assert np.abs(slope).max() < 0.01 * np.abs(value).max()
+    jumps = np.linalg.norm(np.diff(out, axis=0), axis=1)
+    assert jumps.max() < 0.25 * np.linalg.norm(shifts[20] - shifts[55])  # no kink, no jump
+
+
+def test_waypoints_and_obstacles_as_arrays_equal_the_objects() -> None:
+    path, points = template_case(12)
+    A, t = affine(12)
+    task = points @ A.T + t
+    wp = path[[20, 40]] @ A.T + t + np.array([[12.0, -9.0], [-8.0, 10.0]])
+    ob = np.array([[*(path[30] @ A.T + t + 1.0), 6.0]])
+    objects = imitate(
+        path,
+        points,
+        task,
+        waypoints=[Waypoint(w, 1.5) for w in wp],
+        obstacles=[Obstacle(o[:2], o[2]) for o in ob],
+    )
+    arrays = imitate(path, points, task, waypoints=wp, waypoint_tolerance=1.5, obstacles=ob)
+    np.testing.assert_array_equal(arrays.path, objects.path)
+    assert arrays.converged and arrays.waypoints_met.tolist() == [True, True]
+    assert np.linalg.norm(arrays.path[:, None] - wp, axis=2).min(0).max() <= 1.5
+    loose = imitate(path, points, task, waypoints=wp, waypoint_tolerance=40.0)
+    assert loose.ipa_iterations == 0  # a tolerance this wide is met by the plain plan
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"waypoints": np.zeros((2, 3))}, r"waypoints: expected \(n, 2\) positions"),
+        ({"waypoints": np.array([[1.0, np.nan]])}, "waypoints: contains NaN"),
+        ({"waypoints": np.zeros(2)}, r"waypoints: .*shape \(2,\)"),
+        ({"waypoints": np.zeros((1, 2)), "waypoint_tolerance": -1.0}, "waypoint_tolerance"),
+        ({"obstacles": np.zeros((1, 2))}, r"obstacles: expected \(n, 3\) centre and radius"),
+        ({"obstacles": np.array([[1.0, 2.0, -3.0]])}, "obstacles: a radius"),
+        ({"obstacles": np.array([[1.0, np.inf, 3.0]])}, "obstacles: contains NaN or inf"),
+        ({"obstacles": [Obstacle(np.zeros(2), np.nan)]}, r"obstacles\[0\]"),
+        ({"waypoints": [Waypoint(np.zeros(2)), "here"]}, r"waypoints\[1\]: expected a Waypoint"),
+        ({"kernel": "gaussian"}, "kernel must be one of"),
+        ({"adjust": "bend"}, "adjust must be one of"),
+    ],
+)
+def test_bad_constraints_and_options_name_the_argument(options: dict, message: str) -> None:
+    path, points = template_case(13)
+    with pytest.raises(InvalidArgumentError, match=message) as info:
+        imitate(path, points, points, **options)
+    assert isinstance(info.value, TpiError) and isinstance(info.value, ValueError)
+
+
+@pytest.mark.parametrize("kernel", ["thin_plate_spline", "linear"])
+def test_each_kernel_maps_the_control_points_and_keeps_affine_tasks_affine(kernel: str) -> None:
+    path, points = template_case(14)
+    A, t = affine(14)
+    plan = imitate(path, points, points @ A.T + t, kernel=kernel)
+    assert plan.warp.kernel == kernel
+    np.testing.assert_allclose(plan.warp.apply(points), points @ A.T + t, atol=1e-7)
+    np.testing.assert_allclose(plan.mapped, path @ A.T + t, atol=1e-7)
+    bent = points.copy()
+    bent[3] += 25.0
+    warps = [imitate(path, points, bent, kernel=k).warp for k in ("thin_plate_spline", "linear")]
+    assert not np.allclose(warps[0].apply(path), warps[1].apply(path), atol=1e-3)
 
 
 def test_ipa_reports_an_unreachable_waypoint() -> None:

@@ -55,14 +55,15 @@ def test_affine_task_gives_the_affine_map_and_zero_bending(seed: int, k: int, d:
     assert warp.bending_energy < 1e-9
 
 
-@pytest.mark.parametrize(("d", "kernel"), [(2, "thin_plate_spline"), (3, "linear")])
+@pytest.mark.parametrize("d", [2, 3])
+@pytest.mark.parametrize("kernel", ["thin_plate_spline", "linear"])
 @pytest.mark.parametrize("lam", [0.0, 0.5, 50.0])
 def test_agrees_with_scipy_rbf_interpolator(d: int, kernel: str, lam: float) -> None:
     rng = np.random.default_rng(d)
     src = rng.uniform(0, 300, (9, d))
     dst = src + rng.normal(0, 10, src.shape)
     query = rng.uniform(0, 300, (40, d))
-    ours = fit_warp(src, dst, lam=lam).apply(query)
+    ours = fit_warp(src, dst, lam=lam, kernel=kernel).apply(query)
     theirs = RBFInterpolator(src, dst, kernel=kernel, degree=1, smoothing=lam)(query)
     np.testing.assert_allclose(ours, theirs, atol=1e-8)
 

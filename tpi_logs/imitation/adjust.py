@@ -1,22 +1,38 @@
 """Iterative Plan Adjustment (paper, IV-C): waypoints to pass and, beyond the paper, obstacles.
 
 After a route is planned, each constraint is checked on the designated marker's route (the hand,
-the last marker, by default). A missed waypoint turns the route step nearest to it into a new
-control pair: (that step's template point → the waypoint). A route step inside an obstacle's
-disc/sphere grown by its margin is pushed out the same way, as the paper suggests: the deepest
-offending step is paired with the point on the grown boundary straight out from the centre, plus a
-clearance of one cloud radius so that the routed point, which may sit up to ρ from the warped one,
-stays outside too. The caller re-warps with the extra pairs and repeats (``plan.imitate_batch``).
+the last marker, by default). A missed waypoint is fixed at the route step nearest to it, chosen
+once: by default (``"spread"``) the warped path gets a smooth displacement that is the miss at
+that step and fades to 0 at the path's ends and at the other waypoints' steps (``spread_shift``),
+accumulated over the iterations; the paper's rule (``"pair"``) turns the step into a new control
+pair (that step's template point → the waypoint) for the warp, which bends the path around it
+in space rather than along it. On the recorded via-point reaches of ``../shared/realdemos`` the
+spread rule is closer to the human (mean arc-length MSD 0.96 of DMP's against 1.00 for the pair
+rule, both with the thin-plate kernel; README, "Recorded demonstrations").
+
+A route step inside an obstacle's disc/sphere grown by its margin is pushed out the same way
+(a smooth displacement, or a control pair under ``"pair"``): the deepest offending step goes to
+the point on the grown boundary straight out from the centre, plus a clearance of one cloud
+radius so that the routed point, which may sit up to ρ from the warped one, stays outside too.
+The caller re-warps with the extra shifts or pairs and repeats (``plan.imitate_batch``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import pairwise
+from typing import Literal, get_args
 
 import numpy as np
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError
+
+Adjust = Literal["spread", "pair"]
+ADJUSTS: tuple[Adjust, ...] = get_args(Adjust)
+"""How an unmet constraint is fixed: "spread" (default) adds to the warped path the smooth
+displacement ``spread_shift`` that takes the chosen route step onto its target; "pair" is the
+paper's IPA step, a new control pair (that step's template point → the target) for the warp."""
 
 
 @dataclass(frozen=True)
@@ -81,19 +97,119 @@ def check_constraints(
     return Check(met, clear, steps, targets)
 
 
+def as_waypoints(
+    waypoints: Sequence[Waypoint] | np.ndarray | None, d: int, tolerance: float | None = None
+) -> list[Waypoint]:
+    """Waypoints of dimension d from Waypoint objects or an (n, d) array of positions.
+
+    ``tolerance`` applies to array rows (default ``Waypoint.tolerance``) and, when given,
+    must be finite and >= 0. A wrong shape, NaN or inf raises ``InvalidArgumentError``.
+    """
+    if tolerance is not None and not (np.isfinite(tolerance) and tolerance >= 0):
+        raise InvalidArgumentError(f"waypoint_tolerance must be finite and >= 0, got {tolerance}")
+    if waypoints is None:
+        return []
+    if _is_array(waypoints, Waypoint):
+        rows = _rows("waypoints", waypoints, d, f"(n, {d}) positions")
+        tol = Waypoint.tolerance if tolerance is None else float(tolerance)
+        return [Waypoint(row, tol) for row in rows]
+    out = []
+    for n, w in enumerate(waypoints):
+        if not isinstance(w, Waypoint):
+            raise InvalidArgumentError(
+                f"waypoints[{n}]: expected a Waypoint or an (n, {d}) array, got {type(w).__name__}"
+            )
+        pos = np.asarray(w.position, float)
+        if pos.shape != (d,) or not np.isfinite(pos).all() or not w.tolerance >= 0:
+            raise InvalidArgumentError(
+                f"waypoints[{n}]: needs a finite ({d},) position and tolerance >= 0,"
+                f" got {w.position} and {w.tolerance}"
+            )
+        out.append(Waypoint(pos, float(w.tolerance)))
+    return out
+
+
+def as_obstacles(obstacles: Sequence[Obstacle] | np.ndarray | None, d: int) -> list[Obstacle]:
+    """Obstacles of dimension d from Obstacle objects or an (n, d + 1) array of centre, radius."""
+    if obstacles is None:
+        return []
+    if _is_array(obstacles, Obstacle):
+        rows = _rows("obstacles", obstacles, d + 1, f"(n, {d + 1}) centre and radius")
+        if (rows[:, d] < 0).any():
+            raise InvalidArgumentError("obstacles: a radius (last column) is negative")
+        return [Obstacle(row[:d], float(row[d])) for row in rows]
+    out = []
+    for n, o in enumerate(obstacles):
+        if not isinstance(o, Obstacle):
+            raise InvalidArgumentError(
+                f"obstacles[{n}]: expected an Obstacle or an (n, {d + 1}) array,"
+                f" got {type(o).__name__}"
+            )
+        centre = np.asarray(o.centre, float)
+        if (
+            centre.shape != (d,)
+            or not np.isfinite(centre).all()
+            or not (np.isfinite(o.radius) and o.radius >= 0)
+            or not (np.isfinite(o.margin) and o.margin >= 0)
+        ):
+            raise InvalidArgumentError(
+                f"obstacles[{n}]: needs a finite ({d},) centre and radius, margin >= 0,"
+                f" got {o.centre}, {o.radius}, {o.margin}"
+            )
+        out.append(Obstacle(centre, float(o.radius), float(o.margin)))
+    return out
+
+
+def _is_array(value: object, kind: type) -> bool:
+    """True for array-like input (ndarray or nested numbers), False for a sequence of ``kind``."""
+    if isinstance(value, np.ndarray):
+        return True
+    items = list(value)  # type: ignore[call-overload]
+    return bool(items) and not any(isinstance(v, kind) for v in items)
+
+
+def _rows(name: str, value: object, width: int, what: str) -> np.ndarray:
+    """``value`` as a finite (n, width) float array; an empty input gives (0, width)."""
+    try:
+        rows = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgumentError(
+            f"{name}: expected {what}, got an array of another kind"
+        ) from exc
+    if rows.size == 0:
+        return rows.reshape(0, width)
+    if rows.ndim != 2 or rows.shape[1] != width:
+        raise InvalidArgumentError(f"{name}: expected {what}, got shape {rows.shape}")
+    if not np.isfinite(rows).all():
+        raise InvalidArgumentError(f"{name}: contains NaN or inf")
+    return rows
+
+
 def as_constraints(
-    waypoints: Sequence[Waypoint] | None, obstacles: Sequence[Obstacle] | None, d: int
+    waypoints: Sequence[Waypoint] | np.ndarray | None,
+    obstacles: Sequence[Obstacle] | np.ndarray | None,
+    d: int,
+    waypoint_tolerance: float | None = None,
 ) -> tuple[list[Waypoint], list[Obstacle]]:
-    """Validate the constraints of one task: positions of dimension d, finite, sizes >= 0."""
-    wps = [Waypoint(np.asarray(w.position, float), float(w.tolerance)) for w in waypoints or ()]
-    obs = [
-        Obstacle(np.asarray(o.centre, float), float(o.radius), float(o.margin))
-        for o in obstacles or ()
-    ]
-    for w in wps:
-        if w.position.shape != (d,) or not np.isfinite(w.position).all() or not w.tolerance >= 0:
-            raise TpiError(f"waypoint {w.position}: needs a finite ({d},) position, tolerance >= 0")
-    for o in obs:
-        if o.centre.shape != (d,) or not np.isfinite(o.centre).all() or not o.radius >= 0:
-            raise TpiError(f"obstacle {o.centre}: needs a finite ({d},) centre, radius >= 0")
-    return wps, obs
+    """Validate the constraints of one task (``as_waypoints``, ``as_obstacles``)."""
+    return as_waypoints(waypoints, d, waypoint_tolerance), as_obstacles(obstacles, d)
+
+
+def spread_shift(steps: int, shifts: dict[int, np.ndarray]) -> np.ndarray:
+    """A smooth displacement (steps, d) of a path that is ``shifts[l]`` at each pinned step l.
+
+    The displacement is 0 at both ends (unless an end step is pinned) and blends between
+    consecutive knots by the smoothstep h(u) = 3u² - 2u³ over the steps (normalised time), whose
+    slope is 0 at every knot: the correction that pulls the path through a waypoint is spread
+    over the whole stretch between its neighbouring knots instead of making a kink.
+    """
+    d = len(next(iter(shifts.values())))
+    knots = {0: np.zeros(d), steps - 1: np.zeros(d), **shifts}
+    order = sorted(knots)
+    out = np.zeros((steps, d))
+    out[order[0]] = knots[order[0]]
+    for a, b in pairwise(order):
+        u = np.linspace(0.0, 1.0, b - a + 1)[:, None]
+        h = u * u * (3.0 - 2.0 * u)
+        out[a : b + 1] = knots[a] * (1.0 - h) + knots[b] * h
+    return out

@@ -1,27 +1,41 @@
 """Template fusion: warp several templates to the task, average them on one time base, then plan.
 
 This is the paper's "weighted approach towards template selection" (VII): each template is warped
-to the task by its own control points, the warped paths are brought to a common number of steps
-(their weighted-mean length, cubic spline over normalised time), averaged with normalised weights,
-and the average is planned as a template already in task space (identity control points), so the
-cloud, the minimum-energy route and the plan adjustment still meet the task's waypoints.
+to the task by its own control points, the warped paths are aligned and averaged with normalised
+weights on their weighted-mean number of steps, and the average is planned as a template already
+in task space (identity control points), so the cloud, the minimum-energy route and the plan
+adjustment still meet the task's waypoints.
+
+Alignment (``align``): ``"arclength"`` (default) averages the points where the paths reach the
+same fraction of their length, at the weighted-mean time of that fraction, so the fused shape is
+not blurred by paths that are faster in one part and slower in another while the fused timing is
+the mean timing; ``"time"`` averages the points at equal normalised times. Weighting
+(``bending_weights``, default on): each given weight is multiplied by exp(-E / median E), E the
+bending energy of the template's warp (``Warp.bending_energy``), so templates whose scene must be
+bent least to fit the task, the most similar ones, count most; the rule is scale-free.
+
+Measured on the recorded sets of ``../shared/realdemos`` (``benchmarks/bench_realdemos.py``, mean
+arc-length MSD relative to ProMP): time alignment, equal weights 1.35 on 3D_Cshape_bottom, 1.20
+on 3D_viapoint_3, 2.56 on lasa_BendedLine; arc-length alignment and bending weights 0.63, 0.99
+and 1.14 (README, "Recorded demonstrations").
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.imitation.correspond import distinct_pairs
-from tpi_logs.imitation.warp import fit_warp
+from tpi_logs.imitation.warp import Kernel, fit_warp
 from tpi_logs.resample import resample
 
 if TYPE_CHECKING:
-    from tpi_logs.imitation.adjust import Waypoint
+    from tpi_logs.imitation.adjust import Adjust, Obstacle, Waypoint
     from tpi_logs.imitation.plan import Plan
 
 
@@ -37,11 +51,62 @@ def normalised_weights(weights: Sequence[float] | np.ndarray | None, count: int)
     return w / w.sum()
 
 
-def fuse_paths(paths: Sequence[np.ndarray], weights: Sequence[float] | None = None) -> np.ndarray:
-    """Weighted mean of ``paths`` (each (p_i, ...)) on the weighted-mean number of steps."""
+Align = Literal["arclength", "time"]
+ALIGNS: tuple[Align, ...] = get_args(Align)
+
+
+def progress(path: np.ndarray) -> np.ndarray:
+    """Fraction (p,) of ``path``'s (p, ...) length covered at each step, 0 to 1 (time if still)."""
+    flat = np.asarray(path, dtype=np.float64).reshape(len(path), -1)
+    length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(flat, axis=0), axis=1))])
+    if len(flat) < 2 or length[-1] <= 0:
+        return np.linspace(0.0, 1.0, len(flat))
+    return length / length[-1]
+
+
+def fuse_paths(
+    paths: Sequence[np.ndarray],
+    weights: Sequence[float] | None = None,
+    *,
+    align: Align = "arclength",
+) -> np.ndarray:
+    """Weighted mean of ``paths`` (each (p_i, ...)) on the weighted-mean number of steps S.
+
+    ``align="time"``: each path resampled at S equal normalised times (``resample``).
+    ``align="arclength"``: the fused progress ū(t) = Σ w_k u_k(t) (u_k = ``progress`` of path k
+    over normalised time) is the mean timing; path k contributes its point at the time it reaches
+    progress ū(t) (inverting u_k linearly, then the time spline of ``resample``). Identical paths
+    fuse to themselves exactly under both.
+    """
+    if align not in ALIGNS:
+        raise InvalidArgumentError(f"fusion: align must be one of {ALIGNS}, got {align!r}")
     w = normalised_weights(weights, len(paths))
     steps = max(2, round(float(np.dot(w, [len(p) for p in paths]))))
-    return np.einsum("k,k...->...", w, np.stack([resample(p, steps) for p in paths]))
+    paths = [np.asarray(p, dtype=np.float64) for p in paths]
+    if align == "time":
+        return np.einsum("k,k...->...", w, np.stack([resample(p, steps) for p in paths]))
+    t = np.linspace(0.0, 1.0, steps)
+    times = [np.linspace(0.0, 1.0, len(p)) for p in paths]
+    fractions = [progress(p) for p in paths]
+    mean = np.dot(w, [np.interp(t, tk, uk) for tk, uk in zip(times, fractions, strict=True)])
+    out = np.zeros((steps, *paths[0].shape[1:]))
+    for wk, path, tk, uk in zip(w, paths, times, fractions, strict=True):
+        if len(path) == 1:
+            out += wk * path[0]
+            continue
+        rising = np.concatenate([[True], np.diff(uk) > 0])  # still steps do not advance
+        when = np.interp(mean, uk[rising], tk[rising])
+        out += wk * CubicSpline(tk, path, axis=0)(when)
+    return out
+
+
+def bending_weights(weights: np.ndarray, energy: Sequence[float]) -> np.ndarray:
+    """``weights`` × exp(-E / median E), renormalised (unchanged when the median E is 0)."""
+    e = np.asarray(energy, dtype=np.float64)
+    ref = float(np.median(e))
+    if not ref > 0:
+        return weights
+    return normalised_weights(weights * np.exp(-e / ref), len(e))
 
 
 def warped_path(
@@ -49,9 +114,11 @@ def warped_path(
     template_points: np.ndarray,
     task_points: np.ndarray,
     lam: float = 0.0,
+    *,
+    kernel: Kernel = "thin_plate_spline",
 ) -> tuple[np.ndarray, tuple[str, ...]]:
     """The template path mapped into the task by the thin-plate spline of its control points."""
-    warp = fit_warp(template_points, task_points, lam=lam)
+    warp = fit_warp(template_points, task_points, lam=lam, kernel=kernel)
     return warp.apply(template_path), warp.warnings
 
 
@@ -68,33 +135,66 @@ def imitate_fused(
     templates: Sequence[tuple[np.ndarray, ...]],
     task_points: np.ndarray | None = None,
     *,
-    waypoints: Sequence[Waypoint] | None = None,
+    waypoints: Sequence[Waypoint] | np.ndarray | None = None,
+    obstacles: Sequence[Obstacle] | np.ndarray | None = None,
+    waypoint_tolerance: float | None = None,
     weights: Sequence[float] | None = None,
-    **imitate_options: object,
+    align: Align = "arclength",
+    bending: bool = True,
+    lam: float = 0.0,
+    kernel: Kernel = "thin_plate_spline",
+    adjust: Adjust = "spread",
+    radius: float = 2.0,
+    grid: float = 1.0,
+    route: str = "dp",
+    max_iterations: int = 10,
+    start: np.ndarray | None = None,
+    marker: int = -1,
 ) -> Plan:
     """One plan from several templates: ``(template_path, template_points)`` pairs sharing the
     ``task_points``, or ``(template_path, template_points, task_points)`` triples of their own.
 
-    Each path is warped to the task by its own thin-plate spline, the warped paths are fused
-    (``fuse_paths``) and the fusion is planned by the core's ``imitate`` as a template already in
-    task space: identity control points at every task control point, so the cloud, the route and
-    the plan adjustment run on the fused path and ``waypoints`` are met as in a single plan. The
-    weights and the per-template warp warnings are recorded in the plan's ``warnings``.
+    Each path is warped to the task by its own thin-plate spline (``lam``, ``kernel``), the
+    warped paths are fused (``fuse_paths`` with ``align``; ``weights``, default equal, times
+    ``bending_weights`` when ``bending``) and the fusion is planned by the
+    core's ``imitate`` as a template already in task space: identity control points at every task
+    control point, so the cloud, the route and the plan adjustment run on the fused path and
+    ``waypoints`` and ``obstacles`` are met as in a single plan. The other keyword arguments are
+    ``imitate``'s. The weights and the per-template warp warnings are recorded in the plan's
+    ``warnings`` (after ``bending_weights``).
     """
     # the core planner lands beside this module; imported here so the fusion helpers stand alone
     from tpi_logs.imitation.plan import imitate
 
     items = [_unpack(t, task_points, n) for n, t in enumerate(templates)]
     w = normalised_weights(weights, len(items))
-    lam = float(imitate_options.get("lam", 0.0))  # type: ignore[arg-type]
-    warped, notes = [], []
+    warped, notes, energy = [], [], []
     for n, (path, source, target) in enumerate(items):
-        mapped, warnings = warped_path(path, source, target, lam)
-        warped.append(mapped)
-        notes.extend(f"template {n}: {note}" for note in warnings)
-    fused = fuse_paths(warped, w)
+        warp = fit_warp(source, target, lam=lam, kernel=kernel)
+        warped.append(warp.apply(path))
+        energy.append(warp.bending_energy)
+        notes.extend(f"template {n}: {note}" for note in warp.warnings)
+    if bending:
+        w = bending_weights(w, energy)
+    fused = fuse_paths(warped, w, align=align)
     anchors = task_anchors([target for _, _, target in items], tol=1e-9 * _extent(fused))
-    plan = imitate(fused, anchors, anchors, waypoints=waypoints, **imitate_options)
+    plan = imitate(
+        fused,
+        anchors,
+        anchors,
+        waypoints=waypoints,
+        obstacles=obstacles,
+        waypoint_tolerance=waypoint_tolerance,
+        lam=lam,
+        kernel=kernel,
+        adjust=adjust,
+        radius=radius,
+        grid=grid,
+        route=route,
+        max_iterations=max_iterations,
+        start=start,
+        marker=marker,
+    )
     summary = f"fused {len(items)} templates, weights " + " ".join(f"{x:.3f}" for x in w)
     return replace(plan, warnings=(summary, *notes, *plan.warnings))
 

@@ -18,17 +18,20 @@ from functools import cached_property
 
 import numpy as np
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.imitation.adjust import (
+    ADJUSTS,
+    Adjust,
     Check,
     Obstacle,
     Waypoint,
     as_constraints,
     check_constraints,
+    spread_shift,
 )
 from tpi_logs.imitation.cloud import Cloud, candidate_cloud
 from tpi_logs.imitation.route import ROUTES, route
-from tpi_logs.imitation.warp import Warp, WarpBatch, fit_warps
+from tpi_logs.imitation.warp import Kernel, Warp, WarpBatch, check_kernel, fit_warps
 
 _NONE = np.zeros(0, bool)
 _NONE.flags.writeable = False
@@ -50,7 +53,7 @@ class Plan:
     """One imitated path and how it was made (units are the template path's: px or metres)."""
 
     path: np.ndarray  # routed path, the template path's shape (p, d) or (p, m, d)
-    mapped: np.ndarray  # warped template path before routing, same shape
+    mapped: np.ndarray  # warped template path (plus the "spread" IPA shift) before routing
     control_source: np.ndarray  # (k', d) template control points used, IPA pairs appended
     control_target: np.ndarray  # (k', d) their task positions
     cost: np.ndarray  # route energy (eq 9) per marker: () for (p, d) paths, (m,) otherwise
@@ -87,9 +90,12 @@ def imitate(
     template_points: np.ndarray,
     task_points: np.ndarray,
     *,
-    waypoints: Sequence[Waypoint] | None = None,
-    obstacles: Sequence[Obstacle] | None = None,
+    waypoints: Sequence[Waypoint] | np.ndarray | None = None,
+    obstacles: Sequence[Obstacle] | np.ndarray | None = None,
+    waypoint_tolerance: float | None = None,
     lam: float = 0.0,
+    kernel: Kernel = "thin_plate_spline",
+    adjust: Adjust = "spread",
     radius: float = 2.0,
     grid: float = 1.0,
     route: str = "dp",
@@ -97,7 +103,41 @@ def imitate(
     start: np.ndarray | None = None,
     marker: int = -1,
 ) -> Plan:
-    """Plan the task path by imitating ``template_path`` (see the module docstring)."""
+    """Plan the task path by imitating ``template_path`` (see the module docstring).
+
+    Parameters
+    ----------
+    template_path : array_like, shape (p, d) or (p, m, d)
+        The demonstrated path (d = 2 image pixels or d = 3 world units).
+    template_points, task_points : array_like, shape (k, d)
+        Control points P_i of the template and their positions P_o in the task.
+    waypoints : sequence of Waypoint, or array_like of shape (n, d), optional
+        Points the route of ``marker`` must pass; array rows share ``waypoint_tolerance``
+        (default ``Waypoint.tolerance``).
+    obstacles : sequence of Obstacle, or array_like of shape (n, d + 1), optional
+        Discs/spheres to stay out of; array rows are centre and radius (margin 0).
+    lam : float
+        Thin-plate regulariser λ >= 0 (0 interpolates the control points).
+    kernel : {"thin_plate_spline", "linear"}
+        Radial kernel of the warp, r² log r or -r (``warp`` module).
+    adjust : {"spread", "pair"}
+        How Iterative Plan Adjustment fixes an unmet constraint (``adjust.ADJUSTS``).
+    radius, grid : float
+        Candidate cloud radius ρ and lattice step, in path units.
+    route : {"dp", "single"}
+        Exact dynamic programme or the paper's single-pass rule.
+    max_iterations : int
+        Cap on IPA re-warps.
+    start : array_like, shape (d,) or (m, d), optional
+        Where each marker's route starts (default: its warped first point).
+    marker : int
+        The marker the constraints act on.
+
+    Raises
+    ------
+    InvalidArgumentError
+        A wrong shape, NaN or value, naming the argument.
+    """
     return imitate_batch(
         [template_path],
         [template_points],
@@ -105,7 +145,10 @@ def imitate(
         waypoints=[waypoints],
         obstacles=[obstacles],
         starts=[start],
+        waypoint_tolerance=waypoint_tolerance,
         lam=lam,
+        kernel=kernel,
+        adjust=adjust,
         radius=radius,
         grid=grid,
         route=route,
@@ -125,6 +168,8 @@ class _Task:
     waypoints: list[Waypoint]
     obstacles: list[Obstacle]
     pinned: set[int]
+    shifts: dict[int, np.ndarray] = field(default_factory=dict)  # spread: step -> (d,) shift
+    wp_steps: dict[int, int] = field(default_factory=dict)  # spread: waypoint -> its step
 
 
 def imitate_batch(
@@ -132,10 +177,13 @@ def imitate_batch(
     template_points: Sequence[np.ndarray],
     task_points: Sequence[np.ndarray],
     *,
-    waypoints: Sequence[Sequence[Waypoint] | None] | None = None,
-    obstacles: Sequence[Sequence[Obstacle] | None] | None = None,
+    waypoints: Sequence[Sequence[Waypoint] | np.ndarray | None] | None = None,
+    obstacles: Sequence[Sequence[Obstacle] | np.ndarray | None] | None = None,
     starts: Sequence[np.ndarray | None] | None = None,
+    waypoint_tolerance: float | None = None,
     lam: float = 0.0,
+    kernel: Kernel = "thin_plate_spline",
+    adjust: Adjust = "spread",
     radius: float = 2.0,
     grid: float = 1.0,
     route: str = "dp",
@@ -157,16 +205,27 @@ def imitate_batch(
     if not B or len(template_points) != B or len(task_points) != B:
         raise TpiError("imitate: need as many template paths as template and task point sets")
     tasks, single = _tasks(
-        template_paths, template_points, task_points, waypoints, obstacles, starts
+        template_paths,
+        template_points,
+        task_points,
+        waypoints,
+        obstacles,
+        starts,
+        waypoint_tolerance,
     )
     m, d = tasks[0].path.shape[1:]
     if not -m <= marker < m:
-        raise TpiError(f"imitate: marker {marker} out of range for {m} marker(s)")
+        raise InvalidArgumentError(f"imitate: marker {marker} out of range for {m} marker(s)")
+    check_kernel(kernel)
+    if adjust not in ADJUSTS:
+        raise InvalidArgumentError(f"imitate: adjust must be one of {ADJUSTS}, got {adjust!r}")
     clearance = max(radius, grid * np.sqrt(d) / 2)
     results: list[dict] = [{} for _ in range(B)]
     todo = list(range(B))
     for iteration in range(max_iterations + 1):
-        _solve([tasks[b] for b in todo], [results[b] for b in todo], lam, radius, grid, route)
+        _solve(
+            [tasks[b] for b in todo], [results[b] for b in todo], lam, kernel, radius, grid, route
+        )
         again = []
         for b in todo:
             task, res = tasks[b], results[b]
@@ -180,7 +239,7 @@ def imitate_batch(
             res["check"] = check
             if check.satisfied or iteration == max_iterations:
                 continue
-            if _add_pairs(task, check, marker):
+            if _adjust(task, check, res["path"][:, marker], marker, adjust):
                 again.append(b)
             else:
                 res["stuck"] = True
@@ -190,7 +249,9 @@ def imitate_batch(
     return [_plan(r, one) for r, one in zip(results, single, strict=True)]
 
 
-def _tasks(paths, sources, targets, waypoints, obstacles, starts) -> tuple[list[_Task], list[bool]]:
+def _tasks(
+    paths, sources, targets, waypoints, obstacles, starts, tolerance
+) -> tuple[list[_Task], list[bool]]:
     """Check the shapes of a batch's inputs; paths become (p, m, d). Values are checked later."""
     B = len(paths)
     waypoints = waypoints if waypoints is not None else [None] * B
@@ -225,12 +286,12 @@ def _tasks(paths, sources, targets, waypoints, obstacles, starts) -> tuple[list[
             start = np.broadcast_to(np.asarray(start, dtype=float), shape).copy()
             if np.isinf(start).any() or (np.isnan(start).any(-1) != np.isnan(start).all(-1)).any():
                 raise TpiError(f"start {b}: inf, or a marker with only some coordinates NaN")
-        wps, obs = as_constraints(waypoints[b], obstacles[b], shape[1])
+        wps, obs = as_constraints(waypoints[b], obstacles[b], shape[1], tolerance)
         tasks.append(_Task(path, src, dst, start, wps, obs, set()))
     return tasks, single
 
 
-def _solve(tasks: list[_Task], results: list[dict], lam, radius, grid, method) -> None:
+def _solve(tasks: list[_Task], results: list[dict], lam, kernel, radius, grid, method) -> None:
     """Warp, cloud and route a padded batch of tasks; results go into ``results``."""
     n = len(tasks)
     m, d = tasks[0].path.shape[1:]
@@ -250,8 +311,12 @@ def _solve(tasks: list[_Task], results: list[dict], lam, radius, grid, method) -
     bad = ~np.isfinite(paths).all((1, 2, 3))
     if bad.any():
         raise TpiError(f"template path {int(np.flatnonzero(bad)[0])}: contains NaN or inf")
-    warps = fit_warps(src, dst, np.arange(K)[None, :] < counts[:, None], lam=lam)
+    warps = fit_warps(src, dst, np.arange(K)[None, :] < counts[:, None], lam=lam, kernel=kernel)
     mapped = warps.apply(paths.reshape(n, P * m, d)).reshape(n, P, m, d)
+    for i, t in enumerate(tasks):
+        if t.shifts:
+            p = lengths[i]
+            mapped[i, :p] += spread_shift(p, t.shifts)[:, None]  # every marker alike
     by_marker = mapped.transpose(0, 2, 1, 3)  # (n, m, P, d): one route per marker
     cloud = candidate_cloud(by_marker, radius, grid)
     starts = by_marker[:, :, 0].copy()
@@ -276,6 +341,24 @@ def _solve(tasks: list[_Task], results: list[dict], lam, radius, grid, method) -
         res["index"] = i
         res["source"] = t.source
         res["target"] = t.target
+
+
+def _adjust(task: _Task, check: Check, route: np.ndarray, marker: int, how: str) -> bool:
+    """Fix the unmet constraints for the next re-warp; False when nothing could be changed.
+
+    "pair": new control pairs (``_add_pairs``). "spread": each fix (step → target) adds the
+    route's miss at that step to the step's shift (``spread_shift``); a waypoint keeps the step
+    it was first fixed at, an obstacle fixes its deepest offending step of this iteration.
+    """
+    if how == "pair":
+        return _add_pairs(task, check, marker)
+    unmet = np.flatnonzero(~check.waypoints_met) if len(route) > 1 else np.zeros(0, int)
+    steps = list(check.steps)
+    for n, i in enumerate(unmet):
+        steps[n] = task.wp_steps.setdefault(int(i), steps[n])
+    for step, target in zip(steps, check.targets, strict=True):
+        task.shifts[step] = task.shifts.get(step, 0.0) + target - route[step]
+    return bool(steps)
 
 
 def _add_pairs(task: _Task, check: Check, marker: int) -> bool:

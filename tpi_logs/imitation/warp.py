@@ -1,8 +1,13 @@
 """Thin-plate spline warp from template control points to task control points (paper, eqs 2-8).
 
-Kernels: in 2-D (image pixels) φ(r) = r² log r, the paper's eq (5); in 3-D (world metres)
-φ(r) = -r, the biharmonic Green's function in three dimensions, so that the fitted map minimises
-the 3-D bending energy ∫ |∇²f|² (the r² log r kernel is only the 2-D minimiser). With regulariser λ
+Kernels (``kernel=``, scipy ``RBFInterpolator``'s names): ``"thin_plate_spline"`` φ(r) = r² log r,
+the paper's eq (5), the default in 2-D and 3-D; ``"linear"`` φ(r) = -r, the biharmonic Green's
+function in three dimensions (the map minimising the 3-D bending energy ∫ |∇²f|²). The default is
+chosen by measurement: on the recorded demonstrations of ``../shared/realdemos`` the r² log r
+warp is closer to the human than -r in 3-D (mean arc-length MSD relative to DMP 0.31 against 0.53
+on 3D_Cshape_bottom, 1.00 against 1.13 on 3D_viapoint_3) and on 9 of the 10 LASA shapes in 2-D
+(README, "Recorded demonstrations"); -r is smooth nowhere at its centres (a cusp), which a re-warp
+through a waypoint turns into a kink of the path. With regulariser λ
 the system of eq (8) becomes ``[[Φ + λI, L], [Lᵀ, 0]]``; λ = 0 interpolates exactly. The system is
 solved in normalised coordinates (control points centred, unit RMS radius) for conditioning.
 
@@ -17,18 +22,32 @@ image plane with the mean in-plane scale). NaN or inf raises ``TpiError``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError, TpiError
 
 _RANK_TOL = 1e-9  # relative singular value below which template points are affinely dependent
 _DUP_TOL = 1e-9  # relative distance below which two template points are duplicates
 
 
-def _kernel(sq: np.ndarray, d: int) -> np.ndarray:
-    """φ from squared distances, in place: r² log r = ½ r² log r² in 2-D (0 at r = 0), -r in 3-D."""
-    if d == 2:
+Kernel = Literal["thin_plate_spline", "linear"]
+KERNELS: tuple[Kernel, ...] = get_args(Kernel)
+"""Radial kernels (scipy ``RBFInterpolator``'s names): φ(r) = r² log r and φ(r) = -r."""
+_DEGREE = {"thin_plate_spline": 2, "linear": 1}  # φ(s r) = s^degree φ(r), up to an affine term
+
+
+def check_kernel(kernel: str) -> Kernel:
+    """``kernel`` if it is one of ``KERNELS``, else an ``InvalidArgumentError`` naming it."""
+    if kernel not in KERNELS:
+        raise InvalidArgumentError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+    return kernel  # type: ignore[return-value]
+
+
+def _kernel(sq: np.ndarray, kernel: str) -> np.ndarray:
+    """φ from squared distances, in place: r² log r = ½ r² log r² (0 at r = 0), or -r."""
+    if kernel == "thin_plate_spline":
         out = np.log(sq + 1e-300)  # finite at r = 0, where the factor r² makes φ exactly 0
         out *= sq
         out *= 0.5
@@ -65,6 +84,7 @@ class Warp:
     bending_energy: float
     kind: str
     warnings: tuple[str, ...] = ()
+    kernel: Kernel = "thin_plate_spline"
 
     @property
     def dim(self) -> int:
@@ -75,7 +95,9 @@ class Warp:
         """Map points (..., d) of template space into task space."""
         pts = np.asarray(points, dtype=float)
         x = (pts.reshape(-1, self.dim) - self.centre) / self.scale
-        out = _apply(x[None], self.control[None], self.weights[None], self.affine[None])
+        out = _apply(
+            x[None], self.control[None], self.weights[None], self.affine[None], self.kernel
+        )
         return out[0].reshape(pts.shape)
 
 
@@ -92,6 +114,7 @@ class WarpBatch:
     bending_energy: np.ndarray  # (B,)
     kinds: list[str]
     warnings: list[tuple[str, ...]]
+    kernel: Kernel = "thin_plate_spline"
 
     def __len__(self) -> int:
         return len(self.scale)
@@ -107,34 +130,44 @@ class WarpBatch:
             float(self.bending_energy[i]),
             self.kinds[i],
             self.warnings[i],
+            self.kernel,
         )
 
     def apply(self, points: np.ndarray) -> np.ndarray:
         """Map points (B, n, d) of each template space through its own warp → (B, n, d)."""
         pts = np.asarray(points, dtype=float)
         x = (pts - self.centre[:, None, :]) / self.scale[:, None, None]
-        return _apply(x, self.control, self.weights, self.affine)
+        return _apply(x, self.control, self.weights, self.affine, self.kernel)
 
 
-def _apply(x, control, weights, affine) -> np.ndarray:
+def _apply(x, control, weights, affine, kernel) -> np.ndarray:
     """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) on normalised points x (B, n, d).
 
     The kernel matrix is built as (B, k, n), points last, so its inner loops run over n.
     """
-    phi = _kernel(_sqdist(control, x), x.shape[-1])  # (B, k, n)
+    phi = _kernel(_sqdist(control, x), kernel)  # (B, k, n)
     bend = np.matmul(weights.transpose(0, 2, 1), phi)  # (B, d, n); padded ω are 0
     return affine[:, None, 0, :] + x @ affine[:, 1:, :] + bend.transpose(0, 2, 1)
 
 
-def fit_warp(source: np.ndarray, target: np.ndarray, lam: float = 0.0) -> Warp:
-    """Fit the thin-plate spline taking template points ``source`` (k, d) to ``target`` (k, d)."""
+def fit_warp(
+    source: np.ndarray,
+    target: np.ndarray,
+    lam: float = 0.0,
+    *,
+    kernel: Kernel = "thin_plate_spline",
+) -> Warp:
+    """Fit the thin-plate spline taking template points ``source`` (k, d) to ``target`` (k, d).
+
+    ``kernel`` is the radial kernel φ (``KERNELS``, see the module docstring).
+    """
     src = np.asarray(source, dtype=float)
     dst = np.asarray(target, dtype=float)
     if src.ndim != 2 or src.shape != dst.shape:
         raise TpiError(
             f"control points: template {src.shape} and task {dst.shape} must both be (k, d)"
         )
-    return fit_warps(src[None], dst[None], lam=lam)[0]
+    return fit_warps(src[None], dst[None], lam=lam, kernel=kernel)[0]
 
 
 def fit_warps(
@@ -143,6 +176,7 @@ def fit_warps(
     mask: np.ndarray | None = None,
     *,
     lam: float = 0.0,
+    kernel: Kernel = "thin_plate_spline",
 ) -> WarpBatch:
     """Fit B warps at once: ``sources``/``targets`` (B, k, d) padded, ``mask`` (B, k) real rows.
 
@@ -160,6 +194,7 @@ def fit_warps(
     if not np.isfinite(lam) or lam < 0:
         raise TpiError(f"warp: regularisation λ must be finite and >= 0, got {lam}")
     B, k, d = src.shape
+    kernel = check_kernel(kernel)
     mask = np.ones((B, k), bool) if mask is None else np.array(mask, bool)
     src = np.where(mask[..., None], src, 0.0)  # padded rows may hold anything
     dst = np.where(mask[..., None], dst, 0.0)
@@ -183,11 +218,13 @@ def fit_warps(
     energy = np.zeros(B)
     if regular.any():
         r = slice(None) if regular.all() else regular  # views, not copies, in the usual case
-        weights[r], affine[r], energy[r] = _solve_tps(x[r], dst[r], dist[r], mask[r], lam, scale[r])
+        weights[r], affine[r], energy[r] = _solve_tps(
+            x[r], dst[r], dist[r], mask[r], lam, scale[r], kernel
+        )
     kinds = ["tps"] * B
     warnings: list[tuple[str, ...]] = [()] * B
     for b in np.flatnonzero(~regular):
-        one = _fit_degenerate(src[b][mask[b]], dst[b][mask[b]], lam)
+        one = _fit_degenerate(src[b][mask[b]], dst[b][mask[b]], lam, kernel)
         keep = np.zeros(k, bool)
         keep[: len(one.control)] = True
         centre[b], scale[b], energy[b], kinds[b], warnings[b] = (
@@ -199,7 +236,7 @@ def fit_warps(
         )
         x[b], weights[b], mask[b] = 0.0, 0.0, keep
         x[b][keep], weights[b][keep], affine[b] = one.control, one.weights, one.affine
-    return WarpBatch(centre, scale, x, weights, affine, mask, energy, kinds, warnings)
+    return WarpBatch(centre, scale, x, weights, affine, mask, energy, kinds, warnings, kernel)
 
 
 def _normalise(src: np.ndarray, mask: np.ndarray):
@@ -213,15 +250,16 @@ def _normalise(src: np.ndarray, mask: np.ndarray):
     return centre, scale, centred / scale[:, None, None]
 
 
-def _solve_tps(x, dst, sq, mask, lam, scale):
+def _solve_tps(x, dst, sq, mask, lam, scale, kernel):
     """Solve the stacked systems of eq (8) (+λI) for normalised, regular control points."""
     B, k, d = x.shape
     m = mask.astype(float)
     A = np.zeros((B, k + d + 1, k + d + 1))
-    phi = _kernel(sq, d) * m[:, :, None] * m[:, None, :]
+    phi = _kernel(sq, kernel) * m[:, :, None] * m[:, None, :]
     eye = np.eye(k)
     # λ is in the units of the kernel in original coordinates; ours is normalised by `scale`.
-    lam_n = lam / scale ** (4 - d)
+    degree = _DEGREE[kernel]
+    lam_n = lam / scale**degree
     A[:, :k, :k] = phi + eye * np.where(mask, lam_n[:, None], 1.0)[:, None, :]
     L = np.concatenate([m[..., None], x * m[..., None]], axis=2)
     A[:, :k, k:] = L
@@ -230,11 +268,11 @@ def _solve_tps(x, dst, sq, mask, lam, scale):
     rhs[:, :k] = dst * m[..., None]
     sol = np.linalg.solve(A, rhs)
     weights, affine = sol[:, :k], sol[:, k:]
-    energy = np.einsum("bid,bij,bjd->b", weights, phi, weights) * scale ** (d - 4)
+    energy = np.einsum("bid,bij,bjd->b", weights, phi, weights) / scale**degree
     return weights, affine, np.maximum(energy, 0.0)
 
 
-def _fit_degenerate(src: np.ndarray, dst: np.ndarray, lam: float) -> Warp:
+def _fit_degenerate(src: np.ndarray, dst: np.ndarray, lam: float, kernel: Kernel) -> Warp:
     """Merge duplicate template points, then fit TPS or the documented lower-order map."""
     d = src.shape[1]
     notes: list[str] = []
@@ -258,8 +296,10 @@ def _fit_degenerate(src: np.ndarray, dst: np.ndarray, lam: float) -> Warp:
     sv = np.linalg.svd(x[0], compute_uv=False)
     rank = int((sv > _RANK_TOL * max(sv[0], 1e-300)).sum()) if sv[0] > 0 else 0
     if rank == d:
-        w, a, e = _solve_tps(x, dst[None], _sqdist(x, x), mask, lam, scale)
-        return Warp(centre[0], float(scale[0]), x[0], w[0], a[0], float(e[0]), "tps", tuple(notes))
+        w, a, e = _solve_tps(x, dst[None], _sqdist(x, x), mask, lam, scale, kernel)
+        return Warp(
+            centre[0], float(scale[0]), x[0], w[0], a[0], float(e[0]), "tps", tuple(notes), kernel
+        )
     if rank == 0:
         M = np.eye(d)
         kind = "translation"
@@ -277,7 +317,7 @@ def _fit_degenerate(src: np.ndarray, dst: np.ndarray, lam: float) -> Warp:
     centre, scale = src.mean(0), 1.0
     affine = np.vstack([t + M @ centre, scale * M.T])
     zeros = np.zeros((0, d))
-    return Warp(centre, scale, zeros, zeros, affine, 0.0, kind, tuple(notes))
+    return Warp(centre, scale, zeros, zeros, affine, 0.0, kind, tuple(notes), kernel)
 
 
 def _goal(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
