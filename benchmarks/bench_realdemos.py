@@ -33,9 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from tpi_logs.evaluation.metrics import equal_length_metrics, resample
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import imitate
+from tpi_logs.metrics import equal_length_metrics
+from tpi_logs.resample import resample
 
 SAMPLES = 200  # score resolution (README protocol)
 PROMP_STEPS = 100  # ProMP training resolution (normalised time)
@@ -79,7 +80,7 @@ class Scores:
     def add(self, plan: np.ndarray, human: np.ndarray, mm: float, via: np.ndarray | None) -> None:
         plan, human = plan * mm, human * mm
         arc = equal_length_metrics(
-            resample(plan, SAMPLES, by="arclength"), resample(human, SAMPLES, by="arclength")
+            resample(plan, SAMPLES, basis="arc"), resample(human, SAMPLES, basis="arc")
         )
         timed = equal_length_metrics(resample(plan, SAMPLES), resample(human, SAMPLES))
         self.arc.append(arc.msd)

@@ -41,6 +41,20 @@ Method = Literal["tpi", "fused", "dmp"]
 """How a cell of the study was planned: one template, fused templates, or the DMP baseline."""
 METHODS: tuple[Method, ...] = get_args(Method)
 
+Kernel = Literal["thin_plate_spline", "linear"]
+"""The warp's radial kernel φ (scipy ``RBFInterpolator``'s names): r² log r, or -r."""
+KERNELS: tuple[Kernel, ...] = get_args(Kernel)
+
+Adjust = Literal["spread", "pair"]
+"""How Iterative Plan Adjustment fixes an unmet constraint: a smooth displacement of the warped
+path, or the paper's new control pair for the warp."""
+ADJUSTS: tuple[Adjust, ...] = get_args(Adjust)
+
+Align = Literal["arclength", "time"]
+"""How fusion aligns the warped templates before averaging them: at equal fractions of their
+length (at the mean timing), or at equal normalised times."""
+ALIGNS: tuple[Align, ...] = get_args(Align)
+
 T = TypeVar("T", bound=str)
 
 

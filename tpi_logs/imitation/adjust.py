@@ -22,17 +22,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import pairwise
-from typing import Literal, get_args
 
 import numpy as np
 
 from tpi_logs.errors import InvalidArgumentError
-
-Adjust = Literal["spread", "pair"]
-ADJUSTS: tuple[Adjust, ...] = get_args(Adjust)
-"""How an unmet constraint is fixed: "spread" (default) adds to the warped path the smooth
-displacement ``spread_shift`` that takes the chosen route step onto its target; "pair" is the
-paper's IPA step, a new control pair (that step's template point → the target) for the warp."""
 
 
 @dataclass(frozen=True)

@@ -24,18 +24,20 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
-from typing import TYPE_CHECKING, Literal, get_args
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from tpi_logs.errors import InvalidArgumentError, TpiError
+from tpi_logs.choices import ALIGNS, Align, Kernel, check
+from tpi_logs.errors import TpiError
 from tpi_logs.imitation.correspond import distinct_pairs
-from tpi_logs.imitation.warp import Kernel, fit_warp
+from tpi_logs.imitation.warp import fit_warp
 from tpi_logs.resample import resample
 
 if TYPE_CHECKING:
-    from tpi_logs.imitation.adjust import Adjust, Obstacle, Waypoint
+    from tpi_logs.choices import Adjust
+    from tpi_logs.imitation.adjust import Obstacle, Waypoint
     from tpi_logs.imitation.plan import Plan
 
 
@@ -49,10 +51,6 @@ def normalised_weights(weights: Sequence[float] | np.ndarray | None, count: int)
     if not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
         raise TpiError(f"fusion: weights must be finite, >= 0 and not all 0, got {w.tolist()}")
     return w / w.sum()
-
-
-Align = Literal["arclength", "time"]
-ALIGNS: tuple[Align, ...] = get_args(Align)
 
 
 def progress(path: np.ndarray) -> np.ndarray:
@@ -78,8 +76,7 @@ def fuse_paths(
     progress ū(t) (inverting u_k linearly, then the time spline of ``resample``). Identical paths
     fuse to themselves exactly under both.
     """
-    if align not in ALIGNS:
-        raise InvalidArgumentError(f"fusion: align must be one of {ALIGNS}, got {align!r}")
+    check("align", align, ALIGNS)
     w = normalised_weights(weights, len(paths))
     steps = max(2, round(float(np.dot(w, [len(p) for p in paths]))))
     paths = [np.asarray(p, dtype=np.float64) for p in paths]

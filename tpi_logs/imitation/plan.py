@@ -18,10 +18,10 @@ from functools import cached_property
 
 import numpy as np
 
+from tpi_logs.choices import ADJUSTS, KERNELS, Adjust, Kernel
+from tpi_logs.choices import check as check_choice
 from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.imitation.adjust import (
-    ADJUSTS,
-    Adjust,
     Check,
     Obstacle,
     Waypoint,
@@ -31,7 +31,7 @@ from tpi_logs.imitation.adjust import (
 )
 from tpi_logs.imitation.cloud import Cloud, candidate_cloud
 from tpi_logs.imitation.route import ROUTES, route
-from tpi_logs.imitation.warp import Kernel, Warp, WarpBatch, check_kernel, fit_warps
+from tpi_logs.imitation.warp import Warp, WarpBatch, fit_warps
 
 _NONE = np.zeros(0, bool)
 _NONE.flags.writeable = False
@@ -121,7 +121,10 @@ def imitate(
     kernel : {"thin_plate_spline", "linear"}
         Radial kernel of the warp, r² log r or -r (``warp`` module).
     adjust : {"spread", "pair"}
-        How Iterative Plan Adjustment fixes an unmet constraint (``adjust.ADJUSTS``).
+        How Iterative Plan Adjustment fixes an unmet constraint (``adjust`` module): "spread"
+        adds to the warped path the smooth displacement ``spread_shift`` that takes the chosen
+        route step onto its target; "pair" is the paper's step, a new control pair (that step's
+        template point → the target) for the warp.
     radius, grid : float
         Candidate cloud radius ρ and lattice step, in path units.
     route : {"dp", "single"}
@@ -216,9 +219,8 @@ def imitate_batch(
     m, d = tasks[0].path.shape[1:]
     if not -m <= marker < m:
         raise InvalidArgumentError(f"imitate: marker {marker} out of range for {m} marker(s)")
-    check_kernel(kernel)
-    if adjust not in ADJUSTS:
-        raise InvalidArgumentError(f"imitate: adjust must be one of {ADJUSTS}, got {adjust!r}")
+    check_choice("kernel", kernel, KERNELS)
+    check_choice("adjust", adjust, ADJUSTS)
     clearance = max(radius, grid * np.sqrt(d) / 2)
     results: list[dict] = [{} for _ in range(B)]
     todo = list(range(B))

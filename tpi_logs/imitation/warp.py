@@ -22,27 +22,17 @@ image plane with the mean in-plane scale). NaN or inf raises ``TpiError``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, get_args
 
 import numpy as np
 
-from tpi_logs.errors import InvalidArgumentError, TpiError
+from tpi_logs.choices import KERNELS, Kernel, check
+from tpi_logs.errors import TpiError
 
 _RANK_TOL = 1e-9  # relative singular value below which template points are affinely dependent
 _DUP_TOL = 1e-9  # relative distance below which two template points are duplicates
 
 
-Kernel = Literal["thin_plate_spline", "linear"]
-KERNELS: tuple[Kernel, ...] = get_args(Kernel)
-"""Radial kernels (scipy ``RBFInterpolator``'s names): φ(r) = r² log r and φ(r) = -r."""
 _DEGREE = {"thin_plate_spline": 2, "linear": 1}  # φ(s r) = s^degree φ(r), up to an affine term
-
-
-def check_kernel(kernel: str) -> Kernel:
-    """``kernel`` if it is one of ``KERNELS``, else an ``InvalidArgumentError`` naming it."""
-    if kernel not in KERNELS:
-        raise InvalidArgumentError(f"kernel must be one of {KERNELS}, got {kernel!r}")
-    return kernel  # type: ignore[return-value]
 
 
 def _kernel(sq: np.ndarray, kernel: str) -> np.ndarray:
@@ -194,7 +184,7 @@ def fit_warps(
     if not np.isfinite(lam) or lam < 0:
         raise TpiError(f"warp: regularisation λ must be finite and >= 0, got {lam}")
     B, k, d = src.shape
-    kernel = check_kernel(kernel)
+    kernel = check("kernel", kernel, KERNELS)
     mask = np.ones((B, k), bool) if mask is None else np.array(mask, bool)
     src = np.where(mask[..., None], src, 0.0)  # padded rows may hold anything
     dst = np.where(mask[..., None], dst, 0.0)
