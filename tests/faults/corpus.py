@@ -7,6 +7,7 @@ import subprocess
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from mcap.reader import make_reader
 from mcap.writer import CompressionType
@@ -49,10 +50,12 @@ def copy_mcap(
     chunk_crcs: bool = True,
     data_crcs: bool = False,
     transform: Transform | None = None,
+    **writer_options: Any,
 ) -> Path:
     """``src``'s messages rewritten by mcap's own writer, uncompressed chunks.
 
-    ``transform`` gives each message's new CDR bytes, or None to drop it (default: unchanged).
+    ``transform`` gives each message's new CDR bytes, or None to drop it (default: unchanged);
+    ``writer_options`` go to mcap's ``Writer`` as they are.
     """
     with LogReader(src) as reader, dst.open("wb") as f:
         writer = McapWriter(
@@ -61,6 +64,7 @@ def copy_mcap(
             chunk_size=256 * 1024,
             enable_crcs=chunk_crcs,
             enable_data_crcs=data_crcs,
+            **writer_options,
         )
         writer.start(profile="ros2", library="test-corpus")
         channels: dict[str, int] = {}

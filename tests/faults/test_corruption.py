@@ -18,8 +18,7 @@ import cv2
 import numpy as np
 import pytest
 import simplejpeg
-from mcap.writer import CompressionType, IndexType
-from mcap.writer import Writer as McapWriter
+from mcap.writer import IndexType
 
 from tests.conftest import SampleLogs
 from tests.faults.corpus import chunk_ranges, copy_bag, copy_mcap, flip, read_all, tpi
@@ -120,37 +119,16 @@ def test_an_mcap_without_crcs_still_reads(sample: Path, tmp_path: Path) -> None:
     assert read_all(log) == expected
 
 
-def summary_less(src: Path, dst: Path) -> Path:
-    """``src`` rewritten by mcap's writer without summary or indexes (a streaming recorder)."""
-    with LogReader(src) as reader, dst.open("wb") as f:
-        writer = McapWriter(
-            f,
-            compression=CompressionType.NONE,
-            chunk_size=256 * 1024,
-            use_summary_offsets=False,
-            use_chunking=True,
-            repeat_channels=False,
-            repeat_schemas=False,
-            use_statistics=False,
-            index_types=IndexType.NONE,
-        )
-        writer.start(profile="ros2", library="test-corpus")
-        channels: dict[str, int] = {}
-        for message in reader.messages():
-            if message.topic not in channels:
-                schema = writer.register_schema(
-                    message.msgtype, "ros2msg", message.schema.definition.encode()
-                )
-                channels[message.topic] = writer.register_channel(message.topic, "cdr", schema)
-            writer.add_message(
-                channels[message.topic], message.stamp_ns, message.raw, message.stamp_ns
-            )
-        writer.finish()
-    return dst
-
-
 def test_a_flipped_chunk_of_a_summary_less_mcap_fails_its_crc(sample: Path, tmp_path: Path) -> None:
-    log = summary_less(sample, tmp_path / "stream.mcap")
+    log = copy_mcap(  # a streaming recorder: no summary, no indexes
+        sample,
+        tmp_path / "stream.mcap",
+        use_summary_offsets=False,
+        repeat_channels=False,
+        repeat_schemas=False,
+        use_statistics=False,
+        index_types=IndexType.NONE,
+    )
     assert read_all(log) > 0
     flip(log, int(log.stat().st_size * 0.5))
     with pytest.raises(LogError, match="chunk fails its CRC check"):
@@ -360,3 +338,18 @@ def test_the_issue_flips_of_a_sample_log_never_make_a_different_template(
     with TemplateStore(store_copy) as store:
         assert [s.id for s in store.summaries()] == [intact[1]], result.stdout
     assert result.returncode != 0 or "already present" in result.stdout
+
+
+def test_a_corrupt_template_can_still_be_removed(
+    store_copy: Path, intact: tuple[Path, str]
+) -> None:
+    """The way out the refusal names: ``templates rm ID`` works on the damaged row."""
+    with sqlite3.connect(store_copy) as db:
+        db.execute("UPDATE templates SET document = '{not json'")
+    listed = tpi("templates", "list", "--store", str(store_copy))
+    assert listed.returncode != 0 and len(listed.stderr.splitlines()) == 1
+    assert f"templates rm {intact[1]}" in listed.stderr
+    removed = tpi("templates", "rm", intact[1], "--store", str(store_copy))
+    assert removed.returncode == 0, removed.stderr
+    with TemplateStore(store_copy) as store:
+        assert store.summaries() == []
