@@ -16,7 +16,7 @@ from tpi_logs.evaluation.cases import StudyOptions
 from tpi_logs.evaluation.command import evaluate
 from tpi_logs.imitation.cloud import MAX_CLOUD_CELLS, candidate_cloud
 from tpi_logs.ingest.compressed import PNG_MAGIC, decode_rgb, image_size
-from tpi_logs.ingest.config import load_config
+from tpi_logs.ingest.config import config_from_options, load_config
 from tpi_logs.ingest.run import FAILED, INGESTED, ingest_paths
 from tpi_logs.logs.read import Message
 from tpi_logs.logs.schemas import typestore
@@ -168,3 +168,9 @@ def test_view_ports_out_of_range_are_refused(
 ) -> None:
     with pytest.raises(InvalidArgumentError, match=f"^{named} "):
         view([tmp_path / "log.mcap"], port=port, web_port=web_port)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -1.0, 0.0, 1e12])
+def test_a_pair_tolerance_out_of_range_is_refused(value: float) -> None:
+    with pytest.raises(InvalidArgumentError, match=r"^--pair-tolerance-ms .*in \(0, 1000\]"):
+        config_from_options(None, None, None, pair_tolerance_ms=value)

@@ -22,11 +22,13 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.ingest.discover import Overrides
 from tpi_logs.ingest.stream import StreamOptions
 from tpi_logs.vision.markers import ColourClass
 
+MAX_TOLERANCE_MS = 1000.0
+"""Largest ``--pair-tolerance-ms``: frames a second apart are no stereo pair."""
 MAX_SIDE = 65535
 """Largest width or height ``[images] max_size`` may allow (a JPEG's own limit)."""
 
@@ -115,7 +117,10 @@ def config_from_options(
     given = Overrides(left=left, right=right, marker_source=marker_source)
     stream = base.stream
     if pair_tolerance_ms is not None:
-        if not pair_tolerance_ms > 0:
-            raise TpiError(f"--pair-tolerance-ms must be positive, not {pair_tolerance_ms}")
+        if not 0 < pair_tolerance_ms <= MAX_TOLERANCE_MS:  # NaN and inf fail too
+            raise InvalidArgumentError(
+                f"--pair-tolerance-ms {pair_tolerance_ms!r}: must be a number of milliseconds "
+                f"in (0, {MAX_TOLERANCE_MS:g}]"
+            )
         stream = replace(stream, tolerance_ns=round(pair_tolerance_ms * 1e6))
     return IngestConfig(base.overrides.merged(given), stream, base.max_gap)
