@@ -26,7 +26,7 @@ def _truth_error(corr, feature_map: np.ndarray) -> np.ndarray:
 
 def test_confidence_falls_with_the_evidence():
     values = [CONFIDENCE[e] for e in EVIDENCE]
-    assert values[0] == 1.0 and all(a > b > 0 for a, b in itertools.pairwise(values))
+    assert all(1 >= a > b > 0 for a, b in itertools.pairwise(values))
 
 
 def test_relaxed_matches_are_still_verified_by_the_true_map():

@@ -14,6 +14,7 @@ from rosbags.highlevel import AnyReader
 
 from tests.conftest import SampleLogs
 from tpi_logs.errors import TpiError
+from tpi_logs.imitation.correspond import CONFIDENCE
 from tpi_logs.logs import LogFormat, LogReader
 from tpi_logs.planning import PlanOptions, load_templates, plan_task, read_task, run_plan
 from tpi_logs.planning.task import camera_mismatch
@@ -211,7 +212,7 @@ def test_a_scene_without_features_is_planned_from_the_start_and_says_so(
     empty = {c: f.with_role() for c, f in task.scene.features.items()}  # no features at all
     scene = replace(task.scene, features=empty)
     plan = plan_task(scene, load_templates(store), PlanOptions())
-    assert (plan.evidence, plan.confidence) == ("start", 0.1)
+    assert (plan.evidence, plan.confidence) == ("start", CONFIDENCE["start"])
     assert plan.parameters()["evidence"] == "start"
     assert any("rests on the start evidence" in w and "control point pairs found" in w
                for w in plan.warnings), plan.warnings  # fmt: skip
@@ -229,7 +230,7 @@ def test_a_template_whose_target_matches_nothing_is_planned_from_the_layout(
     task = read_task(demo)
     templates = load_templates(store)
     plan = plan_task(task.scene, templates, PlanOptions(), t_start=task.t_start, human=task.human)
-    assert (plan.evidence, plan.confidence) == ("layout", 0.5)
+    assert (plan.evidence, plan.confidence) == ("layout", CONFIDENCE["layout"])
     for camera in CAMERAS:
         assert plan.correspondences[camera].matched == 0
         assert plan.metrics[f"r2_time_{camera}"] > 0.7, plan.metrics
@@ -237,7 +238,7 @@ def test_a_template_whose_target_matches_nothing_is_planned_from_the_layout(
     run_plan(demo, store, out_path=out)
     with LogReader(out) as reader:
         (info,) = [reader.decode(m) for m in reader.messages(["/tpi/plan/info"])]
-    assert (info.evidence, info.confidence) == ("layout", 0.5)
+    assert (info.evidence, info.confidence) == ("layout", CONFIDENCE["layout"])
     assert json.loads(info.parameters_json)["evidence"] == "layout"
 
 

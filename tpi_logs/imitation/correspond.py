@@ -49,13 +49,14 @@ Evidence = Literal["features", "relaxed", "layout", "start"]
 """What a correspondence rests on, most reliable first (see the module docstring)."""
 EVIDENCE: tuple[Evidence, ...] = ("features", "relaxed", "layout", "start")
 CONFIDENCE: dict[Evidence, float] = {
-    "features": 1.0,
-    "relaxed": 0.75,
-    "layout": 0.5,
+    "features": 0.98,
+    "relaxed": 0.97,
+    "layout": 0.78,
     "start": 0.1,
 }
-"""Confidence of a plan by the evidence it rests on, in [0, 1]: an ordinal prior, documented with
-the share of such cells whose R² exceeded 0.7 in the sample study (README, "Every cell planned")."""
+"""Confidence of a plan by the evidence it rests on, in [0, 1]: the share of such plans with
+R² > 0.7 (left camera, time basis) in the sample world's 75×75 study (5163, 70 and 392 cells; no
+cell there rested on the start pairs alone, whose value is a prior). A prior, not a guarantee."""
 RELAXED_RATIO = 0.95
 """Lowe's ratio of the relaxed matching tier (mutual check and RANSAC as in the strict one)."""
 
