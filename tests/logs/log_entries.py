@@ -168,6 +168,8 @@ def contract_messages() -> list[Entry]:
         radius=5.0,
         grid=7,
         route="dijkstra",
+        evidence="features",
+        confidence=0.9,
         k=3,
         ipa_iterations=4,
         converged=True,
