@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -254,14 +255,22 @@ def equidistant_coefficients(K: np.ndarray, D: np.ndarray, size: tuple[int, int]
 def to_equidistant(rgb: np.ndarray, K: np.ndarray, D: np.ndarray, D_eq: np.ndarray) -> np.ndarray:
     """Re-render a plumb_bob raw image as the equidistant lens ``(K, D_eq)`` would see it."""
     h, w = rgb.shape[:2]
+    key = b"".join(np.asarray(a, np.float64).tobytes() for a in (K, D, D_eq))
+    maps = _equidistant_maps(key, len(D), w, h)
+    return cv2.remap(
+        rgb, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+    )
+
+
+@lru_cache(maxsize=4)
+def _equidistant_maps(key: bytes, n_d: int, w: int, h: int) -> np.ndarray:
+    values = np.frombuffer(key, np.float64)
+    K, D, D_eq = values[:9].reshape(3, 3), values[9 : 9 + n_d], values[9 + n_d :]
     grid = np.stack(np.meshgrid(np.arange(w), np.arange(h)), axis=2).reshape(-1, 1, 2)
     rays = cv2.fisheye.undistortPoints(grid.astype(np.float64), K, D_eq).reshape(-1, 2)
     rays3 = np.column_stack([rays, np.ones(len(rays))]).reshape(-1, 1, 3)
     src, _ = cv2.projectPoints(rays3, np.zeros(3), np.zeros(3), K, D)
-    maps = src.reshape(h, w, 2).astype(np.float32)
-    return cv2.remap(
-        rgb, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
-    )
+    return src.reshape(h, w, 2).astype(np.float32)
 
 
 # -- the rewrite -----------------------------------------------------------------------------
@@ -413,11 +422,12 @@ def kalibr_camchain(
     for i, (cal, topic) in enumerate(zip((left, right), topics, strict=True)):
         model = "equidistant" if cal.model == "equidistant" else "radtan"
         K = cal.K
+        intrinsics = (K[0, 0], K[1, 1], K[0, 2], K[1, 2])
         coeffs = cal.D[:4]
         lines = [
             f"cam{i}:",
             "  camera_model: pinhole",
-            f"  intrinsics: [{K[0, 0]!r}, {K[1, 1]!r}, {K[0, 2]!r}, {K[1, 2]!r}]",
+            f"  intrinsics: [{', '.join(repr(float(v)) for v in intrinsics)}]",
             f"  distortion_model: {model}",
             f"  distortion_coeffs: [{', '.join(repr(float(c)) for c in coeffs)}]",
             f"  resolution: [{cal.width}, {cal.height}]",

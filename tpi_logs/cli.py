@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -13,6 +13,9 @@ from tpi_logs import __version__
 from tpi_logs.errors import TpiError
 from tpi_logs.store import TemplateStore, default_store_path, template_details
 from tpi_logs.store_console import print_details, print_templates, removed_line
+
+if TYPE_CHECKING:
+    from tpi_logs.ingest.config import IngestConfig
 
 app = typer.Typer(
     name="tpi-logs",
@@ -115,6 +118,12 @@ def view(
     bind: Annotated[str, typer.Option("--bind", help="Address --serve listens on.")] = "127.0.0.1",
     port: Annotated[int, typer.Option("--port", help="Viewer gRPC port.")] = 9876,
     web_port: Annotated[int, typer.Option("--web-port", help="Web viewer HTTP port.")] = 9090,
+    left: LeftOption = None,
+    right: RightOption = None,
+    config: ConfigOption = None,
+    calibration: CalibrationOption = None,
+    markers: MarkersOption = "auto",
+    pair_tolerance_ms: PairToleranceOption = None,
 ) -> None:
     """Review logs and templates on rerun's timeline (native viewer, --save or --serve)."""
     from tpi_logs.viewer.command import view as view_logs
@@ -129,6 +138,7 @@ def view(
         port=port,
         web_port=web_port,
         echo=typer.echo,
+        selection=_selection(config, left, right, calibration, markers, pair_tolerance_ms),
     )
     raise typer.Exit(code)
 
@@ -162,13 +172,23 @@ def sample(
 
 
 ConfigOption = Annotated[
-    Path | None, typer.Option("--config", help="Ingest config file (TOML): topics, colours, ...")
+    Path | None,
+    typer.Option("--config", help="Log config file (TOML): topics, colours, pairing, calibration."),
 ]
 LeftOption = Annotated[
     str | None, typer.Option("--left", metavar="TOPIC", help="Left camera image topic.")
 ]
 RightOption = Annotated[
     str | None, typer.Option("--right", metavar="TOPIC", help="Right camera image topic.")
+]
+CalibrationOption = Annotated[
+    list[Path] | None,
+    typer.Option(
+        "--calibration",
+        metavar="FILE",
+        help="Calibration instead of CameraInfo: a Kalibr camchain, or a ROS camera YAML per "
+        "camera (repeat: left, then right).",
+    ),
 ]
 MarkersOption = Annotated[
     str, typer.Option("--markers", help="Where markers come from: auto, images or tracker.")
@@ -183,6 +203,20 @@ PairToleranceOption = Annotated[
 ]
 
 
+def _selection(
+    config: Path | None,
+    left: str | None,
+    right: str | None,
+    calibration: list[Path] | None,
+    markers: str,
+    pair_tolerance_ms: float | None = None,
+) -> IngestConfig:
+    """The log-selection options every log-reading command takes, parsed in one place."""
+    from tpi_logs.ingest.config import config_from_options
+
+    return config_from_options(config, left, right, markers, pair_tolerance_ms, calibration or ())
+
+
 @app.command("ingest")
 def ingest(
     paths: Annotated[
@@ -192,6 +226,7 @@ def ingest(
     left: LeftOption = None,
     right: RightOption = None,
     config: ConfigOption = None,
+    calibration: CalibrationOption = None,
     markers: MarkersOption = "auto",
     pair_tolerance_ms: PairToleranceOption = None,
     verbose: Annotated[
@@ -199,11 +234,10 @@ def ingest(
     ] = False,
 ) -> None:
     """Turn logs of stereo demonstrations into templates in the store (idempotent)."""
-    from tpi_logs.ingest.config import config_from_options
     from tpi_logs.ingest.console import ingest_with_progress, print_outcomes
     from tpi_logs.ingest.run import FAILED
 
-    settings = config_from_options(config, left, right, markers, pair_tolerance_ms)
+    settings = _selection(config, left, right, calibration, markers, pair_tolerance_ms)
     console = Console()
     outcomes = ingest_with_progress(paths, store or default_store_path(), settings, console)
     print_outcomes(outcomes, console, verbose=verbose)
@@ -216,15 +250,17 @@ def info(
     left: LeftOption = None,
     right: RightOption = None,
     config: ConfigOption = None,
+    calibration: CalibrationOption = None,
     markers: MarkersOption = "auto",
     pair_tolerance_ms: PairToleranceOption = None,
 ) -> None:
     """Show a log's topics with counts and which of them ingest would use, and how."""
-    from tpi_logs.ingest.config import config_from_options
     from tpi_logs.ingest.console import print_info
     from tpi_logs.ingest.info import describe
 
-    details = describe(log, config_from_options(config, left, right, markers, pair_tolerance_ms))
+    details = describe(
+        log, _selection(config, left, right, calibration, markers, pair_tolerance_ms)
+    )
     print_info(details, Console())
     raise typer.Exit(1 if details.problem else 0)
 
@@ -253,6 +289,12 @@ def plan(
     save_rrd: Annotated[
         Path | None, typer.Option("--save-rrd", metavar="FILE", help="Save it as a .rrd file.")
     ] = None,
+    left: LeftOption = None,
+    right: RightOption = None,
+    config: ConfigOption = None,
+    calibration: CalibrationOption = None,
+    markers: MarkersOption = "auto",
+    pair_tolerance_ms: PairToleranceOption = None,
 ) -> None:
     """Plan a task log from the stored templates and write the plan into a new log."""
     from tpi_logs.planning import PlanOptions, run_plan, summary_lines
@@ -263,7 +305,16 @@ def plan(
     if save_rrd is not None and save_rrd.suffix != ".rrd":
         raise TpiError(f"{save_rrd}: a rerun recording must end in .rrd")
     store_path = store or default_store_path()
-    done = run_plan(task, store_path, options, template_id=template, out_path=out, force=force)
+    selection = _selection(config, left, right, calibration, markers, pair_tolerance_ms)
+    done = run_plan(
+        task,
+        store_path,
+        options,
+        template_id=template,
+        out_path=out,
+        force=force,
+        config=selection,
+    )
     for line in summary_lines(done):
         typer.echo(line)
     if save_rrd is not None or show:

@@ -402,8 +402,11 @@ def html(markdown_text: str, *, title: str = "tpi-logs cross-validation report")
                 elif lines[i].strip():
                     items[-1] += "<br>" + _inline(lines[i].strip())
                 i += 1
-                while i < len(lines) and not lines[i].strip() and i + 1 < len(lines) and (
-                    lines[i + 1].startswith("  ")
+                while (
+                    i < len(lines)
+                    and not lines[i].strip()
+                    and i + 1 < len(lines)
+                    and (lines[i + 1].startswith("  "))
                 ):
                     i += 1
             body.append("<ul>" + "".join(f"<li>{item}</li>" for item in items) + "</ul>")

@@ -15,15 +15,24 @@ from threadpoolctl import threadpool_limits
 
 from tpi_logs.errors import LogError
 from tpi_logs.ingest import decode
+from tpi_logs.ingest.calibration import CalibrationFiles, load_calibration
 from tpi_logs.ingest.compressed import MAX_IMAGE_SIZE
 from tpi_logs.ingest.config import IngestConfig
-from tpi_logs.ingest.discover import StreamSet, discover, require_stereo
+from tpi_logs.ingest.discover import (
+    COMPRESSED,
+    IMAGE,
+    Overrides,
+    StreamSet,
+    discover,
+    require_stereo,
+)
 from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.reduce import NEVER_FOUND, Track, motion_onset, track_of
 from tpi_logs.ingest.scene import scene_of
 from tpi_logs.ingest.stream import Observations, observe
 from tpi_logs.logs.read import LogReader
 from tpi_logs.template import Labels, Provenance, Scene, Template, hand_index
+from tpi_logs.vision.units import scaled_px
 
 UNKNOWN = Labels(0, 0, 0)
 NOT_A_DEMONSTRATION = "a task scene (DemoInfo kind 'task'), not a demonstration"
@@ -95,6 +104,43 @@ def log_kind(path: Path, config: IngestConfig | None = None) -> tuple[str, Label
     return "", None
 
 
+def probe_encodings(reader: LogReader) -> Callable[[str], str | None]:
+    """``probe(topic)``: the encoding of the topic's first image message (None if unreadable)."""
+
+    def probe(topic: str) -> str | None:
+        if reader.topics[topic].msgtype not in (IMAGE, COMPRESSED):
+            return None
+        try:
+            for message in reader.messages([topic]):
+                return decode.encoding_of(reader.decode(message))
+        except LogError:
+            return None  # the stream pass reports a broken message with its own words
+        return None
+
+    return probe
+
+
+def select_streams(
+    reader: LogReader, config: IngestConfig | None = None
+) -> tuple[StreamSet, CalibrationFiles | None]:
+    """Discover the streams of an open log (probing image encodings) and check them.
+
+    Calibration files of the config are read here; a Kalibr camchain's ``rostopic`` entries
+    name the image topics unless the user named them. Raises ``LogError`` (or
+    ``CalibrationFileError``) with the one-line reason ingest would give.
+    """
+    config = config or IngestConfig()
+    overrides = config.overrides
+    files = load_calibration(overrides.calibration) if overrides.calibration else None
+    if files is not None and overrides.left is None and overrides.right is None:
+        named = {s: t for s, t in files.topics.items() if t in reader.topics}
+        if len(named) == 2:
+            overrides = Overrides(**named).merged(overrides)
+    streams = discover(reader.path, reader.topics, overrides, probe=probe_encodings(reader))
+    require_stereo(reader.path, streams, reader.topics)
+    return streams, files
+
+
 def read_log(
     path: Path,
     config: IngestConfig | None = None,
@@ -122,11 +168,18 @@ def _read_log(
     max_pairs: int | None,
 ) -> Reading:
     with LogReader(path) as reader:
-        streams = discover(path, reader.topics, config.overrides)
-        require_stereo(path, streams, reader.topics)
+        streams, files = select_streams(reader, config)
         total = sum(reader.topics[t].count for t in streams.topics())
         report = (lambda n: progress(n, total)) if progress else None
-        obs = observe(reader, streams, config.stream, progress=report, max_pairs=max_pairs)
+        given = files.stereo if files is not None else None
+        obs = observe(
+            reader,
+            streams,
+            config.stream,
+            progress=report,
+            max_pairs=max_pairs,
+            calibration=given,
+        )
     names = config.stream.marker_names
     track, warnings = track_of(
         path,
@@ -149,7 +202,9 @@ def _read_log(
     if obs.labels is None:
         text = "no /tpi/demo_info: labels unknown (experiment, subject, trial = 0)"
         warnings.insert(0, Note("no DemoInfo (labels 0)", text, None))
-    onset = motion_onset(track, threshold_px=config.stream.onset_px, hand=config.stream.hand)
+    left = obs.calibration.left
+    threshold = scaled_px(config.stream.onset_px, left.width, left.height)
+    onset = motion_onset(track, threshold_px=threshold, hand=config.stream.hand)
     settings = settings_of(config, streams)
     return Reading(streams, obs, track, obs.labels or UNKNOWN, onset, warnings, settings)
 

@@ -12,12 +12,15 @@ hand = [220, 40, 210]
 tolerance_ms = 8.0  # default: 0.4 x the frame period measured from the log's first stamps
 [images]
 max_size = [8192, 8192]  # largest [width, height] of a frame; larger ones are refused undecoded
+[calibration]       # instead of CameraInfo: one Kalibr camchain, or a ROS YAML per camera
+files = ["left.yaml", "right.yaml"]   # relative to this file
 ```
 """
 
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -42,8 +45,8 @@ class IngestConfig:
     max_gap: int | None = None  # frames; None: ``reduce.MAX_GAP_S`` at the log's frame rate
 
 
-_SECTIONS = {"topics", "markers", "pairing", "images"}
-_TOPIC_KEYS = {f.name for f in fields(Overrides)} - {"marker_source"}
+_SECTIONS = {"topics", "markers", "pairing", "images", "calibration"}
+_TOPIC_KEYS = {f.name for f in fields(Overrides)} - {"marker_source", "calibration"}
 
 
 def _unknown(where: Path, section: str, got: dict[str, Any], allowed: set[str]) -> None:
@@ -72,13 +75,24 @@ def load_config(path: Path) -> IngestConfig:
     markers = data.get("markers", {})
     pairing = data.get("pairing", {})
     images = data.get("images", {})
+    calibration = data.get("calibration", {})
     _unknown(path, "topics", topics, _TOPIC_KEYS)
+    _unknown(path, "calibration", calibration, {"files"})
+    files = calibration.get("files", [])
+    if isinstance(files, str):
+        files = [files]
+    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+        raise TpiError(f"{path}: calibration.files must be a list of file names")
+    here = Path(path).parent
+    files = tuple(str(here / f) for f in files)
     _unknown(path, "markers", markers, {"source", "max_gap_frames", "colours"})
     _unknown(path, "pairing", pairing, {"tolerance_ms"})
     _unknown(path, "images", images, {"max_size"})
     if not all(isinstance(v, str) for v in topics.values()):
         raise TpiError(f"{path}: [topics] values must be topic names (strings)")
-    overrides = Overrides(**topics, marker_source=str(markers.get("source", "auto")))
+    overrides = Overrides(
+        **topics, marker_source=str(markers.get("source", "auto")), calibration=files
+    )
     stream = StreamOptions()
     if "colours" in markers:
         classes = tuple(_colour(path, n, v) for n, v in markers["colours"].items())
@@ -110,11 +124,18 @@ def config_from_options(
     right: str | None,
     marker_source: str = "auto",
     pair_tolerance_ms: float | None = None,
+    calibration: Sequence[Path | str] = (),
 ) -> IngestConfig:
     """The config file (if any) with the command line's ``--left/--right/--markers`` and
-    ``--pair-tolerance-ms`` on top."""
+    ``--pair-tolerance-ms`` on top; ``calibration`` files replace the config's
+    ``[calibration] files`` when given."""
     base = load_config(path) if path is not None else IngestConfig()
-    given = Overrides(left=left, right=right, marker_source=marker_source)
+    given = Overrides(
+        left=left,
+        right=right,
+        marker_source=marker_source,
+        calibration=tuple(str(c) for c in calibration),
+    )
     stream = base.stream
     if pair_tolerance_ms is not None:
         if not 0 < pair_tolerance_ms <= MAX_TOLERANCE_MS:  # NaN and inf fail too

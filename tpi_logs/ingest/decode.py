@@ -14,9 +14,41 @@ import numpy as np
 from tpi_logs.errors import LogError
 from tpi_logs.ingest import compressed
 from tpi_logs.template import Calibration, Labels
+from tpi_logs.vision.undistort import MODELS
 
-ENCODINGS: dict[str, int] = {"rgb8": 3, "bgr8": 3, "mono8": 1}
-"""Raw ``Image`` encodings ingest reads, with their channel counts."""
+ENCODINGS: dict[str, int] = {
+    "rgb8": 3,
+    "bgr8": 3,
+    "rgba8": 4,
+    "bgra8": 4,
+    "rgb16": 3,
+    "bgr16": 3,
+    "bayer_rggb8": 1,
+    "bayer_bggr8": 1,
+    "bayer_gbrg8": 1,
+    "bayer_grbg8": 1,
+    "mono8": 1,
+    "mono16": 1,
+}
+"""Raw ``Image`` encodings ingest reads, with their channel counts (16-bit ones are scaled to 8)."""
+
+MONO: frozenset[str] = frozenset({"mono8", "mono16", "8uc1", "16uc1"})
+"""Grey encodings: fine for the scene, useless for colour markers."""
+
+_BAYER = {  # OpenCV names a Bayer pattern by the 2x2 block one row and column in
+    "bayer_rggb8": cv2.COLOR_BayerBG2RGB,
+    "bayer_bggr8": cv2.COLOR_BayerRG2RGB,
+    "bayer_gbrg8": cv2.COLOR_BayerGR2RGB,
+    "bayer_grbg8": cv2.COLOR_BayerGB2RGB,
+}
+
+
+def mono_problem(topic: str, encoding: str) -> str:
+    """The one-line refusal for grey images when the markers are found by colour."""
+    return (
+        f"{topic} is {encoding}: colour markers need colour images (record a colour stream, or "
+        "give the markers on a TrackedMarkers topic and pass --markers tracker)"
+    )
 
 
 def stamp_ns(msg: Any) -> int:
@@ -29,20 +61,44 @@ def _field(msg: Any, name: str) -> Any:
     return getattr(msg, name) if hasattr(msg, name) else getattr(msg, name.upper())
 
 
+def encoding_of(msg: Any) -> str:
+    """What an image message holds: its ``Image`` encoding, or ``compressed:<format>``."""
+    if hasattr(msg, "format"):
+        return f"compressed:{msg.format}"
+    return str(msg.encoding).lower()
+
+
+def is_mono(encoding: str) -> bool:
+    """True for grey encodings, raw or compressed (``compressed:mono8; jpeg compressed mono8``).
+
+    A bare compressed format (``jpeg``, ``png``) says nothing: only its bytes do.
+    """
+    if encoding.startswith("compressed:"):
+        encoding = encoding.split(":", 1)[1].split(";")[0].strip()
+    return encoding.lower() in MONO
+
+
 def image_rgb(
     msg: Any, where: str, max_size: tuple[int, int] = compressed.MAX_IMAGE_SIZE
 ) -> np.ndarray:
-    """An ``Image`` (rgb8, bgr8, mono8) or ``CompressedImage`` (jpeg, png) as RGB (H, W, 3).
+    """An ``Image`` or ``CompressedImage`` as RGB (H, W, 3) uint8; grey frames as grey RGB.
 
-    Frames larger than ``max_size`` ``(width, height)`` are refused before they are decoded.
+    ``Image``: the encodings of ``ENCODINGS`` (Bayer demosaiced by OpenCV, 16 bit scaled to 8,
+    alpha dropped, ``is_bigendian`` honoured). ``CompressedImage``: jpeg or png under any
+    image_transport format string (the bytes say which). Frames larger than ``max_size``
+    ``(width, height)`` are refused before they are decoded. Whether grey frames will do is
+    the caller's question (``is_mono``, ``mono_problem``).
     """
     if hasattr(msg, "format"):
+        if "compresseddepth" in str(msg.format).lower():
+            raise LogError(where, f"compressed depth image (format {msg.format!r}), not a camera")
         return compressed.decode_rgb(bytes(msg.data), where, max_size)
     encoding = str(msg.encoding).lower()
     if encoding not in ENCODINGS:
         raise LogError(
             where, f"image encoding {msg.encoding!r} not supported ({', '.join(ENCODINGS)})"
         )
+    wide = encoding.endswith("16")
     height, width, step, channels = (
         int(msg.height),
         int(msg.width),
@@ -50,19 +106,27 @@ def image_rgb(
         ENCODINGS[encoding],
     )
     compressed.check_size(width, height, max_size, where)
+    row = width * channels * (2 if wide else 1)
     data = np.asarray(msg.data, dtype=np.uint8).reshape(-1)
-    if height <= 0 or width <= 0 or step < width * channels or data.size < step * height:
+    if height <= 0 or width <= 0 or step < row or data.size < step * height:
         raise LogError(
             where,
             f"image of {data.size} bytes does not hold {width}x{height} {encoding} (step {step})",
         )
-    pixels = data[: step * height].reshape(height, step)[:, : width * channels]
+    rows = data[: step * height].reshape(height, step)[:, :row]
+    if wide:
+        order = ">u2" if int(getattr(msg, "is_bigendian", 0)) else "<u2"
+        pixels = (np.ascontiguousarray(rows).view(order) >> 8).astype(np.uint8)
+    else:
+        pixels = rows
     pixels = pixels.reshape(height, width, channels)
-    if encoding == "mono8":
-        return cv2.cvtColor(pixels, cv2.COLOR_GRAY2RGB)
-    if encoding == "bgr8":
-        return cv2.cvtColor(pixels, cv2.COLOR_BGR2RGB)
-    return np.ascontiguousarray(pixels)
+    if encoding in _BAYER:
+        return cv2.cvtColor(np.ascontiguousarray(pixels[..., 0]), _BAYER[encoding])
+    if channels == 1:
+        return cv2.cvtColor(np.ascontiguousarray(pixels[..., 0]), cv2.COLOR_GRAY2RGB)
+    if encoding.startswith("bgr"):
+        return np.ascontiguousarray(pixels[..., 2::-1])
+    return np.ascontiguousarray(pixels[..., :3])
 
 
 def calibration(msg: Any, where: str) -> Calibration:
@@ -81,8 +145,13 @@ def calibration(msg: Any, where: str) -> Calibration:
     if abs(np.linalg.det(R)) < 0.5:
         R = np.eye(3)  # an unset R (all zeros) means no rectification
     model = str(msg.distortion_model) or "plumb_bob"
-    if model not in ("plumb_bob", "rational_polynomial") and D.any():
-        raise LogError(where, f"distortion model {model!r} not supported")
+    model = {"fisheye": "equidistant", "kannala_brandt": "equidistant"}.get(model, model)
+    if model not in MODELS and D.any():
+        raise LogError(
+            where, f"distortion model {model!r} not supported (one of {', '.join(MODELS)})"
+        )
+    if model == "equidistant" and D.size not in (0, 4):
+        raise LogError(where, f"equidistant distortion needs 4 coefficients, got {D.size}")
     return Calibration(width, height, K, D, R, P, model, str(msg.header.frame_id))
 
 

@@ -1,19 +1,32 @@
 """Which topics of a log hold the stereo cameras, their calibration, trackers and labels.
 
-Discovery goes by message type first and topic name second: image topics are ``Image`` or
-``CompressedImage``, their side comes from a ``left``/``right`` word in the name, and each
-camera's ``CameraInfo`` is the one that shares most of the image topic's namespace. Explicit
-topics (``--left/--right`` or a config file) replace what discovery would pick.
+Discovery goes by structure first and names second. A stereo pair is two image topics
+(``Image`` or ``CompressedImage``) whose names differ only in the camera: a ``left``/``right``
+word (``/stereo/left/image_raw``, ``/zed2/zed_node/left/image_rect_color``) or a camera number
+(``/cam0``/``/cam1`` as Kalibr and EuRoC name them, ``/camera/infra1``/``infra2`` as RealSense
+does; the lower number is the left camera). Depth, disparity and confidence topics are never
+cameras. When a log holds several pairs (``ros2 bag record -a``), the preference is, in order:
+
+1. calibrated (each side has a CameraInfo in its namespace, or a calibration file is given);
+2. colour over grey (grey: a mono encoding in the first message, else a gray/grey/mono name);
+3. rectified (``rect`` in the name) over raw;
+4. ``Image`` (lossless) over ``CompressedImage``.
+
+Pairs still tied are ambiguous: the one-line error lists them and the flags that choose one.
+Each camera's ``CameraInfo`` is the one that shares most of the image topic's namespace.
+Explicit topics (``--left/--right`` or a config file) replace what discovery would pick; a
+``--left`` alone brings its partner as the right camera.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from tpi_logs.errors import LogError
+from tpi_logs.ingest.decode import is_mono, mono_problem
 from tpi_logs.logs.read import TopicInfo
 from tpi_logs.template import CAMERAS
 
@@ -47,6 +60,8 @@ class StreamSet:
     demo_info: str | None
     waypoints: str | None
     marker_source: str  # "images" (our colour segmentation) or "tracker" (pre-tracked topics)
+    encodings: dict[str, str | None] = field(default_factory=dict)  # per side, if probed
+    calibration_files: tuple[str, ...] = ()  # the calibration comes from these, not CameraInfo
 
     def topics(self) -> tuple[str, ...]:
         """Every topic the stream pass reads, sorted."""
@@ -87,11 +102,18 @@ class Overrides:
     left_markers: str | None = None
     right_markers: str | None = None
     marker_source: str = "auto"
+    calibration: tuple[str, ...] = ()  # calibration files (ROS YAML per camera, Kalibr camchain)
 
     def merged(self, other: Overrides) -> Overrides:
         """``other``'s explicit values over these (command line over config file)."""
-        values = {k: v for k, v in vars(other).items() if v is not None and v != "auto"}
+        values = {k: v for k, v in vars(other).items() if v not in (None, "auto", ())}
         return replace(self, **values)
+
+
+_WORD = r"(?<![A-Za-z0-9])({word})(?![A-Za-z0-9])"
+_NUMBERED = re.compile(r"^(?P<stem>.*?[A-Za-z_])(?P<n>\d+)$")
+_NOT_CAMERAS = frozenset({"depth", "disparity", "confidence", "disp", "points"})
+_GREY_WORDS = frozenset({"gray", "grey", "mono"})
 
 
 def side_of(name: str) -> str | None:
@@ -101,19 +123,78 @@ def side_of(name: str) -> str | None:
     return sides[0] if len(sides) == 1 else None
 
 
-def _shared_depth(a: str, b: str) -> int:
-    depth = 0
-    for x, y in zip(a.strip("/").split("/"), b.strip("/").split("/"), strict=False):
-        if x != y:
-            break
-        depth += 1
-    return depth
+def _words(name: str) -> set[str]:
+    return set(re.split(r"[^a-z0-9]+", name.lower()))
+
+
+@dataclass(frozen=True)
+class _Slot:
+    """Where a topic sits in a stereo rig: the name with the camera blanked, and the camera."""
+
+    key: str  # the topic with its camera part replaced by "{}"
+    rank: int  # 0 left, 1 right for words; the camera number otherwise
+    namespace: str  # the topic up to and including the camera part, e.g. /cam0
+
+
+def _slots(name: str) -> list[_Slot]:
+    """Every reading of ``name`` as one camera of a pair (a side word, or a numbered part)."""
+    side = side_of(name)
+    if side is not None:
+        match = next(re.finditer(_WORD.format(word=side), name, flags=re.IGNORECASE))
+        end = name.find("/", match.end())
+        namespace = name if end < 0 else name[:end]
+        key = name[: match.start()] + "{}" + name[match.end() :]
+        return [_Slot(key, CAMERAS.index(side), namespace)]
+    parts = name.split("/")
+    out = []
+    for i, part in enumerate(parts):
+        found = _NUMBERED.match(part)
+        if found:
+            key = "/".join([*parts[:i], found["stem"] + "{}", *parts[i + 1 :]])
+            out.append(_Slot(key, int(found["n"]), "/".join(parts[: i + 1])))
+    return out
+
+
+@dataclass(frozen=True)
+class Pair:
+    """A candidate stereo pair of image topics and the namespaces of its two cameras."""
+
+    left: str
+    right: str
+    namespaces: tuple[str, str]
+
+    def text(self) -> str:
+        return f"{self.left} + {self.right}"
+
+
+def stereo_pairs(images: list[TopicInfo]) -> list[Pair]:
+    """Every pair of image topics whose names differ only in the camera (see the module)."""
+    by_key: dict[str, dict[int, tuple[str, str]]] = {}
+    for topic in images:
+        if _words(topic.name) & _NOT_CAMERAS:
+            continue
+        for slot in _slots(topic.name):
+            by_key.setdefault(slot.key, {})[slot.rank] = (topic.name, slot.namespace)
+    pairs = []
+    for cams in by_key.values():
+        if len(cams) >= 2:
+            (_, (left, ns_left)), (_, (right, ns_right)) = sorted(cams.items())[:2]
+            pairs.append(Pair(left, right, (ns_left, ns_right)))
+    return sorted(pairs, key=lambda p: p.text())
 
 
 def discover(
-    path: Path, topics: Mapping[str, TopicInfo], overrides: Overrides | None = None
+    path: Path,
+    topics: Mapping[str, TopicInfo],
+    overrides: Overrides | None = None,
+    *,
+    probe: Callable[[str], str | None] | None = None,
 ) -> StreamSet:
-    """The streams of one log; raises ``LogError`` only for contradictory overrides."""
+    """The streams of one log; raises ``LogError`` for contradictory overrides or ambiguity.
+
+    ``probe(topic)`` (optional) returns the encoding of a topic's first image
+    (``decode.encoding_of``): it tells grey cameras from colour ones where names do not.
+    """
     ov = overrides or Overrides()
     if ov.marker_source not in MARKER_SOURCES:
         raise LogError(path, f"marker source {ov.marker_source!r} is not one of {MARKER_SOURCES}")
@@ -133,14 +214,40 @@ def discover(
             )
         return name
 
+    images = of_type(IMAGE, COMPRESSED)
+    infos = of_type(CAMERA_INFO)
+    calibrated_by_file = bool(ov.calibration)
+    chosen = {side: named(getattr(ov, side), (IMAGE, COMPRESSED), f"--{side}") for side in CAMERAS}
+    pairs = stereo_pairs(images)
+    namespace: dict[str, str] = {}
+    for pair in pairs:
+        namespace.setdefault(pair.left, pair.namespaces[0])
+        namespace.setdefault(pair.right, pair.namespaces[1])
+    encodings: dict[str, str | None] = {}
+
+    def encoding(topic: str) -> str | None:
+        if topic not in encodings:
+            encodings[topic] = probe(topic) if probe is not None else None
+        return encodings[topic]
+
+    def info_of(image: str | None) -> str | None:
+        return _pick_info(image, namespace.get(image or ""), infos)
+
+    if chosen["left"] is None or chosen["right"] is None:
+        given = chosen["left"] or chosen["right"]
+        fitting = [p for p in pairs if given in (None, p.left, p.right)]
+        if fitting:
+            pair = _best_pair(path, fitting, info_of, encoding, calibrated_by_file)
+            chosen = {"left": chosen["left"] or pair.left, "right": chosen["right"] or pair.right}
+        elif given is None:
+            for side in CAMERAS:
+                chosen[side] = _pick_image(path, side, images)
     cameras: dict[str, CameraStreams] = {}
     for side in CAMERAS:
-        image = named(getattr(ov, side), (IMAGE, COMPRESSED), f"--{side}") or _pick_image(
-            path, side, of_type(IMAGE, COMPRESSED)
-        )
-        info = named(getattr(ov, f"{side}_info"), (CAMERA_INFO,), f"{side}_info") or _pick_near(
-            side, image, of_type(CAMERA_INFO)
-        )
+        image = chosen[side]
+        info = named(getattr(ov, f"{side}_info"), (CAMERA_INFO,), f"{side}_info")
+        if info is None and not calibrated_by_file:
+            info = info_of(image) if image in namespace else _pick_near(side, image, infos)
         markers = named(getattr(ov, f"{side}_markers"), (TRACKED,), f"{side}_markers")
         markers = markers or _pick_near(side, image, of_type(TRACKED))
         cameras[side] = CameraStreams(image=image, info=info, markers=markers)
@@ -156,12 +263,51 @@ def discover(
         demo_info=demo[0].name if demo else None,
         waypoints=waypoints[0].name if waypoints else None,
         marker_source=source,
+        encodings={s: encoding(c.image) if c.image else None for s, c in cameras.items()},
+        calibration_files=tuple(ov.calibration),
     )
 
 
+def _grey(topic: str, encoding: str | None) -> bool:
+    if encoding is not None:
+        return is_mono(encoding)
+    return bool(_words(topic) & _GREY_WORDS)
+
+
+def _best_pair(
+    path: Path,
+    pairs: list[Pair],
+    info_of: Callable[[str | None], str | None],
+    encoding: Callable[[str], str | None],
+    calibrated_by_file: bool,
+) -> Pair:
+    """The preferred pair (see the module docstring); ties are a ``LogError`` naming them."""
+
+    def rank(pair: Pair) -> tuple[int, ...]:
+        calibrated = calibrated_by_file or all(info_of(t) for t in (pair.left, pair.right))
+        msgtypes_raw = all("compressed" not in t.split("/")[-1] for t in (pair.left, pair.right))
+        return (
+            0 if calibrated else 1,
+            1 if any(_grey(t, encoding(t)) for t in (pair.left, pair.right)) else 0,
+            0 if all("rect" in t.lower() for t in (pair.left, pair.right)) else 1,
+            0 if msgtypes_raw else 1,
+        )
+
+    ranked = sorted(pairs, key=lambda p: (rank(p), p.text()))
+    best = [p for p in ranked if rank(p) == rank(ranked[0])]
+    if len(best) > 1:
+        listed = "; ".join(p.text() for p in best)
+        raise LogError(
+            path,
+            f"{len(best)} stereo pairs fit equally ({listed}); choose one with "
+            f"--left {best[0].left} --right {best[0].right} (or [topics] in --config)",
+        )
+    return best[0]
+
+
 def _pick_image(path: Path, side: str, images: list[TopicInfo]) -> str | None:
-    """The raw image topic of ``side``: ``Image`` over ``CompressedImage``, ``raw`` over others."""
-    mine = [t for t in images if side_of(t.name) == side]
+    """The image topic of ``side`` when no pair shares one name: ``Image``, ``raw`` first."""
+    mine = [t for t in images if side_of(t.name) == side and not _words(t.name) & _NOT_CAMERAS]
     if not mine:
         return None
     mine.sort(key=lambda t: (t.msgtype != IMAGE, "raw" not in t.name.lower(), t.name))
@@ -177,6 +323,35 @@ def _pick_image(path: Path, side: str, images: list[TopicInfo]) -> str | None:
             f"several {side} image topics ({best.name}, {', '.join(ties)}); name one with --{side}",
         )
     return best.name
+
+
+def _pick_info(image: str | None, namespace: str | None, infos: list[TopicInfo]) -> str | None:
+    """The CameraInfo of the camera ``namespace`` (e.g. ``/cam0``) nearest to the image topic."""
+    if image is None or namespace is None:
+        return None
+    inside = [t.name for t in infos if t.name.startswith(namespace.rstrip("/") + "/")]
+    if not inside:
+        # the camera's own namespace has none: a sibling like /zed/left_raw -> /zed/left
+        stem = namespace.rsplit("/", 1)[0]
+        last = namespace.rsplit("/", 1)[-1]
+        inside = [
+            t.name
+            for t in infos
+            if t.name.startswith(stem + "/")
+            and last.startswith(t.name[len(stem) + 1 :].split("/")[0])
+        ]
+    if not inside:
+        return None
+    return max(inside, key=lambda n: (_shared_depth(n, image), n == namespace + "/camera_info"))
+
+
+def _shared_depth(a: str, b: str) -> int:
+    depth = 0
+    for x, y in zip(a.strip("/").split("/"), b.strip("/").split("/"), strict=False):
+        if x != y:
+            break
+        depth += 1
+    return depth
 
 
 def _pick_near(side: str, image: str | None, candidates: list[TopicInfo]) -> str | None:
@@ -201,14 +376,37 @@ def require_stereo(path: Path, streams: StreamSet, topics: Mapping[str, TopicInf
         if need is None:
             have = cams[other].image or cams[other].markers
             if have:
-                raise LogError(path, f"no stereo pair: only the {other} camera ({have})")
+                raise LogError(
+                    path,
+                    f"no stereo pair: only the {other} camera ({have}); name the {side} "
+                    f"one with --{side} TOPIC",
+                )
             raise LogError(path, f"no stereo cameras found{_wrong_types(topics)}")
-        if cams[side].info is None:
-            raise LogError(path, f"missing calibration: no CameraInfo for the {side} camera")
+        if cams[side].info is None and not streams.calibration_files:
+            raise LogError(
+                path,
+                f"missing calibration: no CameraInfo for the {side} camera ({need}); pass "
+                "--calibration FILE (ROS camera_calibration YAML per camera, or a Kalibr camchain)",
+            )
+    if source == "images":
+        for side in CAMERAS:
+            encoding = streams.encodings.get(side)
+            if encoding is not None and is_mono(encoding):
+                raise LogError(path, mono_problem(str(cams[side].image), encoding))
 
 
 def _wrong_types(topics: Mapping[str, TopicInfo]) -> str:
-    """A hint naming camera-like topics that carry another message type."""
+    """A hint naming the image topics that make no pair, or camera-like topics of other types."""
+    images = sorted(
+        n
+        for n, t in topics.items()
+        if t.msgtype in (IMAGE, COMPRESSED) and not n.startswith(IGNORED_PREFIXES)
+    )
+    if images:
+        return (
+            f" among the image topics ({', '.join(images)}): name the pair with "
+            "--left TOPIC --right TOPIC"
+        )
     odd = [
         f"{t.name} is {t.msgtype}"
         for t in topics.values()

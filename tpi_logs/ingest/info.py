@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tpi_logs.errors import LogError
-from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, log_kind, read_log
+from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, log_kind, read_log, select_streams
 from tpi_logs.ingest.config import IngestConfig
-from tpi_logs.ingest.discover import IGNORED_PREFIXES, StreamSet, discover, require_stereo
+from tpi_logs.ingest.discover import IGNORED_PREFIXES, StreamSet, discover
 from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.run import FAILED, INGESTED, SKIPPED, failure_reason
 from tpi_logs.logs.read import LogReader, TopicInfo
@@ -91,16 +91,16 @@ def describe(path: Path, config: IngestConfig | None = None, *, check: bool = Tr
     """Open the log, discover its streams and (``check``) predict what ingest will do."""
     config = config or IngestConfig()
     path = Path(path)
+    streams: StreamSet | None = None
+    problem = ""
     with LogReader(path) as reader:
         topics, fmt = reader.topics, str(reader.format)
         start, end = reader.start_ns, reader.end_ns
-    streams: StreamSet | None = None
-    problem = ""
-    try:
-        streams = discover(path, topics, config.overrides)
-        require_stereo(path, streams, topics)
-    except LogError as exc:
-        problem = exc.problem
+        try:
+            streams = discover(path, topics, config.overrides)  # what to show if checks fail
+            streams, _ = select_streams(reader, config)  # probes encodings, reads calibration
+        except LogError as exc:
+            problem = exc.problem
     prediction = None
     if check and not problem:
         prediction = predict(path, config)

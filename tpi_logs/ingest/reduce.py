@@ -20,9 +20,11 @@ from tpi_logs.vision.markers import Gap, fill_gaps
 from tpi_logs.vision.smoothing import KERNEL_S, SMOOTHING_PX, smooth_path
 from tpi_logs.vision.stereo import triangulate
 from tpi_logs.vision.undistort import undistort_points
+from tpi_logs.vision.units import pixel_scale
 
 MAX_EPIPOLAR_PX = 2.0
-"""A marker's rows in the two rectified images differ by more than 2 px: one of them is wrong."""
+"""A marker's rows in the two rectified images differ by more than 2 px (reference pixels,
+``vision.units``): one of them is wrong."""
 
 NEVER_FOUND = "markers never found (start unknown)"
 """The label of a non-essential marker that a task scene lacks (NaN in its start)."""
@@ -155,7 +157,7 @@ def track_of(
     *,
     rectified: bool = False,
     max_gap: int | None = None,
-    smoothing_px: float = SMOOTHING_PX,
+    smoothing_px: float | None = None,
     essential: Collection[str] | None = None,
 ) -> tuple[Track, list[Note]]:
     """The ``Track`` of per-camera marker pixels ``(p, m, 2)`` (raw unless ``rectified``).
@@ -165,16 +167,22 @@ def track_of(
     needs a whole path) and each one is returned as a warning. An ``essential`` marker (all
     when None) that one camera never finds, or that never triangulates, raises ``LogError``
     naming it (and the camera); any other such marker is a warning and NaN in the track.
+    ``smoothing_px`` (default ``SMOOTHING_PX``) and the epipolar tolerance are reference
+    pixels, scaled to the left camera's image (``vision.units``).
     """
     cams = calibration.cameras
     seconds = (np.asarray(stamps, np.int64) - (stamps[0] if len(stamps) else 0)) * 1e-9
     max_gap = gap_frames(stamps) if max_gap is None else max_gap
+    scale = pixel_scale(cams["left"].width, cams["left"].height)
+    smoothing_px = (SMOOTHING_PX if smoothing_px is None else smoothing_px) * scale
     paths: dict[str, np.ndarray] = {}
     gaps: dict[str, list[Gap]] = {}
     pixels = {
         c: markers[c] if rectified else undistort_points(markers[c], cams[c]) for c in CAMERAS
     }
-    pixels["left"], pixels["right"], dropped = stereo_consistent(pixels["left"], pixels["right"])
+    pixels["left"], pixels["right"], dropped = stereo_consistent(
+        pixels["left"], pixels["right"], max_dy=MAX_EPIPOLAR_PX * scale
+    )
     notes: list[Note] = []
     if dropped:
         notes.append(
@@ -232,7 +240,7 @@ def track_of(
 
 
 def motion_onset(track: Track, *, threshold_px: float = 2.0, hand: int = -1) -> int | None:
-    """First step at which the hand has moved ``threshold_px`` from its start, or None."""
+    """First step at which the hand has moved ``threshold_px`` (px of the track) from its start."""
     moved = np.max(
         [np.linalg.norm(p[:, hand] - p[0, hand], axis=1) for p in track.paths.values()], axis=0
     )

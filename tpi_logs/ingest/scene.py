@@ -17,6 +17,7 @@ from tpi_logs.vision.features import scene_features
 from tpi_logs.vision.markers import detect_patch
 from tpi_logs.vision.stereo import project, triangulate
 from tpi_logs.vision.undistort import undistort_points
+from tpi_logs.vision.units import scaled_px
 
 _NO_FEATURES = Features(np.zeros((0, 2)), np.zeros((0, 128), np.float32), np.zeros(0, np.uint8))
 
@@ -42,7 +43,8 @@ def patch_waypoint(
         return None
     px = {c: undistort_points(patches[c].centre.reshape(1, 2), cals[c]) for c in CAMERAS}  # type: ignore[union-attr]
     point, _ = triangulate(px["left"], px["right"], calibration)
-    if abs(px["left"][0, 1] - px["right"][0, 1]) > 3.0 or not np.isfinite(point).all():
+    rows = scaled_px(3.0, cals["left"].width, cals["left"].height)  # reference px
+    if abs(px["left"][0, 1] - px["right"][0, 1]) > rows or not np.isfinite(point).all():
         return None  # two different dark blobs, not one patch seen twice
     radius = float(np.mean([p.diameter for p in patches.values()])) / 2  # type: ignore[union-attr]
     return px, point, radius

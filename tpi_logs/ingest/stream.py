@@ -30,6 +30,7 @@ import numpy as np
 
 from tpi_logs.errors import LogError
 from tpi_logs.ingest import decode
+from tpi_logs.ingest.calibration import check_baseline
 from tpi_logs.ingest.compressed import MAX_IMAGE_SIZE
 from tpi_logs.ingest.discover import CAMERA_INFO, DEMO_INFO, TRACKED, WAYPOINTS, StreamSet
 from tpi_logs.ingest.notes import Note
@@ -38,6 +39,7 @@ from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration, hand_index
 from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, detect_markers
+from tpi_logs.vision.units import scaled_px
 
 LOOKERS = min(2, os.cpu_count() or 1)
 """Threads that decode, hash and search frames beside the reading thread (0: all in one)."""
@@ -50,7 +52,7 @@ class StreamOptions:
 
     tolerance_ns: int | None = None  # None: a fraction of the measured frame period (pairing.py)
     classes: tuple[ColourClass, ...] = DEFAULT_MARKER_CLASSES
-    onset_px: float = 2.0  # the hand moved this far from its first position: motion started
+    onset_px: float = 2.0  # reference px (vision.units) the hand moves when the motion starts
     max_rest_frames: int = 10  # frames averaged into the scene at rest
     max_image_size: tuple[int, int] = MAX_IMAGE_SIZE  # (width, height) px; larger is refused
 
@@ -104,7 +106,8 @@ class _Rest:
             return
         if hand is not None and self.count:
             moved = [np.linalg.norm(hand[c] - self.first[c]) for c in CAMERAS]
-            if not all(np.isfinite(moved)) or max(moved) > self.options.onset_px:
+            h, w = images[CAMERAS[0]].shape[:2]
+            if not all(np.isfinite(moved)) or max(moved) > scaled_px(self.options.onset_px, w, h):
                 self.done = True
                 return
         if not self.count:
@@ -139,7 +142,12 @@ class _Pass:
     """State of one pass; ``feed`` takes each message of the log once, in log order."""
 
     def __init__(
-        self, reader: LogReader, streams: StreamSet, options: StreamOptions, clock: str
+        self,
+        reader: LogReader,
+        streams: StreamSet,
+        options: StreamOptions,
+        clock: str,
+        calibration: StereoCalibration | None = None,
     ) -> None:
         self.reader, self.streams, self.options = reader, streams, options
         self.clock = clock  # "header" or "log"
@@ -158,7 +166,7 @@ class _Pass:
         self.tracker: StampPairer[Any] = StampPairer(tolerance=options.tolerance_ns)
         self.pairer = self.tracker if self.tracking else self.images  # the one that times frames
         self.rest = _Rest(options)
-        self.calibration: dict[str, Calibration] = {}
+        self.calibration: dict[str, Calibration] = calibration.cameras if calibration else {}
         self.bad_info: dict[str, LogError] = {}
         self.sizes: dict[str, tuple[int, int]] = {}  # per camera, (width, height) of its frames
         self.first_info: dict[str, Calibration] = {}  # per camera, its first valid CameraInfo
@@ -243,6 +251,8 @@ class _Pass:
                 return
             self.calibration.setdefault(side, self.first_info[side])
             self.use(message)
+            if len(self.calibration) == len(CAMERAS):  # name a bad baseline before the pass
+                check_baseline(self.path, StereoCalibration(**self.calibration))
             return
         if what == "tracker":
             if message.msgtype != TRACKED:
@@ -300,6 +310,11 @@ class _Pass:
         self.stamps.append(stamp)
 
     def _frame(self, stamp: int, *pair: tuple[Message, Any]) -> None:
+        if not self.tracking:  # colour markers: a grey camera is refused before any work
+            for message, msg in pair:
+                encoding = decode.encoding_of(msg)
+                if decode.is_mono(encoding):
+                    raise LogError(self.path, decode.mono_problem(message.topic, encoding))
         calibration = {cam: self.calibration.get(cam) for cam in CAMERAS}
         if self.tracking:
             images = self._checked(pair, calibration, self._look(pair, [])[0])
@@ -402,6 +417,8 @@ class _Pass:
                     f"{side} frames are {size[0]}x{size[1]} but CameraInfo says "
                     f"{cal.width}x{cal.height}",
                 )
+        stereo = StereoCalibration(self.calibration["left"], self.calibration["right"])
+        check_baseline(self.path, stereo)
         unpaired = self.pairer.unpaired
         tolerance = self.pairer.tolerance or 0
         left = self.streams.cameras["left"]
@@ -427,7 +444,7 @@ class _Pass:
             rectified=self.rectified == {True},
             rest_images=self.rest.images() if self.rest.count else {},
             rest_frames=self.rest.count,
-            calibration=StereoCalibration(self.calibration["left"], self.calibration["right"]),
+            calibration=stereo,
             kind=self.kind,
             labels=self.labels,
             waypoints=self.waypoints,
@@ -452,6 +469,7 @@ def observe(
     *,
     progress: Callable[[int], None] | None = None,
     max_pairs: int | None = None,
+    calibration: StereoCalibration | None = None,
 ) -> Observations:
     """Stream the log once and collect its ``Observations``; ``progress(n)`` after n messages.
 
@@ -459,15 +477,17 @@ def observe(
     time on its log times and the observations carry a note saying so. Where the header stamps
     pair some frames but leave most of both cameras' unpaired, the log time is tried too and
     kept only if it pairs more. ``max_pairs`` stops after that many stereo pairs (``info``'s
-    look at the first frames).
+    look at the first frames). ``calibration`` (from files) replaces the log's CameraInfo.
     """
     options = options or StreamOptions()
     try:
-        return _observe(_Pass(reader, streams, options, "header"), progress, max_pairs)
+        run = _Pass(reader, streams, options, "header", calibration)
+        return _observe(run, progress, max_pairs)
     except _HeaderStampsError as bad:
         why, by_header = str(bad), bad.observations
     try:
-        observations = _observe(_Pass(reader, streams, options, "log"), progress, max_pairs)
+        run = _Pass(reader, streams, options, "log", calibration)
+        observations = _observe(run, progress, max_pairs)
     except LogError:
         if by_header is None:
             raise

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from tpi_logs.errors import TpiError
 from tpi_logs.ingest.build import SceneWarning, read_scene
+from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.reduce import Track
 from tpi_logs.logs.read import LogReader
 from tpi_logs.planning.task import PlanOptions, TaskPlan, plan_task
@@ -43,11 +44,14 @@ class TaskInput:
     notes: list[str] = field(default_factory=list)  # what reading the scene warned about
 
 
-def read_task(task_path: Path) -> TaskInput:
-    """The task scene (and human motion) of a log, with the stamp the plan's timeline starts at."""
+def read_task(task_path: Path, config: IngestConfig | None = None) -> TaskInput:
+    """The task scene (and human motion) of a log, with the stamp the plan's timeline starts at.
+
+    ``config`` selects the log's topics, calibration and marker colours as for ingest.
+    """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SceneWarning)
-        scene, human, labels = read_scene(Path(task_path))
+        scene, human, labels = read_scene(Path(task_path), config)
     with LogReader(Path(task_path)) as reader:
         t_start = reader.start_ns
     notes = [str(w.message) for w in caught if issubclass(w.category, SceneWarning)]
@@ -75,6 +79,7 @@ def run_plan(
     template_id: str | None = None,
     out_path: Path | None = None,
     force: bool = False,
+    config: IngestConfig | None = None,
 ) -> PlanRun:
     """Plan ``task_path`` from the store and write the planned log (see ``tpi-logs plan``)."""
     task_path = Path(task_path)
@@ -84,7 +89,7 @@ def run_plan(
     check_output(task_path, out_path, force=force)
     clock = time.perf_counter()
     templates = load_templates(Path(store_path), template_id)
-    task = read_task(task_path)
+    task = read_task(task_path, config)
     reading = time.perf_counter() - clock
     plan = plan_task(task.scene, templates, options, t_start=task.t_start, human=task.human)
     plan.warnings[:0] = task.notes

@@ -12,6 +12,7 @@ from rich.console import Console
 from rich.progress import Progress
 
 from tpi_logs.errors import InvalidArgumentError, TpiError
+from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.store import TemplateStore, default_store_path
 from tpi_logs.template import Template
 from tpi_logs.viewer.layout import blueprint, log_legend
@@ -36,17 +37,51 @@ def progress_bar(label: str) -> Iterator[OnProgress]:
         yield lambda done, total: bar.update(task, completed=done, total=total)
 
 
+def selected_cameras(log: Path, selection: IngestConfig | None) -> tuple[dict[str, str], set[str]]:
+    """``(topic -> camera, topics to leave out)`` of the stereo pair the selection picks.
+
+    The other image and CameraInfo topics of a record-all log are left out. A log discovery
+    cannot pair (a planned output, an ambiguous bag without flags) is shown as its names say,
+    unless the user selected topics, which must then be right.
+    """
+    from tpi_logs.ingest.build import select_streams
+    from tpi_logs.ingest.discover import CAMERA_INFO, COMPRESSED, IMAGE
+    from tpi_logs.logs.read import LogReader
+
+    asked = selection is not None and selection != IngestConfig()
+    with LogReader(Path(log)) as reader:
+        try:
+            streams, _ = select_streams(reader, selection)
+        except TpiError:
+            if asked:
+                raise
+            return {}, set()
+        kinds = (IMAGE, COMPRESSED, CAMERA_INFO)
+        cameras = {t: i.msgtype for t, i in reader.topics.items() if i.msgtype in kinds}
+    names = {}
+    for side, cam in streams.cameras.items():
+        for topic in (cam.image, cam.info):
+            if topic:
+                names[topic] = side
+    return names, {t for t in cameras if t not in names}
+
+
 def scene_builder(
-    logs: Sequence[Path], template: Template | None, echo: Callable[[str], None]
+    logs: Sequence[Path],
+    template: Template | None,
+    echo: Callable[[str], None],
+    selection: IngestConfig | None = None,
 ) -> Callable[[rr.RecordingStream], rrb.Blueprint]:
     """A builder that replays ``logs`` (overlaid on their stamps) and shows ``template``."""
+    chosen = {log: selected_cameras(log, selection) for log in logs}
 
     def build(rec: rr.RecordingStream) -> rrb.Blueprint:
         log_legend(rec)
         summaries: list[SceneSummary] = []
         for log in logs:
+            names, skip = chosen[log]
             with progress_bar(f"replaying {log}") as progress:
-                summaries.append(log_scene_log(rec, log, progress=progress))
+                summaries.append(log_scene_log(rec, log, progress=progress, names=names, skip=skip))
             echo(summaries[-1].describe())
         cameras = sorted({c for s in summaries for c, n in s.frames.items() if n})
         spaces = sorted({space for s in summaries for space in s.spaces})
@@ -81,11 +116,13 @@ def view(
     port: int = DEFAULT_GRPC_PORT,
     web_port: int = DEFAULT_WEB_PORT,
     echo: Callable[[str], None] = print,
+    selection: IngestConfig | None = None,
 ) -> int:
     """Show ``logs`` and the stored template ``template_id``; returns an exit code.
 
     ``save`` writes an .rrd (headless); ``serve_web`` hosts rerun's web viewer on ``bind``
     (127.0.0.1 unless asked otherwise); otherwise the native viewer opens if there is a display.
+    ``selection`` (``--left/--right/--calibration/--config``) picks the stereo pair shown.
     """
     if not logs and template_id is None:
         raise TpiError("nothing to view: give LOG… and/or --template ID")
@@ -96,7 +133,7 @@ def view(
     if template_id is not None:
         with TemplateStore(store or default_store_path(), create=False) as opened:
             template = opened.get(template_id)
-    build = scene_builder(logs, template, echo)
+    build = scene_builder(logs, template, echo, selection)
     if serve_web:
         return serve(build, save=save, bind=bind, port=port, web_port=web_port)
     if save is not None:

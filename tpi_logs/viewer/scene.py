@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import re
 from collections import deque
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -97,8 +97,14 @@ class _Replay:
     """The state of one replay: per-camera pinholes seen, marker tails, the frame clock."""
 
     def __init__(
-        self, rec: rr.RecordingStream, summary: SceneSummary, has_images: bool, detect: set[str]
+        self,
+        rec: rr.RecordingStream,
+        summary: SceneSummary,
+        has_images: bool,
+        detect: set[str],
+        names: Mapping[str, str] | None = None,
     ) -> None:
+        self.names = dict(names or {})  # topic -> camera, from the log selection
         self.rec = rec
         self.summary = summary
         self.has_images = has_images
@@ -122,7 +128,7 @@ class _Replay:
         self.summary.messages += 1
 
     def image(self, message: Message, msg: Any) -> None:
-        camera = camera_name(message.topic)
+        camera = self.names.get(message.topic) or camera_name(message.topic)
         entity = f"{camera_entity(camera)}/image"
         where = f"{self.summary.path}: {message.topic}"
         if hasattr(msg, "format"):
@@ -148,7 +154,7 @@ class _Replay:
             self.rec.flush()
 
     def camera_info(self, message: Message, msg: Any) -> None:
-        camera = camera_name(message.topic)
+        camera = self.names.get(message.topic) or camera_name(message.topic)
         calib = calibration(msg, f"{self.summary.path}: {message.topic}")
         key = np.concatenate([calib.K.ravel(), calib.P.ravel(), [calib.width, calib.height]])
         if camera not in self.pinholes or not np.array_equal(self.pinholes[camera], key):
@@ -376,6 +382,7 @@ def log_scene_log(
     detect: bool = True,
     progress: Progress | None = None,
     skip: Collection[str] = (),
+    names: Mapping[str, str] | None = None,
 ) -> SceneSummary:
     """Stream every message of the log at ``path`` that can be shown into ``rec``.
 
@@ -384,7 +391,8 @@ def log_scene_log(
     own ``ground_truth`` entity), plan topics become plan entities and metrics. With ``detect``
     the markers are found in the images of each camera that has no tracker topic
     (``vision.markers``), and both cameras' markers are triangulated into ``world/markers``.
-    Topics in ``skip`` are left out (e.g. overlays the caller draws itself). Returns what was
+    Topics in ``skip`` are left out (e.g. overlays the caller draws itself); ``names`` maps
+    topics to camera names (the log selection's pair), else names say. Returns what was
     shown and which topics were skipped.
     """
     summary = SceneSummary(Path(path))
@@ -401,8 +409,11 @@ def log_scene_log(
         if not has_images:
             summary.skipped.setdefault("cameras", "no image topics in the log")
         tracked = {side_of(t) for t, i in reader.topics.items() if _is_tracker(t, i.msgtype)}
-        cameras = {camera_name(t) for t in shown if reader.topics[t].msgtype in IMAGE_TYPES}
-        replay = _Replay(rec, summary, has_images, cameras - tracked if detect else set())
+        named = dict(names or {})
+        cameras = {
+            named.get(t) or camera_name(t) for t in shown if reader.topics[t].msgtype in IMAGE_TYPES
+        }
+        replay = _Replay(rec, summary, has_images, cameras - tracked if detect else set(), named)
         total = sum(reader.topics[t].count for t in shown)
         for done, message in enumerate(reader.messages(shown), start=1):
             replay.handle(message, reader.decode(message))

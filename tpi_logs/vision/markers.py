@@ -2,7 +2,8 @@
 
 Each marker colour is a box of thresholds in YUV; its connected components are found and the
 largest is the marker. The box only has to catch the marker's core: the sub-pixel position is
-the centroid of a per-pixel *coverage* estimate over the component and a 2 px margin around it,
+the centroid of a per-pixel *coverage* estimate over the component and a 2 px margin around it
+(pixel sizes here are reference pixels, scaled to the image: ``vision.units``),
 ``alpha = <p - background, marker - background> / |marker - background|^2`` in YUV with chroma
 weighted 3x, ``marker`` the component's mean colour, ``background`` the median of a ring around
 it, rescaled so that the brightest quarter of the component counts as fully covered and clipped
@@ -14,6 +15,7 @@ All positions here are *raw* (distorted) pixels, pixel centres at integers (Open
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -21,6 +23,7 @@ import numpy as np
 from tpi_logs.errors import TpiError
 from tpi_logs.template import MARKER_RGB, MARKERS
 from tpi_logs.vision import blobs
+from tpi_logs.vision.units import odd_kernel, pixel_scale
 
 _RGB_TO_YUV = np.array(
     [[0.299, 0.587, 0.114], [-0.14713, -0.28886, 0.436], [0.615, -0.51499, -0.10001]]
@@ -105,6 +108,16 @@ def _tables(classes: tuple[ColourClass, ...]) -> tuple[np.ndarray, np.ndarray]:
     return _LUTS.setdefault(classes, (luts, areas))
 
 
+@lru_cache(maxsize=8)
+def _kernels(scale: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """Support and ring kernels and the pad of an image ``scale`` reference pixels per pixel."""
+    if scale == 1.0:
+        return _SUPPORT_KERNEL, _RING_KERNEL, _MARGIN + _RING
+    margin, ring = max(1, round(_MARGIN * scale)), max(1, round(_RING * scale))
+    support = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * margin + 1,) * 2)
+    return support, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * ring + 1,) * 2), margin + ring
+
+
 def detect_markers(
     image_rgb: np.ndarray, classes: tuple[ColourClass, ...] = DEFAULT_MARKER_CLASSES
 ) -> np.ndarray:
@@ -114,6 +127,7 @@ def detect_markers(
     pixels is the marker. All classes are found in one compiled pass over the frame (per-channel
     lookup tables), components are labelled only inside each class's bounding box: see
     ``tpi_logs.vision.blobs``.
+    Sizes (margins, ``min_area``) are reference pixels, scaled to the image (``vision.units``).
     """
     image_rgb = np.asarray(image_rgb)
     if image_rgb.ndim != 3 or image_rgb.shape[2] != 3 or image_rgb.dtype != np.uint8:
@@ -122,9 +136,12 @@ def detect_markers(
         )
     image_rgb = np.ascontiguousarray(image_rgb)
     luts, areas = _tables(tuple(classes))
+    scale = pixel_scale(image_rgb.shape[1], image_rgb.shape[0])
+    support, ring, pad = _kernels(scale)
+    if scale != 1.0:
+        areas = np.ceil(areas * scale**2).astype(np.int64)
     return blobs.detect(
-        image_rgb, luts, areas, _RGB_TO_YUV, _YUV_WEIGHTS, _SUPPORT_KERNEL, _RING_KERNEL,
-        _MARGIN + _RING, _FULL_PERCENTILE,
+        image_rgb, luts, areas, _RGB_TO_YUV, _YUV_WEIGHTS, support, ring, pad, _FULL_PERCENTILE,
     )  # fmt: skip
 
 
@@ -210,7 +227,8 @@ def detect_patch(
     compact: it fills ``min_fill`` of its bounding box whose sides differ by < ``max_aspect``;
     on a plain surface (the table, not a textured poster or object): clear of the image border,
     and 80 % of a 3 px ring 2 px out from it within 15 grey levels of the ring's median
-    luminance, which is at least ``min_contrast`` above ``max_y``.
+    luminance, which is at least ``min_contrast`` above ``max_y``. Sizes are reference
+    pixels (areas their square), scaled to the image (``vision.units``).
     """
     yuv = cv2.cvtColor(np.asarray(image_rgb), cv2.COLOR_RGB2YUV)
     mask = cv2.inRange(
@@ -218,16 +236,24 @@ def detect_patch(
         np.array([0, 128 - max_chroma, 128 - max_chroma]),
         np.array([max_y, 128 + max_chroma, 128 + max_chroma]),
     )
-    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
     height, width = mask.shape
-    edge_kernel, ring_kernel = np.ones((5, 5), np.uint8), np.ones((11, 11), np.uint8)
+    opening = odd_kernel(3, width, height)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((opening, opening), np.uint8))
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    least_area = min_area * pixel_scale(width, height) ** 2
+    edge, outer = odd_kernel(5, width, height), odd_kernel(11, width, height)
+    edge_kernel, ring_kernel = np.ones((edge, edge), np.uint8), np.ones((outer, outer), np.uint8)
     best: Patch | None = None
     for i in range(1, n):
         x, y, w, h, area = (int(v) for v in stats[i])
         compact = area >= min_fill * w * h and max(w, h) < max_aspect * min(w, h)
         inside = x > 0 and y > 0 and x + w < width and y + h < height
-        if area < min_area or not compact or not inside or (best is not None and area <= best.area):
+        if (
+            area < least_area
+            or not compact
+            or not inside
+            or (best is not None and area <= best.area)
+        ):
             continue
         component = (labels == i).astype(np.uint8)
         edge = cv2.dilate(component, edge_kernel)  # the anti-aliased border is not the surface

@@ -1,5 +1,9 @@
 """Raw (distorted) pixels to undistorted, rectified pixels of ``P`` and back.
 
+Lens models are those of ``sensor_msgs/CameraInfo``: ``plumb_bob`` (k1 k2 p1 p2 k3),
+``rational_polynomial`` (k1 k2 p1 p2 k3 k4 k5 k6), both OpenCV's pinhole model, and
+``equidistant`` (k1..k4, the Kannala-Brandt fisheye model of ``cv2.fisheye``).
+
 We undistort *points*, not images: markers and SIFT keypoints are found on the raw frames and
 only their positions are mapped, which is exact to the iteration tolerance, costs microseconds,
 and keeps the detectors away from the interpolation blur a remap adds. ``undistort_image`` is
@@ -14,6 +18,9 @@ import cv2
 import numpy as np
 
 from tpi_logs.template import Calibration
+
+MODELS: tuple[str, ...] = ("plumb_bob", "rational_polynomial", "equidistant")
+"""Distortion models mapped here (``Calibration.distortion_model``)."""
 
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-10)
 """Iterate the inverse distortion to convergence (OpenCV's default is a fixed 5 steps)."""
@@ -41,7 +48,14 @@ def undistort_points(raw: np.ndarray, cal: Calibration) -> np.ndarray:
     out = np.full_like(flat, np.nan)
     if ok.any():
         src = np.ascontiguousarray(flat[ok]).reshape(-1, 1, 2)
-        dst = cv2.undistortPoints(src, cal.K, cal.D, R=cal.R, P=cal.P[:3, :3], criteria=_CRITERIA)
+        if _fisheye(cal):
+            dst = cv2.fisheye.undistortPoints(
+                src, cal.K, _fisheye_d(cal), R=cal.R, P=cal.P[:3, :3], criteria=_CRITERIA
+            )
+        else:
+            dst = cv2.undistortPoints(
+                src, cal.K, cal.D, R=cal.R, P=cal.P[:3, :3], criteria=_CRITERIA
+            )
         dst = dst.reshape(-1, 2)
         missed = np.linalg.norm(distort_points(dst, cal) - flat[ok], axis=1) > ROUND_TRIP_PX
         dst[missed] = np.nan
@@ -56,24 +70,48 @@ def distort_points(rectified: np.ndarray, cal: Calibration) -> np.ndarray:
     if ok.any():
         homogeneous = np.column_stack([flat[ok], np.ones(int(ok.sum()))])
         rays = homogeneous @ np.linalg.inv(cal.P[:3, :3]).T @ cal.R  # R^T applied to each row
-        raw, _ = cv2.projectPoints(
-            np.ascontiguousarray(rays).reshape(-1, 1, 3), np.zeros(3), np.zeros(3), cal.K, cal.D
-        )
+        rays = np.ascontiguousarray(rays).reshape(-1, 1, 3)
+        if _fisheye(cal):
+            behind = rays[:, 0, 2] <= 0
+            raw, _ = cv2.fisheye.projectPoints(
+                rays, np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), cal.K, _fisheye_d(cal)
+            )
+            raw = raw.reshape(-1, 2)
+            raw[behind] = np.nan
+        else:
+            raw, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), cal.K, cal.D)
         out[ok] = raw.reshape(-1, 2)
     return out.reshape(np.shape(rectified))
 
 
+def _fisheye(cal: Calibration) -> bool:
+    return cal.distortion_model == "equidistant"
+
+
+def _fisheye_d(cal: Calibration) -> np.ndarray:
+    """The four fisheye coefficients (shorter D padded with zeros)."""
+    d = np.zeros(4)
+    d[: min(4, cal.D.size)] = cal.D[:4]
+    return d
+
+
 @lru_cache(maxsize=8)
-def _maps(key: bytes, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+def _maps(key: bytes, width: int, height: int, fisheye: bool) -> tuple[np.ndarray, np.ndarray]:
     """The remap tables of one calibration; ``key`` carries K, D, R and P as float64 bytes."""
     values = np.frombuffer(key, dtype=np.float64)
     K, R, P = values[:9].reshape(3, 3), values[9:18].reshape(3, 3), values[18:30].reshape(3, 4)
     D = values[30:]
+    if fisheye:
+        return cv2.fisheye.initUndistortRectifyMap(
+            K, D[:4], R, P[:3, :3], (width, height), cv2.CV_32FC1
+        )
     return cv2.initUndistortRectifyMap(K, D, R, P[:3, :3], (width, height), cv2.CV_32FC1)
 
 
 def undistort_image(image: np.ndarray, cal: Calibration) -> np.ndarray:
     """The undistorted rectified image of ``cal.P`` (bilinear remap; tables cached per cal)."""
-    parts = [np.asarray(a, dtype=np.float64).ravel() for a in (cal.K, cal.R, cal.P, cal.D)]
-    map_x, map_y = _maps(np.concatenate(parts).tobytes(), cal.width, cal.height)
+    D = _fisheye_d(cal) if _fisheye(cal) else cal.D
+    parts = [np.asarray(a, dtype=np.float64).ravel() for a in (cal.K, cal.R, cal.P, D)]
+    key = np.concatenate(parts).tobytes()
+    map_x, map_y = _maps(key, cal.width, cal.height, _fisheye(cal))
     return cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)

@@ -1,0 +1,315 @@
+"""Real rigs: ZED, RealSense, Kalibr-calibrated pairs, encodings, calibration files, 640x480.
+
+Each log is a sample log rewritten by ``tests/foreign.py`` (mcap's writer or rosbags' bag
+writers, never ours). Ingest must give the sample's own template: to 0.01 px where the frames
+hold the same pixels, to the measured bound where the rig forces a resampling (named per row);
+or the documented one-line refusal. ``plan`` must take the task log rewritten the same way.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from tests.foreign import (
+    KALIBR,
+    REALSENSE,
+    SAMPLES,
+    STEREO,
+    ZED,
+    ZED_RECORD_ALL,
+    Rig,
+    Stream,
+    build,
+    calibrations,
+    kalibr_camchain,
+    rig_records,
+    ros_yaml,
+    sample_records,
+)
+from tpi_logs.errors import LogError
+from tpi_logs.ingest import decode
+from tpi_logs.ingest.build import read_log, template_of
+from tpi_logs.ingest.config import config_from_options
+from tpi_logs.ingest.run import INGESTED, ingest_paths
+from tpi_logs.logs.read import LogReader
+from tpi_logs.planning.run import run_plan
+from tpi_logs.template import CAMERAS, Template
+
+NO_INFO = {"left": None, "right": None}
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return sample_records(SAMPLES / "exp1_subj01.mcap")
+
+
+@pytest.fixture(scope="module")
+def task():
+    return sample_records(SAMPLES / "task_exp1_subj01.mcap")
+
+
+@pytest.fixture(scope="module")
+def original() -> Template:
+    return template_of(read_log(SAMPLES / "exp1_subj01.mcap"))[0]
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("store") / "templates.db"
+    (outcome,) = ingest_paths([SAMPLES / "exp1_subj01.mcap"], path)
+    assert outcome.status == INGESTED
+    return path
+
+
+def deviation(template: Template, original: Template) -> float:
+    """Largest px distance of the template's paths from the original's, in the template's
+    rectified pixels (the original's mapped through both projections: scale and centre)."""
+    worst = 0.0
+    for cam in CAMERAS:
+        P, P0 = template.scene.calibration.camera(cam).P, original.scene.calibration.camera(cam).P
+        gain = np.array([P[0, 0] / P0[0, 0], P[1, 1] / P0[1, 1]])
+        mapped = (original.paths[cam] - P0[:2, 2]) * gain + P[:2, 2]
+        worst = max(worst, float(np.nanmax(np.abs(template.paths[cam] - mapped))))
+    return worst
+
+
+def ingest(log: Path, calibration=(), left=None, right=None) -> Template:
+    config = config_from_options(None, left, right, "auto", calibration)
+    return template_of(read_log(log, config))[0]
+
+
+def tpi(*args: str) -> subprocess.CompletedProcess[str]:
+    done = subprocess.run(
+        [sys.executable, "-m", "tpi_logs", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert "Traceback" not in done.stderr + done.stdout
+    return done
+
+
+# -- rows whose frames hold the sample's own pixels: the same template to 0.01 px --------------
+
+SAME_PIXELS = {
+    "ZED bgra8": ZED,
+    "ZED record-all (ros2 bag)": ZED_RECORD_ALL,
+    "CameraInfo latched (once)": replace(ZED, info="once"),
+}
+
+
+@pytest.mark.parametrize("row", sorted(SAME_PIXELS))
+def test_same_pixels_give_the_same_template(row, demo, original, tmp_path):
+    fmt = "ros2" if "ros2" in row else "mcap"
+    log = build(tmp_path / ("log" if fmt == "ros2" else "log.mcap"), demo, SAME_PIXELS[row], fmt)
+    template = ingest(log)
+    assert len(template.stamps) == len(original.stamps)
+    assert deviation(template, original) <= 0.01
+
+
+@pytest.mark.parametrize(
+    "encoding",
+    [
+        "rgb8",
+        "bgr8",
+        "rgba8",
+        "bgra8",
+        "rgb16",
+        "bgr16",
+        "compressed:png",
+        "compressed:rgb8; jpeg compressed bgr8",
+        "compressed:jpeg",
+    ],
+)
+def test_every_colour_encoding_decodes_to_the_sample_pixels(encoding, task, tmp_path):
+    """Bit-identical frames make a bit-identical template (ingest reads nothing else)."""
+    log = build(tmp_path / "enc.mcap", task, STEREO.with_encoding(encoding))
+    expected = [
+        cv2.imdecode(np.frombuffer(bytes(r.msg.data), np.uint8), cv2.IMREAD_COLOR)[..., ::-1]
+        for r in task.records
+        if r.topic == "/stereo/left/image_raw/compressed"
+    ]
+    with LogReader(log) as reader:
+        topic = next(t for t in reader.topics if t.startswith("/stereo/left/image"))
+        got = [decode.image_rgb(reader.decode(m), topic) for m in reader.messages([topic])]
+    assert len(got) == len(expected) == 20
+    for a, b in zip(got, expected, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_zed_task_plans_without_flags(task, store, tmp_path):
+    log = build(tmp_path / "task.mcap", task, ZED_RECORD_ALL)
+    done = run_plan(log, store, out_path=tmp_path / "planned.mcap")
+    assert done.out_path.exists()
+    assert np.isfinite(done.plan.path_3d[:, -1]).all()
+
+
+# -- rows that resample the pixels: the same template within the measured bound ---------------
+
+
+def test_bayer_rggb8_is_demosaiced(demo, original, tmp_path):
+    """A mosaic keeps one colour of three per pixel: markers move by up to 0.22 px (measured)."""
+    template = ingest(build(tmp_path / "bayer.mcap", demo, STEREO.with_encoding("bayer_rggb8")))
+    assert deviation(template, original) <= 0.3
+
+
+def test_a_640x480_rig_gives_the_template_scaled(demo, task, original, tmp_path):
+    """Nearest-neighbour 2x frames: the path is the sample's x2 (+0.5 px of pixel centres) to
+    0.014 px (measured; the marker margin's disc is not exactly the 2x of the 320 px one).
+    The planner takes templates of the task's own camera, so the 640 task plans from the
+    640 template."""
+    rig = replace(ZED, scale=2)
+    log = build(tmp_path / "big.mcap", demo, rig)
+    template = ingest(log)
+    assert template.scene.calibration.left.width == 640
+    for cam in CAMERAS:
+        back = (template.paths[cam] - 0.5) / 2
+        assert np.nanmax(np.abs(back - original.paths[cam])) <= 0.02
+    (outcome,) = ingest_paths([log], tmp_path / "big.db")
+    assert outcome.status == INGESTED
+    task_log = build(tmp_path / "task.mcap", task, rig)
+    done = run_plan(task_log, tmp_path / "big.db", out_path=tmp_path / "p.mcap")
+    assert np.isfinite(done.plan.path_3d[:, -1]).all()
+
+
+def test_equidistant_camera_info(demo, task, store, original, tmp_path):
+    """Frames re-rendered for a fisheye lens (bilinear remap): 0.12 px, 2.6 mm (measured)."""
+    rig = replace(STEREO, lens="equidistant")
+    template = ingest(build(tmp_path / "fisheye.mcap", demo, rig))
+    assert template.scene.calibration.left.distortion_model == "equidistant"
+    assert deviation(template, original) <= 0.2
+    assert np.nanmax(np.linalg.norm(template.path_3d - original.path_3d, axis=-1)) < 0.004
+    done = run_plan(build(tmp_path / "task.mcap", task, rig), store, out_path=tmp_path / "p.mcap")
+    assert np.isfinite(done.plan.path_3d[:, -1]).all()
+
+
+# -- calibration from files -------------------------------------------------------------------
+
+
+def test_ros_calibration_yaml_per_camera_replaces_camera_info(demo, original, tmp_path):
+    cals = calibrations(rig_records(demo, STEREO))
+    files = []
+    for side in ("right", "left"):  # given in the wrong order: camera_name says which is which
+        files.append(tmp_path / f"{side}.yaml")
+        files[-1].write_text(ros_yaml(cals[side], f"stereo_{side}"))
+    log = build(tmp_path / "nocaminfo.mcap", demo, replace(STEREO, infos=NO_INFO))
+    with pytest.raises(LogError, match=r"missing calibration: .* pass --calibration FILE"):
+        ingest(log)
+    template = ingest(log, calibration=files)
+    assert deviation(template, original) <= 1e-9  # the YAML's decimal round trip
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("lens", "bound_px"),
+    [("plumb_bob", 0.011), ("equidistant", 0.2)],  # measured 0.0103 and 0.111
+)
+def test_kalibr_camchain_is_rectified_by_us(lens, bound_px, demo, task, original, tmp_path):
+    """cam0/cam1 without CameraInfo; the camchain's rostopic names the pair; stereoRectify's P
+    differs from the sample's, so paths are compared through both projections."""
+    rig = replace(KALIBR, lens=lens)
+    cals = calibrations(rig_records(demo, replace(STEREO, lens=lens)))
+    chain = tmp_path / "camchain.yaml"
+    chain.write_text(
+        kalibr_camchain(cals["left"], cals["right"], ["/cam0/image_raw", "/cam1/image_raw"], 0.068)
+    )
+    log = build(tmp_path / "kalibr.mcap", demo, rig)
+    template = ingest(log, calibration=[chain])
+    assert template.scene.calibration.baseline == pytest.approx(0.068)
+    assert deviation(template, original) <= bound_px
+    assert np.nanmax(np.linalg.norm(template.path_3d - original.path_3d, axis=-1)) < 0.003
+    if lens == "plumb_bob":  # the user's way: ingest and plan with the same camchain
+        own = tmp_path / "kalibr.db"
+        done = tpi("ingest", "--store", own, "--calibration", chain, log)
+        assert done.returncode == 0, done.stdout
+        task_log = build(tmp_path / "task.mcap", task, rig)
+        done = tpi("plan", "--task", task_log, "--store", own, "--calibration", chain)
+        assert done.returncode == 0, done.stderr
+
+
+# -- refusals: one line naming the problem ----------------------------------------------------
+
+
+@pytest.mark.slow
+def test_realsense_infrared_is_found_and_refused_as_grey(demo, tmp_path):
+    """infra1/infra2 are a stereo pair, but grey: colour markers cannot be found in them."""
+    log = build(tmp_path / "realsense.mcap", demo, REALSENSE)
+    message = (
+        "/camera/infra1/image_rect_raw is mono8: colour markers need colour images "
+        "(record a colour stream, or give the markers on a TrackedMarkers topic and pass "
+        "--markers tracker)"
+    )
+    info = tpi("info", log)
+    assert info.returncode == 1
+    assert f"ingest would fail: {message}" in " ".join(info.stdout.split())
+    done = tpi("ingest", "--store", tmp_path / "s.db", log)
+    assert done.returncode == 1
+    assert message in " ".join(done.stdout.split())
+
+
+@pytest.mark.parametrize(
+    ("factor", "problem"),
+    [(0.0, "zero baseline: the right camera's P[0,3] is 0"), (-1.0, "wrong-signed baseline")],
+)
+def test_a_zero_or_wrong_signed_baseline_is_named(factor, problem, demo, tmp_path):
+    log = build(tmp_path / "baseline.mcap", demo, replace(ZED, baseline=factor))
+    with pytest.raises(LogError, match=problem.replace("[", r"\[").replace("]", r"\]")):
+        ingest(log)
+
+
+@pytest.mark.slow
+def test_two_rigs_are_ambiguous_and_the_same_flags_work_on_every_command(
+    demo, task, store, tmp_path
+):
+    """Two ZED heads in one bag, calibrated by files: info, ingest, plan and view all refuse
+    with the same line, and all take the same --left/--right/--calibration."""
+    images = {
+        side: tuple(
+            Stream(f"/{head}/zed_node/{side}/image_rect_color", "bgra8")
+            for head in ("front", "rear")
+        )
+        for side in CAMERAS
+    }
+    rig = Rig(images=images, infos=NO_INFO)
+    cals = calibrations(rig_records(demo, STEREO))
+    files = []
+    for side in CAMERAS:
+        files.append(tmp_path / f"{side}.yaml")
+        files[-1].write_text(ros_yaml(cals[side], side))
+    demo_log = build(tmp_path / "two.mcap", demo, rig)
+    task_log = build(tmp_path / "two_task.mcap", task, rig)
+    calibration = [a for f in files for a in ("--calibration", f)]
+    flags = [
+        "--left",
+        "/rear/zed_node/left/image_rect_color",
+        "--right",
+        "/rear/zed_node/right/image_rect_color",
+        *calibration,
+    ]
+    ambiguous = "2 stereo pairs fit equally"
+    runs = {
+        "info": ["info", demo_log, *calibration],
+        "ingest": ["ingest", "--store", tmp_path / "a.db", demo_log, *calibration],
+        "plan": ["plan", "--task", task_log, "--store", store, *calibration],
+        "view": ["view", demo_log, "--save", tmp_path / "v.rrd", *calibration],
+    }
+    for name, args in runs.items():
+        refused = tpi(*args)
+        assert refused.returncode == 1, name
+        assert ambiguous in " ".join((refused.stdout + refused.stderr).split()), name
+    for name, args in runs.items():
+        if name == "ingest":
+            args = [*args[:3], *flags, demo_log]
+        elif name == "plan":
+            args = [*args[:5], *flags, "--out", tmp_path / "planned.mcap"]
+        else:
+            args = [*args[: -len(calibration)], *flags]
+        done = tpi(*args)
+        assert done.returncode == 0, (name, done.stdout, done.stderr)

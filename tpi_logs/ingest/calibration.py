@@ -1,0 +1,234 @@
+"""Stereo calibration from files, and the check that a calibration is a rectified stereo pair.
+
+Two file formats, chosen by content:
+
+- ROS ``camera_calibration`` YAML (what ``cameracalibrator.py`` and ``camera_info_manager``
+  write), one file per camera, left then right (a ``camera_name`` with a ``left``/``right`` word
+  wins over the order). ``rectification_matrix`` and ``projection_matrix`` are used as given.
+- Kalibr camchain YAML (``cam0``, ``cam1``; ``camera_model: pinhole`` with
+  ``distortion_model: radtan`` or ``equidistant``; ``T_cn_cnm1`` maps cam0 points into cam1).
+  cam0 is the left camera. Kalibr gives no rectification, so it is computed:
+  ``cv2.stereoRectify`` (radtan) or ``cv2.fisheye.stereoRectify`` (equidistant), with zero
+  disparity at infinity. ``rostopic`` entries name the image topics when no ``--left/--right``
+  is given.
+
+A rectified pair has ``R``, ``P`` per camera with the right ``P[0, 3] = -fx * baseline``,
+``baseline > 0`` in metres when the right camera is to the right of the left one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from ruamel.yaml import YAML, YAMLError
+
+from tpi_logs.errors import LogError, TpiError
+from tpi_logs.ingest.discover import side_of
+from tpi_logs.template import CAMERAS, Calibration, StereoCalibration
+from tpi_logs.vision.undistort import MODELS
+
+_KALIBR_MODELS = {"radtan": "plumb_bob", "equidistant": "equidistant"}
+
+
+class CalibrationFileError(TpiError):
+    """A calibration file that cannot be read as a stereo calibration; names the file."""
+
+    def __init__(self, path: Path | str, problem: str) -> None:
+        super().__init__(f"{path}: {problem}")
+        self.path, self.problem = Path(path), problem
+
+
+@dataclass(frozen=True)
+class CalibrationFiles:
+    """A stereo calibration read from files, and the image topics the files name (if any)."""
+
+    stereo: StereoCalibration
+    topics: dict[str, str] = field(default_factory=dict)  # side -> image topic (Kalibr rostopic)
+    sources: tuple[str, ...] = ()
+
+
+def check_baseline(where: Path | str, stereo: StereoCalibration) -> float:
+    """The baseline in metres; a zero or wrong-signed right ``P[0, 3]`` is a ``LogError``."""
+    tx, fx = float(stereo.right.P[0, 3]), float(stereo.right.P[0, 0])
+    if tx == 0.0:
+        raise LogError(
+            where,
+            "zero baseline: the right camera's P[0,3] is 0, so the pair is not a rectified stereo "
+            "pair (P[0,3] = -fx * baseline); use a stereo calibration (--calibration FILE)",
+        )
+    if tx > 0:
+        raise LogError(
+            where,
+            f"wrong-signed baseline: the right camera's P[0,3] is +{tx:g} (baseline "
+            f"{-tx / fx:g} m); left and right are swapped (try --left and --right the other way)",
+        )
+    return -tx / fx
+
+
+def _load_yaml(path: Path) -> Any:
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CalibrationFileError(path, "calibration file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CalibrationFileError(path, f"unreadable calibration file ({exc})") from None
+    if text.startswith("%YAML:1"):  # OpenCV FileStorage header, plain YAML below
+        text = text.split("\n", 1)[1] if "\n" in text else ""
+    try:
+        data = YAML(typ="safe", pure=True).load(text)
+    except YAMLError as exc:
+        first = str(exc).splitlines()[0]
+        raise CalibrationFileError(path, f"not YAML ({first})") from None
+    if not isinstance(data, dict):
+        raise CalibrationFileError(path, "not a calibration file (no YAML mapping)")
+    return data
+
+
+def _matrix(path: Path, data: dict[str, Any], key: str, shape: tuple[int, int]) -> np.ndarray:
+    value = data.get(key)
+    values = value.get("data") if isinstance(value, dict) else value
+    try:
+        out = np.asarray(values, dtype=np.float64).reshape(shape)
+    except (TypeError, ValueError):
+        raise CalibrationFileError(path, f"{key} is not a {shape[0]}x{shape[1]} matrix") from None
+    if not np.isfinite(out).all():
+        raise CalibrationFileError(path, f"{key} holds NaN or infinite values")
+    return out
+
+
+def _ros_camera(path: Path, data: dict[str, Any]) -> Calibration:
+    for key in ("image_width", "image_height", "camera_matrix", "projection_matrix"):
+        if key not in data:
+            raise CalibrationFileError(path, f"ROS camera calibration without {key}")
+    K = _matrix(path, data, "camera_matrix", (3, 3))
+    P = _matrix(path, data, "projection_matrix", (3, 4))
+    R = (
+        _matrix(path, data, "rectification_matrix", (3, 3))
+        if "rectification_matrix" in data
+        else np.eye(3)
+    )
+    D = (
+        _matrix(path, data, "distortion_coefficients", (1, -1))[0]
+        if "distortion_coefficients" in data
+        else np.zeros(5)
+    )
+    model = str(data.get("distortion_model", "plumb_bob"))
+    _check_model(path, model, D)
+    width, height = int(data["image_width"]), int(data["image_height"])
+    if width <= 0 or height <= 0 or K[0, 0] <= 0 or P[0, 0] <= 0:
+        raise CalibrationFileError(path, "image size or focal length is zero")
+    return Calibration(width, height, K, D, R, P, model, str(data.get("camera_name", "")))
+
+
+def _check_model(path: Path | str, model: str, D: np.ndarray) -> None:
+    if model not in MODELS:
+        raise CalibrationFileError(
+            path, f"distortion model {model!r} not one of {', '.join(MODELS)}"
+        )
+    if model == "equidistant" and D.size != 4:
+        raise CalibrationFileError(
+            path, f"equidistant distortion needs 4 coefficients, got {D.size}"
+        )
+
+
+def _kalibr_camera(
+    path: Path, name: str, cam: Any
+) -> tuple[np.ndarray, np.ndarray, str, tuple[int, int]]:
+    if not isinstance(cam, dict):
+        raise CalibrationFileError(path, f"{name} is not a camera entry")
+    if cam.get("camera_model", "pinhole") != "pinhole":
+        raise CalibrationFileError(
+            path, f"{name}: camera model {cam.get('camera_model')!r} not supported (pinhole only)"
+        )
+    given = cam.get("distortion_model")
+    model = _KALIBR_MODELS.get(str(given))
+    if model is None:
+        raise CalibrationFileError(
+            path, f"{name}: distortion model {given!r} is not radtan or equidistant"
+        )
+    try:
+        fu, fv, pu, pv = (float(v) for v in cam["intrinsics"])
+        D = np.asarray(cam.get("distortion_coeffs", []), dtype=np.float64).reshape(-1)
+        width, height = (int(v) for v in cam["resolution"])
+    except (KeyError, TypeError, ValueError):
+        raise CalibrationFileError(
+            path, f"{name}: needs intrinsics [fu, fv, pu, pv] and resolution [w, h]"
+        ) from None
+    if model == "plumb_bob":
+        D = np.concatenate([D, np.zeros(max(0, 5 - D.size))])[:5]
+    _check_model(path, model, D)
+    K = np.array([[fu, 0, pu], [0, fv, pv], [0, 0, 1]], dtype=np.float64)
+    return K, D, model, (width, height)
+
+
+def _kalibr(path: Path, data: dict[str, Any]) -> CalibrationFiles:
+    (K1, D1, m1, size1), (K2, D2, m2, size2) = (
+        _kalibr_camera(path, name, data[name]) for name in ("cam0", "cam1")
+    )
+    if m1 != m2 or size1 != size2:
+        raise CalibrationFileError(path, "cam0 and cam1 differ in distortion model or resolution")
+    if "T_cn_cnm1" not in data["cam1"]:
+        raise CalibrationFileError(path, "cam1 has no T_cn_cnm1 (the transform from cam0)")
+    T = _matrix(path, data["cam1"], "T_cn_cnm1", (4, 4))
+    R, t = np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3].reshape(3, 1))
+    if abs(np.linalg.det(R) - 1) > 1e-3:
+        raise CalibrationFileError(path, "T_cn_cnm1 does not hold a rotation")
+    if not np.any(t):
+        raise CalibrationFileError(path, "zero baseline: T_cn_cnm1 has no translation")
+    if m1 == "equidistant":
+        R1, R2, P1, P2, _ = cv2.fisheye.stereoRectify(
+            K1, D1, K2, D2, size1, R, t, flags=cv2.CALIB_ZERO_DISPARITY, balance=0.0, fov_scale=1.0
+        )
+    else:
+        R1, R2, P1, P2, *_ = cv2.stereoRectify(
+            K1, D1, K2, D2, size1, R, t, flags=cv2.CALIB_ZERO_DISPARITY, alpha=0
+        )
+    width, height = size1
+    left = Calibration(width, height, K1, D1, R1, P1, m1, "cam0")
+    right = Calibration(width, height, K2, D2, R2, P2, m2, "cam1")
+    topics = {
+        side: str(data[name]["rostopic"])
+        for side, name in zip(CAMERAS, ("cam0", "cam1"), strict=True)
+        if "rostopic" in data[name]
+    }
+    return CalibrationFiles(StereoCalibration(left, right), topics, (str(path),))
+
+
+def load_calibration(paths: Sequence[Path | str]) -> CalibrationFiles:
+    """The stereo calibration in ``paths``: one Kalibr camchain, or two ROS YAML files."""
+    paths = [Path(p) for p in paths]
+    if len(paths) == 1:
+        data = _load_yaml(paths[0])
+        if "cam0" in data and "cam1" in data:
+            files = _kalibr(paths[0], data)
+        elif "camera_matrix" in data:
+            raise CalibrationFileError(
+                paths[0], "one ROS camera calibration: pass both cameras' files (left, then right)"
+            )
+        else:
+            raise CalibrationFileError(paths[0], "neither a Kalibr camchain nor a ROS calibration")
+    elif len(paths) == 2:
+        cams = []
+        for path in paths:
+            data = _load_yaml(path)
+            if "camera_matrix" not in data:
+                raise CalibrationFileError(
+                    path, "not a ROS camera_calibration YAML (no camera_matrix)"
+                )
+            cams.append(_ros_camera(path, data))
+        named = [side_of(c.frame_id) for c in cams]
+        if named == ["right", "left"]:
+            cams.reverse()
+            paths.reverse()
+        files = CalibrationFiles(StereoCalibration(*cams), {}, tuple(map(str, paths)))
+    else:
+        raise TpiError(
+            f"--calibration takes one Kalibr camchain or two ROS YAML files, got {len(paths)}"
+        )
+    check_baseline(", ".join(files.sources), files.stereo)
+    return files
