@@ -81,7 +81,7 @@ def deviation(template: Template, original: Template) -> float:
 
 
 def ingest(log: Path, calibration=(), left=None, right=None) -> Template:
-    config = config_from_options(None, left, right, "auto", calibration)
+    config = config_from_options(None, left, right, "auto", calibration=calibration)
     return template_of(read_log(log, config))[0]
 
 
