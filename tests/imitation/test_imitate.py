@@ -182,7 +182,8 @@ def test_spread_shift_meets_its_knots_with_zero_slope() -> None:
     assert jumps.max() < 0.25 * np.linalg.norm(shifts[20] - shifts[55])  # no kink, no jump
 
 
-def test_waypoints_and_obstacles_as_arrays_equal_the_objects() -> None:
+@pytest.mark.parametrize("adjust", ["pair", "spread"])
+def test_waypoints_and_obstacles_as_arrays_equal_the_objects(adjust: str) -> None:
     path, points = template_case(12)
     A, t = affine(12)
     task = points @ A.T + t
@@ -192,15 +193,33 @@ def test_waypoints_and_obstacles_as_arrays_equal_the_objects() -> None:
         path,
         points,
         task,
-        waypoints=[Waypoint(w, 1.5) for w in wp],
+        waypoints=[Waypoint(w, 2.5) for w in wp],
         obstacles=[Obstacle(o[:2], o[2]) for o in ob],
+        adjust=adjust,
     )
-    arrays = imitate(path, points, task, waypoints=wp, waypoint_tolerance=1.5, obstacles=ob)
+    arrays = imitate(
+        path, points, task, waypoints=wp, waypoint_tolerance=2.5, obstacles=ob, adjust=adjust
+    )
     np.testing.assert_array_equal(arrays.path, objects.path)
     assert arrays.converged and arrays.waypoints_met.tolist() == [True, True]
-    assert np.linalg.norm(arrays.path[:, None] - wp, axis=2).min(0).max() <= 1.5
+    assert np.linalg.norm(arrays.path[:, None] - wp, axis=2).min(0).max() <= 2.5
+    assert np.linalg.norm(arrays.path[1:] - ob[0, :2], axis=1).min() >= 6.0
     loose = imitate(path, points, task, waypoints=wp, waypoint_tolerance=40.0)
     assert loose.ipa_iterations == 0  # a tolerance this wide is met by the plain plan
+
+
+def test_spread_meets_a_tolerance_tighter_than_the_cloud_radius() -> None:
+    # a pair maps the step onto the waypoint, but its route may sit up to ρ = 2 px away and the
+    # step cannot be paired twice; spread accumulates the remaining miss until it is met
+    path, points = template_case(12)
+    A, t = affine(12)
+    task = points @ A.T + t
+    wp = path[[20, 40]] @ A.T + t + np.array([[12.0, -9.0], [-8.0, 10.0]])
+    pair = imitate(path, points, task, waypoints=wp, waypoint_tolerance=1.0, adjust="pair")
+    spread = imitate(path, points, task, waypoints=wp, waypoint_tolerance=1.0, adjust="spread")
+    assert not pair.converged and "no new control pair" in pair.warnings[-1]
+    assert spread.converged
+    assert np.linalg.norm(spread.path[:, None] - wp, axis=2).min(0).max() <= 1.0
 
 
 @pytest.mark.parametrize(

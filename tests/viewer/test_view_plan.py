@@ -81,8 +81,7 @@ def test_image_plan_entities_timeline_and_metrics(tmp_path: Path) -> None:
     facts = rec.entities["/facts/left"]
     assert facts.static
     text = facts.values["TextDocument:text"][0][0]
-    assert len(plan.control_source) == len(source)  # "spread" IPA adds no control pairs
-    assert f"| control pairs | {len(plan.control_source)} |" in text
+    assert f"| control pairs | {len(source) + plan.ipa_iterations} |" in text
     assert f"| bending energy | {plan.bending_energy:.4f} |" in text
     assert f"| IPA iterations | {plan.ipa_iterations} (converged: {plan.converged}) |" in text
     assert "| r2 | 0.990 |" in text and "| apd | 1.50 |" in text

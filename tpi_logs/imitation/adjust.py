@@ -1,20 +1,25 @@
 """Iterative Plan Adjustment (paper, IV-C): waypoints to pass and, beyond the paper, obstacles.
 
 After a route is planned, each constraint is checked on the designated marker's route (the hand,
-the last marker, by default). A missed waypoint is fixed at the route step nearest to it, chosen
-once: by default (``"spread"``) the warped path gets a smooth displacement that is the miss at
-that step and fades to 0 at the path's ends and at the other waypoints' steps (``spread_shift``),
-accumulated over the iterations; the paper's rule (``"pair"``) turns the step into a new control
-pair (that step's template point → the waypoint) for the warp, which bends the path around it
-in space rather than along it. On the recorded via-point reaches of ``../shared/realdemos`` the
-spread rule is closer to the human (mean arc-length MSD 0.96 of DMP's against 1.00 for the pair
-rule, both with the thin-plate kernel; README, "Recorded demonstrations").
+the last marker, by default). A missed waypoint is fixed at the route step nearest to it. By
+default (``adjust="pair"``, the paper's rule) that step becomes a new control pair (its template
+point → the waypoint) for the warp, which bends the path around it in space. ``adjust="spread"``
+instead gives the warped path a smooth displacement that is the miss at that step (chosen once
+per waypoint, the misses accumulated over the iterations) and fades to 0 at the path's ends and
+at the other fixed steps (``spread_shift``): a bump along the path rather than a bend in space.
+
+Measured (README, "Recorded demonstrations"): on the recorded via-point reaches of
+``../shared/realdemos`` spread is a little closer to the human (mean arc-length MSD 0.96 of
+DMP's against 1.00 for pair, both with the thin-plate kernel), but on the sample world's
+experiment-5 tasks (75 templates × 15 tasks) it is worse for the typical cell (median left-camera
+MSD 223 against 211 px², 3-D 4214 against 3907 mm²; its mean is lower, 636 against 17363 px²,
+because it has no pair outliers), so pair stays the default.
 
 A route step inside an obstacle's disc/sphere grown by its margin is pushed out the same way
-(a smooth displacement, or a control pair under ``"pair"``): the deepest offending step goes to
-the point on the grown boundary straight out from the centre, plus a clearance of one cloud
+(a control pair, or a smooth displacement under ``"spread"``): the deepest offending step goes
+to the point on the grown boundary straight out from the centre, plus a clearance of one cloud
 radius so that the routed point, which may sit up to ρ from the warped one, stays outside too.
-The caller re-warps with the extra shifts or pairs and repeats (``plan.imitate_batch``).
+The caller re-warps with the extra pairs or shifts and repeats (``plan.imitate_batch``).
 """
 
 from __future__ import annotations

@@ -140,7 +140,7 @@ def imitate_fused(
     bending: bool = True,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
-    adjust: Adjust = "spread",
+    adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
     route: str = "dp",

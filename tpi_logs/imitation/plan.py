@@ -95,7 +95,7 @@ def imitate(
     waypoint_tolerance: float | None = None,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
-    adjust: Adjust = "spread",
+    adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
     route: str = "dp",
@@ -121,10 +121,10 @@ def imitate(
     kernel : {"thin_plate_spline", "linear"}
         Radial kernel of the warp, r² log r or -r (``warp`` module).
     adjust : {"spread", "pair"}
-        How Iterative Plan Adjustment fixes an unmet constraint (``adjust`` module): "spread"
-        adds to the warped path the smooth displacement ``spread_shift`` that takes the chosen
-        route step onto its target; "pair" is the paper's step, a new control pair (that step's
-        template point → the target) for the warp.
+        How Iterative Plan Adjustment fixes an unmet constraint (``adjust`` module): "pair" is
+        the paper's step, a new control pair (that step's template point → the target) for the
+        warp; "spread" adds to the warped path the smooth displacement ``spread_shift`` that
+        takes the chosen route step onto its target.
     radius, grid : float
         Candidate cloud radius ρ and lattice step, in path units.
     route : {"dp", "single"}
@@ -186,7 +186,7 @@ def imitate_batch(
     waypoint_tolerance: float | None = None,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
-    adjust: Adjust = "spread",
+    adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
     route: str = "dp",
