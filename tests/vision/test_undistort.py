@@ -2,6 +2,7 @@ import cv2
 import numpy as np
 
 from tests.factories import camera
+from tpi_logs.template import Calibration
 from tpi_logs.vision.undistort import distort_points, undistort_image, undistort_points
 
 
@@ -51,3 +52,33 @@ def test_undistort_image_moves_a_dot_where_the_points_go(fisheye_like):
     ys, xs = np.nonzero(rectified[..., 0] > 127)
     found = np.array([xs.mean(), ys.mean()])
     assert np.linalg.norm(found - undistort_points(raw_dot, fisheye_like)) < 0.7
+
+
+def _equidistant() -> Calibration:
+    K = np.array([[205.0, 0, 161.3], [0, 204.2, 119.2], [0, 0, 1]])
+    P = np.array([[190.0, 0, 160, 0], [0, 190.0, 120, 0], [0, 0, 1, 0]])
+    R = cv2.Rodrigues(np.array([0.01, -0.02, 0.005]))[0]
+    return Calibration(320, 240, K, np.array([-0.05, 0.01, -0.004, 0.001]), R, P, "equidistant")
+
+
+def test_equidistant_lenses_go_through_the_fisheye_model():
+    """A 3-D point through cv2.fisheye (raw) undistorts to its R, P projection, and back."""
+    cal = _equidistant()
+    X = np.array([[0.05, -0.03, 0.5], [-0.2, 0.1, 0.8], [0.3, 0.2, 0.6]])
+    raw, _ = cv2.fisheye.projectPoints(X.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), cal.K, cal.D)
+    h = (X @ cal.R.T) @ cal.P[:, :3].T
+    expected = h[:, :2] / h[:, 2:]
+    got = undistort_points(raw.reshape(-1, 2), cal)
+    np.testing.assert_allclose(got, expected, atol=1e-6)
+    np.testing.assert_allclose(distort_points(got, cal), raw.reshape(-1, 2), atol=1e-6)
+    plumb = Calibration(320, 240, cal.K, np.r_[cal.D, 0.0], cal.R, cal.P)  # the same numbers
+    assert np.abs(undistort_points(raw.reshape(-1, 2), plumb) - expected).max() > 0.5
+
+
+def test_undistort_image_of_an_equidistant_lens_moves_a_dot_where_the_points_go():
+    cal = _equidistant()
+    image = np.zeros((240, 320, 3), np.uint8)
+    cv2.circle(image, (60, 70), 3, (255, 255, 255), -1)
+    ys, xs = np.nonzero(undistort_image(image, cal)[..., 0] > 127)
+    found = np.array([xs.mean(), ys.mean()])
+    assert np.linalg.norm(found - undistort_points(np.array([60.0, 70.0]), cal)) < 0.7

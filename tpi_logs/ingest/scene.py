@@ -69,7 +69,8 @@ def scene_of(
     waypoints: dict[str, np.ndarray] = {}
     waypoints_3d = np.zeros((0, 3))
     obstacles_3d = np.zeros((0, 4))
-    tolerance = Scene.waypoint_tolerance_px
+    left = calibration.left  # the default tolerance is in reference px (vision.units)
+    tolerance = scaled_px(Scene.waypoint_tolerance_px, left.width, left.height)
     if waypoints_msg is not None:
         waypoints_3d, obstacles_3d = given_waypoints(waypoints_msg)
         waypoints = {c: project(waypoints_3d, cals[c]) for c in CAMERAS}
