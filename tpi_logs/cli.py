@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
 
 from tpi_logs import __version__
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import LogError, TpiError
 from tpi_logs.store import TemplateStore, default_store_path, template_details
 from tpi_logs.store_console import print_details, print_templates, removed_line
 
@@ -232,15 +233,19 @@ def ingest(
     verbose: Annotated[
         bool, typer.Option("--verbose", "-v", help="Every warning and skipped log in full.")
     ] = False,
+    as_json: JsonOption = False,
 ) -> None:
     """Turn logs of stereo demonstrations into templates in the store (idempotent)."""
-    from tpi_logs.ingest.console import ingest_with_progress, print_outcomes
+    from tpi_logs.ingest.console import ingest_with_progress, outcomes_json, print_outcomes
     from tpi_logs.ingest.run import FAILED
 
     settings = _selection(config, left, right, calibration, markers, pair_tolerance_ms)
-    console = Console()
+    console = Console(stderr=as_json)  # the progress bars stay off stdout
     outcomes = ingest_with_progress(paths, store or default_store_path(), settings, console)
-    print_outcomes(outcomes, console, verbose=verbose)
+    if as_json:
+        typer.echo(json.dumps(outcomes_json(outcomes), indent=1))
+    else:
+        print_outcomes(outcomes, console, verbose=verbose)
     raise typer.Exit(1 if any(o.status == FAILED for o in outcomes) else 0)
 
 
@@ -253,15 +258,26 @@ def info(
     calibration: CalibrationOption = None,
     markers: MarkersOption = "auto",
     pair_tolerance_ms: PairToleranceOption = None,
+    as_json: JsonOption = False,
 ) -> None:
-    """Show a log's topics with counts and which of them ingest would use, and how."""
-    from tpi_logs.ingest.console import print_info
+    """Show a log's topics with counts, which of them ingest would use and how, and the plan a
+    planned log holds."""
+    from tpi_logs.ingest.console import info_json, print_info
     from tpi_logs.ingest.info import describe
+    from tpi_logs.ingest.planned import planned_summary
 
     details = describe(
         log, _selection(config, left, right, calibration, markers, pair_tolerance_ms)
     )
-    print_info(details, Console())
+    try:
+        plans = planned_summary(log)
+    except LogError as exc:  # an older or foreign plan output: say so, show the rest
+        plans = []
+        typer.echo(f"warning: {exc} (the plan in it is not summarised)", err=True)
+    if as_json:
+        typer.echo(json.dumps(info_json(details, plans), indent=1))
+    else:
+        print_info(details, Console(), plans)
     raise typer.Exit(1 if details.problem else 0)
 
 
@@ -276,7 +292,9 @@ def plan(
         int | None, typer.Option("--experiment", help="Prefer templates of this experiment.")
     ] = None,
     top: Annotated[int, typer.Option("--top", help="Also write the N best as alternatives.")] = 1,
-    fuse: Annotated[int, typer.Option("--fuse", help="Fuse the K best templates.")] = 1,
+    fuse: Annotated[
+        int, typer.Option("--fuse", help="Fuse the K best templates into one plan (1: no fusion).")
+    ] = 1,
     space: Annotated[str, typer.Option("--space", help="image or world.")] = "image",
     out: Annotated[
         Path | None, typer.Option("--out", help="Output log (default: beside the task, .planned).")
@@ -295,6 +313,7 @@ def plan(
     calibration: CalibrationOption = None,
     markers: MarkersOption = "auto",
     pair_tolerance_ms: PairToleranceOption = None,
+    as_json: JsonOption = False,
 ) -> None:
     """Plan a task log from the stored templates and write the plan into a new log."""
     from tpi_logs.planning import PlanOptions, run_plan, summary_lines
@@ -315,8 +334,13 @@ def plan(
         force=force,
         config=selection,
     )
-    for line in summary_lines(done):
-        typer.echo(line)
+    if as_json:
+        from tpi_logs.planning.console import plan_facts
+
+        typer.echo(json.dumps(plan_facts(done), indent=1, allow_nan=False))
+    else:
+        for line in summary_lines(done):
+            typer.echo(line)
     if save_rrd is not None or show:
         from tpi_logs.viewer import open_viewer
         from tpi_logs.viewer import save_rrd as write_rrd
@@ -339,7 +363,10 @@ def evaluate(
         list[Path] | None,
         typer.Option("--tasks", metavar="PATH", help="Task logs (default: the stored scenes)."),
     ] = None,
-    fuse: Annotated[int, typer.Option("--fuse", help="Also fused plans of the K best.")] = 0,
+    fuse: Annotated[
+        int,
+        typer.Option("--fuse", help="Also plans fused from the K best templates (1: no fusion)."),
+    ] = 1,
     baseline: Annotated[
         bool, typer.Option("--baseline/--no-baseline", help="DMP baseline (bench extra).")
     ] = True,
@@ -384,10 +411,47 @@ def demo(
     run_demo(out, logs or BUNDLED_LOGS, echo=typer.echo)
 
 
+_TYPE_WORDS = {"int": "N", "float": "NUMBER", "str": "TEXT", "path": "PATH", "Path": "PATH"}
+
+
+def _type_labels(command: Any) -> Any:
+    """Help without Python types (``<bool>``, ``<list[Path]>``): flags and arguments show none,
+    option values a word (N, NUMBER, TEXT, PATH); explicit metavars (ID, FILE.rrd) stay."""
+    for sub in getattr(command, "commands", {}).values():
+        _type_labels(sub)
+    for param in command.params:
+        shown = param.display_type_rich
+
+        argument = param.param_type_name == "argument"
+
+        def label(ctx: Any, shown: Any = shown, argument: bool = argument) -> str | None:
+            text = shown(ctx)
+            if argument or text is None or not text.startswith("<"):
+                return None if argument else text
+            inner = text.strip("<>.")
+            many = inner.startswith("list[")
+            word = _TYPE_WORDS.get(inner.removeprefix("list[").rstrip("]"))
+            if inner == "bool" or word is None:
+                return None
+            return f"{word}..." if many else word
+
+        param.display_type_rich = label
+    help_option = command.get_help_option
+
+    def plain_help(ctx: Any) -> Any:
+        option = help_option(ctx)
+        if option is not None:
+            option.display_type_rich = lambda ctx: None
+        return option
+
+    command.get_help_option = plain_help
+    return command
+
+
 def run() -> None:
     """Console entry point: user errors become one line on stderr and exit code 1."""
     try:
-        app()
+        _type_labels(typer.main.get_command(app))()
     except TpiError as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(1)

@@ -14,6 +14,7 @@ from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.info import LogInfo
 from tpi_logs.ingest.notes import summary
 from tpi_logs.ingest.pairing import PERIOD_FRACTION
+from tpi_logs.ingest.planned import PlanFacts, plan_lines
 from tpi_logs.ingest.run import FAILED, SKIPPED, Outcome, ingest_paths
 
 
@@ -81,8 +82,56 @@ def print_outcomes(outcomes: Sequence[Outcome], console: Console, *, verbose: bo
             _line(console, f"failed: {o.path}: {o.reason}")
 
 
-def print_info(info: LogInfo, console: Console) -> None:
-    """The topics of a log with counts and uses, what ingest will read, and any problem."""
+def outcomes_json(outcomes: Sequence[Outcome]) -> list[dict[str, object]]:
+    """``ingest --json``: one object per log (path, result, id, labels, steps, warnings)."""
+    return [
+        {
+            "log": str(o.path),
+            "result": o.status,
+            "id": o.id or None,
+            "reason": o.reason,
+            "experiment": o.labels.experiment if o.labels else None,
+            "subject": o.labels.subject if o.labels else None,
+            "trial": o.labels.trial if o.labels else None,
+            "steps": o.steps or None,
+            "warnings": [str(w) for w in o.warnings],
+        }
+        for o in outcomes
+    ]
+
+
+def info_json(info: LogInfo, plans: Sequence[PlanFacts] = ()) -> dict[str, object]:
+    """``info --json``: the log, its topics and uses, ingest's prediction, the plans it holds."""
+    check = info.prediction
+    return {
+        "log": str(info.path),
+        "format": info.format,
+        "start_ns": info.start_ns,
+        "end_ns": info.end_ns,
+        "duration_s": round(max(info.end_ns - info.start_ns, 0) * 1e-9, 6),
+        "topics": [
+            {
+                "topic": r.topic.name,
+                "type": r.topic.msgtype,
+                "messages": r.topic.count,
+                "use": r.use,
+            }
+            for r in info.topics
+        ],
+        "marker_source": info.streams.marker_source if info.streams is not None else None,
+        "ingest": {
+            "status": FAILED if info.problem else (check.status if check else None),
+            "reason": info.problem or (check.reason if check else ""),
+            "pairs_read": check.pairs if check else 0,
+            "warnings": [str(n) for n in check.notes] if check else [],
+        },
+        "plans": [p.to_json() for p in plans],
+    }
+
+
+def print_info(info: LogInfo, console: Console, plans: Sequence[PlanFacts] = ()) -> None:
+    """The topics of a log with counts and uses, what ingest will read, any problem, and the
+    plans a planned log holds (``planned.planned_summary``)."""
     seconds = max(info.end_ns - info.start_ns, 0) * 1e-9
     console.print(f"{info.path}: {info.format} log, {seconds:.2f} s", markup=False)
     table = Table()
@@ -112,3 +161,7 @@ def print_info(info: LogInfo, console: Console) -> None:
         _line(console, f"ingest will skip it: {check.reason} (plan can read it)")
     elif check is not None:
         _line(console, "ingest will succeed (from its first frames)")
+    if plans:
+        _line(console, f"planned by tpi-logs: {len(plans)} plan{'s' if len(plans) > 1 else ''}")
+        for line in plan_lines(list(plans)):
+            _line(console, line)

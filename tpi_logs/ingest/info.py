@@ -111,8 +111,10 @@ def describe(path: Path, config: IngestConfig | None = None, *, check: bool = Tr
     for name in sorted(topics):
         if name in used:
             use = used[name]
+        elif name.startswith("/tpi/plan"):
+            use = "plan output (not read by ingest; the plan is summarised below)"
         elif name.startswith(IGNORED_PREFIXES):
-            use = "ignored (ground truth, plan output)"
+            use = "ignored (ground truth)"
         else:
             use = "not used"
         rows.append(TopicUse(topics[name], use))

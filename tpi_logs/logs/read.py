@@ -170,7 +170,7 @@ def detect_format(path: Path) -> LogFormat:
         with path.open("rb") as f:
             head = f.read(len(BAG1_MAGIC))
     except FileNotFoundError:
-        raise LogError(path, "no such file or folder") from None
+        raise LogError(path, "no such file or directory") from None
     except OSError as exc:
         raise LogError(path, f"cannot open ({exc.strerror})") from None
     if head.startswith(MCAP_MAGIC):
