@@ -91,7 +91,8 @@ def test_one_template_per_demonstration_and_every_log_accounted_for(
     for copy in copies:  # the same demonstration in other formats has the same identity
         assert copy.status == PRESENT
         assert f"  already present: {copy.path}: the same demonstration as " in "\n".join(lines)
-    assert lines[1] == f"ingested 3 templates from 5 demonstration logs into {result.store}"
+    assert lines[1] == "ingesting 5 demonstration logs …"  # each step says what it starts
+    assert lines[2] == f"ingested 3 templates from 5 demonstration logs into {result.store}"
 
 
 def test_planned_log_reads_back_with_the_plan(demo_run: tuple[DemoResult, list[str]]) -> None:

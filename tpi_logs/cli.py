@@ -406,9 +406,17 @@ def demo(
     ] = None,
 ) -> None:
     """The whole pipeline in one go: ingest, plan a task, cross-validate, a rerun recording."""
+    from rich.progress import Progress
+
     from tpi_logs.pipeline import BUNDLED_LOGS, run_demo
 
-    run_demo(out, logs or BUNDLED_LOGS, echo=typer.echo)
+    with Progress(console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task("", total=None)
+
+        def progress(step: str, done: int, total: int) -> None:
+            bar.update(task, description=step, completed=done, total=total or None)
+
+        run_demo(out, logs or BUNDLED_LOGS, echo=typer.echo, progress=progress)
 
 
 _TYPE_WORDS = {"int": "N", "float": "NUMBER", "str": "TEXT", "path": "PATH", "Path": "PATH"}

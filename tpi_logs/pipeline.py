@@ -22,6 +22,8 @@ BUNDLED_LOGS = Path(__file__).resolve().parent.parent / "sample_logs"
 """The sample logs that come with the project (10 demonstrations, 10 task logs, 2 bags)."""
 
 Echo = Callable[[str], None]
+Progress = Callable[[str, int, int], None]
+"""``progress(step, done, total)``: how far a counted step is (total 0: not counted)."""
 
 
 @dataclass
@@ -97,8 +99,19 @@ def demo_task(tasks: Sequence[Path], store_path: Path) -> tuple[Path, str | None
     return task, (others[0] if others else None)
 
 
-def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) -> DemoResult:
-    """Run the pipeline on ``logs`` (a small sample set if it has none) into ``out_dir``."""
+def run_demo(
+    out_dir: Path,
+    logs: Path = BUNDLED_LOGS,
+    *,
+    echo: Echo = print,
+    progress: Progress | None = None,
+) -> DemoResult:
+    """Run the pipeline on ``logs`` (a small sample set if it has none) into ``out_dir``.
+
+    Each step says what it starts before it runs (steps take seconds); ``progress(step, done,
+    total)`` follows the logs of ingest and the cells of the cross-validation (``total`` 0: a
+    step without a count, e.g. the report).
+    """
     from tpi_logs.evaluation.command import evaluate
     from tpi_logs.evaluation.report import summary_lines
     from tpi_logs.planning import run_plan
@@ -120,26 +133,46 @@ def run_demo(out_dir: Path, logs: Path = BUNDLED_LOGS, *, echo: Echo = print) ->
     echo(f"{len(demos)} demonstration logs and {len(tasks)} task logs in {logs}")
     store = out_dir / "templates.sqlite"
     delete_store(store)  # a fresh store: the run starts from nothing
-    outcomes = ingest_paths(demos, store)
+    echo(f"ingesting {len(demos)} demonstration logs …")
+    outcomes = ingest_paths(
+        demos,
+        store,
+        on_start=None if progress is None else lambda _, i, n: progress("ingest", i, n),
+    )
     for line in ingest_lines(outcomes, store):
         echo(line)
     task, template = demo_task(tasks, store)
     out_path = out_dir / f"{task.stem}.planned.mcap"
+    echo(f"planning {task} …")
     planned = run_plan(task, store, template_id=template, out_path=out_path, force=True)
     used = planned.plan.score.template
     echo(
         f"planned {task} from template {used.id} (experiment {used.labels.experiment}, subject "
         f"{used.labels.subject}) into {planned.out_path}"
     )
+    echo("recording the planning for rerun …")
     rrd = save_rrd(out_dir / "plan.rrd", plan_builder(planned))
     from tpi_logs.viewer.output import viewer_hint
 
     echo(f"rerun recording of the plan: {rrd}; {viewer_hint(planned.out_path, rrd)}")
-    done = evaluate(store, out_dir / "evaluation")
+    echo("cross-validating every template against every task …")
+    done = evaluate(
+        store,
+        out_dir / "evaluation",
+        progress=None if progress is None else lambda i, n: progress("cross-validation", i, n),
+        phase=None if progress is None else lambda words: progress(words, 0, 0),
+    )
     for line in [*done.warnings, *summary_lines(done.summary)]:
         echo(f"  {line}")
     report = out_dir / "evaluation" / "report.md"
-    echo(f"cross-validation report: {report} ({len(done.files)} files)")
+    echo(f"cross-validation report: {report} and report.html ({len(done.files)} files)")
+    from tpi_logs.evaluation.baseline import dmp_available
+
+    if not dmp_available():
+        echo(
+            "note: the report has no DMP baseline column: movement_primitives is not installed "
+            "(pip install -e '.[bench]' adds it; then run tpi-logs demo again)"
+        )
     return DemoResult(
         logs, generated, store, outcomes, task, planned.out_path, rrd, report, done.files
     )

@@ -676,7 +676,7 @@ def template_details(template: Template) -> dict[str, Any]:
         },
         "path": {
             "steps": steps,
-            "duration_s": template.duration if steps else 0.0,
+            "duration_s": round(template.duration, 6) if steps else 0.0,  # not 3.0500000000000003
             "markers": list(template.marker_names),
             "hand_length_m": float(np.linalg.norm(np.diff(hand, axis=0), axis=1).sum()),
             "reprojection_error_px": {  # over tracked steps; NaN marks an untracked one

@@ -74,6 +74,8 @@ def test_show_reports_provenance_and_feature_counts_by_role(
     assert details["id"] == ids[1]
     assert details["provenance"]["content_hash"] == template.provenance.content_hash
     assert details["path"]["steps"] == len(template.stamps)
+    duration = details["path"]["duration_s"]
+    assert duration == pytest.approx(template.duration) and duration == round(duration, 6)
     for camera, features in template.scene.features.items():
         assert sum(details["features"][camera].values()) == len(features)
         assert details["features"][camera]["target"] == int((features.roles == 0).sum())
