@@ -1,18 +1,21 @@
 """Ingest throughput (stereo pairs/s) beside bare read-and-decode of the same log, and peak memory.
 
-    python benchmarks/bench_ingest.py [--repeat 8] [--raw/--jpeg] [--log PATH]
+    python benchmarks/bench_ingest.py [--repeat 8] [--jpeg] [--log PATH]
+    python benchmarks/bench_ingest.py --several [FOLDER]   # logs at once: 1 worker vs 1 per core
 
 Without ``--log`` it writes a long MCAP: the sample demonstration (experiment 1, subject 1)
 played ``--repeat`` times back to back (stamps shifted). Each measurement runs in a fresh
 process so its peak resident memory (ru_maxrss) is its own. "bare" = LogReader streaming of the
 camera topics, CDR decoding and image decoding to RGB; "ingest" = the whole ``ingest`` of that
-log into a new SQLite store.
+log into a new SQLite store. ``--several`` ingests every demonstration of a folder (the
+committed sample logs by default) once with ``jobs=1`` and once with one worker per core.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -25,6 +28,9 @@ import numpy as np
 
 from tpi_logs.sample.record import write_log
 from tpi_logs.sample.world import FRAME_NS, make_demonstration
+
+
+SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 
 
 def long_demo(repeat: int):
@@ -57,22 +63,36 @@ def bare(path: Path) -> dict[str, float]:
     return {"seconds": time.perf_counter() - start, "pairs": frames / 2}
 
 
-def ingest(path: Path) -> dict[str, float]:
+def ingest(path: Path, jobs: int | None = None) -> dict[str, float]:
     from tpi_logs.ingest.run import ingest_paths
 
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
-        [outcome] = ingest_paths([path], Path(folder) / "store.sqlite")
+        outcomes = ingest_paths([path], Path(folder) / "store.sqlite", jobs=jobs)
         seconds = time.perf_counter() - start
-    if outcome.status != "ingested":
-        raise SystemExit(f"ingest failed: {outcome.reason}")
-    return {"seconds": seconds, "pairs": outcome.steps}
+    failed = [o for o in outcomes if o.status not in ("ingested", "skipped")]
+    if failed:
+        raise SystemExit(f"ingest failed: {failed[0].path}: {failed[0].reason}")
+    return {"seconds": seconds, "pairs": sum(o.steps for o in outcomes), "logs": len(outcomes)}
 
 
 def child(mode: str, path: Path) -> None:
-    result = (bare if mode == "bare" else ingest)(path)
+    if mode == "bare":
+        result = bare(path)
+    else:
+        result = ingest(path, 1 if mode == "ingest1" else None)
     result["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps(result))
+
+
+def several(folder: Path) -> None:
+    one, all_cores = measure("ingest1", folder), measure("ingest", folder)
+    print(f"{one['logs']:.0f} logs in {folder}, {one['pairs']:.0f} stereo pairs")
+    print(f"one at a time:      {one['seconds']:6.1f} s   peak {one['peak_mb']:.0f} MB")
+    print(f"one worker per core: {all_cores['seconds']:6.1f} s   (parent's peak "
+          f"{all_cores['peak_mb']:.0f} MB)")  # fmt: skip
+    print(f"speed-up: {one['seconds'] / all_cores['seconds']:.2f}  "
+          f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")  # fmt: skip
 
 
 def measure(mode: str, path: Path) -> dict[str, float]:
@@ -88,10 +108,14 @@ def main() -> None:
     parser.add_argument("--log", type=Path)
     parser.add_argument("--repeat", type=int, default=8)
     parser.add_argument("--jpeg", action="store_true", help="JPEG frames instead of raw rgb8")
-    parser.add_argument("--child", choices=("bare", "ingest"))
+    parser.add_argument("--several", nargs="?", type=Path, const=SAMPLES, default=None)
+    parser.add_argument("--child", choices=("bare", "ingest", "ingest1"))
     args = parser.parse_args()
     if args.child:
         child(args.child, args.log)
+        return
+    if args.several:
+        several(args.several)
         return
     with tempfile.TemporaryDirectory() as folder:
         log = args.log
@@ -107,6 +131,7 @@ def main() -> None:
     print(f"bare read+decode: {bare_rate:7.1f} pairs/s   peak {b['peak_mb']:.0f} MB")
     print(f"ingest:           {ingest_rate:7.1f} pairs/s   peak {i['peak_mb']:.0f} MB")
     print(f"ratio ingest/bare: {ingest_rate / bare_rate:.2f}")
+    print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

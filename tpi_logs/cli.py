@@ -234,6 +234,10 @@ def ingest(
         bool, typer.Option("--verbose", "-v", help="Every warning and skipped log in full.")
     ] = False,
     as_json: JsonOption = False,
+    jobs: Annotated[
+        int | None,
+        typer.Option("--jobs", "-j", min=1, help="Logs read at once (default: one per core)."),
+    ] = None,
 ) -> None:
     """Turn logs of stereo demonstrations into templates in the store (idempotent)."""
     from tpi_logs.ingest.console import ingest_with_progress, outcomes_json, print_outcomes
@@ -241,7 +245,9 @@ def ingest(
 
     settings = _selection(config, left, right, calibration, markers, pair_tolerance_ms)
     console = Console(stderr=as_json)  # the progress bars stay off stdout
-    outcomes = ingest_with_progress(paths, store or default_store_path(), settings, console)
+    outcomes = ingest_with_progress(
+        paths, store or default_store_path(), settings, console, jobs=jobs
+    )
     if as_json:
         typer.echo(json.dumps(outcomes_json(outcomes), indent=1))
     else:

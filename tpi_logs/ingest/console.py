@@ -19,7 +19,12 @@ from tpi_logs.ingest.run import FAILED, SKIPPED, Outcome, ingest_paths
 
 
 def ingest_with_progress(
-    paths: Sequence[Path], store: Path, config: IngestConfig, console: Console
+    paths: Sequence[Path],
+    store: Path,
+    config: IngestConfig,
+    console: Console,
+    *,
+    jobs: int | None = None,
 ) -> list[Outcome]:
     """Ingest with a bar for all files and one for the current file (hidden when not a tty)."""
     columns = (
@@ -39,7 +44,9 @@ def ingest_with_progress(
         def progress(done: int, total: int) -> None:
             bars.update(current, completed=done, total=total)
 
-        outcomes = ingest_paths(paths, store, config, on_start=on_start, progress=progress)
+        outcomes = ingest_paths(
+            paths, store, config, jobs=jobs, on_start=on_start, progress=progress
+        )
         bars.update(overall, completed=len(outcomes))
     return outcomes
 

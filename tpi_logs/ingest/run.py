@@ -1,10 +1,22 @@
-"""Ingest many logs into the template store: each file on its own, failures reported, not fatal."""
+"""Ingest many logs into the template store: each file on its own, failures reported, not fatal.
+
+Several logs are read at once, one per worker process (``jobs``, all cores by default). Workers
+only compute templates; the calling process is the store's one writer and adds them in the order
+of the logs, so the store ends the same however the work was spread. A worker that dies (a
+decoder crashing on a damaged file) costs only its own log: the logs it may have been reading are
+read again one by one, each in a fresh process, and the one that kills its process fails.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from tpi_logs.errors import LogError, TpiError
 from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, log_kind, read_log, template_of
@@ -12,7 +24,7 @@ from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.paths import find_logs
 from tpi_logs.store import TemplateStore
-from tpi_logs.template import Labels
+from tpi_logs.template import Labels, Template
 
 INGESTED, PRESENT, SKIPPED, FAILED = "ingested", "already present", "skipped", "failed"
 
@@ -39,6 +51,31 @@ def failure_reason(exc: Exception) -> str:
     return f"cannot be read ({type(exc).__name__}: {exc})"
 
 
+def _read(
+    path: Path, config: IngestConfig | None, progress: Callable[[int, int], None] | None = None
+) -> Outcome | tuple[Template, list[Note]]:
+    """A log's template and warnings, or the SKIPPED / FAILED outcome (no store involved)."""
+    try:
+        kind, labels = log_kind(path, config)
+        if kind == "task":
+            return Outcome(path, SKIPPED, reason=NOT_A_DEMONSTRATION, labels=labels)
+        return template_of(read_log(path, config, progress=progress))
+    except Exception as exc:  # a damaged file can break a decoder in ways nobody planned for
+        return Outcome(path, FAILED, reason=failure_reason(exc))
+
+
+def _add(path: Path, store: TemplateStore, read: Outcome | tuple[Template, list[Note]]) -> Outcome:
+    if isinstance(read, Outcome):
+        return read
+    template, warnings = read
+    try:
+        added = store.add(template)
+    except Exception as exc:
+        return Outcome(path, FAILED, reason=failure_reason(exc))
+    status = INGESTED if added.created else PRESENT
+    return Outcome(path, status, added.id, "", template.labels, len(template.stamps), warnings)
+
+
 def ingest_log(
     path: Path,
     store: TemplateStore,
@@ -51,16 +88,12 @@ def ingest_log(
     A task scene is SKIPPED before its frames are read (it is no demonstration, but belongs
     beside them); a file that cannot be used is FAILED.
     """
-    try:
-        kind, labels = log_kind(path, config)
-        if kind == "task":
-            return Outcome(path, SKIPPED, reason=NOT_A_DEMONSTRATION, labels=labels)
-        template, warnings = template_of(read_log(path, config, progress=progress))
-        added = store.add(template)
-    except Exception as exc:  # a damaged file can break a decoder in ways nobody planned for
-        return Outcome(path, FAILED, reason=failure_reason(exc))
-    status = INGESTED if added.created else PRESENT
-    return Outcome(path, status, added.id, "", template.labels, len(template.stamps), warnings)
+    return _add(path, store, _read(path, config, progress))
+
+
+def default_jobs() -> int:
+    """Worker processes for ``ingest_paths``: the cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 def ingest_paths(
@@ -68,20 +101,64 @@ def ingest_paths(
     store_path: Path,
     config: IngestConfig | None = None,
     *,
+    jobs: int | None = None,
     on_start: Callable[[Path, int, int], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[Outcome]:
     """Ingest every log under ``paths`` into the store at ``store_path``, in order.
 
-    ``on_start(path, index, count)`` before each file, ``progress(done, total)`` within one.
+    ``jobs`` logs are read at once in worker processes (``default_jobs()`` when None; 1 reads
+    them one after the other in this process). ``on_start(path, index, count)`` before each file
+    (in parallel: as its template is added), ``progress(done, total)`` within one (only when
+    logs are read in this process).
     """
     logs = find_logs(paths)
     if not logs:
         raise TpiError("no logs found (.mcap, .bag or ROS 2 bag folders)")
+    if jobs is not None and jobs < 1:
+        raise TpiError(f"jobs must be at least 1, got {jobs}")
+    jobs = min(jobs or default_jobs(), len(logs))
     outcomes: list[Outcome] = []
+    reads = _in_workers(logs, config, jobs) if jobs > 1 else None
+    if reads is not None:
+        next(reads)  # the workers are forked before the store is opened
     with TemplateStore(store_path) as store:
         for index, path in enumerate(logs):
             if on_start is not None:
                 on_start(path, index, len(logs))
-            outcomes.append(ingest_log(path, store, config, progress=progress))
+            read = next(reads) if reads is not None else _read(path, config, progress)
+            outcomes.append(_add(path, store, read))
     return outcomes
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    # fork: workers start with the readers already imported and need no ``__main__`` guard in
+    # the caller's script; they are forked before the store is opened and touch nothing but
+    # the log they read (OpenCV's thread pool survives the fork; cv2.setNumThreads in the
+    # child would hang)
+    context = multiprocessing.get_context("fork")
+    return ProcessPoolExecutor(workers, mp_context=context)
+
+
+def _in_workers(
+    logs: list[Path], config: IngestConfig | None, jobs: int
+) -> Iterator[Outcome | tuple[Template, list[Note]]]:
+    """``_read`` of each log in worker processes, yielded in the order of ``logs``; the workers
+    are started on the first ``next``."""
+    with _pool(jobs) as pool:
+        futures: list[Future[Any]] = [pool.submit(_read, path, config) for path in logs]
+        yield None  # type: ignore[misc]  # started
+        for path, future in zip(logs, futures, strict=True):
+            try:
+                yield future.result()
+            except BrokenProcessPool:
+                yield _alone(path, config)
+
+
+def _alone(path: Path, config: IngestConfig | None) -> Outcome | tuple[Template, list[Note]]:
+    """``_read`` of one log in a process of its own: if the process dies, the log is to blame."""
+    with _pool(1) as pool:
+        try:
+            return pool.submit(_read, path, config).result()
+        except BrokenProcessPool:
+            return Outcome(path, FAILED, reason="cannot be read (the reading process crashed)")
