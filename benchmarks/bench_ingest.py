@@ -29,7 +29,6 @@ import numpy as np
 from tpi_logs.sample.record import write_log
 from tpi_logs.sample.world import FRAME_NS, make_demonstration
 
-
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 
 
@@ -77,10 +76,7 @@ def ingest(path: Path, jobs: int | None = None) -> dict[str, float]:
 
 
 def child(mode: str, path: Path) -> None:
-    if mode == "bare":
-        result = bare(path)
-    else:
-        result = ingest(path, 1 if mode == "ingest1" else None)
+    result = bare(path) if mode == "bare" else ingest(path, 1 if mode == "ingest1" else None)
     result["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps(result))
 
