@@ -145,3 +145,26 @@ def test_pair_tolerance_is_settable_on_the_command_line(demo, tmp_path: Path) ->
     args = ["ingest", str(path), "--store", str(store), "--pair-tolerance-ms", "9"]
     done = runner.invoke(app, args)
     assert done.exit_code == 0, done.output
+
+
+def test_pair_tolerance_reaches_plan_and_view(task, store: Path, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from tests.viewer.viewer_samples import read_rrd
+    from tpi_logs.cli import app
+
+    path = write_log(tmp_path / "lag.mcap", lagged(task, "right", 8 * MS), "mcap", task.store)
+    runner = CliRunner()
+    plan = ["plan", "--task", str(path), "--store", str(store), "--force"]
+    strict = runner.invoke(app, [*plan, "--pair-tolerance-ms", "5"])
+    assert "no stereo frame pairs within 5 ms" in str(strict.exception)  # the CLI's one line
+    assert runner.invoke(app, [*plan, "--pair-tolerance-ms", "9"]).exit_code == 0
+    frames = {}
+    for ms in ("5", "9"):
+        rrd = tmp_path / f"view{ms}.rrd"
+        args = ["view", str(path), "--save", str(rrd), "--pair-tolerance-ms", ms]
+        shown = runner.invoke(app, args)
+        assert shown.exit_code == 0, shown.output
+        frames[ms] = sorted(read_rrd(rrd).entities["/world/rig/right/image"].times["frame"])
+    assert frames["9"] == list(range(20))  # the right images share the left's frames
+    assert frames["5"] == list(range(1, 40, 2))  # 8 ms > 5 ms: each opens a frame of its own

@@ -43,7 +43,10 @@ def test_plan_json_names_sources_weights_waypoints_and_metric_units(fused) -> No
 
 
 def test_plan_table_and_info_on_the_planned_log(
-    samples: dict[str, Path], store: Path, fused, tmp_path: Path  # type: ignore[no-untyped-def]
+    samples: dict[str, Path],
+    store: Path,
+    fused,
+    tmp_path: Path,  # type: ignore[no-untyped-def]
 ) -> None:
     result = tpi("plan", "--task", samples["exp5_subj02"], "--store", store, "--top", 2,
                  "--out", tmp_path / "p.mcap")  # fmt: skip

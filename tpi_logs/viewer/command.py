@@ -81,7 +81,12 @@ def scene_builder(
         for log in logs:
             names, skip = chosen[log]
             with progress_bar(f"replaying {log}") as progress:
-                summaries.append(log_scene_log(rec, log, progress=progress, names=names, skip=skip))
+                tolerance = selection.stream.tolerance_ns if selection is not None else None
+                summaries.append(
+                    log_scene_log(
+                        rec, log, progress=progress, names=names, skip=skip, tolerance_ns=tolerance
+                    )
+                )
             echo(summaries[-1].describe())
         cameras = sorted({c for s in summaries for c, n in s.frames.items() if n})
         spaces = sorted({space for s in summaries for space in s.spaces})

@@ -19,7 +19,7 @@ class FrameClock:
     some milliseconds behind the other). ``tolerance_ns`` None measures it as ingest does:
     ``PERIOD_FRACTION`` of the frame period seen so far (``FALLBACK_TOLERANCE_NS`` before two
     frames). An image of a ``source`` (topic) that the newest frame lacks joins that frame
-    within the tolerance (before the period is known: always), so the second camera's image
+    within the tolerance (before a measured period is known: always), so the second camera's image
     never opens a frame of its own. A non-image message stamped after the last frame belongs
     to a frame still to come, counted on at the frame rate seen so far (the next one when its
     image has not arrived yet; the planned steps of an output log that outlast the task's
@@ -46,7 +46,8 @@ class FrameClock:
         ``source``."""
         starts = self.starts
         joins = opens and source is not None and starts and source not in self.sources
-        if joins and (len(starts) < 2 or abs(stamp - starts[-1]) <= self.tolerance):
+        unknown = self.given is None and len(starts) < 2  # no period measured yet
+        if joins and (unknown or abs(stamp - starts[-1]) <= self.tolerance):
             self.sources.add(source)
             return len(starts) - 1
         if (

@@ -103,13 +103,14 @@ class _Replay:
         has_images: bool,
         detect: set[str],
         names: Mapping[str, str] | None = None,
+        tolerance_ns: int | None = None,
     ) -> None:
         self.names = dict(names or {})  # topic -> camera, from the log selection
         self.rec = rec
         self.summary = summary
         self.has_images = has_images
         self.detect = detect
-        self.clock = FrameClock()
+        self.clock = FrameClock(tolerance_ns)
         self.frame = 0
         self.stereo = StereoFrames()
         self.pinholes: dict[str, np.ndarray] = {}
@@ -383,6 +384,7 @@ def log_scene_log(
     progress: Progress | None = None,
     skip: Collection[str] = (),
     names: Mapping[str, str] | None = None,
+    tolerance_ns: int | None = None,
 ) -> SceneSummary:
     """Stream every message of the log at ``path`` that can be shown into ``rec``.
 
@@ -392,8 +394,9 @@ def log_scene_log(
     the markers are found in the images of each camera that has no tracker topic
     (``vision.markers``), and both cameras' markers are triangulated into ``world/markers``.
     Topics in ``skip`` are left out (e.g. overlays the caller draws itself); ``names`` maps
-    topics to camera names (the log selection's pair), else names say. Returns what was
-    shown and which topics were skipped.
+    topics to camera names (the log selection's pair), else names say; ``tolerance_ns`` is
+    the stereo pairing tolerance (None: ``FrameClock``'s, from the frame period). Returns what
+    was shown and which topics were skipped.
     """
     summary = SceneSummary(Path(path))
     with LogReader(Path(path)) as reader:
@@ -413,7 +416,8 @@ def log_scene_log(
         cameras = {
             named.get(t) or camera_name(t) for t in shown if reader.topics[t].msgtype in IMAGE_TYPES
         }
-        replay = _Replay(rec, summary, has_images, cameras - tracked if detect else set(), named)
+        detected = cameras - tracked if detect else set()
+        replay = _Replay(rec, summary, has_images, detected, named, tolerance_ns)
         total = sum(reader.topics[t].count for t in shown)
         for done, message in enumerate(reader.messages(shown), start=1):
             replay.handle(message, reader.decode(message))
