@@ -4,7 +4,8 @@ The protocol of ``../shared/realdemos/README.md``, on every set there (two 3-D r
 LASA handwriting shapes): for every ordered pair (template demo i, task demo j ≠ i) the task scene
 is demo j's start, goal and a rigid object of three more points at the goal; ``imitate`` plans
 from demo i, DMP (one-shot, 50 weights per dimension) imitates demo i and is run open loop to
-demo j's start and goal; ``imitate_fused`` plans from all demos but j, ProMP (20 weights per
+demo j's start and goal; ``imitate_fused`` plans from all demos but j (with its defaults, and
+with ``align="arclength", bending=True``), ProMP (20 weights per
 dimension) is trained on all demos but j and conditioned on start, goal and via point (10 mm
 standard deviation). The waypoint, where a set has one, is demo j's via point, to be met within
 2 mm (DMP does not see it; ProMP is conditioned on it). Scores: plan and demo j resampled by
@@ -18,8 +19,9 @@ and y are the largest ratios of mean arc-length MSD over the sets.
 
     python benchmarks/bench_realdemos.py [--data ../shared/realdemos] [--pairs N] [--sets a,b]
 
-``--pairs N`` uses N evenly spread ordered pairs per set instead of all of them (the full
-protocol takes a few minutes on two cores).
+``--pairs N`` uses N evenly spread ordered pairs per set (default 20, a few minutes on two
+cores; ``--pairs 0`` is the full protocol, about 10 minutes, almost all of it in the peers).
+The fused plans and ProMP run for every task demo those pairs touch.
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ from tpi_logs.resample import resample
 
 SAMPLES = 200  # score resolution (README protocol)
 PROMP_STEPS = 100  # ProMP training resolution (normalised time)
+SHAPED = "imitate_fused arclength+bending"
+SHAPED_OPTIONS = {"align": "arclength", "bending": True}  # fusion's options for one space
 DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "realdemos"
 
 
@@ -177,7 +181,7 @@ def run_set(demo_set: DemoSet, limit: int | None, options: dict | None = None) -
     options = {**planner_options(demo_set), **(options or {})}
     demos, mm = demo_set.demos, demo_set.mm
     ctrl = [control_points(x, mm) for x in demos]
-    scores = {name: Scores() for name in ("imitate", "DMP", "imitate_fused", "ProMP")}
+    scores = {name: Scores() for name in ("imitate", "DMP", "imitate_fused", SHAPED, "ProMP")}
     chosen = pairs(len(demos), limit)
     for i, j in chosen:
         via, wp = waypoint_of(demo_set, j)
@@ -193,6 +197,10 @@ def run_set(demo_set: DemoSet, limit: int | None, options: dict | None = None) -
         plan, s = timed(lambda: imitate_fused(items, ctrl[j], **wp, **options).path)  # noqa: B023
         scores["imitate_fused"].add(plan, demos[j], mm, via)
         scores["imitate_fused"].seconds.append(s)
+        shaped = {**options, **SHAPED_OPTIONS}
+        plan, s = timed(lambda: imitate_fused(items, ctrl[j], **wp, **shaped).path)  # noqa: B023
+        scores[SHAPED].add(plan, demos[j], mm, via)
+        scores[SHAPED].seconds.append(s)
         plan, s = timed(lambda: promp_plan(demo_set, j))  # noqa: B023
         scores["ProMP"].add(plan, demos[j], mm, via)
         scores["ProMP"].seconds.append(s)
@@ -227,7 +235,9 @@ def table(demo_set: DemoSet, scores: dict[str, Scores]) -> str:
         f"imitate/DMP arc {ratio(ours, dmp, 'arc'):.2f}, time {ratio(ours, dmp, 'time'):.2f} "
         f"({better:.0%} of pairs ≤ DMP on arc); "
         f"fused/ProMP arc {ratio(scores['imitate_fused'], scores['ProMP'], 'arc'):.2f}, "
-        f"time {ratio(scores['imitate_fused'], scores['ProMP'], 'time'):.2f}",
+        f"time {ratio(scores['imitate_fused'], scores['ProMP'], 'time'):.2f}; "
+        f"{SHAPED}/ProMP arc {ratio(scores[SHAPED], scores['ProMP'], 'arc'):.2f}, "
+        f"time {ratio(scores[SHAPED], scores['ProMP'], 'time'):.2f}",
         "",
     ]
     return "\n".join(lines)
@@ -236,7 +246,9 @@ def table(demo_set: DemoSet, scores: dict[str, Scores]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=DATA, help="folder of the recorded sets")
-    parser.add_argument("--pairs", type=int, default=None, help="ordered pairs per set (all)")
+    parser.add_argument(
+        "--pairs", type=int, default=20, help="ordered pairs per set, evenly spread (0: all)"
+    )
     parser.add_argument("--sets", default="", help="comma-separated set names (all)")
     args = parser.parse_args(argv)
     if not args.data.is_dir() or not any(args.data.glob("*.npz")):
@@ -250,13 +262,15 @@ def main(argv: list[str] | None = None) -> int:
     first = sets[0]
     ctrl = control_points(first.demos[0], first.mm)
     imitate(first.demos[0], ctrl, ctrl, **planner_options(first))
-    worst_dmp = worst_promp = miss = 0.0
+    worst_dmp = worst_promp = worst_shaped = miss = 0.0
     for demo_set in sets:
-        scores = run_set(demo_set, args.pairs)
+        scores = run_set(demo_set, args.pairs or None)
         print(table(demo_set, scores), flush=True)
         worst_dmp = max(worst_dmp, ratio(scores["imitate"], scores["DMP"], "arc"))
         worst_promp = max(worst_promp, ratio(scores["imitate_fused"], scores["ProMP"], "arc"))
+        worst_shaped = max(worst_shaped, ratio(scores[SHAPED], scores["ProMP"], "arc"))
         miss = max([miss, *scores["imitate"].miss, *scores["imitate_fused"].miss])
+    print(f"realdemos: worst {SHAPED}/ProMP {worst_shaped:.2f}")
     print(
         f"realdemos: worst imitate/DMP {worst_dmp:.2f}, worst fused/ProMP {worst_promp:.2f}, "
         f"max waypoint miss {miss:.2f} mm"

@@ -129,7 +129,7 @@ def test_arclength_alignment_keeps_the_shape_of_paths_timed_differently():
     early = resample(truth, 400)[np.rint((t**0.6) * 399).astype(int)]  # fast, then slow
     late = resample(truth, 400)[np.rint((t**1.6) * 399).astype(int)]  # slow, then fast
     by_time = fuse_paths([early, late], align="time")
-    by_arc = fuse_paths([early, late])  # default: arc length
+    by_arc = fuse_paths([early, late], align="arclength")
 
     def off_shape(path):  # distance of each point to the true curve
         return np.linalg.norm(path[:, None] - truth[None], axis=2).min(1).max()

@@ -6,18 +6,22 @@ weights on their weighted-mean number of steps, and the average is planned as a 
 in task space (identity control points), so the cloud, the minimum-energy route and the plan
 adjustment still meet the task's waypoints.
 
-Alignment (``align``): ``"arclength"`` (default) averages the points where the paths reach the
-same fraction of their length, at the weighted-mean time of that fraction, so the fused shape is
-not blurred by paths that are faster in one part and slower in another while the fused timing is
-the mean timing; ``"time"`` averages the points at equal normalised times. Weighting
-(``bending_weights``, default on): each given weight is multiplied by exp(-E / median E), E the
-bending energy of the template's warp (``Warp.bending_energy``), so templates whose scene must be
-bent least to fit the task, the most similar ones, count most; the rule is scale-free.
+Alignment (``align``): ``"time"`` (default) averages the points at equal normalised times;
+``"arclength"`` averages the points where the paths reach the same fraction of their length, at
+the weighted-mean time of that fraction, so the fused shape is not blurred by paths that are
+faster in one part and slower in another while the fused timing is the mean timing. Weighting:
+``bending=True`` multiplies each given weight by exp(-E / median E), E the bending energy of the
+template's warp (``Warp.bending_energy``), so the templates whose scene must be bent least to fit
+the task count most; the rule is scale-free.
 
-Measured on the recorded sets of ``../shared/realdemos`` (``benchmarks/bench_realdemos.py``, mean
-arc-length MSD relative to ProMP): time alignment, equal weights 1.35 on 3D_Cshape_bottom, 1.20
-on 3D_viapoint_3, 2.56 on lasa_BendedLine; arc-length alignment and bending weights 0.63, 0.99
-and 1.14 (README, "Recorded demonstrations").
+Measured (README, "Recorded demonstrations"; mean MSD relative to ProMP on the recorded sets of
+``../shared/realdemos``, arc-length basis): arc-length alignment with bending weights takes
+3D_Cshape_bottom from 0.87 to 0.63, 3D_viapoint_3 from 1.08 to 0.97 and lasa_BendedLine from 2.56
+to 1.14. On the sample world's fused study (``tpi-logs evaluate --fuse 3``, 75 tasks, per-camera
+fusion weighted by template score) the same options are worse: mean left-camera MSD 50.5 → 71.8
+px² (time basis), 42.5 → 46.8 px² (arc), and 3-D 490 → 5738 mm², where the two cameras' fused
+paths get different timings and weights and no longer triangulate point for point. So the
+defaults stay time alignment and the given weights; the options are for one path in one space.
 """
 
 from __future__ import annotations
@@ -66,7 +70,7 @@ def fuse_paths(
     paths: Sequence[np.ndarray],
     weights: Sequence[float] | None = None,
     *,
-    align: Align = "arclength",
+    align: Align = "time",
 ) -> np.ndarray:
     """Weighted mean of ``paths`` (each (p_i, ...)) on the weighted-mean number of steps S.
 
@@ -136,8 +140,8 @@ def imitate_fused(
     obstacles: Sequence[Obstacle] | np.ndarray | None = None,
     waypoint_tolerance: float | None = None,
     weights: Sequence[float] | None = None,
-    align: Align = "arclength",
-    bending: bool = True,
+    align: Align = "time",
+    bending: bool = False,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
     adjust: Adjust = "pair",
