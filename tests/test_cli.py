@@ -49,3 +49,31 @@ def test_the_package_exports_load_on_first_use() -> None:
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert result.stdout.split() == ["True", "True"]
+
+
+@pytest.mark.parametrize(
+    ("args", "flag"),
+    [
+        (["evaluate", "--route", "single"], "--route must be one of dp, single-pass; got 'single'"),
+        (["plan", "--task", "t.mcap", "--space", "moon"], "--space must be one of image, world"),
+        (["plan", "--task", "t.mcap", "--top", "0"], "--top 0: must be between 1 and 100"),
+        (["ingest", "x.mcap", "--markers", "eyes"], "--markers must be one of auto, images"),
+    ],
+)
+def test_a_bad_choice_is_refused_before_any_work(
+    tmp_path: Path, args: list[str], flag: str
+) -> None:
+    """The CLI checks every choice up front: one line naming the flag, nothing created."""
+    out = tmp_path / "out"
+    store = tmp_path / "store.sqlite"
+    extra = ["--out", str(out)] if args[0] == "evaluate" else []
+    result = subprocess.run(
+        [sys.executable, "-m", "tpi_logs", *args, *extra, "--store", str(store)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
+    assert result.returncode == 1
+    assert result.stderr.startswith(f"error: {flag}") and result.stderr.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []

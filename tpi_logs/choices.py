@@ -61,5 +61,7 @@ T = TypeVar("T", bound=str)
 def check(name: str, value: str, choices: tuple[T, ...]) -> T:
     """``value`` if it is one of ``choices``, else an ``InvalidArgumentError`` naming ``name``."""
     if value not in choices:
-        raise InvalidArgumentError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+        raise InvalidArgumentError(
+            f"{name} must be one of {', '.join(choices)}; got {value!r}", argument=name
+        )
     return value  # type: ignore[return-value]

@@ -11,7 +11,8 @@ import typer
 from rich.console import Console
 
 from tpi_logs import __version__
-from tpi_logs.errors import LogError, TpiError
+from tpi_logs.choices import MARKER_SOURCES, ROUTES, SPACES, check
+from tpi_logs.errors import InvalidArgumentError, LogError, TpiError
 from tpi_logs.store import TemplateStore, default_store_path, template_details
 from tpi_logs.store_console import print_details, print_templates, removed_line
 
@@ -192,7 +193,8 @@ CalibrationOption = Annotated[
     ),
 ]
 MarkersOption = Annotated[
-    str, typer.Option("--markers", help="Where markers come from: auto, images or tracker.")
+    str,
+    typer.Option("--markers", help="Where markers come from: " + ", ".join(MARKER_SOURCES) + "."),
 ]
 PairToleranceOption = Annotated[
     float | None,
@@ -243,7 +245,14 @@ def ingest(
     from tpi_logs.ingest.console import ingest_with_progress, outcomes_json, print_outcomes
     from tpi_logs.ingest.run import FAILED
 
-    settings = _selection(config, left, right, calibration, markers, pair_tolerance_ms)
+    settings = _selection(
+        config,
+        left,
+        right,
+        calibration,
+        check("marker_source", markers, MARKER_SOURCES),
+        pair_tolerance_ms,
+    )
     console = Console(stderr=as_json)  # the progress bars stay off stdout
     outcomes = ingest_with_progress(
         paths, store or default_store_path(), settings, console, jobs=jobs
@@ -273,7 +282,15 @@ def info(
     from tpi_logs.ingest.planned import planned_summary
 
     details = describe(
-        log, _selection(config, left, right, calibration, markers, pair_tolerance_ms)
+        log,
+        _selection(
+            config,
+            left,
+            right,
+            calibration,
+            check("marker_source", markers, MARKER_SOURCES),
+            pair_tolerance_ms,
+        ),
     )
     try:
         plans = planned_summary(log)
@@ -301,14 +318,14 @@ def plan(
     fuse: Annotated[
         int, typer.Option("--fuse", help="Fuse the K best templates into one plan (1: no fusion).")
     ] = 1,
-    space: Annotated[str, typer.Option("--space", help="image or world.")] = "image",
+    space: Annotated[str, typer.Option("--space", help=" or ".join(SPACES) + ".")] = "image",
     out: Annotated[
         Path | None, typer.Option("--out", help="Output log (default: beside the task, .planned).")
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     lam: Annotated[float, typer.Option("--lam", help="Warp regularisation lambda.")] = 0.0,
     radius: Annotated[float, typer.Option("--radius", help="Cloud radius in px.")] = 2.0,
-    route: Annotated[str, typer.Option("--route", help="dp or single-pass.")] = "dp",
+    route: Annotated[str, typer.Option("--route", help=" or ".join(ROUTES) + ".")] = "dp",
     show: Annotated[bool, typer.Option("--rerun", help="Show the planning in rerun.")] = False,
     save_rrd: Annotated[
         Path | None, typer.Option("--save-rrd", metavar="FILE", help="Save it as a .rrd file.")
@@ -325,8 +342,15 @@ def plan(
     from tpi_logs.planning import PlanOptions, run_plan, summary_lines
 
     options = PlanOptions(
-        experiment=experiment, top=top, fuse=fuse, space=space, lam=lam, radius=radius, route=route
+        experiment=experiment,
+        top=top,
+        fuse=fuse,
+        space=check("space", space, SPACES),
+        lam=lam,
+        radius=radius,
+        route=check("route", route, ROUTES),
     )
+    options.check()
     if save_rrd is not None and save_rrd.suffix != ".rrd":
         raise TpiError(f"{save_rrd}: a rerun recording must end in .rrd")
     store_path = store or default_store_path()
@@ -384,13 +408,16 @@ def evaluate(
         typer.Option("--scheduler", metavar="ADDRESS", help="Dask scheduler, or 'local'."),
     ] = None,
     radius: Annotated[float, typer.Option("--radius", help="Cloud radius in px.")] = 2.0,
-    route: Annotated[str, typer.Option("--route", help="dp or single.")] = "dp",
+    route: Annotated[str, typer.Option("--route", help=" or ".join(ROUTES) + ".")] = "dp",
 ) -> None:
     """The paper's N×N cross-validation of the stored templates (Tables I–IV, plots)."""
     from tpi_logs.evaluation.cases import StudyOptions
     from tpi_logs.evaluation.console import evaluate_with_progress
 
-    options = StudyOptions(radius=radius, route=route, fuse=fuse, baseline=baseline)
+    options = StudyOptions(
+        radius=radius, route=check("route", route, ROUTES), fuse=fuse, baseline=baseline
+    )
+    options.check()
     lines = evaluate_with_progress(
         store or default_store_path(),
         out,
@@ -462,10 +489,36 @@ def _type_labels(command: Any) -> Any:
     return command
 
 
+FLAGS: dict[str, str] = {
+    "space": "--space",
+    "route": "--route",
+    "top": "--top",
+    "fuse": "--fuse",
+    "lam": "--lam",
+    "radius": "--radius",
+    "scheduler": "--scheduler",
+    "workers": "--workers",
+    "marker_source": "--markers",
+    "experiments": "--experiments",
+    "subjects": "--subjects",
+    "fmt": "--format",
+}
+"""Library argument → the option that sets it, for messages."""
+
+
+def message(exc: TpiError) -> str:
+    """The error's message in the command line's words: an argument becomes its flag."""
+    text = str(exc)
+    argument = getattr(exc, "argument", None) if isinstance(exc, InvalidArgumentError) else None
+    if argument in FLAGS and text.startswith(argument):
+        return FLAGS[argument] + text[len(argument) :]
+    return text
+
+
 def run() -> None:
     """Console entry point: user errors become one line on stderr and exit code 1."""
     try:
         _type_labels(typer.main.get_command(app))()
     except TpiError as exc:
-        typer.echo(f"error: {exc}", err=True)
+        typer.echo(f"error: {message(exc)}", err=True)
         sys.exit(1)

@@ -21,7 +21,15 @@ class TpiError(Exception):
 
 
 class InvalidArgumentError(TpiError, ValueError):
-    """An argument outside its domain (wrong shape, NaN, out of range); the message names it."""
+    """An argument outside its domain (wrong shape, NaN, out of range); the message names it.
+
+    ``argument`` is the name of the argument when the message starts with it, so a front end
+    can say it in its own words (the CLI puts the option's flag in its place).
+    """
+
+    def __init__(self, message: str, *, argument: str | None = None) -> None:
+        super().__init__(message)
+        self.argument = argument
 
 
 class _PathError(TpiError):

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from tpi_logs.closing import Closing
-from tpi_logs.errors import StoreError, TpiError
+from tpi_logs.errors import InvalidArgumentError, StoreError
 from tpi_logs.template import (
     Calibration,
     Features,
@@ -191,10 +191,10 @@ class TemplateStore(Closing):
         self.path = Path(path)
         if not self.path.exists():
             if not create:
-                raise TpiError(f"{self.path}: no template store here (ingest a demonstration)")
+                raise StoreError(self.path, "no template store here (ingest a demonstration)")
             _create_store(self.path)
         if self.path.is_dir():
-            raise TpiError(f"{self.path}: is a directory, not a template store")
+            raise StoreError(self.path, "is a directory, not a template store")
         self._db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
         self._db.row_factory = sqlite3.Row
         try:
@@ -202,7 +202,7 @@ class TemplateStore(Closing):
         except sqlite3.DatabaseError as exc:
             self._db.close()
             problem = "not a tpi-logs template store" if "not a database" in str(exc) else "error"
-            raise TpiError(f"{self.path}: {problem} ({exc})") from None
+            raise StoreError(self.path, f"{problem} ({exc})") from None
         except BaseException:
             self._db.close()
             raise
@@ -210,26 +210,27 @@ class TemplateStore(Closing):
     def _open(self) -> None:
         """Check the file is a store of a known version; give an empty SQLite file the schema."""
         if self._db.execute("PRAGMA journal_mode = WAL").fetchone()[0].lower() != "wal":
-            raise TpiError(f"{self.path}: cannot switch the store to WAL mode")
+            raise StoreError(self.path, "cannot switch the store to WAL mode")
         with self._transaction():
             app_id = self._db.execute("PRAGMA application_id").fetchone()[0]
             version = self._db.execute("PRAGMA user_version").fetchone()[0]
             if app_id == 0 and version == 0:
                 if self._db.execute("SELECT count(*) FROM sqlite_schema").fetchone()[0]:
-                    raise TpiError(f"{self.path}: an SQLite file, but not a tpi-logs store")
+                    raise StoreError(self.path, "an SQLite file, but not a tpi-logs store")
                 _create_schema(self._db)
                 return
             if app_id != APPLICATION_ID:
-                raise TpiError(f"{self.path}: an SQLite file, but not a tpi-logs store")
+                raise StoreError(self.path, "an SQLite file, but not a tpi-logs store")
             if version > SCHEMA_VERSION:
-                raise TpiError(
-                    f"{self.path}: store schema version {version} is newer than this tpi-logs "
-                    f"reads ({SCHEMA_VERSION}); upgrade tpi-logs"
+                raise StoreError(
+                    self.path,
+                    f"store schema version {version} is newer than this tpi-logs "
+                    f"reads ({SCHEMA_VERSION}); upgrade tpi-logs",
                 )
             if version == 1:
                 self._migrate_from_1()
             elif version != SCHEMA_VERSION:
-                raise TpiError(f"{self.path}: unknown store schema version {version}")
+                raise StoreError(self.path, f"unknown store schema version {version}")
 
     def _migrate_from_1(self) -> None:
         """Version 1 → 2: add the checksum columns and fill them from the rows as they are."""
@@ -263,7 +264,7 @@ class TemplateStore(Closing):
         try:
             self._db.execute("BEGIN IMMEDIATE")
         except sqlite3.OperationalError as exc:  # still locked after the busy timeout
-            raise TpiError(f"{self.path}: {exc}") from None
+            raise StoreError(self.path, f"{exc}") from None
         try:
             yield
         except BaseException:
@@ -278,7 +279,7 @@ class TemplateStore(Closing):
         """Store ``template`` unless its content hash is already stored (then ``created=False``)."""
         content_hash = template.provenance.content_hash
         if not isinstance(content_hash, str) or not _HASH.fullmatch(content_hash):
-            raise TpiError(
+            raise InvalidArgumentError(
                 f"{template.provenance.source}: content hash {content_hash!r} is not "
                 "12-128 lowercase hex characters"
             )
@@ -313,13 +314,15 @@ class TemplateStore(Closing):
                 "SELECT 1 FROM templates WHERE id = ?", (candidate,)
             ).fetchone():
                 return candidate
-        raise TpiError(f"content hash {content_hash} collides with a stored id")  # pragma: no cover
+        raise StoreError(
+            self.path, f"content hash {content_hash} collides with a stored id"
+        )  # pragma: no cover
 
     def _resolve(self, id_or_prefix: str) -> sqlite3.Row:
         """The summary row of the one template whose id is, or whose hash starts with, the key."""
         key = id_or_prefix.strip().lower()
         if not _PREFIX.fullmatch(key):
-            raise TpiError(f"{self.path}: {id_or_prefix!r} is not a template id (hex characters)")
+            raise StoreError(self.path, f"{id_or_prefix!r} is not a template id (hex characters)")
         exact = self._db.execute(
             f"SELECT {_SUMMARY_COLUMNS} FROM templates WHERE id = ?", (key,)
         ).fetchone()
@@ -331,10 +334,10 @@ class TemplateStore(Closing):
             (len(key), key),
         ).fetchall()
         if not rows:
-            raise TpiError(f"{self.path}: no template with id {id_or_prefix!r}")
+            raise StoreError(self.path, f"no template with id {id_or_prefix!r}")
         if len(rows) > 1:
             ids = ", ".join(r["id"] for r in rows[:5]) + (", ..." if len(rows) > 5 else "")
-            raise TpiError(f"{self.path}: id {id_or_prefix!r} is ambiguous ({ids})")
+            raise StoreError(self.path, f"id {id_or_prefix!r} is ambiguous ({ids})")
         return rows[0]
 
     def get(self, id_or_prefix: str) -> Template:
@@ -342,7 +345,7 @@ class TemplateStore(Closing):
         row = self._resolve(id_or_prefix)
         template = self._load(row)
         if template is None:  # removed by another process between the two queries
-            raise TpiError(f"{self.path}: no template with id {id_or_prefix!r}")
+            raise StoreError(self.path, f"no template with id {id_or_prefix!r}")
         return template
 
     def summary(self, id_or_prefix: str) -> TemplateSummary:
@@ -529,7 +532,7 @@ def _arrays(template: Template) -> Iterator[tuple[str, object]]:
 
 def _camera(name: str) -> str:
     if not name or "/" in name:
-        raise TpiError(f"camera name {name!r} cannot be stored (empty or contains '/')")
+        raise InvalidArgumentError(f"camera name {name!r} cannot be stored (empty or contains '/')")
     return name
 
 
@@ -537,7 +540,9 @@ def _encode_array(source: str, name: str, value: object) -> tuple[str, str, byte
     """dtype string, JSON shape and C-order bytes of a plain numeric array."""
     array = np.asarray(value)
     if array.dtype.kind not in _ARRAY_KINDS:
-        raise TpiError(f"{source}: {name} has dtype {array.dtype}, not a plain numeric array")
+        raise InvalidArgumentError(
+            f"{source}: {name} has dtype {array.dtype}, not a plain numeric array"
+        )
     return array.dtype.str, json.dumps(list(array.shape)), array.tobytes(order="C")
 
 

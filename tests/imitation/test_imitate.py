@@ -323,7 +323,7 @@ def test_bad_inputs_are_clear_errors() -> None:
         imitate(broken, points, points)
     with pytest.raises(TpiError, match="control points 0"):
         imitate(path, points, points[:-1])
-    with pytest.raises(TpiError, match="unknown route"):
+    with pytest.raises(TpiError, match="route must be one of"):
         imitate(path, points, points, route="astar")
     with pytest.raises(TpiError, match="waypoint"):
         imitate(path, points, points, waypoints=[Waypoint(np.zeros(3), 1.0)])

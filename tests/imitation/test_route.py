@@ -45,7 +45,7 @@ def test_dp_equals_brute_force_and_single_pass_is_never_better(problem) -> None:
     cloud, start = problem
     g2 = cloud.grid**2
     path, cost = route(cloud, start)
-    _, greedy = route(cloud, start, method="single")
+    _, greedy = route(cloud, start, method="single-pass")
     assert cost[0] == pytest.approx(brute_force(cloud, start[0]), abs=1e-5 * g2)
     assert energy(path[0]) == pytest.approx(cost[0], abs=1e-5 * g2)
     assert greedy[0] >= cost[0] - 1e-9 * g2
@@ -85,7 +85,7 @@ def test_greedy_single_pass_can_be_strictly_worse_than_the_dp() -> None:
     mapped = np.cumsum(rng.normal(0, 1.0, (200, 12, 2)), axis=1)
     cloud = candidate_cloud(mapped, radius=2.0, grid=1.0)
     _, exact = route(cloud, mapped[:, 0])
-    _, greedy = route(cloud, mapped[:, 0], method="single")
+    _, greedy = route(cloud, mapped[:, 0], method="single-pass")
     assert (greedy >= exact - 1e-9).all()
     assert (greedy > exact + 1e-6).mean() > 0.5
 
@@ -147,7 +147,7 @@ def test_padded_routes_equal_their_unpadded_selves() -> None:
 
 
 def test_bad_arguments_are_clear_errors() -> None:
-    with pytest.raises(TpiError, match="unknown method"):
+    with pytest.raises(TpiError, match="method must be one of"):
         route(candidate_cloud(np.zeros((1, 3, 2))), np.zeros((1, 2)), method="fast")
     with pytest.raises(TpiError, match=r"^grid 0\.0: must be a positive"):
         candidate_cloud(np.zeros((3, 2)), radius=1.0, grid=0.0)

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from tpi_logs.choices import ROUTES, Route, check
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.cloud import check_cloud
 from tpi_logs.template import CAMERAS, Labels, Scene, Template, hand_index
@@ -47,22 +48,29 @@ class StudyOptions:
     radius: float = 2.0
     grid: float = 1.0
     lam: float = 0.0
-    route: str = "dp"
+    route: Route = "dp"
     max_iterations: int = 10
     fuse: int = 0  # K > 1: also a fused plan of the K best other templates per task
     baseline: bool = True  # also the DMP baseline, when movement_primitives is installed
     plan_paths: bool = True  # keep the left-camera plans (for the Fig. 3 plot)
 
     def check(self) -> None:
-        """Refuse settings that cannot make bounded plans, with one line naming the option."""
-        check_cloud(self.radius, self.grid, 2, names=("--radius", "grid"))
+        """Refuse settings that cannot make bounded plans: an ``InvalidArgumentError`` naming the
+        option."""
+        check("route", self.route, ROUTES)
+        check_cloud(self.radius, self.grid, 2)
         if not (math.isfinite(self.lam) and self.lam >= 0):
-            raise InvalidArgumentError(f"lam {self.lam!r}: must be a finite number >= 0")
+            raise InvalidArgumentError(
+                f"lam {self.lam!r}: must be a finite number >= 0", argument="lam"
+            )
         if not 0 <= self.fuse <= MAX_FUSE:
-            raise InvalidArgumentError(f"--fuse {self.fuse}: must be between 0 and {MAX_FUSE}")
+            raise InvalidArgumentError(
+                f"fuse {self.fuse}: must be between 0 and {MAX_FUSE}", argument="fuse"
+            )
         if not 1 <= self.max_iterations <= 1000:
             raise InvalidArgumentError(
-                f"max_iterations {self.max_iterations}: must be between 1 and 1000"
+                f"max_iterations {self.max_iterations}: must be between 1 and 1000",
+                argument="max_iterations",
             )
 
     def planner(self) -> dict[str, Any]:

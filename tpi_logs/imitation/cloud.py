@@ -15,7 +15,7 @@ from functools import cache
 
 import numpy as np
 
-from tpi_logs.errors import InvalidArgumentError, TpiError
+from tpi_logs.errors import InvalidArgumentError
 
 MAX_CLOUD_CELLS = 33 * 33
 """Most grid cells a candidate cloud's box may hold (a radius of 16 grid steps in 2-D, 4 in 3-D):
@@ -88,13 +88,16 @@ def check_cloud(
     :data:`MAX_CLOUD_CELLS` candidates.
     """
     if not (math.isfinite(grid) and grid > 0):
-        raise InvalidArgumentError(f"{names[1]} {grid!r}: must be a positive finite step")
+        raise InvalidArgumentError(
+            f"{names[1]} {grid!r}: must be a positive finite step", argument=names[1]
+        )
     steps = max_radius_steps(dim)
     if not (math.isfinite(radius) and 0 <= radius <= steps * grid):
         raise InvalidArgumentError(
             f"{names[0]} {radius!r}: must be between 0 and {steps * grid:g} ({steps} steps of "
             f"{names[1]} {grid:g}) in {dim}-D, so a cloud holds at most {MAX_CLOUD_CELLS} "
-            "candidates"
+            "candidates",
+            argument=names[0],
         )
 
 
@@ -107,7 +110,7 @@ def candidate_cloud(mapped: np.ndarray, radius: float = 2.0, grid: float = 1.0) 
     check_cloud(radius, grid, mapped.shape[-1] if mapped.ndim else 0)
     pts = mapped / grid
     if not np.isfinite(pts).all():
-        raise TpiError("cloud: the mapped path contains NaN or inf")
+        raise InvalidArgumentError("cloud: the mapped path contains NaN or inf")
     if pts.size and np.abs(pts).max() > 2.0**52:
         raise InvalidArgumentError(f"grid {grid!r}: too fine for coordinates of {mapped.max():g}")
     base = np.rint(pts).astype(np.int64)

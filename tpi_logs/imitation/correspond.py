@@ -23,8 +23,8 @@ from typing import Any, Literal
 import cv2
 import numpy as np
 
-from tpi_logs.errors import NoTemplateError, TpiError
-from tpi_logs.template import CAMERAS, MARKERS, Features, Role, Scene
+from tpi_logs.errors import InvalidArgumentError, NoTemplateError
+from tpi_logs.template import CAMERAS, MARKERS, Features, Role, Scene, hand_index
 from tpi_logs.vision.stereo import best_matches, descriptor_distances, stereo_match, triangulate
 
 STEERING_ROLES: tuple[Role, ...] = (Role.TARGET, Role.WAYPOINT)
@@ -181,17 +181,25 @@ def verify_matches(
 def minimal_sample(model: Model, dim: int) -> int:
     """Matches that determine ``model`` exactly (3-D: always the 4 of an affine map)."""
     if model not in _MIN_SAMPLE:
-        raise TpiError(f"unknown correspondence model {model!r} (use 'similarity' or 'affine')")
+        raise InvalidArgumentError(
+            f"unknown correspondence model {model!r} (use 'similarity' or 'affine')"
+        )
     return 4 if dim == 3 else _MIN_SAMPLE[model]
 
 
 def start_pairs(
-    template: Scene, task: Scene, camera: str, anchors: Sequence[str] = ("shoulder",)
+    template: Scene,
+    task: Scene,
+    camera: str,
+    anchors: Sequence[str] = ("shoulder",),
+    *,
+    markers: Sequence[str] = MARKERS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Rest positions of the hand and the ``anchors`` markers in both scenes, hand first.
 
-    ``camera`` ``"world"`` takes the triangulated ``start_3d``. An anchor that is not visible
-    (non-finite) in either scene is skipped; the hand must be seen.
+    ``markers`` names the scenes' start rows (the template's marker names); the hand is the row
+    of ``hand_index(markers)``. ``camera`` ``"world"`` takes the triangulated ``start_3d``. An
+    anchor that is not visible (non-finite) in either scene is skipped; the hand must be seen.
     """
     if camera == WORLD:
         t_start, k_start = template.start_3d, task.start_3d
@@ -199,16 +207,19 @@ def start_pairs(
         t_start, k_start = template.start[camera], task.start[camera]
     t_start = np.asarray(t_start, dtype=np.float64)
     k_start = np.asarray(k_start, dtype=np.float64)
-    rows = [len(t_start) - 1]
-    if len(t_start) == len(MARKERS) == len(k_start):
+    markers = tuple(markers)
+    rows = [hand_index(markers) if len(t_start) == len(markers) else len(t_start) - 1]
+    if len(t_start) == len(markers) == len(k_start):
         for name in anchors:
-            if name not in MARKERS:
-                raise TpiError(f"unknown anchor marker {name!r} (markers: {', '.join(MARKERS)})")
-            if MARKERS.index(name) not in rows:
-                rows.append(MARKERS.index(name))
+            if name not in markers:
+                raise InvalidArgumentError(
+                    f"unknown anchor marker {name!r} (markers: {', '.join(markers)})"
+                )
+            if markers.index(name) not in rows:
+                rows.append(markers.index(name))
     a, b = t_start[rows], k_start[rows]
     if not (np.isfinite(a[0]).all() and np.isfinite(b[0]).all()):
-        raise TpiError(f"{camera}: the start hand position is not known in both scenes")
+        raise NoTemplateError(f"{camera}: the start hand position is not known in both scenes")
     seen = np.isfinite(a).all(1) & np.isfinite(b).all(1)
     return a[seen], b[seen]
 
@@ -226,6 +237,7 @@ def correspond(
     min_separation: float = 1.0,
     min_pairs: int = 3,
     fallback: bool = True,
+    markers: Sequence[str] = MARKERS,
 ) -> Correspondence:
     """Control point pairs template → task in one camera's image (the paper's k pairs).
 
@@ -237,10 +249,12 @@ def correspond(
     ``fallback=False``, is a ``NoTemplateError``.
     """
     if camera not in CAMERAS:
-        raise TpiError(f"unknown camera {camera!r} (cameras: {', '.join(CAMERAS)})")
+        raise InvalidArgumentError(f"unknown camera {camera!r} (cameras: {', '.join(CAMERAS)})")
     for name, scene in (("template", template), ("task", task)):
         if camera not in scene.features or camera not in scene.start:
-            raise TpiError(f"{name} scene has no features or start for the {camera} camera")
+            raise InvalidArgumentError(
+                f"{name} scene has no features or start for the {camera} camera"
+            )
     t_all, k_all = template.features[camera], task.features[camera]
     t_keep, k_keep = _steering(t_all), _steering(k_all)
     rejected = dict.fromkeys(REJECTION_REASONS, 0)
@@ -257,6 +271,7 @@ def correspond(
         model=model,
         threshold=ransac_threshold,
         anchors=anchors,
+        markers=markers,
         min_separation=min_separation,
         min_pairs=min_pairs,
         fallback=fallback,
@@ -275,6 +290,7 @@ def correspond_3d(
     min_pairs: int = 4,
     max_dy: float = 1.5,
     fallback: bool = True,
+    markers: Sequence[str] = MARKERS,
 ) -> Correspondence:
     """3-D control point pairs in metres (left optical frame) for ``--space world``.
 
@@ -302,6 +318,7 @@ def correspond_3d(
         model="affine",
         threshold=ransac_threshold,
         anchors=anchors,
+        markers=markers,
         min_separation=min_separation,
         min_pairs=min_pairs,
         fallback=fallback,
@@ -349,6 +366,7 @@ def _assemble(
     model: Model,
     threshold: float,
     anchors: Sequence[str],
+    markers: Sequence[str],
     min_separation: float,
 ) -> Correspondence:
     """Match per role, verify, put the start pairs first, drop near twins."""
@@ -377,7 +395,7 @@ def _assemble(
     best_first = np.argsort(distance, kind="stable")
     i, j, checked = i[best_first], j[best_first], checked[best_first]
 
-    s_template, s_task = start_pairs(template, task, camera, anchors)
+    s_template, s_task = start_pairs(template, task, camera, anchors, markers=markers)
     n_start = len(s_template)
     template_points = np.concatenate([s_template, t_side.points[i]])
     task_points = np.concatenate([s_task, k_side.points[j]])

@@ -34,7 +34,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from tpi_logs.choices import ALIGNS, Align, Kernel, check
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.correspond import distinct_pairs
 from tpi_logs.imitation.warp import fit_warp
 from tpi_logs.resample import resample
@@ -48,12 +48,14 @@ if TYPE_CHECKING:
 def normalised_weights(weights: Sequence[float] | np.ndarray | None, count: int) -> np.ndarray:
     """``weights`` scaled to sum 1 (equal when None); they must be finite, >= 0, not all 0."""
     if count == 0:
-        raise TpiError("fusion needs at least one template")
+        raise InvalidArgumentError("fusion needs at least one template")
     w = np.ones(count) if weights is None else np.asarray(weights, dtype=np.float64).ravel()
     if len(w) != count:
-        raise TpiError(f"fusion: {len(w)} weights given for {count} templates")
+        raise InvalidArgumentError(f"fusion: {len(w)} weights given for {count} templates")
     if not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
-        raise TpiError(f"fusion: weights must be finite, >= 0 and not all 0, got {w.tolist()}")
+        raise InvalidArgumentError(
+            f"fusion: weights must be finite, >= 0 and not all 0, got {w.tolist()}"
+        )
     return w / w.sum()
 
 
@@ -208,13 +210,13 @@ def _unpack(item: tuple[np.ndarray, ...], task_points: np.ndarray | None, n: int
         path, source = item
         target = task_points
     else:
-        raise TpiError(
+        raise InvalidArgumentError(
             f"fusion: template {n} must be (path, template_points) with task_points given, "
             "or (path, template_points, task_points)"
         )
     source, target = np.asarray(source, dtype=np.float64), np.asarray(target, dtype=np.float64)
     if source.shape != target.shape:
-        raise TpiError(
+        raise InvalidArgumentError(
             f"fusion: template {n} has {source.shape} template and {target.shape} task points"
         )
     return np.asarray(path, dtype=np.float64), source, target

@@ -18,9 +18,9 @@ from functools import cached_property
 
 import numpy as np
 
-from tpi_logs.choices import ADJUSTS, KERNELS, Adjust, Kernel
+from tpi_logs.choices import ADJUSTS, KERNELS, ROUTES, Adjust, Kernel, Route
 from tpi_logs.choices import check as check_choice
-from tpi_logs.errors import InvalidArgumentError, TpiError
+from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.adjust import (
     Check,
     Obstacle,
@@ -30,7 +30,7 @@ from tpi_logs.imitation.adjust import (
     spread_shift,
 )
 from tpi_logs.imitation.cloud import Cloud, candidate_cloud
-from tpi_logs.imitation.route import ROUTES, route
+from tpi_logs.imitation.route import route
 from tpi_logs.imitation.warp import Warp, WarpBatch, fit_warps
 
 _NONE = np.zeros(0, bool)
@@ -98,7 +98,7 @@ def imitate(
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
-    route: str = "dp",
+    route: Route = "dp",
     max_iterations: int = 10,
     start: np.ndarray | None = None,
     marker: int = -1,
@@ -189,7 +189,7 @@ def imitate_batch(
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
-    route: str = "dp",
+    route: Route = "dp",
     max_iterations: int = 10,
     marker: int = -1,
 ) -> list[Plan]:
@@ -200,13 +200,14 @@ def imitate_batch(
     ``waypoints[b]``, ``obstacles[b]``, ``starts[b]`` (None for none/default). Warps are fitted,
     applied and routed as one padded batch; IPA re-runs only the items that need it.
     """
-    if route not in ROUTES:
-        raise TpiError(f"imitate: unknown route {route!r}, expected one of {ROUTES}")
+    check_choice("route", route, ROUTES)
     if max_iterations < 0:
-        raise TpiError(f"imitate: max_iterations must be >= 0, got {max_iterations}")
+        raise InvalidArgumentError(f"imitate: max_iterations must be >= 0, got {max_iterations}")
     B = len(template_paths)
     if not B or len(template_points) != B or len(task_points) != B:
-        raise TpiError("imitate: need as many template paths as template and task point sets")
+        raise InvalidArgumentError(
+            "imitate: need as many template paths as template and task point sets"
+        )
     tasks, single = _tasks(
         template_paths,
         template_points,
@@ -260,7 +261,9 @@ def _tasks(
     obstacles = obstacles if obstacles is not None else [None] * B
     starts = starts if starts is not None else [None] * B
     if not len(waypoints) == len(obstacles) == len(starts) == B:
-        raise TpiError("imitate: waypoints, obstacles and starts need one entry per problem")
+        raise InvalidArgumentError(
+            "imitate: waypoints, obstacles and starts need one entry per problem"
+        )
     tasks, single = [], []
     shape = None
     for b in range(B):
@@ -273,13 +276,17 @@ def _tasks(
         if shape is None:
             shape = path.shape[1:]
             if path.ndim != 3 or shape[1] not in (2, 3):
-                raise TpiError(f"template path {b}: shape {path.shape}, expected (p, d), (p, m, d)")
+                raise InvalidArgumentError(
+                    f"template path {b}: shape {path.shape}, expected (p, d), (p, m, d)"
+                )
         if path.shape[1:] != shape or len(path) == 0:
-            raise TpiError(f"template path {b}: shape {path.shape} does not fit (p, {shape})")
+            raise InvalidArgumentError(
+                f"template path {b}: shape {path.shape} does not fit (p, {shape})"
+            )
         src = np.asarray(sources[b], dtype=float)
         dst = np.asarray(targets[b], dtype=float)
         if src.ndim != 2 or src.shape != dst.shape or src.shape[1] != shape[1] or not len(src):
-            raise TpiError(
+            raise InvalidArgumentError(
                 f"control points {b}: template {src.shape} and task {dst.shape}"
                 f" must be (k, {shape[1]})"
             )
@@ -287,7 +294,9 @@ def _tasks(
         if start is not None:
             start = np.broadcast_to(np.asarray(start, dtype=float), shape).copy()
             if np.isinf(start).any() or (np.isnan(start).any(-1) != np.isnan(start).all(-1)).any():
-                raise TpiError(f"start {b}: inf, or a marker with only some coordinates NaN")
+                raise InvalidArgumentError(
+                    f"start {b}: inf, or a marker with only some coordinates NaN"
+                )
         wps, obs = as_constraints(waypoints[b], obstacles[b], shape[1], tolerance)
         tasks.append(_Task(path, src, dst, start, wps, obs, set()))
     return tasks, single
@@ -312,7 +321,9 @@ def _solve(tasks: list[_Task], results: list[dict], lam, kernel, radius, grid, m
         paths[pad] = paths[np.arange(n), lengths - 1].repeat(P - lengths, axis=0)
     bad = ~np.isfinite(paths).all((1, 2, 3))
     if bad.any():
-        raise TpiError(f"template path {int(np.flatnonzero(bad)[0])}: contains NaN or inf")
+        raise InvalidArgumentError(
+            f"template path {int(np.flatnonzero(bad)[0])}: contains NaN or inf"
+        )
     warps = fit_warps(src, dst, np.arange(K)[None, :] < counts[:, None], lam=lam, kernel=kernel)
     mapped = warps.apply(paths.reshape(n, P * m, d)).reshape(n, P, m, d)
     for i, t in enumerate(tasks):

@@ -10,8 +10,8 @@ C = Σ_l |m'_l - m'_{l+1}|² (eq 9). Two methods:
   Fortran order of the offsets. It runs as a numba-compiled kernel, route by route over each
   step's valid cells: the p sequential steps cost ~5 µs each as numpy calls, well under 1 µs
   compiled, and it is as fast as vectorised distance-transform passes on batches of thousands.
-* ``"single"``: the paper's single-pass rule (10): keep only the best point of the previous step
-  and take the candidate nearest to it. It is greedy, O(p·c), and its cost is never below the DP's;
+* ``"single-pass"``: the paper's rule (10): keep only the best point of the previous step and
+  take the candidate nearest to it. It is greedy, O(p·c), and its cost is never below the DP's;
   it is worse when an early cheap step forces expensive later ones.
 """
 
@@ -21,17 +21,16 @@ from functools import cache
 
 import numpy as np
 
+from tpi_logs.choices import ROUTES, Route, check
 from tpi_logs.compiled import compiled
-from tpi_logs.errors import TpiError
 from tpi_logs.imitation.cloud import Cloud, box_offsets
 
-ROUTES = ("dp", "single")
 _QUANTUM = 2.0**-20  # first-step costs are rounded to this (grid² units) to keep sums exact
 _FAR = 1e300  # cost of a non-candidate box cell; finite so that 0·_FAR stays 0
 
 
 def route(
-    cloud: Cloud, start: np.ndarray, *, method: str = "dp", lengths: np.ndarray | None = None
+    cloud: Cloud, start: np.ndarray, *, method: Route = "dp", lengths: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Route N clouds of p steps (``cloud.base`` (N, p, d)) from ``start`` (N, d).
 
@@ -39,8 +38,7 @@ def route(
     p; steps past it are ignored. Returns the path (N, p, d) and its cost (N,) (eq 9, squared
     path units), padded steps repeating the last real point.
     """
-    if method not in ROUTES:
-        raise TpiError(f"route: unknown method {method!r}, expected one of {ROUTES}")
+    check("method", method, ROUTES)
     N, p, d = cloud.base.shape
     # Contiguous, fixed dtypes: one compiled specialisation of each kernel serves every call.
     contiguous = np.ascontiguousarray

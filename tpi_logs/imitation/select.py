@@ -97,7 +97,9 @@ def score_template(
     result = TemplateScore(index, template, 0.0, label_match)
     for camera in cameras:
         try:
-            corr = correspond(template.scene, task, camera, **correspond_options)
+            corr = correspond(
+                template.scene, task, camera, markers=template.marker_names, **correspond_options
+            )
         except TpiError as exc:
             result.problem = str(exc)
             return result

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tpi_logs.choices import KERNELS, Kernel, check
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError
 
 _RANK_TOL = 1e-9  # relative singular value below which template points are affinely dependent
 _DUP_TOL = 1e-9  # relative distance below which two template points are duplicates
@@ -154,7 +154,7 @@ def fit_warp(
     src = np.asarray(source, dtype=float)
     dst = np.asarray(target, dtype=float)
     if src.ndim != 2 or src.shape != dst.shape:
-        raise TpiError(
+        raise InvalidArgumentError(
             f"control points: template {src.shape} and task {dst.shape} must both be (k, d)"
         )
     return fit_warps(src[None], dst[None], lam=lam, kernel=kernel)[0]
@@ -178,11 +178,11 @@ def fit_warps(
     src = np.asarray(sources, dtype=float)
     dst = np.asarray(targets, dtype=float)
     if src.ndim != 3 or src.shape != dst.shape or src.shape[-1] not in (2, 3):
-        raise TpiError(
+        raise InvalidArgumentError(
             f"control points: template {src.shape} and task {dst.shape} must both be (B, k, 2|3)"
         )
     if not np.isfinite(lam) or lam < 0:
-        raise TpiError(f"warp: regularisation λ must be finite and >= 0, got {lam}")
+        raise InvalidArgumentError(f"warp: regularisation λ must be finite and >= 0, got {lam}")
     B, k, d = src.shape
     kernel = check("kernel", kernel, KERNELS)
     mask = np.ones((B, k), bool) if mask is None else np.array(mask, bool)
@@ -190,11 +190,13 @@ def fit_warps(
     dst = np.where(mask[..., None], dst, 0.0)
     if not (np.isfinite(src).all() and np.isfinite(dst).all()):
         b, i = np.argwhere(~(np.isfinite(src).all(-1) & np.isfinite(dst).all(-1)))[0]
-        raise TpiError(f"control points: pair {i} of warp {b} contains NaN or inf")
+        raise InvalidArgumentError(f"control points: pair {i} of warp {b} contains NaN or inf")
     if (mask[:, 1:] & ~mask[:, :-1]).any():
-        raise TpiError("control points: the mask must mark a prefix of each warp's rows")
+        raise InvalidArgumentError(
+            "control points: the mask must mark a prefix of each warp's rows"
+        )
     if not k or not mask[:, 0].all():  # a prefix mask is empty exactly when its first row is off
-        raise TpiError("control points: a warp needs at least one control pair")
+        raise InvalidArgumentError("control points: a warp needs at least one control pair")
     centre, scale, x = _normalise(src, mask)
     dist = _sqdist(x, x)
     pair = mask[:, :, None] & mask[:, None, :] & ~np.eye(k, dtype=bool)

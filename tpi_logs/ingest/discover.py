@@ -25,6 +25,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from tpi_logs.choices import MARKER_SOURCES
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.decode import is_mono, mono_problem
 from tpi_logs.logs.read import TopicInfo
@@ -39,8 +40,6 @@ WAYPOINTS = "tpi_msgs/msg/Waypoints"
 
 IGNORED_PREFIXES: tuple[str, ...] = ("/tpi/ground_truth", "/tpi/plan")
 """Never read by ingest: ground truth is for tests and evaluation, plans are our own output."""
-
-MARKER_SOURCES: tuple[str, ...] = ("auto", "images", "tracker")
 
 
 @dataclass(frozen=True)

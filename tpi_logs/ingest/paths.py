@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import LogError
 
 LOG_SUFFIXES: tuple[str, ...] = (".mcap", ".bag")
 
@@ -28,10 +28,10 @@ def find_logs(paths: Iterable[Path | str]) -> list[Path]:
     visited: set[Path] = set()
     for given in map(Path, paths):
         if not given.exists():
-            raise TpiError(f"{given}: no such file or directory")
+            raise LogError(given, "no such file or directory")
         if given.is_file():
             if given.suffix not in LOG_SUFFIXES:
-                raise TpiError(f"{given}: not a log (expected .mcap, .bag or a ROS 2 bag folder)")
+                raise LogError(given, "not a log (expected .mcap, .bag or a ROS 2 bag folder)")
             found.setdefault(given.resolve(), given)
             continue
         for log in _walk(given, visited):

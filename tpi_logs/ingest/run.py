@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tpi_logs.errors import LogError, TpiError
+from tpi_logs.errors import InvalidArgumentError, LogError, TpiError
 from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, log_kind, read_log, template_of
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.notes import Note
@@ -114,9 +114,11 @@ def ingest_paths(
     """
     logs = find_logs(paths)
     if not logs:
-        raise TpiError("no logs found (.mcap, .bag or ROS 2 bag folders)")
+        raise InvalidArgumentError(
+            "paths hold no logs (.mcap, .bag or ROS 2 bag folders)", argument="paths"
+        )
     if jobs is not None and jobs < 1:
-        raise TpiError(f"jobs must be at least 1, got {jobs}")
+        raise InvalidArgumentError(f"jobs must be at least 1, got {jobs}", argument="jobs")
     jobs = min(jobs or default_jobs(), len(logs))
     outcomes: list[Outcome] = []
     reads = _in_workers(logs, config, jobs) if jobs > 1 else None

@@ -81,7 +81,7 @@ def plan_facts(run: PlanRun) -> dict[str, Any]:
         "ipa_iterations": {name: p.ipa_iterations for name, p in plan.plans.items()},
         "converged": plan.converged,
         "waypoints": waypoints,
-        "epipolar_max_px": finite_max(plan.epipolar[:, -1]),
+        "epipolar_max_px": finite_max(plan.epipolar[:, plan.hand]),
         "metrics": metrics,
         "notes": info,
         "warnings": [w for w in plan.warnings if w not in info],
@@ -129,7 +129,7 @@ def summary_lines(run: PlanRun) -> list[str]:
     lines.append(
         "epipolar disagreement (hand): max "
         + ("–" if epipolar is None else f"{epipolar:.2f}")
-        + f" px, mean {float(np.nanmean(np.abs(run.plan.epipolar[:, -1]))):.2f} px"
+        + f" px, mean {float(np.nanmean(np.abs(run.plan.epipolar[:, run.plan.hand]))):.2f} px"
     )
     lines += _metric_lines(facts["metrics"])
     lines += [f"warning: {w}" for w in facts["warnings"]]

@@ -130,7 +130,7 @@ def annotations(plan: TaskPlan, camera: str, cal: Calibration) -> Iterator[Outgo
 
 def path_messages(plan: TaskPlan, frame_id: str, prefix: str = ROOT) -> Iterator[Outgoing]:
     """The hand's 3-D path as one ``nav_msgs/msg/Path`` and a ``PoseStamped`` per step."""
-    hand = plan.path_3d[:, -1]
+    hand = plan.path_3d[:, plan.hand]
     steps = [
         (int(s), xyz) for s, xyz in zip(plan.stamps, hand, strict=True) if np.isfinite(xyz).all()
     ]

@@ -10,7 +10,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import NoTemplateError
 from tpi_logs.ingest.build import SceneWarning, read_scene
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.reduce import Track
@@ -67,7 +67,9 @@ def load_templates(store_path: Path, template_id: str | None = None) -> list[Tem
             return [store.get(template_id)]
         templates = store.load_all()
     if not templates:
-        raise TpiError(f"{store_path}: the template store is empty (run `tpi-logs ingest` first)")
+        raise NoTemplateError(
+            f"{store_path}: the template store is empty; ingest demonstrations into it first"
+        )
     return templates
 
 
@@ -94,7 +96,7 @@ def run_plan(
     plan = plan_task(task.scene, templates, options, t_start=task.t_start, human=task.human)
     plan.warnings[:0] = task.notes
     if template_id and max(options.top, options.fuse) > 1:
-        plan.warnings.append(f"--template {template_id}: only that template, no --top/--fuse")
+        plan.warnings.append(f"template {template_id}: only that template, no top or fuse")
     clock = time.perf_counter()
     write_planned_log(task_path, out_path, plan, force=force)
     timings = {"reading": reading, **plan.timings, "writing": time.perf_counter() - clock}

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from tpi_logs.choices import BASES, METRICS
-from tpi_logs.errors import InvalidArgumentError, TpiError
+from tpi_logs.choices import BASES, METRICS, ROUTES, SPACES, Route, Space, check
+from tpi_logs.errors import InvalidArgumentError, NoTemplateError, TpiError
 from tpi_logs.imitation.adjust import Obstacle, Waypoint
 from tpi_logs.imitation.cloud import check_cloud
 from tpi_logs.imitation.correspond import EVIDENCE, Correspondence, Evidence, correspond_3d
@@ -30,11 +30,8 @@ from tpi_logs.metrics import path_metrics
 from tpi_logs.template import CAMERAS, Calibration, Scene, StereoCalibration, Template, hand_index
 from tpi_logs.vision.stereo import project, triangulate_path
 
-SPACES = ("image", "world")
-ROUTES = {"dp": "dp", "single-pass": "single"}
-"""Route names of the command line → the planner's route methods."""
 MAX_TEMPLATES = 100
-"""Most templates ``--top`` and ``--fuse`` may ask for (each costs one plan)."""
+"""Most templates ``top`` and ``fuse`` may ask for (each costs one plan)."""
 MAX_ITERATIONS = 1000
 """Most IPA re-warps a plan may be allowed."""
 CAMERA_TOLERANCE = 0.01
@@ -48,39 +45,40 @@ class PlanOptions:
     experiment: int | None = None  # label match bonus in template selection
     top: int = 1  # plan the N best templates (the first is the plan, the rest alternatives)
     fuse: int = 1  # fuse the K best templates into one plan (1: no fusion)
-    space: str = "image"  # "image": per camera in px, then triangulated; "world": one 3-D warp
+    space: Space = "image"  # "image": per camera in px, then triangulated; "world": one 3-D warp
     lam: float = 0.0  # warp regularisation λ (paper: 0)
     radius: float = 2.0  # cloud radius ρ in px (paper: 2)
     grid: float = 1.0  # cloud grid step in px
     world_radius: float = 0.004  # cloud radius in metres for space "world"
     world_grid: float = 0.001  # cloud grid step in metres for space "world"
-    route: str = "dp"  # "dp" (exact) or "single-pass" (the paper's eq 10)
+    route: Route = "dp"  # "dp" (exact) or "single-pass" (the paper's eq 10)
     max_iterations: int = 10  # IPA re-warps
 
     def check(self) -> None:
-        """Refuse options that cannot make a plan, with one line naming the option."""
-        if self.space not in SPACES:
-            raise InvalidArgumentError(f"--space {self.space!r}: use one of {', '.join(SPACES)}")
-        if self.route not in ROUTES:
-            raise InvalidArgumentError(f"--route {self.route!r}: use one of {', '.join(ROUTES)}")
-        for name, value in (("--top", self.top), ("--fuse", self.fuse)):
+        """Refuse options that cannot make a plan: an ``InvalidArgumentError`` naming the option."""
+        check("space", self.space, SPACES)
+        check("route", self.route, ROUTES)
+        for name, value in (("top", self.top), ("fuse", self.fuse)):
             if not 1 <= value <= MAX_TEMPLATES:
-                raise InvalidArgumentError(f"{name} {value}: must be between 1 and {MAX_TEMPLATES}")
+                raise InvalidArgumentError(
+                    f"{name} {value}: must be between 1 and {MAX_TEMPLATES}", argument=name
+                )
         if not (math.isfinite(self.lam) and self.lam >= 0):
-            raise InvalidArgumentError(f"--lam {self.lam!r}: must be a finite number >= 0")
+            raise InvalidArgumentError(
+                f"lam {self.lam!r}: must be a finite number >= 0", argument="lam"
+            )
         if not 1 <= self.max_iterations <= MAX_ITERATIONS:
             raise InvalidArgumentError(
-                f"max_iterations {self.max_iterations}: must be between 1 and {MAX_ITERATIONS}"
+                f"max_iterations {self.max_iterations}: must be between 1 and {MAX_ITERATIONS}",
+                argument="max_iterations",
             )
-        check_cloud(self.radius, self.grid, 2, names=("--radius", "grid"))
+        check_cloud(self.radius, self.grid, 2)
         check_cloud(self.world_radius, self.world_grid, 3, names=("world_radius", "world_grid"))
         if self.space == "world" and self.fuse > 1:
-            raise InvalidArgumentError("--fuse works in image space only (drop --space world)")
-
-    @property
-    def method(self) -> str:
-        """The planner's name of the route."""
-        return ROUTES[self.route]
+            raise InvalidArgumentError(
+                "fuse works in image space only (space 'world' plans from one template)",
+                argument="fuse",
+            )
 
 
 @dataclass
@@ -96,6 +94,7 @@ class TaskPlan:
     score: TemplateScore  # the (best) template's selection score
     space: str
     marker_names: tuple[str, ...]
+    hand: int  # the path marker (``template.hand_index``): adjusted, written back and measured
     stamps: np.ndarray  # (p,) int64 ns: task start + the template's timing
     paths: dict[str, np.ndarray]  # per camera (p, m, 2) undistorted rectified px
     path_3d: np.ndarray  # (p, m, 3) metres, left optical frame
@@ -154,7 +153,7 @@ class TaskPlan:
             "converged": self.converged,
             "evidence": self.evidence,
             "confidence": self.confidence,
-            "epipolar_px_max": finite_max(self.epipolar[:, -1]),
+            "epipolar_px_max": finite_max(self.epipolar[:, self.hand]),
             "metrics": self.metrics,
         }
 
@@ -177,14 +176,16 @@ def plan_task(
     options = options or PlanOptions()
     options.check()
     if not templates:
-        raise TpiError("no templates to plan from (the store is empty: run `tpi-logs ingest`)")
+        raise NoTemplateError("no templates to plan from (the store is empty)")
     clock = time.perf_counter()
     ranking = rank(task, templates, options.experiment)
     matching = time.perf_counter() - clock
     usable = [s for s in ranking if s.usable]
     if not usable:
         best = ranking[0]
-        raise TpiError(f"no template fits this task; best {_name(best.template)}: {best.problem}")
+        raise NoTemplateError(
+            f"no template fits this task; best {_name(best.template)}: {best.problem}"
+        )
     if options.fuse > 1:
         main = _fused(task, usable[: options.fuse], options, t_start)
     else:
@@ -193,7 +194,7 @@ def plan_task(
     main.ranking = ranking
     if len(usable) < max(options.top, options.fuse):
         main.warnings.append(
-            f"only {len(usable)} usable templates for --top {options.top} --fuse {options.fuse}"
+            f"only {len(usable)} usable templates for top {options.top}, fuse {options.fuse}"
         )
     if human is not None:
         for plan in (main, *main.alternatives):
@@ -270,6 +271,7 @@ def _timing(template: Template, t_start: int) -> np.ndarray:
 def _single(task: Scene, score: TemplateScore, options: PlanOptions, t_start: int) -> TaskPlan:
     """The plan from one template, in image or world space."""
     template = score.template
+    hand = hand_index(template.marker_names)
     try:
         if options.space == "world":
             return _world(task, score, options, t_start)
@@ -284,28 +286,32 @@ def _single(task: Scene, score: TemplateScore, options: PlanOptions, t_start: in
                 waypoints=constraints[camera][0],
                 obstacles=constraints[camera][1],
                 start=_start(task.start[camera]),
-                **planner_options(options),
+                **planner_options(options, hand),
             )
             corrs[camera] = corr
     except TpiError as exc:
-        raise TpiError(f"{_name(template)}: {exc}") from None
+        raise NoTemplateError(f"{_name(template)}: {exc}") from None
     paths = {c: plans[c].path for c in CAMERAS}
     timing = _timing(template, t_start)
-    return _assemble(task, (template.id,), score, options, timing, paths, plans, corrs, constraints)
+    return _assemble(
+        task, (template.id,), score, options, timing, paths, plans, corrs, constraints, hand=hand
+    )
 
 
 def _image_constraints(task: Scene) -> dict[str, tuple[list[Waypoint], list[Obstacle]]]:
     return {c: (waypoints_in(task, c), obstacles_in(task, c)) for c in CAMERAS}
 
 
-def planner_options(options: PlanOptions, *, world: bool = False) -> dict[str, Any]:
-    """The ``imitate`` keyword arguments of ``options`` (the 3-D radius and grid when ``world``);
-    shared by planning and its rerun replay so both plan with the same settings."""
+def planner_options(options: PlanOptions, hand: int, *, world: bool = False) -> dict[str, Any]:
+    """The ``imitate`` keyword arguments of ``options`` (the 3-D radius and grid when ``world``)
+    with ``hand`` the marker IPA adjusts; shared by planning and its rerun replay so both plan
+    with the same settings."""
     return {
+        "marker": hand,
         "lam": options.lam,
         "radius": options.world_radius if world else options.radius,
         "grid": options.world_grid if world else options.grid,
-        "route": options.method,
+        "route": options.route,
         "max_iterations": options.max_iterations,
     }
 
@@ -313,7 +319,8 @@ def planner_options(options: PlanOptions, *, world: bool = False) -> dict[str, A
 def _world(task: Scene, score: TemplateScore, options: PlanOptions, t_start: int) -> TaskPlan:
     """One 3-D warp of the triangulated template path, projected into both cameras."""
     template = score.template
-    corr = correspond_3d(template.scene, task)
+    hand = hand_index(template.marker_names)
+    corr = correspond_3d(template.scene, task, markers=template.marker_names)
     cal = task.calibration.left
     depth = np.asarray(task.waypoints_3d, float).reshape(-1, 3)[:, 2]
     waypoints = [
@@ -328,7 +335,7 @@ def _world(task: Scene, score: TemplateScore, options: PlanOptions, t_start: int
         waypoints=waypoints,
         obstacles=obstacles,
         start=_start(task.start_3d),
-        **planner_options(options, world=True),
+        **planner_options(options, hand, world=True),
     )
     cals = task.calibration.cameras
     paths = {c: project(plan.path, cals[c]) for c in CAMERAS}
@@ -342,6 +349,7 @@ def _world(task: Scene, score: TemplateScore, options: PlanOptions, t_start: int
         {"world": plan},
         {"world": corr},
         {"world": (waypoints, obstacles)},
+        hand=hand,
         path_3d=plan.path,
     )
 
@@ -351,6 +359,7 @@ def _fused(
 ) -> TaskPlan:
     """One plan per camera from the K best templates, fused with their scores as weights."""
     weights = fusion_weights(scores)
+    hand = hand_index(scores[0].template.marker_names)
     plans, corrs = {}, {}
     constraints = _image_constraints(task)
     for camera in CAMERAS:
@@ -360,7 +369,7 @@ def _fused(
             weights=weights,
             obstacles=constraints[camera][1],
             start=_start(task.start[camera]),
-            **planner_options(options),
+            **planner_options(options, hand),
         )
         corrs[camera] = scores[0].cameras[camera].correspondence
     w = np.asarray(weights) / np.sum(weights)
@@ -369,7 +378,9 @@ def _fused(
     stamps = t_start + np.rint(np.linspace(0.0, duration, steps)).astype(np.int64)
     paths = {c: plans[c].path for c in CAMERAS}
     ids = tuple(s.template.id for s in scores)
-    plan = _assemble(task, ids, scores[0], options, stamps, paths, plans, corrs, constraints)
+    plan = _assemble(
+        task, ids, scores[0], options, stamps, paths, plans, corrs, constraints, hand=hand
+    )
     weakest = max(scores, key=lambda s: EVIDENCE.index(s.evidence))
     plan.evidence = max(plan.evidence, weakest.evidence, key=EVIDENCE.index)
     plan.confidence = min(plan.confidence, *(s.confidence for s in scores))
@@ -400,6 +411,7 @@ def _assemble(
     corrs: dict[str, Correspondence],
     constraints: dict[str, tuple[list[Waypoint], list[Obstacle]]],
     *,
+    hand: int,
     path_3d: np.ndarray | None = None,
 ) -> TaskPlan:
     """Triangulate (unless given), measure the epipolar disagreement, gather the warnings."""
@@ -427,6 +439,7 @@ def _assemble(
         score=score,
         space=options.space,
         marker_names=score.template.marker_names,
+        hand=hand,
         stamps=np.asarray(stamps, np.int64),
         paths=paths,
         path_3d=path_3d,
@@ -445,9 +458,9 @@ def _assemble(
 def human_metrics(plan: TaskPlan, human: Any) -> dict[str, float]:
     """APD, MSD and R² of the plan's hand path against the human's, time-resampled and by arc
     length, per camera (px) and in 3-D (mm); keys as the evaluation's, e.g. ``r2_time_3d``."""
-    hand = hand_index(plan.marker_names)
-    pairs = {c: (plan.paths[c][:, hand], human.paths[c][:, hand]) for c in CAMERAS}
-    pairs["3d"] = (plan.path_3d[:, hand] * 1000.0, human.path_3d[:, hand] * 1000.0)
+    hand, human_hand = plan.hand, hand_index(human.marker_names)
+    pairs = {c: (plan.paths[c][:, hand], human.paths[c][:, human_hand]) for c in CAMERAS}
+    pairs["3d"] = (plan.path_3d[:, hand] * 1000.0, human.path_3d[:, human_hand] * 1000.0)
     out: dict[str, float] = {}
     for space, (planned, recorded) in pairs.items():
         if not (np.isfinite(planned).all() and np.isfinite(recorded).all()):

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.template import Calibration, StereoCalibration
 
 EXPERIMENTS: tuple[int, ...] = (1, 2, 3, 4, 5)
@@ -304,9 +304,9 @@ def _elbow(shoulder: np.ndarray, wrist: np.ndarray, l1: float, l2: float, swivel
 def make_demonstration(experiment: int, subject: int, seed: int = 0) -> Demonstration:
     """The demonstration of ``subject`` (1-15) in ``experiment`` (1-5), deterministic from seed."""
     if experiment not in EXPERIMENTS:
-        raise TpiError(f"experiment {experiment}: must be one of 1-5")
+        raise InvalidArgumentError(f"experiment {experiment}: must be one of 1-5")
     if subject < 1:
-        raise TpiError(f"subject {subject}: must be 1 or more")
+        raise InvalidArgumentError(f"subject {subject}: must be 1 or more")
     sub = make_subject(subject, seed)
     rng = np.random.default_rng([seed, experiment, subject])
     lay = _layout(experiment, rng)

@@ -41,7 +41,7 @@ def ipa_steps(plan: TaskPlan, name: str) -> tuple[list[Plan], str]:
     world = name == WORLD
     waypoints, obstacles = plan.constraints[name]
     options = {"waypoints": waypoints, "obstacles": obstacles, "start": made.path[0]}
-    options.update(planner_options(plan.options, world=world))
+    options.update(planner_options(plan.options, plan.hand, world=world))
     if len(plan.template_ids) > 1:  # fused: the same templates, weights and pairs again
         scores = {s.template.id: s for s in plan.ranking}
         used = [scores[i] for i in plan.template_ids]
