@@ -498,6 +498,8 @@ FLAGS: dict[str, str] = {
     "radius": "--radius",
     "scheduler": "--scheduler",
     "workers": "--workers",
+    "port": "--port",
+    "web_port": "--web-port",
     "marker_source": "--markers",
     "experiments": "--experiments",
     "subjects": "--subjects",

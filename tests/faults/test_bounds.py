@@ -147,7 +147,7 @@ def test_plan_with_a_huge_radius_is_one_line_and_writes_nothing(
 
 @pytest.mark.parametrize(
     ("options", "named"),
-    [({"radius": 1e9}, "--radius"), ({"fuse": -1}, "--fuse"), ({"lam": -1.0}, "lam")],
+    [({"radius": 1e9}, "radius"), ({"fuse": -1}, "fuse"), ({"lam": -1.0}, "lam")],
 )
 def test_study_options_out_of_range_are_refused(options: dict[str, float], named: str) -> None:
     with pytest.raises(InvalidArgumentError, match=f"^{named} "):
@@ -155,13 +155,13 @@ def test_study_options_out_of_range_are_refused(options: dict[str, float], named
 
 
 def test_evaluate_refuses_zero_workers_before_touching_anything(tmp_path: Path) -> None:
-    with pytest.raises(InvalidArgumentError, match=r"^--workers 0: must be between 1 and"):
+    with pytest.raises(InvalidArgumentError, match=r"^workers 0: must be between 1 and"):
         evaluate(tmp_path / "no-store.sqlite", tmp_path / "out", workers=0)
     assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize(
-    ("port", "web_port", "named"), [(0, 9090, "--port"), (9876, 70000, "--web-port")]
+    ("port", "web_port", "named"), [(0, 9090, "port"), (9876, 70000, "web_port")]
 )
 def test_view_ports_out_of_range_are_refused(
     tmp_path: Path, port: int, web_port: int, named: str

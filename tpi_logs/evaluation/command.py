@@ -17,7 +17,7 @@ from tpi_logs.evaluation.report import REPORT_FILES, Summary, write_report
 from tpi_logs.evaluation.study import Progress, StudyResult, run_study
 
 MAX_WORKERS = 1024
-"""Most local worker processes ``--workers`` may ask for."""
+"""Most local worker processes ``workers`` may ask for."""
 
 
 @dataclass
@@ -55,7 +55,9 @@ def evaluate(
     options = options or StudyOptions()
     options.check()
     if workers is not None and not 1 <= workers <= MAX_WORKERS:
-        raise InvalidArgumentError(f"--workers {workers}: must be between 1 and {MAX_WORKERS}")
+        raise InvalidArgumentError(
+            f"workers {workers}: must be between 1 and {MAX_WORKERS}", argument="workers"
+        )
     warnings: list[str] = []
     with TemplateStore(store_path, create=False) as store:
         ids = [s.id for s in store.summaries()]

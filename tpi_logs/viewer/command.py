@@ -130,10 +130,12 @@ def view(
     ``selection`` (``--left/--right/--calibration/--config``) picks the stereo pair shown.
     """
     if not logs and template_id is None:
-        raise TpiError("nothing to view: give LOG… and/or --template ID")
-    for name, value in (("--port", port), ("--web-port", web_port)):
+        raise InvalidArgumentError("nothing to view: give logs and/or a template id")
+    for name, value in (("port", port), ("web_port", web_port)):
         if not 1 <= value <= 65535:
-            raise InvalidArgumentError(f"{name} {value}: must be a TCP port, 1-65535")
+            raise InvalidArgumentError(
+                f"{name} {value}: must be a TCP port, 1-65535", argument=name
+            )
     template = None
     if template_id is not None:
         with TemplateStore(store or default_store_path(), create=False) as opened:
