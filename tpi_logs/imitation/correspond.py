@@ -430,6 +430,7 @@ def _ladder(
     model: Model,
     threshold: float,
     anchors: Sequence[str],
+    markers: Sequence[str],
     min_separation: float,
     min_pairs: int,
     fallback: bool,
@@ -439,6 +440,7 @@ def _ladder(
         "model": model,
         "threshold": threshold,
         "anchors": anchors,
+        "markers": markers,
         "min_separation": min_separation,
     }
     strict = _assemble(
