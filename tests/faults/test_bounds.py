@@ -115,20 +115,21 @@ def test_the_bound_is_relative_to_the_grid_and_the_dimension() -> None:
 @pytest.mark.parametrize(
     ("options", "named"),
     [
-        ({"radius": 1e9}, "--radius"),
-        ({"radius": 50.0}, "--radius"),
-        ({"lam": float("inf")}, "--lam"),
-        ({"lam": float("nan")}, "--lam"),
-        ({"top": 0}, "--top"),
-        ({"top": 10_000}, "--top"),
-        ({"fuse": 1000}, "--fuse"),
+        ({"radius": 1e9}, "radius"),
+        ({"radius": 50.0}, "radius"),
+        ({"lam": float("inf")}, "lam"),
+        ({"lam": float("nan")}, "lam"),
+        ({"top": 0}, "top"),
+        ({"top": 10_000}, "top"),
+        ({"fuse": 1000}, "fuse"),
         ({"max_iterations": 0}, "max_iterations"),
         ({"world_radius": 1.0}, "world_radius"),
     ],
 )
 def test_plan_options_out_of_range_are_refused(options: dict[str, float], named: str) -> None:
-    with pytest.raises(InvalidArgumentError, match=f"^{named} "):
+    with pytest.raises(InvalidArgumentError, match=f"^{named} ") as caught:
         PlanOptions(**options).check()  # type: ignore[arg-type]
+    assert caught.value.argument == named
 
 
 def test_plan_with_a_huge_radius_is_one_line_and_writes_nothing(

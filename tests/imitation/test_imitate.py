@@ -286,6 +286,24 @@ def test_an_exhausted_iteration_cap_is_reported() -> None:
 
 @SETTINGS
 @given(seed=st.integers(0, 10**6), where=st.floats(0.25, 0.75), radius=st.floats(4.0, 15.0))
+def test_each_ipa_route_is_the_plan_capped_at_that_iteration(
+    seed: int, where: float, radius: float
+) -> None:
+    """``Plan.routes`` holds the route after 0, 1, … re-warps: planning is deterministic, so the
+    plan capped at ``max_iterations=i`` routes exactly the i-th recorded route."""
+    path, points = template_case(seed)
+    obstacle = Obstacle(path[int(where * (len(path) - 1))] + 1.0, radius=radius, margin=2.0)
+    plan = imitate(path, points, points, obstacles=[obstacle], max_iterations=25)
+    assert len(plan.routes) == plan.ipa_iterations + 1
+    np.testing.assert_array_equal(plan.routes[-1], plan.path)
+    for i, route in enumerate(plan.routes[:-1]):
+        capped = imitate(path, points, points, obstacles=[obstacle], max_iterations=i)
+        assert route.shape == path.shape
+        np.testing.assert_array_equal(route, capped.path)
+
+
+@SETTINGS
+@given(seed=st.integers(0, 10**6), where=st.floats(0.25, 0.75), radius=st.floats(4.0, 15.0))
 def test_obstacles_on_the_path_are_avoided(seed: int, where: float, radius: float) -> None:
     path, points = template_case(seed)
     centre = path[int(where * (len(path) - 1))] + 1.0

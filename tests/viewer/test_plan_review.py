@@ -63,17 +63,16 @@ def test_plan_review_draws_the_plan_on_the_frames_with_each_ipa_step(
         np.testing.assert_allclose(_strip(rec, f"{root}/route/hand"), raw[:, -1], atol=1e-3)
         assert not any(e.startswith(f"{root}/annotations") for e in rec.entities)  # drawn once
     for camera in iterated:
-        history, note = ipa_steps(plan, camera)
+        history = ipa_steps(plan, camera)
         made = plan.plans[camera]
-        assert not note and len(history) == made.ipa_iterations + 1
-        assert [h.ipa_iterations for h in history] == list(range(made.ipa_iterations + 1))
-        np.testing.assert_allclose(history[-1].path, made.path)
-        assert not np.allclose(history[0].path, made.path)  # the adjustment moved the plan
+        assert len(history) == made.ipa_iterations + 1
+        np.testing.assert_allclose(history[-1], made.path)
+        assert not np.allclose(history[0], made.path)  # the adjustment moved the plan
         cal = getattr(plan.calibration, camera)
         for i, adjusted in enumerate(history):
             assert f"/plan/{camera}/ipa/{i}" in rec.entities
             hand = rec.entities[f"/world/rig/{camera}/plan/ipa/{i}"].values["LineStrips2D:strips"]
-            expected = distort_points(adjusted.path[:, -1], cal)
+            expected = distort_points(adjusted[:, -1], cal)
             np.testing.assert_allclose(np.array(hand[0][-1]), expected, atol=1e-3)
     # the planned 3-D hand path in the 3-D view
     np.testing.assert_allclose(_strip(rec, "/world/plan/path"), plan.path_3d[:, -1], atol=1e-6)
@@ -117,16 +116,15 @@ def test_world_space_plan_is_projected_onto_both_frames(store: Path, tmp_path: P
         assert f"{root}/control_points" in rec.entities
 
 
-def test_ipa_steps_of_a_fused_plan_are_replayed(store: Path, tmp_path: Path) -> None:
+def test_ipa_steps_of_a_fused_plan_are_recorded(store: Path, tmp_path: Path) -> None:
     run = run_plan(TASK, store, PlanOptions(fuse=2), out_path=tmp_path / "f.mcap")
     plan = run.plan
     assert len(plan.template_ids) == 2
     for camera in CAMERAS:
         made = plan.plans[camera]
-        history, note = ipa_steps(plan, camera)
-        assert not note
+        history = ipa_steps(plan, camera)
         assert len(history) == (made.ipa_iterations + 1 if made.ipa_iterations else 0)
         if history:
-            np.testing.assert_allclose(history[-1].path, made.path)
-            assert not np.allclose(history[0].path, made.path)
+            np.testing.assert_allclose(history[-1], made.path)
+            assert not np.allclose(history[0], made.path)
     assert any(p.ipa_iterations for p in plan.plans.values())

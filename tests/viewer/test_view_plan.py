@@ -14,7 +14,7 @@ from tpi_logs.imitation.adjust import Obstacle, Waypoint
 from tpi_logs.imitation.plan import imitate
 from tpi_logs.template import MARKERS
 from tpi_logs.viewer import blueprint, save_rrd
-from tpi_logs.viewer.plan import cloud_steps, ipa_history, log_plan
+from tpi_logs.viewer.plan import cloud_steps, log_plan
 from tpi_logs.vision.undistort import distort_points
 
 
@@ -39,8 +39,8 @@ def test_image_plan_entities_timeline_and_metrics(tmp_path: Path) -> None:
     waypoints = [Waypoint(middle + np.array([6.0, 0.0]), tolerance=1.0)]
     obstacles = [Obstacle(np.array([0.0, 0.0]), radius=3.0)]
     options = {"waypoints": waypoints, "obstacles": obstacles}
-    history = ipa_history(path, source, target, **options)
-    plan = history[-1]
+    plan = imitate(path, source, target, **options)
+    history = plan.routes
     assert plan.ipa_iterations >= 1 and len(history) == plan.ipa_iterations + 1
     stamps = template.stamps + 10_000_000_000  # planned stamps, later than the template's
 

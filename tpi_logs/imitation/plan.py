@@ -62,6 +62,7 @@ class Plan:
     waypoints_met: np.ndarray  # (w,) bool
     obstacles_clear: np.ndarray  # (o,) bool
     warnings: tuple[str, ...] = ()
+    routes: tuple[np.ndarray, ...] = ()  # the routed path after 0, 1, … re-warps; last is path
     _solved: _Solved | None = field(default=None, repr=False, compare=False)
     _index: int = field(default=0, repr=False, compare=False)
 
@@ -233,6 +234,7 @@ def imitate_batch(
         for b in todo:
             task, res = tasks[b], results[b]
             res["iterations"] = iteration
+            res.setdefault("routes", []).append(np.array(res["path"]))
             if not (task.waypoints or task.obstacles):
                 res["check"] = None
                 continue
@@ -403,8 +405,10 @@ def _plan(res: dict, single: bool) -> Plan:
             f"IPA: {unmet} constraint(s) unmet after {res['iterations']} re-warp(s) ({why})"
         )
     path, mapped, cost = res["path"], res["mapped"], res["cost"]
+    routes = tuple(res["routes"])
     if single:
         path, mapped, cost = path[:, 0], mapped[:, 0], cost[0]
+        routes = tuple(r[:, 0] for r in routes)
     return Plan(
         path=path,
         mapped=mapped,
@@ -416,6 +420,7 @@ def _plan(res: dict, single: bool) -> Plan:
         waypoints_met=_NONE if check is None else check.waypoints_met,
         obstacles_clear=_NONE if check is None else check.obstacles_clear,
         warnings=tuple(notes),
+        routes=routes,
         _solved=solved,
         _index=index,
     )

@@ -7,9 +7,9 @@ C = Σ_l |m'_l - m'_{l+1}|² (eq 9). Two methods:
   units, where every step after the first costs an integer; the first step's cost (from the
   sub-grid start) is rounded to a multiple of 2⁻²⁰ grid², so every sum is exact in float64 and ties
   are broken the same way however the work is arranged: among equal-cost choices the first in
-  Fortran order of the offsets. It runs as a numba-compiled kernel, route by route over each
-  step's valid cells: the p sequential steps cost ~5 µs each as numpy calls, well under 1 µs
-  compiled, and it is as fast as vectorised distance-transform passes on batches of thousands.
+  Fortran order of the offsets. It runs as a compiled kernel (``tpi_logs.compiled``), route by
+  route over each step's valid cells: the p steps are sequential, so per-step numpy calls would
+  cost far more than the work in them.
 * ``"single-pass"``: the paper's rule (10): keep only the best point of the previous step and
   take the candidate nearest to it. It is greedy, O(p·c), and its cost is never below the DP's;
   it is worse when an early cheap step forces expensive later ones.

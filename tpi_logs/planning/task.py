@@ -304,8 +304,7 @@ def _image_constraints(task: Scene) -> dict[str, tuple[list[Waypoint], list[Obst
 
 def planner_options(options: PlanOptions, hand: int, *, world: bool = False) -> dict[str, Any]:
     """The ``imitate`` keyword arguments of ``options`` (the 3-D radius and grid when ``world``)
-    with ``hand`` the marker IPA adjusts; shared by planning and its rerun replay so both plan
-    with the same settings."""
+    with ``hand`` the marker IPA adjusts."""
     return {
         "marker": hand,
         "lam": options.lam,
@@ -388,8 +387,7 @@ def _fused(
 
 
 def fused_items(scores: Sequence[TemplateScore], camera: str) -> list[tuple[Any, Any, Any]]:
-    """``imitate_fused``'s items for one camera: each template's path and control point pairs;
-    shared by planning and its rerun replay so both fuse the same problem."""
+    """``imitate_fused``'s items for one camera: each template's path and control point pairs."""
     return [
         (
             s.template.paths[camera],

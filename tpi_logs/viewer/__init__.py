@@ -35,7 +35,7 @@ side on top, the 3-D view and the metrics below.
 from tpi_logs.viewer.layout import FRAME, STAMP, blueprint
 from tpi_logs.viewer.model import log_rig, log_template
 from tpi_logs.viewer.output import open_viewer, save_rrd, serve
-from tpi_logs.viewer.plan import ipa_history, log_plan, log_plan_on_image
+from tpi_logs.viewer.plan import log_plan, log_plan_on_image
 from tpi_logs.viewer.scene import SceneSummary, log_scene_log
 
 __all__ = [
@@ -43,7 +43,6 @@ __all__ = [
     "STAMP",
     "SceneSummary",
     "blueprint",
-    "ipa_history",
     "log_plan",
     "log_plan_on_image",
     "log_rig",

@@ -10,8 +10,8 @@ beside the template's control points) and in raw px on the camera's frames under
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import rerun as rr
@@ -29,7 +29,7 @@ from tpi_logs.viewer.layout import (
 from tpi_logs.viewer.model import log_waypoints_3d, points, strips
 from tpi_logs.vision.undistort import distort_points
 
-if TYPE_CHECKING:  # the viewer shows plans; only ipa_history runs the planner
+if TYPE_CHECKING:  # the viewer shows plans, it never runs the planner
     from tpi_logs.imitation.adjust import Obstacle, Waypoint
     from tpi_logs.imitation.cloud import Cloud
     from tpi_logs.imitation.plan import Plan
@@ -58,25 +58,6 @@ def cloud_steps(cloud: Cloud) -> list[np.ndarray]:
     return [positions[i][valid[i]].reshape(-1, d) for i in range(len(valid))]
 
 
-def ipa_history(
-    *problem: Any, planner: Callable[..., Plan] | None = None, **options: Any
-) -> list[Plan]:
-    """The plan after 0, 1, … re-warps of Iterative Plan Adjustment, up to the final plan.
-
-    ``problem`` and ``options`` are the arguments of ``planner`` (default ``imitate``: template
-    path, template points, task points; or e.g. ``imitate_fused``). Planning is deterministic,
-    so capping ``max_iterations`` at i reproduces iteration i.
-    """
-    if planner is None:
-        from tpi_logs.imitation.plan import imitate as planner
-
-    final = planner(*problem, **options)
-    capped = {k: v for k, v in options.items() if k != "max_iterations"}
-    return [planner(*problem, max_iterations=i, **capped) for i in range(final.ipa_iterations)] + [
-        final
-    ]
-
-
 def log_plan(
     rec: rr.RecordingStream,
     plan: Plan,
@@ -87,15 +68,15 @@ def log_plan(
     names: Sequence[str] = (),
     waypoints: Sequence[Waypoint] = (),
     obstacles: Sequence[Obstacle] = (),
-    iterations: Sequence[Plan] = (),
+    iterations: Sequence[np.ndarray] = (),
     metrics: Mapping[str, float] | None = None,
     calibration: Calibration | None = None,
 ) -> str:
     """Log one plan of ``camera`` (None: a 3-D plan) at the planned ``stamps``; returns its root.
 
     ``template_path`` is the path that was imitated, ``waypoints``/``obstacles`` those given to
-    ``imitate``, ``iterations`` the IPA history (:func:`ipa_history`), logged as
-    ``ipa/<iteration>``; ``metrics`` (e.g. APD, MSD, R² against a human path) go beside the
+    ``imitate``, ``iterations`` the routes after each IPA re-warp (``Plan.routes``), logged
+    as ``ipa/<iteration>``; ``metrics`` (e.g. APD, MSD, R² against a human path) go beside the
     plan's own (bending energy, control pairs, IPA iterations). With the camera's
     ``calibration`` an image plan is also drawn on its raw frames (:func:`log_plan_on_image`).
     """
@@ -110,7 +91,7 @@ def log_plan(
     _log_paths(rec, root, {"route": route, "mapped": mapped, "template": template}, names)
     _log_control_pairs(rec, root, plan.control_source, plan.control_target)
     _log_constraints(rec, root, route.shape[-1], waypoints, obstacles)
-    _log_iterations(rec, root, [as_markers(adjusted.path) for adjusted in iterations], names)
+    _log_iterations(rec, root, [as_markers(route) for route in iterations], names)
     clouds = cloud_steps(plan.cloud)
     small = 1.0 if route.shape[-1] == 2 else 0.002
     _log_steps(rec, root, stamps, route, mapped, clouds, names, small)
@@ -125,7 +106,7 @@ def log_plan(
             clouds=clouds,
             control_points=plan.control_target,
             names=names,
-            iterations=[adjusted.path for adjusted in iterations],
+            iterations=list(iterations),
         )
     _log_metrics(rec, camera or "world", plan, metrics or {}, stamps)
     return root

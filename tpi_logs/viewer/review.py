@@ -1,9 +1,9 @@
 """``plan --rerun`` / ``--save-rrd``: the planned log replayed with each plan's construction.
 
 The plan is drawn on the raw camera frames (route, mapped path, each step's cloud, control
-points) and in its own rectified ``plan/<camera>`` spaces, with each IPA re-warp as
-``ipa/<iteration>``; the output log's Foxglove overlays are left out, as they would draw the same
-plan a second time.
+points) and in its own rectified ``plan/<camera>`` spaces, with the route after each IPA re-warp
+(as the planner recorded it) as ``ipa/<iteration>``; the output log's Foxglove overlays are left
+out, as they would draw the same plan a second time.
 """
 
 from __future__ import annotations
@@ -15,51 +15,21 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from tpi_logs.imitation.correspond import WORLD
-from tpi_logs.imitation.fuse import imitate_fused
-from tpi_logs.imitation.plan import Plan
 from tpi_logs.planning.messages import ROOT, step_clouds
 from tpi_logs.planning.run import PlanRun
-from tpi_logs.planning.task import TaskPlan, fused_items, planner_options
+from tpi_logs.planning.task import TaskPlan
 from tpi_logs.template import CAMERAS, Calibration
 from tpi_logs.viewer.layout import FACTS, blueprint, log_legend
-from tpi_logs.viewer.plan import ipa_history, log_plan, log_plan_on_image, plan_root
+from tpi_logs.viewer.plan import log_plan, log_plan_on_image, plan_root
 from tpi_logs.viewer.scene import log_scene_log
 from tpi_logs.vision.stereo import project
 
 
-def ipa_steps(plan: TaskPlan, name: str) -> tuple[list[Plan], str]:
-    """The plan ``name`` (a camera or ``world``) after each IPA re-warp, and why there are none.
-
-    Re-plans with ``ipa_history`` from the plan's template, control pairs and constraints; the
-    route start is the plan's first point (the task's rest markers, or else the warped start).
-    Fused plans are re-fused from the same templates and weights. Empty when IPA did not
-    iterate, or when the replay does not reproduce the plan (then the reason says so).
-    """
+def ipa_steps(plan: TaskPlan, name: str) -> list[np.ndarray]:
+    """The routes of the plan ``name`` (a camera or ``world``) after 0, 1, … IPA re-warps, as the
+    planner recorded them (``Plan.routes``); empty when IPA did not iterate."""
     made = plan.plans[name]
-    if made.ipa_iterations == 0:
-        return [], ""
-    world = name == WORLD
-    waypoints, obstacles = plan.constraints[name]
-    options = {"waypoints": waypoints, "obstacles": obstacles, "start": made.path[0]}
-    options.update(planner_options(plan.options, plan.hand, world=world))
-    if len(plan.template_ids) > 1:  # fused: the same templates, weights and pairs again
-        scores = {s.template.id: s for s in plan.ranking}
-        used = [scores[i] for i in plan.template_ids]
-        weights = [s.score for s in used]
-        items = fused_items(used, name)
-        history = ipa_history(items, planner=imitate_fused, weights=weights, **options)
-    else:
-        template = plan.score.template
-        corr = plan.correspondences[name]
-        history = ipa_history(
-            template.path_3d if world else template.paths[name],
-            corr.template_points,
-            corr.task_points,
-            **options,
-        )
-    if not np.allclose(history[-1].path, made.path, equal_nan=True):
-        return [], f"plan {name}: re-planning did not reproduce the plan; IPA steps not shown"
-    return history, ""
+    return list(made.routes) if made.ipa_iterations else []
 
 
 def _calibration(plan: TaskPlan, camera: str) -> Calibration:
@@ -72,7 +42,9 @@ def _metrics_of(plan: TaskPlan, name: str) -> dict[str, float]:
     return {k: v for k, v in plan.metrics.items() if k.endswith(suffix)}
 
 
-def log_world_plan_on_images(rec: rr.RecordingStream, plan: TaskPlan, history: list[Plan]) -> None:
+def log_world_plan_on_images(
+    rec: rr.RecordingStream, plan: TaskPlan, history: list[np.ndarray]
+) -> None:
     """A 3-D plan projected onto both cameras' raw frames."""
     made = plan.plans[WORLD]
     for camera in CAMERAS:
@@ -87,7 +59,7 @@ def log_world_plan_on_images(rec: rr.RecordingStream, plan: TaskPlan, history: l
             clouds=step_clouds(plan, camera, cal),
             control_points=project(made.control_target, cal),
             names=plan.marker_names,
-            iterations=[project(adjusted.path, cal) for adjusted in history],
+            iterations=[project(route, cal) for route in history],
         )
 
 
@@ -105,9 +77,7 @@ def plan_builder(run: PlanRun) -> Callable[[rr.RecordingStream], rrb.Blueprint]:
             camera = None if name == WORLD else name
             source = template.path_3d if camera is None else template.paths[camera]
             waypoints, obstacles = plan.constraints[name]
-            history, note = ipa_steps(plan, name)
-            if note:
-                rec.log("log", rr.TextLog(note, level=rr.TextLogLevel.WARN))
+            history = ipa_steps(plan, name)
             log_plan(
                 rec,
                 made,
