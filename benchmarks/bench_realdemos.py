@@ -5,7 +5,7 @@ LASA handwriting shapes): for every ordered pair (template demo i, task demo j â
 is demo j's start, goal and a rigid object of three more points at the goal; ``imitate`` plans
 from demo i, DMP (one-shot, 50 weights per dimension) imitates demo i and is run open loop to
 demo j's start and goal; ``imitate_fused`` plans from all demos but j (with its defaults, and
-with ``align="arclength", bending=True``), ProMP (20 weights per
+with ``align="arc", bending=True``), ProMP (20 weights per
 dimension) is trained on all demos but j and conditioned on start, goal and via point (10 mm
 standard deviation). The waypoint, where a set has one, is demo j's via point, to be met within
 2 mm (DMP does not see it; ProMP is conditioned on it). Scores: plan and demo j resampled by
@@ -43,7 +43,7 @@ from tpi_logs.resample import resample
 SAMPLES = 200  # score resolution (README protocol)
 PROMP_STEPS = 100  # ProMP training resolution (normalised time)
 SHAPED = "imitate_fused arclength+bending"
-SHAPED_OPTIONS = {"align": "arclength", "bending": True}  # fusion's options for one space
+SHAPED_OPTIONS = {"align": "arc", "bending": True}  # fusion's options for one space
 DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "realdemos"
 
 

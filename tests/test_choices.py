@@ -26,6 +26,8 @@ def test_each_choice_lists_its_literal_once() -> None:
         (choices.MetricSpace, choices.METRIC_SPACES),
         (choices.Metric, choices.METRICS),
         (choices.Method, choices.METHODS),
+        (choices.Kernel, choices.KERNELS),
+        (choices.Adjust, choices.ADJUSTS),
     ]
     for literal, values in pairs:
         assert values == get_args(literal)
@@ -39,7 +41,7 @@ def test_each_choice_lists_its_literal_once() -> None:
         (lambda: PlanOptions(space="moon").check(), "space"),
         (lambda: PlanOptions(top=0).check(), "top"),
         (lambda: PlanOptions(radius=-1.0).check(), "radius"),
-        (lambda: StudyOptions(route="single"), "route"),
+        (lambda: StudyOptions(route="single").check(), "route"),
         (lambda: path_metrics(np.zeros((3, 2)), np.zeros((3, 2)), basis="arclength"), "basis"),
         (lambda: resample(np.zeros((3, 2)), 5, basis="speed"), "basis"),
         (lambda: imitate(np.zeros((4, 2)), np.eye(2), np.eye(2), route="astar"), "route"),

@@ -21,7 +21,8 @@ Space = Literal["image", "world"]
 SPACES: tuple[Space, ...] = get_args(Space)
 
 Basis = Literal["time", "arc"]
-"""How paths are resampled before they are compared: uniform in step index, or in arc length."""
+"""How two paths are put side by side (compared by the metrics, averaged by fusion): at equal
+normalised times, or at equal fractions of their length."""
 BASES: tuple[Basis, ...] = get_args(Basis)
 
 MarkerSource = Literal["auto", "images", "tracker"]
@@ -49,11 +50,6 @@ Adjust = Literal["spread", "pair"]
 """How Iterative Plan Adjustment fixes an unmet constraint: a smooth displacement of the warped
 path, or the paper's new control pair for the warp."""
 ADJUSTS: tuple[Adjust, ...] = get_args(Adjust)
-
-Align = Literal["arclength", "time"]
-"""How fusion aligns the warped templates before averaging them: at equal fractions of their
-length (at the mean timing), or at equal normalised times."""
-ALIGNS: tuple[Align, ...] = get_args(Align)
 
 T = TypeVar("T", bound=str)
 

@@ -36,7 +36,7 @@ def test_resample_keeps_ends_and_reproduces_a_smooth_path():
     assert resample(fine[:1], 5).shape == (5, 2)
 
 
-@pytest.mark.parametrize("align", ["arclength", "time"])
+@pytest.mark.parametrize("align", ["arc", "time"])
 def test_fusing_copies_returns_the_path(align):
     path = _truth(47)
     np.testing.assert_allclose(fuse_paths([path, path, path], [0.2, 0.5, 0.3], align=align), path)
@@ -129,7 +129,7 @@ def test_arclength_alignment_keeps_the_shape_of_paths_timed_differently():
     early = resample(truth, 400)[np.rint((t**0.6) * 399).astype(int)]  # fast, then slow
     late = resample(truth, 400)[np.rint((t**1.6) * 399).astype(int)]  # slow, then fast
     by_time = fuse_paths([early, late], align="time")
-    by_arc = fuse_paths([early, late], align="arclength")
+    by_arc = fuse_paths([early, late], align="arc")
 
     def off_shape(path):  # distance of each point to the true curve
         return np.linalg.norm(path[:, None] - truth[None], axis=2).min(1).max()

@@ -7,7 +7,7 @@ in task space (identity control points), so the cloud, the minimum-energy route 
 adjustment still meet the task's waypoints.
 
 Alignment (``align``): ``"time"`` (default) averages the points at equal normalised times;
-``"arclength"`` averages the points where the paths reach the same fraction of their length, at
+``"arc"`` averages the points where the paths reach the same fraction of their length, at
 the weighted-mean time of that fraction, so the fused shape is not blurred by paths that are
 faster in one part and slower in another while the fused timing is the mean timing. Weighting:
 ``bending=True`` multiplies each given weight by exp(-E / median E), E the bending energy of the
@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from tpi_logs.choices import ALIGNS, Align, Kernel, check
+from tpi_logs.choices import BASES, Basis, Kernel, check
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.correspond import distinct_pairs
 from tpi_logs.imitation.warp import fit_warp
@@ -72,17 +72,17 @@ def fuse_paths(
     paths: Sequence[np.ndarray],
     weights: Sequence[float] | None = None,
     *,
-    align: Align = "time",
+    align: Basis = "time",
 ) -> np.ndarray:
     """Weighted mean of ``paths`` (each (p_i, ...)) on the weighted-mean number of steps S.
 
     ``align="time"``: each path resampled at S equal normalised times (``resample``).
-    ``align="arclength"``: the fused progress ū(t) = Σ w_k u_k(t) (u_k = ``progress`` of path k
+    ``align="arc"``: the fused progress ū(t) = Σ w_k u_k(t) (u_k = ``progress`` of path k
     over normalised time) is the mean timing; path k contributes its point at the time it reaches
     progress ū(t) (inverting u_k linearly, then the time spline of ``resample``). Identical paths
     fuse to themselves exactly under both.
     """
-    check("align", align, ALIGNS)
+    check("align", align, BASES)
     w = normalised_weights(weights, len(paths))
     steps = max(2, round(float(np.dot(w, [len(p) for p in paths]))))
     paths = [np.asarray(p, dtype=np.float64) for p in paths]
@@ -142,7 +142,7 @@ def imitate_fused(
     obstacles: Sequence[Obstacle] | np.ndarray | None = None,
     waypoint_tolerance: float | None = None,
     weights: Sequence[float] | None = None,
-    align: Align = "time",
+    align: Basis = "time",
     bending: bool = False,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
