@@ -14,7 +14,7 @@ from tpi_logs.imitation.adjust import Obstacle, Waypoint
 from tpi_logs.imitation.plan import imitate
 from tpi_logs.template import MARKERS
 from tpi_logs.viewer import blueprint, save_rrd
-from tpi_logs.viewer.plan import cloud_steps, log_plan
+from tpi_logs.viewer.plan import log_plan
 from tpi_logs.vision.undistort import distort_points
 
 
@@ -72,7 +72,7 @@ def test_image_plan_entities_timeline_and_metrics(tmp_path: Path) -> None:
     assert rec.frames("/plan/left/cloud", "stamp") == stamps.tolist()
     # each step's cloud holds exactly the planner's candidates (all four markers)
     logged = [len(row) for row in rec.entities["/plan/left/cloud"].values["Points2D:positions"]]
-    assert logged == [len(c) for c in cloud_steps(plan.cloud)]
+    assert logged == [len(c) for c in plan.cloud.steps()]
     assert logged == plan.cloud.valid.sum(axis=(1, 2)).tolist()
     # the routed points are the plan's path
     route = rec.entities["/plan/left/step/route"].values["Points2D:positions"]
@@ -110,7 +110,7 @@ def _check_on_image(rec: Recording, cal, plan, history, stamps) -> None:  # type
     for step, stamp in enumerate(stamps):
         _close(route[int(stamp)], raw[step])
     clouds = by_step(rec, f"{root}/cloud")
-    for step, cloud in enumerate(cloud_steps(plan.cloud)):
+    for step, cloud in enumerate(plan.cloud.steps()):
         _close(clouds[step], distort_points(cloud, cal))
     control = rec.entities[f"{root}/control_points"].values["Points2D:positions"][0]
     _close(control, distort_points(plan.control_target, cal))

@@ -54,6 +54,12 @@ class Cloud:
         """Number of candidates (...,) of each path point."""
         return self.valid.sum(-1)
 
+    def steps(self) -> list[np.ndarray]:
+        """The candidates of each step as (n, d) arrays, all markers of the step together."""
+        positions, valid = self.points(), np.asarray(self.valid, dtype=bool)
+        d = positions.shape[-1]
+        return [positions[i][valid[i]].reshape(-1, d) for i in range(len(valid))]
+
 
 @cache
 def box_offsets(half: int, dim: int) -> np.ndarray:

@@ -71,12 +71,8 @@ def step_clouds(plan: TaskPlan, camera: str, cal: Calibration) -> list[np.ndarra
     A world-space plan's 3-D candidates are projected into the camera.
     """
     source = plan.plans.get(camera) or plan.plans[WORLD]
-    cloud = source.cloud
-    positions, valid = cloud.points(), cloud.valid.astype(bool)
-    if positions.shape[-1] == 3:
-        positions = project(positions, cal)
-    d = positions.shape[-1]
-    return [positions[i][valid[i]].reshape(-1, d) for i in range(len(plan.stamps))]
+    steps = source.cloud.steps()
+    return [project(s, cal) if s.shape[-1] == 3 else s for s in steps]
 
 
 def annotations(plan: TaskPlan, camera: str, cal: Calibration) -> Iterator[Outgoing]:

@@ -31,7 +31,6 @@ from tpi_logs.vision.undistort import distort_points
 
 if TYPE_CHECKING:  # the viewer shows plans, it never runs the planner
     from tpi_logs.imitation.adjust import Obstacle, Waypoint
-    from tpi_logs.imitation.cloud import Cloud
     from tpi_logs.imitation.plan import Plan
 
 
@@ -49,13 +48,6 @@ def plan_root(camera: str | None) -> str:
 def image_root(camera: str) -> str:
     """Where a plan is drawn on the camera's raw frames: ``world/rig/<camera>/plan``."""
     return f"{camera_entity(camera)}/plan"
-
-
-def cloud_steps(cloud: Cloud) -> list[np.ndarray]:
-    """The candidates of each step as (n, d) arrays, all markers of the step together."""
-    positions, valid = cloud.points(), np.asarray(cloud.valid, dtype=bool)
-    d = positions.shape[-1]
-    return [positions[i][valid[i]].reshape(-1, d) for i in range(len(valid))]
 
 
 def log_plan(
@@ -92,7 +84,7 @@ def log_plan(
     _log_control_pairs(rec, root, plan.control_source, plan.control_target)
     _log_constraints(rec, root, route.shape[-1], waypoints, obstacles)
     _log_iterations(rec, root, [as_markers(route) for route in iterations], names)
-    clouds = cloud_steps(plan.cloud)
+    clouds = plan.cloud.steps()
     small = 1.0 if route.shape[-1] == 2 else 0.002
     _log_steps(rec, root, stamps, route, mapped, clouds, names, small)
     if camera is not None and calibration is not None:
