@@ -116,7 +116,7 @@ def _check_on_image(rec: Recording, cal, plan, history, stamps) -> None:  # type
     _close(control, distort_points(plan.control_target, cal))
     for iteration, adjusted in enumerate(history):
         hand = rec.entities[f"{root}/ipa/{iteration}"].values["LineStrips2D:strips"][0][-1]
-        _close(hand, distort_points(adjusted.path[:, -1], cal))
+        _close(hand, distort_points(adjusted[:, -1], cal))
     assert ("2D", "world/rig/left") in rec.views  # the camera view holds world/rig/left/**
 
 
