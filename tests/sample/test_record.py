@@ -17,7 +17,13 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from tpi_logs.logs.formats import LogFormat
-from tpi_logs.sample.record import log_name, sample_jobs, write_log, write_sample_set
+from tpi_logs.sample.record import (
+    GROUND_TRUTH_DECIMALS,
+    log_name,
+    sample_jobs,
+    write_log,
+    write_sample_set,
+)
 from tpi_logs.sample.render import render
 from tpi_logs.sample.world import make_demonstration
 from tpi_logs.template import MARKERS
@@ -103,7 +109,9 @@ def test_topics_and_contents(decoded, demo) -> None:
     truth = by_topic["/tpi/ground_truth/markers"]
     assert truth[0]["names"] == list(MARKERS)
     xyz = np.array([[[p["x"], p["y"], p["z"]] for p in m["positions"]] for m in truth])
-    assert np.allclose(xyz, demo.markers)
+    # the world's markers exactly, rounded to the documented 1 µm (GROUND_TRUTH_DECIMALS)
+    assert np.array_equal(xyz, np.round(demo.markers, GROUND_TRUTH_DECIMALS["m"]))
+    assert not np.array_equal(xyz, demo.markers)
 
 
 def test_camera_info_projects_ground_truth_3d_onto_ground_truth_2d(decoded) -> None:
@@ -128,7 +136,9 @@ def test_camera_info_projects_ground_truth_3d_onto_ground_truth_2d(decoded) -> N
         ).reshape(-1, 2)
         baseline = -P[0, 3] / P[0, 0]
         projected, _ = cv2.projectPoints(xyz - [baseline, 0, 0], np.zeros(3), np.zeros(3), K, D)
-        assert np.abs(projected.reshape(-1, 2) - raw).max() < 1e-6
+        # both rounded (3-D to 1 µm ≈ 3e-4 px at 0.3 m, pixels to 1e-4 px): well under 1e-3 px
+        assert np.abs(projected.reshape(-1, 2) - raw).max() < 1e-3
+        assert np.array_equal(raw, np.round(raw, GROUND_TRUTH_DECIMALS["px"]), equal_nan=True)
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
         rectified = cv2.undistortPoints(raw[:, None], K, D, R=R, P=P, criteria=crit).reshape(-1, 2)
         homogeneous = np.c_[xyz, np.ones(len(xyz))] @ P.T

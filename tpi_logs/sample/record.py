@@ -42,6 +42,15 @@ EXTENSIONS: dict[LogFormat, str] = {
 }
 """File name ending per format (ROS 2 bags are directories)."""
 WAYPOINT_TOLERANCE = 0.03  # m, half the patch's side
+GROUND_TRUTH_DECIMALS = {"m": 6, "px": 4}
+"""Ground truth is written rounded to 1 µm (3-D, metres) and 1e-4 px (pixels): the sample world's
+trigonometry differs in the last bits between C math libraries (~1e-16), rounding makes the bytes
+the same on every machine (``sample_logs/SHA256SUMS``), far below any tolerance of the tests."""
+
+
+def _rounded(values: np.ndarray, unit: str) -> np.ndarray:
+    out = np.round(np.asarray(values, dtype=np.float64), GROUND_TRUTH_DECIMALS[unit])
+    return out + 0.0  # -0.0 → 0.0, so the sign bit does not depend on the machine either
 
 
 def camera_info(cal: Calibration, stamp_ns: int) -> object:
@@ -81,9 +90,12 @@ def image_message(rgb: np.ndarray, stamp_ns: int, frame_id: str, compressed: boo
 
 
 def markers_message(xyz: np.ndarray, visible: np.ndarray, stamp_ns: int, frame_id: str) -> object:
-    """``tpi_msgs/msg/TrackedMarkers``: 3-D metres, or raw pixels with z = 0."""
+    """``tpi_msgs/msg/TrackedMarkers``: 3-D metres, or raw pixels with z = 0 (rounded as
+    ``GROUND_TRUTH_DECIMALS``)."""
     if xyz.shape[1] == 2:
-        xyz = np.concatenate([xyz, np.zeros((len(xyz), 1))], axis=1)
+        xyz = np.concatenate([_rounded(xyz, "px"), np.zeros((len(xyz), 1))], axis=1)
+    else:
+        xyz = _rounded(xyz, "m")
     return typestore().types["tpi_msgs/msg/TrackedMarkers"](
         header=header(stamp_ns, frame_id), names=list(MARKERS), positions=points(xyz),
         visible=np.asarray(visible, bool), rectified=False,
@@ -100,7 +112,8 @@ def _demo_info(demo: Demonstration, stamp_ns: int) -> object:
 
 def _waypoints(demo: Demonstration, stamp_ns: int) -> object:
     return typestore().types["tpi_msgs/msg/Waypoints"](
-        header=header(stamp_ns, demo.calibration.left.frame_id), points=points(demo.waypoint),
+        header=header(stamp_ns, demo.calibration.left.frame_id),
+        points=points(_rounded(demo.waypoint, "m")),
         tolerances=np.full(len(demo.waypoint), WAYPOINT_TOLERANCE), obstacle_centres=[],
         obstacle_radii=np.zeros(0),
     )  # fmt: skip
