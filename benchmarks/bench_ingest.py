@@ -7,8 +7,10 @@ Without ``--log`` it writes a long MCAP: the sample demonstration (experiment 1,
 played ``--repeat`` times back to back (stamps shifted). Each measurement runs in a fresh
 process so its peak resident memory (ru_maxrss) is its own. "bare" = LogReader streaming of the
 camera topics, CDR decoding and image decoding to RGB; "ingest" = the whole ``ingest`` of that
-log into a new SQLite store. ``--several`` ingests every demonstration of a folder (the
-committed sample logs by default) once with ``jobs=1`` and once with one worker per core.
+log into a new SQLite store; both are timed after their imports (and ingest after loading its
+compiled marker kernel, a one-off ~0.5 s), so the ratio is one of throughput. ``--several``
+ingests every demonstration of a folder (the committed sample logs by default) once with
+``jobs=1`` and once with one worker per core.
 """
 
 from __future__ import annotations
@@ -64,6 +66,9 @@ def bare(path: Path) -> dict[str, float]:
 
 def ingest(path: Path, jobs: int | None = None) -> dict[str, float]:
     from tpi_logs.ingest.run import ingest_paths
+    from tpi_logs.vision.markers import detect_markers
+
+    detect_markers(np.zeros((8, 8, 3), np.uint8))  # numba's compiled code loaded, as imports are
 
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
