@@ -14,7 +14,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 from scipy.linalg import solve_banded
 
 from tpi_logs.choices import BASES, Basis, check
@@ -52,6 +51,8 @@ def resample(path: np.ndarray, n: int, *, basis: Basis = "time") -> np.ndarray:
     keep = np.concatenate([[True], np.diff(u) > 0])  # drop points that do not advance
     if keep.sum() < 2:
         return np.repeat(pts[:1], n, axis=0)
+    from scipy.interpolate import CubicSpline  # lazily: scipy.interpolate takes ~0.3 s to import
+
     spline = CubicSpline(u[keep], pts[keep], axis=0)
     return spline(np.linspace(0.0, 1.0, n))
 

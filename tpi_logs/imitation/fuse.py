@@ -31,7 +31,6 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from tpi_logs.choices import BASES, Basis, Kernel, check
 from tpi_logs.errors import InvalidArgumentError
@@ -92,6 +91,8 @@ def fuse_paths(
     times = [np.linspace(0.0, 1.0, len(p)) for p in paths]
     fractions = [progress(p) for p in paths]
     mean = np.dot(w, [np.interp(t, tk, uk) for tk, uk in zip(times, fractions, strict=True)])
+    from scipy.interpolate import CubicSpline  # lazily: scipy.interpolate takes ~0.3 s to import
+
     out = np.zeros((steps, *paths[0].shape[1:]))
     for wk, path, tk, uk in zip(w, paths, times, fractions, strict=True):
         if len(path) == 1:

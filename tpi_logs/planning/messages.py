@@ -84,24 +84,30 @@ def annotations(plan: TaskPlan, camera: str, cal: Calibration) -> Iterator[Outgo
         for n in ("PointsAnnotation", "CircleAnnotation", "TextAnnotation")
     )
     raw = distort_points(plan.paths[camera], cal)  # (p, m, 2)
-    clouds = [distort_points(c, cal) for c in step_clouds(plan, camera, cal)]
+    clouds = [_points2(distort_points(c, cal)) for c in step_clouds(plan, camera, cal)]
     corr = plan.correspondences.get(camera)
     control = distort_points(corr.task_points, cal) if corr is not None else np.zeros((0, 2))
     colours = [_marker_rgba(n) for n in plan.marker_names]
     topic = f"{ROOT}/{camera}/annotations"
+    # what every step repeats is built once: the marker paths' and control points' Point2s
+    paths = [_points2(raw[:, m]) for m in range(len(colours))]
+    control_points = _points2(control)
     for step, stamp in enumerate(plan.stamps):
         when = time_msg(int(stamp))
         shapes = [
             points_type(
-                timestamp=when, type=3, points=_points2(raw[:, m]), outline_color=_color(c),
+                timestamp=when, type=3, points=paths[m], outline_color=_color(c),
                 outline_colors=[], fill_color=_color((0, 0, 0, 0)), thickness=1.0,
             )
             for m, c in enumerate(colours)
         ]  # fmt: skip
-        for xy, rgba, size in ((clouds[step], CLOUD_RGBA, 1.0), (control, CONTROL_RGBA, 3.0)):
+        for xy, rgba, size in (
+            (clouds[step], CLOUD_RGBA, 1.0),
+            (control_points, CONTROL_RGBA, 3.0),
+        ):
             shapes.append(
                 points_type(
-                    timestamp=when, type=1, points=_points2(xy), outline_color=_color(rgba),
+                    timestamp=when, type=1, points=xy, outline_color=_color(rgba),
                     outline_colors=[], fill_color=_color(rgba), thickness=size,
                 )
             )  # fmt: skip
