@@ -9,6 +9,7 @@ from typing import Any
 import pytest
 
 from tests.conftest import SampleLogs
+from tests.foreign import SAMPLES, Source, sample_records
 from tpi_logs.logs.read import LogReader
 from tpi_logs.logs.write import LogWriter
 
@@ -37,3 +38,16 @@ def rewrite(src: Path, dst: Path, fmt: str, transform: Transform) -> Path:
             ):
                 writer.write(topic, msgtype, msg, message.stamp_ns)
     return dst
+
+
+@pytest.fixture(scope="module")
+def demo() -> Source:
+    """The committed sample demonstration (1, 1), decoded by mcap and rosbags for
+    ``tests/foreign.py`` to rewrite."""
+    return sample_records(SAMPLES / "exp1_subj01.mcap")
+
+
+@pytest.fixture(scope="module")
+def task() -> Source:
+    """Its task scene, decoded the same way."""
+    return sample_records(SAMPLES / "task_exp1_subj01.mcap")

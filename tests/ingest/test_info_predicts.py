@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from tests import foreign
-from tests.foreign import SAMPLES, Source, build, sample_records, write_log
+from tests.foreign import SAMPLES, Source, build, write_log
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.info import describe, predict
 from tpi_logs.ingest.run import FAILED, INGESTED, PRESENT, SKIPPED, ingest_log
@@ -67,16 +67,11 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
 }
 
 
-@pytest.fixture(scope="module")
-def source() -> Source:
-    return sample_records(DEMO)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("row", list(CORPUS))
-def test_info_verdict_is_what_ingest_does(row: str, source: Source, tmp_path: Path) -> None:
+def test_info_verdict_is_what_ingest_does(row: str, demo: Source, tmp_path: Path) -> None:
     name = "log" if row == "zed record-all ros2" else "log.mcap"
-    path = CORPUS[row](source, tmp_path / name)
+    path = CORPUS[row](demo, tmp_path / name)
     prediction = predict(path)
     with TemplateStore(tmp_path / "store.db") as store:
         outcome = ingest_log(path, store)

@@ -31,7 +31,6 @@ from tests.foreign import (
     kalibr_camchain,
     rig_records,
     ros_yaml,
-    sample_records,
 )
 from tpi_logs.errors import LogError
 from tpi_logs.ingest import decode
@@ -43,16 +42,6 @@ from tpi_logs.planning.run import run_plan
 from tpi_logs.template import CAMERAS, Template
 
 NO_INFO = {"left": None, "right": None}
-
-
-@pytest.fixture(scope="module")
-def demo():
-    return sample_records(SAMPLES / "exp1_subj01.mcap")
-
-
-@pytest.fixture(scope="module")
-def task():
-    return sample_records(SAMPLES / "task_exp1_subj01.mcap")
 
 
 @pytest.fixture(scope="module")

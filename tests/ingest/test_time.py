@@ -13,13 +13,11 @@ import numpy as np
 import pytest
 
 from tests.foreign import (
-    SAMPLES,
     dropped,
     header_stamps,
     lagged,
     own_clock,
     resampled,
-    sample_records,
     write_log,
 )
 from tpi_logs.ingest.build import read_log, template_of
@@ -29,16 +27,6 @@ from tpi_logs.vision.smoothing import SMOOTHING_PX
 
 MS = 1_000_000
 STAMPS_NOTE = "header stamps unusable: frames timed by log time"
-
-
-@pytest.fixture(scope="module")
-def demo():
-    return sample_records(SAMPLES / "exp1_subj01.mcap")
-
-
-@pytest.fixture(scope="module")
-def task():
-    return sample_records(SAMPLES / "task_exp1_subj01.mcap")
 
 
 @pytest.fixture(scope="module")
