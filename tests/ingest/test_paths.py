@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import pytest
@@ -44,7 +45,14 @@ def test_symlink_loops_end_and_each_log_is_found_once(tmp_path: Path) -> None:
     (root / "a" / "to_b").symlink_to(root / "b", target_is_directory=True)
     (root / "b" / "to_a").symlink_to(root / "a", target_is_directory=True)
     (root / "b" / "again.mcap").symlink_to(root / "a" / "one.mcap")
-    found = find_logs([root, root / "a" / "up" / "b"])
+    result: list[list[Path]] = []
+    walk = threading.Thread(
+        target=lambda: result.append(find_logs([root, root / "a" / "up" / "b"])), daemon=True
+    )
+    walk.start()
+    walk.join(timeout=60)  # a walk that follows the loops never ends: fail, do not hang
+    assert result, "find_logs did not end within 60 s"
+    found = result[0]
     assert found == [root / "a" / "one.mcap", root / "a" / "to_b" / "two.bag"]
     assert len({p.resolve() for p in found}) == len(found)
 
