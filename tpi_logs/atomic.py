@@ -1,29 +1,256 @@
-"""Write outputs to a temporary sibling and rename, so a failure never leaves a partial file."""
+"""Outputs appear whole or not at all, and never replace what the command did not write.
+
+Every output is written under a temporary sibling, ``.<name>.tpi-tmp-<pid>-<token>``, flushed to
+disk and then published under its final name:
+
+- a new name is taken *exclusively*: ``os.link`` for a file, ``renameat2(RENAME_NOREPLACE)`` for
+  a folder (Linux), so of two writers racing for one name the second is refused, never silently
+  lost;
+- an existing file is replaced only with ``overwrite`` (``--force``), by ``os.replace``;
+- an existing folder is replaced only with ``overwrite`` *and* when ``replaceable(folder)``
+  recognises it as one of the command's own kind (a ROS 2 bag, an evaluation); the swap is
+  ``renameat2(RENAME_EXCHANGE)`` where available, and the old folder is removed only after it.
+  Any other folder is refused.
+
+A killed run leaves its temporary sibling behind; the next :func:`atomic_path` in that folder
+removes every leftover whose process id is no longer alive (:func:`clean_leftovers`).
+"""
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import errno
 import os
+import re
+import secrets
 import shutil
-import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, suppress
 from pathlib import Path
+
+from tpi_logs.errors import OutputError
+
+__all__ = [
+    "Recognise",
+    "atomic_path",
+    "check_output",
+    "clean_leftovers",
+    "fsync_tree",
+    "new_temp",
+    "publish",
+]
+
+Recognise = Callable[[Path], bool]
+"""Whether an existing folder is of the kind the command writes (so ``--force`` may replace it)."""
+
+_TEMP = re.compile(r"^\.(?P<name>.+)\.tpi-tmp-(?P<pid>\d+)-[0-9a-f]{8}$")
+_RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
+_AT_FDCWD = -100
+
+
+def _never(_: Path) -> bool:
+    return False
+
+
+def new_temp(final: Path, *, folder: bool) -> Path:
+    """Create (exclusively) and return a temporary sibling of ``final``, recognisably ours."""
+    final = Path(final)
+    while True:
+        tmp = final.with_name(f".{final.name}.tpi-tmp-{os.getpid()}-{secrets.token_hex(4)}")
+        try:
+            if folder:
+                tmp.mkdir()
+            else:
+                os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
+            return tmp
+        except FileExistsError:  # pragma: no cover - a 32-bit token collided
+            continue
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
+
+
+def clean_leftovers(folder: Path) -> list[Path]:
+    """Remove the temporaries of killed runs in ``folder``: ours by name, their process gone.
+
+    Returns what was removed; errors (a read-only folder, a race with another cleaner) are
+    ignored, a leftover costs space, never correctness.
+    """
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        match = _TEMP.match(entry.name)
+        if match is None or _alive(int(match["pid"])):
+            continue
+        path = Path(entry.path)
+        with suppress(OSError):
+            if entry.is_dir(follow_symlinks=False):
+                shutil.rmtree(path)
+            else:
+                path.unlink()
+            removed.append(path)
+    return removed
+
+
+def check_output(final: Path, *, overwrite: bool, replaceable: Recognise = _never) -> None:
+    """Refuse ``final`` now, before any work, if publishing onto it would be refused later."""
+    final = Path(final)
+    if not os.path.lexists(final):
+        return
+    if final.is_dir() and not final.is_symlink():
+        if not replaceable(final):
+            raise OutputError(
+                final, "is a folder of another kind; refusing to replace it (choose another name)"
+            )
+        if not overwrite:
+            raise OutputError(final, "exists (use --force to replace it)")
+        return
+    if not overwrite:
+        raise OutputError(final, "exists (use --force to overwrite)")
+
+
+def _libc() -> ctypes.CDLL | None:
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.renameat2  # noqa: B018 - glibc >= 2.28
+    except (OSError, AttributeError):
+        return None
+    return libc
+
+
+_LIBC = _libc()
+
+
+def _renameat2(src: Path, dst: Path, flags: int) -> bool:
+    """``renameat2`` with ``flags``; False where the platform or file system lacks it."""
+    if _LIBC is None:
+        return False
+    if _LIBC.renameat2(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(dst))
+
+
+def _take_name(tmp: Path, final: Path) -> None:
+    """Move ``tmp`` to ``final``, failing with ``FileExistsError`` if ``final`` exists."""
+    if tmp.is_file():
+        try:
+            os.link(tmp, final)
+        except FileExistsError:
+            raise
+        except OSError:  # no hard links on this file system: rename, no-replace if possible
+            pass
+        else:
+            tmp.unlink()
+            return
+    if _renameat2(tmp, final, _RENAME_NOREPLACE):
+        return
+    if os.path.lexists(final):  # the check-then-rename fallback of platforms without renameat2
+        raise FileExistsError(errno.EEXIST, "exists", str(final))
+    os.rename(tmp, final)
+
+
+def _swap_folder(tmp: Path, final: Path) -> None:
+    """Put the folder ``tmp`` in place of the folder ``final``; the old one ends up at ``tmp``."""
+    if _renameat2(tmp, final, _RENAME_EXCHANGE):
+        return
+    old = new_temp(final, folder=True)
+    old.rmdir()
+    os.rename(final, old)
+    os.rename(tmp, final)
+    os.rename(old, tmp)
+
+
+def fsync_tree(path: Path) -> None:
+    """Flush a file, or every file of a folder, and the folders themselves, to disk."""
+    path = Path(path)
+    if path.is_dir():
+        for root, _, files in os.walk(path):
+            for name in files:
+                _fsync(Path(root) / name, os.O_RDONLY)
+            _fsync(Path(root), os.O_RDONLY)
+    else:
+        _fsync(path, os.O_RDONLY)
+
+
+def _fsync(path: Path, flags: int) -> None:
+    fd = os.open(path, flags)
+    try:
+        os.fsync(fd)
+    except OSError as exc:
+        if exc.errno not in (errno.EINVAL, errno.EBADF):  # folders on some file systems
+            raise
+    finally:
+        os.close(fd)
+
+
+def publish(
+    tmp: Path, final: Path, *, overwrite: bool = False, replaceable: Recognise = _never
+) -> None:
+    """Flush ``tmp`` and put it at ``final`` under the rules of this module (see its docstring).
+
+    Raises ``OutputError`` when ``final`` is refused; ``tmp`` is then left for the caller.
+    """
+    tmp, final = Path(tmp), Path(final)
+    fsync_tree(tmp)
+    check_output(final, overwrite=overwrite, replaceable=replaceable)
+    try:
+        if not os.path.lexists(final):
+            _take_name(tmp, final)
+        elif final.is_dir() and not final.is_symlink():
+            if tmp.is_dir():
+                _swap_folder(tmp, final)
+                shutil.rmtree(tmp, ignore_errors=True)  # the replaced folder, recognised as ours
+            else:
+                shutil.rmtree(final)
+                _take_name(tmp, final)
+        elif tmp.is_dir():  # a file (or link) replaced by a folder, with overwrite
+            final.unlink()
+            _take_name(tmp, final)
+        else:
+            os.replace(tmp, final)
+    except FileExistsError:
+        raise OutputError(final, "was created by another process meanwhile; not replaced") from None
+    with suppress(OSError):
+        _fsync(final.parent, os.O_RDONLY)
 
 
 @contextmanager
-def atomic_path(final: Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``final``; on success rename it onto ``final``.
+def atomic_path(
+    final: Path, *, overwrite: bool = False, replaceable: Recognise = _never
+) -> Iterator[Path]:
+    """Yield a temporary path for ``final`` (not yet existing); on success publish it there.
 
-    On an exception the temporary file is removed and ``final`` is left as it was.
+    The caller writes a file or creates a folder at the yielded path. On an exception the
+    temporary is removed and ``final`` is left as it was; see :func:`publish` for when ``final``
+    may be replaced. Leftovers of killed runs beside ``final`` are removed first.
     """
     final = Path(final)
+    check_output(final, overwrite=overwrite, replaceable=replaceable)
     final.parent.mkdir(parents=True, exist_ok=True)
-    tmp_root = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
-    tmp = tmp_root / final.name
+    clean_leftovers(final.parent)
+    root = new_temp(final, folder=True)
+    tmp = root / final.name
     try:
         yield tmp
-        if final.is_dir() and not final.is_symlink():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
+        publish(tmp, final, overwrite=overwrite, replaceable=replaceable)
     finally:
-        shutil.rmtree(tmp_root, ignore_errors=True)
+        shutil.rmtree(root, ignore_errors=True)

@@ -431,7 +431,7 @@ def write_documents(
     text = markdown(summary, figures=figures, notes=notes)
     written = []
     for name, content in (("report.md", text), ("report.html", html(text))):
-        with atomic_path(out_dir / name) as tmp:
+        with atomic_path(out_dir / name, overwrite=True) as tmp:
             tmp.write_text(content, encoding="utf-8")
         written.append(out_dir / name)
     return written

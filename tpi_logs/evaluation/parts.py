@@ -38,7 +38,7 @@ def write_plans(path: Path, plans: list[tuple[int, int, np.ndarray]]) -> None:
 def join(parts: list[Path], out: Path) -> int:
     """Concatenate JSONL parts into ``out`` (temp file + rename); returns the number of lines."""
     count = 0
-    with atomic_path(out) as tmp, open(tmp, "w", encoding="utf-8") as f:
+    with atomic_path(out, overwrite=True) as tmp, open(tmp, "w", encoding="utf-8") as f:
         for part in parts:
             with open(part, encoding="utf-8") as src:
                 for line in src:
@@ -52,7 +52,7 @@ def join_plans(parts: list[Path], out: Path) -> Path | None:
     if not parts:
         return None
     loaded = [np.load(p) for p in parts]
-    with atomic_path(out) as tmp:
+    with atomic_path(out, overwrite=True) as tmp:
         np.savez(
             tmp,
             **{

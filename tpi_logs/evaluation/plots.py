@@ -35,7 +35,7 @@ def _pyplot():
 
 
 def _save(fig, path: Path) -> None:
-    with atomic_path(path) as tmp:
+    with atomic_path(path, overwrite=True) as tmp:
         fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
 
 

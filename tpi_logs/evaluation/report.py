@@ -290,7 +290,10 @@ def planned_share(summary: Summary, method: str) -> float | None:
 
 def write_csv(cells: Iterable[dict[str, Any]], path: Path) -> None:
     """The full matrix as CSV, one row per cell, metrics empty where missing (atomic)."""
-    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
+    with (
+        atomic_path(path, overwrite=True) as tmp,
+        open(tmp, "w", newline="", encoding="utf-8") as f,
+    ):
         writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
         writer.writeheader()
         for cell in cells:
@@ -299,7 +302,7 @@ def write_csv(cells: Iterable[dict[str, Any]], path: Path) -> None:
 
 def write_json(cells: Iterable[dict[str, Any]], path: Path) -> None:
     """The full matrix as one JSON array of cell objects, written row by row (atomic)."""
-    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as f:
+    with atomic_path(path, overwrite=True) as tmp, open(tmp, "w", encoding="utf-8") as f:
         f.write("[")
         for n, cell in enumerate(cells):
             f.write(",\n" if n else "\n")
@@ -317,7 +320,7 @@ def write_report(cells_path: Path, out_dir: Path) -> Summary:
     out_dir.mkdir(parents=True, exist_ok=True)
     write_csv(read_cells(cells_path), out_dir / "cells.csv")
     write_json(read_cells(cells_path), out_dir / "cells.json")
-    with atomic_path(out_dir / "summary.json") as tmp:
+    with atomic_path(out_dir / "summary.json", overwrite=True) as tmp:
         tmp.write_text(json.dumps(summary.to_json(), indent=1, allow_nan=False) + "\n")
     return summary
 

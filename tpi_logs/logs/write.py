@@ -150,14 +150,45 @@ def _open_backend(path: Path, fmt: LogFormat, compression: str) -> _Backend:
     return _Bag1Backend(path, compression)
 
 
+_BAG_FILES = (".db3", ".db3-wal", ".db3-shm", ".db3-journal", ".mcap")
+
+
+def is_bag_folder(path: Path) -> bool:
+    """Whether ``path`` is a ROS 2 bag folder and nothing else: ``metadata.yaml`` and its storage
+    files (``.db3`` with SQLite's journals, or ``.mcap``), no subfolders, nothing of the user's."""
+    path = Path(path)
+    try:
+        entries = list(path.iterdir())
+        metadata = (path / "metadata.yaml").read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return False
+    if "rosbag2_bagfile_information" not in metadata:
+        return False
+    return all(
+        e.name == "metadata.yaml"
+        or (e.is_file() and not e.is_symlink() and e.name.endswith(_BAG_FILES))
+        for e in entries
+    )
+
+
 class LogWriter:
     """Write one log; a context manager. The file or directory appears only on a clean close.
 
-    ``compression`` is one of :data:`COMPRESSIONS` for the format (``None``: its default).
+    ``compression`` is one of :data:`COMPRESSIONS` for the format (``None``: its default). An
+    existing output is replaced only with ``overwrite``, and a folder only when it is a ROS 2 bag
+    (:func:`is_bag_folder`); see :mod:`tpi_logs.atomic`.
     """
 
-    def __init__(self, path: Path, fmt: LogFormat | str, *, compression: str | None = None) -> None:
+    def __init__(
+        self,
+        path: Path,
+        fmt: LogFormat | str,
+        *,
+        compression: str | None = None,
+        overwrite: bool = False,
+    ) -> None:
         self.path = Path(path)
+        self.overwrite = overwrite
         self.format = LogFormat(fmt)
         allowed = COMPRESSIONS[self.format]
         self.compression = compression or allowed[0]
@@ -171,7 +202,7 @@ class LogWriter:
         self._channels: dict[str, tuple[Schema, Any]] = {}
 
     def __enter__(self) -> LogWriter:
-        self._atomic = atomic_path(self.path)
+        self._atomic = atomic_path(self.path, overwrite=self.overwrite, replaceable=is_bag_folder)
         tmp = self._atomic.__enter__()
         try:
             self._backend = _open_backend(tmp, self.format, self.compression)

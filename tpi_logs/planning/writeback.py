@@ -1,16 +1,19 @@
 """The planned log: every message of the task log copied byte for byte, plus the plan channels.
 
 The output has the input's format (MCAP, ROS 2 bag, ROS 1 bag), appears only when complete
-(``LogWriter`` writes to a temporary sibling and renames) and never replaces the input.
+(``LogWriter`` writes to a temporary sibling and publishes it exclusively, :mod:`tpi_logs.atomic`),
+never replaces the input, and replaces an existing output only with ``force`` (a file, or a ROS 2
+bag folder; any other folder is refused).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from tpi_logs.errors import TpiError
+from tpi_logs import atomic
+from tpi_logs.errors import OutputError
 from tpi_logs.logs.read import LogReader, detect_format
-from tpi_logs.logs.write import DEMO_INFO, LABELS_METADATA, LogWriter
+from tpi_logs.logs.write import DEMO_INFO, LABELS_METADATA, LogWriter, is_bag_folder
 from tpi_logs.planning.messages import plan_messages
 from tpi_logs.planning.task import TaskPlan
 
@@ -27,12 +30,16 @@ def default_output(task_path: Path) -> Path:
 
 
 def check_output(task_path: Path, out_path: Path, *, force: bool) -> None:
-    """Refuse to write over the input, or over an existing output without ``force``."""
+    """Refuse to write over the input (or a folder holding it), over an existing output without
+    ``force``, and over any folder but a ROS 2 bag even with it."""
     task_path, out_path = Path(task_path), Path(out_path)
-    if out_path.exists() and out_path.resolve() == task_path.resolve():
-        raise TpiError(f"{out_path}: is the task log itself; choose another --out")
-    if out_path.exists() and not force:
-        raise TpiError(f"{out_path}: exists (use --force to overwrite)")
+    if out_path.exists():
+        task, out = task_path.resolve(), out_path.resolve()
+        if out == task:
+            raise OutputError(out_path, "is the task log itself; choose another --out")
+        if task.is_relative_to(out):
+            raise OutputError(out_path, f"holds the task log {task_path}; choose another --out")
+    atomic.check_output(out_path, overwrite=force, replaceable=is_bag_folder)
 
 
 def write_planned_log(task_path: Path, out_path: Path, task_plan: TaskPlan, *, force: bool) -> Path:
@@ -40,7 +47,7 @@ def write_planned_log(task_path: Path, out_path: Path, task_plan: TaskPlan, *, f
     task_path, out_path = Path(task_path), Path(out_path)
     check_output(task_path, out_path, force=force)
     fmt = detect_format(task_path)
-    with LogReader(task_path) as reader, LogWriter(out_path, fmt) as writer:
+    with LogReader(task_path) as reader, LogWriter(out_path, fmt, overwrite=force) as writer:
         for message in reader.messages():
             writer.write_raw(message)
         labelled = any(t.msgtype == DEMO_INFO for t in reader.topics.values())
