@@ -116,6 +116,7 @@ def view(
     template_id: str | None = None,
     store: Path | None = None,
     save: Path | None = None,
+    overwrite: bool = False,
     serve_web: bool = False,
     bind: str = DEFAULT_BIND,
     port: int = DEFAULT_GRPC_PORT,
@@ -125,7 +126,8 @@ def view(
 ) -> int:
     """Show ``logs`` and the stored template ``template_id``; returns an exit code.
 
-    ``save`` writes an .rrd (headless); ``serve_web`` hosts rerun's web viewer on ``bind``
+    ``save`` writes an .rrd (headless; an existing file is replaced only with ``overwrite``);
+    ``serve_web`` hosts rerun's web viewer on ``bind``
     (127.0.0.1 unless asked otherwise); otherwise the native viewer opens if there is a display.
     ``selection`` (``--left/--right/--calibration/--config``) picks the stereo pair shown.
     """
@@ -142,9 +144,9 @@ def view(
             template = opened.get(template_id)
     build = scene_builder(logs, template, echo, selection)
     if serve_web:
-        return serve(build, save=save, bind=bind, port=port, web_port=web_port)
+        return serve(build, save=save, overwrite=overwrite, bind=bind, port=port, web_port=web_port)
     if save is not None:
-        echo(f"wrote {save_rrd(save, build)}")
+        echo(f"wrote {save_rrd(save, build, overwrite=overwrite)}")
         return 0
     open_viewer(build, port=port)
     return 0

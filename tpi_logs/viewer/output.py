@@ -7,10 +7,11 @@ Every function takes a *builder*, ``build(rec) -> Blueprint``, that logs into an
 from __future__ import annotations
 
 import os
-import signal
+import socket
 import subprocess
 import sys
 import tempfile
+import time
 import uuid
 from collections.abc import Callable
 from pathlib import Path
@@ -19,7 +20,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from tpi_logs.atomic import atomic_path
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import OutputError, TpiError
+from tpi_logs.lifetime import die_with_parent, terminate_on_signals
 from tpi_logs.viewer.layout import APPLICATION_ID
 
 Builder = Callable[[rr.RecordingStream], rrb.Blueprint]
@@ -46,15 +48,32 @@ def _record(rec: rr.RecordingStream, build: Builder) -> None:
         rec.disconnect()
 
 
-def save_rrd(path: Path, build: Builder) -> Path:
-    """Write the recording and its blueprint to ``path`` (temporary file, then rename)."""
+def save_rrd(path: Path, build: Builder, *, overwrite: bool = False) -> Path:
+    """Write the recording and its blueprint to ``path``: whole, on disk, or not at all.
+
+    The recording goes to rerun's in-memory binary stream and is written by Python (so a full
+    disk is an ``OutputError``, never a truncated file reported as written; rerun's own file
+    sink can neither report nor survive that), flushed, then published (:mod:`tpi_logs.atomic`):
+    an existing file only with ``overwrite``, a folder never.
+    """
     path = Path(path)
     if path.suffix != ".rrd":
         raise TpiError(f"{path}: a rerun recording must end in .rrd")
-    with atomic_path(path) as tmp:
-        rec = new_recording()
-        rec.save(tmp)
-        _record(rec, build)
+    try:
+        with atomic_path(path, overwrite=overwrite) as tmp:
+            rec = new_recording()
+            stream = rr.binary_stream(rec)
+            try:
+                rec.send_blueprint(build(rec), make_active=True, make_default=True)
+            finally:
+                rec.flush()
+                rec.disconnect()
+            data = stream.read(flush=True) or b""
+            with open(tmp, "wb") as f:
+                f.write(data)
+            del data
+    except OSError as exc:
+        raise OutputError(path, f"cannot write the recording ({exc.strerror or exc})") from None
     return path
 
 
@@ -134,35 +153,80 @@ def serve_command(
     ]
 
 
+def port_taken(bind: str, port: int) -> bool:
+    """Whether something already listens on (or holds) TCP ``port`` of ``bind``."""
+    family = socket.AF_INET6 if ":" in bind else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((bind, port))
+        except OSError:
+            return True
+    return False
+
+
+def _listening(bind: str, port: int) -> bool:
+    host = "127.0.0.1" if bind in ("0.0.0.0", "") else "::1" if bind == "::" else bind
+    try:
+        with socket.create_connection((host, port), timeout=0.5):
+            return True
+    except OSError:
+        return False
+
+
 def serve(
     build: Builder,
     *,
     save: Path | None = None,
+    overwrite: bool = False,
     bind: str = DEFAULT_BIND,
     port: int = DEFAULT_GRPC_PORT,
     web_port: int = DEFAULT_WEB_PORT,
+    startup_timeout: float = 60.0,
 ) -> int:
     """Record to ``save`` (or a temporary file) and serve it on the web viewer until stopped.
 
-    Blocks until the rerun server exits (Ctrl-C); returns its exit code.
+    Both ports are checked first (a taken one is an ``OutputError``); the URL is printed only
+    once the server accepts connections. The server dies with this process: Ctrl-C, SIGTERM,
+    SIGHUP, and on Linux a ``kill -9`` too (``PR_SET_PDEATHSIG``). Blocks until the server
+    exits; returns its exit code (0 after Ctrl-C).
     """
+    for name, number in (("--port", port), ("--web-port", web_port)):
+        if port_taken(bind, number):
+            raise OutputError(f"{bind}:{number}", f"port in use, choose another {name}")
     with tempfile.TemporaryDirectory(prefix="tpi-logs-view-") as folder:
-        rrd = save_rrd(save if save is not None else Path(folder) / "view.rrd", build)
-        url = viewer_url(bind, port=port, web_port=web_port)
-        print(f"open {url} in a browser (Ctrl-C to stop)", file=sys.stderr)
-        server = subprocess.Popen(serve_command(rrd, bind=bind, port=port, web_port=web_port))
-        previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
-        try:
-            return server.wait()
-        except KeyboardInterrupt:
-            return 0
-        finally:
-            signal.signal(signal.SIGTERM, previous)
-            if server.poll() is None:
-                server.terminate()
-                server.wait(timeout=10)
-
-
-def _exit_on_sigterm(signum: int, frame: object) -> None:
-    """SIGTERM unwinds like Ctrl-C, so the rerun server is stopped and the temp file removed."""
-    raise SystemExit(128 + signum)
+        rrd = save_rrd(
+            save if save is not None else Path(folder) / "view.rrd", build, overwrite=overwrite
+        )
+        with terminate_on_signals():
+            server = subprocess.Popen(
+                serve_command(rrd, bind=bind, port=port, web_port=web_port),
+                preexec_fn=die_with_parent if sys.platform.startswith("linux") else None,
+            )
+            try:
+                deadline = time.monotonic() + startup_timeout
+                while not _listening(bind, web_port):
+                    if server.poll() is not None:
+                        raise OutputError(
+                            f"{bind}:{web_port}",
+                            f"the rerun server exited ({server.returncode}) before it listened",
+                        )
+                    if time.monotonic() > deadline:
+                        raise OutputError(
+                            f"{bind}:{web_port}",
+                            f"the rerun server did not listen within {startup_timeout:.0f} s",
+                        )
+                    time.sleep(0.1)
+                url = viewer_url(bind, port=port, web_port=web_port)
+                print(f"open {url} in a browser (Ctrl-C to stop)", file=sys.stderr)
+                return server.wait()
+            except KeyboardInterrupt:
+                return 0
+            finally:
+                if server.poll() is None:
+                    server.terminate()
+                    try:
+                        server.wait(timeout=10)
+                    except subprocess.TimeoutExpired:
+                        server.kill()
+                        server.wait()

@@ -1,0 +1,69 @@
+"""Child processes end with the command that started them: worker pools and the rerun server.
+
+On Linux a child asks the kernel for a signal when its parent dies (``prctl(PR_SET_PDEATHSIG)``),
+so even a ``kill -9`` of the command takes its workers along; elsewhere the parent's signal
+handlers (:func:`terminate_on_signals`) are the only guard. Pool workers also ignore Ctrl-C: the
+parent receives it, stops the pool and exits, instead of every worker printing a traceback.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import ctypes.util
+import os
+import signal
+import sys
+from collections.abc import Callable, Iterator
+from typing import Any
+
+__all__ = ["die_with_parent", "pool_worker", "terminate_on_signals"]
+
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(sig: int = signal.SIGTERM) -> None:
+    """Ask for ``sig`` when the parent process dies (Linux; elsewhere nothing).
+
+    Call it in the child (a pool initializer, ``Popen(preexec_fn=...)``). If the parent died
+    before the call, the child exits now.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    parent = os.getppid()
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
+    if os.getppid() != parent:  # orphaned between fork and prctl
+        os._exit(1)
+
+
+def pool_worker(initializer: Callable[..., Any] | None = None, *args: Any) -> None:
+    """A pool initializer: die with the parent, leave Ctrl-C to it, then run ``initializer``."""
+    die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if initializer is not None:
+        initializer(*args)
+
+
+def _raise_exit(signum: int, frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
+@contextlib.contextmanager
+def terminate_on_signals() -> Iterator[None]:
+    """Within the block SIGTERM (and SIGHUP) unwind like an exception, so ``finally`` clauses stop
+    the workers and remove temporaries; the previous handlers come back afterwards."""
+    previous = {}
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is None:
+            continue
+        try:
+            previous[sig] = signal.signal(sig, _raise_exit)
+        except ValueError:  # not the main thread: the handlers cannot be set
+            break
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
