@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import sqlite3
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -11,6 +13,7 @@ import typer
 from rich.console import Console
 
 from tpi_logs import __version__
+from tpi_logs.atomic import check_output
 from tpi_logs.choices import MARKER_SOURCES, ROUTES, SPACES, check
 from tpi_logs.errors import InvalidArgumentError, LogError, TpiError
 from tpi_logs.store import TemplateStore, default_store_path, template_details
@@ -92,13 +95,40 @@ def templates_show(
 
 @templates_app.command("rm")
 def templates_rm(
-    template_id: Annotated[str, typer.Argument(metavar="ID", help="Id or hash prefix.")],
+    template_ids: Annotated[
+        list[str] | None,
+        typer.Argument(
+            metavar="ID...", help="Exact ids, or at least 6 characters of each.", show_default=False
+        ),
+    ] = None,
     store: StoreOption = None,
+    every: Annotated[bool, typer.Option("--all", help="Remove every template.")] = False,
+    yes: Annotated[
+        bool, typer.Option("--yes", "-y", help="Remove several without asking.")
+    ] = False,
 ) -> None:
-    """Remove one template from the store and print what was removed."""
+    """Remove templates from the store (all or none) and print what was removed.
+
+    Removing more than one asks first, unless --yes; without a terminal to ask, --yes is needed.
+    """
+    ids = list(template_ids or [])
+    if every == bool(ids):
+        raise TpiError("templates rm: give template ids, or --all (not both)")
     with _open_store(store) as opened:
-        removed = opened.remove(template_id)
-    typer.echo(removed_line(removed))
+        if every:
+            ids = [s.id for s in opened.summaries()]
+            if not ids:
+                typer.echo(f"{opened.path}: no templates to remove")
+                return
+        if len(ids) > 1 and not yes:
+            what = f"all {len(ids)} templates" if every else f"{len(ids)} templates"
+            if not sys.stdin.isatty():
+                raise TpiError(f"templates rm: removing {what} needs --yes (no terminal to ask on)")
+            if not typer.confirm(f"remove {what} from {opened.path}?", default=False):
+                raise TpiError("templates rm: nothing removed")
+        removed = opened.remove_many(ids)
+    for summary in removed:
+        typer.echo(removed_line(summary))
 
 
 @app.command("view")
@@ -116,6 +146,9 @@ def view(
     save: Annotated[
         Path | None, typer.Option("--save", metavar="FILE.rrd", help="Write a recording file.")
     ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Overwrite an existing --save file.")
+    ] = False,
     serve: Annotated[bool, typer.Option("--serve", help="Host rerun's web viewer.")] = False,
     bind: Annotated[str, typer.Option("--bind", help="Address --serve listens on.")] = "127.0.0.1",
     port: Annotated[int, typer.Option("--port", help="Viewer gRPC port.")] = 9876,
@@ -135,6 +168,7 @@ def view(
         template_id=template,
         store=store,
         save=save,
+        overwrite=force,
         serve_web=serve,
         bind=bind,
         port=port,
@@ -322,7 +356,9 @@ def plan(
     out: Annotated[
         Path | None, typer.Option("--out", help="Output log (default: beside the task, .planned).")
     ] = None,
-    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Overwrite an existing output (and --save-rrd file).")
+    ] = False,
     lam: Annotated[float, typer.Option("--lam", help="Warp regularisation lambda.")] = 0.0,
     radius: Annotated[float, typer.Option("--radius", help="Cloud radius in px.")] = 2.0,
     route: Annotated[str, typer.Option("--route", help=" or ".join(ROUTES) + ".")] = "dp",
@@ -353,6 +389,8 @@ def plan(
     options.check()
     if save_rrd is not None and save_rrd.suffix != ".rrd":
         raise TpiError(f"{save_rrd}: a rerun recording must end in .rrd")
+    if save_rrd is not None:
+        check_output(save_rrd, overwrite=force)  # before planning, not after
     store_path = store or default_store_path()
     selection = _selection(config, left, right, calibration, markers, pair_tolerance_ms)
     done = run_plan(
@@ -378,7 +416,7 @@ def plan(
         from tpi_logs.viewer.review import plan_builder
 
         if save_rrd is not None:
-            typer.echo(f"wrote {write_rrd(save_rrd, plan_builder(done))}")
+            typer.echo(f"wrote {write_rrd(save_rrd, plan_builder(done), overwrite=force)}")
         if show and not has_display():  # the plan is written: say how to look at it, exit 0
             typer.echo(viewer_hint(done.out_path, save_rrd), err=True)
         elif show:
@@ -437,6 +475,9 @@ def demo(
         Path | None,
         typer.Option("--logs", help="Demonstration and task logs (default: the bundled samples)."),
     ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Write into a non-empty folder (replacing a demo's).")
+    ] = False,
 ) -> None:
     """The whole pipeline in one go: ingest, plan a task, cross-validate, a rerun recording."""
     from rich.progress import Progress
@@ -449,7 +490,7 @@ def demo(
         def progress(step: str, done: int, total: int) -> None:
             bar.update(task, description=step, completed=done, total=total or None)
 
-        run_demo(out, logs or BUNDLED_LOGS, echo=typer.echo, progress=progress)
+        run_demo(out, logs or BUNDLED_LOGS, force=force, echo=typer.echo, progress=progress)
 
 
 _TYPE_WORDS = {"int": "N", "float": "NUMBER", "str": "TEXT", "path": "PATH", "Path": "PATH"}
@@ -517,10 +558,40 @@ def message(exc: TpiError) -> str:
     return text
 
 
+def error_line(exc: BaseException) -> str:
+    """One line for an error that reached the command line: the path and the cause."""
+    if isinstance(exc, TpiError):
+        return message(exc)
+    if isinstance(exc, OSError):
+        where = " -> ".join(str(f) for f in (exc.filename, exc.filename2) if f is not None)
+        cause = exc.strerror or str(exc) or type(exc).__name__
+        return f"{where}: {cause}" if where else cause
+    if isinstance(exc, sqlite3.Error):
+        return f"template store: {exc} (SQLite {type(exc).__name__})"
+    if isinstance(exc, MemoryError):
+        return "out of memory (try smaller inputs or options)"
+    return (
+        f"internal error: {type(exc).__name__}: {exc} "
+        f"(set {TRACEBACK_VAR}=1 to see the traceback, and please report it)"
+    )
+
+
+TRACEBACK_VAR = "TPI_LOGS_TRACEBACK"
+
+
 def run() -> None:
-    """Console entry point: user errors become one line on stderr and exit code 1."""
+    """Console entry point: any error becomes one line on stderr and exit code 1.
+
+    ``$TPI_LOGS_TRACEBACK=1`` lets errors that are not the user's (a bug) raise with their
+    traceback instead.
+    """
     try:
         _type_labels(typer.main.get_command(app))()
-    except TpiError as exc:
-        typer.echo(f"error: {message(exc)}", err=True)
+    except (TpiError, OSError, sqlite3.Error, MemoryError) as exc:
+        typer.echo(f"error: {error_line(exc)}", err=True)
+        sys.exit(1)
+    except Exception as exc:
+        if os.environ.get(TRACEBACK_VAR):
+            raise
+        typer.echo(f"error: {error_line(exc)}", err=True)
         sys.exit(1)

@@ -20,12 +20,12 @@ so a failed add leaves nothing behind and concurrent adds of the same demonstrat
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
 import re
 import sqlite3
-import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from tpi_logs.atomic import clean_leftovers, new_temp
 from tpi_logs.closing import Closing
 from tpi_logs.errors import InvalidArgumentError, StoreError
 from tpi_logs.template import (
@@ -54,6 +55,8 @@ SCHEMA_VERSION = 2
 APPLICATION_ID = 0x5450494C  # "TPIL"
 ID_LENGTH = 12
 """Hex characters of the content hash that make a template's short id."""
+MIN_REMOVE_PREFIX = 6
+"""``remove`` takes the exact id or at least this many characters of it."""
 
 ENV_VAR = "TPI_LOGS_STORE"
 _HASH = re.compile(r"[0-9a-f]{12,128}")
@@ -195,7 +198,10 @@ class TemplateStore(Closing):
             _create_store(self.path)
         if self.path.is_dir():
             raise StoreError(self.path, "is a directory, not a template store")
-        self._db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+        try:
+            self._db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+        except sqlite3.Error as exc:
+            raise StoreError(self.path, f"cannot open the store ({exc})") from None
         self._db.row_factory = sqlite3.Row
         try:
             self._open()
@@ -263,14 +269,20 @@ class TemplateStore(Closing):
         """``BEGIN IMMEDIATE`` … ``COMMIT``, ``ROLLBACK`` on any exception; waits for a writer."""
         try:
             self._db.execute("BEGIN IMMEDIATE")
-        except sqlite3.OperationalError as exc:  # still locked after the busy timeout
-            raise StoreError(self.path, f"{exc}") from None
+        except sqlite3.Error as exc:  # still locked after the busy timeout, read-only, full
+            raise StoreError(self.path, f"cannot write the store ({exc})") from None
         try:
             yield
-        except BaseException:
-            self._db.execute("ROLLBACK")
+            self._db.execute("COMMIT")
+        except BaseException as exc:
+            if self._db.in_transaction:
+                with suppress(sqlite3.Error):  # SQLite may have rolled back already
+                    self._db.execute("ROLLBACK")
+            if isinstance(exc, sqlite3.Error):
+                raise StoreError(
+                    self.path, f"nothing written, the store is unchanged ({_cause(exc)})"
+                ) from None
             raise
-        self._db.execute("COMMIT")
 
     def __len__(self) -> int:
         return int(self._db.execute("SELECT count(*) FROM templates").fetchone()[0])
@@ -318,8 +330,11 @@ class TemplateStore(Closing):
             self.path, f"content hash {content_hash} collides with a stored id"
         )  # pragma: no cover
 
-    def _resolve(self, id_or_prefix: str) -> sqlite3.Row:
-        """The summary row of the one template whose id is, or whose hash starts with, the key."""
+    def _resolve(self, id_or_prefix: str, *, min_prefix: int = 1) -> sqlite3.Row:
+        """The summary row of the one template whose id is, or whose hash starts with, the key.
+
+        A key shorter than ``min_prefix`` must be an exact id.
+        """
         key = id_or_prefix.strip().lower()
         if not _PREFIX.fullmatch(key):
             raise StoreError(self.path, f"{id_or_prefix!r} is not a template id (hex characters)")
@@ -328,6 +343,12 @@ class TemplateStore(Closing):
         ).fetchone()
         if exact:
             return exact
+        if len(key) < min_prefix:
+            raise StoreError(
+                self.path,
+                f"id prefix {id_or_prefix!r} is too short to remove by: give at least "
+                f"{min_prefix} characters of the id, or the exact id",
+            )
         rows = self._db.execute(
             f"SELECT {_SUMMARY_COLUMNS} FROM templates WHERE substr(content_hash, 1, ?) = ? "
             "ORDER BY id LIMIT 6",
@@ -368,15 +389,23 @@ class TemplateStore(Closing):
         return list(self.templates(experiment))
 
     def remove(self, id_or_prefix: str) -> TemplateSummary:
-        """Delete one template and its arrays in one transaction; return what was removed."""
+        """Delete one template and its arrays in one transaction; return what was removed.
+
+        The key is the exact id or at least :data:`MIN_REMOVE_PREFIX` characters of its hash.
+        """
+        return self.remove_many([id_or_prefix])[0]
+
+    def remove_many(self, ids_or_prefixes: list[str]) -> list[TemplateSummary]:
+        """Delete several templates in one transaction (all or none); return what was removed."""
+        rows: dict[int, sqlite3.Row] = {}
         with self._transaction():
-            row = self._resolve(id_or_prefix)
-            self._db.execute("DELETE FROM arrays WHERE template_key = ?", (row["key"],))
-            self._db.execute("DELETE FROM templates WHERE key = ?", (row["key"],))
-        try:
-            return _summary(row)
-        except (ValueError, TypeError):  # a corrupt row can still be removed
-            return _damaged_summary(row)
+            for key in ids_or_prefixes:
+                row = self._resolve(key, min_prefix=MIN_REMOVE_PREFIX)
+                rows[row["key"]] = row
+            for key in rows:
+                self._db.execute("DELETE FROM arrays WHERE template_key = ?", (key,))
+                self._db.execute("DELETE FROM templates WHERE key = ?", (key,))
+        return [_removed_summary(row) for row in rows.values()]
 
     def _rows(self, experiment: int | None) -> list[sqlite3.Row]:
         where, args = (
@@ -434,6 +463,14 @@ class TemplateStore(Closing):
             raise self._corrupt(row, f"incomplete or inconsistent ({exc!r})") from None
 
 
+def _removed_summary(row: sqlite3.Row) -> TemplateSummary:
+    """What was removed; a corrupt row can still be removed (and is described as damaged)."""
+    try:
+        return _summary(row)
+    except (ValueError, TypeError):
+        return _damaged_summary(row)
+
+
 def _create_schema(db: sqlite3.Connection) -> None:
     for statement in _SCHEMA.split(";"):
         if statement.strip():
@@ -445,10 +482,12 @@ def _create_store(path: Path) -> None:
 
     Concurrent first opens thus never see a half-made file, nor race to switch it to WAL.
     """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(name)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        clean_leftovers(path.parent)
+        tmp = new_temp(path, folder=False)
+    except OSError as exc:
+        raise StoreError(path, f"cannot create the store ({exc.strerror})") from None
     try:
         db = sqlite3.connect(tmp, isolation_level=None)
         try:
@@ -460,8 +499,18 @@ def _create_store(path: Path) -> None:
             db.close()
         with suppress(FileExistsError):  # another process created the store first
             os.link(tmp, path)
+    except (OSError, sqlite3.Error) as exc:
+        raise StoreError(path, f"cannot create the store ({_cause(exc)})") from None
     finally:
         delete_store(tmp)
+
+
+def _cause(exc: BaseException) -> str:
+    """The cause of an SQLite or OS error in words (a full disk said plainly)."""
+    text = getattr(exc, "strerror", None) or str(exc)
+    if "disk is full" in text or getattr(exc, "errno", None) == errno.ENOSPC:
+        return f"the disk is full: {text}"
+    return text
 
 
 def delete_store(path: Path) -> None:
