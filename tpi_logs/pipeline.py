@@ -9,15 +9,24 @@ content hash does not depend on the format, so the copies are "already present".
 
 from __future__ import annotations
 
+import json
+import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tpi_logs.errors import TpiError
+from tpi_logs.atomic import atomic_path
+from tpi_logs.errors import OutputError, TpiError
 from tpi_logs.ingest.paths import find_logs
 from tpi_logs.ingest.run import INGESTED, PRESENT, Outcome, ingest_paths
 from tpi_logs.store import TemplateStore, delete_store
 
+STORE_NAME, RRD_NAME, EVALUATION_NAME, SAMPLES_NAME = (
+    "templates.sqlite",
+    "plan.rrd",
+    "evaluation",
+    "sample_logs",
+)
 BUNDLED_LOGS = Path(__file__).resolve().parent.parent / "sample_logs"
 """The sample logs that come with the project (10 demonstrations, 10 task logs, 2 bags)."""
 
@@ -99,10 +108,51 @@ def demo_task(tasks: Sequence[Path], store_path: Path) -> tuple[Path, str | None
     return task, (others[0] if others else None)
 
 
+MANIFEST = ".tpi-demo.json"
+"""The names a demo run wrote into its folder: only these may a later ``--force`` run replace."""
+
+
+def _manifest(out_dir: Path) -> set[str]:
+    try:
+        names = json.loads((out_dir / MANIFEST).read_text(encoding="utf-8"))["outputs"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return set()
+    return {str(n) for n in names} if isinstance(names, list) else set()
+
+
+def check_demo_folder(out_dir: Path, outputs: Sequence[str], *, force: bool) -> None:
+    """Refuse a non-empty ``out_dir`` without ``force``, and with it any output name that a
+    previous demo (its :data:`MANIFEST`) did not write: the demo replaces only its own files."""
+    try:
+        present = {p.name for p in out_dir.iterdir()} if out_dir.is_dir() else set()
+    except OSError as exc:
+        raise OutputError(out_dir, f"cannot read the folder ({exc.strerror})") from None
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError(out_dir, "is a file, not a folder; choose another --out")
+    if not present:
+        return
+    if not force:
+        raise OutputError(out_dir, "is not empty (use --force to write the demo into it)")
+    ours = _manifest(out_dir)
+    foreign = sorted(name for name in outputs if name in present and name not in ours)
+    if foreign:
+        raise OutputError(
+            out_dir / foreign[0],
+            "exists and was not written by a demo run; move it or choose another --out",
+        )
+
+
+def _write_manifest(out_dir: Path, outputs: Sequence[str]) -> None:
+    names = sorted(_manifest(out_dir) | set(outputs))
+    with atomic_path(out_dir / MANIFEST, overwrite=True) as tmp:
+        tmp.write_text(json.dumps({"outputs": names}, indent=1) + "\n", encoding="utf-8")
+
+
 def run_demo(
     out_dir: Path,
     logs: Path = BUNDLED_LOGS,
     *,
+    force: bool = False,
     echo: Echo = print,
     progress: Progress | None = None,
 ) -> DemoResult:
@@ -111,6 +161,9 @@ def run_demo(
     Each step says what it starts before it runs (steps take seconds); ``progress(step, done,
     total)`` follows the logs of ingest and the cells of the cross-validation (``total`` 0: a
     step without a count, e.g. the report).
+
+    A non-empty ``out_dir`` needs ``force``, and even then only what an earlier demo wrote there
+    is replaced (a store, a log or a folder of the user's is refused, never deleted).
     """
     from tpi_logs.evaluation.command import evaluate
     from tpi_logs.evaluation.report import summary_lines
@@ -119,20 +172,26 @@ def run_demo(
     from tpi_logs.viewer.review import plan_builder
 
     out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise TpiError(f"{out_dir}: cannot write there ({exc.strerror})") from None
     demos, tasks = demo_logs(logs)
     generated = not demos or not tasks
+    outputs = [STORE_NAME, RRD_NAME, EVALUATION_NAME]
+    outputs += [SAMPLES_NAME] if generated else [f"{t.stem}.planned.mcap" for t in tasks]
+    check_demo_folder(out_dir, outputs, force=force)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        _write_manifest(out_dir, outputs)
+    except OSError as exc:
+        raise TpiError(f"{out_dir}: cannot write there ({exc.strerror})") from None
     if generated:
-        logs = out_dir / "sample_logs"
+        logs = out_dir / SAMPLES_NAME
+        if logs.exists():  # written by an earlier demo (check_demo_folder)
+            shutil.rmtree(logs)
         echo(f"no demonstration and task logs found: writing a small sample set into {logs}")
         write_demo_samples(logs)
         demos, tasks = demo_logs(logs)
     echo(f"{len(demos)} demonstration logs and {len(tasks)} task logs in {logs}")
-    store = out_dir / "templates.sqlite"
-    delete_store(store)  # a fresh store: the run starts from nothing
+    store = out_dir / STORE_NAME
+    delete_store(store)  # a fresh store: the one an earlier demo made (check_demo_folder)
     echo(f"ingesting {len(demos)} demonstration logs …")
     outcomes = ingest_paths(
         demos,
@@ -143,6 +202,8 @@ def run_demo(
         echo(line)
     task, template = demo_task(tasks, store)
     out_path = out_dir / f"{task.stem}.planned.mcap"
+    if out_path.name not in outputs:  # generated samples: the task is known only now
+        _write_manifest(out_dir, [out_path.name])
     echo(f"planning {task} …")
     planned = run_plan(task, store, template_id=template, out_path=out_path, force=True)
     used = planned.plan.score.template
@@ -151,7 +212,7 @@ def run_demo(
         f"{used.labels.subject}) into {planned.out_path}"
     )
     echo("recording the planning for rerun …")
-    rrd = save_rrd(out_dir / "plan.rrd", plan_builder(planned))
+    rrd = save_rrd(out_dir / RRD_NAME, plan_builder(planned), overwrite=True)
     from tpi_logs.viewer.output import viewer_hint
 
     echo(f"rerun recording of the plan: {rrd}; {viewer_hint(planned.out_path, rrd)}")

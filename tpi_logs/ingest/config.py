@@ -19,6 +19,7 @@ files = ["left.yaml", "right.yaml"]   # relative to this file
 
 from __future__ import annotations
 
+import math
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
@@ -55,27 +56,71 @@ def _unknown(where: Path, section: str, got: dict[str, Any], allowed: set[str]) 
         raise TpiError(f"{where}: unknown key(s) in [{section}]: {', '.join(extra)}")
 
 
+def _kind(value: Any) -> str:
+    """The TOML name of a value's type, for messages."""
+    names = {bool: "a boolean", int: "an integer", float: "a number", str: "a string"}
+    names |= {list: "an array", dict: "a table"}
+    return names.get(type(value), type(value).__name__)
+
+
+def _table(where: Path, name: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise TpiError(f"{where}: [{name}] must be a table, not {_kind(value)} ({value!r})")
+    return value
+
+
+def _integer(where: Path, name: str, value: Any, low: int, high: int) -> int:
+    """An integer in [low, high]; a boolean is not one (TOML ``true`` is not 1)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TpiError(f"{where}: {name} must be an integer, not {_kind(value)} ({value!r})")
+    if not low <= value <= high:
+        raise TpiError(f"{where}: {name} = {value} is outside {low}..{high}")
+    return value
+
+
+def _positive(where: Path, name: str, value: Any, high: float) -> float:
+    """A finite number in (0, high]; NaN, infinities and booleans are refused."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TpiError(f"{where}: {name} must be a number, not {_kind(value)} ({value!r})")
+    if not math.isfinite(value) or not 0 < value <= high:
+        raise TpiError(f"{where}: {name} = {value} must be a finite number in (0, {high:g}]")
+    return float(value)
+
+
 def _colour(where: Path, name: str, value: Any) -> ColourClass:
     ok = isinstance(value, list) and len(value) == 3
-    if not ok or not all(isinstance(v, int) and 0 <= v <= 255 for v in value):
-        raise TpiError(f"{where}: markers.colours.{name} must be [r, g, b] with 0-255 integers")
+    if not ok or not all(
+        isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 255 for v in value
+    ):
+        raise TpiError(
+            f"{where}: markers.colours.{name} must be [r, g, b] with 0-255 integers, not {value!r}"
+        )
     return ColourClass.around(name, (value[0], value[1], value[2]))
 
 
+MAX_TOLERANCE_MS = 10_000.0
+"""The widest pairing tolerance a config may set (10 s; frames further apart are no pair)."""
+MAX_GAP_LIMIT = 100_000
+SOURCES = ("auto", "images", "tracker")
+
+
 def load_config(path: Path) -> IngestConfig:
-    """Read a config file; an unreadable file or an unknown key is a one-line ``TpiError``."""
+    """Read a config file; an unreadable file, an unknown key or a value of the wrong type or
+    range is a one-line ``TpiError`` naming the file and the key."""
     try:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise TpiError(f"{path}: config file not found") from None
+    except OSError as exc:
+        raise TpiError(f"{path}: cannot read the config ({exc.strerror})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise TpiError(f"{path}: not a TOML config ({exc})") from None
     _unknown(path, "top level", data, _SECTIONS)
-    topics = data.get("topics", {})
-    markers = data.get("markers", {})
-    pairing = data.get("pairing", {})
-    images = data.get("images", {})
-    calibration = data.get("calibration", {})
+    topics = _table(path, "topics", data.get("topics", {}))
+    markers = _table(path, "markers", data.get("markers", {}))
+    pairing = _table(path, "pairing", data.get("pairing", {}))
+    images = _table(path, "images", data.get("images", {}))
+    calibration = _table(path, "calibration", data.get("calibration", {}))
     _unknown(path, "topics", topics, _TOPIC_KEYS)
     _unknown(path, "calibration", calibration, {"files"})
     files = calibration.get("files", [])
@@ -88,21 +133,29 @@ def load_config(path: Path) -> IngestConfig:
     _unknown(path, "markers", markers, {"source", "max_gap_frames", "colours"})
     _unknown(path, "pairing", pairing, {"tolerance_ms"})
     _unknown(path, "images", images, {"max_size"})
-    if not all(isinstance(v, str) for v in topics.values()):
-        raise TpiError(f"{path}: [topics] values must be topic names (strings)")
-    overrides = Overrides(
-        **topics, marker_source=str(markers.get("source", "auto")), calibration=files
-    )
+    for key, value in topics.items():
+        if not isinstance(value, str) or not value:
+            raise TpiError(
+                f"{path}: topics.{key} must be a topic name (a string), not {_kind(value)} "
+                f"({value!r})"
+            )
+    source = markers.get("source", "auto")
+    if source not in SOURCES:
+        raise TpiError(
+            f"{path}: markers.source must be one of {', '.join(SOURCES)}, not {source!r}"
+        )
+    overrides = Overrides(**topics, marker_source=source, calibration=files)
     stream = StreamOptions()
     if "colours" in markers:
-        classes = tuple(_colour(path, n, v) for n, v in markers["colours"].items())
+        colours = _table(path, "markers.colours", markers["colours"])
+        classes = tuple(_colour(path, n, v) for n, v in colours.items())
         if not classes:
             raise TpiError(f"{path}: [markers.colours] names no marker")
         stream = StreamOptions(classes=classes)
     if "tolerance_ms" in pairing:
-        tolerance = pairing["tolerance_ms"]
-        if not isinstance(tolerance, int | float) or tolerance <= 0:
-            raise TpiError(f"{path}: pairing.tolerance_ms must be a positive number")
+        tolerance = _positive(
+            path, "pairing.tolerance_ms", pairing["tolerance_ms"], MAX_TOLERANCE_MS
+        )
         stream = replace(stream, tolerance_ns=round(tolerance * 1e6))
     if "max_size" in images:
         size = images["max_size"]
@@ -113,8 +166,8 @@ def load_config(path: Path) -> IngestConfig:
             )
         stream = replace(stream, max_image_size=(size[0], size[1]))
     max_gap = markers.get("max_gap_frames")
-    if max_gap is not None and (not isinstance(max_gap, int) or max_gap < 0):
-        raise TpiError(f"{path}: markers.max_gap_frames must be a non-negative integer")
+    if max_gap is not None:
+        max_gap = _integer(path, "markers.max_gap_frames", max_gap, 0, MAX_GAP_LIMIT)
     return IngestConfig(overrides, stream, max_gap)
 
 

@@ -129,6 +129,10 @@ def image_rgb(
     return np.ascontiguousarray(pixels[..., :3])
 
 
+MAX_FOCAL_RATIO = 1000
+"""A focal length above this many times the image size (a field of view under 0.06°) is refused."""
+
+
 def calibration(msg: Any, where: str) -> Calibration:
     """A ``CameraInfo`` as ``Calibration``; an uncalibrated (zero) K or P is an error."""
     K = np.asarray(_field(msg, "k"), dtype=np.float64).reshape(3, 3)
@@ -136,12 +140,19 @@ def calibration(msg: Any, where: str) -> Calibration:
     R = np.asarray(_field(msg, "r"), dtype=np.float64).reshape(3, 3)
     D = np.asarray(_field(msg, "d"), dtype=np.float64).reshape(-1)
     width, height = int(msg.width), int(msg.height)
+    if not np.isfinite(np.concatenate([K.ravel(), P.ravel(), R.ravel(), D])).all():
+        raise LogError(where, "CameraInfo holds NaN or infinite values")
     if not (K[0, 0] > 0 and K[1, 1] > 0 and P[0, 0] > 0 and P[1, 1] > 0):
         raise LogError(where, "CameraInfo has no calibration (K or P is zero)")
     if width <= 0 or height <= 0:
         raise LogError(where, f"CameraInfo has no image size ({width}x{height})")
-    if not np.isfinite(np.concatenate([K.ravel(), P.ravel(), R.ravel(), D])).all():
-        raise LogError(where, "CameraInfo holds NaN or infinite values")
+    focal = max(K[0, 0], K[1, 1], P[0, 0], P[1, 1])
+    if focal > MAX_FOCAL_RATIO * max(width, height):
+        raise LogError(
+            where,
+            f"CameraInfo focal length {focal:.3g} px is implausible for a {width}x{height} image "
+            f"(more than {MAX_FOCAL_RATIO}x its size)",
+        )
     if abs(np.linalg.det(R)) < 0.5:
         R = np.eye(3)  # an unset R (all zeros) means no rectification
     model = str(msg.distortion_model) or "plumb_bob"

@@ -18,11 +18,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tpi_logs.errors import InvalidArgumentError, LogError, TpiError
+from tpi_logs.errors import InvalidArgumentError, LogError, StoreError, TpiError
 from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, log_kind, read_log, template_of
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.paths import find_logs
+from tpi_logs.lifetime import pool_worker
 from tpi_logs.store import TemplateStore
 from tpi_logs.template import Labels, Template
 
@@ -70,6 +71,8 @@ def _add(path: Path, store: TemplateStore, read: Outcome | tuple[Template, list[
     template, warnings = read
     try:
         added = store.add(template)
+    except StoreError:  # the store's problem (a full disk), not this log's: stop the run
+        raise
     except Exception as exc:
         return Outcome(path, FAILED, reason=failure_reason(exc))
     status = INGESTED if added.created else PRESENT
@@ -86,7 +89,8 @@ def ingest_log(
     """Read one demonstration and add its template.
 
     A task scene is SKIPPED before its frames are read (it is no demonstration, but belongs
-    beside them); a file that cannot be used is FAILED.
+    beside them); a file that cannot be used is FAILED. A store that cannot be written (a full
+    disk) raises ``StoreError``: that is no fault of the log.
     """
     return _add(path, store, _read(path, config, progress))
 
@@ -111,6 +115,8 @@ def ingest_paths(
     them one after the other in this process). ``on_start(path, index, count)`` before each file
     (in parallel: as its template is added), ``progress(done, total)`` within one (only when
     logs are read in this process).
+    A store that cannot be written stops the run with one ``StoreError`` saying how far
+    it got (what was committed before stays).
     """
     logs = find_logs(paths)
     if not logs:
@@ -129,7 +135,15 @@ def ingest_paths(
             if on_start is not None:
                 on_start(path, index, len(logs))
             read = next(reads) if reads is not None else _read(path, config, progress)
-            outcomes.append(_add(path, store, read))
+            try:
+                outcomes.append(_add(path, store, read))
+            except StoreError as exc:
+                made = sum(o.status == INGESTED for o in outcomes)
+                raise StoreError(
+                    exc.path,
+                    f"{exc.problem}; stopped at {path} ({made} template(s) stored before it, "
+                    f"{len(logs) - index - 1} log(s) not tried)",
+                ) from None
     return outcomes
 
 
@@ -139,7 +153,7 @@ def _pool(workers: int) -> ProcessPoolExecutor:
     # the log they read (OpenCV's thread pool survives the fork; cv2.setNumThreads in the
     # child would hang)
     context = multiprocessing.get_context("fork")
-    return ProcessPoolExecutor(workers, mp_context=context)
+    return ProcessPoolExecutor(workers, mp_context=context, initializer=pool_worker)
 
 
 def _in_workers(
