@@ -48,6 +48,7 @@ Recognise = Callable[[Path], bool]
 _TEMP = re.compile(r"^\.(?P<name>.+)\.tpi-tmp-(?P<pid>\d+)-[0-9a-f]{8}$")
 _RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
 _AT_FDCWD = -100
+_APPEARED = "was created by another process while this one worked; not replaced"
 
 
 def _never(_: Path) -> bool:
@@ -211,6 +212,8 @@ def publish(
     """
     tmp, final = Path(tmp), Path(final)
     fsync_tree(tmp)
+    if not overwrite and os.path.lexists(final):
+        raise OutputError(final, _APPEARED)
     check_output(final, overwrite=overwrite, replaceable=replaceable)
     try:
         if not os.path.lexists(final):
@@ -228,7 +231,7 @@ def publish(
         else:
             os.replace(tmp, final)
     except FileExistsError:
-        raise OutputError(final, "was created by another process meanwhile; not replaced") from None
+        raise OutputError(final, _APPEARED) from None
     with suppress(OSError):
         _fsync(final.parent, os.O_RDONLY)
 
