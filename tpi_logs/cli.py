@@ -446,6 +446,9 @@ def evaluate(
         typer.Option("--scheduler", metavar="ADDRESS", help="Dask scheduler, or 'local'."),
     ] = None,
     radius: Annotated[float, typer.Option("--radius", help="Cloud radius in px.")] = 2.0,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace an earlier evaluation in --out.")
+    ] = False,
     route: Annotated[str, typer.Option("--route", help=" or ".join(ROUTES) + ".")] = "dp",
 ) -> None:
     """The paper's N×N cross-validation of the stored templates (Tables I–IV, plots)."""
@@ -463,6 +466,7 @@ def evaluate(
         task_paths=tasks or [],
         workers=workers,
         scheduler=scheduler,
+        force=force,
     )
     for line in lines:
         typer.echo(line)

@@ -219,7 +219,8 @@ def run_demo(
     echo("cross-validating every template against every task …")
     done = evaluate(
         store,
-        out_dir / "evaluation",
+        out_dir / EVALUATION_NAME,
+        force=True,  # ours: check_demo_folder
         progress=None if progress is None else lambda i, n: progress("cross-validation", i, n),
         phase=None if progress is None else lambda words: progress(words, 0, 0),
     )

@@ -19,6 +19,7 @@ import pytest
 
 from tests.conftest import SampleLogs
 from tests.viewer.viewer_samples import write_scene_log
+from tpi_logs.errors import StoreError
 from tpi_logs.store import TemplateStore
 
 pytestmark = pytest.mark.slow
@@ -144,3 +145,27 @@ def test_templates_rm_on_a_full_disk_keeps_the_store(
     else:
         one_line_error(result, str(store))
         assert left == ids  # all or none
+
+
+def test_creating_a_store_on_a_full_disk_is_one_line(
+    small_disk: SmallDisk, sample_logs: SampleLogs, tmp_path: Path
+) -> None:
+    small_disk.fill(free=0)
+    store = small_disk.path / "new.sqlite"
+    result = tpi("ingest", str(sample_logs.log(1, 1)), "--store", str(store), cwd=tmp_path)
+    one_line_error(result, str(store), "cannot create the store")
+    with pytest.raises(StoreError, match="cannot create the store"):
+        TemplateStore(store)
+    assert only(small_disk) == []
+
+
+@pytest.mark.parametrize("small_disk", [48 * 1024], indirect=True)
+def test_evaluate_out_on_a_full_disk_leaves_nothing(
+    small_disk: SmallDisk, sample_logs: SampleLogs, tmp_path: Path
+) -> None:
+    store = sample_logs.store(tmp_path / "s.sqlite", [(1, 1), (5, 1)])
+    out = small_disk.path / "ev"
+    args = ["evaluate", "--store", str(store), "--out", str(out), "--workers", "1"]
+    result = tpi(*args, "--no-baseline", cwd=tmp_path)
+    one_line_error(result, "No space left on device")
+    assert only(small_disk) == []

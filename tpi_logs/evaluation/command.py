@@ -2,19 +2,25 @@
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
+from tpi_logs.atomic import atomic_path, check_output
 from tpi_logs.choices import BASES
 from tpi_logs.errors import InvalidArgumentError, NoTemplateError
 from tpi_logs.evaluation.baseline import dmp_available
-from tpi_logs.evaluation.cases import StudyOptions, cases_of_templates, task_cases
+from tpi_logs.evaluation.cases import StudyOptions, TaskCase, cases_of_templates, task_cases
 from tpi_logs.evaluation.document import write_documents
 from tpi_logs.evaluation.parts import iter_plans
 from tpi_logs.evaluation.report import REPORT_FILES, Summary, write_report
 from tpi_logs.evaluation.study import Progress, StudyResult, run_study
+from tpi_logs.lifetime import terminate_on_signals
+
+MANIFEST = "manifest.json"
+"""Written last into an evaluation folder: it marks a complete run and lists its files."""
 
 MAX_WORKERS = 1024
 """Most local worker processes ``workers`` may ask for."""
@@ -42,13 +48,19 @@ def evaluate(
     progress: Progress | None = None,
     phase: Callable[[str], None] | None = None,
     plots: bool = True,
+    force: bool = False,
 ) -> Evaluation:
     """The study on a store, its report in ``out_dir`` (see ``run_study`` and ``write_report``).
 
     ``progress(done, total)`` follows the cells; ``phase(words)`` is told when the report
     phase starts (tables, plots, documents: seconds without a cell count).
+
+    The whole output set is written into a new folder beside ``out_dir`` and swapped in at the
+    end (:mod:`tpi_logs.atomic`), with a :data:`MANIFEST` of its files written last: a killed
+    run leaves the previous set untouched, never a mix. An existing ``out_dir`` is replaced
+    when it is empty, or with ``force`` when it is an earlier evaluation (its manifest lists
+    everything in it); any other folder is refused.
     """
-    from tpi_logs.evaluation.plots import figure3, heatmaps
     from tpi_logs.store import TemplateStore
 
     clock = time.perf_counter()
@@ -59,6 +71,9 @@ def evaluate(
             f"workers {workers}: must be between 1 and {MAX_WORKERS}", argument="workers"
         )
     warnings: list[str] = []
+    out_dir = Path(out_dir)
+    overwrite = force or _empty_folder(out_dir)
+    check_output(out_dir, overwrite=overwrite, replaceable=is_evaluation)  # before any work
     with TemplateStore(store_path, create=False) as store:
         ids = [s.id for s in store.summaries()]
         if not ids:
@@ -79,19 +94,62 @@ def evaluate(
             )
         if options.baseline and not dmp_available():
             warnings.append("no DMP baseline: install the bench extra (movement_primitives)")
-        out_dir.mkdir(parents=True, exist_ok=True)
-        study = run_study(
-            ids,
-            store.get,
-            tasks,
-            out_dir,
-            options,
-            workers=workers,
-            scheduler=scheduler,
-            progress=progress,
-        )
-    if phase is not None:
-        phase("writing the report and plots")
+        with (
+            terminate_on_signals(),  # SIGTERM unwinds: the workers stop, the temporary goes
+            atomic_path(out_dir, overwrite=overwrite, replaceable=is_evaluation) as work,
+        ):
+            work.mkdir()
+            study = run_study(
+                ids,
+                store.get,
+                tasks,
+                work,
+                options,
+                workers=workers,
+                scheduler=scheduler,
+                progress=progress,
+            )
+            if phase is not None:
+                phase("writing the report and plots")
+            summary, files = _write_report(summary_of=study, tasks=tasks, out_dir=work,
+                                           plots=plots, warnings=warnings)  # fmt: skip
+    moved = {p: out_dir / p.relative_to(work) for p in files}
+    study = replace(
+        study,
+        cells_path=out_dir / study.cells_path.relative_to(work),
+        plans_path=out_dir / study.plans_path.relative_to(work) if study.plans_path else None,
+    )
+    return Evaluation(
+        summary, study, [moved[p] for p in files], time.perf_counter() - clock, warnings
+    )
+
+
+def _empty_folder(path: Path) -> bool:
+    return path.is_dir() and not path.is_symlink() and not any(path.iterdir())
+
+
+def is_evaluation(folder: Path) -> bool:
+    """Whether ``folder`` is a complete evaluation and nothing else: its manifest names every
+    entry in it (so a file the user added makes it a folder of another kind)."""
+    try:
+        listed = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))["files"]
+        present = {p.name for p in folder.iterdir()}
+    except (OSError, ValueError, KeyError, TypeError):
+        return _empty_folder(folder)
+    return isinstance(listed, list) and present <= {MANIFEST, *map(str, listed)}
+
+
+def _write_report(
+    summary_of: StudyResult,
+    tasks: list[TaskCase],
+    out_dir: Path,
+    plots: bool,
+    warnings: list[str],
+) -> tuple[Summary, list[Path]]:
+    """Tables, plots, documents and (last) the manifest of the study in ``out_dir``."""
+    from tpi_logs.evaluation.plots import figure3, heatmaps
+
+    study = summary_of
     summary = write_report(study.cells_path, out_dir)
     files = [study.cells_path, *(out_dir / n for n in REPORT_FILES)]
     figures: list[Path] = []
@@ -112,4 +170,8 @@ def evaluate(
             )
     write_documents(summary, out_dir, figures=figures, notes=warnings)
     files += figures
-    return Evaluation(summary, study, files, time.perf_counter() - clock, warnings)
+    listed = sorted(p.name for p in out_dir.iterdir())
+    (out_dir / MANIFEST).write_text(
+        json.dumps({"complete": True, "files": listed}, indent=1) + "\n", encoding="utf-8"
+    )
+    return summary, files

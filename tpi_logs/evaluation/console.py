@@ -20,6 +20,7 @@ def evaluate_with_progress(
     task_paths: Sequence[Path] = (),
     workers: int | None = None,
     scheduler: str | None = None,
+    force: bool = False,
 ) -> list[str]:
     """Run the study under a transient bar; warnings, the summary and what was written."""
     with Progress(transient=True) as bar:
@@ -31,6 +32,7 @@ def evaluate_with_progress(
             task_paths=task_paths,
             workers=workers,
             scheduler=scheduler,
+            force=force,
             progress=lambda n, total: bar.update(task, completed=n, total=total),
             phase=lambda words: bar.update(task, description=words, completed=0, total=None),
         )

@@ -4,7 +4,8 @@
 
 - one worker: ``InProcess``, each call run in this process when it is submitted;
 - more workers: a ``ProcessPoolExecutor`` whose initialiser hands each worker process the shared
-  value once (the handle is a ``Shared`` name) and limits BLAS to one thread;
+  value once (the handle is a ``Shared`` name) and limits BLAS to one thread; the workers end
+  with the command (``lifetime.pool_worker``: a parent's death, Ctrl-C and SIGTERM included);
 - a Dask scheduler: ``Client.get_executor()``, the shared value scattered to every worker (the
   handle is its future, which Dask resolves).
 
@@ -16,13 +17,14 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from threadpoolctl import threadpool_limits
 
 from tpi_logs.errors import InvalidArgumentError, TpiError
+from tpi_logs.lifetime import pool_worker
 
 R = TypeVar("R")
 
@@ -78,13 +80,25 @@ def open_executor(
         with _dask_executor(shared, scheduler) as opened:
             yield opened
     elif workers > 1:
-        pool = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=("tasks", shared))
+        pool = ProcessPoolExecutor(
+            workers, initializer=pool_worker, initargs=(_init_worker, "tasks", shared)
+        )
         try:
             yield pool, Shared("tasks"), workers * 64
+        except BaseException:  # an error, Ctrl-C or SIGTERM: stop the workers now, not after
+            _terminate(pool)  # their current chunk
+            raise
         finally:
             pool.shutdown(cancel_futures=True)
     else:
         yield InProcess(), shared, 1
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's worker processes (``ProcessPoolExecutor`` has no public way)."""
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        with suppress(Exception):
+            process.terminate()
 
 
 @contextmanager

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tpi_logs.atomic import new_temp
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.evaluation.cases import StudyOptions, TaskCase
 from tpi_logs.evaluation.parts import join, join_plans, write_part, write_plans
@@ -64,6 +65,9 @@ def run_study(
 ) -> StudyResult:
     """Run the study and write ``work_dir/cells.jsonl`` (and ``plans.npz``), chunk order.
 
+    The part files go to a scratch folder of this run's own (``.parts.tpi-tmp-<pid>-…``),
+    removed at the end; a killed run's is removed by the next write into ``work_dir``.
+
     ``load`` fetches a template by id (the store's ``get``), so only the templates of the chunks
     in flight are in memory. ``workers`` defaults to the machine's cores; ``scheduler`` is a Dask
     scheduler address or ``"local"`` (a ``LocalCluster``). Deterministic whatever the schedule.
@@ -77,9 +81,27 @@ def run_study(
     workers = workers or os.cpu_count() or 1
     # small chunks: a worker that finishes early takes the next, so none idles for long at the end
     size = chunk_rows or max(1, math.ceil(len(template_ids) / (32 * workers)))
-    parts = work_dir / "parts"
-    shutil.rmtree(parts, ignore_errors=True)
-    parts.mkdir(parents=True)
+    work_dir.mkdir(parents=True, exist_ok=True)
+    parts = new_temp(work_dir / "parts", folder=True)  # its own scratch, never a user's folder
+    try:
+        return _study(template_ids, load, tasks, work_dir, parts, options, workers, scheduler,
+                      size, progress)  # fmt: skip
+    finally:
+        shutil.rmtree(parts, ignore_errors=True)
+
+
+def _study(
+    template_ids: Sequence[str],
+    load: Callable[[str], Template],
+    tasks: list[TaskCase],
+    work_dir: Path,
+    parts: Path,
+    options: StudyOptions,
+    workers: int,
+    scheduler: str | None,
+    size: int,
+    progress: Progress | None,
+) -> StudyResult:
     row_jobs = [[load(i) for i in ids] for ids in chunked(list(template_ids), size)]
     done, total = 0, len(template_ids) + (len(tasks) if options.fuse > 1 else 0)
     with open_executor(tasks, workers=workers, scheduler=scheduler) as (executor, shared, ahead):
@@ -103,7 +125,6 @@ def run_study(
         sorted(parts.glob("rows-*.jsonl")) + sorted(parts.glob("fused-*.jsonl")), cells_path
     )
     plans_path = join_plans(sorted(parts.glob("plans-*.npz")), work_dir / "plans.npz")
-    shutil.rmtree(parts, ignore_errors=True)
     return StudyResult(
         cells_path,
         plans_path,

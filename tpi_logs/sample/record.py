@@ -19,6 +19,7 @@ import numpy as np
 
 from tpi_logs import __version__
 from tpi_logs.errors import TpiError
+from tpi_logs.lifetime import pool_worker
 from tpi_logs.logs.formats import LogFormat
 from tpi_logs.logs.messages import header, points
 from tpi_logs.logs.schemas import typestore
@@ -267,7 +268,11 @@ def write_sample_set(out_dir: Path, jobs: Sequence[Job],
     workers = workers or min(len(jobs), os.cpu_count() or 1)
     args = [(out_dir, job) for job in jobs]
     done: list[Written] = []
-    with ProcessPoolExecutor(workers) if workers > 1 else contextlib.nullcontext() as pool:
+    with (
+        ProcessPoolExecutor(workers, initializer=pool_worker)
+        if workers > 1
+        else contextlib.nullcontext() as pool
+    ):
         for written in pool.map(_run, args) if pool else map(_run, args):
             done.append(written)
             if progress:
