@@ -98,8 +98,6 @@ def _colour(where: Path, name: str, value: Any) -> ColourClass:
     return ColourClass.around(name, (value[0], value[1], value[2]))
 
 
-MAX_TOLERANCE_MS = 10_000.0
-"""The widest pairing tolerance a config may set (10 s; frames further apart are no pair)."""
 MAX_GAP_LIMIT = 100_000
 SOURCES = ("auto", "images", "tracker")
 
