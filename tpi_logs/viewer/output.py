@@ -174,6 +174,14 @@ def _listening(bind: str, port: int) -> bool:
         return False
 
 
+def _last_line(path: Path) -> str:
+    try:
+        lines = path.read_text(encoding="utf-8", errors="replace").strip().splitlines()
+    except OSError:
+        return ""
+    return lines[-1].strip() if lines else ""
+
+
 def serve(
     build: Builder,
     *,
@@ -198,18 +206,23 @@ def serve(
         rrd = save_rrd(
             save if save is not None else Path(folder) / "view.rrd", build, overwrite=overwrite
         )
-        with terminate_on_signals():
-            server = subprocess.Popen(
+        server_log = open(Path(folder) / "server.log", "wb")  # noqa: SIM115 - closed below
+        with terminate_on_signals(), server_log:
+            server = subprocess.Popen(  # its own banner names other URLs: kept out of the terminal
                 serve_command(rrd, bind=bind, port=port, web_port=web_port),
+                stdout=server_log,
+                stderr=subprocess.STDOUT,
                 preexec_fn=die_with_parent if sys.platform.startswith("linux") else None,
             )
             try:
                 deadline = time.monotonic() + startup_timeout
                 while not _listening(bind, web_port):
                     if server.poll() is not None:
+                        said = _last_line(Path(folder) / "server.log")
                         raise OutputError(
                             f"{bind}:{web_port}",
-                            f"the rerun server exited ({server.returncode}) before it listened",
+                            f"the rerun server exited ({server.returncode}) before it listened"
+                            + (f": {said}" if said else ""),
                         )
                     if time.monotonic() > deadline:
                         raise OutputError(
