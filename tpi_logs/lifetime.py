@@ -39,7 +39,15 @@ def die_with_parent(sig: int = signal.SIGTERM) -> None:
 
 
 def pool_worker(initializer: Callable[..., Any] | None = None, *args: Any) -> None:
-    """A pool initializer: die with the parent, leave Ctrl-C to it, then run ``initializer``."""
+    """A pool initializer: die with the parent, leave Ctrl-C to it, then run ``initializer``.
+
+    A forked worker inherits the parent's Python handlers (:func:`terminate_on_signals` turns
+    SIGTERM into ``SystemExit``, which a pool worker would catch in its task and outlive):
+    SIGTERM and SIGHUP go back to their default, ending the worker.
+    """
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, signal.SIG_DFL)
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if initializer is not None:
