@@ -19,8 +19,8 @@ and y are the largest ratios of mean arc-length MSD over the sets.
 
     python benchmarks/bench_realdemos.py [--data ../shared/realdemos] [--pairs N] [--sets a,b]
 
-``--pairs N`` uses N evenly spread ordered pairs per set (default 20, a few minutes on two
-cores; ``--pairs 0`` is the full protocol, about 10 minutes, almost all of it in the peers).
+``--pairs N`` uses N evenly spread ordered pairs per set (default 20; ``--pairs 0`` is the full
+protocol); the time is almost all the peers' (ProMP's EM fit above all).
 The fused plans and ProMP run for every task demo those pairs touch.
 """
 
