@@ -488,7 +488,11 @@ def demo(
 
     from tpi_logs.pipeline import BUNDLED_LOGS, run_demo
 
-    with Progress(console=Console(stderr=True), transient=True) as bar:
+    console = Console(stderr=True)
+    if not console.is_terminal:  # no bar to draw: stderr stays clean for the one-line errors
+        run_demo(out, logs or BUNDLED_LOGS, echo=typer.echo)
+        return
+    with Progress(console=console, transient=True) as bar:
         task = bar.add_task("", total=None)
 
         def progress(step: str, done: int, total: int) -> None:
