@@ -77,3 +77,24 @@ def test_a_bad_choice_is_refused_before_any_work(
     assert result.returncode == 1
     assert result.stderr.startswith(f"error: {flag}") and result.stderr.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("args", "problem"),
+    [
+        (("plan", "--task", "x.mcap", "--top", "abc"), "tpi-logs plan: Invalid value for '--top'"),
+        (("plan", "--bogus"), "tpi-logs plan: No such option: --bogus"),
+        (("nosuch",), "tpi-logs: No such command 'nosuch'"),
+    ],
+)
+def test_a_usage_error_is_one_line_and_exit_2(args: tuple[str, ...], problem: str) -> None:
+    result = tpi(*args)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {problem}"), result.stderr
+    assert lines[0].endswith("--help')") and result.stdout == ""
+
+
+def test_no_arguments_prints_the_help() -> None:
+    result = tpi()
+    assert result.returncode == 0 and "Usage: tpi-logs" in result.stdout

@@ -588,18 +588,43 @@ TRACEBACK_VAR = "TPI_LOGS_TRACEBACK"
 
 
 def run() -> None:
-    """Console entry point: any error becomes one line on stderr and exit code 1.
+    """Console entry point: any error becomes one line on stderr and a non-zero exit code.
 
+    Usage errors (an unknown option, a value of the wrong type) exit 2, everything else 1.
     ``$TPI_LOGS_TRACEBACK=1`` lets errors that are not the user's (a bug) raise with their
     traceback instead.
     """
     try:
-        _type_labels(typer.main.get_command(app))()
-    except (TpiError, OSError, sqlite3.Error, MemoryError) as exc:
-        typer.echo(f"error: {error_line(exc)}", err=True)
-        sys.exit(1)
+        command = _type_labels(typer.main.get_command(app))
+        code = command.main(prog_name="tpi-logs", standalone_mode=False)
+    except typer.Abort:
+        typer.echo("error: aborted", err=True)
+        sys.exit(130)
     except Exception as exc:
-        if os.environ.get(TRACEBACK_VAR):
+        if _is_usage_error(exc):
+            _usage_error(exc)
+        if not isinstance(exc, TpiError | OSError | sqlite3.Error | MemoryError) and os.environ.get(
+            TRACEBACK_VAR
+        ):
             raise
         typer.echo(f"error: {error_line(exc)}", err=True)
         sys.exit(1)
+    sys.exit(code or 0)
+
+
+def _is_usage_error(exc: BaseException) -> bool:
+    """Click's (typer's) usage errors: they carry a message to format and an exit code."""
+    return hasattr(exc, "format_message") and hasattr(exc, "exit_code")
+
+
+def _usage_error(exc: Any) -> None:
+    """One line naming the command and the problem, exit 2; no arguments at all: the help."""
+    message = " ".join(exc.format_message().split())
+    ctx = getattr(exc, "ctx", None)
+    if not message and ctx is not None:
+        typer.echo(ctx.get_help())
+        sys.exit(0)
+    where = f"{ctx.command_path}: " if ctx is not None else ""
+    hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+    typer.echo(f"error: {where}{message}{hint}", err=True)
+    sys.exit(exc.exit_code)
