@@ -20,7 +20,7 @@ from tpi_logs.evaluation.cases import StudyOptions, TaskCase
 from tpi_logs.evaluation.cells import Cell, failed, measure, new_cell, record_adjustment
 from tpi_logs.evaluation.geometry import with_3d
 from tpi_logs.evaluation.runner import shared_value
-from tpi_logs.imitation.correspond import EVIDENCE
+from tpi_logs.imitation.correspond import weakest
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import imitate_batch
 from tpi_logs.imitation.select import TemplateScore, fusion_weights, score_template
@@ -108,8 +108,10 @@ def fused_cell(task: TaskCase, templates: Sequence[Template], options: StudyOpti
         return failed(cell, next(s.problem for s in scores if not s.usable))
     weights = fusion_weights(scores)
     cell["score"] = float(np.mean(weights))
-    weakest = max(scores, key=lambda s: EVIDENCE.index(s.evidence))
-    cell.update(evidence=weakest.evidence, confidence=min(s.confidence for s in scores))
+    cell.update(
+        evidence=weakest(s.evidence for s in scores),
+        confidence=min(s.confidence for s in scores),
+    )
     made = {}
     try:
         for camera in CAMERAS:

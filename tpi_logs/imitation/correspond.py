@@ -16,7 +16,7 @@ moved with the resting arm). ``fallback=False`` keeps only verified feature matc
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -57,6 +57,13 @@ CONFIDENCE: dict[Evidence, float] = {
 """Confidence of a plan by the evidence it rests on, in [0, 1]: the share of such plans with
 R² > 0.7 (left camera, time basis) in the sample world's 75×75 study (5163, 70 and 392 cells; no
 cell there rested on the start pairs alone, whose value is a prior). A prior, not a guarantee."""
+
+
+def weakest(evidence: Iterable[Evidence]) -> Evidence:
+    """The least reliable of several evidence tiers (``"start"`` when there are none)."""
+    return max(evidence, key=EVIDENCE.index, default="start")
+
+
 RELAXED_RATIO = 0.95
 """Lowe's ratio of the relaxed matching tier (mutual check and RANSAC as in the strict one)."""
 
@@ -469,12 +476,10 @@ def _ladder(
     if relaxed.k >= min_pairs and relaxed.verified > minimal:
         relaxed.evidence, relaxed.problem = "relaxed", problem
         return relaxed
-    return _layout(template, task, camera, t_side, k_side, strict, problem, min_separation)
+    return _layout(camera, t_side, k_side, strict, problem, min_separation)
 
 
 def _layout(
-    template: Scene,
-    task: Scene,
     camera: str,
     t_side: _Side,
     k_side: _Side,
@@ -505,7 +510,7 @@ def _layout(
         camera=camera,
         template_points=template_points[keep],
         task_points=task_points[keep],
-        roles=all_roles.astype(np.uint8)[keep],
+        roles=all_roles[keep],
         template_index=np.full(k, -1, dtype=np.int64)[keep],
         task_index=np.full(k, -1, dtype=np.int64)[keep],
         checked=np.zeros(k, dtype=bool)[keep],

@@ -12,7 +12,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tpi_logs.errors import TpiError
-from tpi_logs.imitation.correspond import EVIDENCE, Correspondence, Evidence, correspond
+from tpi_logs.imitation.correspond import (
+    EVIDENCE,
+    Correspondence,
+    Evidence,
+    correspond,
+    weakest,
+)
 from tpi_logs.imitation.warp import fit_warp
 from tpi_logs.template import CAMERAS, Scene, Template
 
@@ -64,8 +70,7 @@ class TemplateScore:
     @property
     def evidence(self) -> Evidence:
         """The weakest evidence any camera's correspondence rests on (``correspond.EVIDENCE``)."""
-        found = [c.correspondence.evidence for c in self.cameras.values()] or ["start"]
-        return max(found, key=EVIDENCE.index)
+        return weakest(c.correspondence.evidence for c in self.cameras.values())
 
     @property
     def confidence(self) -> float:

@@ -22,7 +22,13 @@ from tpi_logs.choices import BASES, METRICS, ROUTES, SPACES, Route, Space, check
 from tpi_logs.errors import InvalidArgumentError, NoTemplateError, TpiError
 from tpi_logs.imitation.adjust import Obstacle, Waypoint
 from tpi_logs.imitation.cloud import check_cloud
-from tpi_logs.imitation.correspond import EVIDENCE, Correspondence, Evidence, correspond_3d
+from tpi_logs.imitation.correspond import (
+    EVIDENCE,
+    Correspondence,
+    Evidence,
+    correspond_3d,
+    weakest,
+)
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan, imitate
 from tpi_logs.imitation.select import TemplateScore, fusion_weights, rank_key, score_templates
@@ -380,8 +386,7 @@ def _fused(
     plan = _assemble(
         task, ids, scores[0], options, stamps, paths, plans, corrs, constraints, hand=hand
     )
-    weakest = max(scores, key=lambda s: EVIDENCE.index(s.evidence))
-    plan.evidence = max(plan.evidence, weakest.evidence, key=EVIDENCE.index)
+    plan.evidence = weakest([plan.evidence, *(s.evidence for s in scores)])
     plan.confidence = min(plan.confidence, *(s.confidence for s in scores))
     return plan
 
@@ -426,11 +431,11 @@ def _assemble(
             warnings.append(f"{name}: obstacle {i} not cleared")
     if not np.isfinite(path_3d).all():
         warnings.append(f"{int(np.isnan(path_3d[..., 0]).sum())} plan points do not triangulate")
-    weakest = max(corrs.values(), key=lambda c: EVIDENCE.index(c.evidence))
-    if weakest.evidence != "features":
+    least = max(corrs.values(), key=lambda c: EVIDENCE.index(c.evidence))
+    if least.evidence != "features":
         warnings.append(
-            f"the plan rests on the {weakest.evidence} evidence (confidence "
-            f"{weakest.confidence:.2f}), not on verified feature matches: {weakest.problem}"
+            f"the plan rests on the {least.evidence} evidence (confidence "
+            f"{least.confidence:.2f}), not on verified feature matches: {least.problem}"
         )
     return TaskPlan(
         template_ids=ids,
@@ -448,8 +453,8 @@ def _assemble(
         calibration=task.calibration,
         constraints=constraints,
         warnings=warnings,
-        evidence=weakest.evidence,
-        confidence=weakest.confidence,
+        evidence=least.evidence,
+        confidence=least.confidence,
     )
 
 
