@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from functools import cache
 
 from tpi_logs.logs.schemas import msgdef, ros1_msgdef, typestore
 
@@ -47,8 +48,10 @@ class Schema:
         return self.schema_encoding or ("ros1msg" if self.encoding == "ros1" else "ros2msg")
 
 
+@cache
 def schema_for(msgtype: str, encoding: str) -> Schema:
-    """The contract's own schema of ``msgtype`` in ``encoding``."""
+    """The contract's own schema of ``msgtype`` in ``encoding`` (made once per type: the
+    definition hash costs a millisecond)."""
     if encoding == "ros1":
         definition, md5 = ros1_msgdef(msgtype)
         return Schema(msgtype, encoding, definition, md5)

@@ -260,6 +260,23 @@ class LogWriter:
         if msgtype == DEMO_INFO:
             self.set_metadata(LABELS_METADATA, demo_info_labels(message))
 
+    def write_cdr(self, topic: str, msgtype: str, data: bytes, stamp_ns: int) -> None:
+        """Write a message of ``msgtype`` given as its CDR bytes (e.g. built by
+        :class:`tpi_logs.logs.cdr.CdrBuilder`), converted for the format as :meth:`write` does."""
+        types = typestore()
+        if msgtype not in types.types:
+            raise LogError(self.path, f"unknown message type {msgtype}")
+        if msgtype == DEMO_INFO:  # the labels metadata needs the decoded message
+            self.write(topic, msgtype, types.deserialize_cdr(data, msgtype), stamp_ns)
+            return
+        if self.format.encoding == "ros1":
+            try:
+                data = types.cdr_to_ros1(data, msgtype)
+            except Exception as exc:
+                raise LogError(self.path, f"{topic}: not CDR of {msgtype}: {exc}") from exc
+        channel = self._channel(topic, schema_for(msgtype, self.format.encoding))
+        self._backend.write(channel, int(stamp_ns), data)  # type: ignore[union-attr]
+
     def write_raw(self, message: Message) -> None:
         """Copy a message read by :class:`~tpi_logs.logs.read.LogReader` byte for byte.
 

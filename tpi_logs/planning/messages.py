@@ -15,7 +15,8 @@ import numpy as np
 
 from tpi_logs import __version__
 from tpi_logs.imitation.correspond import WORLD, Correspondence
-from tpi_logs.logs.messages import header, points, time_msg
+from tpi_logs.logs.cdr import CdrBuilder, float64_bytes
+from tpi_logs.logs.messages import header, points
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.planning.task import TaskPlan
 from tpi_logs.template import CAMERAS, MARKER_RGB, Calibration
@@ -30,11 +31,11 @@ CONTROL_RGBA = (0.1, 0.6, 1.0, 1.0)
 
 @dataclass(frozen=True)
 class Outgoing:
-    """One message to write: topic, type, the typestore object, log time."""
+    """One message to write: topic, type, the typestore object (or its CDR bytes), log time."""
 
     topic: str
     msgtype: str
-    message: object
+    message: object  # a typestore object, or ``bytes``: the message already serialised as CDR
     stamp_ns: int
 
 
@@ -42,19 +43,9 @@ def _t() -> Any:
     return typestore().types
 
 
-def _color(rgba: tuple[float, float, float, float]) -> object:
-    r, g, b, a = rgba
-    return _t()["foxglove_msgs/msg/Color"](r=r, g=g, b=b, a=a)
-
-
 def _marker_rgba(name: str) -> tuple[float, float, float, float]:
     r, g, b = MARKER_RGB.get(name, (255, 255, 255))
     return (r / 255, g / 255, b / 255, 1.0)
-
-
-def _points2(xy: np.ndarray) -> list[object]:
-    point2 = _t()["foxglove_msgs/msg/Point2"]
-    return [point2(x=float(x), y=float(y)) for x, y in xy if np.isfinite(x) and np.isfinite(y)]
 
 
 def _pose(stamp_ns: int, frame_id: str, xyz: np.ndarray) -> object:
@@ -75,59 +66,60 @@ def step_clouds(plan: TaskPlan, camera: str, cal: Calibration) -> list[np.ndarra
     return [project(s, cal) if s.shape[-1] == 3 else s for s in steps]
 
 
+def _finite(xy: np.ndarray) -> np.ndarray:
+    """The rows of ``(n, 2)`` pixels whose x and y are both finite (what an overlay can draw)."""
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    return xy[np.isfinite(xy).all(axis=1)]
+
+
+def _points_annotation(
+    out: CdrBuilder, stamp_ns: int, kind: int, xy: np.ndarray, rgba: bytes, fill: bytes, size: float
+) -> None:
+    """One ``PointsAnnotation`` (no per-point colours) into ``out``."""
+    out.time(stamp_ns).uint8(kind).structs(xy).float64s(rgba).count(0).float64s(fill)
+    out.float64(size)
+
+
 def annotations(plan: TaskPlan, camera: str, cal: Calibration) -> Iterator[Outgoing]:
     """Per step: every marker's planned path, the step's cloud and positions, the task's control
-    points, in raw px of ``camera``, stamped along the plan's timeline."""
-    t = _t()
-    points_type, circle_type, text_type = (
-        t[f"foxglove_msgs/msg/{n}"]
-        for n in ("PointsAnnotation", "CircleAnnotation", "TextAnnotation")
-    )
+    points, in raw px of ``camera``, stamped along the plan's timeline.
+
+    Each message is ``foxglove_msgs/msg/ImageAnnotations`` built as CDR bytes from the arrays
+    (the paths and control points every step repeats are made once per camera).
+    """
     raw = distort_points(plan.paths[camera], cal)  # (p, m, 2)
-    clouds = [_points2(distort_points(c, cal)) for c in step_clouds(plan, camera, cal)]
+    clouds = step_clouds(plan, camera, cal)
+    sizes = [len(c) for c in clouds]
+    flat = distort_points(np.concatenate(clouds) if clouds else np.zeros((0, 2)), cal)
+    raw_clouds = np.split(flat, np.cumsum(sizes)[:-1]) if clouds else []
     corr = plan.correspondences.get(camera)
     control = distort_points(corr.task_points, cal) if corr is not None else np.zeros((0, 2))
-    colours = [_marker_rgba(n) for n in plan.marker_names]
+    colours = [float64_bytes(*_marker_rgba(n)) for n in plan.marker_names]
     topic = f"{ROOT}/{camera}/annotations"
-    # what every step repeats is built once: the marker paths' and control points' Point2s
-    paths = [_points2(raw[:, m]) for m in range(len(colours))]
-    control_points = _points2(control)
+    paths = [_finite(raw[:, m]) for m in range(len(colours))]
+    control_points = _finite(control)
+    clear, cloud_rgba, control_rgba = (
+        float64_bytes(*c) for c in ((0, 0, 0, 0), CLOUD_RGBA, CONTROL_RGBA)
+    )
+    white, shade = float64_bytes(1, 1, 1, 1), float64_bytes(0, 0, 0, 0.5)
+    label_at = float64_bytes(4.0, 12.0)
     for step, stamp in enumerate(plan.stamps):
-        when = time_msg(int(stamp))
-        shapes = [
-            points_type(
-                timestamp=when, type=3, points=paths[m], outline_color=_color(c),
-                outline_colors=[], fill_color=_color((0, 0, 0, 0)), thickness=1.0,
-            )
-            for m, c in enumerate(colours)
-        ]  # fmt: skip
-        for xy, rgba, size in (
-            (clouds[step], CLOUD_RGBA, 1.0),
-            (control_points, CONTROL_RGBA, 3.0),
-        ):
-            shapes.append(
-                points_type(
-                    timestamp=when, type=1, points=xy, outline_color=_color(rgba),
-                    outline_colors=[], fill_color=_color(rgba), thickness=size,
-                )
-            )  # fmt: skip
-        circles = [
-            circle_type(
-                timestamp=when, position=_points2(raw[step, m : m + 1])[0], diameter=6.0,
-                thickness=1.5, fill_color=_color((0, 0, 0, 0)), outline_color=_color(c),
-            )
-            for m, c in enumerate(colours)
-            if np.isfinite(raw[step, m]).all()
-        ]  # fmt: skip
-        label = text_type(
-            timestamp=when, position=t["foxglove_msgs/msg/Point2"](x=4.0, y=12.0),
-            text=f"plan {plan.template_id} step {step}", font_size=10.0,
-            text_color=_color((1, 1, 1, 1)), background_color=_color((0, 0, 0, 0.5)),
-        )  # fmt: skip
-        message = t["foxglove_msgs/msg/ImageAnnotations"](
-            circles=circles, points=shapes, labels=[label]
-        )
-        yield Outgoing(topic, "foxglove_msgs/msg/ImageAnnotations", message, int(stamp))
+        when = int(stamp)
+        out = CdrBuilder()
+        seen = [m for m in range(len(colours)) if np.isfinite(raw[step, m]).all()]
+        out.count(len(seen))  # circles: the step's marker positions
+        for m in seen:
+            out.time(when).float64s(raw[step, m].astype("<f8").tobytes()).float64(6.0).float64(1.5)
+            out.float64s(clear).float64s(colours[m])
+        out.count(len(colours) + 2)  # points: the marker paths, the cloud, the control points
+        for m, rgba in enumerate(colours):
+            _points_annotation(out, when, 3, paths[m], rgba, clear, 1.0)
+        _points_annotation(out, when, 1, _finite(raw_clouds[step]), cloud_rgba, cloud_rgba, 1.0)
+        _points_annotation(out, when, 1, control_points, control_rgba, control_rgba, 3.0)
+        out.count(1)  # labels
+        out.time(when).float64s(label_at).string(f"plan {plan.template_id} step {step}")
+        out.float64(10.0).float64s(white).float64s(shade)
+        yield Outgoing(topic, "foxglove_msgs/msg/ImageAnnotations", out.data(), when)
 
 
 def path_messages(plan: TaskPlan, frame_id: str, prefix: str = ROOT) -> Iterator[Outgoing]:

@@ -55,5 +55,8 @@ def write_planned_log(task_path: Path, out_path: Path, task_plan: TaskPlan, *, f
             if not (labelled and name == LABELS_METADATA):  # copying DemoInfo rewrote it
                 writer.set_metadata(name, data)
         for out in plan_messages(task_plan):
-            writer.write(out.topic, out.msgtype, out.message, out.stamp_ns)
+            if isinstance(out.message, bytes):
+                writer.write_cdr(out.topic, out.msgtype, out.message, out.stamp_ns)
+            else:
+                writer.write(out.topic, out.msgtype, out.message, out.stamp_ns)
     return out_path
