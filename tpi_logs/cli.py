@@ -10,17 +10,23 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.console import Console
 
 from tpi_logs import __version__
 from tpi_logs.atomic import check_output
 from tpi_logs.choices import MARKER_SOURCES, ROUTES, SPACES, check
 from tpi_logs.errors import InvalidArgumentError, LogError, TpiError
-from tpi_logs.store import TemplateStore, default_store_path, template_details
-from tpi_logs.store_console import print_details, print_templates, removed_line
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # the commands import what they use: `--help` loads neither numpy nor rich
     from tpi_logs.ingest.config import IngestConfig
+    from tpi_logs.store import TemplateStore
+
+
+def default_store_path() -> Path:
+    """The store of ``--store`` when it is not given (see ``tpi_logs.store``)."""
+    from tpi_logs.store import default_store_path as default
+
+    return default()
+
 
 app = typer.Typer(
     name="tpi-logs",
@@ -64,6 +70,8 @@ JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON for scripts
 
 
 def _open_store(store: Path | None) -> TemplateStore:
+    from tpi_logs.store import TemplateStore
+
     return TemplateStore(store or default_store_path(), create=False)
 
 
@@ -76,6 +84,8 @@ def templates_list(
     as_json: JsonOption = False,
 ) -> None:
     """List the stored templates as a table."""
+    from tpi_logs.store_console import print_templates
+
     with _open_store(store) as opened:
         summaries = opened.summaries(experiment)
     print_templates(summaries, opened.path, typer.echo, as_json=as_json)
@@ -88,6 +98,9 @@ def templates_show(
     as_json: JsonOption = False,
 ) -> None:
     """Show one template: provenance, labels, calibration, path and feature counts by role."""
+    from tpi_logs.store import template_details
+    from tpi_logs.store_console import print_details
+
     with _open_store(store) as opened:
         details = template_details(opened.get(template_id))
     print_details(details, typer.echo, as_json=as_json)
@@ -111,6 +124,8 @@ def templates_rm(
 
     Removing more than one asks first, unless --yes; without a terminal to ask, --yes is needed.
     """
+    from tpi_logs.store_console import removed_line
+
     ids = list(template_ids or [])
     if every == bool(ids):
         raise TpiError("templates rm: give template ids, or --all (not both)")
@@ -276,6 +291,8 @@ def ingest(
     ] = None,
 ) -> None:
     """Turn logs of stereo demonstrations into templates in the store (idempotent)."""
+    from rich.console import Console
+
     from tpi_logs.ingest.console import ingest_with_progress, outcomes_json, print_outcomes
     from tpi_logs.ingest.run import FAILED
 
@@ -311,6 +328,8 @@ def info(
 ) -> None:
     """Show a log's topics with counts, which of them ingest would use and how, and the plan a
     planned log holds."""
+    from rich.console import Console
+
     from tpi_logs.ingest.console import info_json, print_info
     from tpi_logs.ingest.info import describe
     from tpi_logs.ingest.planned import planned_summary
@@ -484,6 +503,7 @@ def demo(
     ] = False,
 ) -> None:
     """The whole pipeline in one go: ingest, plan a task, cross-validate, a rerun recording."""
+    from rich.console import Console
     from rich.progress import Progress
 
     from tpi_logs.pipeline import BUNDLED_LOGS, run_demo

@@ -10,6 +10,7 @@ from __future__ import annotations
 import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import IO, Any
 
@@ -29,7 +30,7 @@ from ruamel.yaml import YAML
 from tpi_logs.closing import Closing
 from tpi_logs.errors import LogError
 from tpi_logs.logs.formats import LogFormat, Message, Schema, schema_for
-from tpi_logs.logs.schemas import parse_definition, ros1_typestore, typestore
+from tpi_logs.logs.schemas import msgdef, parse_definition, ros1_msgdef, ros1_typestore, typestore
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
@@ -178,6 +179,29 @@ def detect_format(path: Path) -> LogFormat:
     if head == BAG1_MAGIC:
         return LogFormat.ROS1
     raise LogError(path, "not a log: neither MCAP, ROS 1 bag nor ROS 2 bag folder")
+
+
+@cache
+def _differing_type(definition: str, msgtype: str, definition_encoding: str, encoding: str) -> str:
+    """The first type a log's embedded ``definition`` of ``msgtype`` defines otherwise than the
+    contract ("" when none does). Checked once per distinct text; the contract's own text (what
+    tpi-logs writes) is the contract without parsing it."""
+    ros1 = encoding == "ros1"
+    try:
+        own = ros1_msgdef(msgtype)[0] if ros1 else msgdef(msgtype)
+    except KeyError:  # not a type of the contract in this encoding
+        own = None
+    if definition == own:
+        return ""
+    ours = ros1_typestore() if ros1 else typestore()
+    try:
+        theirs = parse_definition(definition, msgtype, definition_encoding)
+    except Exception:  # a definition rosbags cannot parse: nothing to compare, trust the name
+        theirs = {}
+    for name, (_, fields) in theirs.items():
+        if name in ours.fielddefs and _fields(fields) != _fields(ours.fielddefs[name][1]):
+            return name
+    return ""
 
 
 class LogReader(Closing):
@@ -403,16 +427,13 @@ class LogReader(Closing):
         """Refuse to decode a topic whose embedded definition differs from the contract's."""
         if topic in self._checked:
             return
-        ours = ros1_typestore() if schema.encoding == "ros1" else typestore()
-        try:
-            theirs = parse_definition(schema.definition, schema.msgtype, schema.definition_encoding)
-        except Exception:  # a definition rosbags cannot parse: nothing to compare, trust the name
-            theirs = {}
-        for name, (_, fields) in theirs.items():
-            if name in ours.fielddefs and _fields(fields) != _fields(ours.fielddefs[name][1]):
-                raise LogError(
-                    self.path, f"{topic}: the log's definition of {name} differs from the contract"
-                )
+        name = _differing_type(
+            schema.definition, schema.msgtype, schema.definition_encoding, schema.encoding
+        )
+        if name:
+            raise LogError(
+                self.path, f"{topic}: the log's definition of {name} differs from the contract"
+            )
         self._checked.add(topic)
 
     def decode(self, message: Message) -> object:
