@@ -22,11 +22,12 @@ from functools import cache
 import numpy as np
 
 from tpi_logs.choices import ROUTES, Route, check
-from tpi_logs.compiled import compiled
+from tpi_logs.compiled import compiled, on_warm_up, ready
 from tpi_logs.imitation.cloud import Cloud, box_offsets
 
 _QUANTUM = 2.0**-20  # first-step costs are rounded to this (grid² units) to keep sums exact
 _FAR = 1e300  # cost of a non-candidate box cell; finite so that 0·_FAR stays 0
+_NUMPY_STEPS = 4000  # N·p up to which routes take numpy while the kernels compile
 
 
 def route(
@@ -48,14 +49,19 @@ def route(
     if p == 1:
         return start[:, None].copy(), np.zeros(N)
     offsets = cloud.offsets
-    first = _first_costs(base, start, cloud.grid, offsets)  # (N, c), grid² units
+    # Until the kernels are compiled (or loaded from numba's cache) in the background, a few
+    # routes take the numpy twins of the kernels (same arithmetic, same results).
+    small = N * p <= _NUMPY_STEPS
+    fast = ready(wait=not small)
+    first = (_first_costs if fast else _first_costs_numpy)(base, start, cloud.grid, offsets)
     if method == "dp":
         order = _fortran(cloud.half, d)
-        cost, cells = dp_kernel(first, base, valid, offsets, order, lengths)
+        dp = dp_kernel if fast else _dp_numpy
+        cost, cells = dp(first, base, valid, offsets, order, lengths)
     else:
         steps = np.diff(base, axis=1).astype(float)  # (N, p-1, d), integers
         cost, cells = _single(first, steps, ~valid, offsets, lengths)
-    path = _assemble(base, cells, offsets, cloud.grid, start, lengths)
+    path = (_assemble if fast else _assemble_numpy)(base, cells, offsets, cloud.grid, start, lengths)
     return path, cost * cloud.grid**2
 
 
@@ -73,13 +79,30 @@ def _first_costs(base, start, grid, offsets):  # pragma: no cover - compiled
     c = offsets.shape[0]
     out = np.empty((N, c))
     for n in range(N):
-        for j in range(c):
-            total = 0.0
-            for a in range(d):
-                gap = (base[n, 1, a] + offsets[j, a]) - start[n, a] / grid
-                total += gap * gap
-            out[n, j] = np.rint(total / _QUANTUM) * _QUANTUM
+        first_row(base[n, 1], start[n], grid, offsets, out[n])
     return out
+
+
+@compiled
+def first_row(cell, start, grid, offsets, out):  # pragma: no cover - compiled
+    """``out`` (c,): squared steps, in grid² rounded to ``_QUANTUM``, from ``start`` (d,) to the
+    box cells around ``cell`` (d,) (step 1's base)."""
+    c, d = offsets.shape
+    for j in range(c):
+        total = 0.0
+        for a in range(d):
+            gap = (cell[a] + offsets[j, a]) - start[a] / grid
+            total += gap * gap
+        out[j] = np.rint(total / _QUANTUM) * _QUANTUM
+
+
+def _first_costs_numpy(base, start, grid, offsets):
+    """``_first_costs`` in numpy: the same operations in the same order."""
+    total = np.zeros((len(start), len(offsets)))
+    for a in range(start.shape[1]):
+        gap = (base[:, 1, None, a] + offsets[None, :, a]) - start[:, None, a] / grid
+        total += gap * gap
+    return np.rint(total / _QUANTUM) * _QUANTUM
 
 
 @compiled
@@ -89,13 +112,32 @@ def _assemble(base, cells, offsets, grid, start, lengths):  # pragma: no cover -
     N, p, d = base.shape
     path = np.empty((N, p, d))
     for n in range(N):
-        last = min(lengths[n], p) - 1
-        path[n, 0] = start[n]
-        for step in range(1, last + 1):
-            for a in range(d):
-                path[n, step, a] = grid * (base[n, step, a] + offsets[cells[n, step - 1], a])
-        for step in range(last + 1, p):
-            path[n, step] = path[n, last]
+        assemble_row(base[n], cells[n], offsets, grid, start[n], lengths[n], path[n])
+    return path
+
+
+@compiled
+def assemble_row(base, cells, offsets, grid, start, length, path):  # pragma: no cover
+    """One route of ``_assemble`` into ``path`` (p, d)."""
+    p, d = base.shape
+    last = min(length, p) - 1
+    path[0] = start
+    for step in range(1, last + 1):
+        for a in range(d):
+            path[step, a] = grid * (base[step, a] + offsets[cells[step - 1], a])
+    for step in range(last + 1, p):
+        path[step] = path[last]
+
+
+def _assemble_numpy(base, cells, offsets, grid, start, lengths):
+    """``_assemble`` in numpy."""
+    N, p, _ = base.shape
+    path = np.empty(base.shape)
+    path[:, 0] = start
+    path[:, 1:] = grid * (base[:, 1:] + offsets[cells])
+    last = np.minimum(lengths, p) - 1
+    pad = np.arange(p)[None, :] > last[:, None]
+    path[pad] = np.repeat(path[np.arange(N), last], p - 1 - last, axis=0)
     return path
 
 
@@ -110,62 +152,157 @@ def dp_kernel(  # pragma: no cover - compiled
 ) -> tuple[np.ndarray, np.ndarray]:
     """The ``"dp"`` route kernel (public so benchmarks can read its numba cache stats).
 
-    Exact Viterbi, route by route over each step's valid cells in Fortran order (invalid
-    cells never win, so dropping them keeps the passes' tie-breaks: among equal costs the first
-    in Fortran order wins). Cell positions are integers (grid units), so every sum is exact.
-    Returns the cost (N,) in grid² and the chosen cell (N, p-1) per step."""
+    Returns the cost (N,) in grid² and the chosen cell (N, p-1) per step (``dp_row``)."""
     N, p, c = valid.shape
-    d = offsets.shape[1]
     total = np.empty(N)
     chosen = np.empty((N, p - 1), np.int64)
-    names = np.empty((p, c), np.int64)  # names[l, j]: C index of step l's j-th valid cell
-    counts = np.empty(p, np.int64)
-    back = np.empty((p, c), np.int64)  # back[l, j]: best previous cell (its j) of cell j
-    where = np.empty((2, d, c))  # positions of the previous and this step's valid cells
-    cost = np.empty((2, c))  # cheapest route to each of those cells
+    work = dp_work(p, c, offsets.shape[1])
     for n in range(N):
-        end = max(min(lengths[n], p), 2) - 1
-        for step in range(1, end + 1):
-            now = step % 2
-            w = 0
-            for f in range(c):
-                if valid[n, step, order[f]]:
-                    names[step, w] = order[f]
-                    for a in range(d):
-                        where[now, a, w] = base[n, step, a] + offsets[order[f], a]
-                    w += 1
-            counts[step] = w
-            if step == 1:
-                for j in range(w):
-                    cost[1, j] = first[n, names[1, j]]
-                continue
-            was = 1 - now
-            for j in range(w):
-                best = np.inf
-                arg = 0
-                for i in range(counts[step - 1]):
-                    move = 0.0
-                    for a in range(d):
-                        gap = where[now, a, j] - where[was, a, i]
-                        move += gap * gap
-                    value = cost[was, i] + move
-                    if value < best:
-                        best = value
-                        arg = i
-                cost[now, j] = best
-                back[step, j] = arg
-        final = cost[end % 2]
-        cur = 0
-        for j in range(1, counts[end]):
-            if final[j] < final[cur]:
-                cur = j
-        total[n] = final[cur]
-        for step in range(end, p):  # steps past the route's end repeat its last cell
-            chosen[n, step - 1] = names[end, cur]
-        for step in range(end, 1, -1):
-            cur = back[step, cur]
-            chosen[n, step - 2] = names[step - 1, cur]
+        total[n] = dp_row(first[n], base[n], valid[n], offsets, order, lengths[n], chosen[n], work)
     return total, chosen
+
+
+@compiled
+def dp_work(p, c, d):  # pragma: no cover - compiled
+    """Scratch arrays of ``dp_row`` for routes of up to p steps over c box cells."""
+    names = np.empty((p, c), np.int64)  # names[l, j]: C index of step l's j-th valid cell
+    back = np.empty((p, c), np.int64)  # back[l, j]: best previous cell (its j) of cell j
+    where = np.empty((2, d, c))  # offsets of the previous and this step's valid cells
+    cost = np.empty((2, c))  # cheapest route to each of those cells
+    best = np.empty(c)
+    arg = np.empty(c, np.int64)
+    return names, back, where, cost, best, arg
+
+
+@compiled
+def dp_row(first, base, valid, offsets, order, length, chosen, work):  # pragma: no cover
+    """Exact Viterbi of one route: ``first`` (c,) step-1 costs, ``base`` (p, d), ``valid``
+    (p, c); writes the chosen cell of each step into ``chosen`` (p-1,), returns the cost (grid²).
+
+    Each step's valid cells are taken in Fortran order (invalid cells never win, so dropping them
+    keeps the tie-breaks: among equal costs the first in Fortran order wins). The relaxation runs
+    previous cell by previous cell over all cells of the step, a strict ``<`` keeping the first
+    minimum; cell positions are integers (grid units), so every sum is exact."""
+    names, back, where, cost, best, arg = work
+    p, c = valid.shape
+    d = offsets.shape[1]
+    end = max(min(length, p), 2) - 1
+    counts_prev = 0
+    for step in range(1, end + 1):
+        now = step % 2
+        was = 1 - now
+        w = 0
+        for f in range(c):
+            o = order[f]
+            if valid[step, o]:
+                names[step, w] = o
+                for a in range(d):
+                    where[now, a, w] = offsets[o, a]
+                w += 1
+        if step == 1:
+            for j in range(w):
+                cost[1, j] = first[names[1, j]]
+            counts_prev = w
+            continue
+        for j in range(w):
+            best[j] = np.inf
+        if d == 2:
+            e0s = base[step, 0] - base[step - 1, 0]
+            e1s = base[step, 1] - base[step - 1, 1]
+            for i in range(counts_prev):
+                ci = cost[was, i]
+                e0 = e0s - where[was, 0, i]
+                e1 = e1s - where[was, 1, i]
+                for j in range(w):
+                    g0 = where[now, 0, j] + e0
+                    g1 = where[now, 1, j] + e1
+                    v = ci + g0 * g0 + g1 * g1
+                    if v < best[j]:
+                        best[j] = v
+                        arg[j] = i
+        else:
+            e0s = base[step, 0] - base[step - 1, 0]
+            e1s = base[step, 1] - base[step - 1, 1]
+            e2s = base[step, 2] - base[step - 1, 2]
+            for i in range(counts_prev):
+                ci = cost[was, i]
+                e0 = e0s - where[was, 0, i]
+                e1 = e1s - where[was, 1, i]
+                e2 = e2s - where[was, 2, i]
+                for j in range(w):
+                    g0 = where[now, 0, j] + e0
+                    g1 = where[now, 1, j] + e1
+                    g2 = where[now, 2, j] + e2
+                    v = ci + g0 * g0 + g1 * g1 + g2 * g2
+                    if v < best[j]:
+                        best[j] = v
+                        arg[j] = i
+        for j in range(w):
+            cost[now, j] = best[j]
+            back[step, j] = arg[j]
+        counts_prev = w
+    final = end % 2
+    cur = 0
+    for j in range(1, counts_prev):
+        if cost[final, j] < cost[final, cur]:
+            cur = j
+    total = cost[final, cur]
+    for step in range(end, p):  # steps past the route's end repeat its last cell
+        chosen[step - 1] = names[end, cur]
+    for step in range(end, 1, -1):
+        cur = back[step, cur]
+        chosen[step - 2] = names[step - 1, cur]
+    return total
+
+
+def _dp_numpy(first, base, valid, offsets, order, lengths) -> tuple[np.ndarray, np.ndarray]:
+    """``dp_kernel`` in numpy, for a few routes: one min-plus reduction per step over each
+    step's valid cells in Fortran order (padded with cost inf), first minimum on ties."""
+    N, p, c = valid.shape
+    keep = valid[:, :, order]  # (N, p, c) in Fortran order
+    counts = keep.sum(-1)
+    width = int(counts.max())
+    rank = np.argsort(~keep, axis=-1, kind="stable")[..., :width]  # valid cells first
+    cells = order[rank]  # (N, p, w) C indices of each step's valid cells, padded
+    pad = np.where(np.arange(width) < counts[..., None], 0.0, np.inf)  # (N, p, w)
+    where = (base[:, :, None, :] + offsets[cells]).astype(float)  # (N, p, w, d) grid units
+    rows = np.arange(N)
+    ends = np.maximum(np.minimum(lengths, p), 2) - 1
+    cost = first[rows[:, None], cells[:, 1]] + pad[:, 1]
+    back = np.zeros((N, p, width), np.int64)
+    for step in range(2, int(ends.max()) + 1):
+        gap = where[:, step, None, :, :] - where[:, step - 1, :, None, :]  # (N, w', w, d)
+        terms = cost[:, :, None] + (gap * gap).sum(-1)  # (N, w', w)
+        arg = terms.argmin(1)
+        new = np.take_along_axis(terms, arg[:, None], 1)[:, 0] + pad[:, step]
+        live = (step <= ends)[:, None]
+        cost = np.where(live, new, cost)
+        back[:, step] = arg
+    best = cost.argmin(1)
+    total = cost[rows, best]
+    chosen = np.empty((N, p - 1), np.int64)
+    for n in range(N):
+        cur, end = int(best[n]), int(ends[n])
+        chosen[n, end - 1 :] = cells[n, end, cur]
+        for step in range(end, 1, -1):
+            cur = int(back[n, step, cur])
+            chosen[n, step - 2] = cells[n, step - 1, cur]
+    return total, chosen
+
+
+def _warm_up() -> None:
+    """Compile (or load from numba's cache) the route kernels on a tiny problem."""
+    cloud_base = np.zeros((1, 3, 2), np.int64)
+    valid = np.ones((1, 3, 9), bool)
+    offsets = box_offsets(1, 2)
+    start = np.zeros((1, 2))
+    lengths = np.full(1, 3, np.int64)
+    first = _first_costs(cloud_base, start, 1.0, offsets)
+    cost, cells = dp_kernel(first, cloud_base, valid, offsets, _fortran(1, 2), lengths)
+    _assemble(cloud_base, cells, offsets, 1.0, start, lengths)
+
+
+on_warm_up(_warm_up)
 
 
 def _norm2(x: np.ndarray) -> np.ndarray:
