@@ -20,7 +20,9 @@ import numpy as np
 
 from tpi_logs.choices import ADJUSTS, KERNELS, ROUTES, Adjust, Kernel, Route
 from tpi_logs.choices import check as check_choice
+from tpi_logs.compiled import ready
 from tpi_logs.errors import InvalidArgumentError
+from tpi_logs.imitation import fast
 from tpi_logs.imitation.adjust import (
     Check,
     Obstacle,
@@ -29,10 +31,12 @@ from tpi_logs.imitation.adjust import (
     check_constraints,
     spread_shift,
 )
-from tpi_logs.imitation.cloud import Cloud, candidate_cloud
+from tpi_logs.imitation.cloud import Cloud, candidate_cloud, check_cloud
 from tpi_logs.imitation.route import route
 from tpi_logs.imitation.warp import Warp, WarpBatch, fit_warps
 
+_FAST = True  # plan on the compiled core when it handles the options (tests turn it off)
+_NUMPY_STEPS = 4000  # routed steps up to which a batch takes numpy while the kernels compile
 _NONE = np.zeros(0, bool)
 _NONE.flags.writeable = False
 
@@ -305,27 +309,111 @@ def _tasks(
 
 
 def _solve(tasks: list[_Task], results: list[dict], lam, kernel, radius, grid, method) -> None:
-    """Warp, cloud and route a padded batch of tasks; results go into ``results``."""
+    """Warp, cloud and route a padded batch of tasks; results go into ``results``.
+
+    The compiled core (``fast.solve``) plans the ``"dp"`` routes once its kernels are ready; the
+    items it leaves (degenerate warps, bad values) and the other options take the numpy path.
+    """
+    padded = _pad(tasks)
+    paths, lengths = padded[0], padded[1]
+    m, d = paths.shape[2:]
+    if not (_FAST and method == "dp" and np.isfinite(lam) and lam >= 0):
+        return _solve_numpy(tasks, results, padded, lam, kernel, radius, grid, method)
+    if not ready(wait=len(tasks) * m * paths.shape[1] > _NUMPY_STEPS):
+        return _solve_numpy(tasks, results, padded, lam, kernel, radius, grid, method)
+    check_cloud(radius, grid, d)
+    n, P = paths.shape[:2]
+    starts = np.full((n, m, d), np.nan)
+    shifts, shift_of = [], np.full(n, -1, np.int64)
+    for i, t in enumerate(tasks):
+        if t.start is not None:
+            starts[i] = t.start.reshape(m, d)
+        if t.shifts:
+            shift_of[i] = len(shifts)
+            shifts.append(np.zeros((P, d)))
+            shifts[-1][: lengths[i]] = spread_shift(int(lengths[i]), t.shifts)
+    out = fast.solve(
+        paths,
+        lengths,
+        padded[2],
+        padded[3],
+        padded[4],
+        np.array(shifts).reshape(len(shifts), P, d),
+        shift_of,
+        starts,
+        lam,
+        kernel == "linear",
+        radius,
+        grid,
+    )
+    ok = out["ok"]
+    mask = np.arange(padded[2].shape[1])[None, :] < padded[4][:, None]
+    warps = WarpBatch(
+        out["centre"],
+        out["scale"],
+        out["control"],
+        out["weights"],
+        out["affine"],
+        mask,
+        out["energy"],
+        ["tps"] * n,
+        [()] * n,
+        kernel,
+    )
+    solved = _Solved(warps, out["base"].swapaxes(1, 2), out["valid"].swapaxes(1, 2), grid, radius)
+    routed, mapped, cost = out["path"], out["mapped"], out["cost"]
+    for i in np.flatnonzero(ok):
+        t, p, res = tasks[i], lengths[i], results[i]
+        res["path"] = routed[i, :p]
+        res["mapped"] = mapped[i, :p]
+        res["cost"] = cost[i]
+        res["solved"] = solved
+        res["index"] = i
+        res["source"] = t.source
+        res["target"] = t.target
+    if not ok.all():
+        rest = np.flatnonzero(~ok)
+        again = [tasks[i] for i in rest]
+        _solve_numpy(
+            again, [results[i] for i in rest], _pad(again), lam, kernel, radius, grid, method
+        )
+    return None
+
+
+def _pad(tasks: list[_Task]) -> tuple[np.ndarray, ...]:
+    """Padded paths (n, P, m, d) (past each length its last point), lengths (n,), control points
+    (n, K, d) (past each count 0) and counts (n,) of a batch; NaN or inf in a path raises."""
     n = len(tasks)
     m, d = tasks[0].path.shape[1:]
-    lengths = np.array([len(t.path) for t in tasks])
-    counts = np.array([len(t.source) for t in tasks])
+    lengths = np.array([len(t.path) for t in tasks], np.int64)
+    counts = np.array([len(t.source) for t in tasks], np.int64)
     P, K = lengths.max(), counts.max()
-    paths = np.empty((n, P, m, d))
-    src = np.zeros((n, K, d))
-    dst = np.zeros((n, K, d))
-    for i, t in enumerate(tasks):
-        paths[i, : lengths[i]] = t.path
-        src[i, : counts[i]] = t.source
-        dst[i, : counts[i]] = t.target
-    if lengths.min() < P:
-        pad = np.arange(P)[None, :] >= lengths[:, None]
-        paths[pad] = paths[np.arange(n), lengths - 1].repeat(P - lengths, axis=0)
+    if n == 1:
+        paths, src, dst = tasks[0].path[None], tasks[0].source[None], tasks[0].target[None]
+    else:
+        paths = np.empty((n, P, m, d))
+        src = np.zeros((n, K, d))
+        dst = np.zeros((n, K, d))
+        for i, t in enumerate(tasks):
+            paths[i, : lengths[i]] = t.path
+            src[i, : counts[i]] = t.source
+            dst[i, : counts[i]] = t.target
+        if lengths.min() < P:
+            pad = np.arange(P)[None, :] >= lengths[:, None]
+            paths[pad] = paths[np.arange(n), lengths - 1].repeat(P - lengths, axis=0)
     bad = ~np.isfinite(paths).all((1, 2, 3))
     if bad.any():
         raise InvalidArgumentError(
             f"template path {int(np.flatnonzero(bad)[0])}: contains NaN or inf"
         )
+    return paths, lengths, src, dst, counts
+
+
+def _solve_numpy(tasks, results, padded, lam, kernel, radius, grid, method) -> None:
+    """``_solve`` one numpy call at a time over the whole batch: the oracle of the fast path."""
+    paths, lengths, src, dst, counts = padded
+    n, P, m, d = paths.shape
+    K = src.shape[1]
     warps = fit_warps(src, dst, np.arange(K)[None, :] < counts[:, None], lam=lam, kernel=kernel)
     mapped = warps.apply(paths.reshape(n, P * m, d)).reshape(n, P, m, d)
     for i, t in enumerate(tasks):

@@ -61,7 +61,8 @@ def route(
     else:
         steps = np.diff(base, axis=1).astype(float)  # (N, p-1, d), integers
         cost, cells = _single(first, steps, ~valid, offsets, lengths)
-    path = (_assemble if fast else _assemble_numpy)(base, cells, offsets, cloud.grid, start, lengths)
+    assemble = _assemble if fast else _assemble_numpy
+    path = assemble(base, cells, offsets, cloud.grid, start, lengths)
     return path, cost * cloud.grid**2
 
 
@@ -75,9 +76,8 @@ def _fortran(half: int, d: int) -> np.ndarray:
 def _first_costs(base, start, grid, offsets):  # pragma: no cover - compiled
     """(N, c) squared steps from the sub-grid start to each cell of step 1, in grid² units,
     rounded to ``_QUANTUM`` so that every later sum is exact."""
-    N, d = start.shape
-    c = offsets.shape[0]
-    out = np.empty((N, c))
+    N = start.shape[0]
+    out = np.empty((N, offsets.shape[0]))
     for n in range(N):
         first_row(base[n, 1], start[n], grid, offsets, out[n])
     return out
@@ -157,75 +157,85 @@ def dp_kernel(  # pragma: no cover - compiled
     total = np.empty(N)
     chosen = np.empty((N, p - 1), np.int64)
     work = dp_work(p, c, offsets.shape[1])
+    names, counts = work[0], work[1]
     for n in range(N):
-        total[n] = dp_row(first[n], base[n], valid[n], offsets, order, lengths[n], chosen[n], work)
+        for step in range(p):
+            w = 0
+            for f in range(c):
+                if valid[n, step, order[f]]:
+                    names[step, w] = order[f]
+                    w += 1
+            counts[step] = w
+        total[n] = dp_row(first[n], base[n], offsets, lengths[n], chosen[n], work)
     return total, chosen
 
 
 @compiled
 def dp_work(p, c, d):  # pragma: no cover - compiled
-    """Scratch arrays of ``dp_row`` for routes of up to p steps over c box cells."""
-    names = np.empty((p, c), np.int64)  # names[l, j]: C index of step l's j-th valid cell
+    """Scratch arrays of ``dp_row`` for routes of up to p steps over c box cells; the caller
+    fills the first two, ``names`` (p, c) and ``counts`` (p,): the C indices of each step's
+    valid cells in Fortran order, and how many there are."""
+    names = np.empty((p, c), np.int64)
+    counts = np.empty(p, np.int64)
     back = np.empty((p, c), np.int64)  # back[l, j]: best previous cell (its j) of cell j
     where = np.empty((2, d, c))  # offsets of the previous and this step's valid cells
     cost = np.empty((2, c))  # cheapest route to each of those cells
     best = np.empty(c)
-    arg = np.empty(c, np.int64)
-    return names, back, where, cost, best, arg
+    arg = np.empty(c)  # float, so that the relaxation's selects vectorise
+    return names, counts, back, where, cost, best, arg
 
 
 @compiled
-def dp_row(first, base, valid, offsets, order, length, chosen, work):  # pragma: no cover
-    """Exact Viterbi of one route: ``first`` (c,) step-1 costs, ``base`` (p, d), ``valid``
-    (p, c); writes the chosen cell of each step into ``chosen`` (p-1,), returns the cost (grid²).
+def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - compiled
+    """Exact Viterbi of one route: ``first`` (c,) step-1 costs, ``base`` (p, d), each step's
+    valid cells in ``work`` (``dp_work``); writes the chosen cell of each step into ``chosen``
+    (p-1,) and returns the cost (grid²).
 
-    Each step's valid cells are taken in Fortran order (invalid cells never win, so dropping them
-    keeps the tie-breaks: among equal costs the first in Fortran order wins). The relaxation runs
+    Cells are taken in Fortran order (invalid cells never win, so dropping them keeps the
+    tie-breaks: among equal costs the first in Fortran order wins). The relaxation runs
     previous cell by previous cell over all cells of the step, a strict ``<`` keeping the first
-    minimum; cell positions are integers (grid units), so every sum is exact."""
-    names, back, where, cost, best, arg = work
-    p, c = valid.shape
+    minimum (branch-free selects). Cell positions are integers (grid units), so every sum is
+    exact."""
+    names, counts, back, where, cost, best, arg = work
+    p = base.shape[0]
     d = offsets.shape[1]
     end = max(min(length, p), 2) - 1
-    counts_prev = 0
     for step in range(1, end + 1):
         now = step % 2
         was = 1 - now
-        w = 0
-        for f in range(c):
-            o = order[f]
-            if valid[step, o]:
-                names[step, w] = o
-                for a in range(d):
-                    where[now, a, w] = offsets[o, a]
-                w += 1
+        w = counts[step]
+        for j in range(w):
+            for a in range(d):
+                where[now, a, j] = offsets[names[step, j], a]
         if step == 1:
             for j in range(w):
                 cost[1, j] = first[names[1, j]]
-            counts_prev = w
             continue
         for j in range(w):
             best[j] = np.inf
         if d == 2:
             e0s = base[step, 0] - base[step - 1, 0]
             e1s = base[step, 1] - base[step - 1, 1]
-            for i in range(counts_prev):
+            for i in range(counts[step - 1]):
                 ci = cost[was, i]
+                fi = float(i)
                 e0 = e0s - where[was, 0, i]
                 e1 = e1s - where[was, 1, i]
                 for j in range(w):
                     g0 = where[now, 0, j] + e0
                     g1 = where[now, 1, j] + e1
                     v = ci + g0 * g0 + g1 * g1
-                    if v < best[j]:
-                        best[j] = v
-                        arg[j] = i
+                    was_best = best[j]
+                    better = v < was_best
+                    best[j] = v if better else was_best
+                    arg[j] = fi if better else arg[j]
         else:
             e0s = base[step, 0] - base[step - 1, 0]
             e1s = base[step, 1] - base[step - 1, 1]
             e2s = base[step, 2] - base[step - 1, 2]
-            for i in range(counts_prev):
+            for i in range(counts[step - 1]):
                 ci = cost[was, i]
+                fi = float(i)
                 e0 = e0s - where[was, 0, i]
                 e1 = e1s - where[was, 1, i]
                 e2 = e2s - where[was, 2, i]
@@ -234,16 +244,16 @@ def dp_row(first, base, valid, offsets, order, length, chosen, work):  # pragma:
                     g1 = where[now, 1, j] + e1
                     g2 = where[now, 2, j] + e2
                     v = ci + g0 * g0 + g1 * g1 + g2 * g2
-                    if v < best[j]:
-                        best[j] = v
-                        arg[j] = i
+                    was_best = best[j]
+                    better = v < was_best
+                    best[j] = v if better else was_best
+                    arg[j] = fi if better else arg[j]
         for j in range(w):
             cost[now, j] = best[j]
-            back[step, j] = arg[j]
-        counts_prev = w
+            back[step, j] = np.int64(arg[j])
     final = end % 2
     cur = 0
-    for j in range(1, counts_prev):
+    for j in range(1, counts[end]):
         if cost[final, j] < cost[final, cur]:
             cur = j
     total = cost[final, cur]
@@ -258,7 +268,7 @@ def dp_row(first, base, valid, offsets, order, length, chosen, work):  # pragma:
 def _dp_numpy(first, base, valid, offsets, order, lengths) -> tuple[np.ndarray, np.ndarray]:
     """``dp_kernel`` in numpy, for a few routes: one min-plus reduction per step over each
     step's valid cells in Fortran order (padded with cost inf), first minimum on ties."""
-    N, p, c = valid.shape
+    N, p, _ = valid.shape
     keep = valid[:, :, order]  # (N, p, c) in Fortran order
     counts = keep.sum(-1)
     width = int(counts.max())
@@ -298,7 +308,7 @@ def _warm_up() -> None:
     start = np.zeros((1, 2))
     lengths = np.full(1, 3, np.int64)
     first = _first_costs(cloud_base, start, 1.0, offsets)
-    cost, cells = dp_kernel(first, cloud_base, valid, offsets, _fortran(1, 2), lengths)
+    _, cells = dp_kernel(first, cloud_base, valid, offsets, _fortran(1, 2), lengths)
     _assemble(cloud_base, cells, offsets, 1.0, start, lengths)
 
 

@@ -1,0 +1,230 @@
+"""The compiled planner core against its oracle, the numpy path: same routes, paths within 1e-9.
+
+Every test plans the same problems twice, once with the compiled core (``fast.solve``, checked
+to have run) and once on the numpy path (``plan._FAST`` off), and compares every field of the
+plans. Random and hypothesis-generated problems cover 2-D and 3-D, several markers, batches of
+different lengths and control point counts, λ, both kernels, starts, waypoints and obstacles
+with both IPA rules; degenerate control points and the single-pass route fall back.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tpi_logs import Obstacle, Plan, Waypoint, imitate, imitate_batch
+from tpi_logs.compiled import ready
+from tpi_logs.imitation import fast, plan
+from tpi_logs.imitation import route as route_module
+from tpi_logs.imitation.cloud import candidate_cloud
+
+SETTINGS = settings(max_examples=40, deadline=None)
+TOL = 1e-9
+
+
+@pytest.fixture(autouse=True)
+def compiled_kernels() -> None:
+    ready(wait=True)
+
+
+class Spy:
+    """Counts the items ``fast.solve`` planned (``ok``) and left to the numpy path."""
+
+    def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        self.planned = self.left = 0
+        solve = fast.solve
+
+        def spy(*args, **kwargs):
+            out = solve(*args, **kwargs)
+            self.planned += int(out["ok"].sum())
+            self.left += int((~out["ok"]).sum())
+            return out
+
+        monkeypatch.setattr(fast, "solve", spy)
+
+
+def both(monkeypatch: pytest.MonkeyPatch, run) -> tuple[list[Plan], list[Plan], Spy]:
+    """``run()`` (a list of plans) on the compiled core, then on the numpy path."""
+    spy = Spy(monkeypatch)
+    quick = run()
+    with monkeypatch.context() as patch:
+        patch.setattr(plan, "_FAST", False)
+        slow = run()
+    return quick, slow, spy
+
+
+def assert_same(quick: Plan, slow: Plan) -> None:
+    """Routes equal step for step (the start within TOL), every other field within TOL."""
+    np.testing.assert_array_equal(quick.path[1:], slow.path[1:])
+    np.testing.assert_allclose(quick.path[:1], slow.path[:1], rtol=0, atol=TOL)
+    np.testing.assert_allclose(quick.mapped, slow.mapped, rtol=0, atol=TOL)
+    np.testing.assert_allclose(quick.cost, slow.cost, rtol=TOL, atol=TOL)
+    np.testing.assert_array_equal(quick.control_source, slow.control_source)
+    np.testing.assert_array_equal(quick.control_target, slow.control_target)
+    assert quick.ipa_iterations == slow.ipa_iterations
+    assert quick.converged == slow.converged
+    np.testing.assert_array_equal(quick.waypoints_met, slow.waypoints_met)
+    np.testing.assert_array_equal(quick.obstacles_clear, slow.obstacles_clear)
+    assert quick.warnings == slow.warnings
+    assert len(quick.routes) == len(slow.routes)
+    for a, b in zip(quick.routes, slow.routes, strict=True):
+        np.testing.assert_array_equal(a[1:], b[1:])
+        np.testing.assert_allclose(a[:1], b[:1], rtol=0, atol=TOL)
+    np.testing.assert_array_equal(quick.cloud.base, slow.cloud.base)
+    np.testing.assert_array_equal(quick.cloud.valid, slow.cloud.valid)
+    qw, sw = quick.warp, slow.warp
+    assert (qw.kind, qw.kernel, qw.warnings) == (sw.kind, sw.kernel, sw.warnings)
+    for name in ("centre", "control", "weights", "affine"):
+        np.testing.assert_allclose(getattr(qw, name), getattr(sw, name), rtol=1e-9, atol=TOL)
+    assert qw.scale == pytest.approx(sw.scale, rel=1e-12)
+    assert quick.bending_energy == pytest.approx(slow.bending_energy, rel=1e-7, abs=TOL)
+    x = np.random.default_rng(0).uniform(-1, 1, (5, qw.dim)) * qw.scale + qw.centre
+    np.testing.assert_allclose(qw.apply(x), sw.apply(x), rtol=0, atol=TOL * max(1, qw.scale))
+
+
+def problem(rng: np.random.Generator, d: int, m: int, p: int, k: int, unit: float):
+    """A wavy template path (p, m, d) or (p, d), k control points and a perturbed task."""
+    t = np.linspace(0.0, 1.0, p)[:, None]
+    start, goal = rng.uniform(10, 60, d), rng.uniform(120, 200, d)
+    wave = rng.normal(0, 15, d) * np.sin(np.pi * t * rng.uniform(1, 3))
+    path = start + t * (goal - start) + wave
+    path = path[:, None] + rng.normal(0, 5, (1, m, d)) if m > 1 else path
+    points = np.vstack([start, goal, rng.uniform(0, 220, (k - 2, d))])
+    task = points + rng.normal(0, 6, points.shape) + rng.uniform(-15, 15, d)
+    return path * unit, points * unit, task * unit
+
+
+@pytest.mark.parametrize("d", [2, 3])
+@pytest.mark.parametrize("kernel", ["thin_plate_spline", "linear"])
+def test_random_batches_equal_the_numpy_path(monkeypatch, d: int, kernel: str) -> None:
+    rng = np.random.default_rng(d)
+    unit = 1.0 if d == 2 else 1e-3
+    for m in (1, 3):
+        items = [
+            problem(rng, d, m, int(rng.integers(1, 40)), int(rng.integers(d + 1, 12)), unit)
+            for _ in range(12)
+        ]
+        lam = float(rng.choice([0.0, 0.5]))
+        paths, points, tasks = zip(*items, strict=True)
+
+        def run(paths=paths, points=points, tasks=tasks, lam=lam):
+            return imitate_batch(
+                paths, points, tasks, lam=lam, kernel=kernel, radius=2 * unit, grid=unit
+            )
+
+        quick, slow, spy = both(monkeypatch, run)
+        assert spy.planned == len(items) and spy.left == 0
+        for a, b in zip(quick, slow, strict=True):
+            assert_same(a, b)
+
+
+@st.composite
+def constrained(draw):
+    """A single plan with options drawn: dimension, markers, radius, grid, λ, kernel, start,
+    waypoints and obstacles near the path, IPA rule and cap."""
+    d = draw(st.sampled_from([2, 3]))
+    m = draw(st.sampled_from([1, 2]))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    unit = draw(st.sampled_from([1.0, 0.5, 1e-3]))
+    p = draw(st.integers(2, 50))
+    k = draw(st.integers(d + 1, 10))
+    path, points, task = problem(rng, d, m, p, k, unit)
+    hand = path if m == 1 else path[:, -1]
+    n_wp, n_ob = draw(st.integers(0, 2)), draw(st.integers(0, 2))
+    steps = rng.integers(0, p, n_wp + n_ob)
+    waypoints = [
+        Waypoint(hand[s] + rng.normal(0, 8 * unit, d), tolerance=float(rng.uniform(0.5, 3) * unit))
+        for s in steps[:n_wp]
+    ]
+    obstacles = [
+        Obstacle(hand[s] + rng.normal(0, 3 * unit, d), float(rng.uniform(2, 8) * unit))
+        for s in steps[n_wp:]
+    ]
+    start = None
+    if draw(st.booleans()):
+        start = task[0] + rng.normal(0, 2 * unit, d)
+        if m > 1:
+            start = np.tile(start, (m, 1))
+            start[0] = np.nan  # this marker keeps its warped start
+    options = dict(
+        waypoints=waypoints,
+        obstacles=obstacles,
+        start=start,
+        lam=draw(st.sampled_from([0.0, 0.1, 2.0])),
+        kernel=draw(st.sampled_from(["thin_plate_spline", "linear"])),
+        adjust=draw(st.sampled_from(["pair", "spread"])),
+        radius=draw(st.sampled_from([0.4, 1.0, 2.0, 3.5])) * unit,
+        grid=unit,
+        max_iterations=draw(st.integers(0, 6)),
+    )
+    return path, points, task, options
+
+
+@SETTINGS
+@given(case=constrained())
+def test_hypothesis_plans_with_waypoints_and_obstacles_equal_the_numpy_path(case) -> None:
+    path, points, task, options = case
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        quick, slow, spy = both(monkeypatch, lambda: [imitate(path, points, task, **options)])
+    assert spy.planned >= 1 and spy.left == 0
+    assert_same(quick[0], slow[0])
+
+
+def test_degenerate_control_points_fall_back_to_the_numpy_path(monkeypatch) -> None:
+    rng = np.random.default_rng(5)
+    path, points, task = problem(rng, 2, 1, 30, 6, 1.0)
+    line = np.outer(np.linspace(0, 1, 4), [100.0, 50.0]) + 10  # collinear
+    twice = np.vstack([points, points[2]])  # a duplicate template point
+    near = np.vstack([points[:3], points[:3] + 1e-8])  # near-duplicates: left to numpy
+    sources = [points, line, twice, near]
+    targets = [task, line + 3, np.vstack([task, task[2] + 1]), np.vstack([task[:3]] * 2)]
+    quick, slow, spy = both(monkeypatch, lambda: imitate_batch([path] * 4, sources, targets))
+    assert spy.planned == 1 and spy.left == 3
+    for a, b in zip(quick, slow, strict=True):
+        assert_same(a, b)
+    assert quick[1].warp.kind == "similarity" and quick[2].warnings
+
+
+def test_the_single_pass_route_takes_the_numpy_path(monkeypatch) -> None:
+    path, points, task = problem(np.random.default_rng(6), 2, 1, 40, 8, 1.0)
+    quick, slow, spy = both(monkeypatch, lambda: [imitate(path, points, task, route="single-pass")])
+    assert spy.planned == spy.left == 0
+    assert_same(quick[0], slow[0])
+
+
+def test_bad_values_raise_the_numpy_path_errors(monkeypatch) -> None:
+    path, points, task = problem(np.random.default_rng(7), 2, 1, 20, 6, 1.0)
+    with pytest.raises(ValueError, match="too fine"):
+        imitate(path * 1e12, points * 1e12, task * 1e12, grid=1e-6, radius=1e-6)
+    with pytest.raises(ValueError, match="radius"):
+        imitate(path, points, task, radius=100.0)
+    with pytest.raises(ValueError, match="NaN or inf"):
+        imitate(path, points, np.where(task == task[0, 0], np.inf, task))
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_the_numpy_twins_of_the_route_kernels_give_the_same_routes(d: int) -> None:
+    rng = np.random.default_rng(10 + d)
+    for _ in range(10):
+        n, p = int(rng.integers(1, 6)), int(rng.integers(2, 40))
+        grid = float(rng.choice([1.0, 0.7, 1e-3]))
+        mapped = np.cumsum(rng.normal(0, 1.5 * grid, (n, p, d)), axis=1)
+        cloud = candidate_cloud(mapped, grid * rng.uniform(0.3, 2.5), grid)
+        lengths = rng.integers(1, p + 1, n).astype(np.int64)
+        base, valid = np.ascontiguousarray(cloud.base), np.ascontiguousarray(cloud.valid)
+        start, offsets = np.ascontiguousarray(mapped[:, 0]), cloud.offsets
+        first = route_module._first_costs(base, start, grid, offsets)
+        np.testing.assert_array_equal(
+            first, route_module._first_costs_numpy(base, start, grid, offsets)
+        )
+        order = route_module._fortran(cloud.half, d)
+        cost, cells = route_module.dp_kernel(first, base, valid, offsets, order, lengths)
+        twin_cost, twin_cells = route_module._dp_numpy(first, base, valid, offsets, order, lengths)
+        np.testing.assert_array_equal(cost, twin_cost)
+        np.testing.assert_array_equal(cells, twin_cells)
+        np.testing.assert_array_equal(
+            route_module._assemble(base, cells, offsets, grid, start, lengths),
+            route_module._assemble_numpy(base, cells, offsets, grid, start, lengths),
+        )
