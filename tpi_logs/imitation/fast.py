@@ -150,8 +150,11 @@ def plan_kernel(  # pragma: no cover - compiled
                 if shift_of[b] >= 0:
                     for a in range(d):
                         point[a] += shifts[shift_of[b], step, a]
-                good &= cloud_cell(point, grid, room, half, base[b, mk, step],
-                                   valid[b, mk, step], names[step], valid_counts, step, sq)  # fmt: skip
+                cells = valid[b, mk, step]
+                good &= cloud_cell(
+                    point, grid, room, half, base[b, mk, step], cells, names[step], valid_counts,
+                    step, sq,
+                )  # fmt: skip
             if not good:
                 break
             for step in range(p, P):  # padded steps repeat the last real one
