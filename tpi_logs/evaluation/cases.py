@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +18,8 @@ import numpy as np
 from tpi_logs.choices import ROUTES, Route, check
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.cloud import check_cloud
+from tpi_logs.imitation.correspond import Matchable
+from tpi_logs.imitation.select import scene_sides
 from tpi_logs.template import CAMERAS, Labels, Scene, Template, hand_index
 
 MM = 1000.0
@@ -39,6 +41,20 @@ class TaskCase:
     scene: Scene
     human: dict[str, np.ndarray] | None
     own: str = ""
+    _sides: dict[str, Matchable] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+
+    def sides(self) -> dict[str, Matchable]:
+        """The scene's features prepared for matching (``select.scene_sides``), made once."""
+        if not self._sides:
+            self._sides.update(scene_sides(self.scene))
+        return self._sides
+
+    def cameras_key(self) -> tuple:
+        """What ``planning.task.camera_mismatch`` reads of the scene's cameras, as a dict key."""
+        cal = self.scene.calibration
+        return tuple((c.width, c.height, np.asarray(c.P).tobytes()) for c in (cal.left, cal.right))
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from tpi_logs.evaluation.runner import shared_value
 from tpi_logs.imitation.correspond import weakest
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import imitate_batch
-from tpi_logs.imitation.select import TemplateScore, fusion_weights, score_template
+from tpi_logs.imitation.select import TemplateScore, fusion_weights, scene_sides, score_pairs
 from tpi_logs.planning.task import camera_mismatch, obstacles_in, waypoints_in
 from tpi_logs.template import CAMERAS, Scene, Template, hand_index
 
@@ -37,12 +37,21 @@ class Chunk:
     plans: list[tuple[int, int, np.ndarray]] = field(default_factory=list)  # (in, out, (p, 2))
 
 
-def _score(template: Template, task: TaskCase) -> TemplateScore:
-    """The selection score of the template for the task, its correspondences per camera."""
-    score = score_template(template, task.scene)
-    if score.usable:
-        score.problem = camera_mismatch(template.scene.calibration, task.scene.calibration)
-    return score
+def _scores(template: Template, tasks: Sequence[TaskCase]) -> list[TemplateScore]:
+    """The selection score of the template for each task, its correspondences per camera: the
+    template's features prepared once, each task's once per process (``TaskCase.sides``)."""
+    t_sides = scene_sides(template.scene)
+    scores = score_pairs(
+        [(template, task.scene) for task in tasks], sides=[(t_sides, t.sides()) for t in tasks]
+    )
+    mismatch: dict[tuple, str] = {}  # camera_mismatch depends only on the task's cameras
+    for score, task in zip(scores, tasks, strict=True):
+        if score.usable:
+            key = task.cameras_key()
+            if key not in mismatch:
+                mismatch[key] = camera_mismatch(template.scene.calibration, task.scene.calibration)
+            score.problem = mismatch[key]
+    return scores
 
 
 def _start(scene: Scene, camera: str, hand: int) -> np.ndarray | None:
@@ -55,7 +64,7 @@ def template_row(
 ) -> tuple[list[Cell], list[tuple[int, int, np.ndarray]]]:
     """Cells of one template against every task: its single-template plans and the baseline."""
     hand = hand_index(template.marker_names)
-    scores = [_score(template, task) for task in tasks]
+    scores = _scores(template, tasks)
     usable = [j for j, s in enumerate(scores) if s.usable]
     cells = []
     for task, score in zip(tasks, scores, strict=True):
@@ -103,7 +112,7 @@ def fused_cell(task: TaskCase, templates: Sequence[Template], options: StudyOpti
     best = templates[0]
     cell = new_cell(best, task, "fused")
     cell["template"] = "+".join(t.id for t in templates)
-    scores = [_score(t, task) for t in templates]
+    scores = [_scores(t, [task])[0] for t in templates]
     if not all(s.usable for s in scores):
         return failed(cell, next(s.problem for s in scores if not s.usable))
     weights = fusion_weights(scores)

@@ -25,7 +25,7 @@ import numpy as np
 
 from tpi_logs.errors import InvalidArgumentError, NoTemplateError
 from tpi_logs.template import CAMERAS, MARKERS, Features, Role, Scene, hand_index
-from tpi_logs.vision.stereo import best_matches, descriptor_distances, stereo_match, triangulate
+from tpi_logs.vision.stereo import stereo_match, triangulate
 
 STEERING_ROLES: tuple[Role, ...] = (Role.TARGET, Role.WAYPOINT)
 """Feature roles that become control points; all others are left out of matching."""
@@ -136,16 +136,72 @@ def match_descriptors(
     template_desc: np.ndarray, task_desc: np.ndarray, *, ratio: float = 0.8, mutual: bool = True
 ) -> _Matches:
     """Nearest-neighbour matches that pass Lowe's ratio test and, optionally, the mutual check."""
-    distances = descriptor_distances(template_desc, task_desc)
-    i_ratio, _ = best_matches(distances, ratio=ratio, mutual=False)
-    i, j = best_matches(distances, ratio=ratio, mutual=mutual)
-    return _Matches(
-        i.astype(np.int64),
-        j.astype(np.int64),
-        distances[i, j],
-        ratio_rejected=len(template_desc) - len(i_ratio),
-        mutual_rejected=len(i_ratio) - len(i),
-    )
+    template = _Group.of(np.arange(len(template_desc)), template_desc)
+    task = _Group.of(np.arange(len(task_desc)), task_desc)
+    return _nearest(template, task).matches(ratio, mutual)
+
+
+@dataclass(frozen=True)
+class _Group:
+    """The features of one steering role of a ``Matchable``: their positions in its ``index``,
+    descriptors as float64 (n, L), twice those and their squared norms (n,), made once."""
+
+    rows: np.ndarray
+    descriptors: np.ndarray
+    twice: np.ndarray
+    squared: np.ndarray
+
+    @classmethod
+    def of(cls, rows: np.ndarray, descriptors: np.ndarray) -> _Group:
+        a = np.asarray(descriptors, dtype=np.float64)
+        return cls(rows, a, 2.0 * a, (a * a).sum(1))
+
+
+@dataclass(frozen=True)
+class _Nearest:
+    """Descriptor distances (n, m) of two groups and each row's nearest and second-nearest
+    column (``vision.stereo.best_matches``'s rule), shared by the strict and relaxed tiers."""
+
+    distances: np.ndarray
+    best: np.ndarray  # (n,) nearest column per row
+    ratio_of: np.ndarray  # (n,) nearest / second-nearest distance test operands (d1, d2)
+    second: np.ndarray
+    mutual: np.ndarray  # (n,) bool: the row is its nearest column's nearest row
+
+    def matches(self, ratio: float, mutual: bool) -> _Matches:
+        n = len(self.best)
+        if n == 0 or self.distances.shape[1] == 0:
+            empty = np.zeros(0, dtype=np.int64)
+            return _Matches(empty, empty, np.zeros(0), ratio_rejected=n, mutual_rejected=0)
+        passed = np.isfinite(self.ratio_of) & (self.ratio_of < ratio * self.second)
+        keep = passed & self.mutual if mutual else passed
+        i = np.flatnonzero(keep)
+        j = self.best[i]
+        ratio_kept = int(np.count_nonzero(passed))
+        return _Matches(
+            i.astype(np.int64),
+            j.astype(np.int64),
+            self.distances[i, j],
+            ratio_rejected=n - ratio_kept,
+            mutual_rejected=ratio_kept - len(i),
+        )
+
+
+def _nearest(a: _Group, b: _Group) -> _Nearest:
+    """``_Nearest`` of template group ``a`` (rows) against task group ``b`` (columns); the
+    distances are ``vision.stereo.descriptor_distances``, operation for operation."""
+    sq = a.squared[:, None] + b.squared[None, :] - a.twice @ b.descriptors.T
+    distances = np.sqrt(np.maximum(sq, 0.0))
+    n, m = distances.shape
+    if n == 0 or m == 0:
+        empty = np.zeros(n, dtype=np.intp)
+        return _Nearest(distances, empty, np.zeros(n), np.zeros(n), np.zeros(n, bool))
+    rows = np.arange(n)
+    best = np.argmin(distances, axis=1)
+    d1 = distances[rows, best]
+    d2 = np.partition(distances, 1, axis=1)[:, 1] if m > 1 else np.full(n, np.inf)
+    mutual = np.argmin(distances, axis=0)[best] == rows
+    return _Nearest(distances, best, d1, d2, mutual)
 
 
 def verify_matches(
@@ -245,6 +301,7 @@ def correspond(
     min_pairs: int = 3,
     fallback: bool = True,
     markers: Sequence[str] = MARKERS,
+    sides: tuple[Matchable, Matchable] | None = None,
 ) -> Correspondence:
     """Control point pairs template → task in one camera's image (the paper's k pairs).
 
@@ -254,6 +311,9 @@ def correspond(
     dropped (coincident control points make the thin-plate spline singular). Fewer than
     ``min_pairs`` pairs falls back to weaker evidence (module docstring) or, with
     ``fallback=False``, is a ``NoTemplateError``.
+
+    ``sides`` are the two scenes' ``matchable(scene, camera)``, when made once for many pairs
+    (the result is the same).
     """
     if camera not in CAMERAS:
         raise InvalidArgumentError(f"unknown camera {camera!r} (cameras: {', '.join(CAMERAS)})")
@@ -262,16 +322,19 @@ def correspond(
             raise InvalidArgumentError(
                 f"{name} scene has no features or start for the {camera} camera"
             )
-    t_all, k_all = template.features[camera], task.features[camera]
-    t_keep, k_keep = _steering(t_all), _steering(k_all)
+    t_side, k_side = sides or (matchable(template, camera), matchable(task, camera))
+    if t_side.camera != camera or k_side.camera != camera:
+        raise InvalidArgumentError(
+            f"sides of the {t_side.camera} and {k_side.camera} cameras for the {camera} camera"
+        )
     rejected = dict.fromkeys(REJECTION_REASONS, 0)
-    rejected["background"] = len(t_all) - len(t_keep)
+    rejected["background"] = len(t_side.features) - len(t_side.index)
     return _ladder(
         template,
         task,
         camera,
-        _Side(t_keep, t_all.points[t_keep], t_all),
-        _Side(k_keep, k_all.points[k_keep], k_all),
+        t_side,
+        k_side,
         rejected,
         ratio=ratio,
         mutual=mutual,
@@ -333,15 +396,42 @@ def correspond_3d(
 
 
 @dataclass(frozen=True)
-class _Side:
-    """One scene's matchable features: indices into ``features``, their positions (2-D or 3-D)."""
+class Matchable:
+    """One scene's steering features in one camera (or ``"world"``), ready to be matched.
 
+    Made once per scene by ``matchable`` and reused against every other scene (a study's row, a
+    task scored against every stored template). ``index`` (n,) indexes ``features``, ``points``
+    (n, d) are their positions (px, or metres in 3-D), ``roles`` (n,) their roles, ``groups``
+    each steering role's descriptors prepared for distances.
+    """
+
+    camera: str
     index: np.ndarray
     points: np.ndarray
     features: Features
+    roles: np.ndarray = field(init=False)
+    groups: dict[int, _Group] = field(init=False)
+
+    def __post_init__(self) -> None:
+        roles = self.features.roles[self.index]
+        object.__setattr__(self, "roles", roles)
+        groups = {}
+        for role in STEERING_ROLES:
+            rows = np.flatnonzero(roles == role)
+            groups[int(role)] = _Group.of(rows, self.features.descriptors[self.index[rows]])
+        object.__setattr__(self, "groups", groups)
 
 
-def _stereo_side(scene: Scene, max_dy: float) -> _Side:
+def matchable(scene: Scene, camera: str) -> Matchable:
+    """The steering features (TARGET, WAYPOINT) of ``scene`` in ``camera``, for ``correspond``."""
+    if camera not in scene.features:
+        raise InvalidArgumentError(f"the scene has no features for the {camera} camera")
+    features = scene.features[camera]
+    keep = _steering(features)
+    return Matchable(camera, keep, features.points[keep], features)
+
+
+def _stereo_side(scene: Scene, max_dy: float) -> Matchable:
     """The left steering features that have a stereo partner of the same role, triangulated."""
     left, right = scene.features["left"], scene.features["right"]
     li, ri = _steering(left), _steering(right)
@@ -357,15 +447,15 @@ def _stereo_side(scene: Scene, max_dy: float) -> _Side:
     a, b = a[same_role], b[same_role]
     xyz, _ = triangulate(left.points[li[a]], right.points[ri[b]], scene.calibration)
     seen = np.isfinite(xyz).all(1)
-    return _Side(li[a][seen], xyz[seen], left)
+    return Matchable(WORLD, li[a][seen], xyz[seen], left)
 
 
 def _assemble(
     template: Scene,
     task: Scene,
     camera: str,
-    t_side: _Side,
-    k_side: _Side,
+    t_side: Matchable,
+    k_side: Matchable,
     rejected: dict[str, int],
     *,
     ratio: float,
@@ -375,30 +465,38 @@ def _assemble(
     anchors: Sequence[str],
     markers: Sequence[str],
     min_separation: float,
+    nearest: dict[int, _Nearest],
 ) -> Correspondence:
-    """Match per role, verify, put the start pairs first, drop near twins."""
-    t_roles = t_side.features.roles[t_side.index]
-    k_roles = k_side.features.roles[k_side.index]
+    """Match per role, verify, put the start pairs first, drop near twins.
+
+    ``nearest`` keeps each role's descriptor distances for the next tier of the same pair."""
     found: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     minimal = minimal_sample(model, t_side.points.shape[1])
     candidates = 0
     for role in STEERING_ROLES:
-        ti, kj = np.flatnonzero(t_roles == role), np.flatnonzero(k_roles == role)
-        m = match_descriptors(
-            t_side.features.descriptors[t_side.index[ti]],
-            k_side.features.descriptors[k_side.index[kj]],
-            ratio=ratio,
-            mutual=mutual,
-        )
+        a, b = t_side.groups[role], k_side.groups[role]
+        if not (len(a.rows) and len(b.rows)):  # nothing to match: no feature passes the ratio
+            rejected["ratio"] += len(a.rows)
+            continue
+        if role not in nearest:
+            nearest[role] = _nearest(a, b)
+        m = nearest[role].matches(ratio, mutual)
         rejected["ratio"] += m.ratio_rejected
         rejected["mutual"] += m.mutual_rejected
-        i, j = ti[m.template_index], kj[m.task_index]
+        i, j = a.rows[m.template_index], b.rows[m.task_index]
         candidates += len(i)
         ok = verify_matches(t_side.points[i], k_side.points[j], model=model, threshold=threshold)
-        rejected["ransac"] += int(np.count_nonzero(~ok))
-        checked = np.full(int(ok.sum()), ok.sum() > minimal)
-        found.append((i[ok], j[ok], m.distance[ok], checked))
-    i, j, distance, checked = (np.concatenate(parts) for parts in zip(*found, strict=True))
+        kept = int(np.count_nonzero(ok))
+        rejected["ransac"] += len(ok) - kept
+        if kept:
+            found.append((i[ok], j[ok], m.distance[ok], np.full(kept, kept > minimal)))
+    if len(found) == 1:
+        i, j, distance, checked = found[0]
+    elif found:
+        i, j, distance, checked = (np.concatenate(parts) for parts in zip(*found, strict=True))
+    else:
+        i = j = np.zeros(0, dtype=np.int64)
+        distance, checked = np.zeros(0), np.zeros(0, dtype=bool)
     best_first = np.argsort(distance, kind="stable")
     i, j, checked = i[best_first], j[best_first], checked[best_first]
 
@@ -407,29 +505,30 @@ def _assemble(
     template_points = np.concatenate([s_template, t_side.points[i]])
     task_points = np.concatenate([s_task, k_side.points[j]])
     keep = distinct_pairs(template_points, task_points, min_separation)
-    rejected["duplicate"] = int(np.count_nonzero(~keep[n_start:]))
-    no_index = np.full(n_start, -1)
-    roles = np.concatenate([np.full(n_start, int(Role.START)), t_roles[i]]).astype(np.uint8)
-    result = Correspondence(
+    pairs = keep[n_start:]
+    i, j, checked = i[pairs], j[pairs], checked[pairs]
+    rejected["duplicate"] = len(pairs) - len(i)
+    starts = int(np.count_nonzero(keep[:n_start]))
+    none = np.full(starts, -1, dtype=np.int64)
+    return Correspondence(
         camera=camera,
         template_points=template_points[keep],
         task_points=task_points[keep],
-        roles=roles[keep],
-        template_index=np.concatenate([no_index, t_side.index[i]]).astype(np.int64)[keep],
-        task_index=np.concatenate([no_index, k_side.index[j]]).astype(np.int64)[keep],
-        checked=np.concatenate([np.zeros(n_start, bool), checked]).astype(bool)[keep],
+        roles=np.concatenate([np.full(starts, int(Role.START)), t_side.roles[i]]).astype(np.uint8),
+        template_index=np.concatenate([none, t_side.index[i]]).astype(np.int64),
+        task_index=np.concatenate([none, k_side.index[j]]).astype(np.int64),
+        checked=np.concatenate([np.zeros(starts, dtype=bool), checked]).astype(bool),
         candidates=candidates,
         rejected=rejected,
     )
-    return result
 
 
 def _ladder(
     template: Scene,
     task: Scene,
     camera: str,
-    t_side: _Side,
-    k_side: _Side,
+    t_side: Matchable,
+    k_side: Matchable,
     rejected: dict[str, int],
     *,
     ratio: float,
@@ -449,6 +548,7 @@ def _ladder(
         "anchors": anchors,
         "markers": markers,
         "min_separation": min_separation,
+        "nearest": {},
     }
     strict = _assemble(
         template, task, camera, t_side, k_side, rejected, ratio=ratio, mutual=mutual, **options
@@ -481,19 +581,17 @@ def _ladder(
 
 def _layout(
     camera: str,
-    t_side: _Side,
-    k_side: _Side,
+    t_side: Matchable,
+    k_side: Matchable,
     strict: Correspondence,
     problem: str,
     min_separation: float,
 ) -> Correspondence:
     """The start pairs plus, per steering role seen in both scenes, its features' median point."""
     n_start = int(np.count_nonzero(strict.template_index < 0))
-    t_roles = t_side.features.roles[t_side.index]
-    k_roles = k_side.features.roles[k_side.index]
     t_rows, k_rows, roles = [], [], []
     for role in STEERING_ROLES:
-        a, b = t_side.points[t_roles == role], k_side.points[k_roles == role]
+        a, b = t_side.points[t_side.roles == role], k_side.points[k_side.roles == role]
         if len(a) and len(b):
             t_rows.append(np.median(a, axis=0))
             k_rows.append(np.median(b, axis=0))
@@ -523,13 +621,28 @@ def _layout(
 
 def distinct_pairs(template_points: np.ndarray, task_points: np.ndarray, tol: float) -> np.ndarray:
     """Mask keeping each pair unless its template or task point is within ``tol`` of a kept one."""
-    keep = np.zeros(len(template_points), dtype=bool)
-    for n in range(len(template_points)):
-        kept_t, kept_k = template_points[keep], task_points[keep]
-        near_t = np.linalg.norm(kept_t - template_points[n], axis=1) < tol
-        near_k = np.linalg.norm(kept_k - task_points[n], axis=1) < tol
-        keep[n] = not (near_t.any() or near_k.any())
+    n = len(template_points)
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    near = (_distances(template_points) < tol) | (_distances(task_points) < tol)  # (n, n)
+    kept: list[int] = []
+    for row, close in enumerate(near.tolist()):
+        for k in kept:
+            if close[k]:
+                break
+        else:
+            kept.append(row)
+    keep = np.zeros(n, dtype=bool)
+    keep[kept] = True
     return keep
+
+
+def _distances(points: np.ndarray) -> np.ndarray:
+    """Euclidean distances (n, n) between the rows of ``points``, entry (i, j) = |p_i - p_j|
+    computed as ``np.linalg.norm(p_i - p_j)`` is."""
+    points = np.asarray(points, dtype=np.float64)
+    diff = points[:, None, :] - points[None, :, :]
+    return np.sqrt((diff * diff).sum(-1))
 
 
 def _steering(features: Features) -> np.ndarray:

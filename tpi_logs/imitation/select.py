@@ -6,7 +6,7 @@ template is named, and whose ranking ``--top N`` and ``--fuse K`` draw on.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,10 +16,12 @@ from tpi_logs.imitation.correspond import (
     EVIDENCE,
     Correspondence,
     Evidence,
+    Matchable,
     correspond,
+    matchable,
     weakest,
 )
-from tpi_logs.imitation.warp import fit_warp
+from tpi_logs.imitation.warp import fit_warp, fit_warps
 from tpi_logs.template import CAMERAS, Scene, Template
 
 MATCH_SCALE = 5.0
@@ -98,17 +100,57 @@ def score_template(
     and target must be bent, beyond an affine map, to fit the template — the distortion the
     imitated path will inherit. A camera with too few pairs makes the template unusable.
     """
-    label_match = experiment is not None and template.labels.experiment == experiment
-    result = TemplateScore(index, template, 0.0, label_match)
-    for camera in cameras:
-        try:
-            corr = correspond(
-                template.scene, task, camera, markers=template.marker_names, **correspond_options
-            )
-        except TpiError as exc:
-            result.problem = str(exc)
-            return result
-        energy = layout_bending(corr)
+    (score,) = score_pairs(
+        [(template, task)], experiment=experiment, cameras=cameras, **correspond_options
+    )
+    score.index = index
+    return score
+
+
+Sides = Mapping[str, Matchable]
+"""A scene's ``correspond.matchable`` per camera, made once for all the pairs it is in."""
+
+
+def scene_sides(scene: Scene, cameras: Sequence[str] = CAMERAS) -> dict[str, Matchable]:
+    """``matchable(scene, camera)`` for each of ``cameras`` the scene has features in."""
+    return {c: matchable(scene, c) for c in cameras if c in scene.features}
+
+
+def score_pairs(
+    pairs: Sequence[tuple[Template, Scene]],
+    *,
+    experiment: int | None = None,
+    cameras: Sequence[str] = CAMERAS,
+    sides: Sequence[tuple[Sides, Sides]] | None = None,
+    **correspond_options: object,
+) -> list[TemplateScore]:
+    """``score_template`` of each (template, task scene) pair, ``index`` its position; equal to
+    the loop. ``sides`` are each pair's (template, task) ``scene_sides``, when one scene is in
+    many pairs (a task scored against every template, a template against every task); the
+    layout warps of all pairs are fitted in one batch per number of control points."""
+    scores, corrs = [], []
+    for n, (template, task) in enumerate(pairs):
+        label_match = experiment is not None and template.labels.experiment == experiment
+        result = TemplateScore(n, template, 0.0, label_match)
+        scores.append(result)
+        t_sides, k_sides = sides[n] if sides is not None else ({}, {})
+        for camera in cameras:
+            both = (t_sides.get(camera), k_sides.get(camera))
+            try:
+                corr = correspond(
+                    template.scene,
+                    task,
+                    camera,
+                    markers=template.marker_names,
+                    sides=both if None not in both else None,  # type: ignore[arg-type]
+                    **correspond_options,  # type: ignore[arg-type]
+                )
+            except TpiError as exc:
+                result.problem = str(exc)
+                break
+            corrs.append((result, camera, corr))
+    energies = layout_bendings([corr for _, _, corr in corrs])
+    for (result, camera, corr), energy in zip(corrs, energies, strict=True):
         result.cameras[camera] = CameraScore(
             correspondence=corr,
             bending_energy=energy,
@@ -116,9 +158,11 @@ def score_template(
             inliers=corr.inlier_ratio,
             smoothness=1.0 / (1.0 + energy / BENDING_SCALE),
         )
-    geometric = float(np.mean([c.score for c in result.cameras.values()]))
-    result.score = geometric + (LABEL_BONUS if label_match else 0.0)
-    return result
+    for result in scores:
+        if result.usable:
+            geometric = float(np.mean([c.score for c in result.cameras.values()]))
+            result.score = geometric + (LABEL_BONUS if result.label_match else 0.0)
+    return scores
 
 
 def score_templates(
@@ -135,12 +179,14 @@ def score_templates(
 
     Ties keep the input order, so the ranking is deterministic.
     """
-    scores = [
-        score_template(
-            t, task, experiment=experiment, cameras=cameras, index=n, **correspond_options
-        )
-        for n, t in enumerate(templates)
-    ]
+    task_sides = scene_sides(task, cameras)
+    scores = score_pairs(
+        [(t, task) for t in templates],
+        experiment=experiment,
+        cameras=cameras,
+        sides=[(scene_sides(t.scene, cameras), task_sides) for t in templates],
+        **correspond_options,
+    )
     return sorted(scores, key=rank_key)
 
 
@@ -162,18 +208,43 @@ def layout_bending(corr: Correspondence) -> float:
     Fitting all matches would measure mostly their pixel noise (many close control points bend
     the spline between them); ``LAYOUT_PAIRS`` far-apart pairs per role keep the scene's layout.
     """
-    rows = [np.flatnonzero(corr.template_index < 0)]
-    for role in np.unique(corr.roles[corr.template_index >= 0]):
-        group = np.flatnonzero((corr.template_index >= 0) & (corr.roles == role))
+    return fit_warp(*_layout_pairs(corr)).bending_energy
+
+
+def layout_bendings(corrs: Sequence[Correspondence]) -> list[float]:
+    """``layout_bending`` of each correspondence, equal to the loop: the warps of one number of
+    control points are fitted together (``warp.fit_warps``)."""
+    pairs = [_layout_pairs(c) for c in corrs]
+    groups: dict[tuple[int, ...], list[int]] = {}
+    for n, (source, _) in enumerate(pairs):
+        groups.setdefault(source.shape, []).append(n)
+    energies = [0.0] * len(pairs)
+    for group in groups.values():
+        batch = fit_warps(np.stack([pairs[n][0] for n in group]),
+                          np.stack([pairs[n][1] for n in group]))  # fmt: skip
+        for n, energy in zip(group, batch.bending_energy.tolist(), strict=True):
+            energies[n] = energy
+    return energies
+
+
+def _layout_pairs(corr: Correspondence) -> tuple[np.ndarray, np.ndarray]:
+    """The control pairs of the layout warp: the start pairs, then per role the spread ones."""
+    feature = corr.template_index >= 0
+    rows = [np.flatnonzero(~feature)]
+    for role in np.unique(corr.roles[feature]):
+        group = np.flatnonzero(feature & (corr.roles == role))
         rows.append(group[_spread(corr.template_points[group], LAYOUT_PAIRS)])
     sel = np.concatenate(rows)
-    return fit_warp(corr.template_points[sel], corr.task_points[sel]).bending_energy
+    return corr.template_points[sel], corr.task_points[sel]
 
 
 def _spread(points: np.ndarray, n: int) -> np.ndarray:
     """Indices of up to ``n`` points chosen by farthest-point sampling from the centroid."""
     chosen = [int(np.argmax(np.linalg.norm(points - points.mean(0), axis=1)))]
-    while len(chosen) < min(n, len(points)):
-        gap = np.linalg.norm(points[:, None] - points[chosen][None], axis=2).min(1)
-        chosen.append(int(np.argmax(gap)))
+    if min(n, len(points)) > 1:
+        distances = np.linalg.norm(points[:, None] - points[None], axis=2)
+        gap = distances[:, chosen[0]]
+        while len(chosen) < min(n, len(points)):
+            chosen.append(int(np.argmax(gap)))
+            gap = np.minimum(gap, distances[:, chosen[-1]])
     return np.array(chosen, dtype=np.int64)
