@@ -151,16 +151,18 @@ def test_bayer_rggb8_is_demosaiced(demo, original, tmp_path):
 
 def test_a_640x480_rig_gives_the_template_scaled(demo, task, original, tmp_path):
     """Nearest-neighbour 2x frames: the path is the sample's x2 (+0.5 px of pixel centres) to
-    0.014 px (measured; the marker margin's disc is not exactly the 2x of the 320 px one).
-    The planner takes templates of the task's own camera, so the 640 task plans from the
-    640 template."""
+    0.01 px of the 640 image (measured 0.0007: the marker margin is grown on the reference
+    grid, so only the coverage percentile's interpolation differs). The planner takes
+    templates of the task's own camera, so the 640 task plans from the 640 template."""
     rig = replace(ZED, scale=2)
     log = build(tmp_path / "big.mcap", demo, rig)
     template = ingest(log)
     assert template.scene.calibration.left.width == 640
+    assert len(template.stamps) == len(original.stamps)
+    assert deviation(template, original) <= 0.01
     for cam in CAMERAS:
         back = (template.paths[cam] - 0.5) / 2
-        assert np.nanmax(np.abs(back - original.paths[cam])) <= 0.02
+        assert np.nanmax(np.abs(back - original.paths[cam])) <= 0.005
     (outcome,) = ingest_paths([log], tmp_path / "big.db")
     assert outcome.status == INGESTED
     task_log = build(tmp_path / "task.mcap", task, rig)
@@ -198,11 +200,13 @@ def test_ros_calibration_yaml_per_camera_replaces_camera_info(demo, original, tm
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("lens", "bound_px"),
-    [("plumb_bob", 0.011), ("equidistant", 0.2)],  # measured 0.0103 and 0.111
+    [("plumb_bob", 0.01), ("equidistant", 0.2)],  # measured 3e-13 and 0.111
 )
 def test_kalibr_camchain_is_rectified_by_us(lens, bound_px, demo, task, original, tmp_path):
     """cam0/cam1 without CameraInfo; the camchain's rostopic names the pair; stereoRectify's P
-    differs from the sample's, so paths are compared through both projections."""
+    differs from the sample's (f 186 px, not 190), so paths are compared through both
+    projections: the rectified thresholds follow P's focal length (``rectified_scale``), so
+    the radtan pair is the sample's template mapped (to 1e-12 px)."""
     rig = replace(KALIBR, lens=lens)
     cals = calibrations(rig_records(demo, replace(STEREO, lens=lens)))
     chain = tmp_path / "camchain.yaml"

@@ -39,6 +39,21 @@ def test_sub_pixel_centroids(jpeg, radius, limit):
     assert np.percentile(errors, 95) < 2 * limit + 0.3
 
 
+@pytest.mark.parametrize("factor", [2, 3])
+def test_an_enlarged_image_gives_the_enlarged_positions(factor):
+    """Pixels repeated ``factor`` times hold the same information: the positions are the
+    original's times ``factor`` (+ (factor - 1) / 2 of pixel centres) to 0.003 px (measured
+    0.0024: what is left is the full-coverage percentile's interpolation between ranks, over n
+    pixels or factor^2 n). The margin and ring are grown on the reference grid; grown as a disc
+    of scaled radius on the image grid they missed this by 0.04 px (JPEG ringing at its edge)."""
+    worst = 0.0
+    for img, _ in _frames(90, 2.5, n=10, seed=4):
+        big = np.ascontiguousarray(np.repeat(np.repeat(img, factor, 0), factor, 1))
+        back = (detect_markers(big) - (factor - 1) / 2) / factor
+        worst = max(worst, float(np.max(np.abs(back - detect_markers(img)))))
+    assert worst < 0.003
+
+
 def test_beats_the_plain_component_centroid():
     """The coverage weighting matters: the thresholded component's own centroid is worse."""
     ours, plain = [], []

@@ -32,7 +32,7 @@ from tpi_logs.ingest.scene import scene_of
 from tpi_logs.ingest.stream import Observations, observe
 from tpi_logs.logs.read import LogReader
 from tpi_logs.template import Labels, Provenance, Scene, Template, hand_index
-from tpi_logs.vision.units import scaled_px
+from tpi_logs.vision.units import rectified_px
 
 UNKNOWN = Labels(0, 0, 0)
 NOT_A_DEMONSTRATION = "a task scene (DemoInfo kind 'task'), not a demonstration"
@@ -202,8 +202,7 @@ def _read_log(
     if obs.labels is None:
         text = "no /tpi/demo_info: labels unknown (experiment, subject, trial = 0)"
         warnings.insert(0, Note("no DemoInfo (labels 0)", text, None))
-    left = obs.calibration.left
-    threshold = scaled_px(config.stream.onset_px, left.width, left.height)
+    threshold = rectified_px(config.stream.onset_px, obs.calibration.left)
     onset = motion_onset(track, threshold_px=threshold, hand=config.stream.hand)
     settings = settings_of(config, streams)
     return Reading(streams, obs, track, obs.labels or UNKNOWN, onset, warnings, settings)

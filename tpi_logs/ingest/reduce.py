@@ -20,11 +20,11 @@ from tpi_logs.vision.markers import Gap, fill_gaps
 from tpi_logs.vision.smoothing import KERNEL_S, SMOOTHING_PX, smooth_path
 from tpi_logs.vision.stereo import triangulate
 from tpi_logs.vision.undistort import undistort_points
-from tpi_logs.vision.units import pixel_scale
+from tpi_logs.vision.units import rectified_scale
 
 MAX_EPIPOLAR_PX = 2.0
 """A marker's rows in the two rectified images differ by more than 2 px (reference pixels,
-``vision.units``): one of them is wrong."""
+``vision.units.rectified_scale``): one of them is wrong."""
 
 NEVER_FOUND = "markers never found (start unknown)"
 """The label of a non-essential marker that a task scene lacks (NaN in its start)."""
@@ -168,12 +168,12 @@ def track_of(
     when None) that one camera never finds, or that never triangulates, raises ``LogError``
     naming it (and the camera); any other such marker is a warning and NaN in the track.
     ``smoothing_px`` (default ``SMOOTHING_PX``) and the epipolar tolerance are reference
-    pixels, scaled to the left camera's image (``vision.units``).
+    pixels, scaled to the left camera's rectified pixels (``vision.units.rectified_scale``).
     """
     cams = calibration.cameras
     seconds = (np.asarray(stamps, np.int64) - (stamps[0] if len(stamps) else 0)) * 1e-9
     max_gap = gap_frames(stamps) if max_gap is None else max_gap
-    scale = pixel_scale(cams["left"].width, cams["left"].height)
+    scale = rectified_scale(cams["left"])
     smoothing_px = (SMOOTHING_PX if smoothing_px is None else smoothing_px) * scale
     paths: dict[str, np.ndarray] = {}
     gaps: dict[str, list[Gap]] = {}

@@ -17,7 +17,7 @@ from tpi_logs.vision.features import scene_features
 from tpi_logs.vision.markers import detect_patch
 from tpi_logs.vision.stereo import project, triangulate
 from tpi_logs.vision.undistort import undistort_points
-from tpi_logs.vision.units import scaled_px
+from tpi_logs.vision.units import rectified_px
 
 _NO_FEATURES = Features(np.zeros((0, 2)), np.zeros((0, 128), np.float32), np.zeros(0, np.uint8))
 
@@ -43,7 +43,7 @@ def patch_waypoint(
         return None
     px = {c: undistort_points(patches[c].centre.reshape(1, 2), cals[c]) for c in CAMERAS}  # type: ignore[union-attr]
     point, _ = triangulate(px["left"], px["right"], calibration)
-    rows = scaled_px(3.0, cals["left"].width, cals["left"].height)  # reference px
+    rows = rectified_px(3.0, cals["left"])  # reference px
     if abs(px["left"][0, 1] - px["right"][0, 1]) > rows or not np.isfinite(point).all():
         return None  # two different dark blobs, not one patch seen twice
     radius = float(np.mean([p.diameter for p in patches.values()])) / 2  # type: ignore[union-attr]
@@ -69,8 +69,8 @@ def scene_of(
     waypoints: dict[str, np.ndarray] = {}
     waypoints_3d = np.zeros((0, 3))
     obstacles_3d = np.zeros((0, 4))
-    left = calibration.left  # the default tolerance is in reference px (vision.units)
-    tolerance = scaled_px(Scene.waypoint_tolerance_px, left.width, left.height)
+    # the default tolerance is in reference px (vision.units)
+    tolerance = rectified_px(Scene.waypoint_tolerance_px, calibration.left)
     if waypoints_msg is not None:
         waypoints_3d, obstacles_3d = given_waypoints(waypoints_msg)
         waypoints = {c: project(waypoints_3d, cals[c]) for c in CAMERAS}

@@ -116,6 +116,48 @@ def _dilate(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
 
 
 @compiled
+def _on_reference_grid(
+    core: np.ndarray,
+    xa: int,
+    ya: int,
+    scale: float,
+    support_kernel: np.ndarray,
+    ring_kernel: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The support (core dilated by ``support_kernel``) and its outer edge (support dilated by
+    ``ring_kernel``) of a crop at ``(xa, ya)``, both grown on the reference grid.
+
+    Reference pixel ``j`` holds the image pixels whose centres ``x + 0.5`` lie in
+    ``[j scale, (j + 1) scale)``; it is core if any of them is. Dilating there and reading back
+    through the same map makes the margin the same piece of the scene at every resolution: an
+    image enlarged k times (pixels repeated) has exactly the k-fold support of the original, and
+    at ``scale`` 1 this is plain dilation of the image pixels.
+    """
+    h, w = core.shape
+    jx = np.empty(w, np.int64)
+    jy = np.empty(h, np.int64)
+    for x in range(w):
+        jx[x] = int(np.floor((xa + x + 0.5) / scale))
+    for y in range(h):
+        jy[y] = int(np.floor((ya + y + 0.5) / scale))
+    jx0, jy0 = jx[0], jy[0]
+    grid = np.zeros((jy[h - 1] - jy0 + 1, jx[w - 1] - jx0 + 1), np.uint8)
+    for y in range(h):
+        for x in range(w):
+            if core[y, x]:
+                grid[jy[y] - jy0, jx[x] - jx0] = 1
+    grid_support = _dilate(grid, support_kernel)
+    grid_outer = _dilate(grid_support, ring_kernel)
+    support = np.empty_like(core)
+    outer = np.empty_like(core)
+    for y in range(h):
+        for x in range(w):
+            support[y, x] = grid_support[jy[y] - jy0, jx[x] - jx0]
+            outer[y, x] = grid_outer[jy[y] - jy0, jx[x] - jx0]
+    return support, outer
+
+
+@compiled
 def _centroid(
     rgb: np.ndarray,
     core: np.ndarray,
@@ -127,6 +169,7 @@ def _centroid(
     support_kernel: np.ndarray,
     ring_kernel: np.ndarray,
     full_percentile: float,
+    scale: float,
 ) -> tuple[float, float]:
     h, w = core.shape
     patch = np.empty((h, w, 3))
@@ -139,8 +182,11 @@ def _centroid(
                 if c:
                     value += 128.0
                 patch[y, x, c] = value * weights[c]
-    support = _dilate(core, support_kernel)
-    outer = _dilate(support, ring_kernel)
+    if scale == 1.0:
+        support = _dilate(core, support_kernel)
+        outer = _dilate(support, ring_kernel)
+    else:
+        support, outer = _on_reference_grid(core, xa, ya, scale, support_kernel, ring_kernel)
     n_core = 0
     n_ring = 0
     marker = np.zeros(3)
@@ -208,9 +254,13 @@ def detect(
     ring_kernel: np.ndarray,
     pad: int,
     full_percentile: float,
+    scale: float,
 ) -> np.ndarray:
     """Marker positions ``(m, 2)`` (NaN if absent) of the ``m`` classes whose per-channel bit
-    tables are ``luts`` (3, 256) uint64, in an RGB frame (H, W, 3) uint8."""
+    tables are ``luts`` (3, 256) uint64, in an RGB frame (H, W, 3) uint8.
+
+    The kernels are in reference pixels, ``scale`` image pixels each (``_on_reference_grid``);
+    ``pad`` (image px) must cover them."""
     height, width = rgb.shape[0], rgb.shape[1]
     m = min_area.size
     out = np.full((m, 2), np.nan)
@@ -274,7 +324,7 @@ def detect(
                     foreign[py - ya, px - xa] = (bits[q] & ~bit) != 0
         cx, cy = _centroid(
             rgb, core, foreign, xa, ya, to_yuv, weights, support_kernel, ring_kernel,
-            full_percentile,
+            full_percentile, scale,
         )  # fmt: skip
         out[k, 0] = cx
         out[k, 1] = cy

@@ -24,7 +24,7 @@ import numpy as np
 from tpi_logs.template import CAMERAS, Calibration, Features, Role, StereoCalibration
 from tpi_logs.vision.stereo import stereo_match, triangulate
 from tpi_logs.vision.undistort import undistort_points
-from tpi_logs.vision.units import scaled_px
+from tpi_logs.vision.units import rectified_px
 
 MAX_DEPTH = 1.0  # m: farther is beyond the workspace
 TARGET_RADIUS = 0.12  # m around the grasp point
@@ -107,10 +107,10 @@ def scene_features(
     Left and right SIFT features are matched along the epipolar line and triangulated; roles
     follow :func:`assign_roles` (``role_options`` are its keywords: goal_3d, waypoints_3d, ...).
     Features without a stereo partner are BACKGROUND and have NaN 3-D points. ``max_dy`` is
-    in reference pixels (``vision.units``), scaled to the left camera's image.
+    in reference pixels, scaled to the left camera's rectified pixels (``vision.units``).
     """
     masks = masks or {}
-    max_dy = scaled_px(max_dy, stereo.left.width, stereo.left.height)
+    max_dy = rectified_px(max_dy, stereo.left)
     found = {
         cam: extract_features(img, cal, mask=masks.get(cam))
         for cam, img, cal in zip(

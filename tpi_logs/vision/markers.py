@@ -3,7 +3,9 @@
 Each marker colour is a box of thresholds in YUV; its connected components are found and the
 largest is the marker. The box only has to catch the marker's core: the sub-pixel position is
 the centroid of a per-pixel *coverage* estimate over the component and a 2 px margin around it
-(pixel sizes here are reference pixels, scaled to the image: ``vision.units``),
+(pixel sizes here are reference pixels, scaled to the image: ``vision.units``; the margin and
+the ring are grown on the reference grid, so they cover the same part of the scene at any
+resolution: ``blobs._on_reference_grid``),
 ``alpha = <p - background, marker - background> / |marker - background|^2`` in YUV with chroma
 weighted 3x, ``marker`` the component's mean colour, ``background`` the median of a ring around
 it, rescaled so that the brightest quarter of the component counts as fully covered and clipped
@@ -15,7 +17,6 @@ All positions here are *raw* (distorted) pixels, pixel centres at integers (Open
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -108,14 +109,13 @@ def _tables(classes: tuple[ColourClass, ...]) -> tuple[np.ndarray, np.ndarray]:
     return _LUTS.setdefault(classes, (luts, areas))
 
 
-@lru_cache(maxsize=8)
-def _kernels(scale: float) -> tuple[np.ndarray, np.ndarray, int]:
-    """Support and ring kernels and the pad of an image ``scale`` reference pixels per pixel."""
+def _pad(scale: float) -> int:
+    """Image pixels around a component's box that hold its margin and ring at ``scale``: the
+    reference kernels reach ``_MARGIN + _RING`` reference pixels, plus the one reference pixel
+    the box's edge may start inside."""
     if scale == 1.0:
-        return _SUPPORT_KERNEL, _RING_KERNEL, _MARGIN + _RING
-    margin, ring = max(1, round(_MARGIN * scale)), max(1, round(_RING * scale))
-    support = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * margin + 1,) * 2)
-    return support, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * ring + 1,) * 2), margin + ring
+        return _MARGIN + _RING
+    return int(np.ceil((_MARGIN + _RING + 1) * scale))
 
 
 def detect_markers(
@@ -137,11 +137,11 @@ def detect_markers(
     image_rgb = np.ascontiguousarray(image_rgb)
     luts, areas = _tables(tuple(classes))
     scale = pixel_scale(image_rgb.shape[1], image_rgb.shape[0])
-    support, ring, pad = _kernels(scale)
     if scale != 1.0:
         areas = np.ceil(areas * scale**2).astype(np.int64)
     return blobs.detect(
-        image_rgb, luts, areas, _RGB_TO_YUV, _YUV_WEIGHTS, support, ring, pad, _FULL_PERCENTILE,
+        image_rgb, luts, areas, _RGB_TO_YUV, _YUV_WEIGHTS, _SUPPORT_KERNEL, _RING_KERNEL,
+        _pad(scale), _FULL_PERCENTILE, float(scale),
     )  # fmt: skip
 
 
