@@ -108,8 +108,9 @@ class Rig:
     """How a real driver would have written the sample's stereo pair.
 
     ``images[side]`` are that side's image topics (the first is the one the rig is "about",
-    the others are what a record-all bag adds); ``infos[side]`` its CameraInfo topic (None: no
-    CameraInfo, the calibration lives in a file). ``info`` is "frame" (one per image) or "once"
+    the others are what a record-all bag adds); ``infos[side]`` its CameraInfo topic, or
+    topics (several heads: each gets the same CameraInfo), or None (no CameraInfo, the
+    calibration lives in a file). ``info`` is "frame" (one per image) or "once"
     (latched, before the first image). ``scale`` enlarges the images by an integer factor
     (nearest neighbour; K and P follow exactly). ``lens`` "equidistant" rewrites the raw images
     and CameraInfo for the fisheye model. ``baseline`` multiplies the right ``P[0, 3]``
@@ -117,7 +118,7 @@ class Rig:
     """
 
     images: dict[str, tuple[Stream, ...]]
-    infos: dict[str, str | None]
+    infos: dict[str, str | tuple[str, ...] | None]
     info: str = "frame"
     scale: int = 1
     lens: str = "plumb_bob"
@@ -298,12 +299,13 @@ def rig_records(source: Source, rig: Rig) -> list[Record]:
     for record in source.records:
         side = _side(record.topic)
         if record.msgtype == CAMERA_INFO and side is not None:
-            topic = rig.infos[side]
-            if topic is None or (rig.info == "once" and side in sent_info):
+            topics = rig.infos[side]
+            if topics is None or (rig.info == "once" and side in sent_info):
                 continue
             sent_info.add(side)
             info = camera_info(store, record.msg, rig, side, eq[side])
-            out.append(Record(topic, CAMERA_INFO, record.log_ns, info))
+            for topic in (topics,) if isinstance(topics, str) else topics:
+                out.append(Record(topic, CAMERA_INFO, record.log_ns, info))
         elif record.msgtype == COMPRESSED and side is not None:
             jpeg = bytes(record.msg.data)
             rgb = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)[..., ::-1]

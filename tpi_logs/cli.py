@@ -211,13 +211,16 @@ def sample(
         list[str] | None,
         typer.Option("--also", help="Also write the first demonstration in this format."),
     ] = None,
+    rate: Annotated[
+        float, typer.Option("--rate", metavar="HZ", help="Frames per second of both cameras.")
+    ] = 20.0,
 ) -> None:
     """Generate synthetic stereo demonstrations of the paper's five experiments as logs."""
     from tpi_logs.sample.console import write_with_progress
     from tpi_logs.sample.record import parse_experiments, sample_jobs
 
     jobs = sample_jobs(
-        parse_experiments(experiments), subjects, fmt, seed, tasks, not raw, also or []
+        parse_experiments(experiments), subjects, fmt, seed, tasks, not raw, also or [], rate
     )
     typer.echo(write_with_progress(out_dir, jobs))
 

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tpi_logs.ingest.config import load_config
+import pytest
+
+from tests.foreign import KALIBR, STEREO, Source, build, calibrations, kalibr_camchain, rig_records
+from tpi_logs.ingest.config import config_from_options, load_config
 from tpi_logs.ingest.run import INGESTED, PRESENT, ingest_paths
 from tpi_logs.store import TemplateStore
 
@@ -51,3 +54,33 @@ def test_naming_what_discovery_picks_is_no_new_setting(
     )
     (second,) = ingest_paths([logs["mcap"]], store, explicit)
     assert (second.status, second.id) == (PRESENT, first.id)
+
+
+@pytest.mark.slow
+def test_calibration_files_count_by_their_contents_not_their_paths(
+    demo: Source, tmp_path: Path
+) -> None:
+    """The same camchain moved (and with a comment added) gives the same template; one number
+    edited gives a new one."""
+    cals = calibrations(rig_records(demo, STEREO))
+    topics = ["/cam0/image_raw", "/cam1/image_raw"]
+    text = kalibr_camchain(cals["left"], cals["right"], topics, 0.068)
+    log = build(tmp_path / "kalibr.mcap", demo, KALIBR)
+    store = tmp_path / "store.sqlite"
+
+    def ingest_with(chain: Path, content: str) -> tuple[str, str]:
+        chain.parent.mkdir(exist_ok=True)
+        chain.write_text(content, encoding="utf-8")
+        (outcome,) = ingest_paths(
+            [log], store, config_from_options(None, None, None, calibration=[chain])
+        )
+        return outcome.status, outcome.id
+
+    first = ingest_with(tmp_path / "a" / "camchain.yaml", text)
+    assert first[0] == INGESTED
+    moved = ingest_with(tmp_path / "b" / "kalibr-camchain.yaml", "# copied\n" + text)
+    assert moved == (PRESENT, first[1])
+    edited = text.replace("-0.068]", "-0.07]")
+    assert edited != text
+    changed = ingest_with(tmp_path / "a" / "camchain.yaml", edited)
+    assert changed[0] == INGESTED and changed[1] != first[1]

@@ -306,3 +306,38 @@ def test_two_rigs_are_ambiguous_and_the_same_flags_work_on_every_command(
             args = [*args[: -len(calibration)], *flags]
         done = tpi(*args)
         assert done.returncode == 0, (name, done.stdout, done.stderr)
+
+
+@pytest.mark.slow
+def test_view_refuses_an_ambiguous_log_like_ingest_and_takes_the_same_flags(demo, tmp_path):
+    """Two ZED heads, each with its CameraInfo: view without flags refuses in the same one line
+    as ingest (the candidates and the flags to pass), and shows only the chosen pair with them."""
+    heads = ("front", "rear")
+    images = {
+        side: tuple(Stream(f"/{h}/zed_node/{side}/image_rect_color", "bgra8") for h in heads)
+        for side in CAMERAS
+    }
+    infos = {side: tuple(f"/{h}/zed_node/{side}/camera_info" for h in heads) for side in CAMERAS}
+    log = build(tmp_path / "two.mcap", demo, Rig(images=images, infos=infos))
+    refusals = {
+        name: tpi(*args)
+        for name, args in {
+            "view": ["view", log, "--save", tmp_path / "v.rrd"],
+            "ingest": ["ingest", "--store", tmp_path / "s.db", log],
+        }.items()
+    }
+    lines = {}
+    for name, done in refusals.items():
+        assert done.returncode == 1, name
+        (line,) = [x for x in (done.stdout + done.stderr).splitlines() if "fit equally" in x]
+        lines[name] = line[line.index(str(log)) :]
+    assert not (tmp_path / "v.rrd").exists()
+    assert lines["view"] == lines["ingest"]
+    assert "/front/zed_node/left/image_rect_color" in lines["view"]
+    assert "/rear/zed_node/left/image_rect_color" in lines["view"]
+    assert "--left /front/zed_node/left/image_rect_color --right" in lines["view"]
+    rear = ["--left", "/rear/zed_node/left/image_rect_color"]
+    done = tpi("view", log, "--save", tmp_path / "v.rrd", *rear)
+    assert done.returncode == 0, done.stderr
+    assert "(left 62 frames, right 62 frames)" in done.stdout  # one head's, not both (124)
+    assert (tmp_path / "v.rrd").stat().st_size > 0

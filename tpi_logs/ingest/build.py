@@ -31,7 +31,7 @@ from tpi_logs.ingest.reduce import NEVER_FOUND, Track, motion_onset, track_of
 from tpi_logs.ingest.scene import scene_of
 from tpi_logs.ingest.stream import Observations, observe
 from tpi_logs.logs.read import LogReader
-from tpi_logs.template import Labels, Provenance, Scene, Template, hand_index
+from tpi_logs.template import Labels, Provenance, Scene, StereoCalibration, Template, hand_index
 from tpi_logs.vision.units import rectified_px
 
 UNKNOWN = Labels(0, 0, 0)
@@ -55,21 +55,27 @@ class Reading:
     settings: str = ""  # JSON of the settings that shaped it (see ``settings_of``)
 
 
-def settings_of(config: IngestConfig, streams: StreamSet) -> str:
+def settings_of(
+    config: IngestConfig, streams: StreamSet, calibration: StereoCalibration | None = None
+) -> str:
     """Canonical JSON of every setting that shapes a template read with ``config``.
 
     The topics and marker source are taken as resolved (``streams``), not as given, so naming
     the topics discovery would pick anyway is no new setting; everything else in the config
     (pairing, colour classes, gap rule, ...) is taken whole, so a setting added to
     ``IngestConfig`` later is covered without a change here. The frame size limit is left
-    out: it refuses logs but never changes a template.
+    out: it refuses logs but never changes a template. A calibration read from files counts
+    by what the files say (``calibration``: every number of both cameras), not where they lie:
+    an edited file is a new setting, the same file moved or renamed is not.
     """
     settings = {
         f.name: getattr(config, f.name) for f in dataclasses.fields(config) if f.name != "overrides"
     }
     # a frame size limit only refuses logs, it never changes a template
     settings["stream"] = dataclasses.replace(config.stream, max_image_size=MAX_IMAGE_SIZE)
-    settings["streams"] = streams
+    settings["streams"] = dataclasses.replace(streams, calibration_files=())
+    if calibration is not None:
+        settings["calibration_files"] = calibration
     return json.dumps(_plain(settings), sort_keys=True, separators=(",", ":"))
 
 
@@ -204,7 +210,7 @@ def _read_log(
         warnings.insert(0, Note("no DemoInfo (labels 0)", text, None))
     threshold = rectified_px(config.stream.onset_px, obs.calibration.left)
     onset = motion_onset(track, threshold_px=threshold, hand=config.stream.hand)
-    settings = settings_of(config, streams)
+    settings = settings_of(config, streams, given)
     return Reading(streams, obs, track, obs.labels or UNKNOWN, onset, warnings, settings)
 
 

@@ -38,6 +38,12 @@ TRACKED = "tpi_msgs/msg/TrackedMarkers"
 DEMO_INFO = "tpi_msgs/msg/DemoInfo"
 WAYPOINTS = "tpi_msgs/msg/Waypoints"
 
+
+class AmbiguousTopicsError(LogError):
+    """Several image topics or stereo pairs fit equally: the message lists them and the flag
+    (``--left``/``--right``) that chooses one. Every command that reads a log refuses it."""
+
+
 IGNORED_PREFIXES: tuple[str, ...] = ("/tpi/ground_truth", "/tpi/plan")
 """Never read by ingest: ground truth is for tests and evaluation, plans are our own output."""
 
@@ -296,7 +302,7 @@ def _best_pair(
     best = [p for p in ranked if rank(p) == rank(ranked[0])]
     if len(best) > 1:
         listed = "; ".join(p.text() for p in best)
-        raise LogError(
+        raise AmbiguousTopicsError(
             path,
             f"{len(best)} stereo pairs fit equally ({listed}); choose one with "
             f"--left {best[0].left} --right {best[0].right} (or [topics] in --config)",
@@ -317,7 +323,7 @@ def _pick_image(path: Path, side: str, images: list[TopicInfo]) -> str | None:
         if (t.msgtype, "raw" in t.name) == (best.msgtype, "raw" in best.name)
     ]
     if ties:
-        raise LogError(
+        raise AmbiguousTopicsError(
             path,
             f"several {side} image topics ({best.name}, {', '.join(ties)}); name one with --{side}",
         )

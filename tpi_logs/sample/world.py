@@ -17,6 +17,7 @@ from tpi_logs.template import Calibration, StereoCalibration
 EXPERIMENTS: tuple[int, ...] = (1, 2, 3, 4, 5)
 SUBJECTS: int = 15
 RATE_HZ: float = 20.0
+"""The frame rate of the sample logs (``make_demonstration(rate_hz=...)`` renders others)."""
 FRAME_NS: int = 50_000_000
 WIDTH, HEIGHT = 320, 240
 BASELINE = 0.068  # m, like the iCub's eyes
@@ -153,6 +154,7 @@ class Demonstration:
     waypoint: np.ndarray  # (w, 3) the true waypoint the hand passes (exp 5), else (0, 3)
     grasp: np.ndarray  # (3,) where the hand marker ends, left optical frame
     rest_frames: int  # frames of rest before the motion starts
+    rate_hz: float = RATE_HZ  # frames per second of both cameras
 
     @property
     def frames(self) -> int:
@@ -161,18 +163,21 @@ class Demonstration:
 
     def task(self, seconds: float = TASK_S) -> Demonstration:
         """The same scene with the arm at rest at its start: the task of (experiment, subject)."""
-        n = round(seconds * RATE_HZ)
+        n = round(seconds * self.rate_hz)
         rest = np.repeat(self.markers[:1], n, axis=0)
-        left, right = _stamps(self.seed, self.experiment, self.subject, n)
+        left, right = _stamps(self.seed, self.experiment, self.subject, n, self.rate_hz)
         return replace(
             self, kind="task", stamps=left, stamps_right=right, markers=rest, rest_frames=n
         )
 
 
-def _stamps(seed: int, experiment: int, subject: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Left and right header stamps of ``n`` frames: a fixed epoch per log, 20 Hz, right jitter."""
+def _stamps(
+    seed: int, experiment: int, subject: int, n: int, rate_hz: float = RATE_HZ
+) -> tuple[np.ndarray, np.ndarray]:
+    """Left and right header stamps of ``n`` frames: a fixed epoch per log, ``rate_hz`` (frame k
+    at ``round(k * 1e9 / rate_hz)`` ns), right jitter."""
     epoch = EPOCH_NS + (experiment * 100 + subject) * 60_000_000_000
-    left = epoch + FRAME_NS * np.arange(n, dtype=np.int64)
+    left = epoch + np.round(np.arange(n) * (1e9 / rate_hz)).astype(np.int64)
     jitter = np.random.default_rng([seed, experiment, subject, 7]).integers(-800_000, 800_001, n)
     return left, left + jitter
 
@@ -301,8 +306,14 @@ def _elbow(shoulder: np.ndarray, wrist: np.ndarray, l1: float, l2: float, swivel
     return shoulder + a1 * u + r * swung
 
 
-def make_demonstration(experiment: int, subject: int, seed: int = 0) -> Demonstration:
-    """The demonstration of ``subject`` (1-15) in ``experiment`` (1-5), deterministic from seed."""
+def make_demonstration(
+    experiment: int, subject: int, seed: int = 0, rate_hz: float = RATE_HZ
+) -> Demonstration:
+    """The demonstration of ``subject`` (1-15) in ``experiment`` (1-5), deterministic from seed,
+    sampled at ``rate_hz`` frames per second (the same motion in seconds at any rate)."""
+    if not (np.isfinite(rate_hz) and 1.0 <= rate_hz <= 240.0):
+        message = f"rate {rate_hz} Hz: must be between 1 and 240"
+        raise InvalidArgumentError(message, argument="rate_hz")
     if experiment not in EXPERIMENTS:
         raise InvalidArgumentError(f"experiment {experiment}: must be one of 1-5")
     if subject < 1:
@@ -328,9 +339,9 @@ def make_demonstration(experiment: int, subject: int, seed: int = 0) -> Demonstr
 
     motion_s = sub.motion_s * float(np.linalg.norm(grasp - start)) / 0.30
     motion_s = float(np.clip(motion_s, 2.0 - REST_S - HOLD_S, 4.0 - REST_S - HOLD_S))
-    rest_n = round(REST_S * RATE_HZ)
-    n = rest_n + round(motion_s * RATE_HZ) + round(HOLD_S * RATE_HZ)
-    t = (np.arange(n) - rest_n) / RATE_HZ
+    rest_n = round(REST_S * rate_hz)
+    n = rest_n + round(motion_s * rate_hz) + round(HOLD_S * rate_hz)
+    t = (np.arange(n) - rest_n) / rate_hz
     tau = np.clip(t / motion_s, 0.0, 1.0)
     s = minimum_jerk(tau)
     hand = _hand_path(sub, start, grasp, a, waypoint, s)
@@ -350,7 +361,7 @@ def make_demonstration(experiment: int, subject: int, seed: int = 0) -> Demonstr
                    np.deg2rad(sub.swivel_deg))  # fmt: skip
     markers_w = np.stack([shoulder, elbow, wrist, hand], axis=1)
 
-    stamps, stamps_right = _stamps(seed, experiment, subject, n)
+    stamps, stamps_right = _stamps(seed, experiment, subject, n, rate_hz)
     return Demonstration(
         experiment=experiment,
         subject=subject,
@@ -364,4 +375,5 @@ def make_demonstration(experiment: int, subject: int, seed: int = 0) -> Demonstr
         waypoint=to_camera(np.zeros((0, 3)) if waypoint is None else waypoint[None]),
         grasp=to_camera(grasp),
         rest_frames=rest_n,
+        rate_hz=float(rate_hz),
     )

@@ -40,18 +40,23 @@ def progress_bar(label: str) -> Iterator[OnProgress]:
 def selected_cameras(log: Path, selection: IngestConfig | None) -> tuple[dict[str, str], set[str]]:
     """``(topic -> camera, topics to leave out)`` of the stereo pair the selection picks.
 
-    The other image and CameraInfo topics of a record-all log are left out. A log discovery
-    cannot pair (a planned output, an ambiguous bag without flags) is shown as its names say,
-    unless the user selected topics, which must then be right.
+    The other image and CameraInfo topics of a record-all log are left out. A log whose
+    topics fit several stereo pairs equally is refused as ingest, plan and info refuse it
+    (``AmbiguousTopicsError``: the candidates and the ``--left``/``--right`` to pass). A log
+    discovery cannot make a pair of for another reason (a planned output, no calibration, grey
+    cameras) is shown as its names say, unless the user selected topics, which must then be
+    right.
     """
     from tpi_logs.ingest.build import select_streams
-    from tpi_logs.ingest.discover import CAMERA_INFO, COMPRESSED, IMAGE
+    from tpi_logs.ingest.discover import CAMERA_INFO, COMPRESSED, IMAGE, AmbiguousTopicsError
     from tpi_logs.logs.read import LogReader
 
     asked = selection is not None and selection != IngestConfig()
     with LogReader(Path(log)) as reader:
         try:
             streams, _ = select_streams(reader, selection)
+        except AmbiguousTopicsError:
+            raise
         except TpiError:
             if asked:
                 raise
