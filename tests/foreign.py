@@ -4,10 +4,11 @@ Nothing here uses tpi-logs' own reader or writer. A sample log is read with mcap
 decoded with rosbags' typestore; the rewritten log is written with mcap's writer (``.mcap``, CDR
 from rosbags' serializer, or ROS 1 bytes for ``mcap-ros1``) or with rosbags' own bag writers
 (``ros2`` sqlite3, ``ros2-mcap``, ``ros1``). ``Rig`` says how: topic names, image encoding,
-extra topics of a record-all bag, image scale, lens model, how CameraInfo is published, the
-baseline. The pixels stay those of the sample (a JPEG decoded once) unless the rig asks for a
-transform that must resample them (``scale`` is exact: nearest-neighbour blocks; ``equidistant``
-remaps the image to the fisheye model, which blurs it slightly).
+extra topics of a record-all bag, image scale, how CameraInfo is published, the
+baseline. The pixels stay those of the source log (a JPEG decoded once) unless the rig asks for
+a larger image (``scale``: nearest-neighbour blocks, exact). Rigs the committed sample cannot
+show (another frame rate, a fisheye lens) are rendered natively by the sample world first
+(``make_demonstration(rate_hz=..., lens=...)``) and that log is rewritten.
 
 Typical use::
 
@@ -20,7 +21,6 @@ from __future__ import annotations
 import copy
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -112,8 +112,7 @@ class Rig:
     topics (several heads: each gets the same CameraInfo), or None (no CameraInfo, the
     calibration lives in a file). ``info`` is "frame" (one per image) or "once"
     (latched, before the first image). ``scale`` enlarges the images by an integer factor
-    (nearest neighbour; K and P follow exactly). ``lens`` "equidistant" rewrites the raw images
-    and CameraInfo for the fisheye model. ``baseline`` multiplies the right ``P[0, 3]``
+    (nearest neighbour; K and P follow exactly). ``baseline`` multiplies the right ``P[0, 3]``
     (0: zero baseline, -1: wrong sign). ``demo_info`` keeps the sample's DemoInfo labels.
     """
 
@@ -121,7 +120,6 @@ class Rig:
     infos: dict[str, str | tuple[str, ...] | None]
     info: str = "frame"
     scale: int = 1
-    lens: str = "plumb_bob"
     baseline: float = 1.0
     demo_info: bool = True
     frame_ids: dict[str, str] = field(
@@ -238,42 +236,6 @@ def _compressed_msg(store: Any, header: Any, rgb: np.ndarray, fmt: str, jpeg: by
     return cls(header, fmt, np.ascontiguousarray(data))
 
 
-# -- lenses ----------------------------------------------------------------------------------
-
-
-def equidistant_coefficients(K: np.ndarray, D: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """Fisheye (k1..k4) closest to a plumb_bob lens's radial distortion over the image."""
-    w, h = size
-    corners = np.array([[0, 0], [w, 0], [0, h], [w, h]], np.float64)
-    r_max = np.max(np.linalg.norm((corners - K[:2, 2]) / np.diag(K)[:2], axis=1)) * 1.05
-    r = np.linspace(1e-3, r_max, 400)
-    r_d = r * (1 + D[0] * r**2 + D[1] * r**4 + (D[4] if len(D) > 4 else 0) * r**6)
-    theta = np.arctan(r)
-    A = np.stack([theta**3, theta**5, theta**7, theta**9], axis=1)
-    return np.linalg.lstsq(A, r_d - theta, rcond=None)[0]
-
-
-def to_equidistant(rgb: np.ndarray, K: np.ndarray, D: np.ndarray, D_eq: np.ndarray) -> np.ndarray:
-    """Re-render a plumb_bob raw image as the equidistant lens ``(K, D_eq)`` would see it."""
-    h, w = rgb.shape[:2]
-    key = b"".join(np.asarray(a, np.float64).tobytes() for a in (K, D, D_eq))
-    maps = _equidistant_maps(key, len(D), w, h)
-    return cv2.remap(
-        rgb, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
-    )
-
-
-@lru_cache(maxsize=4)
-def _equidistant_maps(key: bytes, n_d: int, w: int, h: int) -> np.ndarray:
-    values = np.frombuffer(key, np.float64)
-    K, D, D_eq = values[:9].reshape(3, 3), values[9 : 9 + n_d], values[9 + n_d :]
-    grid = np.stack(np.meshgrid(np.arange(w), np.arange(h)), axis=2).reshape(-1, 1, 2)
-    rays = cv2.fisheye.undistortPoints(grid.astype(np.float64), K, D_eq).reshape(-1, 2)
-    rays3 = np.column_stack([rays, np.ones(len(rays))]).reshape(-1, 1, 3)
-    src, _ = cv2.projectPoints(rays3, np.zeros(3), np.zeros(3), K, D)
-    return src.reshape(h, w, 2).astype(np.float32)
-
-
 # -- the rewrite -----------------------------------------------------------------------------
 
 
@@ -282,18 +244,8 @@ def _side(topic: str) -> str | None:
 
 
 def rig_records(source: Source, rig: Rig) -> list[Record]:
-    """The sample's messages rewritten for ``rig`` (images, CameraInfo and DemoInfo only)."""
+    """The source's messages rewritten for ``rig`` (images, CameraInfo and DemoInfo only)."""
     store = source.store
-    infos: dict[str, Any] = {}
-    for record in source.records:
-        if record.msgtype == CAMERA_INFO:
-            infos.setdefault(_side(record.topic) or "", record.msg)
-    eq = {
-        s: equidistant_coefficients(
-            infos[s].k.reshape(3, 3), infos[s].d, (infos[s].width, infos[s].height)
-        )
-        for s in SIDES
-    }
     out: list[Record] = []
     sent_info: set[str] = set()
     for record in source.records:
@@ -303,16 +255,12 @@ def rig_records(source: Source, rig: Rig) -> list[Record]:
             if topics is None or (rig.info == "once" and side in sent_info):
                 continue
             sent_info.add(side)
-            info = camera_info(store, record.msg, rig, side, eq[side])
+            info = camera_info(store, record.msg, rig, side)
             for topic in (topics,) if isinstance(topics, str) else topics:
                 out.append(Record(topic, CAMERA_INFO, record.log_ns, info))
         elif record.msgtype == COMPRESSED and side is not None:
             jpeg = bytes(record.msg.data)
             rgb = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)[..., ::-1]
-            if rig.lens == "equidistant":
-                cal = infos[side]
-                rgb = to_equidistant(rgb, cal.k.reshape(3, 3), cal.d, eq[side])
-                jpeg = None
             if rig.scale != 1:
                 rgb = np.repeat(np.repeat(rgb, rig.scale, axis=0), rig.scale, axis=1)
                 jpeg = None
@@ -331,8 +279,8 @@ def rig_records(source: Source, rig: Rig) -> list[Record]:
     return out
 
 
-def camera_info(store: Any, msg: Any, rig: Rig, side: str, d_eq: np.ndarray) -> Any:
-    """The sample's CameraInfo for ``rig``: scaled, lens model, baseline, frame id."""
+def camera_info(store: Any, msg: Any, rig: Rig, side: str) -> Any:
+    """The source's CameraInfo for ``rig``: scaled, baseline, frame id."""
     K = np.array(msg.k, np.float64).reshape(3, 3)
     P = np.array(msg.p, np.float64).reshape(3, 4)
     s = rig.scale
@@ -342,8 +290,6 @@ def camera_info(store: Any, msg: Any, rig: Rig, side: str, d_eq: np.ndarray) -> 
     if side == "right":
         P[0, 3] *= rig.baseline
     model, D = str(msg.distortion_model), np.array(msg.d, np.float64)
-    if rig.lens == "equidistant":
-        model, D = "equidistant", np.asarray(d_eq, np.float64)
     header = copy.copy(msg.header)
     header.frame_id = rig.frame_ids[side]
     return store.types[CAMERA_INFO](

@@ -214,13 +214,16 @@ def sample(
     rate: Annotated[
         float, typer.Option("--rate", metavar="HZ", help="Frames per second of both cameras.")
     ] = 20.0,
+    lens: Annotated[
+        str, typer.Option("--lens", help="Lens model: plumb_bob or equidistant (fisheye).")
+    ] = "plumb_bob",
 ) -> None:
     """Generate synthetic stereo demonstrations of the paper's five experiments as logs."""
     from tpi_logs.sample.console import write_with_progress
     from tpi_logs.sample.record import parse_experiments, sample_jobs
 
     jobs = sample_jobs(
-        parse_experiments(experiments), subjects, fmt, seed, tasks, not raw, also or [], rate
+        parse_experiments(experiments), subjects, fmt, seed, tasks, not raw, also or [], rate, lens
     )
     typer.echo(write_with_progress(out_dir, jobs))
 

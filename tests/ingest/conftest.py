@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from tests.conftest import SampleLogs
 from tests.foreign import SAMPLES, Source, sample_records
+from tpi_logs.evaluation.ground_truth import read_ground_truth
 from tpi_logs.logs.read import LogReader
 from tpi_logs.logs.write import LogWriter
+from tpi_logs.sample.record import write_log as write_sample_log
+from tpi_logs.sample.world import make_demonstration
+from tpi_logs.template import CAMERAS, Template
+from tpi_logs.vision.undistort import undistort_points
 
 Transform = Callable[[str, str, Any], list[tuple[str, str, Any]]]
 
@@ -51,3 +58,74 @@ def demo() -> Source:
 def task() -> Source:
     """Its task scene, decoded the same way."""
     return sample_records(SAMPLES / "task_exp1_subj01.mcap")
+
+
+@dataclass(frozen=True)
+class Native:
+    """A demonstration the sample world rendered for a rig (``tpi-logs sample --rate/--lens``):
+    the log as written by the sample recorder (with its ground truth) and its decoded records
+    for ``tests/foreign.py`` to rewrite."""
+
+    log: Path
+    source: Source
+
+
+@pytest.fixture(scope="session")
+def native(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Native]:
+    """``native(rate_hz=20.0, lens="plumb_bob", task=False)``: demonstration (1, 1) rendered
+    natively (cached per session)."""
+    folder = tmp_path_factory.mktemp("native")
+    made: dict[tuple[float, str, bool], Native] = {}
+
+    def render(rate_hz: float = 20.0, lens: str = "plumb_bob", task: bool = False) -> Native:
+        key = (rate_hz, lens, task)
+        if key not in made:
+            path = folder / f"{'task_' if task else ''}exp1_subj01_{rate_hz:g}hz_{lens}.mcap"
+            demo = make_demonstration(1, 1, rate_hz=rate_hz, lens=lens)
+            write_sample_log(path, demo, "mcap", task=task)
+            made[key] = Native(path, sample_records(path))
+        return made[key]
+
+    return render
+
+
+def deviation(template: Template, original: Template) -> float:
+    """Largest px distance of the template's paths from the original's, in the template's
+    rectified pixels (the original's mapped through both projections: scale and centre)."""
+    worst = 0.0
+    for cam in CAMERAS:
+        P, P0 = template.scene.calibration.camera(cam).P, original.scene.calibration.camera(cam).P
+        gain = np.array([P[0, 0] / P0[0, 0], P[1, 1] / P0[1, 1]])
+        mapped = (original.paths[cam] - P0[:2, 2]) * gain + P[:2, 2]
+        worst = max(worst, float(np.nanmax(np.abs(template.paths[cam] - mapped))))
+    return worst
+
+
+@dataclass(frozen=True)
+class Accuracy:
+    """A template's marker paths against the sample world's ground truth: median and 95th
+    percentile px error (rectified, both cameras) and median 3-D error (m)."""
+
+    median_px: float
+    p95_px: float
+    median_m: float
+
+
+def accuracy(template: Template, truth_log: Path) -> Accuracy:
+    """``template`` against the ground truth recorded in ``truth_log`` (a sample-world log of
+    the same camera: its raw pixels mapped through the template's own calibration)."""
+    truth = read_ground_truth(truth_log)
+    cals = template.scene.calibration
+    errors = np.concatenate(
+        [
+            np.linalg.norm(template.paths[c] - undistort_points(truth[c], cals.camera(c)), axis=-1)
+            for c in CAMERAS
+        ]
+    )
+    errors = errors[np.isfinite(errors)]  # where the truth says a marker is hidden
+    error_3d = np.linalg.norm(template.path_3d - truth["3d"], axis=-1)
+    return Accuracy(
+        float(np.median(errors)),
+        float(np.percentile(errors, 95)),
+        float(np.median(error_3d[np.isfinite(error_3d)])),
+    )

@@ -42,6 +42,7 @@ def _truncated(source: Source, path: Path) -> Path:
 CORPUS: dict[str, Callable[[Source, Path], Path]] = {
     "zed bgra8": _rig(foreign.ZED),
     "zed record-all ros2": _rig(foreign.ZED_RECORD_ALL, "ros2"),
+    "zed 640x480": _rig(replace(foreign.ZED, scale=2)),
     "realsense infra mono8": _rig(foreign.REALSENSE),
     "kalibr without calibration file": _rig(foreign.KALIBR),
     "rgba8": _rig(foreign.STEREO.with_encoding("rgba8")),

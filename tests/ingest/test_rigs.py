@@ -1,9 +1,12 @@
-"""Real rigs: ZED, RealSense, Kalibr-calibrated pairs, encodings, calibration files, 640x480.
+"""Real rigs: ZED, RealSense, Kalibr-calibrated pairs, encodings, calibration files, 640x480,
+fisheye lenses.
 
-Each log is a sample log rewritten by ``tests/foreign.py`` (mcap's writer or rosbags' bag
-writers, never ours). Ingest must give the sample's own template: to 0.01 px where the frames
-hold the same pixels, to the measured bound where the rig forces a resampling (named per row);
-or the documented one-line refusal. ``plan`` must take the task log rewritten the same way.
+Each log is a sample-world log rewritten by ``tests/foreign.py`` (mcap's writer or rosbags' bag
+writers, never ours). Ingest must give the template of the log it was rewritten from to 0.01 px
+(after rescaling where the resolution differs), or the documented one-line refusal; a rig the
+committed sample cannot show (a fisheye lens) is rendered natively by the sample world first.
+Where the rig itself destroys information (a Bayer mosaic), the template is held against the
+sample world's ground truth instead. ``plan`` must take the task log rewritten the same way.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from tests.foreign import (
     rig_records,
     ros_yaml,
 )
+from tests.ingest.conftest import Native, accuracy, deviation
 from tpi_logs.errors import LogError
 from tpi_logs.ingest import decode
 from tpi_logs.ingest.build import read_log, template_of
@@ -55,18 +59,6 @@ def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (outcome,) = ingest_paths([SAMPLES / "exp1_subj01.mcap"], path)
     assert outcome.status == INGESTED
     return path
-
-
-def deviation(template: Template, original: Template) -> float:
-    """Largest px distance of the template's paths from the original's, in the template's
-    rectified pixels (the original's mapped through both projections: scale and centre)."""
-    worst = 0.0
-    for cam in CAMERAS:
-        P, P0 = template.scene.calibration.camera(cam).P, original.scene.calibration.camera(cam).P
-        gain = np.array([P[0, 0] / P0[0, 0], P[1, 1] / P0[1, 1]])
-        mapped = (original.paths[cam] - P0[:2, 2]) * gain + P[:2, 2]
-        worst = max(worst, float(np.nanmax(np.abs(template.paths[cam] - mapped))))
-    return worst
 
 
 def ingest(log: Path, calibration=(), left=None, right=None) -> Template:
@@ -140,13 +132,32 @@ def test_a_zed_task_plans_without_flags(task, store, tmp_path):
     assert np.isfinite(done.plan.path_3d[:, -1]).all()
 
 
-# -- rows that resample the pixels: the same template within the measured bound ---------------
+# -- Bayer (information lost: the ground truth), 640x480 (rescaled), fisheye (rendered natively)
 
 
-def test_bayer_rggb8_is_demosaiced(demo, original, tmp_path):
-    """A mosaic keeps one colour of three per pixel: markers move by up to 0.22 px (measured)."""
+BAYER_PX = 0.05
+"""How much worse than the colour original a Bayer rig's template may be against the ground
+truth (median px): a tenth of the paper's 0.5 px reading uncertainty. The mosaic samples red
+and blue at every other pixel in each direction, so a 2-3 px marker disc's chroma edge is
+interpolated over a 2 px pitch; no demosaicing restores it (OpenCV's bilinear, VNG and
+edge-aware all measured 0.092-0.095 px against the original's 0.069)."""
+
+
+def test_bayer_rggb8_is_held_against_the_ground_truth(demo, original, tmp_path):
+    """Markers move by up to 0.22 px from the colour original's: the oracle is the ground truth.
+    Measured: median 0.092 px (original 0.069), 95th percentile 0.39 px (0.43), 3-D median
+    1.31 mm (0.70); the 3-D margin is what BAYER_PX of disparity in each camera makes at the
+    template's median depth (z^2 / (f b) per px)."""
     template = ingest(build(tmp_path / "bayer.mcap", demo, STEREO.with_encoding("bayer_rggb8")))
-    assert deviation(template, original) <= 0.3
+    truth = SAMPLES / "exp1_subj01.mcap"  # the same cameras, the same scene
+    mine, theirs = accuracy(template, truth), accuracy(original, truth)
+    assert mine.median_px <= theirs.median_px + BAYER_PX
+    assert mine.p95_px <= theirs.p95_px + 2 * BAYER_PX
+    cal = original.scene.calibration
+    z = float(np.nanmedian(original.path_3d[..., 2]))
+    assert mine.median_m <= theirs.median_m + z**2 / (cal.left.P[0, 0] * cal.baseline) * (
+        2 * BAYER_PX
+    )
 
 
 def test_a_640x480_rig_gives_the_template_scaled(demo, task, original, tmp_path):
@@ -170,14 +181,21 @@ def test_a_640x480_rig_gives_the_template_scaled(demo, task, original, tmp_path)
     assert np.isfinite(done.plan.path_3d[:, -1]).all()
 
 
-def test_equidistant_camera_info(demo, task, store, original, tmp_path):
-    """Frames re-rendered for a fisheye lens (bilinear remap): 0.12 px, 2.6 mm (measured)."""
-    rig = replace(STEREO, lens="equidistant")
-    template = ingest(build(tmp_path / "fisheye.mcap", demo, rig))
+def test_a_fisheye_rig_gives_its_native_template(native, original, store, tmp_path):
+    """A fisheye (equidistant) pair rendered natively by the sample world and rewritten with
+    equidistant CameraInfo: the native log's template to 0.01 px (measured 7e-15), and that
+    template as near the ground truth as the plumb_bob sample's (median px within 0.01;
+    measured 0.074 and 0.069). The task rewritten the same way plans."""
+    fisheye: Native = native(lens="equidistant")
+    expected = template_of(read_log(fisheye.log))[0]
+    template = ingest(build(tmp_path / "fisheye.mcap", fisheye.source, STEREO))
     assert template.scene.calibration.left.distortion_model == "equidistant"
-    assert deviation(template, original) <= 0.2
-    assert np.nanmax(np.linalg.norm(template.path_3d - original.path_3d, axis=-1)) < 0.004
-    done = run_plan(build(tmp_path / "task.mcap", task, rig), store, out_path=tmp_path / "p.mcap")
+    assert len(template.stamps) == len(expected.stamps)
+    assert deviation(template, expected) <= 0.01
+    sample = accuracy(original, SAMPLES / "exp1_subj01.mcap")
+    assert accuracy(expected, fisheye.log).median_px <= sample.median_px + 0.01
+    task = build(tmp_path / "task.mcap", native(lens="equidistant", task=True).source, STEREO)
+    done = run_plan(task, store, out_path=tmp_path / "p.mcap")
     assert np.isfinite(done.plan.path_3d[:, -1]).all()
 
 
@@ -198,31 +216,34 @@ def test_ros_calibration_yaml_per_camera_replaces_camera_info(demo, original, tm
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    ("lens", "bound_px"),
-    [("plumb_bob", 0.01), ("equidistant", 0.2)],  # measured 3e-13 and 0.111
-)
-def test_kalibr_camchain_is_rectified_by_us(lens, bound_px, demo, task, original, tmp_path):
+@pytest.mark.parametrize("lens", ["plumb_bob", "equidistant"])
+def test_kalibr_camchain_is_rectified_by_us(lens, demo, task, original, native, tmp_path):
     """cam0/cam1 without CameraInfo; the camchain's rostopic names the pair; stereoRectify's P
-    differs from the sample's (f 186 px, not 190), so paths are compared through both
-    projections: the rectified thresholds follow P's focal length (``rectified_scale``), so
-    the radtan pair is the sample's template mapped (to 1e-12 px)."""
-    rig = replace(KALIBR, lens=lens)
-    cals = calibrations(rig_records(demo, replace(STEREO, lens=lens)))
+    differs from the CameraInfo's (f 186 px radtan, 183 px fisheye, not 190), so paths are
+    compared through both projections. The rectified thresholds follow P's focal length
+    (``vision.units.rectified_scale``), so the pair is the source log's template mapped: to
+    0.01 px (measured 3e-13 both; 0.0103 radtan when the smoothing bound ignored P)."""
+    if lens == "plumb_bob":
+        source, expected = demo, original
+    else:  # a fisheye pair, rendered natively
+        fisheye = native(lens="equidistant")
+        source, expected = fisheye.source, template_of(read_log(fisheye.log))[0]
+    cals = calibrations(rig_records(source, STEREO))
+    assert cals["left"].model == lens
     chain = tmp_path / "camchain.yaml"
     chain.write_text(
         kalibr_camchain(cals["left"], cals["right"], ["/cam0/image_raw", "/cam1/image_raw"], 0.068)
     )
-    log = build(tmp_path / "kalibr.mcap", demo, rig)
+    log = build(tmp_path / "kalibr.mcap", source, KALIBR)
     template = ingest(log, calibration=[chain])
     assert template.scene.calibration.baseline == pytest.approx(0.068)
-    assert deviation(template, original) <= bound_px
-    assert np.nanmax(np.linalg.norm(template.path_3d - original.path_3d, axis=-1)) < 0.003
+    assert deviation(template, expected) <= 0.01
+    assert np.nanmax(np.linalg.norm(template.path_3d - expected.path_3d, axis=-1)) < 1e-6
     if lens == "plumb_bob":  # the user's way: ingest and plan with the same camchain
         own = tmp_path / "kalibr.db"
         done = tpi("ingest", "--store", own, "--calibration", chain, log)
         assert done.returncode == 0, done.stdout
-        task_log = build(tmp_path / "task.mcap", task, rig)
+        task_log = build(tmp_path / "task.mcap", task, KALIBR)
         done = tpi("plan", "--task", task_log, "--store", own, "--calibration", chain)
         assert done.returncode == 0, done.stderr
 

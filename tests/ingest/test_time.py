@@ -1,8 +1,9 @@
 """Time as real rigs record it: a lagging right camera, broken header stamps, 15-60 Hz cameras.
 
-Each log is a sample log rewritten by ``tests/foreign.py`` (mcap's writer, rosbags' messages).
-Ingest must give the sample's own template (to 0.01 px where the frames are the same frames),
-and ``plan`` must take the task log rewritten the same way.
+Each log is a sample-world log rewritten by ``tests/foreign.py`` (mcap's writer, rosbags'
+messages). Ingest must give the template of the log it was rewritten from to 0.01 px (a 15, 30
+or 60 Hz camera: the sample world renders the motion natively at that rate first), and ``plan``
+must take the task log rewritten the same way.
 """
 
 from __future__ import annotations
@@ -12,18 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.foreign import (
-    dropped,
-    header_stamps,
-    lagged,
-    own_clock,
-    resampled,
-    write_log,
-)
+from tests.foreign import ZED, build, dropped, header_stamps, lagged, own_clock, write_log
+from tests.ingest.conftest import accuracy, deviation
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.pairing import PERIOD_FRACTION
 from tpi_logs.planning.run import run_plan
-from tpi_logs.vision.smoothing import SMOOTHING_PX
 
 MS = 1_000_000
 STAMPS_NOTE = "header stamps unusable: frames timed by log time"
@@ -95,27 +89,32 @@ def test_zero_stamps_with_a_dropped_frame_do_not_shift_the_pairs(demo, original,
 
 
 @pytest.mark.parametrize("rate", [15, 30, 60])
-def test_frame_rates_of_real_cameras(rate: int, demo, task, original, store, tmp_path) -> None:
-    """The sample's motion recorded at ``rate`` Hz (frames repeated or dropped, see
-    ``resampled``): the template follows the sample's at the frames both hold, within the
-    smoothing parameter (the frames differ, so the smoothed fits may too)."""
-    path = write_log(tmp_path / "log.mcap", resampled(demo, rate), "mcap", demo.store)
-    reading = read_log(path)
+def test_frame_rates_of_real_cameras(
+    rate: int, native, sample_logs, original, store, tmp_path
+) -> None:
+    """The sample's motion rendered natively at ``rate`` Hz (``tpi-logs sample --rate``) and
+    rewritten as a ZED records it: the native log's template to 0.01 px (measured 7e-15), its
+    frame period measured and the pairing tolerance a fraction of it; the motion lasts as long
+    as at 20 Hz, and the template is as near the ground truth as the 20 Hz sample's (median px
+    within 0.03: measured 0.087, 0.055, 0.053 px at 15, 30, 60 Hz against 0.069, with fewer or
+    more frames under the 0.15 s smoothing kernel)."""
+    rendered = native(rate_hz=rate)
+    expected = template_of(read_log(rendered.log))[0]
+    reading = read_log(build(tmp_path / "zed.mcap", rendered.source, ZED))
     template, warnings = template_of(reading)
     assert "frames without a stereo partner" not in [w.label for w in warnings]
     period = reading.observations.period_ns
     assert period is not None and abs(period - 1e9 / rate) < 1000
+    assert reading.observations.tolerance_ns == round(PERIOD_FRACTION * period)
+    np.testing.assert_array_equal(template.stamps, expected.stamps)
+    assert deviation(template, expected) <= 0.01
     assert template.stamps[-1] - template.stamps[0] == pytest.approx(
-        original.stamps[-1] - original.stamps[0],
-        abs=25 * MS + 1e9 / rate,  # see resampled
+        original.stamps[-1] - original.stamps[0], abs=1e9 / min(rate, 20)
     )
-    _, mine, theirs = _at_common_stamps(template, original)
-    assert len(mine) >= len(original.stamps) // 4
-    for camera, pixels in original.paths.items():
-        error = np.abs(template.paths[camera][mine] - pixels[theirs])
-        assert np.nanmax(error) < 2 * SMOOTHING_PX, (camera, np.nanmax(error))
-    task_path = write_log(tmp_path / "task.mcap", resampled(task, rate), "mcap", task.store)
-    assert run_plan(task_path, store).out_path.exists()
+    truth_20 = accuracy(original, sample_logs.log(1, 1))
+    assert accuracy(expected, rendered.log).median_px <= truth_20.median_px + 0.03
+    task = build(tmp_path / "task.mcap", native(rate_hz=rate, task=True).source, ZED)
+    assert run_plan(task, store).out_path.exists()
 
 
 def test_pair_tolerance_is_settable_on_the_command_line(demo, tmp_path: Path) -> None:

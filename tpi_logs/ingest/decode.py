@@ -36,15 +36,15 @@ MONO: frozenset[str] = frozenset({"mono8", "mono16", "8uc1", "16uc1"})
 """Grey encodings: fine for the scene, useless for colour markers."""
 
 _BAYER = {  # OpenCV names a Bayer pattern by the 2x2 block one row and column in
-    "bayer_rggb8": cv2.COLOR_BayerBG2RGB_VNG,
-    "bayer_bggr8": cv2.COLOR_BayerRG2RGB_VNG,
-    "bayer_gbrg8": cv2.COLOR_BayerGR2RGB_VNG,
-    "bayer_grbg8": cv2.COLOR_BayerGB2RGB_VNG,
+    "bayer_rggb8": cv2.COLOR_BayerBG2RGB,
+    "bayer_bggr8": cv2.COLOR_BayerRG2RGB,
+    "bayer_gbrg8": cv2.COLOR_BayerGR2RGB,
+    "bayer_grbg8": cv2.COLOR_BayerGB2RGB,
 }
-"""Demosaiced by variable number of gradients (VNG): of OpenCV's three (bilinear, edge-aware,
-VNG) the one whose marker positions are nearest the sample world's ground truth (median / 95th
-percentile / largest error of raw marker pixels 0.069 / 0.155 / 0.22 px; bilinear 0.076 / 0.172
-/ 0.35, edge-aware 0.075 / 0.180 / 0.49; the original colour frames 0.043 / 0.118 / 0.49)."""
+"""Bilinear demosaicing. OpenCV's edge-aware (``_EA``) and variable-number-of-gradients
+(``_VNG``) variants give no better template of the sample world's bayer_rggb8 rewrite against
+its ground truth (median px error 0.092 bilinear, 0.092 VNG, 0.095 edge-aware; median 3-D error
+1.31, 1.40, 1.45 mm; the colour original 0.069 px, 0.70 mm), and cost more."""
 
 
 def mono_problem(topic: str, encoding: str) -> str:

@@ -25,7 +25,7 @@ from tpi_logs.logs.messages import header, points
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.logs.write import LogWriter
 from tpi_logs.sample.render import Renderer
-from tpi_logs.sample.world import RATE_HZ, SUBJECTS, Demonstration, make_demonstration
+from tpi_logs.sample.world import LENSES, RATE_HZ, SUBJECTS, Demonstration, make_demonstration
 from tpi_logs.template import CAMERAS, MARKERS, Calibration
 
 JPEG_QUALITY = 85
@@ -180,6 +180,7 @@ class Job:
     seed: int
     compressed: bool
     rate_hz: float = RATE_HZ
+    lens: str = "plumb_bob"
 
 
 @dataclass(frozen=True)
@@ -222,7 +223,7 @@ def _size(path: Path) -> int:
 
 def _run(args: tuple[Path, Job]) -> Written:
     out_dir, job = args
-    demo = make_demonstration(job.experiment, job.subject, job.seed, job.rate_hz)
+    demo = make_demonstration(job.experiment, job.subject, job.seed, job.rate_hz, job.lens)
     path = out_dir / log_name(job.experiment, job.subject, job.fmt, task=job.task)
     write_log(path, demo, job.fmt, task=job.task, compressed=job.compressed)
     frames = demo.task().frames if job.task else demo.frames
@@ -240,9 +241,10 @@ def _format(name: LogFormat | str) -> LogFormat:
 def sample_jobs(experiments: Iterable[int], subjects: int, fmt: LogFormat | str, seed: int,
                 tasks: bool, compressed: bool = True,
                 also: Sequence[LogFormat | str] = (),
-                rate_hz: float = RATE_HZ) -> list[Job]:  # fmt: skip
+                rate_hz: float = RATE_HZ, lens: str = "plumb_bob") -> list[Job]:  # fmt: skip
     """The logs of a sample set: demonstrations (and task logs) of every experiment x subject,
-    plus the first demonstration again in each format of ``also``, at ``rate_hz`` frames/s."""
+    plus the first demonstration again in each format of ``also``, at ``rate_hz`` frames/s,
+    through ``lens`` (``world.LENSES``)."""
     experiments = list(experiments)
     fmt, also = _format(fmt), [_format(f) for f in also]
     if subjects < 1 or subjects > SUBJECTS:
@@ -251,9 +253,12 @@ def sample_jobs(experiments: Iterable[int], subjects: int, fmt: LogFormat | str,
         raise TpiError(f"--experiments {experiments}: must be experiments between 1 and 5")
     if not 1.0 <= rate_hz <= 240.0:
         raise TpiError(f"--rate {rate_hz:g}: must be between 1 and 240 (frames per second)")
-    jobs = [Job(e, s, fmt, task, seed, compressed, rate_hz) for task in (False, True)[: 1 + tasks]
+    if lens not in LENSES:
+        raise TpiError(f"--lens {lens!r}: must be one of {', '.join(LENSES)}")
+    jobs = [Job(e, s, fmt, task, seed, compressed, rate_hz, lens)
+            for task in (False, True)[: 1 + tasks]
             for e in experiments for s in range(1, subjects + 1)]  # fmt: skip
-    jobs += [Job(experiments[0], 1, f, False, seed, compressed, rate_hz) for f in also]
+    jobs += [Job(experiments[0], 1, f, False, seed, compressed, rate_hz, lens) for f in also]
     return jobs
 
 

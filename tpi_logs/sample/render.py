@@ -16,7 +16,7 @@ import numpy as np
 
 from tpi_logs.sample import world
 from tpi_logs.sample.world import Box, Demonstration
-from tpi_logs.template import CAMERAS, MARKERS
+from tpi_logs.template import CAMERAS, MARKERS, StereoCalibration
 from tpi_logs.template import MARKER_RGB as MARKER_COLOURS
 
 MARKER_RGB: tuple[tuple[int, int, int], ...] = tuple(MARKER_COLOURS[name] for name in MARKERS)
@@ -73,14 +73,18 @@ def _textures() -> dict[str, np.ndarray]:
     }
 
 
-@lru_cache(maxsize=2)
-def _rays(camera: str) -> tuple[np.ndarray, np.ndarray]:
-    """Origin (3,) and unit directions (H, W, 3) in the table frame of every raw pixel's ray."""
-    cal = world.RIG.camera(camera)
+@lru_cache(maxsize=4)
+def _rays(camera: str, lens: str = "plumb_bob") -> tuple[np.ndarray, np.ndarray]:
+    """Origin (3,) and unit directions (H, W, 3) in the table frame of every raw pixel's ray
+    through ``lens`` (a key of ``world.LENSES``)."""
+    cal = world.LENSES[lens].camera(camera)
     u, v = np.meshgrid(np.arange(world.WIDTH, dtype=np.float64), np.arange(world.HEIGHT))
     px = np.stack([u.ravel(), v.ravel()], axis=1)[:, None, :]
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 60, 1e-10)
-    xy = cv2.undistortPoints(px, cal.K, cal.D, criteria=crit).reshape(-1, 2)
+    if cal.distortion_model == "equidistant":
+        xy = cv2.fisheye.undistortPoints(px, cal.K, cal.D, criteria=crit).reshape(-1, 2)
+    else:
+        xy = cv2.undistortPoints(px, cal.K, cal.D, criteria=crit).reshape(-1, 2)
     d_c = np.concatenate([xy, np.ones((len(xy), 1))], axis=1)
     d_w = d_c @ world.R_CW
     d_w /= np.linalg.norm(d_w, axis=1, keepdims=True)
@@ -124,7 +128,7 @@ def _in_patch(p: np.ndarray, patch: world.Patch) -> np.ndarray:
 def render_static(demo: Demonstration, camera: str) -> StaticView:
     """Ray-cast the static scene of ``demo`` as seen by ``camera``."""
     tex = _textures()
-    o, d = _rays(camera)
+    o, d = _rays(camera, demo.calibration.camera(camera).distortion_model)
     scene = demo.scene
     h, w = d.shape[:2]
     rgb = np.zeros((h, w, 3), np.float32)
@@ -206,15 +210,18 @@ def _seg_dist(p: np.ndarray, poly: np.ndarray) -> float:
 
 
 def draw_arm(
-    image: np.ndarray, markers_c: np.ndarray, camera: str
+    image: np.ndarray,
+    markers_c: np.ndarray,
+    camera: str,
+    calibration: StereoCalibration = world.RIG,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Draw the arm onto ``image`` in place; return marker pixels (4, 2) and visibility (4,)."""
     f = _focal(camera)
     depth = markers_c[:, 2]  # the same in both cameras of the parallel rig (x shifts only)
-    gt = world.project(markers_c, camera)
+    gt = world.project(markers_c, camera, calibration)
     elements = []  # (depth key, kind, payload)
     for pts, radius, colour, adj in _links(markers_c):
-        px = world.project(pts, camera)
+        px = world.project(pts, camera, calibration)
         z = float(pts[:, 2].mean())
         width = max(2.0, 2 * radius * f / z)
         elements.append((z, "link", (px, width, colour, adj)))
@@ -265,7 +272,7 @@ class Renderer:
         """RGB image (H, W, 3) uint8, ground-truth marker pixels (4, 2), visibility (4,)."""
         demo = self.demo
         image = self.static[camera].image.copy()
-        gt, visible = draw_arm(image, demo.markers[frame], camera)
+        gt, visible = draw_arm(image, demo.markers[frame], camera, demo.calibration)
         rng = np.random.default_rng(
             [demo.seed, demo.experiment, demo.subject, frame, CAMERAS.index(camera)]
         )

@@ -72,6 +72,28 @@ RIG = StereoCalibration(
 )  # fmt: skip
 
 
+def _equidistant(cal: Calibration) -> Calibration:
+    """The camera with a fisheye (equidistant, k1..k4) lens: the coefficients that bend rays as
+    the plumb_bob lens ``cal.D`` does over the image (least squares over the radii it sees);
+    the same K and P."""
+    corners = np.array([[0, 0], [WIDTH, 0], [0, HEIGHT], [WIDTH, HEIGHT]], np.float64)
+    r_max = np.max(np.linalg.norm((corners - cal.K[:2, 2]) / np.diag(cal.K)[:2], axis=1)) * 1.05
+    r = np.linspace(1e-3, r_max, 400)
+    k1, k2, _, _, k3 = cal.D
+    r_d = r * (1 + k1 * r**2 + k2 * r**4 + k3 * r**6)
+    theta = np.arctan(r)
+    A = np.stack([theta**3, theta**5, theta**7, theta**9], axis=1)
+    d = np.linalg.lstsq(A, r_d - theta, rcond=None)[0]
+    return replace(cal, D=d, distortion_model="equidistant")
+
+
+LENSES: dict[str, StereoCalibration] = {
+    "plumb_bob": RIG,
+    "equidistant": StereoCalibration(_equidistant(RIG.left), _equidistant(RIG.right)),
+}
+"""The rig with each lens model the sample renders (``make_demonstration(lens=...)``)."""
+
+
 def project(points_c: np.ndarray, camera: str, calibration: StereoCalibration = RIG) -> np.ndarray:
     """Raw (distorted) pixels (..., 2) of left-camera points (..., 3) in ``camera``."""
     import cv2  # local: the world stays importable without OpenCV's start-up cost
@@ -80,7 +102,11 @@ def project(points_c: np.ndarray, camera: str, calibration: StereoCalibration = 
     pts = np.asarray(points_c, float).reshape(-1, 3)
     if camera == "right":
         pts = pts - [calibration.baseline, 0.0, 0.0]
-    px, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), cal.K, cal.D)
+    if cal.distortion_model == "equidistant":
+        zero = np.zeros((1, 1, 3))
+        px, _ = cv2.fisheye.projectPoints(pts.reshape(-1, 1, 3), zero, zero, cal.K, cal.D)
+    else:
+        px, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), cal.K, cal.D)
     return px.reshape(*np.shape(points_c)[:-1], 2)
 
 
@@ -307,10 +333,18 @@ def _elbow(shoulder: np.ndarray, wrist: np.ndarray, l1: float, l2: float, swivel
 
 
 def make_demonstration(
-    experiment: int, subject: int, seed: int = 0, rate_hz: float = RATE_HZ
+    experiment: int,
+    subject: int,
+    seed: int = 0,
+    rate_hz: float = RATE_HZ,
+    lens: str = "plumb_bob",
 ) -> Demonstration:
     """The demonstration of ``subject`` (1-15) in ``experiment`` (1-5), deterministic from seed,
-    sampled at ``rate_hz`` frames per second (the same motion in seconds at any rate)."""
+    sampled at ``rate_hz`` frames per second (the same motion in seconds at any rate), seen
+    through ``lens`` (a key of ``LENSES``: the same scene and motion, other raw pixels)."""
+    if lens not in LENSES:
+        message = f"lens {lens!r}: must be one of {', '.join(LENSES)}"
+        raise InvalidArgumentError(message, argument="lens")
     if not (np.isfinite(rate_hz) and 1.0 <= rate_hz <= 240.0):
         message = f"rate {rate_hz} Hz: must be between 1 and 240"
         raise InvalidArgumentError(message, argument="rate_hz")
@@ -367,7 +401,7 @@ def make_demonstration(
         subject=subject,
         seed=seed,
         kind="demonstration",
-        calibration=RIG,
+        calibration=LENSES[lens],
         scene=SceneGeometry(target, lay.support, strip, patch),
         stamps=stamps,
         stamps_right=stamps_right,
