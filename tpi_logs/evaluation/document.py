@@ -26,7 +26,7 @@ from tpi_logs.evaluation.report import (
     Summary,
     planned_share,
 )
-from tpi_logs.units import (
+from tpi_logs.labels import (
     METRIC_NAMES,
     METRIC_WORDS,
     SPACE_WORDS,

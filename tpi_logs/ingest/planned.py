@@ -93,7 +93,7 @@ def planned_summary(path: Path) -> list[PlanFacts]:
 
 def plan_lines(plans: list[PlanFacts]) -> list[str]:
     """A few lines per plan for the terminal: template, how it was made, IPA, metrics, warnings."""
-    from tpi_logs.units import fixed, key_label, split_key
+    from tpi_logs.labels import fixed, key_label, split_key
 
     lines = []
     for plan in plans:

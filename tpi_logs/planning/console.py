@@ -13,9 +13,9 @@ import numpy as np
 
 from tpi_logs.imitation.select import fusion_weights
 from tpi_logs.ingest.planned import FUSION_NOTE
+from tpi_logs.labels import METRIC_NAMES, SPACE_UNITS, fixed, key_unit, split_key
 from tpi_logs.planning.run import PlanRun
 from tpi_logs.planning.task import finite_max
-from tpi_logs.units import METRIC_NAMES, SPACE_UNITS, fixed, key_unit, split_key
 
 
 def _plural(n: int, word: str) -> str:

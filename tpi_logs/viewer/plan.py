@@ -265,7 +265,7 @@ def _log_metrics(
 ) -> str:
     """The plan's numbers as a facts table ``facts/<space>`` (they are no time series), warnings
     as text; returns the facts entity."""
-    from tpi_logs.units import fixed, key_label, split_key
+    from tpi_logs.labels import fixed, key_label, split_key
 
     rows = [
         ("steps", f"{len(stamps)} over {(int(stamps[-1]) - int(stamps[0])) * 1e-9:.2f} s"),

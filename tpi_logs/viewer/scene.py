@@ -253,7 +253,7 @@ class _Replay:
 
     def plan_info(self, message: Message, msg: Any) -> None:
         """The plan's facts as a table (``facts/plan``, ``facts/alternatives/<rank>``)."""
-        from tpi_logs.units import fixed, key_label, split_key
+        from tpi_logs.labels import fixed, key_label, split_key
 
         root, _ = self._root(message.topic)
         name = "/".join(root.split("/")[2:]) or "plan"  # world/plan/alternatives/2 → …/2
