@@ -260,6 +260,16 @@ PairToleranceOption = Annotated[
     ),
 ]
 
+RadiusOption = Annotated[
+    float, typer.Option("--radius", help="Candidate cloud radius around each mapped point, in px.")
+]
+RouteOption = Annotated[
+    str,
+    typer.Option(
+        "--route", help="How the path is routed through the clouds: " + " or ".join(ROUTES) + "."
+    ),
+]
+
 
 def _selection(
     config: Path | None,
@@ -385,8 +395,8 @@ def plan(
         bool, typer.Option("--force", help="Overwrite an existing output (and --save-rrd file).")
     ] = False,
     lam: Annotated[float, typer.Option("--lam", help="Warp regularisation lambda.")] = 0.0,
-    radius: Annotated[float, typer.Option("--radius", help="Cloud radius in px.")] = 2.0,
-    route: Annotated[str, typer.Option("--route", help=" or ".join(ROUTES) + ".")] = "dp",
+    radius: RadiusOption = 2.0,
+    route: RouteOption = "dp",
     show: Annotated[bool, typer.Option("--rerun", help="Show the planning in rerun.")] = False,
     save_rrd: Annotated[
         Path | None, typer.Option("--save-rrd", metavar="FILE", help="Save it as a .rrd file.")
@@ -470,11 +480,11 @@ def evaluate(
         str | None,
         typer.Option("--scheduler", metavar="ADDRESS", help="Dask scheduler, or 'local'."),
     ] = None,
-    radius: Annotated[float, typer.Option("--radius", help="Cloud radius in px.")] = 2.0,
+    radius: RadiusOption = 2.0,
     force: Annotated[
         bool, typer.Option("--force", help="Replace an earlier evaluation in --out.")
     ] = False,
-    route: Annotated[str, typer.Option("--route", help=" or ".join(ROUTES) + ".")] = "dp",
+    route: RouteOption = "dp",
 ) -> None:
     """The paper's N×N cross-validation of the stored templates (Tables I–IV, plots)."""
     from tpi_logs.evaluation.cases import StudyOptions
