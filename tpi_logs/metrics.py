@@ -5,7 +5,9 @@ the longer's number of points by ``tpi_logs.resample`` (``basis="time"``, the pa
 resampled uniformly in arc length (``basis="arc"``). R² is the vector correlation exactly as
 printed in (14), not squared: 1 for paths that agree up to a translation, -1 for a reversed line,
 NaN when a path does not move. ``path_metrics`` is the entry point for one pair,
-``path_metrics_many`` for many (the cross-validation's cells).
+``path_metrics_many`` for many, and ``keyed_metrics`` gives every metric of many pairs of one
+space over both bases under its key ``metric_key(metric, basis, space)``, e.g. ``r2_time_3d``
+(the cross-validation's cells and a planned task's console both use it).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpi_logs.choices import BASES, Basis, check
+from tpi_logs.choices import BASES, METRICS, Basis, Metric, MetricSpace, check
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.resample import resample, resample_many
 
@@ -110,3 +112,27 @@ def path_metrics_many(
         )
         values[:, group] = same.apd, same.msd, same.r2
     return PathMetrics(*values)
+
+
+def metric_key(metric: Metric, basis: Basis, space: MetricSpace) -> str:
+    """The name of one metric, e.g. ``r2_time_left``: a cell's column, a console's key."""
+    return f"{metric}_{basis}_{space}"
+
+
+def keyed_metrics(
+    space: MetricSpace, plans: Sequence[np.ndarray], humans: Sequence[np.ndarray]
+) -> dict[str, np.ndarray]:
+    """Every metric of many (plan, human) pairs of one ``space`` over both bases.
+
+    Returns
+    -------
+    dict
+        ``metric_key(metric, basis, space)`` → array (B,) for the B pairs, by
+        ``path_metrics_many`` on each basis.
+    """
+    out: dict[str, np.ndarray] = {}
+    for basis in BASES:
+        values = path_metrics_many(plans, humans, basis=basis)
+        for metric in METRICS:
+            out[metric_key(metric, basis, space)] = np.asarray(getattr(values, metric))
+    return out

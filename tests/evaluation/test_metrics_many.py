@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tpi_logs.errors import TpiError
-from tpi_logs.metrics import path_metrics, path_metrics_many
+from tpi_logs.metrics import keyed_metrics, metric_key, path_metrics, path_metrics_many
 from tpi_logs.resample import resample, resample_many
 
 BASES = st.sampled_from(["time", "arc"])
@@ -63,3 +63,17 @@ def test_bad_input_is_named() -> None:
     with pytest.raises(TpiError, match="not comparable"):
         path_metrics_many([good[0]], [np.zeros((4, 3))])
     assert resample_many([], []) == []
+
+
+def test_keyed_metrics_are_path_metrics_of_each_pair_under_their_keys() -> None:
+    plans, humans = paths(3, 9), paths(4, 9)
+    keyed = keyed_metrics("3d", plans, humans)
+    assert sorted(keyed) == sorted(
+        f"{m}_{b}_3d" for m in ("apd", "msd", "r2") for b in ("time", "arc")
+    )
+    for n, (plan, human) in enumerate(zip(plans, humans, strict=True)):
+        for basis in ("time", "arc"):
+            one = path_metrics(plan, human, basis=basis)
+            for metric in ("apd", "msd", "r2"):
+                got, want = keyed[metric_key(metric, basis, "3d")][n], getattr(one, metric)
+                assert got == pytest.approx(want, rel=1e-9, abs=1e-9, nan_ok=True)

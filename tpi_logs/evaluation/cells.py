@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from tpi_logs.choices import BASES, METRIC_SPACES, METRICS, Basis, Method, Metric, MetricSpace
+from tpi_logs.choices import BASES, METRIC_SPACES, METRICS, Method
 from tpi_logs.evaluation.cases import TaskCase
 from tpi_logs.imitation.plan import Plan
-from tpi_logs.metrics import path_metrics_many
+from tpi_logs.metrics import keyed_metrics, metric_key
 from tpi_logs.template import Template
 
 Cell = dict[str, Any]
@@ -39,11 +39,6 @@ CELL_KEYS: tuple[str, ...] = (
     "ipa_iterations",
 )
 OK, NO_HUMAN, FAILED = "ok", "no_human_path", "failed"
-
-
-def metric_key(metric: Metric, basis: Basis, space: MetricSpace) -> str:
-    """Column name of one metric in a cell row, e.g. ``r2_time_left``."""
-    return f"{metric}_{basis}_{space}"
 
 
 METRIC_KEYS: tuple[str, ...] = tuple(
@@ -85,7 +80,7 @@ Measured = tuple[Cell, dict[str, np.ndarray], TaskCase]
 
 def measure(items: Sequence[Measured]) -> None:
     """Fill the metrics of many cells: APD, MSD, R² against the human path, over time and arc
-    length, all pairs of one space in one batched resampling (``metrics.path_metrics_many``).
+    length, all pairs of one space in one batched resampling (``metrics.keyed_metrics``).
     A space whose plan is not finite stays empty; a task without a human path has no metrics."""
     pairs: dict[str, list[tuple[dict[str, Any], np.ndarray, np.ndarray]]] = {}
     for cell, paths, task in items:
@@ -96,12 +91,10 @@ def measure(items: Sequence[Measured]) -> None:
             if np.isfinite(planned).all():
                 pairs.setdefault(space, []).append((cell, planned, task.human[space]))
     for space, group in pairs.items():
-        plans, humans = [p for _, p, _ in group], [h for _, _, h in group]
-        for basis in BASES:
-            values = path_metrics_many(plans, humans, basis=basis)
-            for n, (cell, _, _) in enumerate(group):
-                for m in METRICS:
-                    cell[metric_key(m, basis, space)] = _finite(getattr(values, m)[n])
+        values = keyed_metrics(space, [p for _, p, _ in group], [h for _, _, h in group])
+        for n, (cell, _, _) in enumerate(group):
+            for key, column in values.items():
+                cell[key] = _finite(column[n])
 
 
 def failed(cell: dict[str, Any], problem: str) -> dict[str, Any]:

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from tpi_logs.choices import BASES, METRICS, ROUTES, SPACES, Route, Space, check
+from tpi_logs.choices import ROUTES, SPACES, Route, Space, check
 from tpi_logs.errors import InvalidArgumentError, NoTemplateError, TpiError
 from tpi_logs.imitation.adjust import Obstacle, Waypoint
 from tpi_logs.imitation.cloud import check_cloud
@@ -32,7 +32,7 @@ from tpi_logs.imitation.correspond import (
 from tpi_logs.imitation.fuse import imitate_fused
 from tpi_logs.imitation.plan import Plan, imitate
 from tpi_logs.imitation.select import TemplateScore, fusion_weights, rank_key, score_templates
-from tpi_logs.metrics import path_metrics
+from tpi_logs.metrics import keyed_metrics
 from tpi_logs.template import CAMERAS, Calibration, Scene, StereoCalibration, Template, hand_index
 from tpi_logs.vision.stereo import project, triangulate_path
 
@@ -469,10 +469,8 @@ def human_metrics(plan: TaskPlan, human: Any) -> dict[str, float]:
         if not (np.isfinite(planned).all() and np.isfinite(recorded).all()):
             plan.warnings.append(f"no {space} metrics: the plan or the human path has gaps")
             continue
-        for basis in BASES:
-            values = path_metrics(planned, recorded, basis=basis)
-            for name in METRICS:
-                out[f"{name}_{basis}_{space}"] = float(getattr(values, name))
+        values = keyed_metrics(space, [planned], [recorded])
+        out.update({key: float(column[0]) for key, column in values.items()})
     return out
 
 
