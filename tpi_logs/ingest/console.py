@@ -15,7 +15,7 @@ from tpi_logs.ingest.info import LogInfo
 from tpi_logs.ingest.notes import summary
 from tpi_logs.ingest.pairing import PERIOD_FRACTION
 from tpi_logs.ingest.planned import PlanFacts, plan_lines
-from tpi_logs.ingest.run import FAILED, SKIPPED, Outcome, ingest_paths
+from tpi_logs.ingest.run import FAILED, INGESTED, PRESENT, SKIPPED, Outcome, ingest_paths
 
 
 def ingest_with_progress(
@@ -70,7 +70,8 @@ def print_outcomes(outcomes: Sequence[Outcome], console: Console, *, verbose: bo
         table.add_row(str(o.path), o.status, o.id, *map(str, labels), steps)
     console.print(table)
     counts = Counter(o.status for o in outcomes)
-    console.print(", ".join(f"{n} {s}" for s, n in counts.items()))
+    order = (INGESTED, PRESENT, SKIPPED, FAILED)  # not the order the workers finished in
+    console.print(", ".join(f"{counts[s]} {s}" for s in order if counts[s]))
     for o in outcomes:
         if verbose:
             for warning in o.warnings:
