@@ -2,14 +2,18 @@
 
 ``sample_logs`` hands out real logs of the sample world. The committed ones (``sample_logs/``, which
 ``tests/sample/test_record.py`` regenerates bit for bit) are copied, everything else is written by
-the sample recorder on first use; either way each log exists once per session, in a session folder,
-so a test may read but never change it. ``sample_logs.store`` builds real template stores from
-them, ingesting each demonstration once however many stores hold it.
+the sample recorder on first use; either way each log exists once per run, in a folder that the
+pytest-xdist workers share (each log written by one worker under a file lock, into a temporary
+name renamed into place), so a test may read but never change it. ``sample_logs.store`` builds
+real template stores from them, ingesting each demonstration once per worker however many stores
+hold it.
 """
 
 from __future__ import annotations
 
+import fcntl
 import functools
+import os
 import shutil
 from collections.abc import Iterable
 from pathlib import Path
@@ -67,22 +71,38 @@ class SampleLogs:
         if key not in self._logs:
             name = log_name(experiment, subject, fmt, task=task)
             path = self.root / (fmt.value + ("" if compressed else "-raw")) / name
-            committed = SAMPLE_LOGS / name
-            if compressed and committed.exists():
-                path.parent.mkdir(parents=True, exist_ok=True)
-                if committed.is_dir():
-                    shutil.copytree(committed, path)
-                else:
-                    shutil.copyfile(committed, path)
-            else:
-                demo = demonstration(experiment, subject)
-                write_log(path, demo, fmt, task=task, compressed=compressed)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            locks = self.root / ".locks"  # beside the logs' folders, never in them
+            locks.mkdir(exist_ok=True)
+            with open(locks / f"{path.parent.name}-{name}", "w") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)  # another worker may be writing it
+                if not path.exists():
+                    self._write(path, experiment, subject, fmt, task=task, compressed=compressed)
             self._logs[key] = path
         return self._logs[key]
 
+    @staticmethod
+    def _write(
+        path: Path, experiment: int, subject: int, fmt: LogFormat, *, task: bool, compressed: bool
+    ) -> None:
+        """Copy the committed log or record it, under a temporary name renamed to ``path``."""
+        scratch = path.parents[1] / f".partial-{os.getpid()}" / path.parent.name
+        scratch.mkdir(parents=True, exist_ok=True)
+        partial = scratch / path.name  # the real name: a ROS 2 bag names its files after it
+        committed = SAMPLE_LOGS / path.name
+        if compressed and committed.exists():
+            if committed.is_dir():
+                shutil.copytree(committed, partial)
+            else:
+                shutil.copyfile(committed, partial)
+        else:
+            demo = demonstration(experiment, subject)
+            write_log(partial, demo, fmt, task=task, compressed=compressed)
+        partial.rename(path)
+
     def folder(self, name: str, keys: Iterable[Key]) -> Path:
         """A folder ``name`` holding copies of the MCAP demonstrations of ``keys``."""
-        folder = self.root / "folders" / name
+        folder = self.root / f"folders-{os.getpid()}" / name
         folder.mkdir(parents=True)
         for experiment, subject in keys:
             shutil.copyfile(
@@ -108,5 +128,9 @@ class SampleLogs:
 
 @pytest.fixture(scope="session")
 def sample_logs(tmp_path_factory: pytest.TempPathFactory) -> SampleLogs:
-    """The session's sample logs (see ``SampleLogs``)."""
+    """The run's sample logs (see ``SampleLogs``), shared by the pytest-xdist workers."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = tmp_path_factory.getbasetemp().parent / "sample_logs"
+        root.mkdir(exist_ok=True)
+        return SampleLogs(root)
     return SampleLogs(tmp_path_factory.mktemp("sample_logs"))
