@@ -18,10 +18,15 @@ Prints a Markdown table per set and ends with the line
 and y are the largest ratios of mean arc-length MSD over the sets.
 
     python benchmarks/bench_realdemos.py [--data ../shared/realdemos] [--pairs N] [--sets a,b]
+        [--option name=value ...] [--cache DIR]
 
 ``--pairs N`` uses N evenly spread ordered pairs per set (default 20; ``--pairs 0`` is the full
 protocol); the time is almost all the peers' (ProMP's EM fit above all).
-The fused plans and ProMP run for every task demo those pairs touch.
+The fused plans and ProMP run for every task demo those pairs touch. ``--option name=value``
+(repeatable) passes an option to ``imitate`` and ``imitate_fused`` (e.g. ``displacement=blend``,
+``adjust=spread``, ``lam=10``); ``--cache DIR`` keeps the peers' plans there as ``.npy`` files
+per (set, pair) and reuses them, so that trying an option re-runs only our planner (the peers'
+µs per plan are then those of the runs that filled the cache, or 0 for loaded ones).
 """
 
 from __future__ import annotations
@@ -176,8 +181,31 @@ def timed(run):
     return out, time.perf_counter() - start
 
 
-def run_set(demo_set: DemoSet, limit: int | None, options: dict | None = None) -> dict[str, Scores]:
-    """Score the four methods on one set; ``options`` go to imitate and imitate_fused."""
+def cached(cache: Path | None, name: str, run):
+    """(result, seconds) of ``run``, or the stored result of an earlier run under ``cache``."""
+    if cache is None:
+        return timed(run)
+    file = cache / f"{name}.npy"
+    if file.exists():
+        return np.load(file), 0.0
+    out, seconds = timed(run)
+    cache.mkdir(parents=True, exist_ok=True)
+    part = cache / f".{name}.{time.time_ns()}.npy"
+    np.save(part, out)
+    part.replace(file)
+    return out, seconds
+
+
+def run_set(
+    demo_set: DemoSet,
+    limit: int | None,
+    options: dict | None = None,
+    cache: Path | None = None,
+) -> dict[str, Scores]:
+    """Score the four methods on one set; ``options`` go to imitate and imitate_fused.
+
+    ``cache``: a folder for the peers' plans (``cached``).
+    """
     options = {**planner_options(demo_set), **(options or {})}
     demos, mm = demo_set.demos, demo_set.mm
     ctrl = [control_points(x, mm) for x in demos]
@@ -188,7 +216,11 @@ def run_set(demo_set: DemoSet, limit: int | None, options: dict | None = None) -
         plan, s = timed(lambda: imitate(demos[i], ctrl[i], ctrl[j], **wp, **options).path)  # noqa: B023
         scores["imitate"].add(plan, demos[j], mm, via)
         scores["imitate"].seconds.append(s)
-        plan, s = timed(lambda: dmp_plan(demos[i], demo_set.dt, demos[j][0], demos[j][-1]))  # noqa: B023
+        plan, s = cached(
+            cache,
+            f"{demo_set.name}-dmp-{i}-{j}",
+            lambda: dmp_plan(demos[i], demo_set.dt, demos[j][0], demos[j][-1]),  # noqa: B023
+        )
         scores["DMP"].add(plan, demos[j], mm, via)
         scores["DMP"].seconds.append(s)
     for j in sorted({j for _, j in chosen}):
@@ -201,7 +233,7 @@ def run_set(demo_set: DemoSet, limit: int | None, options: dict | None = None) -
         plan, s = timed(lambda: imitate_fused(items, ctrl[j], **wp, **shaped).path)  # noqa: B023
         scores[SHAPED].add(plan, demos[j], mm, via)
         scores[SHAPED].seconds.append(s)
-        plan, s = timed(lambda: promp_plan(demo_set, j))  # noqa: B023
+        plan, s = cached(cache, f"{demo_set.name}-promp-{j}", lambda: promp_plan(demo_set, j))  # noqa: B023
         scores["ProMP"].add(plan, demos[j], mm, via)
         scores["ProMP"].seconds.append(s)
     return scores
@@ -250,7 +282,16 @@ def main(argv: list[str] | None = None) -> int:
         "--pairs", type=int, default=20, help="ordered pairs per set, evenly spread (0: all)"
     )
     parser.add_argument("--sets", default="", help="comma-separated set names (all)")
+    parser.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="an option for imitate and imitate_fused (repeatable; numbers are parsed)",
+    )
+    parser.add_argument("--cache", type=Path, help="folder to keep and reuse the peers' plans")
     args = parser.parse_args(argv)
+    options = dict(_option(text) for text in args.option)
     if not args.data.is_dir() or not any(args.data.glob("*.npz")):
         print(f"realdemos: skipped, no recorded sets in {args.data} (pass --data FOLDER)")
         return 0
@@ -264,18 +305,33 @@ def main(argv: list[str] | None = None) -> int:
     imitate(first.demos[0], ctrl, ctrl, **planner_options(first))
     worst_dmp = worst_promp = worst_shaped = miss = 0.0
     for demo_set in sets:
-        scores = run_set(demo_set, args.pairs or None)
+        scores = run_set(demo_set, args.pairs or None, options, args.cache)
         print(table(demo_set, scores), flush=True)
         worst_dmp = max(worst_dmp, ratio(scores["imitate"], scores["DMP"], "arc"))
         worst_promp = max(worst_promp, ratio(scores["imitate_fused"], scores["ProMP"], "arc"))
         worst_shaped = max(worst_shaped, ratio(scores[SHAPED], scores["ProMP"], "arc"))
         miss = max([miss, *scores["imitate"].miss, *scores["imitate_fused"].miss])
+    if options:
+        print("realdemos: options " + " ".join(f"{k}={v}" for k, v in options.items()))
     print(f"realdemos: worst {SHAPED}/ProMP {worst_shaped:.2f}")
     print(
         f"realdemos: worst imitate/DMP {worst_dmp:.2f}, worst fused/ProMP {worst_promp:.2f}, "
         f"max waypoint miss {miss:.2f} mm"
     )
     return 0
+
+
+def _option(text: str) -> tuple[str, object]:
+    """``name=value`` → (name, value), the value an int or float when it reads as one."""
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise SystemExit(f"bench_realdemos: --option {text!r} is not NAME=VALUE")
+    for kind in (int, float):
+        try:
+            return name, kind(value)
+        except ValueError:
+            pass
+    return name, value
 
 
 if __name__ == "__main__":

@@ -51,6 +51,12 @@ Adjust = Literal["spread", "pair"]
 path, or the paper's new control pair for the warp."""
 ADJUSTS: tuple[Adjust, ...] = get_args(Adjust)
 
+Displacement = Literal["warp", "blend"]
+"""How the template path is moved into the task: by the warp everywhere, or by the warp near the
+template's start-goal segment and, beyond it, by the start's and goal's displacements blended
+along the path's arc length (``warp.blend_correction``)."""
+DISPLACEMENTS: tuple[Displacement, ...] = get_args(Displacement)
+
 T = TypeVar("T", bound=str)
 
 

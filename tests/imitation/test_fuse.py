@@ -102,6 +102,18 @@ def test_fusing_copies_of_one_template_gives_its_single_plan():
     assert fused.warnings[0].startswith("fused 3 templates, weights 0.333 0.333 0.333")
 
 
+@pytest.mark.parametrize("displacement", ["warp", "blend"])
+def test_fusing_copies_moves_each_template_like_a_single_plan(displacement):
+    rng = np.random.default_rng(23)
+    source, target, _ = _scene_points(rng)
+    path = _truth(50)
+    single = imitate(path, source, target, displacement=displacement)
+    fused = imitate_fused([(path, source)] * 3, target, displacement=displacement)
+    np.testing.assert_allclose(fused.mapped, single.mapped, atol=1e-6)
+    other = "blend" if displacement == "warp" else "warp"
+    assert not np.allclose(imitate(path, source, target, displacement=other).mapped, single.mapped)
+
+
 def test_fused_plan_is_closer_to_the_truth_and_still_meets_the_waypoint():
     rng = np.random.default_rng(23)
     source, target, task_map = _scene_points(rng)

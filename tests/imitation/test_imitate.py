@@ -236,6 +236,7 @@ def test_spread_meets_a_tolerance_tighter_than_the_cloud_radius() -> None:
         ({"waypoints": [Waypoint(np.zeros(2)), "here"]}, r"waypoints\[1\]: expected a Waypoint"),
         ({"kernel": "gaussian"}, "kernel must be one of"),
         ({"adjust": "bend"}, "adjust must be one of"),
+        ({"displacement": "affine"}, "displacement must be one of"),
     ],
 )
 def test_bad_constraints_and_options_name_the_argument(options: dict, message: str) -> None:
@@ -357,3 +358,72 @@ def test_a_large_batch_routed_by_axis_passes_equals_single_plans() -> None:
         alone = imitate(paths[i], points, tasks[i])  # one route: the c×c reduction per step
         np.testing.assert_array_equal(batch[i].path, alone.path)
         assert batch[i].cost == alone.cost
+
+
+def loop_case() -> tuple[np.ndarray, np.ndarray]:
+    """A path (px) that first moves away from its goal, 2.5 segment lengths (40 px) behind its
+    start and 30 px to the side, then comes back to the goal; control points: start, goal and a
+    rigid object at the goal."""
+    t = np.linspace(0.0, 1.0, 120)[:, None]
+    start, goal = np.array([100.0, 100.0]), np.array([140.0, 100.0])
+    bulge = np.sin(np.pi * t)
+    path = start + (t - 3.0 * bulge) * (goal - start) + bulge * np.array([0.0, 30.0])
+    return path, np.vstack([start, goal, goal + [5.0, 0.0], goal + [0.0, 5.0]])
+
+
+def test_blend_displacement_equals_the_warp_for_a_translation_and_on_the_segment() -> None:
+    path, points = loop_case()
+    moved = imitate(path, points, points + SHIFT_2D, displacement="blend")
+    np.testing.assert_allclose(moved.mapped, path + SHIFT_2D, atol=1e-8)
+    straight = np.linspace(points[0], points[1], 50)  # on the segment the gate weight is 1
+    task = points + np.random.default_rng(3).normal(0, 4, points.shape)
+    blend = imitate(straight, points, task, displacement="blend")
+    warp = imitate(straight, points, task)
+    np.testing.assert_allclose(blend.mapped, warp.mapped, atol=1e-9)
+    np.testing.assert_array_equal(blend.path, warp.path)
+
+
+@pytest.mark.parametrize("offset", [[-10.0, 0.0], [0.0, 10.0], [6.0, -8.0]])
+def test_blend_displacement_bounds_the_far_displacement_by_the_start_and_goal_ones(
+    offset: list[float],
+) -> None:
+    # the start moves by 10 px, the goal stays: the spline's affine part extrapolates that
+    # displacement along the loop behind the start; where the loop is more than two segment
+    # lengths from the segment (gate weight <= e^-4) the blend moves it by at most ~10
+    path, points = loop_case()
+    task = points.copy()
+    task[0] += offset
+    warp = imitate(path, points, task)
+    blend = imitate(path, points, task, displacement="blend")
+    warp_shift = np.linalg.norm(warp.mapped - path, axis=1)
+    blend_shift = np.linalg.norm(blend.mapped - path, axis=1)
+    along = np.clip((path - points[0]) @ [1.0, 0.0] / 40.0, 0.0, 1.0)[:, None]
+    far = np.linalg.norm(path - points[0] - along * [40.0, 0.0], axis=1) > 2.0 * 40.0
+    assert far.sum() > 10 and warp_shift[far].max() > 2.0 * 10.0
+    assert (blend_shift[far] <= 10.0 + np.exp(-4.0) * warp_shift[far] + 1e-9).all()
+    np.testing.assert_allclose(blend.mapped[[0, -1]], task[:2], atol=1e-8)  # ends are exact
+    np.testing.assert_allclose(blend.path[0], task[0], atol=1e-8)
+    # the start's displacement fades along the path (the goal's is 0)
+    out = blend_shift[far]
+    assert out[-1] < 0.5 * out[0] and out[0] <= 10.0 + 1e-9
+
+
+@pytest.mark.parametrize("adjust", ["pair", "spread"])
+def test_blend_displacement_still_meets_waypoints(adjust: str) -> None:
+    path, points = loop_case()
+    task = points.copy()
+    task[0] += [-10.0, 4.0]
+    plain = imitate(path, points, task, displacement="blend")
+    target = plain.mapped[60] + [0.0, 15.0]  # off the loop, where the gate weight is ~0
+    assert np.linalg.norm(plain.path - target, axis=1).min() > 10.0
+    plan = imitate(
+        path,
+        points,
+        task,
+        waypoints=target[None],
+        waypoint_tolerance=2.0,
+        displacement="blend",
+        adjust=adjust,
+    )
+    assert plan.converged and plan.ipa_iterations >= 1
+    assert np.linalg.norm(plan.path - target, axis=1).min() <= 2.0

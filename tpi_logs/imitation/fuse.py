@@ -32,10 +32,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tpi_logs.choices import BASES, Basis, Kernel, check
+from tpi_logs.choices import BASES, DISPLACEMENTS, Basis, Displacement, Kernel, check
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.correspond import distinct_pairs
-from tpi_logs.imitation.warp import fit_warp
+from tpi_logs.imitation.warp import blend_correction, fit_warp
 from tpi_logs.resample import resample
 
 if TYPE_CHECKING:
@@ -147,6 +147,7 @@ def imitate_fused(
     bending: bool = False,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
+    displacement: Displacement = "warp",
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
@@ -158,7 +159,8 @@ def imitate_fused(
     """One plan from several templates: ``(template_path, template_points)`` pairs sharing the
     ``task_points``, or ``(template_path, template_points, task_points)`` triples of their own.
 
-    Each path is warped to the task by its own thin-plate spline (``lam``, ``kernel``), the
+    Each path is warped to the task by its own thin-plate spline (``lam``, ``kernel``,
+    ``displacement`` as in ``imitate``), the
     warped paths are fused (``fuse_paths`` with ``align``; ``weights``, default equal, times
     ``bending_weights`` when ``bending``) and the fusion is planned by the
     core's ``imitate`` as a template already in task space: identity control points at every task
@@ -170,12 +172,18 @@ def imitate_fused(
     # the core planner lands beside this module; imported here so the fusion helpers stand alone
     from tpi_logs.imitation.plan import imitate
 
+    check("displacement", displacement, DISPLACEMENTS)
     items = [_unpack(t, task_points, n) for n, t in enumerate(templates)]
     w = normalised_weights(weights, len(items))
     warped, notes, energy = [], [], []
     for n, (path, source, target) in enumerate(items):
         warp = fit_warp(source, target, lam=lam, kernel=kernel)
-        warped.append(warp.apply(path))
+        mapped = warp.apply(path)
+        if displacement == "blend":
+            mapped = mapped + np.swapaxes(
+                blend_correction(np.swapaxes(path, 0, -2), np.swapaxes(mapped, 0, -2)), 0, -2
+            )
+        warped.append(mapped)
         energy.append(warp.bending_energy)
         notes.extend(f"template {n}: {note}" for note in warp.warnings)
     if bending:

@@ -18,7 +18,16 @@ from functools import cached_property
 
 import numpy as np
 
-from tpi_logs.choices import ADJUSTS, KERNELS, ROUTES, Adjust, Kernel, Route
+from tpi_logs.choices import (
+    ADJUSTS,
+    DISPLACEMENTS,
+    KERNELS,
+    ROUTES,
+    Adjust,
+    Displacement,
+    Kernel,
+    Route,
+)
 from tpi_logs.choices import check as check_choice
 from tpi_logs.compiled import ready
 from tpi_logs.errors import InvalidArgumentError
@@ -33,7 +42,7 @@ from tpi_logs.imitation.adjust import (
 )
 from tpi_logs.imitation.cloud import Cloud, candidate_cloud, check_cloud
 from tpi_logs.imitation.route import route
-from tpi_logs.imitation.warp import Warp, WarpBatch, fit_warps
+from tpi_logs.imitation.warp import Warp, WarpBatch, blend_correction, fit_warps
 
 _FAST = True  # plan on the compiled core when it handles the options (tests turn it off)
 _NUMPY_STEPS = 4000  # routed steps up to which a batch takes numpy while the kernels compile
@@ -57,7 +66,8 @@ class Plan:
     """One imitated path and how it was made (units are the template path's: px or metres)."""
 
     path: np.ndarray  # routed path, the template path's shape (p, d) or (p, m, d)
-    mapped: np.ndarray  # warped template path (plus the "spread" IPA shift) before routing
+    mapped: np.ndarray  # warped template path (plus the "blend" correction and the "spread"
+    # IPA shift) before routing
     control_source: np.ndarray  # (k', d) template control points used, IPA pairs appended
     control_target: np.ndarray  # (k', d) their task positions
     cost: np.ndarray  # route energy (eq 9) per marker: () for (p, d) paths, (m,) otherwise
@@ -100,6 +110,7 @@ def imitate(
     waypoint_tolerance: float | None = None,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
+    displacement: Displacement = "warp",
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
@@ -125,6 +136,11 @@ def imitate(
         Thin-plate regulariser λ >= 0 (0 interpolates the control points).
     kernel : {"thin_plate_spline", "linear"}
         Radial kernel of the warp, r² log r or -r (``warp`` module).
+    displacement : {"warp", "blend"}
+        "warp" moves every path point by the warp; "blend" keeps the warp near the template's
+        start-goal segment and farther out blends the start's and goal's displacements along
+        the path (``warp.blend_correction``, computed once from the task's own control points;
+        IPA's control pairs and shifts act on top of it).
     adjust : {"spread", "pair"}
         How Iterative Plan Adjustment fixes an unmet constraint (``adjust`` module): "pair" is
         the paper's step, a new control pair (that step's template point → the target) for the
@@ -156,6 +172,7 @@ def imitate(
         waypoint_tolerance=waypoint_tolerance,
         lam=lam,
         kernel=kernel,
+        displacement=displacement,
         adjust=adjust,
         radius=radius,
         grid=grid,
@@ -178,6 +195,7 @@ class _Task:
     pinned: set[int]
     shifts: dict[int, np.ndarray] = field(default_factory=dict)  # spread: step -> (d,) shift
     wp_steps: dict[int, int] = field(default_factory=dict)  # spread: waypoint -> its step
+    correction: np.ndarray | None = None  # blend: (p, m, d) added to the warped path
 
 
 def imitate_batch(
@@ -191,6 +209,7 @@ def imitate_batch(
     waypoint_tolerance: float | None = None,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
+    displacement: Displacement = "warp",
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
@@ -227,12 +246,20 @@ def imitate_batch(
         raise InvalidArgumentError(f"imitate: marker {marker} out of range for {m} marker(s)")
     check_choice("kernel", kernel, KERNELS)
     check_choice("adjust", adjust, ADJUSTS)
+    check_choice("displacement", displacement, DISPLACEMENTS)
     clearance = max(radius, grid * np.sqrt(d) / 2)
     results: list[dict] = [{} for _ in range(B)]
     todo = list(range(B))
     for iteration in range(max_iterations + 1):
         _solve(
-            [tasks[b] for b in todo], [results[b] for b in todo], lam, kernel, radius, grid, route
+            [tasks[b] for b in todo],
+            [results[b] for b in todo],
+            lam,
+            kernel,
+            radius,
+            grid,
+            route,
+            displacement,
         )
         again = []
         for b in todo:
@@ -308,19 +335,23 @@ def _tasks(
     return tasks, single
 
 
-def _solve(tasks: list[_Task], results: list[dict], lam, kernel, radius, grid, method) -> None:
+def _solve(
+    tasks: list[_Task], results: list[dict], lam, kernel, radius, grid, method, displacement="warp"
+) -> None:
     """Warp, cloud and route a padded batch of tasks; results go into ``results``.
 
-    The compiled core (``fast.solve``) plans the ``"dp"`` routes once its kernels are ready; the
-    items it leaves (degenerate warps, bad values) and the other options take the numpy path.
+    The compiled core (``fast.solve``) plans the ``"dp"`` routes of the ``"warp"`` displacement
+    once its kernels are ready; the items it leaves (degenerate warps, bad values) and the other
+    options take the numpy path.
     """
     padded = _pad(tasks)
     paths, lengths = padded[0], padded[1]
     m, d = paths.shape[2:]
-    if not (_FAST and method == "dp" and np.isfinite(lam) and lam >= 0):
-        return _solve_numpy(tasks, results, padded, lam, kernel, radius, grid, method)
+    numpy = (tasks, results, padded, lam, kernel, radius, grid, method, displacement)
+    if not (_FAST and method == "dp" and displacement == "warp" and np.isfinite(lam) and lam >= 0):
+        return _solve_numpy(*numpy)
     if not ready(wait=len(tasks) * m * paths.shape[1] > _NUMPY_STEPS):
-        return _solve_numpy(tasks, results, padded, lam, kernel, radius, grid, method)
+        return _solve_numpy(*numpy)
     check_cloud(radius, grid, d)
     n, P = paths.shape[:2]
     starts = np.full((n, m, d), np.nan)
@@ -409,7 +440,9 @@ def _pad(tasks: list[_Task]) -> tuple[np.ndarray, ...]:
     return paths, lengths, src, dst, counts
 
 
-def _solve_numpy(tasks, results, padded, lam, kernel, radius, grid, method) -> None:
+def _solve_numpy(
+    tasks, results, padded, lam, kernel, radius, grid, method, displacement="warp"
+) -> None:
     """``_solve`` one numpy call at a time over the whole batch: the oracle of the fast path."""
     paths, lengths, src, dst, counts = padded
     n, P, m, d = paths.shape
@@ -417,8 +450,13 @@ def _solve_numpy(tasks, results, padded, lam, kernel, radius, grid, method) -> N
     warps = fit_warps(src, dst, np.arange(K)[None, :] < counts[:, None], lam=lam, kernel=kernel)
     mapped = warps.apply(paths.reshape(n, P * m, d)).reshape(n, P, m, d)
     for i, t in enumerate(tasks):
+        p = lengths[i]
+        if displacement == "blend":
+            if t.correction is None:  # from the task's own control points, before any IPA pair
+                per_marker = blend_correction(t.path.swapaxes(0, 1), mapped[i, :p].swapaxes(0, 1))
+                t.correction = per_marker.swapaxes(0, 1)
+            mapped[i, :p] += t.correction
         if t.shifts:
-            p = lengths[i]
             mapped[i, :p] += spread_shift(p, t.shifts)[:, None]  # every marker alike
     by_marker = mapped.transpose(0, 2, 1, 3)  # (n, m, P, d): one route per marker
     cloud = candidate_cloud(by_marker, radius, grid)
@@ -470,6 +508,8 @@ def _add_pairs(task: _Task, check: Check, marker: int) -> bool:
     scale = max(float(np.ptp(task.source, axis=0).max()), 1.0)
     for step, target in zip(check.steps, check.targets, strict=True):
         point = task.path[step, marker]
+        if task.correction is not None:  # the warp must take the point to target - correction
+            target = target - task.correction[step, marker]
         if step in task.pinned or (np.abs(task.source - point).max(1) <= 1e-9 * scale).any():
             continue  # already a control point: pairing it again could only contradict
         task.pinned.add(step)

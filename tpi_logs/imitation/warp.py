@@ -351,3 +351,46 @@ def _planar_affine(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     size = np.sqrt(np.linalg.norm(n_img))
     n_img = n_img / size if size > 0 else normal
     return np.column_stack([B[0], B[1], n_img]) @ np.vstack([e1, e2, normal])
+
+
+BLEND_WIDTH = 1.0  # gate width c: distance from the start-goal segment, in segment lengths
+BLEND_RATE = 6.0  # ω of the start displacement's decay (1 + ω u) e^(-ω u) over arc fraction u
+
+
+def blend_correction(path: np.ndarray, mapped: np.ndarray) -> np.ndarray:
+    """What to add to the warped path ``mapped`` for the ``"blend"`` displacement, (..., p, d).
+
+    ``path`` (..., p, d) is the template path, ``mapped`` its image under the warp. With
+    D(x) = f(x) - x the warp's displacement, u the arc-length fraction of the template path at
+    each step (``fuse.progress``) and s, g its first and last points, the blended displacement is
+
+        D_b(u) = D(g) + (D(s) - D(g)) (1 + ω u) e^(-ω u)
+
+    (the decay of a critically damped spring over the path's progress, as a DMP absorbs a start
+    offset, here over arc length with ω = ``BLEND_RATE``), and the path is moved by
+    w D(x) + (1 - w) D_b(u) with w = exp(-(r / (c L))²), r the point's distance from the segment
+    s-g of length L and c = ``BLEND_WIDTH``: the warp where its control points (the start and
+    the goal, conventionally) surround the path, and where the path strays farther than the
+    segment is long, where the spline's affine part only extrapolates, the blend. A path whose
+    ends coincide (L = 0) takes the blend everywhere. Returns (1 - w) (D_b - D).
+    """
+    x = np.asarray(path, dtype=float)
+    f = np.asarray(mapped, dtype=float)
+    disp = f - x
+    steps = np.linalg.norm(np.diff(x, axis=-2), axis=-1)
+    length = np.concatenate([np.zeros((*steps.shape[:-1], 1)), np.cumsum(steps, axis=-1)], -1)
+    total = length[..., -1:]
+    u = np.where(total > 0, length / np.where(total > 0, total, 1.0), 0.0)
+    if x.shape[-2] > 1:
+        u = np.where(total > 0, u, np.linspace(0.0, 1.0, x.shape[-2]))
+    k = ((1.0 + BLEND_RATE * u) * np.exp(-BLEND_RATE * u))[..., None]
+    start, goal = disp[..., :1, :], disp[..., -1:, :]
+    blended = goal + (start - goal) * k
+    s, g = x[..., :1, :], x[..., -1:, :]
+    seg = g - s
+    seg_sq = (seg * seg).sum(-1, keepdims=True)
+    t = np.clip(((x - s) * seg).sum(-1, keepdims=True) / np.where(seg_sq > 0, seg_sq, 1.0), 0, 1)
+    r_sq = ((x - s - t * seg) ** 2).sum(-1, keepdims=True)
+    width_sq = BLEND_WIDTH**2 * seg_sq
+    w = np.where(seg_sq > 0, np.exp(-r_sq / np.where(seg_sq > 0, width_sq, 1.0)), 0.0)
+    return (1.0 - w) * (blended - disp)
