@@ -368,7 +368,7 @@ def loop_case() -> tuple[np.ndarray, np.ndarray]:
     start, goal = np.array([100.0, 100.0]), np.array([140.0, 100.0])
     bulge = np.sin(np.pi * t)
     path = start + (t - 3.0 * bulge) * (goal - start) + bulge * np.array([0.0, 30.0])
-    return path, np.vstack([start, goal, goal + [5.0, 0.0], goal + [0.0, 5.0]])
+    return path, np.vstack([start, goal, goal + 5.0 * np.eye(2)])
 
 
 def test_blend_displacement_equals_the_warp_for_a_translation_and_on_the_segment() -> None:
