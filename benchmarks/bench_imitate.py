@@ -4,10 +4,13 @@ Peers: (a) scipy's ``RBFInterpolator(kernel="thin_plate_spline")`` warp plus a p
 dynamic programme over the same candidate clouds; (b) movement_primitives' ``DMP``: imitate the
 template path, then run open loop to the task's start and goal. Cases: 2-D paper-like (p = 80,
 k = 8, ρ = 2 px on a 1 px grid) and 3-D (p = 500, k = 6, ρ = 2 mm on a 1 mm grid), and the batched
-form on 11,250 2-D cases (75 × 75 templates × tasks, both cameras). Prints median µs per plan and
-ratios; the last line is ``imitate vs DMP speedup: <x>`` (2-D, single plans). Every timing follows
-a warm-up call, so the route kernel's numba JIT compile (or its load from numba's on-disk cache)
-is excluded; the first call of the process is timed and printed separately.
+form on 11,250 2-D cases (75 × 75 templates × tasks, both cameras). Single plans are timed after
+the compiled kernels are ready (``tpi_logs.compiled.ready``), as medians of repeats; the first
+plan after a fresh install is timed in a fresh process with an empty numba cache
+(``NUMBA_CACHE_DIR`` a new folder), from ``import tpi_logs`` to the returned plan, with the time
+until its kernels were compiled in the background. The load average (``os.getloadavg``, as
+``uptime``) is printed at the start and the end; the summary ends with the four figures and
+``imitate vs DMP speedup: <x>`` (2-D, single plans).
 
     python benchmarks/bench_imitate.py [--repeats 30]
 """
@@ -15,7 +18,12 @@ is excluded; the first call of the process is timed and printed separately.
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 
@@ -24,8 +32,8 @@ from movement_primitives.dmp import DMP
 from scipy.interpolate import RBFInterpolator
 
 from tpi_logs import imitate, imitate_batch
+from tpi_logs.compiled import ready
 from tpi_logs.imitation.cloud import candidate_cloud
-from tpi_logs.imitation.route import dp_kernel
 
 RATE = 20.0  # Hz, the sample world's frame rate
 
@@ -107,8 +115,8 @@ def single(name: str, p: int, k: int, d: int, unit: float, repeats: int) -> dict
     return {"imitate": ours, "rbf": rbf, "dmp": dmp}
 
 
-def batch(dmp_us: float) -> None:
-    """75 templates × 75 tasks × 2 cameras through ``imitate_batch`` in one call."""
+def batch(dmp_us: float) -> float:
+    """75 templates × 75 tasks × 2 cameras through ``imitate_batch`` in one call; seconds."""
     rng = np.random.default_rng(7)
     templates = [case(100 + i, int(rng.integers(70, 91)), 8, 2, 1.0) for i in range(75)]
     tasks = [case(500 + j, 80, 8, 2, 1.0)[2] for j in range(150)]  # 75 per camera
@@ -123,27 +131,69 @@ def batch(dmp_us: float) -> None:
     per_plan = total / len(paths) * 1e6
     print(f"batch: {len(paths)} 2-D plans in {total:.3f} s (median of 3) = {per_plan:.1f} us/plan")
     print(f"  DMP per plan / batched per plan: {dmp_us / per_plan:.1f}x")
+    return total
 
 
-def first_call() -> None:
-    """Time the process's first ``imitate``: numba compiles the route kernels or loads them."""
+FIRST = """
+import json, time
+start = time.perf_counter()
+import numpy as np
+from tpi_logs import imitate
+from tpi_logs.compiled import ready
+path, points, task = (np.array(a) for a in json.loads(input()))
+imitate(path, points, task)
+first = time.perf_counter() - start
+ready(wait=True)
+print(json.dumps([first, time.perf_counter() - start]))
+"""
+
+
+def first_call() -> tuple[float, float]:
+    """The first plan of a fresh process with an empty numba cache: seconds from ``import
+    tpi_logs`` to the plan, and until the kernels were compiled (in the background)."""
     path, points, task = case(1, 80, 8, 2, 1.0)
-    start = time.perf_counter()
-    imitate(path, points, task)
-    took = time.perf_counter() - start
-    stats = dp_kernel.stats
-    how = "loaded from the cache" if stats.cache_hits else "JIT compiled (cache empty or stale)"
-    print(f"first imitate call: {took:.2f} s, route kernel {how}; excluded from the timings")
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        out = subprocess.run(
+            [sys.executable, "-c", FIRST],
+            input=json.dumps([path.tolist(), points.tolist(), task.tolist()]),
+            capture_output=True,
+            text=True,
+            env=env,
+            check=True,
+        )
+    first, compiled = json.loads(out.stdout.splitlines()[-1])
+    print(
+        f"first imitate, fresh process, empty numba cache: {first:.2f} s from import tpi_logs"
+        f" to the plan; kernels compiled in the background after {compiled:.2f} s"
+    )
+    return first, compiled
+
+
+def load() -> str:
+    """The load average over 1, 5 and 15 minutes, as ``uptime`` prints it."""
+    return ", ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30)
     args = parser.parse_args()
-    first_call()
+    print(f"load average at start: {load()}")
+    first, compiled = first_call()
+    ready(wait=True)  # this process's kernels (from the on-disk cache when it is warm)
     two = single("2-D", 80, 8, 2, 1.0, args.repeats)
-    single("3-D", 500, 6, 3, 0.001, max(5, args.repeats // 3))
-    batch(two["dmp"])
+    three = single("3-D", 500, 6, 3, 0.001, max(5, args.repeats // 3))
+    total = batch(two["dmp"])
+    print(f"load average at end: {load()}")
+    print("summary (targets of issue 14 in brackets):")
+    for name, res in (("2-D", two), ("3-D", three)):
+        print(
+            f"  {name} single plan: {res['imitate']:.0f} us, DMP {res['dmp']:.0f} us:"
+            f" {res['dmp'] / res['imitate']:.1f}x DMP [>= 40x]"
+        )
+    print(f"  11,250 batched 2-D plans: {total:.3f} s [<= 0.25 s]")
+    print(f"  first plan after a fresh install: {first:.2f} s [<= 2 s] (kernels: {compiled:.1f} s)")
     print(f"imitate vs DMP speedup: {two['dmp'] / two['imitate']:.1f}")
 
 

@@ -48,9 +48,10 @@ def on_warm_up(func: Callable[[], None]) -> Callable[[], None]:
 def ready(*, wait: bool = False) -> bool:
     """True once every registered kernel is compiled (or loaded from numba's cache).
 
-    The first call starts the compilation in a background thread (not a daemon: a process that
-    ends sooner waits for it, so the on-disk cache is complete for the next one) and returns
-    False; ``wait=True`` blocks until it has finished.
+    The first call starts the compilation in a background thread and returns False;
+    ``wait=True`` blocks until it has finished. The thread is a daemon: a process that ends
+    sooner does not wait for it; numba writes each function's cache entry as soon as that
+    function is compiled (to a temporary file, then renamed), so the work done is kept.
     """
     done: threading.Event = _state["done"]
     if done.is_set():
@@ -60,7 +61,7 @@ def ready(*, wait: bool = False) -> bool:
             _state.update(pid=os.getpid(), thread=None, done=threading.Event())
         if _state["thread"] is None:
             thread = threading.Thread(
-                target=_warm_up, args=(_state["done"],), name="tpi_logs.compiled", daemon=False
+                target=_warm_up, args=(_state["done"],), name="tpi_logs.compiled", daemon=True
             )
             _state["thread"] = thread
             thread.start()

@@ -141,20 +141,19 @@ def plan_kernel(  # pragma: no cover - compiled
         scale[b], energy[b] = s, e
         p = min(lengths[b], P)
         good = True
+        control_b, weights_b, affine_b, mapped_b = control[b], weights[b], affine[b], mapped[b]
         for mk in range(m):
+            base_r, valid_r = base[b, mk], valid[b, mk]
             for step in range(p):
                 for a in range(d):
                     x[a] = (paths[b, step, mk, a] - centre[b, a]) / s
-                point = mapped[b, step, mk]
-                warp_point(x, control[b], weights[b], affine[b], k, linear, point)
+                warp_point(x, control_b, weights_b, affine_b, k, linear, mapped_b, step, mk)
                 if shift_of[b] >= 0:
                     for a in range(d):
-                        point[a] += shifts[shift_of[b], step, a]
-                cells = valid[b, mk, step]
+                        mapped_b[step, mk, a] += shifts[shift_of[b], step, a]
                 good &= cloud_cell(
-                    point, grid, room, half, base[b, mk, step], cells, names[step], valid_counts,
-                    step, sq,
-                )  # fmt: skip
+                    mapped_b, step, mk, grid, room, half, base_r, valid_r, names, valid_counts, sq
+                )
             if not good:
                 break
             for step in range(p, P):  # padded steps repeat the last real one
@@ -180,7 +179,7 @@ def plan_kernel(  # pragma: no cover - compiled
     return centre, scale, control, weights, affine, energy, mapped, base, valid, routed, cost, ok
 
 
-@compiled
+@compiled(inline="always")
 def phi_of(sq, linear):  # pragma: no cover - compiled
     """The kernel φ from a squared distance: r² log r = ½ r² log r², or -r (``warp._kernel``)."""
     if linear:
@@ -316,15 +315,16 @@ def gauss(A, B, size):  # pragma: no cover - compiled
     return True
 
 
-@compiled
-def warp_point(x, control, weights, affine, k, linear, out):  # pragma: no cover - compiled
-    """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) of one normalised point x (d,) into ``out``."""
+@compiled(inline="always")
+def warp_point(x, control, weights, affine, k, linear, out, step, mk):  # pragma: no cover
+    """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) of one normalised point x (d,) into
+    ``out[step, mk]`` (indices, not a view: a view per point costs more than its arithmetic)."""
     d = x.shape[0]
     for a in range(d):
         lin = 0.0
         for e in range(d):
             lin += x[e] * affine[1 + e, a]
-        out[a] = affine[0, a] + lin
+        out[step, mk, a] = affine[0, a] + lin
     bend0 = bend1 = bend2 = 0.0
     for i in range(k):
         sq = 0.0
@@ -336,48 +336,60 @@ def warp_point(x, control, weights, affine, k, linear, out):  # pragma: no cover
         bend1 += weights[i, 1] * f
         if d == 3:
             bend2 += weights[i, 2] * f
-    out[0] += bend0
-    out[1] += bend1
+    out[step, mk, 0] += bend0
+    out[step, mk, 1] += bend1
     if d == 3:
-        out[2] += bend2
+        out[step, mk, 2] += bend2
 
 
-@compiled
-def cloud_cell(point, grid, room, half, base, valid, names, counts, step, sq):  # pragma: no cover
-    """One point's cloud (``cloud.candidate_cloud``): its nearest grid point into ``base`` (d,),
-    the box cells within the radius into ``valid`` (c,), and those cells' C indices in Fortran
-    order into ``names`` (c,), their number into ``counts[step]``; ``sq`` (d, S) is scratch.
-    False when the point is not finite or too large for the grid."""
-    d = point.shape[0]
+@compiled(inline="always")
+def cloud_cell(
+    mapped, step, mk, grid, room, half, base, valid, names, counts, sq
+):  # pragma: no cover
+    """The cloud of ``mapped[step, mk]`` (``cloud.candidate_cloud``): its nearest grid point into
+    ``base[step]`` (d,), the box cells within the radius into ``valid[step]`` (c,), and those
+    cells' C indices in Fortran order into ``names[step]``, their number into ``counts[step]``;
+    ``sq`` (d, S) is scratch. False when the point is not finite or too large for the grid."""
+    d = mapped.shape[2]
     S = 2 * half + 1
     for a in range(d):
-        q = point[a] / grid
+        q = mapped[step, mk, a] / grid
         if not abs(q) <= _HUGE:
             return False
         r = np.rint(q)
-        base[a] = np.int64(r)
+        base[step, a] = np.int64(r)
         frac = q - r
         for t in range(S):
             v = (t - half) - frac
             sq[a, t] = v * v
+    # Cells are visited in Fortran order (the first axis fastest); a line of cells is skipped
+    # when even its largest room is too small (room - a - b <= room - b <= room in floating
+    # point, as a, b >= 0), so the cells tested are those of the exact rule. ``valid`` comes
+    # zeroed.
     w = 0
     centre = (S**d) // 2  # the nearest grid point, always a candidate
     if d == 2:
-        for t1 in range(S):  # Fortran order: the first axis fastest
+        for t1 in range(S):
+            if sq[1, t1] > room and t1 != half:
+                continue
             for t0 in range(S):
                 j = t0 * S + t1
                 inside = (sq[1, t1] <= room - sq[0, t0]) | (j == centre)
-                valid[j] = inside
-                names[w] = j  # branch-free: kept when inside
+                valid[step, j] = inside
+                names[step, w] = j  # branch-free: kept when inside
                 w += inside
     else:
         for t2 in range(S):
+            if sq[2, t2] > room and t2 != half:
+                continue
             for t1 in range(S):
+                if sq[2, t2] > room - sq[1, t1] and not (t1 == half and t2 == half):
+                    continue
                 for t0 in range(S):
                     j = (t0 * S + t1) * S + t2
                     inside = (sq[2, t2] <= (room - sq[0, t0]) - sq[1, t1]) | (j == centre)
-                    valid[j] = inside
-                    names[w] = j  # branch-free: kept when inside
+                    valid[step, j] = inside
+                    names[step, w] = j
                     w += inside
     counts[step] = w
     return True

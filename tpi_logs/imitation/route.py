@@ -182,7 +182,8 @@ def dp_work(p, c, d):  # pragma: no cover - compiled
     cost = np.empty((2, c))  # cheapest route to each of those cells
     best = np.empty(c)
     arg = np.empty(c)  # float, so that the relaxation's selects vectorise
-    return names, counts, back, where, cost, best, arg
+    norm = np.empty(c)  # squared length of each cell offset of this step
+    return names, counts, back, where, cost, best, arg, norm
 
 
 @compiled
@@ -196,7 +197,7 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
     previous cell by previous cell over all cells of the step, a strict ``<`` keeping the first
     minimum (branch-free selects). Cell positions are integers (grid units), so every sum is
     exact."""
-    names, counts, back, where, cost, best, arg = work
+    names, counts, back, where, cost, best, arg, norm = work
     p = base.shape[0]
     d = offsets.shape[1]
     end = max(min(length, p), 2) - 1
@@ -213,18 +214,24 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
             continue
         for j in range(w):
             best[j] = np.inf
+        # |q + e|² = |q|² + |e|² + 2 q·e for this step's cell q and e = Δ - previous cell: all
+        # integers (the costs multiples of 2⁻²⁰), so the regrouped sums are exact too.
+        for j in range(w):
+            total = 0.0
+            for a in range(d):
+                total += where[now, a, j] * where[now, a, j]
+            norm[j] = total
         if d == 2:
             e0s = base[step, 0] - base[step - 1, 0]
             e1s = base[step, 1] - base[step - 1, 1]
             for i in range(counts[step - 1]):
-                ci = cost[was, i]
                 fi = float(i)
                 e0 = e0s - where[was, 0, i]
                 e1 = e1s - where[was, 1, i]
+                h = cost[was, i] + (e0 * e0 + e1 * e1)
+                f0, f1 = 2.0 * e0, 2.0 * e1
                 for j in range(w):
-                    g0 = where[now, 0, j] + e0
-                    g1 = where[now, 1, j] + e1
-                    v = ci + g0 * g0 + g1 * g1
+                    v = h + norm[j] + (f0 * where[now, 0, j] + f1 * where[now, 1, j])
                     was_best = best[j]
                     better = v < was_best
                     best[j] = v if better else was_best
@@ -234,16 +241,18 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
             e1s = base[step, 1] - base[step - 1, 1]
             e2s = base[step, 2] - base[step - 1, 2]
             for i in range(counts[step - 1]):
-                ci = cost[was, i]
                 fi = float(i)
                 e0 = e0s - where[was, 0, i]
                 e1 = e1s - where[was, 1, i]
                 e2 = e2s - where[was, 2, i]
+                h = cost[was, i] + (e0 * e0 + e1 * e1 + e2 * e2)
+                f0, f1, f2 = 2.0 * e0, 2.0 * e1, 2.0 * e2
                 for j in range(w):
-                    g0 = where[now, 0, j] + e0
-                    g1 = where[now, 1, j] + e1
-                    g2 = where[now, 2, j] + e2
-                    v = ci + g0 * g0 + g1 * g1 + g2 * g2
+                    v = (
+                        h
+                        + norm[j]
+                        + (f0 * where[now, 0, j] + f1 * where[now, 1, j] + f2 * where[now, 2, j])
+                    )
                     was_best = best[j]
                     better = v < was_best
                     best[j] = v if better else was_best
