@@ -1,57 +1,101 @@
-"""Time of one ``plan`` call end to end, split into reading, matching, planning and writing.
+"""``tpi-logs plan`` end to end, as a user runs it: a new process, interpreter start included.
 
-    python benchmarks/bench_plan.py [--templates 4] [--repeat 3] [--space image|world]
+    python benchmarks/bench_plan.py [--task sample_logs/task_exp5_subj02.mcap] [--store S]
+                                    [--repeat 5] [--space image world]
 
-Writes sample demonstrations of experiments 1 and 5 (subjects 1..N/2) into a temporary folder,
-ingests them into a new store, and plans subject 9's experiment-5 task log (MCAP) ``--repeat``
-times with ``run_plan`` (the code behind ``tpi-logs plan``). Prints the median of each stage
-(reading = store and task log, matching = scoring every template, planning = imitation of the
-chosen template, writing = the planned log) and the whole call, as JSON.
+Without ``--store``, the bundled demonstrations (``sample_logs/``) are ingested into a temporary
+store first. The install is warm: the package's bytecode is compiled (as ``pip install`` does)
+and one untimed ``plan`` fills numba's cache. Then, per space, ``tpi-logs plan --task TASK
+--store S --out OUT --force --space SPACE`` runs ``--repeat`` times; printed per space, as JSON:
+the median and best wall time, the median CPU time of the process (user + sys, which load
+inflates less than wall time), and the stages ``plan`` reports (reading, matching, planning,
+writing; wall, inside the process). ``tpi-logs --help`` is timed the same way. The load average
+(``/proc/loadavg``) is printed before and after: on a shared machine, read the figures with it.
 """
 
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
+import re
+import resource
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-from tpi_logs.ingest.run import ingest_paths
-from tpi_logs.planning import PlanOptions, run_plan
-from tpi_logs.sample.record import log_name, write_log
-from tpi_logs.sample.world import make_demonstration
+ROOT = Path(__file__).resolve().parents[1]
+STAGES = re.compile(r"time: reading ([\d.]+) s, matching ([\d.]+) s, planning ([\d.]+) s, "
+                    r"writing ([\d.]+) s")  # fmt: skip
+
+
+def load() -> str:
+    """The 1, 5 and 15 minute load averages."""
+    return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+
+
+def timed(command: list[str]) -> tuple[float, float, str]:
+    """Wall and CPU seconds (user + sys) of one run of ``command``, and its stdout."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, done.stdout
+
+
+def tpi_logs() -> list[str]:
+    """The ``tpi-logs`` console script beside this interpreter (else ``python -m tpi_logs``)."""
+    script = Path(sys.executable).with_name("tpi-logs")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "tpi_logs"]
+
+
+def summary(runs: list[tuple[float, float, str]]) -> dict[str, float]:
+    walls, cpus = [r[0] for r in runs], [r[1] for r in runs]
+    out = {
+        "wall_median_s": round(statistics.median(walls), 3),
+        "wall_best_s": round(min(walls), 3),
+        "cpu_median_s": round(statistics.median(cpus), 3),
+    }
+    stages = [STAGES.search(r[2]) for r in runs]
+    if all(stages):
+        for i, name in enumerate(("reading", "matching", "planning", "writing"), start=1):
+            out[f"{name}_s"] = round(statistics.median(float(m[i]) for m in stages), 3)  # type: ignore[index]
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--templates", type=int, default=4, help="templates in the store")
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--space", default="image")
+    parser.add_argument("--task", type=Path, default=ROOT / "sample_logs/task_exp5_subj02.mcap")
+    parser.add_argument("--store", type=Path, help="an existing store (default: ingest samples)")
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--space", nargs="+", default=["image", "world"])
     args = parser.parse_args()
+    compileall.compile_dir(ROOT / "tpi_logs", quiet=1)  # a warm install has its bytecode
+    cli = tpi_logs()
     with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
-        demos = []
-        for n in range(args.templates):
-            experiment, subject = (1, 5)[n % 2], 1 + n // 2
-            demo = make_demonstration(experiment, subject)
-            demos.append(write_log(root / log_name(experiment, subject, "mcap"), demo, "mcap"))
-        store = root / "store.sqlite"
-        ingest_paths(demos, store)
-        task = write_log(root / "task.mcap", make_demonstration(5, 9), "mcap", task=True)
-        runs = []
-        for _ in range(args.repeat):
-            start = time.perf_counter()
-            done = run_plan(task, store, PlanOptions(space=args.space), force=True)
-            runs.append({**done.timings, "total": time.perf_counter() - start})
-        result = {
-            "templates": args.templates,
-            "space": args.space,
-            "steps": len(done.plan.stamps),
-            **{k: round(statistics.median(r[k] for r in runs), 4) for k in runs[0]},
-        }
-        print(json.dumps(result))
+        store = args.store
+        if store is None:
+            store = Path(tmp) / "store.sqlite"
+            subprocess.run([*cli, "ingest", str(ROOT / "sample_logs"), "--store", str(store)],
+                           check=True, capture_output=True)  # fmt: skip
+        out = Path(tmp) / "planned.mcap"
+        plan = [*cli, "plan", "--task", str(args.task), "--store", str(store), "--out", str(out),
+                "--force"]  # fmt: skip
+        timed(plan)  # untimed: numba's cache, the page cache
+        print(json.dumps({"load_before": load(), "repeat": args.repeat}))
+        help_runs = [timed([*cli, "--help"]) for _ in range(args.repeat)]
+        print(json.dumps({"command": "tpi-logs --help", **summary(help_runs)}))
+        for space in args.space:
+            runs = [timed([*plan, "--space", space]) for _ in range(args.repeat)]
+            print(json.dumps({"command": "tpi-logs plan", "space": space, **summary(runs)}))
+        print(json.dumps({"load_after": load()}))
 
 
 if __name__ == "__main__":
