@@ -1,11 +1,13 @@
 """Ingest throughput (stereo pairs/s) beside bare read-and-decode of the same log, and peak memory.
 
-    python benchmarks/bench_ingest.py [--repeat 8] [--jpeg] [--log PATH]
+    python benchmarks/bench_ingest.py [--repeat 8] [--jpeg] [--log PATH] [--rounds 3]
     python benchmarks/bench_ingest.py --several [FOLDER]   # logs at once: 1 worker vs 1 per core
 
 Without ``--log`` it writes a long MCAP: the sample demonstration (experiment 1, subject 1)
-played ``--repeat`` times back to back (stamps shifted). Each measurement runs in a fresh
-process so its peak resident memory (ru_maxrss) is its own. "bare" = LogReader streaming of the
+played ``--repeat`` times back to back (stamps shifted). ``--rounds`` times, bare and ingest are
+measured one after the other (medians printed: the load of a shared machine drifts between
+runs), each in a fresh process so its peak resident memory (ru_maxrss) is its own, its CPU
+seconds beside its wall time. "bare" = LogReader streaming of the
 camera topics, CDR decoding and image decoding to RGB; "ingest" = the whole ``ingest`` of that
 log into a new SQLite store; both are timed after their imports (and ingest after loading its
 compiled marker kernel, a one-off ~0.5 s), so the ratio is one of throughput. ``--several``
@@ -19,6 +21,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -53,7 +56,7 @@ def bare(path: Path) -> dict[str, float]:
     from tpi_logs.ingest.discover import discover
     from tpi_logs.logs.read import LogReader
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     frames = 0
     with LogReader(path) as reader:
         streams = discover(path, reader.topics)
@@ -61,7 +64,11 @@ def bare(path: Path) -> dict[str, float]:
         for message in reader.messages(images):
             image_rgb(reader.decode(message), message.topic)
             frames += 1
-    return {"seconds": time.perf_counter() - start, "pairs": frames / 2}
+    return {
+        "seconds": time.perf_counter() - start,
+        "cpu": time.process_time() - cpu,
+        "pairs": frames / 2,
+    }
 
 
 def ingest(path: Path, jobs: int | None = None) -> dict[str, float]:
@@ -71,13 +78,14 @@ def ingest(path: Path, jobs: int | None = None) -> dict[str, float]:
     detect_markers(np.zeros((8, 8, 3), np.uint8))  # numba's compiled code loaded, as imports are
 
     with tempfile.TemporaryDirectory() as folder:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         outcomes = ingest_paths([path], Path(folder) / "store.sqlite", jobs=jobs)
-        seconds = time.perf_counter() - start
+        seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     failed = [o for o in outcomes if o.status not in ("ingested", "skipped")]
     if failed:
         raise SystemExit(f"ingest failed: {failed[0].path}: {failed[0].reason}")
-    return {"seconds": seconds, "pairs": sum(o.steps for o in outcomes), "logs": len(outcomes)}
+    pairs = sum(o.steps for o in outcomes)
+    return {"seconds": seconds, "cpu": cpu, "pairs": pairs, "logs": len(outcomes)}
 
 
 def child(mode: str, path: Path) -> None:
@@ -108,6 +116,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--log", type=Path)
     parser.add_argument("--repeat", type=int, default=8)
+    parser.add_argument("--rounds", type=int, default=3, help="bare/ingest pairs measured")
     parser.add_argument("--jpeg", action="store_true", help="JPEG frames instead of raw rgb8")
     parser.add_argument("--several", nargs="?", type=Path, const=SAMPLES, default=None)
     parser.add_argument("--child", choices=("bare", "ingest", "ingest1"))
@@ -124,15 +133,38 @@ def main() -> None:
             log = write_log(Path(folder) / "long.mcap", long_demo(args.repeat), "mcap",
                             compressed=args.jpeg)  # fmt: skip
         size_mb = log.stat().st_size / 2**20 if log.is_file() else float("nan")
-        b, i = measure("bare", log), measure("ingest", log)
-    bare_rate, ingest_rate = b["pairs"] / b["seconds"], i["pairs"] / i["seconds"]
-    print(
-        f"log: {size_mb:.0f} MB, {i['pairs']:.0f} stereo pairs ({'jpeg' if args.jpeg else 'rgb8'})"
-    )
+        runs = [(measure("bare", log), measure("ingest", log)) for _ in range(args.rounds)]
+    b, i = runs[0]
+    bare_rate = statistics.median(r[0]["pairs"] / r[0]["seconds"] for r in runs)
+    ingest_rate = statistics.median(r[1]["pairs"] / r[1]["seconds"] for r in runs)
+    ratios = [(r[1]["pairs"] / r[1]["seconds"]) / (r[0]["pairs"] / r[0]["seconds"]) for r in runs]
+    cpu_ratios = [r[0]["cpu"] / r[1]["cpu"] for r in runs]  # same pairs: CPU-seconds per pair
+    print(f"log: {size_mb:.0f} MB, {i['pairs']:.0f} stereo pairs ({_kind(log)})")
     print(f"bare read+decode: {bare_rate:7.1f} pairs/s   peak {b['peak_mb']:.0f} MB")
     print(f"ingest:           {ingest_rate:7.1f} pairs/s   peak {i['peak_mb']:.0f} MB")
-    print(f"ratio ingest/bare: {ingest_rate / bare_rate:.2f}")
+    print(
+        f"ratio ingest/bare: {statistics.median(ratios):.2f} (median of {len(runs)} alternating "
+        f"rounds: {' '.join(f'{x:.2f}' for x in ratios)})"
+    )
+    print(
+        f"CPU ratio bare/ingest: {statistics.median(cpu_ratios):.2f} (CPU seconds for the same "
+        "pairs: what the throughput ratio would be on one free core)"
+    )
     print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+def _kind(log: Path) -> str:
+    """The image encoding of the log's first camera frame (jpeg, rgb8, ...)."""
+    from tpi_logs.ingest.decode import encoding_of
+    from tpi_logs.ingest.discover import discover
+    from tpi_logs.logs.read import LogReader
+
+    with LogReader(log) as reader:
+        streams = discover(log, reader.topics)
+        topic = streams.cameras["left"].image
+        for message in reader.messages([topic]):
+            return encoding_of(reader.decode(message))
+    return "?"
 
 
 if __name__ == "__main__":

@@ -44,6 +44,10 @@ from tpi_logs.vision.units import scaled_px
 LOOKERS = min(2, os.cpu_count() or 1)
 """Threads that decode, hash and search frames beside the reading thread (0: all in one)."""
 _AHEAD = 6  # stereo pairs in flight at most: memory stays flat on any log
+_STAMPED = 12
+"""Bytes of a serialised message up to the end of its header stamp (CDR: the encapsulation and
+the stamp; ROS 1: seq and the stamp): a CameraInfo whose bytes after them equal the first's is
+the first's calibration, not decoded again."""
 
 
 @dataclass(frozen=True)
@@ -170,6 +174,7 @@ class _Pass:
         self.bad_info: dict[str, LogError] = {}
         self.sizes: dict[str, tuple[int, int]] = {}  # per camera, (width, height) of its frames
         self.first_info: dict[str, Calibration] = {}  # per camera, its first valid CameraInfo
+        self.first_raw: dict[str, bytes] = {}  # and its bytes after the header stamp
         self.stamps: list[int] = []
         self.markers: dict[str, list[np.ndarray]] = {c: [] for c in CAMERAS}
         self.rectified: set[bool] = set()
@@ -242,10 +247,12 @@ class _Pass:
             if message.msgtype != CAMERA_INFO:
                 raise LogError(self.path, f"{topic} carries {message.msgtype}, not CameraInfo")
             if side in self.first_info:
-                self._same_calibration(side, message, where)
+                if message.raw[_STAMPED:] != self.first_raw[side]:  # else the same calibration
+                    self._same_calibration(side, message, where)
                 return
             try:
                 self.first_info[side] = decode.calibration(self.reader.decode(message), where)
+                self.first_raw[side] = message.raw[_STAMPED:]
             except LogError as exc:
                 self.bad_info.setdefault(side, exc)
                 return
