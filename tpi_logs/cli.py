@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import json
 import os
 import sqlite3
 import sys
+import typing
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -67,6 +71,100 @@ StoreOption = Annotated[
     ),
 ]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON for scripts.")]
+
+ConfigOption = Annotated[
+    Path | None,
+    typer.Option("--config", help="Log config file (TOML): topics, colours, pairing, calibration."),
+]
+LeftOption = Annotated[
+    str | None, typer.Option("--left", metavar="TOPIC", help="Left camera image topic.")
+]
+RightOption = Annotated[
+    str | None, typer.Option("--right", metavar="TOPIC", help="Right camera image topic.")
+]
+CalibrationOption = Annotated[
+    list[Path] | None,
+    typer.Option(
+        "--calibration",
+        metavar="FILE",
+        help="Calibration instead of CameraInfo: a Kalibr camchain, or a ROS camera YAML per "
+        "camera (repeat: left, then right).",
+    ),
+]
+MarkersOption = Annotated[
+    str,
+    typer.Option("--markers", help="Where markers come from: " + ", ".join(MARKER_SOURCES) + "."),
+]
+PairToleranceOption = Annotated[
+    float | None,
+    typer.Option(
+        "--pair-tolerance-ms",
+        metavar="MS",
+        help="Left/right stamps this close are a stereo pair (default: 0.4 x the frame period).",
+    ),
+]
+
+RadiusOption = Annotated[
+    float, typer.Option("--radius", help="Candidate cloud radius around each mapped point, in px.")
+]
+RouteOption = Annotated[
+    str,
+    typer.Option(
+        "--route", help="How the path is routed through the clouds: " + " or ".join(ROUTES) + "."
+    ),
+]
+
+
+SELECTION: tuple[tuple[str, Any, Any], ...] = (
+    ("left", LeftOption, None),
+    ("right", RightOption, None),
+    ("config", ConfigOption, None),
+    ("calibration", CalibrationOption, None),
+    ("markers", MarkersOption, "auto"),
+    ("pair_tolerance_ms", PairToleranceOption, None),
+)
+"""The log-selection options: (parameter, its ``Annotated`` option, its default)."""
+
+
+def log_selection(command: Callable[..., None]) -> Callable[..., None]:
+    """Give a command that reads logs the log-selection options, declared and parsed here once.
+
+    The command declares a keyword-only ``selection: IngestConfig`` instead of the options; its
+    ``--help`` shows ``--left``, ``--right``, ``--config``, ``--calibration``, ``--markers`` and
+    ``--pair-tolerance-ms`` after its own options, and it is called with them parsed (the config
+    file read, the marker source checked) into ``selection``.
+    """
+    # typer reads each option from its parameter's ``Annotated`` (evaluated: this module's
+    # annotations are strings); ``selection`` is the command's, not typer's
+    hints = typing.get_type_hints(command, include_extras=True, localns={"IngestConfig": Any})
+    own = [
+        p.replace(annotation=hints[p.name])
+        for p in inspect.signature(command).parameters.values()
+        if p.name != "selection"
+    ]
+    added = [
+        inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=option)
+        for name, option, default in SELECTION
+    ]
+
+    @functools.wraps(command)
+    def parsed(*args: Any, **kwargs: Any) -> None:
+        from tpi_logs.ingest.config import config_from_options
+
+        chosen = {name: kwargs.pop(name) for name, _, _ in SELECTION}
+        kwargs["selection"] = config_from_options(
+            chosen["config"],
+            chosen["left"],
+            chosen["right"],
+            check("marker_source", chosen["markers"], MARKER_SOURCES),
+            chosen["pair_tolerance_ms"],
+            chosen["calibration"] or (),
+        )
+        command(*args, **kwargs)
+
+    parsed.__signature__ = inspect.Signature(own + added)  # type: ignore[attr-defined]
+    parsed.__annotations__ = {p.name: p.annotation for p in own + added}
+    return parsed
 
 
 def _open_store(store: Path | None) -> TemplateStore:
@@ -147,6 +245,7 @@ def templates_rm(
 
 
 @app.command("view")
+@log_selection
 def view(
     logs: Annotated[
         list[Path] | None,
@@ -168,12 +267,8 @@ def view(
     bind: Annotated[str, typer.Option("--bind", help="Address --serve listens on.")] = "127.0.0.1",
     port: Annotated[int, typer.Option("--port", help="Viewer gRPC port.")] = 9876,
     web_port: Annotated[int, typer.Option("--web-port", help="Web viewer HTTP port.")] = 9090,
-    left: LeftOption = None,
-    right: RightOption = None,
-    config: ConfigOption = None,
-    calibration: CalibrationOption = None,
-    markers: MarkersOption = "auto",
-    pair_tolerance_ms: PairToleranceOption = None,
+    *,
+    selection: IngestConfig,
 ) -> None:
     """Review logs and templates on rerun's timeline (native viewer, --save or --serve)."""
     from tpi_logs.viewer.command import view as view_logs
@@ -189,7 +284,7 @@ def view(
         port=port,
         web_port=web_port,
         echo=typer.echo,
-        selection=_selection(config, left, right, calibration, markers, pair_tolerance_ms),
+        selection=selection,
     )
     raise typer.Exit(code)
 
@@ -228,75 +323,13 @@ def sample(
     typer.echo(write_with_progress(out_dir, jobs))
 
 
-ConfigOption = Annotated[
-    Path | None,
-    typer.Option("--config", help="Log config file (TOML): topics, colours, pairing, calibration."),
-]
-LeftOption = Annotated[
-    str | None, typer.Option("--left", metavar="TOPIC", help="Left camera image topic.")
-]
-RightOption = Annotated[
-    str | None, typer.Option("--right", metavar="TOPIC", help="Right camera image topic.")
-]
-CalibrationOption = Annotated[
-    list[Path] | None,
-    typer.Option(
-        "--calibration",
-        metavar="FILE",
-        help="Calibration instead of CameraInfo: a Kalibr camchain, or a ROS camera YAML per "
-        "camera (repeat: left, then right).",
-    ),
-]
-MarkersOption = Annotated[
-    str,
-    typer.Option("--markers", help="Where markers come from: " + ", ".join(MARKER_SOURCES) + "."),
-]
-PairToleranceOption = Annotated[
-    float | None,
-    typer.Option(
-        "--pair-tolerance-ms",
-        metavar="MS",
-        help="Left/right stamps this close are a stereo pair (default: 0.4 x the frame period).",
-    ),
-]
-
-RadiusOption = Annotated[
-    float, typer.Option("--radius", help="Candidate cloud radius around each mapped point, in px.")
-]
-RouteOption = Annotated[
-    str,
-    typer.Option(
-        "--route", help="How the path is routed through the clouds: " + " or ".join(ROUTES) + "."
-    ),
-]
-
-
-def _selection(
-    config: Path | None,
-    left: str | None,
-    right: str | None,
-    calibration: list[Path] | None,
-    markers: str,
-    pair_tolerance_ms: float | None = None,
-) -> IngestConfig:
-    """The log-selection options every log-reading command takes, parsed in one place."""
-    from tpi_logs.ingest.config import config_from_options
-
-    return config_from_options(config, left, right, markers, pair_tolerance_ms, calibration or ())
-
-
 @app.command("ingest")
+@log_selection
 def ingest(
     paths: Annotated[
         list[Path], typer.Argument(metavar="PATH...", help="Logs or folders, searched recursively.")
     ],
     store: StoreOption = None,
-    left: LeftOption = None,
-    right: RightOption = None,
-    config: ConfigOption = None,
-    calibration: CalibrationOption = None,
-    markers: MarkersOption = "auto",
-    pair_tolerance_ms: PairToleranceOption = None,
     verbose: Annotated[
         bool, typer.Option("--verbose", "-v", help="Every warning and skipped log in full.")
     ] = False,
@@ -305,6 +338,8 @@ def ingest(
         int | None,
         typer.Option("--jobs", "-j", min=1, help="Logs read at once (default: one per core)."),
     ] = None,
+    *,
+    selection: IngestConfig,
 ) -> None:
     """Turn logs of stereo demonstrations into templates in the store (idempotent)."""
     from rich.console import Console
@@ -312,17 +347,9 @@ def ingest(
     from tpi_logs.ingest.console import ingest_with_progress, outcomes_json, print_outcomes
     from tpi_logs.ingest.run import FAILED
 
-    settings = _selection(
-        config,
-        left,
-        right,
-        calibration,
-        check("marker_source", markers, MARKER_SOURCES),
-        pair_tolerance_ms,
-    )
     console = Console(stderr=as_json)  # the progress bars stay off stdout
     outcomes = ingest_with_progress(
-        paths, store or default_store_path(), settings, console, jobs=jobs
+        paths, store or default_store_path(), selection, console, jobs=jobs
     )
     if as_json:
         typer.echo(json.dumps(outcomes_json(outcomes), indent=1))
@@ -332,15 +359,12 @@ def ingest(
 
 
 @app.command("info")
+@log_selection
 def info(
     log: Annotated[Path, typer.Argument(metavar="LOG", help="An MCAP, ROS 1 bag or ROS 2 bag.")],
-    left: LeftOption = None,
-    right: RightOption = None,
-    config: ConfigOption = None,
-    calibration: CalibrationOption = None,
-    markers: MarkersOption = "auto",
-    pair_tolerance_ms: PairToleranceOption = None,
     as_json: JsonOption = False,
+    *,
+    selection: IngestConfig,
 ) -> None:
     """Show a log's topics with counts, which of them ingest would use and how, and the plan a
     planned log holds."""
@@ -350,17 +374,7 @@ def info(
     from tpi_logs.ingest.info import describe
     from tpi_logs.ingest.planned import planned_summary
 
-    details = describe(
-        log,
-        _selection(
-            config,
-            left,
-            right,
-            calibration,
-            check("marker_source", markers, MARKER_SOURCES),
-            pair_tolerance_ms,
-        ),
-    )
+    details = describe(log, selection)
     try:
         plans = planned_summary(log)
     except LogError as exc:  # an older or foreign plan output: say so, show the rest
@@ -374,6 +388,7 @@ def info(
 
 
 @app.command("plan")
+@log_selection
 def plan(
     task: Annotated[Path, typer.Option("--task", metavar="LOG", help="The task log to plan.")],
     store: StoreOption = None,
@@ -401,13 +416,9 @@ def plan(
     save_rrd: Annotated[
         Path | None, typer.Option("--save-rrd", metavar="FILE", help="Save it as a .rrd file.")
     ] = None,
-    left: LeftOption = None,
-    right: RightOption = None,
-    config: ConfigOption = None,
-    calibration: CalibrationOption = None,
-    markers: MarkersOption = "auto",
-    pair_tolerance_ms: PairToleranceOption = None,
     as_json: JsonOption = False,
+    *,
+    selection: IngestConfig,
 ) -> None:
     """Plan a task log from the stored templates and write the plan into a new log."""
     from tpi_logs.planning import PlanOptions, run_plan, summary_lines
@@ -427,7 +438,6 @@ def plan(
     if save_rrd is not None:
         check_output(save_rrd, overwrite=force)  # before planning, not after
     store_path = store or default_store_path()
-    selection = _selection(config, left, right, calibration, markers, pair_tolerance_ms)
     done = run_plan(
         task,
         store_path,
