@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from tpi_logs import Obstacle, Plan, Waypoint, imitate, imitate_batch
 from tpi_logs.compiled import ready
-from tpi_logs.imitation import fast, plan
+from tpi_logs.imitation import fast, kernels, plan
 from tpi_logs.imitation import route as route_module
 from tpi_logs.imitation.cloud import candidate_cloud
 
@@ -215,16 +215,16 @@ def test_the_numpy_twins_of_the_route_kernels_give_the_same_routes(d: int) -> No
         lengths = rng.integers(1, p + 1, n).astype(np.int64)
         base, valid = np.ascontiguousarray(cloud.base), np.ascontiguousarray(cloud.valid)
         start, offsets = np.ascontiguousarray(mapped[:, 0]), cloud.offsets
-        first = route_module._first_costs(base, start, grid, offsets)
+        first = kernels.first_costs(base, start, grid, offsets)
         np.testing.assert_array_equal(
             first, route_module._first_costs_numpy(base, start, grid, offsets)
         )
         order = route_module._fortran(cloud.half, d)
-        cost, cells = route_module.dp_kernel(first, base, valid, offsets, order, lengths)
+        cost, cells = kernels.dp_kernel(first, base, valid, offsets, order, lengths)
         twin_cost, twin_cells = route_module._dp_numpy(first, base, valid, offsets, order, lengths)
         np.testing.assert_array_equal(cost, twin_cost)
         np.testing.assert_array_equal(cells, twin_cells)
         np.testing.assert_array_equal(
-            route_module._assemble(base, cells, offsets, grid, start, lengths),
+            kernels.assemble(base, cells, offsets, grid, start, lengths),
             route_module._assemble_numpy(base, cells, offsets, grid, start, lengths),
         )

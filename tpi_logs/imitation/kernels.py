@@ -1,0 +1,511 @@
+"""Every compiled kernel of the planner: the route's DP, and the plan core behind ``fast.solve``.
+
+They live in one module on purpose: numba's on-disk cache checks only the source file of the
+function it loads, while a kernel's cached machine code contains the kernels it calls; with
+all of them in one file, changing any one invalidates every kernel that could contain it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tpi_logs.compiled import compiled, on_warm_up
+
+QUANTUM = 2.0**-20  # first-step costs are rounded to this (grid² units) to keep sums exact
+_REGULAR = 1e-6  # relative pair distance and singular value bound that are surely regular
+_HUGE = 2.0**52  # grid coordinates beyond this are refused by candidate_cloud
+
+
+@compiled
+def first_costs(base, start, grid, offsets):  # pragma: no cover - compiled
+    """(N, c) squared steps from the sub-grid start to each cell of step 1, in grid² units,
+    rounded to ``QUANTUM`` so that every later sum is exact."""
+    N = start.shape[0]
+    out = np.empty((N, offsets.shape[0]))
+    for n in range(N):
+        first_row(base[n, 1], start[n], grid, offsets, out[n])
+    return out
+
+
+@compiled
+def first_row(cell, start, grid, offsets, out):  # pragma: no cover - compiled
+    """``out`` (c,): squared steps, in grid² rounded to ``QUANTUM``, from ``start`` (d,) to the
+    box cells around ``cell`` (d,) (step 1's base)."""
+    c, d = offsets.shape
+    for j in range(c):
+        total = 0.0
+        for a in range(d):
+            gap = (cell[a] + offsets[j, a]) - start[a] / grid
+            total += gap * gap
+        out[j] = np.rint(total / QUANTUM) * QUANTUM
+
+
+@compiled
+def assemble(base, cells, offsets, grid, start, lengths):  # pragma: no cover - compiled
+    """The path (N, p, d): the start, then each step's chosen cell (``cells`` (N, p-1)); steps
+    past a route's end repeat its last real point."""
+    N, p, d = base.shape
+    path = np.empty((N, p, d))
+    for n in range(N):
+        assemble_row(base[n], cells[n], offsets, grid, start[n], lengths[n], path[n])
+    return path
+
+
+@compiled
+def assemble_row(base, cells, offsets, grid, start, length, path):  # pragma: no cover
+    """One route of ``_assemble`` into ``path`` (p, d)."""
+    p, d = base.shape
+    last = min(length, p) - 1
+    path[0] = start
+    for step in range(1, last + 1):
+        for a in range(d):
+            path[step, a] = grid * (base[step, a] + offsets[cells[step - 1], a])
+    for step in range(last + 1, p):
+        path[step] = path[last]
+
+
+@compiled
+def dp_kernel(  # pragma: no cover - compiled
+    first: np.ndarray,
+    base: np.ndarray,
+    valid: np.ndarray,
+    offsets: np.ndarray,
+    order: np.ndarray,
+    lengths: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``"dp"`` route kernel (public so benchmarks can read its numba cache stats).
+
+    Returns the cost (N,) in grid² and the chosen cell (N, p-1) per step (``dp_row``)."""
+    N, p, c = valid.shape
+    total = np.empty(N)
+    chosen = np.empty((N, p - 1), np.int64)
+    work = dp_work(p, c, offsets.shape[1])
+    names, counts = work[0], work[1]
+    for n in range(N):
+        for step in range(p):
+            w = 0
+            for f in range(c):
+                if valid[n, step, order[f]]:
+                    names[step, w] = order[f]
+                    w += 1
+            counts[step] = w
+        total[n] = dp_row(first[n], base[n], offsets, lengths[n], chosen[n], work)
+    return total, chosen
+
+
+@compiled
+def dp_work(p, c, d):  # pragma: no cover - compiled
+    """Scratch arrays of ``dp_row`` for routes of up to p steps over c box cells; the caller
+    fills the first two, ``names`` (p, c) and ``counts`` (p,): the C indices of each step's
+    valid cells in Fortran order, and how many there are."""
+    names = np.empty((p, c), np.int64)
+    counts = np.empty(p, np.int64)
+    back = np.empty((p, c), np.int64)  # back[l, j]: best previous cell (its j) of cell j
+    where = np.empty((2, d, c))  # offsets of the previous and this step's valid cells
+    cost = np.empty((2, c))  # cheapest route to each of those cells
+    best = np.empty(c)
+    arg = np.empty(c)  # float, so that the relaxation's selects vectorise
+    return names, counts, back, where, cost, best, arg
+
+
+@compiled
+def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - compiled
+    """Exact Viterbi of one route: ``first`` (c,) step-1 costs, ``base`` (p, d), each step's
+    valid cells in ``work`` (``dp_work``); writes the chosen cell of each step into ``chosen``
+    (p-1,) and returns the cost (grid²).
+
+    Cells are taken in Fortran order (invalid cells never win, so dropping them keeps the
+    tie-breaks: among equal costs the first in Fortran order wins). The relaxation runs
+    previous cell by previous cell over all cells of the step, a strict ``<`` keeping the first
+    minimum (branch-free selects). Cell positions are integers (grid units), so every sum is
+    exact."""
+    names, counts, back, where, cost, best, arg = work
+    p = base.shape[0]
+    d = offsets.shape[1]
+    end = max(min(length, p), 2) - 1
+    for step in range(1, end + 1):
+        now = step % 2
+        was = 1 - now
+        w = counts[step]
+        for j in range(w):
+            for a in range(d):
+                where[now, a, j] = offsets[names[step, j], a]
+        if step == 1:
+            for j in range(w):
+                cost[1, j] = first[names[1, j]]
+            continue
+        for j in range(w):
+            best[j] = np.inf
+        # Two previous cells per pass over the step's cells: half the loads and stores of the
+        # running minima; the earlier cell is tested first, so it wins a tie.
+        e0s = base[step, 0] - base[step - 1, 0]
+        e1s = base[step, 1] - base[step - 1, 1]
+        e2s = base[step, 2] - base[step - 1, 2] if d == 3 else 0.0
+        q0, q1, q2 = where[now, 0], where[now, 1], where[now, d - 1]
+        for i in range(0, counts[step - 1], 2):
+            i2 = min(i + 1, counts[step - 1] - 1)  # an odd count tests its last cell twice
+            fi, fi2 = float(i), float(i2)
+            ci, ci2 = cost[was, i], cost[was, i2]
+            a0, b0 = e0s - where[was, 0, i], e0s - where[was, 0, i2]
+            a1, b1 = e1s - where[was, 1, i], e1s - where[was, 1, i2]
+            if d == 2:
+                for j in range(w):
+                    g0, g1 = q0[j] + a0, q1[j] + a1
+                    v = ci + g0 * g0 + g1 * g1
+                    h0, h1 = q0[j] + b0, q1[j] + b1
+                    u = ci2 + h0 * h0 + h1 * h1
+                    top, who = best[j], arg[j]
+                    better = v < top
+                    top = v if better else top
+                    who = fi if better else who
+                    better = u < top
+                    best[j] = u if better else top
+                    arg[j] = fi2 if better else who
+            else:
+                a2, b2 = e2s - where[was, 2, i], e2s - where[was, 2, i2]
+                for j in range(w):
+                    g0, g1, g2 = q0[j] + a0, q1[j] + a1, q2[j] + a2
+                    v = ci + g0 * g0 + g1 * g1 + g2 * g2
+                    h0, h1, h2 = q0[j] + b0, q1[j] + b1, q2[j] + b2
+                    u = ci2 + h0 * h0 + h1 * h1 + h2 * h2
+                    top, who = best[j], arg[j]
+                    better = v < top
+                    top = v if better else top
+                    who = fi if better else who
+                    better = u < top
+                    best[j] = u if better else top
+                    arg[j] = fi2 if better else who
+        for j in range(w):
+            cost[now, j] = best[j]
+            back[step, j] = np.int64(arg[j])
+    final = end % 2
+    cur = 0
+    for j in range(1, counts[end]):
+        if cost[final, j] < cost[final, cur]:
+            cur = j
+    total = cost[final, cur]
+    for step in range(end, p):  # steps past the route's end repeat its last cell
+        chosen[step - 1] = names[end, cur]
+    for step in range(end, 1, -1):
+        cur = back[step, cur]
+        chosen[step - 2] = names[step - 1, cur]
+    return total
+
+
+@compiled
+def plan_kernel(  # pragma: no cover - compiled
+    paths, lengths, sources, targets, counts, shifts, shift_of, starts, lam, linear, room,
+    grid, grid2, offsets, order,
+):  # fmt: skip
+    """``solve``'s kernel; ``room`` is the squared radius in grid steps (times 1 + 1e-12)."""
+    n, P, m, d = paths.shape
+    K = sources.shape[1]
+    c = offsets.shape[0]
+    centre = np.zeros((n, d))
+    scale = np.ones(n)
+    control = np.zeros((n, K, d))
+    weights = np.zeros((n, K, d))
+    affine = np.zeros((n, d + 1, d))
+    energy = np.zeros(n)
+    ok = np.zeros(n, np.bool_)
+    mapped = np.zeros((n, P, m, d))
+    base = np.zeros((n, m, P, d), np.int64)
+    valid = np.zeros((n, m, P, c), np.bool_)
+    routed = np.zeros((n, P, m, d))
+    cost = np.zeros((n, m))
+    work = dp_work(P, c, d)
+    names, valid_counts = work[0], work[1]
+    first = np.empty(c)
+    chosen = np.empty(max(P - 1, 1), np.int64)
+    track = np.empty((P, d))
+    start = np.empty(d)
+    system = np.empty((K + d + 1, K + d + 1))
+    rhs = np.empty((K + d + 1, d))
+    phi = np.empty((K, K))
+    x = np.empty(d)
+    half = -offsets[0, 0]
+    sq = np.empty((d, 2 * half + 1))
+    for b in range(n):
+        k = counts[b]
+        s, e, fitted = fit_one(
+            sources[b], targets[b], k, lam, linear, centre[b], control[b], weights[b],
+            affine[b], system, rhs, phi,
+        )  # fmt: skip
+        if not fitted:
+            continue
+        scale[b], energy[b] = s, e
+        p = min(lengths[b], P)
+        good = True
+        control_b, weights_b, affine_b, mapped_b = control[b], weights[b], affine[b], mapped[b]
+        for mk in range(m):
+            base_r, valid_r = base[b, mk], valid[b, mk]
+            for step in range(p):
+                for a in range(d):
+                    x[a] = (paths[b, step, mk, a] - centre[b, a]) / s
+                warp_point(x, control_b, weights_b, affine_b, k, linear, mapped_b, step, mk)
+                if shift_of[b] >= 0:
+                    for a in range(d):
+                        mapped_b[step, mk, a] += shifts[shift_of[b], step, a]
+                good &= cloud_cell(
+                    mapped_b, step, mk, grid, room, half, base_r, valid_r, names, valid_counts, sq
+                )
+            if not good:
+                break
+            for step in range(p, P):  # padded steps repeat the last real one
+                mapped[b, step, mk] = mapped[b, p - 1, mk]
+                base[b, mk, step] = base[b, mk, p - 1]
+                valid[b, mk, step] = valid[b, mk, p - 1]
+            known = True
+            for a in range(d):
+                known &= not np.isnan(starts[b, mk, a])
+            for a in range(d):
+                start[a] = starts[b, mk, a] if known else mapped[b, 0, mk, a]
+            if P == 1:
+                routed[b, 0, mk] = start
+                continue
+            first_row(base[b, mk, 1], start, grid, offsets, first)
+            total = dp_row(first, base[b, mk], offsets, lengths[b], chosen, work)
+            cost[b, mk] = total * grid2
+            assemble_row(base[b, mk], chosen, offsets, grid, start, lengths[b], track)
+            routed[b, :, mk] = track
+        if not good:
+            continue
+        ok[b] = True
+    return centre, scale, control, weights, affine, energy, mapped, base, valid, routed, cost, ok
+
+
+@compiled(inline="always")
+def phi_of(sq, linear):  # pragma: no cover - compiled
+    """The kernel φ from a squared distance: r² log r = ½ r² log r², or -r (``warp._kernel``)."""
+    if linear:
+        return -np.sqrt(sq)
+    return np.log(sq + 1e-300) * sq * 0.5
+
+
+@compiled
+def fit_one(src, dst, k, lam, linear, centre, x, w, aff, system, rhs, phi):  # pragma: no cover
+    """Fit one regular warp (``warp.fit_warps``): writes ``centre`` (d,), the normalised points
+    ``x`` (k, d), ``w`` (k, d) and ``aff`` (d+1, d); returns (scale, bending energy, fitted),
+    fitted False when the points are not surely regular or the system is singular."""
+    d = src.shape[1]
+    for a in range(d):
+        total = 0.0
+        for i in range(k):
+            total += src[i, a]
+        centre[a] = total / k
+    ss = 0.0
+    for i in range(k):
+        for a in range(d):
+            v = src[i, a] - centre[a]
+            ss += v * v
+    s = np.sqrt(ss / k)
+    if not s > 0:
+        s = 1.0
+    for i in range(k):
+        for a in range(d):
+            x[i, a] = (src[i, a] - centre[a]) / s
+    # Surely regular: no near-duplicates, and the Gram matrix G = xᵀx well conditioned
+    # (σ_min/σ_max >= sqrt(det G / tr(G)^d) in 2-D and 3-D).
+    for i in range(k):
+        for j in range(i):
+            sq = 0.0
+            for a in range(d):
+                v = x[i, a] - x[j, a]
+                sq += v * v
+            if not sq > _REGULAR**2:
+                return s, 0.0, False
+    G = np.zeros((d, d))
+    for i in range(k):
+        for a in range(d):
+            for e in range(d):
+                G[a, e] += x[i, a] * x[i, e]
+    if d == 2:
+        det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
+        trace = G[0, 0] + G[1, 1]
+    else:
+        det = (
+            G[0, 0] * (G[1, 1] * G[2, 2] - G[1, 2] * G[2, 1])
+            - G[0, 1] * (G[1, 0] * G[2, 2] - G[1, 2] * G[2, 0])
+            + G[0, 2] * (G[1, 0] * G[2, 1] - G[1, 1] * G[2, 0])
+        )
+        trace = G[0, 0] + G[1, 1] + G[2, 2]
+    if not det > _REGULAR**2 * trace**d:
+        return s, 0.0, False
+    # The system of eq (8) with λ in normalised units (``warp._solve_tps``).
+    lam_n = lam / (s if linear else s**2)
+    size = k + d + 1
+    for i in range(size):
+        for j in range(size):
+            system[i, j] = 0.0
+        for a in range(d):
+            rhs[i, a] = 0.0
+    for i in range(k):
+        for j in range(k):
+            sq = 0.0
+            for a in range(d):
+                v = x[i, a] - x[j, a]
+                sq += v * v
+            phi[i, j] = phi_of(sq, linear)
+            system[i, j] = phi[i, j] + (lam_n if i == j else 0.0)
+        system[i, k] = 1.0
+        system[k, i] = 1.0
+        for a in range(d):
+            system[i, k + 1 + a] = x[i, a]
+            system[k + 1 + a, i] = x[i, a]
+            rhs[i, a] = dst[i, a]
+    if not gauss(system, rhs, size):
+        return s, 0.0, False
+    for i in range(k):
+        for a in range(d):
+            w[i, a] = rhs[i, a]
+    for r in range(d + 1):
+        for a in range(d):
+            aff[r, a] = rhs[k + r, a]
+    bend = 0.0
+    for a in range(d):
+        for i in range(k):
+            row = 0.0
+            for j in range(k):
+                row += phi[i, j] * w[j, a]
+            bend += w[i, a] * row
+    bend /= s if linear else s**2
+    return s, max(bend, 0.0), True
+
+
+@compiled
+def gauss(A, B, size):  # pragma: no cover - compiled
+    """Solve A X = B in place (X into B) by Gaussian elimination with partial pivoting, as
+    LAPACK's gesv; False when a pivot is 0 or the solution is not finite."""
+    cols = B.shape[1]
+    for col in range(size):
+        piv = col
+        big = abs(A[col, col])
+        for r in range(col + 1, size):
+            if abs(A[r, col]) > big:
+                big = abs(A[r, col])
+                piv = r
+        if big == 0.0:
+            return False
+        if piv != col:
+            for j in range(size):
+                A[col, j], A[piv, j] = A[piv, j], A[col, j]
+            for j in range(cols):
+                B[col, j], B[piv, j] = B[piv, j], B[col, j]
+        inv = 1.0 / A[col, col]
+        for r in range(col + 1, size):
+            f = A[r, col] * inv
+            if f != 0.0:
+                for j in range(col + 1, size):
+                    A[r, j] -= f * A[col, j]
+                for j in range(cols):
+                    B[r, j] -= f * B[col, j]
+    for col in range(size - 1, -1, -1):
+        for j in range(cols):
+            v = B[col, j]
+            for r in range(col + 1, size):
+                v -= A[col, r] * B[r, j]
+            B[col, j] = v / A[col, col]
+            if not np.isfinite(B[col, j]):
+                return False
+    return True
+
+
+@compiled(inline="always")
+def warp_point(x, control, weights, affine, k, linear, out, step, mk):  # pragma: no cover
+    """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) of one normalised point x (d,) into
+    ``out[step, mk]`` (indices, not a view: a view per point costs more than its arithmetic)."""
+    d = x.shape[0]
+    for a in range(d):
+        lin = 0.0
+        for e in range(d):
+            lin += x[e] * affine[1 + e, a]
+        out[step, mk, a] = affine[0, a] + lin
+    bend0 = bend1 = bend2 = 0.0
+    for i in range(k):
+        sq = 0.0
+        for e in range(d):
+            v = control[i, e] - x[e]
+            sq += v * v
+        f = phi_of(sq, linear)
+        bend0 += weights[i, 0] * f
+        bend1 += weights[i, 1] * f
+        if d == 3:
+            bend2 += weights[i, 2] * f
+    out[step, mk, 0] += bend0
+    out[step, mk, 1] += bend1
+    if d == 3:
+        out[step, mk, 2] += bend2
+
+
+@compiled(inline="always")
+def cloud_cell(
+    mapped, step, mk, grid, room, half, base, valid, names, counts, sq
+):  # pragma: no cover
+    """The cloud of ``mapped[step, mk]`` (``cloud.candidate_cloud``): its nearest grid point into
+    ``base[step]`` (d,), the box cells within the radius into ``valid[step]`` (c,), and those
+    cells' C indices in Fortran order into ``names[step]``, their number into ``counts[step]``;
+    ``sq`` (d, S) is scratch. False when the point is not finite or too large for the grid."""
+    d = mapped.shape[2]
+    S = 2 * half + 1
+    for a in range(d):
+        q = mapped[step, mk, a] / grid
+        if not abs(q) <= _HUGE:
+            return False
+        r = np.rint(q)
+        base[step, a] = np.int64(r)
+        frac = q - r
+        for t in range(S):
+            v = (t - half) - frac
+            sq[a, t] = v * v
+    # Cells are visited in Fortran order (the first axis fastest); a line of cells is skipped
+    # when even its largest room is too small (room - a - b <= room - b <= room in floating
+    # point, as a, b >= 0), so the cells tested are those of the exact rule. ``valid`` comes
+    # zeroed.
+    w = 0
+    centre = (S**d) // 2  # the nearest grid point, always a candidate
+    if d == 2:
+        for t1 in range(S):
+            if sq[1, t1] > room and t1 != half:
+                continue
+            for t0 in range(S):
+                j = t0 * S + t1
+                inside = (sq[1, t1] <= room - sq[0, t0]) | (j == centre)
+                valid[step, j] = inside
+                names[step, w] = j  # branch-free: kept when inside
+                w += inside
+    else:
+        for t2 in range(S):
+            if sq[2, t2] > room and t2 != half:
+                continue
+            for t1 in range(S):
+                if sq[2, t2] > room - sq[1, t1] and not (t1 == half and t2 == half):
+                    continue
+                for t0 in range(S):
+                    j = (t0 * S + t1) * S + t2
+                    inside = (sq[2, t2] <= (room - sq[0, t0]) - sq[1, t1]) | (j == centre)
+                    valid[step, j] = inside
+                    names[step, w] = j
+                    w += inside
+    counts[step] = w
+    return True
+
+
+def _warm_up() -> None:
+    """Compile (or load from numba's cache) every kernel on a tiny problem."""
+    offsets = np.array([[a, b] for a in (-1, 0, 1) for b in (-1, 0, 1)], np.int64)
+    offsets.flags.writeable = False  # as cloud.box_offsets hands them out
+    order = np.array([0, 3, 6, 1, 4, 7, 2, 5, 8], np.int64)  # Fortran order of the 3 × 3 box
+    base = np.zeros((1, 3, 2), np.int64)
+    start = np.zeros((1, 2))
+    lengths = np.full(1, 3, np.int64)
+    first = first_costs(base, start, 1.0, offsets)
+    _, cells = dp_kernel(first, base, np.ones((1, 3, 9), bool), offsets, order, lengths)
+    assemble(base, cells, offsets, 1.0, start, lengths)
+    src = np.array([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]])
+    one = np.ones(1, np.int64)
+    plan_kernel(np.zeros((1, 2, 1, 2)), 2 * one, src, src + 1, 3 * one, np.zeros((0, 2, 2)),
+                -one, np.full((1, 1, 2), np.nan), 0.0, False, 1.0, 1.0, 1.0, offsets,
+                order)  # fmt: skip
+
+
+on_warm_up(_warm_up)
