@@ -4,6 +4,7 @@ cannot be used is one line naming it, and every other one ingests and plans."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,7 +13,7 @@ import pytest
 
 from tests import foreign
 from tests.foreign import SAMPLES, Source
-from tests.ingest.test_info_predicts import CORPUS
+from tests.ingest.test_info_predicts import CORPUS, log_name
 from tpi_logs.ingest.run import INGESTED, ingest_paths
 
 pytestmark = pytest.mark.slow  # whole commands, one per row
@@ -23,9 +24,16 @@ REFUSED = {
     "kalibr without calibration file": "missing calibration",
     "mono8": "colour markers need colour images",
     "zero baseline": "zero baseline",
+    "wrong-signed baseline": "wrong-signed baseline",
     "mcap truncated": "truncated",
 }
 """Rows refused, and a word of the one line that says why."""
+PLAN_REFUSED = {
+    **REFUSED,
+    "zed 640x480": "the template's left camera is 320x240, the task's 640x480",
+}
+"""What ``plan`` refuses with a store of the 320x240 sample's template (the 640x480 task plans
+from a 640x480 template: ``test_rigs``)."""
 
 
 def _truncated(src: Path, dst: Path) -> Path:
@@ -39,6 +47,9 @@ TASK_LOGS = {
     "mcap without summary": lambda s, p: foreign.mcap_without_summary(TASK, p),
     "mcap ros2idl": lambda s, p: foreign.mcap_ros2idl(TASK, p),
     "mcap truncated": lambda s, p: _truncated(TASK, p),
+    "header stamps zero, a dropped frame": lambda s, p: foreign.write_log(
+        p, foreign.dropped(foreign.header_stamps(s, "zero"), "right", 10), "mcap", s.store
+    ),  # a task log has 20 frames
 }
 
 
@@ -53,23 +64,20 @@ def tpi(*args: object) -> subprocess.CompletedProcess[str]:
     return done
 
 
-def _name(row: str) -> str:
-    slug = "".join(c if c.isalnum() else "_" for c in row)
-    return slug if row == "zed record-all ros2" else f"{slug}.mcap"
-
-
 def test_ingest_takes_a_folder_of_the_whole_corpus(demo: Source, tmp_path: Path) -> None:
     folder = tmp_path / "bags"
     folder.mkdir()
     for row, make in CORPUS.items():
-        make(demo, folder / _name(row))
+        make(demo, folder / log_name(row))
     done = tpi("ingest", "--store", tmp_path / "s.db", folder)
     assert done.returncode == 1  # some logs failed
     lines = " ".join(done.stdout.split())
     for row, why in REFUSED.items():
-        assert f"{folder / _name(row)}: " in lines and why in lines, row
-    ingested = len(CORPUS) - len(REFUSED) - 1  # the task scene is skipped
-    assert f"{ingested} ingested" in lines or f"{ingested} new" in lines, done.stdout
+        assert f"{folder / log_name(row)}: " in lines and why in lines, row
+    counts = dict(
+        (what, int(n)) for n, what in re.findall(r"(\d+) (ingested|already present)", lines)
+    )  # rows whose content and settings are the same template are "already present"
+    assert sum(counts.values()) == len(CORPUS) - len(REFUSED) - 1, lines  # the task is skipped
 
 
 @pytest.fixture(scope="module")
@@ -82,12 +90,13 @@ def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.mark.parametrize("row", list(TASK_LOGS))
 def test_plan_takes_every_row_as_the_task(row: str, task: Source, store: Path, tmp_path) -> None:
-    log = TASK_LOGS[row](task, tmp_path / _name(row))
+    log = TASK_LOGS[row](task, tmp_path / log_name(row))
     done = tpi("plan", "--task", log, "--store", store, "--out", tmp_path / "planned.mcap")
-    if row in REFUSED:
+    if row in PLAN_REFUSED:
         assert done.returncode == 1, row
         (line,) = [x for x in (done.stdout + done.stderr).splitlines() if x.strip()]
-        assert str(log) in line and REFUSED[row] in line, line
+        assert PLAN_REFUSED[row] in line, line
+        assert str(log) in line or row not in REFUSED, line
         assert not (tmp_path / "planned.mcap").exists()
     else:
         assert done.returncode == 0, (row, done.stdout, done.stderr)

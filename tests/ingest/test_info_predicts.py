@@ -33,6 +33,14 @@ def _records(make: Callable[[Source], list]) -> Callable[[Source, Path], Path]:
     return lambda source, path: write_log(path, make(source), "mcap", source.store)
 
 
+def log_name(row: str) -> str:
+    """A file (or bag folder) name for the corpus row ``row``."""
+    slug = "".join(c if c.isalnum() else "_" for c in row)
+    if row.endswith("ros1 bag"):
+        return f"{slug}.bag"
+    return slug if row.endswith(("ros2", "ros2 mcap bag")) else f"{slug}.mcap"
+
+
 def _truncated(source: Source, path: Path) -> Path:
     data = DEMO.read_bytes()
     path.write_bytes(data[: len(data) * 3 // 4])
@@ -50,6 +58,8 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
     "mono8": _rig(foreign.STEREO.with_encoding("mono8")),
     "camera info once": _rig(replace(foreign.STEREO, info="once")),
     "zero baseline": _rig(replace(foreign.STEREO, baseline=0.0)),
+    "wrong-signed baseline": _rig(replace(foreign.STEREO, baseline=-1.0)),
+    "zed ros2 mcap bag": _rig(foreign.ZED, "ros2-mcap"),
     "right 8 ms late": _records(lambda s: foreign.lagged(s, "right", 8 * MS)),
     "header stamps zero": _records(lambda s: foreign.header_stamps(s, "zero")),
     "header stamps zero, a dropped frame": _records(
@@ -71,7 +81,7 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
 @pytest.mark.slow
 @pytest.mark.parametrize("row", list(CORPUS))
 def test_info_verdict_is_what_ingest_does(row: str, demo: Source, tmp_path: Path) -> None:
-    name = "log" if row == "zed record-all ros2" else "log.mcap"
+    name = log_name(row)
     path = CORPUS[row](demo, tmp_path / name)
     prediction = predict(path)
     with TemplateStore(tmp_path / "store.db") as store:
