@@ -3,19 +3,20 @@
 from __future__ import annotations
 
 import json
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from tpi_logs.atomic import atomic_path, check_output
-from tpi_logs.choices import BASES
+from tpi_logs.choices import BASES, METRICS
 from tpi_logs.errors import InvalidArgumentError, NoTemplateError
 from tpi_logs.evaluation.baseline import dmp_available
 from tpi_logs.evaluation.cases import StudyOptions, TaskCase, cases_of_templates, task_cases
 from tpi_logs.evaluation.document import write_documents
-from tpi_logs.evaluation.parts import iter_plans
-from tpi_logs.evaluation.report import REPORT_FILES, Summary, write_report
+from tpi_logs.evaluation.report import REPORT_FILES, Summary, write_summary, write_tables
+from tpi_logs.evaluation.runner import open_executor
 from tpi_logs.evaluation.study import Progress, StudyResult, run_study
 from tpi_logs.lifetime import terminate_on_signals
 
@@ -80,7 +81,12 @@ def evaluate(
             raise NoTemplateError(
                 f"{store_path}: the template store is empty; ingest demonstrations into it first"
             )
-        tasks = task_cases(task_paths) if task_paths else cases_of_templates(store.load_all())
+        load = store.get
+        if task_paths:
+            tasks = task_cases(task_paths)
+        else:  # every template is in memory already as a task: the rows take those
+            templates = {t.id: t for t in store.load_all()}
+            tasks, load = cases_of_templates(list(templates.values())), templates.__getitem__
         if len(ids) == 1:
             warnings.append(
                 "only one template in the store: the matrix is its self-mapping alone"
@@ -101,7 +107,7 @@ def evaluate(
             work.mkdir()
             study = run_study(
                 ids,
-                store.get,
+                load,
                 tasks,
                 work,
                 options,
@@ -111,8 +117,10 @@ def evaluate(
             )
             if phase is not None:
                 phase("writing the report and plots")
+            plotters = 1 if scheduler else workers or os.cpu_count() or 1  # local processes
             summary, files = _write_report(summary_of=study, tasks=tasks, out_dir=work,
-                                           plots=plots, warnings=warnings)  # fmt: skip
+                                           plots=plots, warnings=warnings,
+                                           workers=plotters)  # fmt: skip
     moved = {p: out_dir / p.relative_to(work) for p in files}
     study = replace(
         study,
@@ -145,29 +153,38 @@ def _write_report(
     out_dir: Path,
     plots: bool,
     warnings: list[str],
+    workers: int,
 ) -> tuple[Summary, list[Path]]:
-    """Tables, plots, documents and (last) the manifest of the study in ``out_dir``."""
-    from tpi_logs.evaluation.plots import figure3, heatmaps
+    """Tables, plots, documents and (last) the manifest of the study in ``out_dir``.
 
-    study = summary_of
-    summary = write_report(study.cells_path, out_dir)
-    files = [study.cells_path, *(out_dir / n for n in REPORT_FILES)]
-    figures: list[Path] = []
-    if plots:
-        for space in ("left", "3d"):
-            for basis in BASES:
-                figures += heatmaps(summary, out_dir, space=space, basis=basis)
-        if study.plans_path is not None:
-            human = [(t.labels.experiment, t.human["left"]) for t in tasks if t.human is not None]
+    With ``workers`` > 1 the matrix files and Fig. 3 are written by other processes while this
+    one groups the cells, then the heatmaps are drawn there too (matplotlib imported before
+    they are forked, so none imports it again)."""
+    from tpi_logs.evaluation import plots as figures_of
+
+    cells, plans = summary_of.cells_path, summary_of.plans_path
+    workers = max(1, min(workers, 16))
+    if plots and workers > 1:
+        figures_of.load_matplotlib()
+    with open_executor(None, workers=workers) as (executor, _, _):
+        tables = executor.submit(write_tables, cells, out_dir)
+        fig3 = None
+        if plots and plans is not None:
             left = tasks[0].scene.calibration.left
-            figures.append(
-                figure3(
-                    human,
-                    iter_plans(study.plans_path),
-                    out_dir / "fig3_paths.png",
-                    image_size=(left.width, left.height),
-                )
-            )
+            human = [(t.labels.experiment, t.human["left"]) for t in tasks if t.human is not None]
+            fig3 = executor.submit(figures_of.figure3_file, human, plans,
+                                   out_dir / "fig3_paths.png",
+                                   image_size=(left.width, left.height))  # fmt: skip
+        summary = write_summary(cells, out_dir)
+        heatmaps = [
+            executor.submit(figures_of.heatmap, summary, out_dir, m, space=space, basis=basis)
+            for space in (("left", "3d") if plots else ())
+            for basis in BASES
+            for m in METRICS
+        ]
+        figures = [f.result() for f in heatmaps] + ([fig3.result()] if fig3 else [])
+        tables.result()
+    files = [cells, *(out_dir / n for n in REPORT_FILES)]
     write_documents(summary, out_dir, figures=figures, notes=warnings)
     files += figures
     listed = sorted(p.name for p in out_dir.iterdir())

@@ -17,18 +17,20 @@ from tpi_logs.evaluation.cells import Cell
 
 
 def write_part(path: Path, cells: list[Cell]) -> None:
-    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as f:
-        for cell in cells:
-            f.write(json.dumps(cell, allow_nan=False) + "\n")
+    """One chunk's cells as JSONL, written in place: parts live in the study's own scratch folder,
+    which a failed run leaves for the next one to remove, so they need no temporary or flush."""
+    with open(path, "x", encoding="utf-8") as f:
+        f.writelines(json.dumps(cell, allow_nan=False) + "\n" for cell in cells)
 
 
 def write_plans(path: Path, plans: list[tuple[int, int, np.ndarray]]) -> None:
+    """One chunk's left-camera plans as ``npz`` (scratch, as ``write_part``)."""
     if not plans:
         return
     lengths = np.array([len(p) for _, _, p in plans])
-    with atomic_path(path) as tmp:
+    with open(path, "xb") as f:
         np.savez(
-            tmp,
+            f,
             experiments=np.array([(a, b) for a, b, _ in plans], dtype=np.int16),
             lengths=lengths,
             points=np.concatenate([p for _, _, p in plans]),

@@ -15,6 +15,7 @@ from tpi_logs.atomic import atomic_path
 from tpi_logs.choices import METRICS
 from tpi_logs.errors import TpiError
 from tpi_logs.evaluation.cells import metric_key
+from tpi_logs.evaluation.parts import iter_plans
 from tpi_logs.evaluation.report import Summary
 from tpi_logs.labels import METRIC_NAMES, SPACE_WORDS, fixed, unit
 
@@ -35,8 +36,11 @@ def _pyplot():
 
 
 def _save(fig, path: Path) -> None:
+    """PNG at 110 dpi; the figures lay themselves out (no tight-bbox pass: one draw, not two),
+    and zlib level 1 (the figures are flat colour, level 6 shrinks them by 5 % at twice the
+    time)."""
     with atomic_path(path, overwrite=True) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+        fig.savefig(tmp, format="png", dpi=110, pil_kwargs={"compress_level": 1})
 
 
 def heatmap_figure(summary: Summary, metric: str, *, method: str = "tpi", space: str = "left",
@@ -56,6 +60,7 @@ def heatmap_figure(summary: Summary, metric: str, *, method: str = "tpi", space:
         [[np.nan if values.get((o, i)) is None else values[(o, i)] for i in exps] for o in exps]
     )
     fig, ax = plt.subplots(figsize=(4.8, 4.0))
+    fig.subplots_adjust(left=0.15, right=0.85, bottom=0.12, top=0.87)
     cmap = plt.get_cmap("viridis" if metric == "r2" else "magma_r")
     finite = grid[np.isfinite(grid)]
     low, high = (0.0, 1.0) if metric == "r2" else (
@@ -106,15 +111,34 @@ def heatmaps(
     basis: str = "time",
 ) -> list[Path]:
     """``heatmap_<metric>_<space>_<basis>.png`` for APD, MSD and R² (see ``heatmap_figure``)."""
+    return [heatmap(summary, out_dir, m, method=method, space=space, basis=basis) for m in METRICS]
+
+
+def heatmap(summary: Summary, out_dir: Path, metric: str, *, method: str = "tpi",
+            space: str = "left", basis: str = "time") -> Path:  # fmt: skip
+    """``heatmap_<metric>_<space>_<basis>.png`` (see ``heatmap_figure``)."""
     plt = _pyplot()
-    written = []
-    for metric in METRICS:
-        fig = heatmap_figure(summary, metric, method=method, space=space, basis=basis)
-        path = out_dir / f"heatmap_{metric}_{space}_{basis}.png"
-        _save(fig, path)
-        plt.close(fig)
-        written.append(path)
-    return written
+    fig = heatmap_figure(summary, metric, method=method, space=space, basis=basis)
+    path = out_dir / f"heatmap_{metric}_{space}_{basis}.png"
+    _save(fig, path)
+    plt.close(fig)
+    return path
+
+
+def load_matplotlib() -> None:
+    """Import matplotlib (Agg) now, e.g. before forking processes that will draw."""
+    _pyplot()
+
+
+def figure3_file(
+    human: Sequence[tuple[int, np.ndarray]],
+    plans: Path,
+    path: Path,
+    *,
+    image_size: tuple[int, int] = (320, 240),
+) -> Path:
+    """``figure3`` of the plans stored in ``plans`` (a study's ``plans.npz``)."""
+    return figure3(human, iter_plans(plans), path, image_size=image_size)
 
 
 def figure3(
@@ -196,5 +220,5 @@ def paths_figure(
     ]  # fmt: skip
     fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
     fig.suptitle("Fig. 3 (as in the paper): human bounding polygon and generated hand paths")
-    fig.subplots_adjust(bottom=0.25, top=0.82, wspace=0.3)
+    fig.subplots_adjust(left=0.05, right=0.98, bottom=0.25, top=0.82, wspace=0.3)
     return fig

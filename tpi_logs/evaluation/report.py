@@ -13,6 +13,7 @@ import csv
 import json
 import math
 from collections.abc import Iterable, Iterator
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -248,14 +249,13 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
         by_evidence = summary.evidence.setdefault(method, {})
         by_evidence[evidence] = by_evidence.get(evidence, 0) + 1
         fusion.add(cell)
-        own = cell["template"] == cell["task"]
+        own_acc = self_acc.setdefault(method, {}) if cell["template"] == cell["task"] else None
+        cross_of = cross_acc.setdefault(method, {})
         for key in METRIC_KEYS:
             value = cell.get(key)
-            if own:
-                self_acc.setdefault(method, {}).setdefault(key, {}).setdefault(out, _Mean())
-                self_acc[method][key][out].add(value)
-            cross = cross_acc.setdefault(method, {}).setdefault(key, {})
-            cross.setdefault((out, inp), _Mean()).add(value)
+            if own_acc is not None:
+                _mean_at(own_acc.setdefault(key, {}), out).add(value)
+            _mean_at(cross_of.setdefault(key, {}), (out, inp)).add(value)
         for space in METRIC_SPACES:
             for basis in BASES:
                 r2 = cell.get(metric_key("r2", basis, space))
@@ -276,6 +276,14 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
     return summary
 
 
+def _mean_at(means: dict[Any, _Mean], key: Any) -> _Mean:
+    """``means[key]``, a new ``_Mean`` the first time."""
+    mean = means.get(key)
+    if mean is None:
+        mean = means[key] = _Mean()
+    return mean
+
+
 def _values(tree: dict) -> dict:
     """Replace every ``_Mean`` leaf of a nested dict by its value."""
     return {k: (v.value if isinstance(v, _Mean) else _values(v)) for k, v in tree.items()}
@@ -290,39 +298,96 @@ def planned_share(summary: Summary, method: str) -> float | None:
 
 def write_csv(cells: Iterable[dict[str, Any]], path: Path) -> None:
     """The full matrix as CSV, one row per cell, metrics empty where missing (atomic)."""
-    with (
-        atomic_path(path, overwrite=True) as tmp,
-        open(tmp, "w", newline="", encoding="utf-8") as f,
-    ):
-        writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
-        writer.writeheader()
+    with _CellFiles(csv_path=path) as files:
         for cell in cells:
-            writer.writerow({k: "" if cell.get(k) is None else cell[k] for k in COLUMNS})
+            files.add(cell)
 
 
 def write_json(cells: Iterable[dict[str, Any]], path: Path) -> None:
     """The full matrix as one JSON array of cell objects, written row by row (atomic)."""
-    with atomic_path(path, overwrite=True) as tmp, open(tmp, "w", encoding="utf-8") as f:
-        f.write("[")
-        for n, cell in enumerate(cells):
-            f.write(",\n" if n else "\n")
-            f.write(json.dumps({k: cell.get(k) for k in COLUMNS}, allow_nan=False))
-        f.write("\n]\n")
+    with _CellFiles(json_path=path) as files:
+        for cell in cells:
+            files.add(cell)
+
+
+class _CellFiles:
+    """``cells.csv`` and/or ``cells.json`` written together, one ``add`` per cell (atomic)."""
+
+    def __init__(self, csv_path: Path | None = None, json_path: Path | None = None) -> None:
+        self._paths = (csv_path, json_path)
+        self._stack = ExitStack()
+        self._csv: Any = None
+        self._json: Any = None
+        self._rows = 0
+
+    def __enter__(self) -> _CellFiles:
+        csv_path, json_path = self._paths
+        with ExitStack() as stack:
+            if csv_path is not None:
+                tmp = stack.enter_context(atomic_path(csv_path, overwrite=True))
+                f = stack.enter_context(open(tmp, "w", newline="", encoding="utf-8"))
+                self._csv = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+                self._csv.writeheader()
+            if json_path is not None:
+                tmp = stack.enter_context(atomic_path(json_path, overwrite=True))
+                self._json = stack.enter_context(open(tmp, "w", encoding="utf-8"))
+                self._json.write("[")
+            self._stack = stack.pop_all()
+        return self
+
+    def add(self, cell: dict[str, Any]) -> None:
+        if self._csv is not None:
+            self._csv.writerow({k: "" if cell.get(k) is None else cell[k] for k in COLUMNS})
+        if self._json is not None:
+            self._json.write(",\n" if self._rows else "\n")
+            self._json.write(json.dumps({k: cell.get(k) for k in COLUMNS}, allow_nan=False))
+        self._rows += 1
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._json is not None and exc[0] is None:
+            self._json.write("\n]\n")
+        self._stack.__exit__(*exc)
 
 
 def write_report(cells_path: Path, out_dir: Path) -> Summary:
     """From ``cells.jsonl``: ``summary.json``, ``cells.csv``, ``cells.json``; the summary.
 
-    The report itself (``report.md``, ``report.html``) is ``document.write_documents``, once the
-    figures it links exist.
+    One streaming pass over the cells feeds the summary and both matrix files (``write_summary``
+    and ``write_tables`` do each alone). The report itself (``report.md``, ``report.html``) is
+    ``document.write_documents``, once the figures it links exist.
     """
-    summary = summarise(read_cells(cells_path))
     out_dir.mkdir(parents=True, exist_ok=True)
-    write_csv(read_cells(cells_path), out_dir / "cells.csv")
-    write_json(read_cells(cells_path), out_dir / "cells.json")
+    with _CellFiles(out_dir / "cells.csv", out_dir / "cells.json") as files:
+
+        def written() -> Iterator[dict[str, Any]]:
+            for cell in read_cells(cells_path):
+                files.add(cell)
+                yield cell
+
+        summary = summarise(written())
+    _write_summary(summary, out_dir)
+    return summary
+
+
+def write_summary(cells_path: Path, out_dir: Path) -> Summary:
+    """``summary.json`` from ``cells.jsonl``; the summary."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summary = summarise(read_cells(cells_path))
+    _write_summary(summary, out_dir)
+    return summary
+
+
+def write_tables(cells_path: Path, out_dir: Path) -> None:
+    """``cells.csv`` and ``cells.json`` from ``cells.jsonl``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with _CellFiles(out_dir / "cells.csv", out_dir / "cells.json") as files:
+        for cell in read_cells(cells_path):
+            files.add(cell)
+
+
+def _write_summary(summary: Summary, out_dir: Path) -> None:
     with atomic_path(out_dir / "summary.json", overwrite=True) as tmp:
         tmp.write_text(json.dumps(summary.to_json(), indent=1, allow_nan=False) + "\n")
-    return summary
 
 
 def summary_lines(summary: Summary, *, space: str = "left") -> list[str]:

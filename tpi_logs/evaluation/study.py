@@ -20,11 +20,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tpi_logs import compiled
 from tpi_logs.atomic import new_temp
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.evaluation.cases import StudyOptions, TaskCase
 from tpi_logs.evaluation.parts import join, join_plans, write_part, write_plans
-from tpi_logs.evaluation.report import read_cells
 from tpi_logs.evaluation.rows import run_fused, run_rows
 from tpi_logs.evaluation.runner import open_executor, run_jobs
 from tpi_logs.template import Template
@@ -104,17 +104,25 @@ def _study(
 ) -> StudyResult:
     row_jobs = [[load(i) for i in ids] for ids in chunked(list(template_ids), size)]
     done, total = 0, len(template_ids) + (len(tasks) if options.fuse > 1 else 0)
+    if workers > 1 and not scheduler:
+        compiled.ready(wait=True)  # forked workers inherit the planner's kernels, none loads them
+    scored: list[tuple[str, str, float]] = []  # (task, template, score) of the usable tpi cells
     with open_executor(tasks, workers=workers, scheduler=scheduler) as (executor, shared, ahead):
         for chunk in run_jobs(executor, run_rows, row_jobs, shared, options, in_flight=ahead):
             write_part(parts / f"rows-{chunk.index:06d}.jsonl", chunk.cells)
             write_plans(parts / f"plans-{chunk.index:06d}.npz", chunk.plans)
+            scored += [
+                (c["task"], c["template"], c["score"])
+                for c in chunk.cells
+                if c["method"] == "tpi" and c["score"] is not None
+            ]
             done += len(row_jobs[chunk.index])
             if progress:
                 progress(done, total)
         del row_jobs
         if options.fuse > 1:
             order = {name: n for n, name in enumerate(template_ids)}
-            fuse_jobs = chunked(_fusion_jobs(parts, tasks, options.fuse, order, load), size)
+            fuse_jobs = chunked(_fusion_jobs(scored, tasks, options.fuse, order, load), size)
             for chunk in run_jobs(executor, run_fused, fuse_jobs, shared, options, in_flight=ahead):
                 write_part(parts / f"fused-{chunk.index:06d}.jsonl", chunk.cells)
                 done += len(fuse_jobs[chunk.index])
@@ -136,28 +144,29 @@ def _study(
 
 
 def _fusion_jobs(
-    parts: Path,
+    scored: list[tuple[str, str, float]],
     tasks: list[TaskCase],
     k: int,
     order: dict[str, int],
     load: Callable[[str], Template],
 ) -> list[tuple[int, list[Template]]]:
-    """Per task: the ``k`` best-scored usable templates other than its own demonstration.
+    """Per task: the ``k`` best-scored usable templates other than its own demonstration, from
+    the (task, template, score) of the rows' usable cells.
 
-    Ties go to the template listed first, so the choice is deterministic."""
+    Ties go to the template listed first, so the choice is deterministic (whatever the order
+    the rows arrived in)."""
     index = {t.name: j for j, t in enumerate(tasks)}
-    best: dict[int, list[tuple[float, str]]] = {j: [] for j in range(len(tasks))}
-    for path in sorted(parts.glob("rows-*.jsonl")):
-        for cell in read_cells(path):
-            j = index[cell["task"]]
-            if cell["method"] != "tpi" or cell["score"] is None or cell["template"] == tasks[j].own:
-                continue
-            heap = best[j]
-            item = (cell["score"], -order[cell["template"]])
-            if len(heap) < k:
-                heapq.heappush(heap, item)
-            else:
-                heapq.heappushpop(heap, item)
+    best: dict[int, list[tuple[float, int]]] = {j: [] for j in range(len(tasks))}
+    for task, template, score in scored:
+        j = index[task]
+        if template == tasks[j].own:
+            continue
+        heap = best[j]
+        item = (score, -order[template])
+        if len(heap) < k:
+            heapq.heappush(heap, item)
+        else:
+            heapq.heappushpop(heap, item)
     names = list(order)
     jobs = []
     for j, heap in best.items():
