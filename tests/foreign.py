@@ -19,6 +19,7 @@ Typical use::
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -413,16 +414,49 @@ def write_log(path: Path, records: Sequence[Record], fmt: str = "mcap", store: A
                     conns[r.topic] = writer.add_connection(r.topic, r.msgtype, typestore=store)
                 writer.write(conns[r.topic], r.log_ns, store.serialize_cdr(r.msg, r.msgtype))
     elif fmt == "ros1":
+        noetic = ros1_typestore(store, {r.msgtype for r in records})
         with Bag1Writer(path) as writer:
             conns = {}
             for r in records:
                 if r.topic not in conns:
-                    conns[r.topic] = writer.add_connection(r.topic, r.msgtype, typestore=store)
-                raw = store.cdr_to_ros1(store.serialize_cdr(r.msg, r.msgtype), r.msgtype)
+                    conns[r.topic] = writer.add_connection(r.topic, r.msgtype, typestore=noetic)
+                raw = noetic.serialize_ros1(as_ros1(r.msg, noetic), r.msgtype)
                 writer.write(conns[r.topic], r.log_ns, raw)
     else:
         raise ValueError(f"format {fmt!r} not one of {FORMATS}")
     return path
+
+
+def ros1_typestore(store: Any, msgtypes: Iterable[str]) -> Any:
+    """rosbags' ROS 1 Noetic typestore, with the non-standard ``msgtypes`` of ``store`` (the
+    contract's tpi_msgs) registered from their definitions in ROS 1 spelling. A ROS 1 bag
+    carries ROS 1 definitions: ``std_msgs/Header`` with its ``seq``, CameraInfo's ``D K R P``."""
+    noetic = get_typestore(Stores.ROS1_NOETIC)
+    for name in sorted(set(msgtypes) - set(noetic.types)):
+        text, _ = store.generate_msgdef(name, ros_version=1)
+        own = text.split("=" * 80)[0]  # the type itself; its dependencies are Noetic's
+        noetic.register(get_types_from_msg(own, name))
+    return noetic
+
+
+def as_ros1(msg: Any, noetic: Any) -> Any:
+    """A ROS 2 (Humble) message object as the ROS 1 message a ROS 1 driver publishes: the same
+    values field by field (names matched ignoring case), ``Header.seq`` 0."""
+    cls = noetic.types[msg.__msgtype__]
+    values = {}
+    for f in dataclasses.fields(cls):
+        if f.name == "__msgtype__":
+            continue
+        if f.name == "seq" and msg.__msgtype__ == "std_msgs/msg/Header":
+            values[f.name] = 0
+            continue
+        value = getattr(msg, f.name) if hasattr(msg, f.name) else getattr(msg, f.name.lower())
+        if hasattr(value, "__msgtype__"):
+            value = as_ros1(value, noetic)
+        elif isinstance(value, list):
+            value = [as_ros1(v, noetic) if hasattr(v, "__msgtype__") else v for v in value]
+        values[f.name] = value
+    return cls(**values)
 
 
 def build(path: Path, source: Source, rig: Rig, fmt: str = "mcap") -> Path:

@@ -59,6 +59,7 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
     "camera info once": _rig(replace(foreign.STEREO, info="once")),
     "zero baseline": _rig(replace(foreign.STEREO, baseline=0.0)),
     "wrong-signed baseline": _rig(replace(foreign.STEREO, baseline=-1.0)),
+    "zed ros1 bag": _rig(foreign.ZED, "ros1"),
     "zed ros2 mcap bag": _rig(foreign.ZED, "ros2-mcap"),
     "right 8 ms late": _records(lambda s: foreign.lagged(s, "right", 8 * MS)),
     "header stamps zero": _records(lambda s: foreign.header_stamps(s, "zero")),
