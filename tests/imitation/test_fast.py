@@ -228,3 +228,29 @@ def test_the_numpy_twins_of_the_route_kernels_give_the_same_routes(d: int) -> No
             kernels.assemble(base, cells, offsets, grid, start, lengths),
             route_module._assemble_numpy(base, cells, offsets, grid, start, lengths),
         )
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_the_python_twin_of_the_kernels_gives_the_same_bits(d: int) -> None:
+    """While numba compiles, plans run the kernels as plain Python: they must not differ."""
+    rng = np.random.default_rng(20 + d)
+    unit = 1.0 if d == 2 else 1e-3
+    items = [problem(rng, d, 2, int(rng.integers(2, 25)), int(rng.integers(d + 1, 9)), unit)]
+    items += [problem(rng, d, 2, int(rng.integers(2, 25)), d + 1, unit) for _ in range(3)]
+    n, P, K = len(items), max(len(i[0]) for i in items), max(len(i[1]) for i in items)
+    paths, src, dst = np.zeros((n, P, 2, d)), np.zeros((n, K, d)), np.zeros((n, K, d))
+    lengths = np.array([len(i[0]) for i in items])
+    counts = np.array([len(i[1]) for i in items])
+    for b, (path, points, task) in enumerate(items):
+        paths[b, : len(path)], src[b, : len(points)], dst[b, : len(points)] = path, points, task
+    shifts = rng.normal(0, unit, (1, P, d))
+    shift_of = np.array([-1, 0, -1, 0])
+    starts = np.full((n, 2, d), np.nan)
+    starts[2, 1] = items[2][2][0]
+    for lam, linear in ((0.0, False), (0.3, True)):
+        args = (paths, lengths, src, dst, counts, shifts, shift_of, starts, lam, linear)
+        quick = fast.solve(*args, 2 * unit, unit)
+        slow = fast.solve(*args, 2 * unit, unit, compiled=False)
+        assert quick["ok"].all()
+        for name in fast.FIELDS:
+            np.testing.assert_array_equal(quick[name], slow[name], err_msg=name)

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from tpi_logs.imitation import kernels
 from tpi_logs.imitation.cloud import box_half, box_offsets
-from tpi_logs.imitation.kernels import plan_kernel
 from tpi_logs.imitation.route import _fortran
 
 FIELDS = (
@@ -48,6 +48,8 @@ def solve(
     linear: bool,
     radius: float,
     grid: float,
+    *,
+    compiled: bool = True,
 ) -> dict[str, np.ndarray]:
     """Plan a padded batch with the ``"dp"`` route.
 
@@ -63,6 +65,9 @@ def solve(
         Route starts; rows with a NaN take the warped first point.
     lam, linear, radius, grid
         λ >= 0, the -r kernel (else r² log r), cloud radius and grid (checked by the caller).
+    compiled : bool
+        Run the numba kernel (else its plain-Python twin, slow but giving the same bits, for
+        when the kernel is not compiled yet).
 
     Returns
     -------
@@ -77,7 +82,8 @@ def solve(
     half = box_half(radius, grid)
     # Contiguous arrays of fixed dtypes: the one specialisation the warm-up compiled.
     real, whole = np.ascontiguousarray, (lambda a: np.ascontiguousarray(a, np.int64))
-    out = plan_kernel(
+    kernel = kernels.plan_kernel if compiled else kernels.python_twin().plan_kernel
+    out = kernel(
         real(paths, float),
         whole(lengths),
         real(sources, float),

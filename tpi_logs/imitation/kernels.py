@@ -3,9 +3,19 @@
 They live in one module on purpose: numba's on-disk cache checks only the source file of the
 function it loads, while a kernel's cached machine code contains the kernels it calls; with
 all of them in one file, changing any one invalidates every kernel that could contain it.
+
+``python_twin()`` runs the same functions as plain Python, for the first plans of a process
+while numba compiles them in the background (``tpi_logs.compiled.ready``): the same operations
+in the same order on IEEE doubles (numba contracts no multiply-adds and reorders no sums
+without ``fastmath``; ``math.log`` is the C library's in both), so the results are the same
+bits, however long the compilation takes (tests/imitation/test_fast.py checks it).
 """
 
 from __future__ import annotations
+
+import math
+import types
+from functools import cache
 
 import numpy as np
 
@@ -278,8 +288,8 @@ def plan_kernel(  # pragma: no cover - compiled
 def phi_of(sq, linear):  # pragma: no cover - compiled
     """The kernel φ from a squared distance: r² log r = ½ r² log r², or -r (``warp._kernel``)."""
     if linear:
-        return -np.sqrt(sq)
-    return np.log(sq + 1e-300) * sq * 0.5
+        return -math.sqrt(sq)
+    return math.log(sq + 1e-300) * sq * 0.5
 
 
 @compiled
@@ -298,7 +308,7 @@ def fit_one(src, dst, k, lam, linear, centre, x, w, aff, system, rhs, phi):  # p
         for a in range(d):
             v = src[i, a] - centre[a]
             ss += v * v
-    s = np.sqrt(ss / k)
+    s = math.sqrt(ss / k)
     if not s > 0:
         s = 1.0
     for i in range(k):
@@ -488,6 +498,17 @@ def cloud_cell(
                     w += inside
     counts[step] = w
     return True
+
+
+@cache
+def python_twin() -> types.SimpleNamespace:
+    """This module's kernels as plain Python functions calling each other (slow, same bits)."""
+    space = dict(globals())
+    for name, value in list(space.items()):
+        py = getattr(value, "py_func", None)
+        if py is not None:
+            space[name] = types.FunctionType(py.__code__, space, name, py.__defaults__)
+    return types.SimpleNamespace(**space)
 
 
 def _warm_up() -> None:

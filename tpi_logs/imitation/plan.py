@@ -40,12 +40,12 @@ from tpi_logs.imitation.adjust import (
     check_constraints,
     spread_shift,
 )
-from tpi_logs.imitation.cloud import Cloud, candidate_cloud, check_cloud
+from tpi_logs.imitation.cloud import Cloud, box_half, candidate_cloud, check_cloud
 from tpi_logs.imitation.route import route
 from tpi_logs.imitation.warp import Warp, WarpBatch, blend_correction, fit_warps
 
 _FAST = True  # plan on the compiled core when it handles the options (tests turn it off)
-_NUMPY_STEPS = 4000  # routed steps up to which a batch takes numpy while the kernels compile
+_TWIN_WORK = 8e6  # DP cell pairs (steps × box²) up to which the Python twin plans meanwhile
 _NONE = np.zeros(0, bool)
 _NONE.flags.writeable = False
 
@@ -350,9 +350,11 @@ def _solve(
     numpy = (tasks, results, padded, lam, kernel, radius, grid, method, displacement)
     if not (_FAST and method == "dp" and displacement == "warp" and np.isfinite(lam) and lam >= 0):
         return _solve_numpy(*numpy)
-    if not ready(wait=len(tasks) * m * paths.shape[1] > _NUMPY_STEPS):
-        return _solve_numpy(*numpy)
     check_cloud(radius, grid, d)
+    # Until the kernels are compiled, small work runs their plain-Python twin (the same bits,
+    # so a plan never depends on when it was made); large work waits for the kernels.
+    relaxations = len(tasks) * m * paths.shape[1] * ((2 * box_half(radius, grid) + 1) ** d) ** 2
+    compiled = ready(wait=relaxations > _TWIN_WORK)
     n, P = paths.shape[:2]
     starts = np.full((n, m, d), np.nan)
     shifts, shift_of = [], np.full(n, -1, np.int64)
@@ -376,6 +378,7 @@ def _solve(
         kernel == "linear",
         radius,
         grid,
+        compiled=compiled,
     )
     ok = out["ok"]
     mask = np.arange(padded[2].shape[1])[None, :] < padded[4][:, None]
