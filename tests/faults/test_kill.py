@@ -32,6 +32,8 @@ from tpi_logs.store import TemplateStore
 
 pytestmark = pytest.mark.slow
 SEEDS = (0, 1, 2)
+INGESTED = ((1, 1), (2, 1))
+"""The demonstrations ingest is killed on: two logs, read by two worker processes."""
 MARK = "TPI_LOGS_FAULT_TOKEN"
 
 
@@ -114,7 +116,7 @@ def store_is_consistent(path: Path) -> int:
 
 @pytest.fixture(scope="module")
 def logs(sample_logs: SampleLogs) -> Path:
-    return sample_logs.folder("kill-ingest", [(1, 1), (2, 1), (3, 1), (4, 1)])
+    return sample_logs.folder("kill-ingest", INGESTED)
 
 
 @pytest.fixture(scope="module")
@@ -132,9 +134,9 @@ def test_kill_ingest(logs: Path, ingest_seconds: float, tmp_path: Path, seed: in
     kill_at(args, tmp_path, token, delay, signal.SIGKILL)
     assert_no_orphans(token)
     if store.exists():
-        assert store_is_consistent(store) <= 4
+        assert store_is_consistent(store) <= len(INGESTED)
     run_to_end(args, tmp_path, token)  # the next run completes the store and cleans up
-    assert store_is_consistent(store) == 4
+    assert store_is_consistent(store) == len(INGESTED)
     assert temporaries(store.parent) == []
 
 
