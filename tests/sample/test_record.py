@@ -160,8 +160,9 @@ def test_same_seed_identical_bytes(tmp_path: Path, fmt: LogFormat) -> None:
     a = write_log(tmp_path / "a" / log_name(2, 3, fmt, task=True), task, fmt, task=True)
     b = write_log(tmp_path / "b" / log_name(2, 3, fmt, task=True), task, fmt, task=True)
     assert digest(a) == digest(b)
-    other = write_log(tmp_path / "c" / "x.bag", make_demonstration(2, 3, seed=1), "ros1", task=True)
-    assert digest(other) != digest(a) or fmt is not LogFormat.ROS1
+    if fmt is LogFormat.ROS1:  # and another seed is another log
+        other = make_demonstration(2, 3, seed=1)
+        assert digest(write_log(tmp_path / "c" / a.name, other, fmt, task=True)) != digest(a)
 
 
 def test_committed_samples_regenerate_bit_for_bit(tmp_path: Path) -> None:
