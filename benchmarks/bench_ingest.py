@@ -52,8 +52,8 @@ def long_demo(repeat: int):
 
 
 def bare(path: Path) -> dict[str, float]:
-    from tpi_logs.ingest.decode import image_rgb
     from tpi_logs.ingest.discover import discover
+    from tpi_logs.logs.decode import image_rgb
     from tpi_logs.logs.read import LogReader
 
     start, cpu = time.perf_counter(), time.process_time()
@@ -155,8 +155,8 @@ def main() -> None:
 
 def _kind(log: Path) -> str:
     """The image encoding of the log's first camera frame (jpeg, rgb8, ...)."""
-    from tpi_logs.ingest.decode import encoding_of
     from tpi_logs.ingest.discover import discover
+    from tpi_logs.logs.decode import encoding_of
     from tpi_logs.logs.read import LogReader
 
     with LogReader(log) as reader:

@@ -21,8 +21,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from tpi_logs.ingest.decode import image_rgb
 from tpi_logs.ingest.discover import discover
+from tpi_logs.logs.decode import image_rgb
 from tpi_logs.logs.read import LogReader
 from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, detect_markers
 

@@ -15,9 +15,9 @@ from tpi_logs.errors import InvalidArgumentError, LogError, TpiError
 from tpi_logs.evaluation.cases import StudyOptions
 from tpi_logs.evaluation.command import evaluate
 from tpi_logs.imitation.cloud import MAX_CLOUD_CELLS, candidate_cloud
-from tpi_logs.ingest.compressed import PNG_MAGIC, decode_rgb, image_size
 from tpi_logs.ingest.config import config_from_options, load_config
 from tpi_logs.ingest.run import FAILED, INGESTED, ingest_paths
+from tpi_logs.logs.compressed import PNG_MAGIC, decode_rgb, image_size
 from tpi_logs.logs.read import Message
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.planning.task import PlanOptions

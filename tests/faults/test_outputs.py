@@ -276,7 +276,7 @@ def test_camera_info_nan_is_named_nan_and_absurd_focal_lengths_refused() -> None
     import numpy as np
 
     from tpi_logs.errors import LogError
-    from tpi_logs.ingest.decode import calibration
+    from tpi_logs.logs.decode import calibration
     from tpi_logs.logs.schemas import typestore
 
     types = typestore().types

@@ -9,7 +9,7 @@ import pytest
 
 from tests.foreign import encode
 from tpi_logs.errors import LogError
-from tpi_logs.ingest import decode
+from tpi_logs.logs import decode
 
 RGB = np.random.default_rng(1).integers(0, 256, (12, 16, 3), dtype=np.uint8)
 

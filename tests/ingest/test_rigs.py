@@ -37,10 +37,10 @@ from tests.foreign import (
 )
 from tests.ingest.conftest import Native, accuracy, deviation
 from tpi_logs.errors import LogError
-from tpi_logs.ingest import decode
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.config import config_from_options
 from tpi_logs.ingest.run import INGESTED, ingest_paths
+from tpi_logs.logs import decode
 from tpi_logs.logs.read import LogReader
 from tpi_logs.planning.run import run_plan
 from tpi_logs.template import CAMERAS, Template

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tpi_logs.ingest.decode import tracked_markers
+from tpi_logs.logs.decode import tracked_markers
 from tpi_logs.logs.read import LogReader
 from tpi_logs.template import CAMERAS, MARKERS
 

@@ -14,9 +14,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from tpi_logs.errors import LogError
-from tpi_logs.ingest import decode
 from tpi_logs.ingest.calibration import CalibrationFiles, load_calibration
-from tpi_logs.ingest.compressed import MAX_IMAGE_SIZE
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.discover import (
     COMPRESSED,
@@ -30,6 +28,8 @@ from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.reduce import NEVER_FOUND, Track, motion_onset, track_of
 from tpi_logs.ingest.scene import scene_of
 from tpi_logs.ingest.stream import Observations, observe
+from tpi_logs.logs import decode
+from tpi_logs.logs.compressed import MAX_IMAGE_SIZE
 from tpi_logs.logs.read import LogReader
 from tpi_logs.template import Labels, Provenance, Scene, StereoCalibration, Template, hand_index
 from tpi_logs.vision.units import rectified_px

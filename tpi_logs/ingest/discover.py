@@ -27,7 +27,7 @@ from pathlib import Path
 
 from tpi_logs.choices import MARKER_SOURCES
 from tpi_logs.errors import LogError
-from tpi_logs.ingest.decode import is_mono, mono_problem
+from tpi_logs.logs.decode import is_mono, mono_problem
 from tpi_logs.logs.read import TopicInfo
 from tpi_logs.template import CAMERAS
 

@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 
 from tpi_logs.errors import LogError
-from tpi_logs.ingest import decode
 from tpi_logs.ingest.calibration import check_baseline
-from tpi_logs.ingest.compressed import MAX_IMAGE_SIZE
 from tpi_logs.ingest.discover import CAMERA_INFO, DEMO_INFO, TRACKED, WAYPOINTS, StreamSet
 from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.pairing import StampPairer
+from tpi_logs.logs import decode
+from tpi_logs.logs.compressed import MAX_IMAGE_SIZE
 from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration, hand_index

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from tpi_logs.ingest.decode import ENCODINGS, calibration, image_rgb, stamp_ns
 from tpi_logs.ingest.discover import side_of
+from tpi_logs.logs.decode import ENCODINGS, calibration, image_rgb, stamp_ns
 from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.template import MARKERS
 from tpi_logs.viewer.frames import FrameClock, StereoFrames

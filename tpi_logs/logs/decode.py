@@ -1,6 +1,8 @@
-"""Decoded messages → numpy: images to RGB, CameraInfo to ``Calibration``, stamps, labels.
+"""Decoded contract messages → numpy: images to RGB, CameraInfo to ``Calibration``, stamps,
+labels, tracked markers.
 
-Accepts the ROS 2 field names and the ROS 1 ones (``K``/``D``/``R``/``P``) so a message decoded
+The inverse of the writers' message builders, so ingest, planning, the viewer and the ground
+truth all read a camera message the same way. Accepts the ROS 2 field names and the ROS 1 ones (``K``/``D``/``R``/``P``) so a message decoded
 from any log format reads the same.
 """
 
@@ -12,7 +14,7 @@ import cv2
 import numpy as np
 
 from tpi_logs.errors import LogError
-from tpi_logs.ingest import compressed
+from tpi_logs.logs import compressed
 from tpi_logs.template import Calibration, Labels
 from tpi_logs.vision.undistort import MODELS
 
