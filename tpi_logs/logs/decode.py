@@ -2,8 +2,8 @@
 labels, tracked markers.
 
 The inverse of the writers' message builders, so ingest, planning, the viewer and the ground
-truth all read a camera message the same way. Accepts the ROS 2 field names and the ROS 1 ones (``K``/``D``/``R``/``P``) so a message decoded
-from any log format reads the same.
+truth all read a camera message the same way. Accepts the ROS 2 field names and the ROS 1 ones
+(``K``/``D``/``R``/``P``) so a message decoded from any log format reads the same.
 """
 
 from __future__ import annotations
