@@ -14,6 +14,8 @@ from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from tpi_logs.logs.typecache import cached_typestore
+
 SCHEMA_DIR = Path(__file__).resolve().parent / "msg"
 """Root of the ``.msg`` files: ``<package>/msg/<Name>.msg`` (a link to, or copy of, schemas/)."""
 
@@ -34,12 +36,17 @@ def schema_texts() -> dict[str, str]:
 
 
 def _with_ours(store: Stores) -> Typestore:
-    types = get_typestore(store)
-    parsed: dict = {}
-    for name, text in schema_texts().items():
-        parsed.update(get_types_from_msg(text, name))
-    types.register(parsed)
-    return types
+    """rosbags' ``store`` with our types registered (its definitions cached: ``typecache``)."""
+
+    def build() -> Typestore:
+        types = get_typestore(store)
+        parsed: dict = {}
+        for name, text in schema_texts().items():
+            parsed.update(get_types_from_msg(text, name))
+        types.register(parsed)
+        return types
+
+    return cached_typestore(store.value, schema_texts(), build)
 
 
 IDL_SEPARATOR = SEPARATOR + "\nIDL: "
