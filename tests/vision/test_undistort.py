@@ -1,9 +1,10 @@
 import cv2
 import numpy as np
+import pytest
 
 from tests.factories import camera
 from tpi_logs.template import Calibration
-from tpi_logs.vision.undistort import distort_points, undistort_image, undistort_points
+from tpi_logs.vision.undistort import _pinhole, distort_points, undistort_image, undistort_points
 
 
 def test_round_trip_strong_distortion(fisheye_like):
@@ -82,3 +83,31 @@ def test_undistort_image_of_an_equidistant_lens_moves_a_dot_where_the_points_go(
     ys, xs = np.nonzero(undistort_image(image, cal)[..., 0] > 127)
     found = np.array([xs.mean(), ys.mean()])
     assert np.linalg.norm(found - undistort_points(np.array([60.0, 70.0]), cal)) < 0.7
+
+
+@pytest.mark.parametrize(
+    "D",
+    [
+        [-0.26, 0.065, 4e-4, -3e-4, 0.0],  # the sample rig's plumb_bob
+        [-0.38, 0.16, 1e-3, -8e-4, -0.03],
+        [0.4, -0.2, 2e-3, 1e-3, 0.05, 0.3, -0.1, 0.02],  # rational_polynomial
+        [0.1, -0.05, 1e-3, 2e-3, 0.01, 0.02, -0.01, 0.005, 1e-3, -2e-3, 3e-4, 1e-4],  # prism
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+    ],
+)
+def test_pinhole_distortion_is_opencvs_bit_for_bit(D: list[float]) -> None:
+    """The numpy twin of cv2.projectPoints gives the very same float64 pixels, z = 0 included."""
+    cal = camera(D)
+    rng = np.random.default_rng(len(D))
+    rays = rng.normal(size=(20000, 3)) * [0.4, 0.3, 0.2] + [0, 0, 1]
+    rays[:3] = [[0.0, 0.0, 1.0], [-0.0, 0.1, 0.5], [0.2, -0.1, 0.0]]
+    expected, _ = cv2.projectPoints(rays.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), cal.K, cal.D)
+    got = _pinhole(rays, cal.K, cal.D)
+    assert np.array_equal(got, expected.reshape(-1, 2))
+
+
+def test_a_tilted_sensor_goes_to_opencv() -> None:
+    cal = camera([0.1, -0.05, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0.01, -0.02])
+    rays = np.array([[0.1, 0.05, 1.0], [-0.2, 0.1, 0.8]])
+    expected, _ = cv2.projectPoints(rays.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), cal.K, cal.D)
+    assert np.array_equal(_pinhole(rays, cal.K, cal.D), expected.reshape(-1, 2))

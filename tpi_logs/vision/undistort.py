@@ -79,9 +79,37 @@ def distort_points(rectified: np.ndarray, cal: Calibration) -> np.ndarray:
             raw = raw.reshape(-1, 2)
             raw[behind] = np.nan
         else:
-            raw, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), cal.K, cal.D)
+            raw = _pinhole(rays.reshape(-1, 3), cal.K, cal.D)
         out[ok] = raw.reshape(-1, 2)
     return out.reshape(np.shape(rectified))
+
+
+def _pinhole(rays: np.ndarray, K: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """``cv2.projectPoints`` of rays ``(n, 3)`` through OpenCV's pinhole model (no rotation or
+    translation), the same float64 operations in the same order, so the same pixels bit for bit
+    (``tests/vision/test_undistort.py`` holds it to OpenCV), without the Jacobian OpenCV's
+    Python binding always computes (15 numbers per point: most of its time on a plan's clouds).
+    Tilted sensors (coefficients 13-14) go to OpenCV."""
+    d = np.asarray(D, dtype=np.float64).ravel()
+    if d.size > 12 and np.any(d[12:] != 0):
+        raw, _ = cv2.projectPoints(rays.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), K, D)
+        return raw.reshape(-1, 2)
+    k = np.zeros(12)
+    k[: min(12, d.size)] = d[:12]
+    # OpenCV applies R = I and t = 0 first: 1*X + 0*Y + 0*Z + 0, which is X + 0.0
+    x, y, z = (rays[:, i] + 0.0 for i in range(3))
+    with np.errstate(divide="ignore"):
+        inv = np.where(z != 0, 1.0 / z, 1.0)
+    x, y = x * inv, y * inv
+    r2 = x * x + y * y
+    r4 = r2 * r2
+    r6 = r4 * r2
+    a1, a2, a3 = 2 * x * y, r2 + 2 * x * x, r2 + 2 * y * y
+    cdist = 1 + k[0] * r2 + k[1] * r4 + k[4] * r6
+    icdist2 = 1.0 / (1 + k[5] * r2 + k[6] * r4 + k[7] * r6)
+    xd = x * cdist * icdist2 + k[2] * a1 + k[3] * a2 + k[8] * r2 + k[9] * r4
+    yd = y * cdist * icdist2 + k[2] * a3 + k[3] * a1 + k[10] * r2 + k[11] * r4
+    return np.column_stack([xd * K[0, 0] + K[0, 2], yd * K[1, 1] + K[1, 2]])
 
 
 def _fisheye(cal: Calibration) -> bool:
