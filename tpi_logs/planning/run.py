@@ -10,6 +10,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tpi_logs import compiled
 from tpi_logs.errors import NoTemplateError
 from tpi_logs.ingest.build import SceneWarning, read_scene
 from tpi_logs.ingest.config import IngestConfig
@@ -89,10 +90,12 @@ def run_plan(
     options.check()
     out_path = Path(out_path) if out_path is not None else default_output(task_path)
     check_output(task_path, out_path, force=force)
+    compiled.ready()  # the planner's kernels load from numba's cache while the task is read
     clock = time.perf_counter()
     templates = load_templates(Path(store_path), template_id)
     task = read_task(task_path, config)
     reading = time.perf_counter() - clock
+    compiled.ready(wait=True)  # one plan, made by the kernels whatever the load
     plan = plan_task(task.scene, templates, options, t_start=task.t_start, human=task.human)
     plan.warnings[:0] = task.notes
     if template_id and max(options.top, options.fuse) > 1:
