@@ -1,14 +1,16 @@
 """Benchmark: the 75×75 cross-validation of the full sample set, end to end, reading the store.
 
-    tpi-logs sample SAMPLES --subjects 15 && tpi-logs ingest SAMPLES --store STORE
-    python benchmarks/bench_evaluate.py STORE OUT [--workers N] [--fuse K] [--no-baseline]
+    tpi-logs sample SAMPLES --subjects 15 --tasks && tpi-logs ingest SAMPLES --store STORE
+    python benchmarks/bench_evaluate.py STORE OUT [--repeats N] [--workers N] [--fuse K]
+                                        [--no-baseline]
 
-Prints the wall time of ``tpi_logs.evaluation.command.evaluate`` (store read, study, report,
-plots), the CPU seconds it used (this process and its workers) and the load average around the
-run, and the headline numbers. The machine is shared: when other jobs hold the cores, wall time
-grows while CPU time stays, so compare CPU seconds between versions and wall time on a quiet
-machine. The README's cross-validation section records the results on a 2-core machine
-(75×75 sample store: 37.2 s wall / 66.4 s CPU before the batched metrics, 16.8 s / 28.7 s after).
+Runs ``tpi_logs.evaluation.command.evaluate`` (store read, study, report, plots) ``--repeats``
+times into ``OUT`` (each run replaces the previous one) and prints, per run and as the median,
+the wall time, the CPU seconds used (this process and its workers) and the load average before
+and after, then the headline numbers of the last run. The machine may be shared: when other
+jobs hold the cores, wall time grows while CPU time grows much less, so compare CPU seconds
+between versions and take wall time on a quiet machine. The README's cross-validation section
+records the result on a 2-core machine.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import statistics
 import time
 from pathlib import Path
 
@@ -35,24 +38,32 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("store", type=Path)
     parser.add_argument("out", type=Path)
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--fuse", type=int, default=0)
     parser.add_argument("--no-baseline", action="store_true")
     args = parser.parse_args()
-    load = os.getloadavg()[0]
-    clock, cpu = time.perf_counter(), cpu_seconds()
-    done = evaluate(
-        args.store,
-        args.out,
-        StudyOptions(fuse=args.fuse, baseline=not args.no_baseline),
-        workers=args.workers,
-    )
-    seconds, cpu = time.perf_counter() - clock, cpu_seconds() - cpu
+    options = StudyOptions(fuse=args.fuse, baseline=not args.no_baseline)
+    walls, cpus = [], []
+    for run in range(1, args.repeats + 1):
+        load = os.getloadavg()[0]
+        clock, cpu = time.perf_counter(), cpu_seconds()
+        done = evaluate(args.store, args.out, options, workers=args.workers, force=True)
+        walls.append(time.perf_counter() - clock)
+        cpus.append(cpu_seconds() - cpu)
+        print(
+            f"run {run}: {walls[-1]:.2f} s wall, {cpus[-1]:.2f} s CPU; "
+            f"load average {load:.2f} before, {os.getloadavg()[0]:.2f} after",
+            flush=True,
+        )
     print("\n".join([*done.warnings, *summary_lines(done.summary)]))
     print(
         f"{done.study.templates} templates x {done.study.tasks} tasks = {done.study.cells} cells "
-        f"in {seconds:.1f} s wall (evaluate reported {done.seconds:.1f} s), {cpu:.1f} s CPU on "
-        f"{os.cpu_count()} cores; load average {load:.1f} before, {os.getloadavg()[0]:.1f} after"
+        f"on {args.workers or os.cpu_count()} workers ({os.cpu_count()} cores): median of "
+        f"{args.repeats} runs {statistics.median(walls):.2f} s wall, "
+        f"{statistics.median(cpus):.2f} s CPU (runs: "
+        + ", ".join(f"{w:.2f}/{c:.2f}" for w, c in zip(walls, cpus, strict=True))
+        + " s wall/CPU)"
     )
 
 

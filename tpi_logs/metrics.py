@@ -12,7 +12,7 @@ space over both bases under its key ``metric_key(metric, basis, space)``, e.g. `
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,9 +84,18 @@ def path_metrics(
 
 
 def path_metrics_many(
-    plans: Sequence[np.ndarray], humans: Sequence[np.ndarray], *, basis: Basis = "time"
+    plans: Sequence[np.ndarray],
+    humans: Sequence[np.ndarray],
+    *,
+    basis: Basis = "time",
+    humans_resampled: bool = False,
 ) -> PathMetrics:
-    """``path_metrics`` of many (plan, human) pairs at once, arrays (B,); equal to the loop."""
+    """``path_metrics`` of many (plan, human) pairs at once, arrays (B,); equal to the loop.
+
+    ``humans_resampled``: each human path is already what ``path_metrics`` compares, resampled
+    to n = max(len(plan), len(human)) points in ``basis`` (``human_at``; e.g. kept from an
+    earlier call with another plan of the same length), and is used as it is.
+    """
     check("basis", basis, BASES)
     a = [np.asarray(p, dtype=float) for p in plans]
     b = [np.asarray(h, dtype=float) for h in humans]
@@ -96,7 +105,12 @@ def path_metrics_many(
         _check_comparable(p, h)
     sizes = [max(len(p), len(h)) for p, h in zip(a, b, strict=True)]
     both = a + b
-    todo = [i for i, p in enumerate(both) if basis == "arc" or len(p) != sizes[i % len(a)]]
+    todo = [
+        i
+        for i, p in enumerate(both)
+        if (basis == "arc" or len(p) != sizes[i % len(a)])
+        and not (humans_resampled and i >= len(a))
+    ]
     keys = [(id(both[i]), sizes[i % len(a)]) for i in todo]
     unique = dict(zip(keys, todo, strict=True))  # a path shared by several pairs: resampled once
     made = resample_many([both[i] for i in unique.values()], [n for _, n in unique], basis=basis)
@@ -120,9 +134,16 @@ def metric_key(metric: Metric, basis: Basis, space: MetricSpace) -> str:
 
 
 def keyed_metrics(
-    space: MetricSpace, plans: Sequence[np.ndarray], humans: Sequence[np.ndarray]
+    space: MetricSpace,
+    plans: Sequence[np.ndarray],
+    humans: Sequence[np.ndarray],
+    *,
+    resampled: Mapping[Basis, Sequence[np.ndarray]] | None = None,
 ) -> dict[str, np.ndarray]:
     """Every metric of many (plan, human) pairs of one ``space`` over both bases.
+
+    ``resampled[basis]``, when given, are the human paths already resampled for that basis
+    (``human_at``), used instead of resampling ``humans`` again.
 
     Returns
     -------
@@ -132,7 +153,26 @@ def keyed_metrics(
     """
     out: dict[str, np.ndarray] = {}
     for basis in BASES:
-        values = path_metrics_many(plans, humans, basis=basis)
+        if resampled is None:
+            values = path_metrics_many(plans, humans, basis=basis)
+        else:
+            values = path_metrics_many(plans, resampled[basis], basis=basis, humans_resampled=True)
         for metric in METRICS:
             out[metric_key(metric, basis, space)] = np.asarray(getattr(values, metric))
     return out
+
+
+def human_at(
+    humans: Sequence[np.ndarray], sizes: Sequence[int], *, basis: Basis = "time"
+) -> list[np.ndarray]:
+    """Each human path as ``path_metrics`` compares it with a plan of ``sizes[b]`` points:
+    resampled to n = max(size, len(human)) in ``basis`` (one batch), or as it is in the time
+    basis when it has n points already."""
+    check("basis", basis, BASES)
+    b = [np.asarray(h, dtype=float) for h in humans]
+    n = [max(int(m), len(h)) for h, m in zip(b, sizes, strict=True)]
+    todo = [i for i, h in enumerate(b) if basis == "arc" or len(h) != n[i]]
+    made = resample_many([b[i] for i in todo], [n[i] for i in todo], basis=basis)
+    for i, h in zip(todo, made, strict=True):
+        b[i] = h
+    return b

@@ -8,7 +8,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tpi_logs.errors import TpiError
-from tpi_logs.metrics import keyed_metrics, metric_key, path_metrics, path_metrics_many
+from tpi_logs.metrics import (
+    human_at,
+    keyed_metrics,
+    metric_key,
+    path_metrics,
+    path_metrics_many,
+)
 from tpi_logs.resample import resample, resample_many
 
 BASES = st.sampled_from(["time", "arc"])
@@ -77,3 +83,24 @@ def test_keyed_metrics_are_path_metrics_of_each_pair_under_their_keys() -> None:
             for metric in ("apd", "msd", "r2"):
                 got, want = keyed[metric_key(metric, basis, "3d")][n], getattr(one, metric)
                 assert got == pytest.approx(want, rel=1e-9, abs=1e-9, nan_ok=True)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 10**6))
+def test_humans_resampled_once_give_the_metrics_of_resampling_them_with_each_plan(seed: int):
+    """The study keeps each human path as resampled for a plan length and reuses it for every
+    later plan of that length (``human_at``, ``humans_resampled``): the same bits."""
+    plans, humans = paths(seed, 30), paths(seed + 1, 30)
+    plans = plans[: len(humans)]
+    for basis in ("time", "arc"):
+        want = path_metrics_many(plans, humans, basis=basis)
+        kept = human_at(humans, [len(p) for p in plans], basis=basis)
+        got = path_metrics_many(plans, kept, basis=basis, humans_resampled=True)
+        for metric in ("apd", "msd", "r2"):
+            np.testing.assert_array_equal(getattr(got, metric), getattr(want, metric))
+    resampled = {b: human_at(humans, [len(p) for p in plans], basis=b) for b in ("time", "arc")}
+    want_all = keyed_metrics("left", plans, humans)
+    got_all = keyed_metrics("left", plans, humans, resampled=resampled)
+    assert want_all.keys() == got_all.keys()
+    for key in want_all:
+        np.testing.assert_array_equal(got_all[key], want_all[key])

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from tpi_logs.choices import BASES, METRIC_SPACES, METRICS, Method
+from tpi_logs.choices import BASES, METRIC_SPACES, METRICS, Basis, Method
 from tpi_logs.evaluation.cases import TaskCase
 from tpi_logs.imitation.plan import Plan
-from tpi_logs.metrics import keyed_metrics, metric_key
+from tpi_logs.metrics import human_at, keyed_metrics, metric_key
 from tpi_logs.template import Template
 
 Cell = dict[str, Any]
@@ -82,19 +82,41 @@ def measure(items: Sequence[Measured]) -> None:
     """Fill the metrics of many cells: APD, MSD, R² against the human path, over time and arc
     length, all pairs of one space in one batched resampling (``metrics.keyed_metrics``).
     A space whose plan is not finite stays empty; a task without a human path has no metrics."""
-    pairs: dict[str, list[tuple[dict[str, Any], np.ndarray, np.ndarray]]] = {}
+    pairs: dict[str, list[tuple[dict[str, Any], np.ndarray, TaskCase]]] = {}
     for cell, paths, task in items:
         if task.human is None:
             cell["status"] = NO_HUMAN
             continue
         for space, planned in paths.items():
             if np.isfinite(planned).all():
-                pairs.setdefault(space, []).append((cell, planned, task.human[space]))
+                pairs.setdefault(space, []).append((cell, planned, task))
     for space, group in pairs.items():
-        values = keyed_metrics(space, [p for _, p, _ in group], [h for _, _, h in group])
+        plans = [p for _, p, _ in group]
+        humans = [t.human[space] for _, _, t in group]  # type: ignore[index]
+        resampled = {b: _humans_at([(len(p), t) for _, p, t in group], space, b) for b in BASES}
+        values = keyed_metrics(space, plans, humans, resampled=resampled)
         for n, (cell, _, _) in enumerate(group):
             for key, column in values.items():
                 cell[key] = _finite(column[n])
+
+
+def _humans_at(plans: list[tuple[int, TaskCase]], space: str, basis: Basis) -> list[np.ndarray]:
+    """The human path of each (plan length, task) resampled as the metrics compare it
+    (``metrics.human_at``), kept in the task for the next plan of that length (later rows)."""
+    keys = [(id(t), (space, basis, max(n, len(t.human[space])))) for n, t in plans]  # type: ignore[index]
+    found: dict[tuple[int, tuple[str, str, int]], np.ndarray | None] = {}
+    todo: dict[tuple[int, tuple[str, str, int]], tuple[int, TaskCase]] = {}
+    for (n, task), key in zip(plans, keys, strict=True):
+        if key not in found:
+            found[key] = task.resampled.get(key[1])
+            if found[key] is None:
+                todo[key] = (n, task)
+    humans = [t.human[space] for _, t in todo.values()]  # type: ignore[index]
+    made = human_at(humans, [n for n, _ in todo.values()], basis=basis)
+    for (key, (_, task)), human in zip(todo.items(), made, strict=True):
+        found[key] = human
+        task.keep_resampled(key[1], human)
+    return [found[key] for key in keys]  # type: ignore[misc]
 
 
 def failed(cell: dict[str, Any], problem: str) -> dict[str, Any]:
