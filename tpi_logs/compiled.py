@@ -3,8 +3,9 @@ serve without paying their per-call overhead many times over (the planner, marke
 
 Compiling the planner's kernels takes seconds on a cold cache (and loading them from the cache a
 fraction of one), so they are compiled in a background thread started by the first ``ready()``;
-until it finishes, callers take their numpy twins of the kernels (same results), or wait for the
-kernels with ``ready(wait=True)`` when the work is large.
+until it finishes, callers run the kernels' plain-Python twins (same results) or, when the work
+is large, wait for them with ``ready(wait=True)``. ``compiled(defer=True)`` kernels do not even
+import numba until that thread (or a first call) needs them.
 """
 
 from __future__ import annotations
@@ -14,21 +15,62 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from numba import njit
 
-
-def compiled(func: Callable[..., Any] | None = None, **options: Any) -> Any:
+def compiled(func: Callable[..., Any] | None = None, *, defer: bool = False, **options: Any) -> Any:
     """``njit(cache=True, nogil=True, **options)`` of ``func`` (also usable as ``@compiled(...)``).
 
     The cache lives in ``__pycache__``, else ``~/.cache/numba`` or ``NUMBA_CACHE_DIR``; where none
     is writable numba refuses ``cache=True``, so the function is compiled once per process instead.
+    With ``defer=True`` the result is a ``Deferred``: numba is imported and the dispatchers made
+    on first use.
     """
     if func is None:
-        return lambda f: compiled(f, **options)
+        return lambda f: compiled(f, defer=defer, **options)
+    if defer:
+        return Deferred(func, options)
+    return _njit(func, options)
+
+
+def _njit(func: Callable[..., Any], options: dict[str, Any]) -> Any:
+    from numba import njit
+
     try:
         return njit(cache=True, nogil=True, **options)(func)
     except RuntimeError:  # "cannot cache function ...: no locator available"
         return njit(nogil=True, **options)(func)
+
+
+_making = threading.Lock()  # held while dispatchers are made (importing numba)
+
+
+class Deferred:
+    """A kernel whose numba dispatcher is made on first use; ``py_func`` is the Python function.
+
+    Making one makes every deferred kernel of its module and puts the dispatchers in the
+    module's namespace in their place, so that compiled kernels call compiled kernels.
+    """
+
+    def __init__(self, func: Callable[..., Any], options: dict[str, Any]) -> None:
+        self.py_func = func
+        self.options = options
+        self.made: Any = None
+        self.__name__ = func.__name__
+        self.__doc__ = func.__doc__
+
+    def dispatcher(self) -> Any:
+        """The numba dispatcher (made, with its module's, on the first call)."""
+        if self.made is None:
+            with _making:
+                space = self.py_func.__globals__
+                for name, value in list(space.items()):
+                    if isinstance(value, Deferred) and value.made is None:
+                        value.made = _njit(value.py_func, value.options)
+                    if isinstance(value, Deferred):
+                        space[name] = value.made
+        return self.made
+
+    def __call__(self, *args: Any) -> Any:
+        return self.dispatcher()(*args)
 
 
 _warmers: list[Callable[[], None]] = []

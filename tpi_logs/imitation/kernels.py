@@ -26,7 +26,7 @@ _REGULAR = 1e-6  # relative pair distance and singular value bound that are sure
 _HUGE = 2.0**52  # grid coordinates beyond this are refused by candidate_cloud
 
 
-@compiled
+@compiled(defer=True)
 def first_costs(base, start, grid, offsets):  # pragma: no cover - compiled
     """(N, c) squared steps from the sub-grid start to each cell of step 1, in grid² units,
     rounded to ``QUANTUM`` so that every later sum is exact."""
@@ -37,7 +37,7 @@ def first_costs(base, start, grid, offsets):  # pragma: no cover - compiled
     return out
 
 
-@compiled
+@compiled(defer=True)
 def first_row(cell, start, grid, offsets, out):  # pragma: no cover - compiled
     """``out`` (c,): squared steps, in grid² rounded to ``QUANTUM``, from ``start`` (d,) to the
     box cells around ``cell`` (d,) (step 1's base)."""
@@ -50,7 +50,7 @@ def first_row(cell, start, grid, offsets, out):  # pragma: no cover - compiled
         out[j] = np.rint(total / QUANTUM) * QUANTUM
 
 
-@compiled
+@compiled(defer=True)
 def assemble(base, cells, offsets, grid, start, lengths):  # pragma: no cover - compiled
     """The path (N, p, d): the start, then each step's chosen cell (``cells`` (N, p-1)); steps
     past a route's end repeat its last real point."""
@@ -61,7 +61,7 @@ def assemble(base, cells, offsets, grid, start, lengths):  # pragma: no cover - 
     return path
 
 
-@compiled
+@compiled(defer=True)
 def assemble_row(base, cells, offsets, grid, start, length, path):  # pragma: no cover
     """One route of ``_assemble`` into ``path`` (p, d)."""
     p, d = base.shape
@@ -74,7 +74,7 @@ def assemble_row(base, cells, offsets, grid, start, length, path):  # pragma: no
         path[step] = path[last]
 
 
-@compiled
+@compiled(defer=True)
 def dp_kernel(  # pragma: no cover - compiled
     first: np.ndarray,
     base: np.ndarray,
@@ -103,7 +103,7 @@ def dp_kernel(  # pragma: no cover - compiled
     return total, chosen
 
 
-@compiled
+@compiled(defer=True)
 def dp_work(p, c, d):  # pragma: no cover - compiled
     """Scratch arrays of ``dp_row`` for routes of up to p steps over c box cells; the caller
     fills the first two, ``names`` (p, c) and ``counts`` (p,): the C indices of each step's
@@ -118,7 +118,7 @@ def dp_work(p, c, d):  # pragma: no cover - compiled
     return names, counts, back, where, cost, best, arg
 
 
-@compiled
+@compiled(defer=True)
 def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - compiled
     """Exact Viterbi of one route: ``first`` (c,) step-1 costs, ``base`` (p, d), each step's
     valid cells in ``work`` (``dp_work``); writes the chosen cell of each step into ``chosen``
@@ -202,7 +202,7 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
     return total
 
 
-@compiled
+@compiled(defer=True)
 def plan_kernel(  # pragma: no cover - compiled
     paths, lengths, sources, targets, counts, shifts, shift_of, starts, lam, linear, room,
     grid, grid2, offsets, order,
@@ -284,7 +284,7 @@ def plan_kernel(  # pragma: no cover - compiled
     return centre, scale, control, weights, affine, energy, mapped, base, valid, routed, cost, ok
 
 
-@compiled(inline="always")
+@compiled(defer=True, inline="always")
 def phi_of(sq, linear):  # pragma: no cover - compiled
     """The kernel φ from a squared distance: r² log r = ½ r² log r², or -r (``warp._kernel``)."""
     if linear:
@@ -292,7 +292,7 @@ def phi_of(sq, linear):  # pragma: no cover - compiled
     return math.log(sq + 1e-300) * sq * 0.5
 
 
-@compiled
+@compiled(defer=True)
 def fit_one(src, dst, k, lam, linear, centre, x, w, aff, system, rhs, phi):  # pragma: no cover
     """Fit one regular warp (``warp.fit_warps``): writes ``centre`` (d,), the normalised points
     ``x`` (k, d), ``w`` (k, d) and ``aff`` (d+1, d); returns (scale, bending energy, fitted),
@@ -382,7 +382,7 @@ def fit_one(src, dst, k, lam, linear, centre, x, w, aff, system, rhs, phi):  # p
     return s, max(bend, 0.0), True
 
 
-@compiled
+@compiled(defer=True)
 def gauss(A, B, size):  # pragma: no cover - compiled
     """Solve A X = B in place (X into B) by Gaussian elimination with partial pivoting, as
     LAPACK's gesv; False when a pivot is 0 or the solution is not finite."""
@@ -420,7 +420,7 @@ def gauss(A, B, size):  # pragma: no cover - compiled
     return True
 
 
-@compiled(inline="always")
+@compiled(defer=True, inline="always")
 def warp_point(x, control, weights, affine, k, linear, out, step, mk):  # pragma: no cover
     """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) of one normalised point x (d,) into
     ``out[step, mk]`` (indices, not a view: a view per point costs more than its arithmetic)."""
@@ -447,7 +447,7 @@ def warp_point(x, control, weights, affine, k, linear, out, step, mk):  # pragma
         out[step, mk, 2] += bend2
 
 
-@compiled(inline="always")
+@compiled(defer=True, inline="always")
 def cloud_cell(
     mapped, step, mk, grid, room, half, base, valid, names, counts, sq
 ):  # pragma: no cover
