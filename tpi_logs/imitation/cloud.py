@@ -76,6 +76,7 @@ def box_half(radius: float, grid: float) -> int:
     return math.floor(radius / grid + 0.5 + 1e-9)
 
 
+@cache
 def max_radius_steps(dim: int) -> int:
     """Largest cloud radius, in grid steps, whose box of ``dim`` dimensions fits the limit."""
     half = 0

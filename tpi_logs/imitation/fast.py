@@ -81,17 +81,18 @@ def solve(
     d = paths.shape[-1]
     half = box_half(radius, grid)
     # Contiguous arrays of fixed dtypes: the one specialisation the warm-up compiled.
-    real, whole = np.ascontiguousarray, (lambda a: np.ascontiguousarray(a, np.int64))
+    real = [_contiguous(a, np.float64) for a in (paths, sources, targets, shifts, starts)]
+    whole = [_contiguous(a, np.int64) for a in (lengths, counts, shift_of)]
     kernel = kernels.plan_kernel if compiled else kernels.python_twin().plan_kernel
     out = kernel(
-        real(paths, float),
-        whole(lengths),
-        real(sources, float),
-        real(targets, float),
-        whole(counts),
-        real(shifts, float),
-        whole(shift_of),
-        real(starts, float),
+        real[0],
+        whole[0],
+        real[1],
+        real[2],
+        whole[1],
+        real[3],
+        whole[2],
+        real[4],
         float(lam),
         bool(linear),
         float((radius / grid) ** 2 * (1 + 1e-12)),
@@ -101,3 +102,10 @@ def solve(
         _fortran(half, d),
     )
     return dict(zip(FIELDS, out, strict=True))
+
+
+def _contiguous(array: np.ndarray, dtype: type) -> np.ndarray:
+    """``array`` itself when it is already C-contiguous of ``dtype``, else such a copy."""
+    if array.dtype == dtype and array.flags.c_contiguous:
+        return array
+    return np.ascontiguousarray(array, dtype)

@@ -46,6 +46,7 @@ from tpi_logs.imitation.warp import Warp, WarpBatch, blend_correction, fit_warps
 
 _FAST = True  # plan on the compiled core when it handles the options (tests turn it off)
 _TWIN_WORK = 8e6  # DP cell pairs (steps × box²) up to which the Python twin plans meanwhile
+_NO_SHIFTS = (np.zeros((0, 1, 2)), np.zeros((0, 1, 3)))  # no item has a spread shift
 _NONE = np.zeros(0, bool)
 _NONE.flags.writeable = False
 
@@ -371,7 +372,7 @@ def _solve(
         padded[2],
         padded[3],
         padded[4],
-        np.array(shifts).reshape(len(shifts), P, d),
+        np.array(shifts) if shifts else _NO_SHIFTS[d - 2],
         shift_of,
         starts,
         lam,
@@ -396,8 +397,10 @@ def _solve(
     )
     solved = _Solved(warps, out["base"].swapaxes(1, 2), out["valid"].swapaxes(1, 2), grid, radius)
     routed, mapped, cost = out["path"], out["mapped"], out["cost"]
-    for i in np.flatnonzero(ok):
-        t, p, res = tasks[i], lengths[i], results[i]
+    for i, (good, p) in enumerate(zip(ok.tolist(), lengths.tolist(), strict=True)):
+        if not good:
+            continue
+        t, res = tasks[i], results[i]
         res["path"] = routed[i, :p]
         res["mapped"] = mapped[i, :p]
         res["cost"] = cost[i]
@@ -435,8 +438,8 @@ def _pad(tasks: list[_Task]) -> tuple[np.ndarray, ...]:
         if lengths.min() < P:
             pad = np.arange(P)[None, :] >= lengths[:, None]
             paths[pad] = paths[np.arange(n), lengths - 1].repeat(P - lengths, axis=0)
-    bad = ~np.isfinite(paths).all((1, 2, 3))
-    if bad.any():
+    if not np.isfinite(paths).all():
+        bad = ~np.isfinite(paths).all((1, 2, 3))
         raise InvalidArgumentError(
             f"template path {int(np.flatnonzero(bad)[0])}: contains NaN or inf"
         )
