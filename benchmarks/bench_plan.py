@@ -1,7 +1,7 @@
 """``tpi-logs plan`` end to end, as a user runs it: a new process, interpreter start included.
 
     python benchmarks/bench_plan.py [--task sample_logs/task_exp5_subj02.mcap] [--store S]
-                                    [--repeat 5] [--space image world]
+                                    [--repeat 5] [--space image world] [--baseline DIR]
 
 Without ``--store``, the bundled demonstrations (``sample_logs/``) are ingested into a temporary
 store first. The install is warm: the package's bytecode is compiled (as ``pip install`` does)
@@ -11,6 +11,9 @@ the median and best wall time, the median CPU time of the process (user + sys, w
 inflates less than wall time), and the stages ``plan`` reports (reading, matching, planning,
 writing; wall, inside the process). ``tpi-logs --help`` is timed the same way. The load average
 (``/proc/loadavg``) is printed before and after: on a shared machine, read the figures with it.
+``--baseline DIR`` (a source tree of another version, e.g. ``git archive REV | tar -x -C DIR``)
+times that version's ``plan`` the same way, run for run alternating with this one, and prints
+the ratios: the comparison that the load cannot skew.
 """
 
 from __future__ import annotations
@@ -50,10 +53,10 @@ def timed(command: list[str]) -> tuple[float, float, str]:
     return wall, cpu, done.stdout
 
 
-def tpi_logs() -> list[str]:
-    """The ``tpi-logs`` console script beside this interpreter (else ``python -m tpi_logs``)."""
-    script = Path(sys.executable).with_name("tpi-logs")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "tpi_logs"]
+def tpi_logs(tree: Path = ROOT) -> list[str]:
+    """``tpi-logs`` of the source tree ``tree``: its package first on the path, and ``-P`` keeps
+    the working directory off it (``-m`` would put it first, and with it another tree)."""
+    return ["env", f"PYTHONPATH={tree}", sys.executable, "-P", "-m", "tpi_logs"]
 
 
 def summary(runs: list[tuple[float, float, str]]) -> dict[str, float]:
@@ -76,8 +79,11 @@ def main() -> None:
     parser.add_argument("--store", type=Path, help="an existing store (default: ingest samples)")
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--space", nargs="+", default=["image", "world"])
+    parser.add_argument("--baseline", type=Path, help="source tree of a version to compare")
     args = parser.parse_args()
-    compileall.compile_dir(ROOT / "tpi_logs", quiet=1)  # a warm install has its bytecode
+    trees = [ROOT] if args.baseline is None else [ROOT, args.baseline.resolve()]
+    for tree in trees:
+        compileall.compile_dir(tree / "tpi_logs", quiet=1)  # a warm install has its bytecode
     cli = tpi_logs()
     with tempfile.TemporaryDirectory() as tmp:
         store = args.store
@@ -86,15 +92,31 @@ def main() -> None:
             subprocess.run([*cli, "ingest", str(ROOT / "sample_logs"), "--store", str(store)],
                            check=True, capture_output=True)  # fmt: skip
         out = Path(tmp) / "planned.mcap"
-        plan = [*cli, "plan", "--task", str(args.task), "--store", str(store), "--out", str(out),
-                "--force"]  # fmt: skip
-        timed(plan)  # untimed: numba's cache, the page cache
+        plans = {
+            tree: [*tpi_logs(tree), "plan", "--task", str(args.task), "--store", str(store),
+                   "--out", str(out), "--force"]
+            for tree in trees
+        }  # fmt: skip
+        for plan in plans.values():
+            timed(plan)  # untimed: numba's cache, the page cache
         print(json.dumps({"load_before": load(), "repeat": args.repeat}))
         help_runs = [timed([*cli, "--help"]) for _ in range(args.repeat)]
         print(json.dumps({"command": "tpi-logs --help", **summary(help_runs)}))
         for space in args.space:
-            runs = [timed([*plan, "--space", space]) for _ in range(args.repeat)]
-            print(json.dumps({"command": "tpi-logs plan", "space": space, **summary(runs)}))
+            runs: dict[Path, list[tuple[float, float, str]]] = {tree: [] for tree in trees}
+            for _ in range(args.repeat):
+                for tree, plan in plans.items():
+                    runs[tree].append(timed([*plan, "--space", space]))
+            mine = summary(runs[ROOT])
+            print(json.dumps({"command": "tpi-logs plan", "space": space, **mine}))
+            if args.baseline is not None:
+                base = summary(runs[trees[1]])
+                print(json.dumps({"baseline": str(args.baseline), "space": space, **base}))
+                ratios = {
+                    f"{k}_ratio": round(base[k] / mine[k], 2)
+                    for k in ("wall_median_s", "cpu_median_s")
+                }
+                print(json.dumps({"space": space, "baseline/this": ratios}))
         print(json.dumps({"load_after": load()}))
 
 
