@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 from mcap.writer import Writer
 
+from tests.logs.log_entries import contract_messages
 from tpi_logs.errors import LogError
 from tpi_logs.logs import LogReader
 from tpi_logs.logs.schemas import msgdef, typestore
@@ -16,18 +17,7 @@ DEMO_INFO = "tpi_msgs/msg/DemoInfo"
 
 def _log(path: Path, definition: str) -> Path:
     """An MCAP file (mcap's own writer) with one DemoInfo whose schema embeds ``definition``."""
-    t = typestore().types
-    stamp = t["builtin_interfaces/msg/Time"](sec=0, nanosec=1)
-    message = t[DEMO_INFO](
-        header=t["std_msgs/msg/Header"](stamp=stamp, frame_id=""),
-        kind="task",
-        experiment=5,
-        subject=2,
-        trial=1,
-        seed=0,
-        scene="",
-        generator="test",
-    )
+    (message,) = [e.message for e in contract_messages() if e.msgtype == DEMO_INFO]
     with path.open("wb") as f:
         writer = Writer(f)
         writer.start(profile="ros2")
@@ -46,7 +36,7 @@ def _decode(path: Path) -> object:
 
 
 def test_the_contracts_own_text_decodes(tmp_path: Path) -> None:
-    assert _decode(_log(tmp_path / "own.mcap", msgdef(DEMO_INFO))).experiment == 5
+    assert _decode(_log(tmp_path / "own.mcap", msgdef(DEMO_INFO))).experiment == 3
 
 
 def test_another_text_with_the_same_fields_decodes(tmp_path: Path) -> None:
