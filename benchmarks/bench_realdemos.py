@@ -26,7 +26,8 @@ The fused plans and ProMP run for every task demo those pairs touch. ``--option 
 (repeatable) passes an option to ``imitate`` and ``imitate_fused`` (e.g. ``displacement=blend``,
 ``adjust=spread``, ``lam=10``); ``--cache DIR`` keeps the peers' plans there as ``.npy`` files
 per (set, pair) and reuses them, so that trying an option re-runs only our planner (the peers'
-µs per plan are then those of the runs that filled the cache, or 0 for loaded ones).
+µs per plan are then those of the runs that filled the cache, or 0 for loaded ones);
+``--fused-option name=value`` is for ``imitate_fused`` alone (e.g. ``conditioned=1``).
 """
 
 from __future__ import annotations
@@ -201,12 +202,15 @@ def run_set(
     limit: int | None,
     options: dict | None = None,
     cache: Path | None = None,
+    fused_options: dict | None = None,
 ) -> dict[str, Scores]:
-    """Score the four methods on one set; ``options`` go to imitate and imitate_fused.
+    """Score the four methods on one set; ``options`` go to imitate and imitate_fused,
+    ``fused_options`` to imitate_fused only.
 
     ``cache``: a folder for the peers' plans (``cached``).
     """
     options = {**planner_options(demo_set), **(options or {})}
+    fused_options = {**options, **(fused_options or {})}
     demos, mm = demo_set.demos, demo_set.mm
     ctrl = [control_points(x, mm) for x in demos]
     scores = {name: Scores() for name in ("imitate", "DMP", "imitate_fused", SHAPED, "ProMP")}
@@ -226,10 +230,10 @@ def run_set(
     for j in sorted({j for _, j in chosen}):
         via, wp = waypoint_of(demo_set, j)
         items = [(demos[i], ctrl[i]) for i in range(len(demos)) if i != j]
-        plan, s = timed(lambda: imitate_fused(items, ctrl[j], **wp, **options).path)  # noqa: B023
+        plan, s = timed(lambda: imitate_fused(items, ctrl[j], **wp, **fused_options).path)  # noqa: B023
         scores["imitate_fused"].add(plan, demos[j], mm, via)
         scores["imitate_fused"].seconds.append(s)
-        shaped = {**options, **SHAPED_OPTIONS}
+        shaped = {**fused_options, **SHAPED_OPTIONS}
         plan, s = timed(lambda: imitate_fused(items, ctrl[j], **wp, **shaped).path)  # noqa: B023
         scores[SHAPED].add(plan, demos[j], mm, via)
         scores[SHAPED].seconds.append(s)
@@ -289,9 +293,17 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME=VALUE",
         help="an option for imitate and imitate_fused (repeatable; numbers are parsed)",
     )
+    parser.add_argument(
+        "--fused-option",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="an option for imitate_fused only (repeatable), e.g. conditioned=1",
+    )
     parser.add_argument("--cache", type=Path, help="folder to keep and reuse the peers' plans")
     args = parser.parse_args(argv)
     options = dict(_option(text) for text in args.option)
+    fused = dict(_option(text) for text in args.fused_option)
     if not args.data.is_dir() or not any(args.data.glob("*.npz")):
         print(f"realdemos: skipped, no recorded sets in {args.data} (pass --data FOLDER)")
         return 0
@@ -305,14 +317,18 @@ def main(argv: list[str] | None = None) -> int:
     imitate(first.demos[0], ctrl, ctrl, **planner_options(first))
     worst_dmp = worst_promp = worst_shaped = miss = 0.0
     for demo_set in sets:
-        scores = run_set(demo_set, args.pairs or None, options, args.cache)
+        scores = run_set(demo_set, args.pairs or None, options, args.cache, fused)
         print(table(demo_set, scores), flush=True)
         worst_dmp = max(worst_dmp, ratio(scores["imitate"], scores["DMP"], "arc"))
         worst_promp = max(worst_promp, ratio(scores["imitate_fused"], scores["ProMP"], "arc"))
         worst_shaped = max(worst_shaped, ratio(scores[SHAPED], scores["ProMP"], "arc"))
         miss = max([miss, *scores["imitate"].miss, *scores["imitate_fused"].miss])
-    if options:
-        print("realdemos: options " + " ".join(f"{k}={v}" for k, v in options.items()))
+    if options or fused:
+        print(
+            "realdemos: options "
+            + " ".join(f"{k}={v}" for k, v in options.items())
+            + "".join(f" fused {k}={v}" for k, v in fused.items())
+        )
     print(f"realdemos: worst {SHAPED}/ProMP {worst_shaped:.2f}")
     print(
         f"realdemos: worst imitate/DMP {worst_dmp:.2f}, worst fused/ProMP {worst_promp:.2f}, "

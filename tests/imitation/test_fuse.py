@@ -8,6 +8,8 @@ import pytest
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.adjust import Waypoint
 from tpi_logs.imitation.fuse import (
+    aligned_paths,
+    condition,
     fuse_paths,
     imitate_fused,
     normalised_weights,
@@ -168,3 +170,41 @@ def test_bending_weights_favour_the_templates_bent_least():
     assert even.warnings[0].endswith("weights 0.500 0.500")
     straight = imitate(path, source, target).path
     assert _msd(resample(fused.path, 50), straight) < _msd(resample(even.path, 50), straight)
+
+
+def _bumped(amounts, steps=60):
+    """Copies of one reach, each bent by ``amount`` times one bump (0 at both ends)."""
+    t = np.linspace(0, 1, steps)[:, None]
+    base = np.hstack([40 + 200 * t, 100 + 0 * t])
+    bump = np.sin(np.pi * t) ** 2 * np.array([0.0, 1.0])
+    return base, bump, [base + a * bump for a in amounts]
+
+
+def test_conditioning_moves_the_fused_path_along_the_templates_spread():
+    base, bump, paths = _bumped([-20.0, 0.0, 20.0, 40.0])
+    w = normalised_weights(None, len(paths))
+    aligned = aligned_paths(paths, w)
+    mean = fuse_paths(paths)
+    np.testing.assert_allclose(condition(aligned, w, []), mean)
+    target = base[30] + 60.0 * bump[30]  # the templates' mean there is at 10 × bump
+    out = condition(aligned, w, [Waypoint(target, tolerance=1.0)])
+    shift = out - mean
+    np.testing.assert_allclose(shift[[0, -1]], 0.0, atol=1e-9)  # the templates agree at the ends
+    np.testing.assert_allclose(shift[:, 0], 0.0, atol=1e-9)  # they never differ in x
+    # every step moves in proportion to the bump; the waypoint's step by v / (v + σ²) of the
+    # miss, v the y variance and σ² = v / 2 (the mean over x and y): two thirds of it
+    np.testing.assert_allclose(shift[:, 1], shift[30, 1] * bump[:, 1] / bump[30, 1], atol=1e-9)
+    assert shift[30, 1] == pytest.approx(2.0 / 3.0 * 50.0, rel=0.01)  # tied to a step near 30
+
+
+def test_conditioned_fusion_meets_the_waypoint_and_bends_like_the_templates():
+    base, bump, paths = _bumped([-20.0, 0.0, 20.0, 40.0])
+    points = np.vstack([base[0], base[-1], base[-1] + [0.0, 20.0], [140.0, 30.0]])
+    target = base[30] + 60.0 * bump[30]
+    options = {"waypoints": target[None], "waypoint_tolerance": 2.0}
+    plain = imitate_fused([(p, points) for p in paths], points, **options)
+    shaped = imitate_fused([(p, points) for p in paths], points, conditioned=True, **options)
+    for plan in (plain, shaped):
+        assert plan.converged and np.linalg.norm(plan.path - target, axis=1).min() <= 2.0
+    truth = base + 60.0 * bump  # a template of the same family through the waypoint
+    assert _msd(shaped.path, truth) < 0.5 * _msd(plain.path, truth)

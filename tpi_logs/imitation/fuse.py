@@ -34,6 +34,7 @@ import numpy as np
 
 from tpi_logs.choices import BASES, DISPLACEMENTS, Basis, Displacement, Kernel, check
 from tpi_logs.errors import InvalidArgumentError
+from tpi_logs.imitation.adjust import as_waypoints
 from tpi_logs.imitation.correspond import distinct_pairs
 from tpi_logs.imitation.warp import blend_correction, fit_warp
 from tpi_logs.resample import resample
@@ -81,27 +82,82 @@ def fuse_paths(
     progress ū(t) (inverting u_k linearly, then the time spline of ``resample``). Identical paths
     fuse to themselves exactly under both.
     """
-    check("align", align, BASES)
     w = normalised_weights(weights, len(paths))
+    return np.einsum("k,k...->...", w, aligned_paths(paths, w, align=align))
+
+
+def aligned_paths(
+    paths: Sequence[np.ndarray], weights: np.ndarray, *, align: Basis = "time"
+) -> np.ndarray:
+    """The paths side by side as ``fuse_paths`` averages them: (K, S, ...), ``weights`` (K,)
+    normalised."""
+    check("align", align, BASES)
+    w = np.asarray(weights, dtype=np.float64)
     steps = max(2, round(float(np.dot(w, [len(p) for p in paths]))))
     paths = [np.asarray(p, dtype=np.float64) for p in paths]
     if align == "time":
-        return np.einsum("k,k...->...", w, np.stack([resample(p, steps) for p in paths]))
+        return np.stack([resample(p, steps) for p in paths])
     t = np.linspace(0.0, 1.0, steps)
     times = [np.linspace(0.0, 1.0, len(p)) for p in paths]
     fractions = [progress(p) for p in paths]
     mean = np.dot(w, [np.interp(t, tk, uk) for tk, uk in zip(times, fractions, strict=True)])
     from scipy.interpolate import CubicSpline  # lazily: scipy.interpolate takes ~0.3 s to import
 
-    out = np.zeros((steps, *paths[0].shape[1:]))
-    for wk, path, tk, uk in zip(w, paths, times, fractions, strict=True):
+    out = np.zeros((len(paths), steps, *paths[0].shape[1:]))
+    for n, (path, tk, uk) in enumerate(zip(paths, times, fractions, strict=True)):
         if len(path) == 1:
-            out += wk * path[0]
+            out[n] = path[0]
             continue
         rising = np.concatenate([[True], np.diff(uk) > 0])  # still steps do not advance
         when = np.interp(mean, uk[rising], tk[rising])
-        out += wk * CubicSpline(tk, path, axis=0)(when)
+        out[n] = CubicSpline(tk, path, axis=0)(when)
     return out
+
+
+SHRINK = 1.0  # conditioning noise: this share of the templates' variance at the waypoint
+
+
+def condition(
+    aligned: np.ndarray,
+    weights: np.ndarray,
+    waypoints: Sequence[Waypoint],
+    marker: int = -1,
+) -> np.ndarray:
+    """The fused path conditioned on the waypoints by the templates' spread, (S, ...).
+
+    ``aligned`` (K, S, ...) are the aligned warped templates (``aligned_paths``), μ their
+    weighted mean and Δ_k = Y_k - μ. Each waypoint b is tied to the step l_b of μ's ``marker``
+    nearest to it; with D_k = (Δ_k at those steps and that marker, stacked), the templates'
+    weighted covariance Σ = Σ_k w_k Δ_k D_kᵀ and A = Σ_k w_k D_k D_kᵀ, the result is the
+    Gaussian conditional mean μ + Σ (A + σ² I)⁻¹ (b - μ_l): the whole path moves the way the
+    templates vary together with the point at l_b (where they all agree, e.g. at control points,
+    it does not move). The observation noise σ² of a waypoint is ``SHRINK`` times the templates'
+    mean variance per coordinate there (at least its tolerance²): trusting the waypoint as much
+    as the templates' mean, it moves that point about half-way, which keeps the few templates'
+    rank-deficient covariance from bending the path into their exact span. IPA then fixes what
+    is left. Measured on 3D_viapoint_3 (README, "Recorded demonstrations").
+    """
+    Y = np.asarray(aligned, dtype=np.float64)
+    w = np.asarray(weights, dtype=np.float64)
+    mean = np.einsum("k,k...->...", w, Y)
+    if not waypoints:
+        return mean
+    K, S = Y.shape[:2]
+    hand = mean.reshape(S, -1, mean.shape[-1])[:, marker]
+    steps = [int(np.argmin(np.linalg.norm(hand - b.position, axis=1))) for b in waypoints]
+    dev = (Y - mean).reshape(K, S, -1, mean.shape[-1])
+    D = np.concatenate([dev[:, s, marker] for s in steps], axis=1)  # (K, n·d)
+    miss = np.concatenate([b.position - hand[s] for b, s in zip(waypoints, steps, strict=True)])
+    A = np.einsum("k,ki,kj->ij", w, D, D)
+    d = mean.shape[-1]
+    spread = np.diag(A).reshape(len(waypoints), d).mean(1)  # templates' variance per waypoint
+    noise = np.repeat(
+        [max(SHRINK * v, b.tolerance**2) for b, v in zip(waypoints, spread, strict=True)], d
+    )
+    A = A + np.diag(noise)
+    gain = np.linalg.pinv(A) @ miss  # A is singular where the templates agree and σ = 0
+    shift = np.einsum("k,k...,k->...", w, dev, D @ gain)
+    return mean + shift.reshape(mean.shape)
 
 
 def bending_weights(weights: np.ndarray, energy: Sequence[float]) -> np.ndarray:
@@ -145,6 +201,7 @@ def imitate_fused(
     weights: Sequence[float] | None = None,
     align: Basis = "time",
     bending: bool = False,
+    conditioned: bool = False,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
     displacement: Displacement = "warp",
@@ -162,7 +219,9 @@ def imitate_fused(
     Each path is warped to the task by its own thin-plate spline (``lam``, ``kernel``,
     ``displacement`` as in ``imitate``), the
     warped paths are fused (``fuse_paths`` with ``align``; ``weights``, default equal, times
-    ``bending_weights`` when ``bending``) and the fusion is planned by the
+    ``bending_weights`` when ``bending``; with ``conditioned`` the fused path is first
+    conditioned on the waypoints by the templates' spread, ``condition``) and the fusion is
+    planned by the
     core's ``imitate`` as a template already in task space: identity control points at every task
     control point, so the cloud, the route and the plan adjustment run on the fused path and
     ``waypoints`` and ``obstacles`` are met as in a single plan. The other keyword arguments are
@@ -188,7 +247,16 @@ def imitate_fused(
         notes.extend(f"template {n}: {note}" for note in warp.warnings)
     if bending:
         w = bending_weights(w, energy)
-    fused = fuse_paths(warped, w, align=align)
+    if conditioned:
+        d = warped[0].shape[-1]
+        fused = condition(
+            aligned_paths(warped, w, align=align),
+            w,
+            as_waypoints(waypoints, d, waypoint_tolerance),
+            marker,
+        )
+    else:
+        fused = fuse_paths(warped, w, align=align)
     anchors = task_anchors([target for _, _, target in items], tol=1e-9 * _extent(fused))
     plan = imitate(
         fused,
