@@ -3,8 +3,9 @@
 Every test plans the same problems twice, once with the compiled core (``fast.solve``, checked
 to have run) and once on the numpy path (``plan._FAST`` off), and compares every field of the
 plans. Random and hypothesis-generated problems cover 2-D and 3-D, several markers, batches of
-different lengths and control point counts, λ, both kernels, starts, waypoints and obstacles
-with both IPA rules; degenerate control points and the single-pass route fall back.
+different lengths and control point counts, λ, both kernels, both displacements, starts,
+waypoints and obstacles with both IPA rules; degenerate control points and the single-pass route
+fall back.
 """
 
 from __future__ import annotations
@@ -98,7 +99,10 @@ def problem(rng: np.random.Generator, d: int, m: int, p: int, k: int, unit: floa
 
 @pytest.mark.parametrize("d", [2, 3])
 @pytest.mark.parametrize("kernel", ["thin_plate_spline", "linear"])
-def test_random_batches_equal_the_numpy_path(monkeypatch, d: int, kernel: str) -> None:
+@pytest.mark.parametrize("displacement", ["warp", "blend"])
+def test_random_batches_equal_the_numpy_path(
+    monkeypatch, d: int, kernel: str, displacement: str
+) -> None:
     rng = np.random.default_rng(d)
     unit = 1.0 if d == 2 else 1e-3
     for m in (1, 3):
@@ -111,7 +115,14 @@ def test_random_batches_equal_the_numpy_path(monkeypatch, d: int, kernel: str) -
 
         def run(paths=paths, points=points, tasks=tasks, lam=lam):
             return imitate_batch(
-                paths, points, tasks, lam=lam, kernel=kernel, radius=2 * unit, grid=unit
+                paths,
+                points,
+                tasks,
+                lam=lam,
+                kernel=kernel,
+                displacement=displacement,
+                radius=2 * unit,
+                grid=unit,
             )
 
         quick, slow, spy = both(monkeypatch, run)
@@ -154,6 +165,7 @@ def constrained(draw):
         start=start,
         lam=draw(st.sampled_from([0.0, 0.1, 2.0])),
         kernel=draw(st.sampled_from(["thin_plate_spline", "linear"])),
+        displacement=draw(st.sampled_from(["warp", "blend"])),
         adjust=draw(st.sampled_from(["pair", "spread"])),
         radius=draw(st.sampled_from([0.4, 1.0, 2.0, 3.5])) * unit,
         grid=unit,

@@ -59,8 +59,9 @@ def solve(
         Template paths, padded past ``lengths`` (n,) (int64) with anything finite.
     sources, targets : ndarray, shape (n, K, d)
         Control points; the first ``counts[b]`` (int64) rows are item b's, the rest 0.
-    shifts : ndarray, shape (s, P, d)
-        Spread shifts, added to item b's warped path when ``shift_of[b]`` (int64) >= 0.
+    shifts : ndarray, shape (s, P, m, d)
+        Shifts (IPA's spread, the blend correction), added to item b's warped path when
+        ``shift_of[b]`` (int64) >= 0.
     starts : ndarray, shape (n, m, d)
         Route starts; rows with a NaN take the warped first point.
     lam, linear, radius, grid

@@ -255,7 +255,7 @@ def plan_kernel(  # pragma: no cover - compiled
                 warp_point(x, control_b, weights_b, affine_b, k, linear, mapped_b, step, mk)
                 if shift_of[b] >= 0:
                     for a in range(d):
-                        mapped_b[step, mk, a] += shifts[shift_of[b], step, a]
+                        mapped_b[step, mk, a] += shifts[shift_of[b], step, mk, a]
                 good &= cloud_cell(
                     mapped_b, step, mk, grid, room, half, base_r, valid_r, names, valid_counts, sq
                 )
@@ -524,7 +524,7 @@ def _warm_up() -> None:
     assemble(base, cells, offsets, 1.0, start, lengths)
     src = np.array([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]])
     one = np.ones(1, np.int64)
-    plan_kernel(np.zeros((1, 2, 1, 2)), 2 * one, src, src + 1, 3 * one, np.zeros((0, 2, 2)),
+    plan_kernel(np.zeros((1, 2, 1, 2)), 2 * one, src, src + 1, 3 * one, np.zeros((0, 2, 1, 2)),
                 -one, np.full((1, 1, 2), np.nan), 0.0, False, 1.0, 1.0, 1.0, offsets,
                 order)  # fmt: skip
 

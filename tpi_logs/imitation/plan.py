@@ -46,7 +46,7 @@ from tpi_logs.imitation.warp import Warp, WarpBatch, blend_correction, fit_warps
 
 _FAST = True  # plan on the compiled core when it handles the options (tests turn it off)
 _TWIN_WORK = 8e6  # DP cell pairs (steps × box²) up to which the Python twin plans meanwhile
-_NO_SHIFTS = (np.zeros((0, 1, 2)), np.zeros((0, 1, 3)))  # no item has a spread shift
+_NO_SHIFTS = (np.zeros((0, 1, 1, 2)), np.zeros((0, 1, 1, 3)))  # no item has a shift
 _NONE = np.zeros(0, bool)
 _NONE.flags.writeable = False
 
@@ -341,15 +341,15 @@ def _solve(
 ) -> None:
     """Warp, cloud and route a padded batch of tasks; results go into ``results``.
 
-    The compiled core (``fast.solve``) plans the ``"dp"`` routes of the ``"warp"`` displacement
-    once its kernels are ready; the items it leaves (degenerate warps, bad values) and the other
-    options take the numpy path.
+    The compiled core (``fast.solve``) plans the ``"dp"`` routes once its kernels are ready (the
+    ``"blend"`` correction goes in as a shift of the warped path, like IPA's spread); the items
+    it leaves (degenerate warps, bad values) and the other options take the numpy path.
     """
     padded = _pad(tasks)
     paths, lengths = padded[0], padded[1]
     m, d = paths.shape[2:]
     numpy = (tasks, results, padded, lam, kernel, radius, grid, method, displacement)
-    if not (_FAST and method == "dp" and displacement == "warp" and np.isfinite(lam) and lam >= 0):
+    if not (_FAST and method == "dp" and np.isfinite(lam) and lam >= 0):
         return _solve_numpy(*numpy)
     check_cloud(radius, grid, d)
     # Until the kernels are compiled, small work runs their plain-Python twin (the same bits,
@@ -362,10 +362,15 @@ def _solve(
     for i, t in enumerate(tasks):
         if t.start is not None:
             starts[i] = t.start.reshape(m, d)
-        if t.shifts:
+        if displacement == "blend" and t.correction is None:
+            t.correction = _correction(t, lam, kernel)
+        if t.shifts or displacement == "blend":
             shift_of[i] = len(shifts)
-            shifts.append(np.zeros((P, d)))
-            shifts[-1][: lengths[i]] = spread_shift(int(lengths[i]), t.shifts)
+            shifts.append(np.zeros((P, m, d)))
+            if displacement == "blend":
+                shifts[-1][: lengths[i]] = t.correction
+            if t.shifts:
+                shifts[-1][: lengths[i]] += spread_shift(int(lengths[i]), t.shifts)[:, None]
     out = fast.solve(
         paths,
         lengths,
@@ -412,9 +417,24 @@ def _solve(
         rest = np.flatnonzero(~ok)
         again = [tasks[i] for i in rest]
         _solve_numpy(
-            again, [results[i] for i in rest], _pad(again), lam, kernel, radius, grid, method
+            again,
+            [results[i] for i in rest],
+            _pad(again),
+            lam,
+            kernel,
+            radius,
+            grid,
+            method,
+            displacement,
         )
     return None
+
+
+def _correction(task: _Task, lam: float, kernel: Kernel) -> np.ndarray:
+    """The ``"blend"`` correction (p, m, d) of a task's path under its own control points."""
+    warp = fit_warps(task.source[None], task.target[None], lam=lam, kernel=kernel)
+    mapped = warp.apply(task.path.reshape(1, -1, task.path.shape[-1])).reshape(task.path.shape)
+    return blend_correction(task.path.swapaxes(0, 1), mapped.swapaxes(0, 1)).swapaxes(0, 1)
 
 
 def _pad(tasks: list[_Task]) -> tuple[np.ndarray, ...]:
