@@ -8,6 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from tpi_logs import Obstacle, Plan, Waypoint, imitate
+from tpi_logs.compiled import ready
 from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.imitation import imitate_batch
 from tpi_logs.imitation.adjust import spread_shift
@@ -55,7 +56,7 @@ def test_identical_control_points_reproduce_the_template_within_the_radius(
 def test_affine_task_gives_the_affine_image_of_the_template_path(seed: int) -> None:
     path, points = template_case(seed)
     A, t = affine(seed + 1)
-    plan = imitate(path, points, points @ A.T + t)
+    plan = imitate(path, points, points @ A.T + t, displacement="warp")
     expected = path @ A.T + t
     np.testing.assert_allclose(plan.mapped, expected, atol=1e-7)
     assert np.linalg.norm(plan.path - expected, axis=1).max() <= 2.0 + 1e-7
@@ -250,13 +251,14 @@ def test_bad_constraints_and_options_name_the_argument(options: dict, message: s
 def test_each_kernel_maps_the_control_points_and_keeps_affine_tasks_affine(kernel: str) -> None:
     path, points = template_case(14)
     A, t = affine(14)
-    plan = imitate(path, points, points @ A.T + t, kernel=kernel)
+    plan = imitate(path, points, points @ A.T + t, kernel=kernel, displacement="warp")
     assert plan.warp.kernel == kernel
     np.testing.assert_allclose(plan.warp.apply(points), points @ A.T + t, atol=1e-7)
     np.testing.assert_allclose(plan.mapped, path @ A.T + t, atol=1e-7)
     bent = points.copy()
     bent[3] += 25.0
-    warps = [imitate(path, points, bent, kernel=k).warp for k in ("thin_plate_spline", "linear")]
+    kernels = ("thin_plate_spline", "linear")
+    warps = [imitate(path, points, bent, kernel=k).warp for k in kernels]
     assert not np.allclose(warps[0].apply(path), warps[1].apply(path), atol=1e-3)
 
 
@@ -291,7 +293,9 @@ def test_each_ipa_route_is_the_plan_capped_at_that_iteration(
     seed: int, where: float, radius: float
 ) -> None:
     """``Plan.routes`` holds the route after 0, 1, … re-warps: planning is deterministic, so the
-    plan capped at ``max_iterations=i`` routes exactly the i-th recorded route."""
+    plan capped at ``max_iterations=i`` routes exactly the i-th recorded route (all on the
+    compiled core: the numpy path, taken while it compiles, agrees only within 1e-9)."""
+    ready(wait=True)
     path, points = template_case(seed)
     obstacle = Obstacle(path[int(where * (len(path) - 1))] + 1.0, radius=radius, margin=2.0)
     plan = imitate(path, points, points, obstacles=[obstacle], max_iterations=25)
@@ -378,7 +382,7 @@ def test_blend_displacement_equals_the_warp_for_a_translation_and_on_the_segment
     straight = np.linspace(points[0], points[1], 50)  # on the segment the gate weight is 1
     task = points + np.random.default_rng(3).normal(0, 4, points.shape)
     blend = imitate(straight, points, task, displacement="blend")
-    warp = imitate(straight, points, task)
+    warp = imitate(straight, points, task, displacement="warp")
     np.testing.assert_allclose(blend.mapped, warp.mapped, atol=1e-9)
     np.testing.assert_array_equal(blend.path, warp.path)
 
@@ -393,7 +397,7 @@ def test_blend_displacement_bounds_the_far_displacement_by_the_start_and_goal_on
     path, points = loop_case()
     task = points.copy()
     task[0] += offset
-    warp = imitate(path, points, task)
+    warp = imitate(path, points, task, displacement="warp")
     blend = imitate(path, points, task, displacement="blend")
     warp_shift = np.linalg.norm(warp.mapped - path, axis=1)
     blend_shift = np.linalg.norm(blend.mapped - path, axis=1)

@@ -362,15 +362,11 @@ def _solve(
     for i, t in enumerate(tasks):
         if t.start is not None:
             starts[i] = t.start.reshape(m, d)
-        if displacement == "blend" and t.correction is None:
-            t.correction = _correction(t, lam, kernel)
-        if t.shifts or displacement == "blend":
+        shift = _shift(t, lam, kernel, displacement)
+        if shift is not None:
             shift_of[i] = len(shifts)
             shifts.append(np.zeros((P, m, d)))
-            if displacement == "blend":
-                shifts[-1][: lengths[i]] = t.correction
-            if t.shifts:
-                shifts[-1][: lengths[i]] += spread_shift(int(lengths[i]), t.shifts)[:, None]
+            shifts[-1][: lengths[i]] = shift
     out = fast.solve(
         paths,
         lengths,
@@ -430,11 +426,21 @@ def _solve(
     return None
 
 
-def _correction(task: _Task, lam: float, kernel: Kernel) -> np.ndarray:
-    """The ``"blend"`` correction (p, m, d) of a task's path under its own control points."""
-    warp = fit_warps(task.source[None], task.target[None], lam=lam, kernel=kernel)
-    mapped = warp.apply(task.path.reshape(1, -1, task.path.shape[-1])).reshape(task.path.shape)
-    return blend_correction(task.path.swapaxes(0, 1), mapped.swapaxes(0, 1)).swapaxes(0, 1)
+def _shift(task: _Task, lam: float, kernel: Kernel, displacement: str) -> np.ndarray | None:
+    """What is added to a task's warped path (p, m, d): the ``"blend"`` correction plus IPA's
+    ``"spread"`` shift (None when neither applies). The correction is computed once, from the
+    task's own control points (before any IPA pair), and kept on the task."""
+    if displacement == "blend" and task.correction is None:
+        warp = fit_warps(task.source[None], task.target[None], lam=lam, kernel=kernel)
+        d = task.path.shape[-1]
+        mapped = warp.apply(task.path.reshape(1, -1, d)).reshape(task.path.shape)
+        per_marker = blend_correction(task.path.swapaxes(0, 1), mapped.swapaxes(0, 1))
+        task.correction = per_marker.swapaxes(0, 1)
+    shift = task.correction if displacement == "blend" else None
+    if task.shifts:
+        spread = spread_shift(len(task.path), task.shifts)[:, None]  # every marker alike
+        shift = spread if shift is None else shift + spread
+    return shift
 
 
 def _pad(tasks: list[_Task]) -> tuple[np.ndarray, ...]:
@@ -476,14 +482,9 @@ def _solve_numpy(
     warps = fit_warps(src, dst, np.arange(K)[None, :] < counts[:, None], lam=lam, kernel=kernel)
     mapped = warps.apply(paths.reshape(n, P * m, d)).reshape(n, P, m, d)
     for i, t in enumerate(tasks):
-        p = lengths[i]
-        if displacement == "blend":
-            if t.correction is None:  # from the task's own control points, before any IPA pair
-                per_marker = blend_correction(t.path.swapaxes(0, 1), mapped[i, :p].swapaxes(0, 1))
-                t.correction = per_marker.swapaxes(0, 1)
-            mapped[i, :p] += t.correction
-        if t.shifts:
-            mapped[i, :p] += spread_shift(p, t.shifts)[:, None]  # every marker alike
+        shift = _shift(t, lam, kernel, displacement)
+        if shift is not None:
+            mapped[i, : lengths[i]] += shift
     by_marker = mapped.transpose(0, 2, 1, 3)  # (n, m, P, d): one route per marker
     cloud = candidate_cloud(by_marker, radius, grid)
     starts = by_marker[:, :, 0].copy()
