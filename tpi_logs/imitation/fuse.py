@@ -204,7 +204,7 @@ def imitate_fused(
     conditioned: bool = False,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
-    displacement: Displacement = "warp",
+    displacement: Displacement = "blend",
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,

@@ -111,7 +111,7 @@ def imitate(
     waypoint_tolerance: float | None = None,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
-    displacement: Displacement = "warp",
+    displacement: Displacement = "blend",
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
@@ -137,11 +137,14 @@ def imitate(
         Thin-plate regulariser λ >= 0 (0 interpolates the control points).
     kernel : {"thin_plate_spline", "linear"}
         Radial kernel of the warp, r² log r or -r (``warp`` module).
-    displacement : {"warp", "blend"}
-        "warp" moves every path point by the warp; "blend" keeps the warp near the template's
-        start-goal segment and farther out blends the start's and goal's displacements along
-        the path (``warp.blend_correction``, computed once from the task's own control points;
-        IPA's control pairs and shifts act on top of it).
+    displacement : {"blend", "warp"}
+        "blend" (default) keeps the warp near the template's start-goal segment and farther out
+        blends the start's and goal's displacements along the path (``warp.blend_correction``,
+        computed once from the task's own control points; IPA's control pairs and shifts act on
+        top of it); "warp" moves every path point by the warp (the paper). Chosen by measurement
+        (README, "Recorded demonstrations"): closer to the human on the recorded sets (worst
+        ratio to DMP 3.01 → 1.05) and on the sample world's study (3-D mean MSD 14 965 → 9 374
+        mm², left 5 313 → 5 300 px²).
     adjust : {"spread", "pair"}
         How Iterative Plan Adjustment fixes an unmet constraint (``adjust`` module): "pair" is
         the paper's step, a new control pair (that step's template point → the target) for the
@@ -210,7 +213,7 @@ def imitate_batch(
     waypoint_tolerance: float | None = None,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
-    displacement: Displacement = "warp",
+    displacement: Displacement = "blend",
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
