@@ -255,7 +255,7 @@ def test_the_python_twin_of_the_kernels_gives_the_same_bits(d: int) -> None:
     counts = np.array([len(i[1]) for i in items])
     for b, (path, points, task) in enumerate(items):
         paths[b, : len(path)], src[b, : len(points)], dst[b, : len(points)] = path, points, task
-    shifts = rng.normal(0, unit, (1, P, d))
+    shifts = rng.normal(0, unit, (1, P, 2, d))  # per marker
     shift_of = np.array([-1, 0, -1, 0])
     starts = np.full((n, 2, d), np.nan)
     starts[2, 1] = items[2][2][0]

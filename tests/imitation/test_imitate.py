@@ -8,7 +8,6 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from tpi_logs import Obstacle, Plan, Waypoint, imitate
-from tpi_logs.compiled import ready
 from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.imitation import imitate_batch
 from tpi_logs.imitation.adjust import spread_shift
@@ -293,9 +292,7 @@ def test_each_ipa_route_is_the_plan_capped_at_that_iteration(
     seed: int, where: float, radius: float
 ) -> None:
     """``Plan.routes`` holds the route after 0, 1, … re-warps: planning is deterministic, so the
-    plan capped at ``max_iterations=i`` routes exactly the i-th recorded route (all on the
-    compiled core: the numpy path, taken while it compiles, agrees only within 1e-9)."""
-    ready(wait=True)
+    plan capped at ``max_iterations=i`` routes exactly the i-th recorded route."""
     path, points = template_case(seed)
     obstacle = Obstacle(path[int(where * (len(path) - 1))] + 1.0, radius=radius, margin=2.0)
     plan = imitate(path, points, points, obstacles=[obstacle], max_iterations=25)
