@@ -472,23 +472,29 @@ def _register(store: Any, records: Sequence[Record]) -> None:
 
 
 def _write_mcap(path: Path, records: Sequence[Record], store: Any, *, ros1: bool) -> None:
+    """mcap's writer: CDR with ROS 2 definitions, or (``ros1``) ROS 1 bytes and definitions."""
+    noetic = ros1_typestore(store, {r.msgtype for r in records}) if ros1 else None
     with open(path, "wb") as stream:
         writer = McapWriter(stream)
         writer.start(profile="ros1" if ros1 else "ros2", library="tests/foreign.py")
         channels: dict[str, int] = {}
         for r in records:
             if r.topic not in channels:
-                text, _ = store.generate_msgdef(r.msgtype, ros_version=1 if ros1 else 2)
-                name = r.msgtype.replace("/msg/", "/") if ros1 else r.msgtype
-                schema = writer.register_schema(
-                    name, "ros1msg" if ros1 else "ros2msg", text.encode()
-                )
+                if noetic is not None:
+                    text, _ = noetic.generate_msgdef(r.msgtype, ros_version=1)
+                    schema = writer.register_schema(
+                        r.msgtype.replace("/msg/", "/"), "ros1msg", text.encode()
+                    )
+                else:
+                    text, _ = store.generate_msgdef(r.msgtype, ros_version=2)
+                    schema = writer.register_schema(r.msgtype, "ros2msg", text.encode())
                 channels[r.topic] = writer.register_channel(
                     r.topic, "ros1" if ros1 else "cdr", schema
                 )
-            raw = store.serialize_cdr(r.msg, r.msgtype)
-            if ros1:
-                raw = store.cdr_to_ros1(raw, r.msgtype)
+            if noetic is not None:
+                raw = noetic.serialize_ros1(as_ros1(r.msg, noetic), r.msgtype)
+            else:
+                raw = store.serialize_cdr(r.msg, r.msgtype)
             writer.add_message(channels[r.topic], r.log_ns, bytes(raw), r.log_ns)
         writer.finish()
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +15,7 @@ import pytest
 from tests.conftest import SampleLogs
 from tests.foreign import SAMPLES, Source, sample_records
 from tpi_logs.evaluation.ground_truth import read_ground_truth
+from tpi_logs.ingest.run import INGESTED, ingest_paths
 from tpi_logs.logs.read import LogReader
 from tpi_logs.logs.write import LogWriter
 from tpi_logs.sample.record import write_log as write_sample_log
@@ -129,3 +132,25 @@ def accuracy(template: Template, truth_log: Path) -> Accuracy:
         float(np.percentile(errors, 95)),
         float(np.median(error_3d[np.isfinite(error_3d)])),
     )
+
+
+def tpi(*args: object) -> subprocess.CompletedProcess[str]:
+    """``tpi-logs ARGS`` as a user runs it (a fresh process); no Python traceback, whatever it
+    says."""
+    done = subprocess.run(
+        [sys.executable, "-m", "tpi_logs", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert "Traceback" not in done.stdout + done.stderr
+    return done
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real store holding the committed sample demonstration's template (for ``plan``)."""
+    path = tmp_path_factory.mktemp("store") / "templates.db"
+    (outcome,) = ingest_paths([SAMPLES / "exp1_subj01.mcap"], path)
+    assert outcome.status == INGESTED
+    return path

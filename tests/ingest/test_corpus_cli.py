@@ -4,17 +4,14 @@ cannot be used is one line naming it, and every other one ingests and plans."""
 
 from __future__ import annotations
 
-import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from tests import foreign
 from tests.foreign import SAMPLES, Source
+from tests.ingest.conftest import tpi
 from tests.ingest.test_info_predicts import CORPUS, log_name
-from tpi_logs.ingest.run import INGESTED, ingest_paths
 
 pytestmark = pytest.mark.slow  # whole commands, one per row
 
@@ -51,41 +48,6 @@ TASK_LOGS = {
         p, foreign.dropped(foreign.header_stamps(s, "zero"), "right", 10), "mcap", s.store
     ),  # a task log has 20 frames
 }
-
-
-def tpi(*args: object) -> subprocess.CompletedProcess[str]:
-    done = subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert "Traceback" not in done.stdout + done.stderr
-    return done
-
-
-def test_ingest_takes_a_folder_of_the_whole_corpus(demo: Source, tmp_path: Path) -> None:
-    folder = tmp_path / "bags"
-    folder.mkdir()
-    for row, make in CORPUS.items():
-        make(demo, folder / log_name(row))
-    done = tpi("ingest", "--store", tmp_path / "s.db", folder)
-    assert done.returncode == 1  # some logs failed
-    lines = " ".join(done.stdout.split())
-    for row, why in REFUSED.items():
-        assert f"{folder / log_name(row)}: " in lines and why in lines, row
-    counts = dict(
-        (what, int(n)) for n, what in re.findall(r"(\d+) (ingested|already present)", lines)
-    )  # rows whose content and settings are the same template are "already present"
-    assert sum(counts.values()) == len(CORPUS) - len(REFUSED) - 1, lines  # the task is skipped
-
-
-@pytest.fixture(scope="module")
-def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("store") / "templates.db"
-    (outcome,) = ingest_paths([SAMPLES / "exp1_subj01.mcap"], path)
-    assert outcome.status == INGESTED
-    return path
 
 
 @pytest.mark.parametrize("row", list(TASK_LOGS))

@@ -60,6 +60,7 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
     "zero baseline": _rig(replace(foreign.STEREO, baseline=0.0)),
     "wrong-signed baseline": _rig(replace(foreign.STEREO, baseline=-1.0)),
     "zed ros1 bag": _rig(foreign.ZED, "ros1"),
+    "zed mcap ros1": _rig(foreign.ZED, "mcap-ros1"),
     "zed ros2 mcap bag": _rig(foreign.ZED, "ros2-mcap"),
     "right 8 ms late": _records(lambda s: foreign.lagged(s, "right", 8 * MS)),
     "header stamps zero": _records(lambda s: foreign.header_stamps(s, "zero")),

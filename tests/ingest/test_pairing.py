@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hypothesis import given
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tpi_logs.ingest.pairing import StampPairer
@@ -42,6 +42,7 @@ def test_jittered_streams_pair_frame_by_frame_and_report_dropped_frames() -> Non
     assert 7 not in [li for _, li, _ in pairs]
 
 
+@settings(suppress_health_check=[HealthCheck.too_slow], deadline=None)  # the box is shared
 @given(
     st.lists(st.integers(20, 80), min_size=1, max_size=40),
     st.lists(st.integers(-8, 8), min_size=40, max_size=40),

@@ -11,8 +11,6 @@ sample world's ground truth instead. ``plan`` must take the task log rewritten t
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -35,7 +33,7 @@ from tests.foreign import (
     rig_records,
     ros_yaml,
 )
-from tests.ingest.conftest import Native, accuracy, deviation
+from tests.ingest.conftest import Native, accuracy, deviation, tpi
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.config import config_from_options
@@ -53,28 +51,9 @@ def original() -> Template:
     return template_of(read_log(SAMPLES / "exp1_subj01.mcap"))[0]
 
 
-@pytest.fixture(scope="module")
-def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("store") / "templates.db"
-    (outcome,) = ingest_paths([SAMPLES / "exp1_subj01.mcap"], path)
-    assert outcome.status == INGESTED
-    return path
-
-
 def ingest(log: Path, calibration=(), left=None, right=None) -> Template:
     config = config_from_options(None, left, right, "auto", calibration=calibration)
     return template_of(read_log(log, config))[0]
-
-
-def tpi(*args: str) -> subprocess.CompletedProcess[str]:
-    done = subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert "Traceback" not in done.stderr + done.stdout
-    return done
 
 
 # -- rows whose frames hold the sample's own pixels: the same template to 0.01 px --------------
