@@ -134,12 +134,13 @@ def main() -> None:
                             compressed=args.jpeg)  # fmt: skip
         size_mb = log.stat().st_size / 2**20 if log.is_file() else float("nan")
         runs = [(measure("bare", log), measure("ingest", log)) for _ in range(args.rounds)]
+        kind = _kind(log)
     b, i = runs[0]
     bare_rate = statistics.median(r[0]["pairs"] / r[0]["seconds"] for r in runs)
     ingest_rate = statistics.median(r[1]["pairs"] / r[1]["seconds"] for r in runs)
     ratios = [(r[1]["pairs"] / r[1]["seconds"]) / (r[0]["pairs"] / r[0]["seconds"]) for r in runs]
     cpu_ratios = [r[0]["cpu"] / r[1]["cpu"] for r in runs]  # same pairs: CPU-seconds per pair
-    print(f"log: {size_mb:.0f} MB, {i['pairs']:.0f} stereo pairs ({_kind(log)})")
+    print(f"log: {size_mb:.0f} MB, {i['pairs']:.0f} stereo pairs ({kind})")
     print(f"bare read+decode: {bare_rate:7.1f} pairs/s   peak {b['peak_mb']:.0f} MB")
     print(f"ingest:           {ingest_rate:7.1f} pairs/s   peak {i['peak_mb']:.0f} MB")
     print(
