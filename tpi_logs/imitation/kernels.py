@@ -151,7 +151,6 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
         e0s = base[step, 0] - base[step - 1, 0]
         e1s = base[step, 1] - base[step - 1, 1]
         e2s = base[step, 2] - base[step - 1, 2] if d == 3 else 0.0
-        q0, q1, q2 = where[now, 0], where[now, 1], where[now, d - 1]
         for i in range(0, counts[step - 1], 2):
             i2 = min(i + 1, counts[step - 1] - 1)  # an odd count tests its last cell twice
             fi, fi2 = float(i), float(i2)
@@ -160,9 +159,9 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
             a1, b1 = e1s - where[was, 1, i], e1s - where[was, 1, i2]
             if d == 2:
                 for j in range(w):
-                    g0, g1 = q0[j] + a0, q1[j] + a1
+                    g0, g1 = where[now, 0, j] + a0, where[now, 1, j] + a1
                     v = ci + g0 * g0 + g1 * g1
-                    h0, h1 = q0[j] + b0, q1[j] + b1
+                    h0, h1 = where[now, 0, j] + b0, where[now, 1, j] + b1
                     u = ci2 + h0 * h0 + h1 * h1
                     top, who = best[j], arg[j]
                     better = v < top
@@ -174,9 +173,17 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
             else:
                 a2, b2 = e2s - where[was, 2, i], e2s - where[was, 2, i2]
                 for j in range(w):
-                    g0, g1, g2 = q0[j] + a0, q1[j] + a1, q2[j] + a2
+                    g0, g1, g2 = (
+                        where[now, 0, j] + a0,
+                        where[now, 1, j] + a1,
+                        where[now, 2, j] + a2,
+                    )
                     v = ci + g0 * g0 + g1 * g1 + g2 * g2
-                    h0, h1, h2 = q0[j] + b0, q1[j] + b1, q2[j] + b2
+                    h0, h1, h2 = (
+                        where[now, 0, j] + b0,
+                        where[now, 1, j] + b1,
+                        where[now, 2, j] + b2,
+                    )
                     u = ci2 + h0 * h0 + h1 * h1 + h2 * h2
                     top, who = best[j], arg[j]
                     better = v < top
