@@ -18,6 +18,7 @@ import numpy as np
 from tpi_logs.imitation import kernels
 from tpi_logs.imitation.cloud import box_half, box_offsets
 from tpi_logs.imitation.route import _fortran
+from tpi_logs.imitation.warp import BLEND_RATE, BLEND_WIDTH
 
 FIELDS = (
     "centre",
@@ -32,6 +33,7 @@ FIELDS = (
     "path",
     "cost",
     "ok",
+    "correction",
 )
 
 
@@ -49,6 +51,7 @@ def solve(
     radius: float,
     grid: float,
     *,
+    blend_of: np.ndarray | None = None,
     compiled: bool = True,
 ) -> dict[str, np.ndarray]:
     """Plan a padded batch with the ``"dp"`` route.
@@ -66,6 +69,9 @@ def solve(
         Route starts; rows with a NaN take the warped first point.
     lam, linear, radius, grid
         λ >= 0, the -r kernel (else r² log r), cloud radius and grid (checked by the caller).
+    blend_of : ndarray, shape (n,), optional
+        1 where the kernel computes item b's ``"blend"`` correction (``warp.blend_correction``
+        of its warp) and adds it to the warped path before any shift.
     compiled : bool
         Run the numba kernel (else its plain-Python twin, slow but giving the same bits, for
         when the kernel is not compiled yet).
@@ -77,13 +83,15 @@ def solve(
         ``affine`` (n, d+1, d), ``energy`` (n,)), the warped paths ``mapped`` (n, P, m, d), the
         clouds ``base`` (n, m, P, d) and ``valid`` (n, m, P, S**d), the routes ``path``
         (n, P, m, d) and ``cost`` (n, m), and ``ok`` (n,): False for the items left to the
-        numpy path (their other entries are meaningless).
+        numpy path (their other entries are meaningless), and ``correction`` (n, P, m, d), the
+        blend corrections computed (0 elsewhere).
     """
     d = paths.shape[-1]
     half = box_half(radius, grid)
     # Contiguous arrays of fixed dtypes: the one specialisation the warm-up compiled.
     real = [_contiguous(a, np.float64) for a in (paths, sources, targets, shifts, starts)]
-    whole = [_contiguous(a, np.int64) for a in (lengths, counts, shift_of)]
+    blend_of = np.zeros(len(lengths), np.int64) if blend_of is None else blend_of
+    whole = [_contiguous(a, np.int64) for a in (lengths, counts, shift_of, blend_of)]
     kernel = kernels.plan_kernel if compiled else kernels.python_twin().plan_kernel
     out = kernel(
         real[0],
@@ -101,6 +109,9 @@ def solve(
         float(grid**2),
         box_offsets(half, d),
         _fortran(half, d),
+        whole[3],
+        float(BLEND_RATE),
+        float(BLEND_WIDTH),
     )
     return dict(zip(FIELDS, out, strict=True))
 

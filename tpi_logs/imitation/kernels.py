@@ -212,7 +212,7 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
 @compiled(defer=True)
 def plan_kernel(  # pragma: no cover - compiled
     paths, lengths, sources, targets, counts, shifts, shift_of, starts, lam, linear, room,
-    grid, grid2, offsets, order,
+    grid, grid2, offsets, order, blend_of, blend_rate, blend_width,
 ):  # fmt: skip
     """``solve``'s kernel; ``room`` is the squared radius in grid steps (times 1 + 1e-12)."""
     n, P, m, d = paths.shape
@@ -229,6 +229,7 @@ def plan_kernel(  # pragma: no cover - compiled
     base = np.zeros((n, m, P, d), np.int64)
     valid = np.zeros((n, m, P, c), np.bool_)
     routed = np.zeros((n, P, m, d))
+    correction = np.zeros((n, P, m, d))
     cost = np.zeros((n, m))
     work = dp_work(P, c, d)
     names, valid_counts = work[0], work[1]
@@ -260,6 +261,9 @@ def plan_kernel(  # pragma: no cover - compiled
                 for a in range(d):
                     x[a] = (paths[b, step, mk, a] - centre[b, a]) / s
                 warp_point(x, control_b, weights_b, affine_b, k, linear, mapped_b, step, mk)
+            if blend_of[b]:
+                blend_row(paths[b], mapped_b, correction[b], p, mk, blend_rate, blend_width)
+            for step in range(p):
                 if shift_of[b] >= 0:
                     for a in range(d):
                         mapped_b[step, mk, a] += shifts[shift_of[b], step, mk, a]
@@ -288,7 +292,10 @@ def plan_kernel(  # pragma: no cover - compiled
         if not good:
             continue
         ok[b] = True
-    return centre, scale, control, weights, affine, energy, mapped, base, valid, routed, cost, ok
+    return (
+        centre, scale, control, weights, affine, energy, mapped, base, valid, routed, cost, ok,
+        correction,
+    )  # fmt: skip
 
 
 @compiled(defer=True, inline="always")
@@ -427,6 +434,56 @@ def gauss(A, B, size):  # pragma: no cover - compiled
     return True
 
 
+@compiled(defer=True)
+def blend_row(path, mapped, out, p, mk, rate, width):  # pragma: no cover - compiled
+    """The ``"blend"`` correction (``warp.blend_correction``) of marker ``mk``'s first p steps:
+    written to ``out[:p, mk]`` and added to ``mapped[:p, mk]`` (``path``, ``mapped`` (P, m, d))."""
+    d = path.shape[2]
+    total = 0.0
+    for step in range(1, p):
+        sq = 0.0
+        for a in range(d):
+            v = path[step, mk, a] - path[step - 1, mk, a]
+            sq += v * v
+        total += math.sqrt(sq)
+    seg_sq = 0.0
+    for a in range(d):
+        v = path[p - 1, mk, a] - path[0, mk, a]
+        seg_sq += v * v
+    run = 0.0
+    for step in range(p):
+        if step:
+            sq = 0.0
+            for a in range(d):
+                v = path[step, mk, a] - path[step - 1, mk, a]
+                sq += v * v
+            run += math.sqrt(sq)
+        if total > 0:
+            u = run / total
+        elif p > 1:
+            u = step / (p - 1)
+        else:
+            u = 0.0
+        kk = (1.0 + rate * u) * math.exp(-rate * u)
+        along = 0.0
+        for a in range(d):
+            along += (path[step, mk, a] - path[0, mk, a]) * (path[p - 1, mk, a] - path[0, mk, a])
+        t = min(max(along / (seg_sq if seg_sq > 0 else 1.0), 0.0), 1.0)
+        r_sq = 0.0
+        for a in range(d):
+            v = path[step, mk, a] - path[0, mk, a] - t * (path[p - 1, mk, a] - path[0, mk, a])
+            r_sq += v * v
+        w = math.exp(-r_sq / (width * width * seg_sq)) if seg_sq > 0 else 0.0
+        for a in range(d):
+            start = mapped[0, mk, a] - path[0, mk, a]
+            goal = mapped[p - 1, mk, a] - path[p - 1, mk, a]
+            here = mapped[step, mk, a] - path[step, mk, a]
+            out[step, mk, a] = (1.0 - w) * (goal + (start - goal) * kk - here)
+    for step in range(p):  # added once all are known: the ends' displacements are inputs
+        for a in range(d):
+            mapped[step, mk, a] += out[step, mk, a]
+
+
 @compiled(defer=True, inline="always")
 def warp_point(x, control, weights, affine, k, linear, out, step, mk):  # pragma: no cover
     """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) of one normalised point x (d,) into
@@ -533,7 +590,7 @@ def _warm_up() -> None:
     one = np.ones(1, np.int64)
     plan_kernel(np.zeros((1, 2, 1, 2)), 2 * one, src, src + 1, 3 * one, np.zeros((0, 2, 1, 2)),
                 -one, np.full((1, 1, 2), np.nan), 0.0, False, 1.0, 1.0, 1.0, offsets,
-                order)  # fmt: skip
+                order, one, 6.0, 1.0)  # fmt: skip
 
 
 on_warm_up(_warm_up)

@@ -334,7 +334,10 @@ def _tasks(
                 raise InvalidArgumentError(
                     f"start {b}: inf, or a marker with only some coordinates NaN"
                 )
-        wps, obs = as_constraints(waypoints[b], obstacles[b], shape[1], tolerance)
+        if waypoints[b] is None and obstacles[b] is None and tolerance is None:
+            wps, obs = [], []  # nothing to check (the common case of a batch)
+        else:
+            wps, obs = as_constraints(waypoints[b], obstacles[b], shape[1], tolerance)
         tasks.append(_Task(path, src, dst, start, wps, obs, set()))
     return tasks, single
 
@@ -362,9 +365,13 @@ def _solve(
     n, P = paths.shape[:2]
     starts = np.full((n, m, d), np.nan)
     shifts, shift_of = [], np.full(n, -1, np.int64)
+    blend_of = np.zeros(n, np.int64)  # the kernel computes these items' blend corrections
     for i, t in enumerate(tasks):
         if t.start is not None:
             starts[i] = t.start.reshape(m, d)
+        if displacement == "blend" and t.correction is None and not t.shifts:
+            blend_of[i] = 1
+            continue
         shift = _shift(t, lam, kernel, displacement)
         if shift is not None:
             shift_of[i] = len(shifts)
@@ -383,6 +390,7 @@ def _solve(
         kernel == "linear",
         radius,
         grid,
+        blend_of=blend_of,
         compiled=compiled,
     )
     ok = out["ok"]
@@ -405,6 +413,8 @@ def _solve(
         if not good:
             continue
         t, res = tasks[i], results[i]
+        if blend_of[i]:
+            t.correction = out["correction"][i, :p]
         res["path"] = routed[i, :p]
         res["mapped"] = mapped[i, :p]
         res["cost"] = cost[i]
