@@ -58,7 +58,7 @@ def test_plan_takes_every_row_as_the_task(row: str, task: Source, store: Path, t
         assert done.returncode == 1, row
         (line,) = [x for x in (done.stdout + done.stderr).splitlines() if x.strip()]
         assert PLAN_REFUSED[row] in line, line
-        assert str(log) in line or row not in REFUSED, line
+        assert str(log) in line, line  # the one line names the file
         assert not (tmp_path / "planned.mcap").exists()
     else:
         assert done.returncode == 0, (row, done.stdout, done.stderr)

@@ -96,7 +96,10 @@ def run_plan(
     task = read_task(task_path, config)
     reading = time.perf_counter() - clock
     compiled.ready(wait=True)  # one plan, made by the kernels whatever the load
-    plan = plan_task(task.scene, templates, options, t_start=task.t_start, human=task.human)
+    try:
+        plan = plan_task(task.scene, templates, options, t_start=task.t_start, human=task.human)
+    except NoTemplateError as exc:  # name the task: the store is named where it is the cause
+        raise NoTemplateError(f"{task_path}: {exc}") from None
     plan.warnings[:0] = task.notes
     if template_id and max(options.top, options.fuse) > 1:
         plan.warnings.append(f"template {template_id}: only that template, no top or fuse")
