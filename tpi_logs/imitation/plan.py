@@ -415,13 +415,7 @@ def _solve(
         t, res = tasks[i], results[i]
         if blend_of[i]:
             t.correction = out["correction"][i, :p]
-        res["path"] = routed[i, :p]
-        res["mapped"] = mapped[i, :p]
-        res["cost"] = cost[i]
-        res["solved"] = solved
-        res["index"] = i
-        res["source"] = t.source
-        res["target"] = t.target
+        _store(res, t, i, routed[i, :p], mapped[i, :p], cost[i], solved)
     if not ok.all():
         rest = np.flatnonzero(~ok)
         again = [tasks[i] for i in rest]
@@ -514,14 +508,14 @@ def _solve_numpy(
     cost = cost.reshape(n, m)
     for i, t in enumerate(tasks):
         p = lengths[i]
-        res = results[i]
-        res["path"] = routed[i, :p]
-        res["mapped"] = mapped[i, :p]
-        res["cost"] = cost[i]
-        res["solved"] = solved
-        res["index"] = i
-        res["source"] = t.source
-        res["target"] = t.target
+        _store(results[i], t, i, routed[i, :p], mapped[i, :p], cost[i], solved)
+
+
+def _store(res: dict, task: _Task, index: int, path, mapped, cost, solved: _Solved) -> None:
+    """Put one solved item's arrays (its route, warped path, cost) into its result."""
+    res["path"], res["mapped"], res["cost"] = path, mapped, cost
+    res["solved"], res["index"] = solved, index
+    res["source"], res["target"] = task.source, task.target
 
 
 def _adjust(task: _Task, check: Check, route: np.ndarray, marker: int, how: str) -> bool:
