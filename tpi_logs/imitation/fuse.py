@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tpi_logs.choices import BASES, DISPLACEMENTS, Basis, Displacement, Kernel, check
+from tpi_logs.choices import BASES, DISPLACEMENTS, Basis, Displacement, Kernel, Route, check
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.adjust import as_waypoints
 from tpi_logs.imitation.correspond import distinct_pairs
@@ -208,7 +208,7 @@ def imitate_fused(
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
-    route: str = "dp",
+    route: Route = "dp",
     max_iterations: int = 10,
     start: np.ndarray | None = None,
     marker: int = -1,
