@@ -11,12 +11,12 @@ import pytest
 from tpi_logs.errors import TpiError
 from tpi_logs.evaluation.baseline import LinearDMP
 from tpi_logs.evaluation.cases import StudyOptions, cases_of_templates
-from tpi_logs.evaluation.cells import METRIC_KEYS, NO_HUMAN, OK, metric_key
+from tpi_logs.evaluation.cells import METRIC_KEYS, NO_HUMAN, OK
 from tpi_logs.evaluation.command import evaluate
 from tpi_logs.evaluation.report import read_cells, summarise
 from tpi_logs.evaluation.rows import template_row
 from tpi_logs.evaluation.study import run_study
-from tpi_logs.metrics import path_metrics
+from tpi_logs.metrics import metric_key, path_metrics
 from tpi_logs.store import TemplateStore
 
 

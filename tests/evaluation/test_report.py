@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from tpi_logs.choices import BASES, METRIC_SPACES, METRICS
-from tpi_logs.evaluation.cells import metric_key
 from tpi_logs.evaluation.document import html, markdown, slug, write_documents
 from tpi_logs.evaluation.plots import heatmap_figure, paths_figure
 from tpi_logs.evaluation.report import summarise
+from tpi_logs.metrics import metric_key
 
 VALUES = {"apd": 1834.56789, "msd": 123456.789, "r2": 0.87654321}
 """Values that a %g format would print as 1.83e+03 or round away."""

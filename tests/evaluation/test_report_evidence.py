@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from tpi_logs.evaluation.cells import CELL_KEYS, FAILED, OK, metric_key
+from tpi_logs.evaluation.cells import CELL_KEYS, FAILED, OK
 from tpi_logs.evaluation.document import markdown
 from tpi_logs.evaluation.report import planned_share, summarise, summary_lines
+from tpi_logs.metrics import metric_key
 
 
 def _cell(n: int, status: str, evidence: str | None, r2: float | None) -> dict:

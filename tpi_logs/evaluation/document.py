@@ -17,7 +17,6 @@ from pathlib import Path
 
 from tpi_logs.choices import BASES, METRICS
 from tpi_logs.choices import METRIC_SPACES as SPACES
-from tpi_logs.evaluation.cells import metric_key
 from tpi_logs.evaluation.report import (
     EXPERIMENTS,
     METHOD_WORDS,
@@ -34,6 +33,7 @@ from tpi_logs.labels import (
     key_label,
     unit,
 )
+from tpi_logs.metrics import metric_key
 
 MISSING = "–"
 DEFINITIONS = [

@@ -14,10 +14,10 @@ import numpy as np
 from tpi_logs.atomic import atomic_path
 from tpi_logs.choices import METRICS
 from tpi_logs.errors import TpiError
-from tpi_logs.evaluation.cells import metric_key
 from tpi_logs.evaluation.parts import iter_plans
 from tpi_logs.evaluation.report import Summary
 from tpi_logs.labels import METRIC_NAMES, SPACE_WORDS, fixed, unit
+from tpi_logs.metrics import metric_key
 
 TITLES = {"apd": "Table II: mean APD", "msd": "Table III: mean MSD", "r2": "Table IV: mean R²"}
 FIG3_POINTS = 4000

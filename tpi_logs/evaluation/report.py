@@ -20,8 +20,9 @@ from typing import Any
 
 from tpi_logs.atomic import atomic_path
 from tpi_logs.choices import BASES, METRIC_SPACES
-from tpi_logs.evaluation.cells import COLUMNS, METRIC_KEYS, NO_HUMAN, OK, metric_key
+from tpi_logs.evaluation.cells import COLUMNS, METRIC_KEYS, NO_HUMAN, OK
 from tpi_logs.labels import fixed
+from tpi_logs.metrics import metric_key
 
 EXPERIMENTS: tuple[int, ...] = (1, 2, 3, 4, 5)
 R2_GOOD = 0.7
