@@ -189,6 +189,78 @@ def test_hypothesis_plans_with_waypoints_and_obstacles_equal_the_numpy_path(case
     assert_same(quick[0], slow[0])
 
 
+@st.composite
+def unconstrained(draw):
+    """A single plan without constraints (``imitate``'s quick path): dimension, markers, radius,
+    grid, λ, kernel, displacement and start drawn."""
+    d = draw(st.sampled_from([2, 3]))
+    m = draw(st.sampled_from([1, 3]))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    unit = draw(st.sampled_from([1.0, 0.5, 1e-3]))
+    path, points, task = problem(
+        rng, d, m, draw(st.integers(1, 60)), draw(st.integers(d + 1, 10)), unit
+    )
+    start = None
+    if draw(st.booleans()):
+        start = task[0] + rng.normal(0, 2 * unit, d)
+        if m > 1:
+            start = np.tile(start, (m, 1))
+            start[-1] = np.nan  # this marker keeps its warped start
+    options = dict(
+        start=start,
+        lam=draw(st.sampled_from([0.0, 0.1, 2.0])),
+        kernel=draw(st.sampled_from(["thin_plate_spline", "linear"])),
+        displacement=draw(st.sampled_from(["warp", "blend"])),
+        radius=draw(st.sampled_from([0.0, 0.4, 1.0, 2.0, 3.5])) * unit,
+        grid=unit,
+    )
+    return path, points, task, options
+
+
+@SETTINGS
+@given(case=unconstrained())
+def test_hypothesis_quick_single_plans_equal_the_numpy_path(case) -> None:
+    path, points, task, options = case
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        made = []
+        quick_path = plan._quick
+        monkeypatch.setattr(plan, "_quick", lambda *a: made.append(quick_path(*a)) or made[-1])
+        quick, slow, spy = both(monkeypatch, lambda: [imitate(path, points, task, **options)])
+    assert made[0] is not None and spy.planned == 1 and spy.left == 0  # planned by _quick
+    assert_same(quick[0], slow[0])
+    assert quick[0].routes[0] is not quick[0].path  # a copy, as imitate_batch's
+    np.testing.assert_array_equal(quick[0].routes[0], quick[0].path)
+
+
+def test_the_quick_path_leaves_what_it_cannot_plan_to_imitate_batch(monkeypatch) -> None:
+    """Degenerate control points, bad values and bad arguments: the plan or the error of the
+    general path (quick returns None for each)."""
+    path, points, task = problem(np.random.default_rng(8), 2, 1, 30, 6, 1.0)
+    line = np.outer(np.linspace(0, 1, 4), [100.0, 50.0]) + 10  # collinear
+    quick, slow, spy = both(monkeypatch, lambda: [imitate(path, line, line + 3)])
+    assert spy.planned == 0 and spy.left == 2  # left by the quick path, then by imitate_batch
+    assert_same(quick[0], slow[0])
+    assert quick[0].warp.kind == "similarity"
+    bad = [
+        (dict(kernel="cubic"), "kernel"),
+        (dict(displacement="both"), "displacement"),
+        (dict(adjust="none"), "adjust"),
+        (dict(route="fastest"), "route"),
+        (dict(max_iterations=-1), "max_iterations"),
+        (dict(marker=1), "marker"),
+        (dict(radius=-1.0), "radius"),
+        (dict(grid=0.0), "grid"),
+        (dict(start=[np.nan, 1.0]), "start"),
+    ]
+    for options, word in bad:
+        with pytest.raises(ValueError, match=word):
+            imitate(path, points, task, **options)
+    with pytest.raises(ValueError, match="template path 0: contains NaN"):
+        imitate(np.where(path == path[3, 0], np.nan, path), points, task)
+    with pytest.raises(ValueError, match="control points"):
+        imitate(path, points[:, :1], task)
+
+
 def test_degenerate_control_points_fall_back_to_the_numpy_path(monkeypatch) -> None:
     rng = np.random.default_rng(5)
     path, points, task = problem(rng, 2, 1, 30, 6, 1.0)

@@ -53,7 +53,7 @@ def solve(
     *,
     blend_of: np.ndarray | None = None,
     compiled: bool = True,
-) -> dict[str, np.ndarray]:
+) -> Solution:
     """Plan a padded batch with the ``"dp"`` route.
 
     Parameters
@@ -78,30 +78,26 @@ def solve(
 
     Returns
     -------
-    dict of ndarray, keys ``FIELDS``
-        The warps (``centre`` (n, d), ``scale`` (n,), ``control``/``weights`` (n, K, d),
-        ``affine`` (n, d+1, d), ``energy`` (n,)), the warped paths ``mapped`` (n, P, m, d), the
-        clouds ``base`` (n, m, P, d) and ``valid`` (n, m, P, S**d), the routes ``path``
-        (n, P, m, d) and ``cost`` (n, m), and ``ok`` (n,): False for the items left to the
-        numpy path (their other entries are meaningless), and ``correction`` (n, P, m, d), the
-        blend corrections computed (0 elsewhere).
+    Solution
+        A mapping with keys ``FIELDS``: the warps (``centre`` (n, d), ``scale`` (n,),
+        ``control``/``weights`` (n, K, d), ``affine`` (n, d+1, d), ``energy`` (n,)), the warped
+        paths ``mapped`` (n, P, m, d), the clouds ``base`` (n, m, P, d) and ``valid``
+        (n, m, P, S**d), the routes ``path`` (n, P, m, d) and ``cost`` (n, m), and ``ok`` (n,):
+        False for the items left to the numpy path (their other entries are meaningless), and
+        ``correction`` (n, P, m, d), the blend corrections computed (0 elsewhere).
     """
     d = paths.shape[-1]
     half = box_half(radius, grid)
-    # Contiguous arrays of fixed dtypes: the one specialisation the warm-up compiled.
-    real = [_contiguous(a, np.float64) for a in (paths, sources, targets, shifts, starts)]
-    blend_of = np.zeros(len(lengths), np.int64) if blend_of is None else blend_of
-    whole = [_contiguous(a, np.int64) for a in (lengths, counts, shift_of, blend_of)]
     kernel = kernels.plan_kernel if compiled else kernels.python_twin().plan_kernel
     out = kernel(
-        real[0],
-        whole[0],
-        real[1],
-        real[2],
-        whole[1],
-        real[3],
-        whole[2],
-        real[4],
+        _contiguous(paths, np.float64),
+        _contiguous(lengths, np.int64),
+        _contiguous(sources, np.float64),
+        _contiguous(targets, np.float64),
+        _contiguous(counts, np.int64),
+        _contiguous(shifts, np.float64),
+        _contiguous(shift_of, np.int64),
+        _contiguous(starts, np.float64),
         float(lam),
         bool(linear),
         float((radius / grid) ** 2 * (1 + 1e-12)),
@@ -109,11 +105,73 @@ def solve(
         float(grid**2),
         box_offsets(half, d),
         _fortran(half, d),
-        whole[3],
+        _contiguous(np.zeros(len(lengths), np.int64) if blend_of is None else blend_of, np.int64),
         float(BLEND_RATE),
         float(BLEND_WIDTH),
     )
-    return dict(zip(FIELDS, out, strict=True))
+    return Solution(*out, counts, sources.shape[1])
+
+
+class Solution:
+    """``solve``'s result: a read-only mapping of ``FIELDS`` to arrays, each made (as a view of
+    the kernel's few packed arrays) when it is first asked for."""
+
+    def __init__(
+        self,
+        reals: np.ndarray,
+        tracks: np.ndarray,
+        base: np.ndarray,
+        valid: np.ndarray,
+        counts: np.ndarray,
+        K: int,
+    ) -> None:
+        self.reals, self.tracks, self.base, self.valid = reals, tracks, base, valid
+        self.counts = counts  # (n,) control points per item
+        self.shape = (len(reals), K, *tracks.shape[3:])  # n, K, m, d
+        self.made: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        made = self.made.get(name)
+        if made is None:
+            made = self.made[name] = self._make(name)
+        return made
+
+    def __iter__(self):
+        return iter(FIELDS)
+
+    def __len__(self) -> int:
+        return len(FIELDS)
+
+    def keys(self) -> tuple[str, ...]:
+        return FIELDS
+
+    def _make(self, name: str) -> np.ndarray:
+        if name in _TRACKS:
+            return self.tracks[_TRACKS[name]]
+        if name in ("base", "valid"):
+            return getattr(self, name)
+        n, K, m, d = self.shape
+        sizes = {
+            "centre": (d,),
+            "scale": (),
+            "control": (K, d),
+            "weights": (K, d),
+            "affine": (d + 1, d),
+            "energy": (),
+            "cost": (m,),
+            "ok": (),
+        }
+        at = 0
+        for key, shape in sizes.items():
+            size = int(np.prod(shape, dtype=np.int64))
+            if key == name:
+                part = self.reals[:, at : at + size].reshape(n, *shape)
+                return part > 0.5 if name == "ok" else part
+            at += size
+        raise KeyError(name)
+
+
+_TRACKS = {"mapped": 0, "path": 1, "correction": 2}
 
 
 def _contiguous(array: np.ndarray, dtype: type) -> np.ndarray:

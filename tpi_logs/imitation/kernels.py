@@ -214,23 +214,20 @@ def plan_kernel(  # pragma: no cover - compiled
     paths, lengths, sources, targets, counts, shifts, shift_of, starts, lam, linear, room,
     grid, grid2, offsets, order, blend_of, blend_rate, blend_width,
 ):  # fmt: skip
-    """``solve``'s kernel; ``room`` is the squared radius in grid steps (times 1 + 1e-12)."""
+    """``solve``'s kernel; ``room`` is the squared radius in grid steps (times 1 + 1e-12).
+
+    Returns four arrays (few boxed results: each costs the caller about a microsecond):
+    ``reals`` (n, ``packed_width``) with each item's warp, cost and ok flag (``packed_fields``),
+    ``tracks`` (3, n, P, m, d) the warped paths, the routes and the blend corrections, and the
+    clouds ``base`` (n, m, P, d) and ``valid`` (n, m, P, c)."""
     n, P, m, d = paths.shape
     K = sources.shape[1]
     c = offsets.shape[0]
-    centre = np.zeros((n, d))
-    scale = np.ones(n)
-    control = np.zeros((n, K, d))
-    weights = np.zeros((n, K, d))
-    affine = np.zeros((n, d + 1, d))
-    energy = np.zeros(n)
-    ok = np.zeros(n, np.bool_)
-    mapped = np.zeros((n, P, m, d))
+    reals = np.zeros((n, 2 * d + 3 + (2 * K + d) * d + m))
+    tracks = np.zeros((3, n, P, m, d))
+    mapped, routed, correction = tracks[0], tracks[1], tracks[2]
     base = np.zeros((n, m, P, d), np.int64)
     valid = np.zeros((n, m, P, c), np.bool_)
-    routed = np.zeros((n, P, m, d))
-    correction = np.zeros((n, P, m, d))
-    cost = np.zeros((n, m))
     work = dp_work(P, c, d)
     names, valid_counts = work[0], work[1]
     first = np.empty(c)
@@ -245,21 +242,28 @@ def plan_kernel(  # pragma: no cover - compiled
     sq = np.empty((d, 2 * half + 1))
     for b in range(n):
         k = counts[b]
+        row = reals[b]
+        centre_b = row[:d]
+        control_b = row[d + 1 : d + 1 + K * d].reshape((K, d))
+        weights_b = row[d + 1 + K * d : d + 1 + 2 * K * d].reshape((K, d))
+        at = d + 1 + 2 * K * d
+        affine_b = row[at : at + (d + 1) * d].reshape((d + 1, d))
+        at += (d + 1) * d
         s, e, fitted = fit_one(
-            sources[b], targets[b], k, lam, linear, centre[b], control[b], weights[b],
-            affine[b], system, rhs, phi,
+            sources[b], targets[b], k, lam, linear, centre_b, control_b, weights_b, affine_b,
+            system, rhs, phi,
         )  # fmt: skip
         if not fitted:
             continue
-        scale[b], energy[b] = s, e
+        row[d], row[at] = s, e  # scale, bending energy
         p = min(lengths[b], P)
         good = True
-        control_b, weights_b, affine_b, mapped_b = control[b], weights[b], affine[b], mapped[b]
+        mapped_b = mapped[b]
         for mk in range(m):
             base_r, valid_r = base[b, mk], valid[b, mk]
             for step in range(p):
                 for a in range(d):
-                    x[a] = (paths[b, step, mk, a] - centre[b, a]) / s
+                    x[a] = (paths[b, step, mk, a] - centre_b[a]) / s
                 warp_point(x, control_b, weights_b, affine_b, k, linear, mapped_b, step, mk)
             if blend_of[b]:
                 blend_row(paths[b], mapped_b, correction[b], p, mk, blend_rate, blend_width)
@@ -286,16 +290,12 @@ def plan_kernel(  # pragma: no cover - compiled
                 continue
             first_row(base[b, mk, 1], start, grid, offsets, first)
             total = dp_row(first, base[b, mk], offsets, lengths[b], chosen, work)
-            cost[b, mk] = total * grid2
+            row[at + 1 + mk] = total * grid2  # cost
             assemble_row(base[b, mk], chosen, offsets, grid, start, lengths[b], track)
             routed[b, :, mk] = track
-        if not good:
-            continue
-        ok[b] = True
-    return (
-        centre, scale, control, weights, affine, energy, mapped, base, valid, routed, cost, ok,
-        correction,
-    )  # fmt: skip
+        if good:
+            row[at + 1 + m] = 1.0  # ok
+    return reals, tracks, base, valid
 
 
 @compiled(defer=True, inline="always")

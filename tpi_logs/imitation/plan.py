@@ -12,9 +12,10 @@ marker, ``marker`` (default -1, the hand).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cache, cached_property, partial
 
 import numpy as np
 
@@ -49,17 +50,25 @@ _TWIN_WORK = 8e6  # DP cell pairs (steps × box²) up to which the Python twin p
 _NO_SHIFTS = (np.zeros((0, 1, 1, 2)), np.zeros((0, 1, 1, 3)))  # no item has a shift
 _NONE = np.zeros(0, bool)
 _NONE.flags.writeable = False
+_MINUS_ONE, _ZERO, _ONE = (np.full(1, v, np.int64) for v in (-1, 0, 1))
+_CLEAN = ((),)  # the warnings of one regular warp
 
 
 @dataclass
 class _Solved:
     """The arrays of one solved batch, shared by its plans (so making a plan copies nothing)."""
 
-    warps: WarpBatch
-    base: np.ndarray  # (n, P, m, d) cloud base
-    valid: np.ndarray  # (n, P, m, S**d)
+    base: np.ndarray  # (n, m, P, d) cloud base
+    valid: np.ndarray  # (n, m, P, S**d)
     grid: float
     radius: float
+    make_warps: Callable[[], WarpBatch]  # the batch's warps, made when first asked for
+    warnings: Sequence[tuple[str, ...]]  # (n,) each warp's warnings
+
+    @cached_property
+    def warps(self) -> WarpBatch:
+        """The batch's warps (``WarpBatch``)."""
+        return self.make_warps()
 
 
 @dataclass
@@ -90,7 +99,8 @@ class Plan:
     def cloud(self) -> Cloud:
         """Candidates per path point; ``cloud.base`` has the shape of ``path``."""
         solved, p = self._solved, len(self.path)
-        base, valid = solved.base[self._index, :p], solved.valid[self._index, :p]
+        base = solved.base[self._index, :, :p].swapaxes(0, 1)  # (p, m, d)
+        valid = solved.valid[self._index, :, :p].swapaxes(0, 1)
         if self.path.ndim == 2:
             base, valid = base[:, 0], valid[:, 0]
         return Cloud(base, valid, solved.grid, solved.radius)
@@ -166,6 +176,13 @@ def imitate(
     InvalidArgumentError
         A wrong shape, NaN or value, naming the argument.
     """
+    if waypoints is None and obstacles is None and waypoint_tolerance is None:
+        plan = _quick(
+            template_path, template_points, task_points, start, lam, kernel, displacement,
+            adjust, radius, grid, route, max_iterations, marker,
+        )  # fmt: skip
+        if plan is not None:
+            return plan
     return imitate_batch(
         [template_path],
         [template_points],
@@ -184,6 +201,96 @@ def imitate(
         max_iterations=max_iterations,
         marker=marker,
     )[0]
+
+
+def _quick(
+    path, source, target, start, lam, kernel, displacement, adjust, radius, grid, route,
+    max_iterations, marker,
+) -> Plan | None:  # fmt: skip
+    """``imitate`` of one plan without constraints on the compiled core, checking only what it
+    needs; None for anything else (a bad argument, a degenerate warp, a value the core leaves to
+    numpy), which ``imitate_batch`` then plans or refuses with its own errors."""
+    if not (
+        _FAST
+        and route == "dp"
+        and kernel in KERNELS
+        and displacement in DISPLACEMENTS
+        and adjust in ADJUSTS
+        and type(max_iterations) is int
+        and max_iterations >= 0
+        and isinstance(lam, int | float)
+        and math.isfinite(lam)
+        and lam >= 0
+    ):
+        return None
+    path = np.asarray(path, dtype=float)
+    single = path.ndim == 2
+    path3 = path[:, None] if single else path
+    if path3.ndim != 3 or path3.shape[2] not in (2, 3) or not len(path3):
+        return None
+    p, m, d = path3.shape
+    src, dst = np.asarray(source, dtype=float), np.asarray(target, dtype=float)
+    if src.ndim != 2 or src.shape != dst.shape or src.shape[1] != d or not len(src):
+        return None
+    if start is None:
+        starts = _no_starts(m, d)
+    else:
+        starts = np.array(np.broadcast_to(np.asarray(start, dtype=float), (m, d)))[None]
+        nan = np.isnan(starts)
+        if np.isinf(starts).any() or (nan.any(-1) != nan.all(-1)).any():
+            return None
+    if not -m <= marker < m:
+        return None
+    try:
+        check_cloud(radius, grid, d)
+    except InvalidArgumentError:
+        return None
+    relaxations = m * p * ((2 * box_half(radius, grid) + 1) ** d) ** 2
+    out = fast.solve(
+        path3[None],
+        np.array([p], np.int64),
+        src[None],
+        dst[None],
+        np.array([len(src)], np.int64),
+        _NO_SHIFTS[d - 2],
+        _MINUS_ONE,
+        starts,
+        lam,
+        kernel == "linear",
+        radius,
+        grid,
+        blend_of=_ONE if displacement == "blend" else _ZERO,
+        compiled=ready(wait=relaxations > _TWIN_WORK),
+    )
+    reals = out.reals[0]
+    if not reals[-1] > 0.5:  # left to the numpy path
+        return None
+    routed, mapped, cost = out.tracks[1, 0], out.tracks[0, 0], reals[-1 - m : -1]
+    if single:
+        routed, mapped, cost = routed[:, 0], mapped[:, 0], cost[0]
+    solved = _Solved(out.base, out.valid, grid, radius, partial(_warps_of, out, kernel), _CLEAN)
+    return Plan(
+        path=routed,
+        mapped=mapped,
+        control_source=src,
+        control_target=dst,
+        cost=cost,
+        ipa_iterations=0,
+        converged=True,
+        waypoints_met=_NONE,
+        obstacles_clear=_NONE,
+        warnings=(),
+        routes=(routed.copy(),),
+        _solved=solved,
+        _index=0,
+    )
+
+
+@cache
+def _no_starts(m: int, d: int) -> np.ndarray:
+    """(1, m, d) NaN: every marker starts at its warped first point (shared; the kernel only
+    reads it, and a read-only array would be another compiled specialisation)."""
+    return np.full((1, m, d), np.nan)
 
 
 @dataclass
@@ -394,20 +501,9 @@ def _solve(
         compiled=compiled,
     )
     ok = out["ok"]
-    mask = np.arange(padded[2].shape[1])[None, :] < padded[4][:, None]
-    warps = WarpBatch(
-        out["centre"],
-        out["scale"],
-        out["control"],
-        out["weights"],
-        out["affine"],
-        mask,
-        out["energy"],
-        ["tps"] * n,
-        [()] * n,
-        kernel,
+    solved = _Solved(
+        out["base"], out["valid"], grid, radius, partial(_warps_of, out, kernel), [()] * n
     )
-    solved = _Solved(warps, out["base"].swapaxes(1, 2), out["valid"].swapaxes(1, 2), grid, radius)
     routed, mapped, cost = out["path"], out["mapped"], out["cost"]
     for i, (good, p) in enumerate(zip(ok.tolist(), lengths.tolist(), strict=True)):
         if not good:
@@ -431,6 +527,24 @@ def _solve(
             displacement,
         )
     return None
+
+
+def _warps_of(out: fast.Solution, kernel: Kernel) -> WarpBatch:
+    """The ``WarpBatch`` of the compiled core's solution ``out`` (every warp a regular TPS)."""
+    n, K = out.shape[:2]
+    mask = np.arange(K)[None, :] < out.counts[:, None]
+    return WarpBatch(
+        out["centre"],
+        out["scale"],
+        out["control"],
+        out["weights"],
+        out["affine"],
+        mask,
+        out["energy"],
+        ["tps"] * n,
+        [()] * n,
+        kernel,
+    )
 
 
 def _shift(task: _Task, lam: float, kernel: Kernel, displacement: str) -> np.ndarray | None:
@@ -504,7 +618,7 @@ def _solve_numpy(
         flat, starts.reshape(n * m, d), method=method, lengths=np.repeat(lengths, m)
     )
     routed = routed.reshape(n, m, P, d).transpose(0, 2, 1, 3)
-    solved = _Solved(warps, cloud.base.swapaxes(1, 2), cloud.valid.swapaxes(1, 2), grid, radius)
+    solved = _Solved(cloud.base, cloud.valid, grid, radius, lambda: warps, warps.warnings)
     cost = cost.reshape(n, m)
     for i, t in enumerate(tasks):
         p = lengths[i]
@@ -558,7 +672,7 @@ def _plan(res: dict, single: bool) -> Plan:
     check: Check | None = res["check"]
     solved: _Solved = res["solved"]
     index: int = res["index"]
-    notes = list(solved.warps.warnings[index])
+    notes = list(solved.warnings[index])
     converged = check is None or check.satisfied
     if not converged:
         unmet = int((~check.waypoints_met).sum() + (~check.obstacles_clear).sum())
