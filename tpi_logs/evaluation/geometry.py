@@ -6,23 +6,31 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from tpi_logs import compiled
 from tpi_logs.evaluation.cases import MM
+from tpi_logs.evaluation.kernels import triangulate_points
 from tpi_logs.template import Scene
-from tpi_logs.vision.stereo import triangulate, triangulate_path
+from tpi_logs.vision.smoothing import smooth_path
+from tpi_logs.vision.stereo import triangulate
 
 
 def triangulate_many(
     pairs: Sequence[tuple[np.ndarray, np.ndarray, Scene]], *, grid: float | None = None
 ) -> list[np.ndarray]:
     """3-D points (metres) of many runs of (left, right) points, each in its scene, one call for
-    all runs of scenes with the same cameras. ``grid`` None: single points (``triangulate``);
-    otherwise the runs are lattice plans of that step (``triangulate_path``, the runs padded
-    with NaN to one length as its columns, which it smooths and triangulates separately)."""
+    all runs of scenes with the same cameras. ``grid`` None: single points (``triangulate``, a
+    few per row); otherwise the runs are lattice plans of that step, smoothed as
+    ``vision.stereo.triangulate_path`` smooths them (the runs padded with NaN to one length as
+    the columns of one ``smooth_path`` call, which smooths them separately), their points
+    ``triangulate``'s by the compiled ``kernels.dlt_points`` (waited for: the same bits in
+    every run)."""
     groups: dict[bytes, list[int]] = {}
     for n, (_, _, scene) in enumerate(pairs):
         cal = scene.calibration
         groups.setdefault(cal.left.P.tobytes() + cal.right.P.tobytes(), []).append(n)
     out: list[np.ndarray] = [np.empty((0, 3))] * len(pairs)
+    if grid is not None:
+        compiled.ready(wait=True)
     for group in groups.values():
         left, right = ([pairs[n][c] for n in group] for c in (0, 1))
         stereo = pairs[group[0]][2].calibration
@@ -31,7 +39,8 @@ def triangulate_many(
             ends = np.cumsum([len(p) for p in left])[:-1]
             parts = np.split(xyz, ends)
         else:
-            xyz, _ = triangulate_path(_columns(left), _columns(right), stereo, grid=grid)
+            smooth = [smooth_path(_columns(runs), smoothing_px=grid) for runs in (left, right)]
+            xyz = triangulate_points(*smooth, np.stack([stereo.left.P, stereo.right.P]))
             parts = [xyz[: len(p), k] for k, p in enumerate(left)]
         for n, part in zip(group, parts, strict=True):
             out[n] = part
