@@ -343,3 +343,55 @@ def test_the_python_twin_of_the_kernels_gives_the_same_bits(d: int) -> None:
         assert quick["ok"].all()
         for name in fast.FIELDS:
             np.testing.assert_array_equal(quick[name], slow[name], err_msg=name)
+
+
+def _batch_of(n: int) -> tuple[list, list, list]:
+    rng = np.random.default_rng(30)
+    items = [problem(rng, 2, 1, int(rng.integers(60, 90)), 8, 1.0) for _ in range(n)]
+    return tuple(list(x) for x in zip(*items, strict=True))
+
+
+def test_two_threads_give_the_bits_of_one(monkeypatch) -> None:
+    """A large batch runs on two threads (split by work); the plans are those of one thread."""
+    paths, points, tasks = _batch_of(300)
+    steps = 300 * max(map(len, paths))
+    assert steps >= fast._SPLIT_STEPS  # the split is taken here
+    monkeypatch.setattr(fast, "_cores", lambda: 2)  # also on a one-core machine
+    threads = []
+    start = fast.threading.Thread.start
+    monkeypatch.setattr(
+        fast.threading.Thread, "start", lambda self: threads.append(self) or start(self)
+    )
+    two = imitate_batch(paths, points, tasks)
+    assert len(threads) == 1 and not threads[0].is_alive()  # joined before returning
+    monkeypatch.setattr(fast, "_SPLIT_STEPS", 10**12)
+    one = imitate_batch(paths, points, tasks)
+    assert len(threads) == 1
+    for a, b in zip(two, one, strict=True):
+        np.testing.assert_array_equal(a.path, b.path)
+        np.testing.assert_array_equal(a.mapped, b.mapped)
+        assert a.cost == b.cost and a.bending_energy == b.bending_energy
+
+
+def test_a_forked_worker_plans_on_two_threads_as_its_parent(monkeypatch) -> None:
+    """``evaluate`` forks workers: a child forked after the parent planned on two threads plans
+    the same batch on two threads itself, with the same bits."""
+    import multiprocessing
+
+    monkeypatch.setattr(fast, "_cores", lambda: 2)
+    paths, points, tasks = _batch_of(300)
+    mine = np.array([p.path for p in imitate_batch(paths, points, tasks)], dtype=object)
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        theirs = pool.apply(_plan_paths, (paths, points, tasks), {})
+    assert len(theirs) == len(mine)
+    for a, b in zip(mine, theirs, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def _plan_paths(paths, points, tasks) -> list[np.ndarray]:
+    started = []
+    start = fast.threading.Thread.start
+    fast.threading.Thread.start = lambda self: started.append(self) or start(self)
+    plans = imitate_batch(paths, points, tasks)
+    assert len(started) == 1  # the child split the batch too
+    return [p.path for p in plans]

@@ -13,12 +13,17 @@ fallbacks and errors.
 
 from __future__ import annotations
 
+import os
+import threading
+
 import numpy as np
 
 from tpi_logs.imitation import kernels
 from tpi_logs.imitation.cloud import box_half, box_offsets
 from tpi_logs.imitation.route import _fortran
 from tpi_logs.imitation.warp import BLEND_RATE, BLEND_WIDTH
+
+_SPLIT_STEPS = 20_000  # path steps (items × P × markers) from which a batch takes two threads
 
 FIELDS = (
     "centre",
@@ -86,10 +91,17 @@ def solve(
         False for the items left to the numpy path (their other entries are meaningless), and
         ``correction`` (n, P, m, d), the blend corrections computed (0 elsewhere).
     """
-    d = paths.shape[-1]
+    n, P, m, d = paths.shape
+    K = sources.shape[1]
     half = box_half(radius, grid)
-    kernel = kernels.plan_kernel if compiled else kernels.python_twin().plan_kernel
-    out = kernel(
+    offsets = box_offsets(half, d)
+    out = (
+        np.zeros((n, 2 * d + 3 + (2 * K + d) * d + m)),
+        np.zeros((3, n, P, m, d)),
+        np.zeros((n, m, P, d), np.int64),
+        np.zeros((n, m, P, len(offsets)), bool),
+    )
+    args = (
         _contiguous(paths, np.float64),
         _contiguous(lengths, np.int64),
         _contiguous(sources, np.float64),
@@ -103,12 +115,18 @@ def solve(
         float((radius / grid) ** 2 * (1 + 1e-12)),
         float(grid),
         float(grid**2),
-        box_offsets(half, d),
+        offsets,
         _fortran(half, d),
-        _contiguous(np.zeros(len(lengths), np.int64) if blend_of is None else blend_of, np.int64),
+        _contiguous(np.zeros(n, np.int64) if blend_of is None else blend_of, np.int64),
         float(BLEND_RATE),
         float(BLEND_WIDTH),
     )
+    if not compiled:
+        kernels.python_twin().plan_kernel(*out, 0, n, *args)
+    elif n * P * m < _SPLIT_STEPS or _cores() < 2:
+        kernels.plan_kernel(*out, 0, n, *args)
+    else:
+        _on_two_threads(kernels.plan_kernel, out, args, np.cumsum(lengths))
     return Solution(*out, counts, sources.shape[1])
 
 
@@ -172,6 +190,40 @@ class Solution:
 
 
 _TRACKS = {"mapped": 0, "path": 1, "correction": 2}
+
+
+def _cores() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _on_two_threads(kernel, out: tuple, args: tuple, work: np.ndarray) -> None:
+    """Run ``kernel`` on two halves of the batch (split by cumulative ``work``) at once: one
+    half in a thread started for it, the other in the calling thread (the kernel releases the
+    GIL). The thread is joined before returning, so no thread outlives the call: a process
+    that forks later (``evaluate``'s workers) forks no half-finished work."""
+    n = len(work)
+    cut = int(np.searchsorted(work, work[-1] / 2))
+    cut = min(max(cut, 1), n - 1)
+    failed: list[BaseException] = []
+
+    def second() -> None:
+        try:
+            kernel(*out, cut, n, *args)
+        except BaseException as error:  # re-raised in the caller
+            failed.append(error)
+
+    thread = threading.Thread(target=second, name="tpi_logs.plan", daemon=True)
+    thread.start()
+    try:
+        kernel(*out, 0, cut, *args)
+    finally:
+        thread.join()
+    if failed:
+        raise failed[0]
 
 
 def _contiguous(array: np.ndarray, dtype: type) -> np.ndarray:

@@ -211,23 +211,20 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
 
 @compiled(defer=True)
 def plan_kernel(  # pragma: no cover - compiled
-    paths, lengths, sources, targets, counts, shifts, shift_of, starts, lam, linear, room,
-    grid, grid2, offsets, order, blend_of, blend_rate, blend_width,
+    reals, tracks, base, valid, lo, hi, paths, lengths, sources, targets, counts, shifts,
+    shift_of, starts, lam, linear, room, grid, grid2, offsets, order, blend_of, blend_rate,
+    blend_width,
 ):  # fmt: skip
-    """``solve``'s kernel; ``room`` is the squared radius in grid steps (times 1 + 1e-12).
+    """``solve``'s kernel for items ``lo`` to ``hi`` - 1 (two threads take disjoint ranges);
+    ``room`` is the squared radius in grid steps (times 1 + 1e-12).
 
-    Returns four arrays (few boxed results: each costs the caller about a microsecond):
-    ``reals`` (n, ``packed_width``) with each item's warp, cost and ok flag (``packed_fields``),
-    ``tracks`` (3, n, P, m, d) the warped paths, the routes and the blend corrections, and the
-    clouds ``base`` (n, m, P, d) and ``valid`` (n, m, P, c)."""
-    n, P, m, d = paths.shape
+    It writes into four zeroed arrays (``fast.Solution``): ``reals`` (n, 2d + 3 + (2K + d)d + m)
+    each item's warp, cost and ok flag, ``tracks`` (3, n, P, m, d) the warped paths, the routes
+    and the blend corrections, and the clouds ``base`` (n, m, P, d) and ``valid`` (n, m, P, c)."""
+    P, m, d = paths.shape[1:]
     K = sources.shape[1]
     c = offsets.shape[0]
-    reals = np.zeros((n, 2 * d + 3 + (2 * K + d) * d + m))
-    tracks = np.zeros((3, n, P, m, d))
     mapped, routed, correction = tracks[0], tracks[1], tracks[2]
-    base = np.zeros((n, m, P, d), np.int64)
-    valid = np.zeros((n, m, P, c), np.bool_)
     work = dp_work(P, c, d)
     names, valid_counts = work[0], work[1]
     first = np.empty(c)
@@ -240,7 +237,7 @@ def plan_kernel(  # pragma: no cover - compiled
     x = np.empty(d)
     half = -offsets[0, 0]
     sq = np.empty((d, 2 * half + 1))
-    for b in range(n):
+    for b in range(lo, hi):
         k = counts[b]
         row = reals[b]
         centre_b = row[:d]
@@ -295,7 +292,6 @@ def plan_kernel(  # pragma: no cover - compiled
             routed[b, :, mk] = track
         if good:
             row[at + 1 + m] = 1.0  # ok
-    return reals, tracks, base, valid
 
 
 @compiled(defer=True, inline="always")
@@ -588,9 +584,11 @@ def _warm_up() -> None:
     assemble(base, cells, offsets, 1.0, start, lengths)
     src = np.array([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]])
     one = np.ones(1, np.int64)
-    plan_kernel(np.zeros((1, 2, 1, 2)), 2 * one, src, src + 1, 3 * one, np.zeros((0, 2, 1, 2)),
-                -one, np.full((1, 1, 2), np.nan), 0.0, False, 1.0, 1.0, 1.0, offsets,
-                order, one, 6.0, 1.0)  # fmt: skip
+    out = (np.zeros((1, 24)), np.zeros((3, 1, 2, 1, 2)), np.zeros((1, 1, 2, 2), np.int64),
+           np.zeros((1, 1, 2, 9), bool))  # fmt: skip
+    plan_kernel(*out, 0, 1, np.zeros((1, 2, 1, 2)), 2 * one, src, src + 1, 3 * one,
+                np.zeros((0, 2, 1, 2)), -one, np.full((1, 1, 2), np.nan), 0.0, False, 1.0, 1.0,
+                1.0, offsets, order, one, 6.0, 1.0)  # fmt: skip
 
 
 on_warm_up(_warm_up)
