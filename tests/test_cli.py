@@ -1,4 +1,4 @@
-"""The command line as a user meets it: the installed console script in a subprocess."""
+"""The command line as a user meets it: the entry point in a fresh process, commands in this one."""
 
 from __future__ import annotations
 
@@ -8,25 +8,20 @@ from pathlib import Path
 
 import pytest
 
+from tests.cli import tpi, tpi_process
 from tpi_logs import __version__
 
 pytestmark = pytest.mark.slow  # end-to-end: whole commands
 
 
-def tpi(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *args], capture_output=True, text=True, timeout=120
-    )
-
-
 def test_version_prints_the_package_version() -> None:
-    result = tpi("--version")
+    result = tpi_process("--version")
     assert result.returncode == 0
     assert result.stdout.strip() == f"tpi-logs {__version__}"
 
 
 def test_help_lists_the_program() -> None:
-    result = tpi("--help")
+    result = tpi_process("--help")
     assert result.returncode == 0
     assert "Template path imitation" in result.stdout
 
@@ -67,13 +62,7 @@ def test_a_bad_choice_is_refused_before_any_work(
     out = tmp_path / "out"
     store = tmp_path / "store.sqlite"
     extra = ["--out", str(out)] if args[0] == "evaluate" else []
-    result = subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *args, *extra, "--store", str(store)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=tmp_path,
-    )
+    result = tpi(*args, *extra, "--store", store, cwd=tmp_path)
     assert result.returncode == 1
     assert result.stderr.startswith(f"error: {flag}") and result.stderr.count("\n") == 1
     assert list(tmp_path.iterdir()) == []

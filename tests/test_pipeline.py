@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 from rerun.chunk import RrdReader
 
+from tests.cli import tpi
 from tests.conftest import SampleLogs
 from tpi_logs.ingest.run import INGESTED, PRESENT
 from tpi_logs.logs.formats import LogFormat
@@ -121,12 +120,7 @@ def test_the_demo_store_serves_the_evaluate_command(
     result, _ = demo_run
     out = tmp_path / "report"
     args = ["evaluate", "--out", str(out), "--store", str(result.store), "--no-baseline"]
-    done = subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *args, "--workers", "1"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    done = tpi(*args, "--workers", "1")
     assert done.returncode == 0, done.stderr
     last = done.stdout.splitlines()[-1]
     assert last.startswith("3 templates x 3 tasks, 9 cells in ")

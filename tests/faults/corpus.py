@@ -3,8 +3,6 @@ the damage done to them (flipped bytes in place)."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -20,12 +18,6 @@ from tpi_logs.logs.schemas import ros1_typestore, typestore
 
 Transform = Callable[[Message], bytes | None]
 """A message's new raw (CDR) bytes; None drops it."""
-
-
-def tpi(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *args], capture_output=True, text=True, timeout=300
-    )
 
 
 def flip(path: Path, offset: int, count: int = 4) -> None:

@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.cli import tpi
 from tests.conftest import SampleLogs
-from tests.faults.corpus import copy_mcap, tpi
+from tests.faults.corpus import copy_mcap
 from tpi_logs.errors import InvalidArgumentError, LogError, TpiError
 from tpi_logs.evaluation.cases import StudyOptions
 from tpi_logs.evaluation.command import evaluate

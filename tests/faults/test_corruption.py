@@ -20,8 +20,9 @@ import pytest
 import simplejpeg
 from mcap.writer import IndexType
 
+from tests.cli import tpi
 from tests.conftest import SampleLogs
-from tests.faults.corpus import chunk_ranges, copy_bag, copy_mcap, flip, read_all, tpi
+from tests.faults.corpus import chunk_ranges, copy_bag, copy_mcap, flip, read_all
 from tpi_logs.errors import LogError, StoreError
 from tpi_logs.ingest.run import FAILED, ingest_paths
 from tpi_logs.logs.read import LogReader, Message

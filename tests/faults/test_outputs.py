@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.cli import tpi
 from tests.conftest import SampleLogs
 from tests.factories import random_template
 from tests.viewer.viewer_samples import read_rrd
@@ -42,18 +43,6 @@ def _build(rec):  # a tiny real recording
 
     rec.log("points", rr.Points2D([[1.0, 2.0]]))
     return blueprint()
-
-
-def tpi(*args: str, cwd: Path, stdin: str | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        cwd=cwd,
-        input=stdin,
-        env={**os.environ, "RERUN_ANALYTICS": "false"},
-    )
 
 
 def one_line_error(result: subprocess.CompletedProcess[str], *needles: str) -> None:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -132,19 +130,6 @@ def accuracy(template: Template, truth_log: Path) -> Accuracy:
         float(np.percentile(errors, 95)),
         float(np.median(error_3d[np.isfinite(error_3d)])),
     )
-
-
-def tpi(*args: object) -> subprocess.CompletedProcess[str]:
-    """``tpi-logs ARGS`` as a user runs it (a fresh process); no Python traceback, whatever it
-    says."""
-    done = subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert "Traceback" not in done.stdout + done.stderr
-    return done
 
 
 @pytest.fixture(scope="module")

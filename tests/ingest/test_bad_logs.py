@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
+from tests.cli import tpi
 from tests.ingest.conftest import rewrite
 from tpi_logs.ingest.run import FAILED, INGESTED, ingest_paths
 from tpi_logs.logs.schemas import typestore
@@ -108,11 +107,7 @@ def test_the_cli_reports_failures_in_one_line_and_goes_on(
 ) -> None:
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(logs["mcap"].read_bytes()[:50_000])
-    result = subprocess.run(
-        [sys.executable, "-m", "tpi_logs", "ingest", "--store", str(tmp_path / "s.sqlite"),
-         str(cut), str(logs["exp5"])],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+    result = tpi("ingest", "--store", tmp_path / "s.sqlite", cut, logs["exp5"])
     assert result.returncode == 1
     assert "Traceback" not in result.stdout + result.stderr
     assert "1 ingested, 1 failed" in result.stdout

@@ -2,22 +2,18 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from tests.cli import tpi
 from tpi_logs.errors import TpiError
 from tpi_logs.ingest.config import config_from_options, load_config
 
 
 @pytest.mark.slow
 def test_info_lists_topics_counts_and_uses(logs: dict[str, Path]) -> None:
-    result = subprocess.run(
-        [sys.executable, "-m", "tpi_logs", "info", str(logs["ros1"])],
-        capture_output=True, text=True, timeout=120, env={"COLUMNS": "200", "PATH": ""},
-    )  # fmt: skip
+    result = tpi("info", logs["ros1"], env={"COLUMNS": "200"})
     assert result.returncode == 0, result.stderr
     rows = {ln.split("│")[1].strip(): ln for ln in result.stdout.splitlines() if ln.count("│") > 3}
     assert "left images (markers and scene)" in rows["/stereo/left/image_raw/compressed"]

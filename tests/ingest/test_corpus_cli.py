@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from tests import foreign
+from tests.cli import tpi
 from tests.foreign import SAMPLES, Source
-from tests.ingest.conftest import tpi
 from tests.ingest.test_info_predicts import CORPUS, log_name
 
 pytestmark = pytest.mark.slow  # whole commands, one per row

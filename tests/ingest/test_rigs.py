@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 import pytest
 
+from tests.cli import tpi
 from tests.foreign import (
     KALIBR,
     REALSENSE,
@@ -33,7 +34,7 @@ from tests.foreign import (
     rig_records,
     ros_yaml,
 )
-from tests.ingest.conftest import Native, accuracy, deviation, tpi
+from tests.ingest.conftest import Native, accuracy, deviation
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.config import config_from_options

@@ -8,7 +8,6 @@ from __future__ import annotations
 import io
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +15,7 @@ import numpy as np
 import pytest
 from rich.console import Console
 
+from tests.cli import tpi
 from tests.conftest import SampleLogs
 from tests.ingest.conftest import rewrite
 from tpi_logs.evaluation.ground_truth import read_ground_truth as ground_truth
@@ -43,10 +43,7 @@ def exp3(sample_logs: SampleLogs) -> Path:
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *args],
-        capture_output=True, text=True, timeout=120, env={"COLUMNS": "200", "PATH": ""},
-    )  # fmt: skip
+    return tpi(*args, env={"COLUMNS": "200"})
 
 
 @pytest.mark.slow

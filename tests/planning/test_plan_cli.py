@@ -3,24 +3,15 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from tests.cli import tpi
 from tpi_logs.logs import LogReader, LogWriter
 from tpi_logs.store import TemplateStore
 
 pytestmark = pytest.mark.slow  # end-to-end: whole commands
-
-
-def tpi(*args: object) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=180,
-    )
 
 
 def fails_cleanly(result: subprocess.CompletedProcess[str], problem: str) -> None:

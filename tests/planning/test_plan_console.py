@@ -4,13 +4,12 @@
 from __future__ import annotations
 
 import json
-import os
 import re
 from pathlib import Path
 
 import pytest
 
-from tests.planning.test_plan_cli import tpi
+from tests.cli import tpi
 
 pytestmark = pytest.mark.slow
 
@@ -79,15 +78,9 @@ def test_plan_table_and_info_on_the_planned_log(
 def test_rerun_without_a_display_points_at_serve_and_exits_0(
     samples: dict[str, Path], store: Path, tmp_path: Path
 ) -> None:
-    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    import subprocess
-    import sys
-
-    result = subprocess.run(
-        [sys.executable, "-m", "tpi_logs", "plan", "--task", samples["task_exp5_subj02.mcap"],
-         "--store", store, "--out", tmp_path / "p.mcap", "--rerun"],
-        capture_output=True, text=True, timeout=180, env=env | {"RERUN_ANALYTICS": "false"},
-    )  # fmt: skip
+    result = tpi("plan", "--task", samples["task_exp5_subj02.mcap"], "--store", store,
+                 "--out", tmp_path / "p.mcap", "--rerun",
+                 unset=("DISPLAY", "WAYLAND_DISPLAY"))  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "p.mcap").exists()
     assert f"tpi-logs view --serve {tmp_path / 'p.mcap'}" in result.stderr

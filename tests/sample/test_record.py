@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +14,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from tests.cli import tpi
 from tpi_logs.logs.formats import LogFormat
 from tpi_logs.sample.record import (
     GROUND_TRUTH_DECIMALS,
@@ -173,12 +172,6 @@ def test_committed_samples_regenerate_bit_for_bit(tmp_path: Path) -> None:
     assert len(chosen) == 2
     for written in write_sample_set(tmp_path, chosen, workers=1):
         assert digest(written.path) == digest(SAMPLE_LOGS / written.path.name)
-
-
-def tpi(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *args], capture_output=True, text=True, timeout=120
-    )
 
 
 @pytest.mark.slow

@@ -3,27 +3,15 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from tests.cli import tpi
 from tests.factories import random_template
 from tpi_logs.store import TemplateStore
 
 pytestmark = pytest.mark.slow  # end-to-end: whole commands
-
-
-def tpi(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env={**os.environ, **(env or {})},
-    )
 
 
 def _refuse(constant: str) -> None:

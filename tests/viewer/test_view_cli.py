@@ -1,4 +1,4 @@
-"""``tpi-logs view`` as a user runs it: the console script in a subprocess, real files."""
+"""``tpi-logs view`` as a user runs it, on real files."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.cli import tpi as run_tpi
 from tests.factories import reach_template
 from tests.viewer.viewer_samples import read_rrd, write_scene_log
 from tpi_logs.store import TemplateStore
@@ -19,26 +20,22 @@ pytestmark = pytest.mark.slow  # end-to-end: whole commands
 
 
 def tpi(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tpi_logs", *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=_env(tmp_path),
-        cwd=tmp_path,
-    )
+    """``tpi-logs ARGS`` without a display, at home in ``tmp_path``."""
+    return run_tpi(*args, cwd=tmp_path, env=_env(tmp_path), unset=("DISPLAY", "WAYLAND_DISPLAY"))
 
 
 def _env(tmp_path: Path) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    env.update(
+    return dict(
         RERUN_ANALYTICS="false",
         XDG_CONFIG_HOME=str(tmp_path / "config"),
         XDG_DATA_HOME=str(tmp_path / "data"),
         HOME=str(tmp_path),
         TMPDIR=str(tmp_path),
     )
-    return env
+
+
+def _without_display() -> dict[str, str]:
+    return {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
 
 
 def test_view_log_save(tmp_path: Path) -> None:
@@ -127,7 +124,7 @@ def test_serve_binds_to_localhost(tmp_path: Path) -> None:
             "--web-port",
             str(web),
         ],
-        env=_env(tmp_path),
+        env={**_without_display(), **_env(tmp_path)},
         cwd=tmp_path,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
