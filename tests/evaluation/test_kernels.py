@@ -1,4 +1,5 @@
-"""The study's compiled triangulation against ``vision.stereo``'s LAPACK one (the oracle)."""
+"""The study's compiled kernels against their oracles: the triangulation against
+``vision.stereo``'s LAPACK one, the metrics against ``tpi_logs.metrics`` (bit for bit)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,11 @@ import pytest
 
 from tests.factories import distorted_pair, rectified_pair
 from tpi_logs import compiled
+from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.evaluation import kernels
+from tpi_logs.evaluation.cells import study_metrics
 from tpi_logs.evaluation.geometry import triangulate_many
+from tpi_logs.metrics import keyed_metrics
 from tpi_logs.template import Calibration, StereoCalibration
 from tpi_logs.vision.stereo import project, triangulate, triangulate_path
 
@@ -113,3 +117,70 @@ def test_study_paths_are_triangulate_path() -> None:
         expected, _ = triangulate_path(left[:, None], right[:, None], stereo, grid=1.0)
         assert points.shape == (len(left), 3)
         np.testing.assert_allclose(points, expected[:, 0], rtol=1e-9, atol=1e-12)
+
+
+def lattice_path(rng: np.random.Generator, steps: int, dim: int, still: float) -> np.ndarray:
+    """A lattice plan: unit steps, ``still`` of them standing (repeated points)."""
+    moves = np.round(rng.normal(0, 1.5, (steps, dim))) * (rng.uniform(size=(steps, 1)) > still)
+    return np.cumsum(moves, axis=0) + 100.0
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("pairs", [1, 2, 75])
+def test_study_metrics_are_keyed_metrics_bit_for_bit(dim: int, pairs: int) -> None:
+    """Plans of one length and humans of many (as in a study row), lattice plans that stand
+    still now and then, paths longer than numpy's 128-value blocks: the same bits."""
+    rng = np.random.default_rng(dim * 100 + pairs)
+    length = int(rng.integers(40, 90))
+    plans = [lattice_path(rng, length, dim, 0.3) for _ in range(pairs)]
+    humans = [np.cumsum(rng.normal(0, 2, (int(rng.integers(30, 200)), dim)), 0)
+              for _ in range(pairs)]  # fmt: skip
+    humans[0] = humans[0][:length]  # one human as long as the plans: used as it is in time
+    got = study_metrics("3d" if dim == 3 else "left", plans, humans)
+    expected = keyed_metrics("3d" if dim == 3 else "left", plans, humans)
+    assert list(got) == list(expected)  # the cells' column order
+    for key in expected:
+        np.testing.assert_array_equal(got[key], expected[key], err_msg=key)
+
+
+def test_study_metrics_special_splines_are_scipy_s() -> None:
+    """Paths that stand still (one advancing point), or advance only 2 or 3 times in the arc
+    basis (scipy's line and parabola), among ordinary ones: as ``keyed_metrics``."""
+    rng = np.random.default_rng(7)
+    still = np.full((30, 2), 50.0)
+    two = np.repeat([[50.0, 50.0], [60.0, 52.0]], 15, axis=0)
+    three = np.repeat([[50.0, 50.0], [60.0, 52.0], [61.0, 70.0]], 10, axis=0)
+    plans = [still, two, three, lattice_path(rng, 30, 2, 0.2)]
+    humans = [np.cumsum(rng.normal(0, 2, (n, 2)), 0) for n in (25, 30, 41, 52)]
+    got = study_metrics("right", plans, humans)
+    expected = keyed_metrics("right", plans, humans)
+    for key in expected:
+        np.testing.assert_array_equal(got[key], expected[key], err_msg=key)
+    assert np.isnan(got["r2_time_right"][0])  # a plan that does not move has no R²
+    at = [np.cumsum([0, *map(len, paths)]) for paths in (plans, humans)]
+    _, done = kernels.pair_metrics(np.concatenate(plans), at[0], np.concatenate(humans), at[1],
+                                   True)  # fmt: skip
+    assert done.tolist() == [True, False, False, True]  # two went to scipy
+
+
+def test_study_metrics_refuses_what_the_metrics_refuse() -> None:
+    with pytest.raises(InvalidArgumentError, match="not comparable"):
+        study_metrics("left", [np.zeros((5, 2))], [np.zeros((5, 3))])
+    with pytest.raises(InvalidArgumentError, match="2 plans but 1"):
+        study_metrics("left", [np.zeros((5, 2))] * 2, [np.zeros((5, 2))])
+    assert all(len(v) == 0 for v in study_metrics("3d", [], []).values())
+
+
+def test_metric_kernels_python_twin_gives_the_same_bits() -> None:
+    rng = np.random.default_rng(8)
+    plans = [lattice_path(rng, 20, 3, 0.3) for _ in range(3)]
+    humans = [np.cumsum(rng.normal(0, 2, (n, 3)), 0) for n in (15, 20, 160)]
+    args = (
+        np.concatenate(plans), np.cumsum([0, 20, 20, 20]),
+        np.concatenate(humans), np.cumsum([0, 15, 20, 160]),
+    )  # fmt: skip
+    for arc in (False, True):
+        got, done = kernels.pair_metrics(*args, arc)
+        twin, twin_done = kernels.python_twin().pair_metrics(*args, arc)
+        np.testing.assert_array_equal(got, twin)
+        np.testing.assert_array_equal(done, twin_done)

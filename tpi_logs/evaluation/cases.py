@@ -26,9 +26,6 @@ MM = 1000.0
 """3-D paths are compared in millimetres."""
 MAX_FUSE = 100
 """Most templates a fused plan of the study may combine."""
-KEPT_RESAMPLED = 64
-"""Resampled human paths a task keeps for the metrics of later rows (per space, basis and plan
-length)."""
 
 
 @dataclass
@@ -47,16 +44,6 @@ class TaskCase:
     _sides: dict[str, Matchable] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
-
-    resampled: dict[tuple[str, str, int], np.ndarray] = field(
-        default_factory=dict, init=False, repr=False, compare=False
-    )  # (space, basis, n) → the human path as the metrics compare it with an n-point plan
-
-    def keep_resampled(self, key: tuple[str, str, int], path: np.ndarray) -> None:
-        """Keep a resampled human path (at most ``KEPT_RESAMPLED``, the oldest go first)."""
-        if len(self.resampled) >= KEPT_RESAMPLED:
-            del self.resampled[next(iter(self.resampled))]
-        self.resampled[key] = path
 
     def sides(self) -> dict[str, Matchable]:
         """The scene's features prepared for matching (``select.scene_sides``), made once."""

@@ -13,10 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from tpi_logs.choices import BASES, METRIC_SPACES, METRICS, Basis, Method
+from tpi_logs import compiled
+from tpi_logs.choices import BASES, METRIC_SPACES, METRICS, Method, MetricSpace
+from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.evaluation.cases import TaskCase
+from tpi_logs.evaluation.kernels import pair_metrics
 from tpi_logs.imitation.plan import Plan
-from tpi_logs.metrics import human_at, keyed_metrics, metric_key
+from tpi_logs.metrics import metric_key, path_metrics_many
 from tpi_logs.template import Template
 
 Cell = dict[str, Any]
@@ -69,18 +72,13 @@ def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _finite(value: float) -> float | None:
-    value = float(value)
-    return value if math.isfinite(value) else None
-
-
 Measured = tuple[Cell, dict[str, np.ndarray], TaskCase]
 """A cell, its planned hand paths (per camera px, ``3d`` mm) and its task."""
 
 
 def measure(items: Sequence[Measured]) -> None:
     """Fill the metrics of many cells: APD, MSD, R² against the human path, over time and arc
-    length, all pairs of one space in one batched resampling (``metrics.keyed_metrics``).
+    length, all pairs of one space in one compiled call per basis (``study_metrics``).
     A space whose plan is not finite stays empty; a task without a human path has no metrics."""
     pairs: dict[str, list[tuple[dict[str, Any], np.ndarray, TaskCase]]] = {}
     for cell, paths, task in items:
@@ -93,30 +91,40 @@ def measure(items: Sequence[Measured]) -> None:
     for space, group in pairs.items():
         plans = [p for _, p, _ in group]
         humans = [t.human[space] for _, _, t in group]  # type: ignore[index]
-        resampled = {b: _humans_at([(len(p), t) for _, p, t in group], space, b) for b in BASES}
-        values = keyed_metrics(space, plans, humans, resampled=resampled)
+        values = study_metrics(space, plans, humans)
         for n, (cell, _, _) in enumerate(group):
             for key, column in values.items():
                 cell[key] = _finite(column[n])
 
 
-def _humans_at(plans: list[tuple[int, TaskCase]], space: str, basis: Basis) -> list[np.ndarray]:
-    """The human path of each (plan length, task) resampled as the metrics compare it
-    (``metrics.human_at``), kept in the task for the next plan of that length (later rows)."""
-    keys = [(id(t), (space, basis, max(n, len(t.human[space])))) for n, t in plans]  # type: ignore[index]
-    found: dict[tuple[int, tuple[str, str, int]], np.ndarray | None] = {}
-    todo: dict[tuple[int, tuple[str, str, int]], tuple[int, TaskCase]] = {}
-    for (n, task), key in zip(plans, keys, strict=True):
-        if key not in found:
-            found[key] = task.resampled.get(key[1])
-            if found[key] is None:
-                todo[key] = (n, task)
-    humans = [t.human[space] for _, t in todo.values()]  # type: ignore[index]
-    made = human_at(humans, [n for n, _ in todo.values()], basis=basis)
-    for (key, (_, task)), human in zip(todo.items(), made, strict=True):
-        found[key] = human
-        task.keep_resampled(key[1], human)
-    return [found[key] for key in keys]  # type: ignore[misc]
+def study_metrics(
+    space: MetricSpace, plans: Sequence[np.ndarray], humans: Sequence[np.ndarray]
+) -> dict[str, np.ndarray]:
+    """``metrics.keyed_metrics`` of many (plan, human) pairs of (p, d) paths, the same bits:
+    ``kernels.pair_metrics`` per basis (compiled, waited for), the pairs whose spline is one of
+    scipy's special cases by ``metrics.path_metrics_many``."""
+    compiled.ready(wait=True)
+    a = [np.asarray(p, dtype=float) for p in plans]
+    b = [np.asarray(h, dtype=float) for h in humans]
+    if len(a) != len(b):
+        raise InvalidArgumentError(f"{len(a)} plans but {len(b)} human paths")
+    for p, h in zip(a, b, strict=True):
+        if p.ndim != 2 or p.shape[1:] != h.shape[1:] or len(p) < 2 or len(h) < 2:
+            raise InvalidArgumentError(f"paths {p.shape} and {h.shape} are not comparable")
+    out: dict[str, np.ndarray] = {}
+    if not a:
+        return {metric_key(m, basis, space): np.zeros(0) for basis in BASES for m in METRICS}
+    flat = [np.ascontiguousarray(np.concatenate(paths)) for paths in (a, b)]
+    at = [np.cumsum([0, *map(len, paths)]).astype(np.int64) for paths in (a, b)]
+    for basis in BASES:
+        values, done = pair_metrics(flat[0], at[0], flat[1], at[1], basis == "arc")
+        rest = np.flatnonzero(~done)
+        if len(rest):
+            made = path_metrics_many([a[i] for i in rest], [b[i] for i in rest], basis=basis)
+            values[:, rest] = made.apd, made.msd, made.r2
+        for row, metric in enumerate(METRICS):
+            out[metric_key(metric, basis, space)] = values[row]
+    return out
 
 
 def failed(cell: dict[str, Any], problem: str) -> dict[str, Any]:
