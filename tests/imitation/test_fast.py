@@ -261,6 +261,26 @@ def test_the_quick_path_leaves_what_it_cannot_plan_to_imitate_batch(monkeypatch)
         imitate(path, points[:, :1], task)
 
 
+def test_the_quick_batch_leaves_bad_input_to_the_general_path_errors() -> None:
+    """Bad values and shapes in a batch without constraints: the general path's errors, which
+    name the item."""
+    paths, points, tasks = _batch_of(5)
+    nan = [p.copy() for p in paths]
+    nan[3][4, 1] = np.nan
+    with pytest.raises(ValueError, match="template path 3: contains NaN"):
+        imitate_batch(nan, points, tasks)
+    with pytest.raises(ValueError, match="template path 2: shape"):
+        imitate_batch(paths[:2] + [paths[2][:, :1]] + paths[3:], points, tasks)
+    with pytest.raises(ValueError, match="control points 1"):
+        imitate_batch(paths, points[:1] + [points[1][:2]] + points[2:], tasks)
+    with pytest.raises(ValueError, match="NaN or inf"):
+        imitate_batch(paths, points, tasks[:4] + [np.where(tasks[4] > 100, np.inf, tasks[4])])
+    with pytest.raises(ValueError, match="radius"):
+        imitate_batch(paths, points, tasks, radius=1e6)
+    with pytest.raises(ValueError, match="as many template paths"):
+        imitate_batch(paths, points[:4], tasks)
+
+
 def test_degenerate_control_points_fall_back_to_the_numpy_path(monkeypatch) -> None:
     rng = np.random.default_rng(5)
     path, points, task = problem(rng, 2, 1, 30, 6, 1.0)

@@ -183,7 +183,7 @@ def imitate(
         )  # fmt: skip
         if plan is not None:
             return plan
-    return imitate_batch(
+    return _imitate_batch(
         [template_path],
         [template_points],
         [task_points],
@@ -210,18 +210,7 @@ def _quick(
     """``imitate`` of one plan without constraints on the compiled core, checking only what it
     needs; None for anything else (a bad argument, a degenerate warp, a value the core leaves to
     numpy), which ``imitate_batch`` then plans or refuses with its own errors."""
-    if not (
-        _FAST
-        and route == "dp"
-        and kernel in KERNELS
-        and displacement in DISPLACEMENTS
-        and adjust in ADJUSTS
-        and type(max_iterations) is int
-        and max_iterations >= 0
-        and isinstance(lam, int | float)
-        and math.isfinite(lam)
-        and lam >= 0
-    ):
+    if not _quick_options(lam, kernel, displacement, adjust, route, max_iterations):
         return None
     path = np.asarray(path, dtype=float)
     single = path.ndim == 2
@@ -286,6 +275,128 @@ def _quick(
     )
 
 
+def _quick_options(lam, kernel, displacement, adjust, route, max_iterations) -> bool:
+    """Whether the options are valid ones the compiled core plans without IPA."""
+    return (
+        _FAST
+        and route == "dp"
+        and kernel in KERNELS
+        and displacement in DISPLACEMENTS
+        and adjust in ADJUSTS
+        and type(max_iterations) is int
+        and max_iterations >= 0
+        and isinstance(lam, int | float)
+        and math.isfinite(lam)
+        and lam >= 0
+    )
+
+
+def _quick_batch(
+    paths, sources, targets, lam, kernel, displacement, adjust, radius, grid, route,
+    max_iterations, marker,
+) -> list[Plan] | None:  # fmt: skip
+    """``imitate_batch`` without constraints or starts on the compiled core, its checks and
+    padding done on whole arrays; None for anything else (bad arguments or values, which the
+    general path refuses with its own errors). Items the core leaves (degenerate warps) are
+    planned by the general path."""
+    B = len(paths)
+    if not (B and len(sources) == B and len(targets) == B):
+        return None
+    if not _quick_options(lam, kernel, displacement, adjust, route, max_iterations):
+        return None
+    try:
+        arrays = [np.asarray(x, dtype=float) for x in paths]
+        srcs = [np.asarray(x, dtype=float) for x in sources]
+        dsts = [np.asarray(x, dtype=float) for x in targets]
+    except (TypeError, ValueError):
+        return None
+    lead = arrays[0].shape[1:]  # (d,) or (m, d)
+    single = len(lead) == 1
+    if not (1 <= len(lead) <= 2 and lead[-1] in (2, 3)):
+        return None
+    m, d = (1, lead[0]) if single else lead
+    if not all(a.shape[1:] == lead for a in arrays):
+        return None
+    if not all(
+        s.ndim == 2 and s.shape == t.shape and s.shape[1] == d
+        for s, t in zip(srcs, dsts, strict=True)
+    ):
+        return None
+    lengths = np.fromiter(map(len, arrays), np.int64, B)
+    counts = np.fromiter(map(len, srcs), np.int64, B)
+    if lengths.min() == 0 or counts.min() == 0 or not -m <= marker < m:
+        return None
+    try:
+        check_cloud(radius, grid, d)
+    except InvalidArgumentError:
+        return None
+    flat = np.concatenate(arrays).reshape(-1, m, d)
+    src_flat, dst_flat = np.concatenate(srcs), np.concatenate(dsts)
+    if not (
+        np.isfinite(flat).all() and np.isfinite(src_flat).all() and np.isfinite(dst_flat).all()
+    ):
+        return None
+    P, K = int(lengths.max()), int(counts.max())
+    begin = np.cumsum(lengths) - lengths
+    padded = flat[np.minimum(np.arange(P), lengths[:, None] - 1) + begin[:, None]]  # (B, P, m, d)
+    rows = np.arange(K)
+    real = rows < counts[:, None]  # (B, K)
+    pick = np.where(real, rows + (np.cumsum(counts) - counts)[:, None], 0)
+    src, dst = src_flat[pick], dst_flat[pick]
+    src[~real] = 0.0
+    dst[~real] = 0.0
+    relaxations = int(lengths.sum()) * m * ((2 * box_half(radius, grid) + 1) ** d) ** 2
+    out = fast.solve(
+        padded,
+        lengths,
+        src,
+        dst,
+        counts,
+        _NO_SHIFTS[d - 2],
+        np.full(B, -1, np.int64),
+        np.full((B, m, d), np.nan),
+        lam,
+        kernel == "linear",
+        radius,
+        grid,
+        blend_of=np.full(B, displacement == "blend", np.int64),
+        compiled=ready(wait=relaxations > _TWIN_WORK),
+    )
+    ok = out.reals[:, -1] > 0.5
+    solved = _Solved(out.base, out.valid, grid, radius, partial(_warps_of, out, kernel), _CLEAN * B)
+    mapped_all, routed_all = out.tracks[0], out.tracks[1]
+    costs = out.reals[:, -1 - m : -1]
+    plans: list = [None] * B
+    for b, p in zip(np.flatnonzero(ok).tolist(), lengths[ok].tolist(), strict=True):
+        routed, mapped, cost = routed_all[b, :p], mapped_all[b, :p], costs[b]
+        if single:
+            routed, mapped, cost = routed[:, 0], mapped[:, 0], cost[0]
+        plans[b] = Plan(
+            routed, mapped, srcs[b], dsts[b], cost, 0, True, _NONE, _NONE, (),
+            (routed.copy(),), solved, b,
+        )  # fmt: skip
+    if not ok.all():
+        rest = np.flatnonzero(~ok).tolist()
+        again = _imitate_batch(
+            [paths[i] for i in rest],
+            [sources[i] for i in rest],
+            [targets[i] for i in rest],
+            lam=lam,
+            kernel=kernel,
+            displacement=displacement,
+            adjust=adjust,
+            radius=radius,
+            grid=grid,
+            route=route,
+            max_iterations=max_iterations,
+            marker=marker,
+            core=False,  # the compiled core just left them
+        )
+        for i, plan in zip(rest, again, strict=True):
+            plans[i] = plan
+    return plans
+
+
 @cache
 def _no_starts(m: int, d: int) -> np.ndarray:
     """(1, m, d) NaN: every marker starts at its warped first point (shared; the kernel only
@@ -335,6 +446,40 @@ def imitate_batch(
     ``waypoints[b]``, ``obstacles[b]``, ``starts[b]`` (None for none/default). Warps are fitted,
     applied and routed as one padded batch; IPA re-runs only the items that need it.
     """
+    options = dict(
+        lam=lam,
+        kernel=kernel,
+        displacement=displacement,
+        adjust=adjust,
+        radius=radius,
+        grid=grid,
+        route=route,
+        max_iterations=max_iterations,
+        marker=marker,
+    )
+    if waypoints is None and obstacles is None and starts is None and waypoint_tolerance is None:
+        plans = _quick_batch(template_paths, template_points, task_points, **options)
+        if plans is not None:
+            return plans
+    return _imitate_batch(
+        template_paths,
+        template_points,
+        task_points,
+        waypoints=waypoints,
+        obstacles=obstacles,
+        starts=starts,
+        waypoint_tolerance=waypoint_tolerance,
+        **options,
+    )
+
+
+def _imitate_batch(
+    template_paths, template_points, task_points, *, waypoints=None, obstacles=None,
+    starts=None, waypoint_tolerance=None, lam, kernel, displacement, adjust, radius, grid,
+    route, max_iterations, marker, core=True,
+) -> list[Plan]:  # fmt: skip
+    """``imitate_batch`` on the general path (IPA, constraints, starts, the numpy fallbacks);
+    ``core=False`` plans on the numpy path only."""
     check_choice("route", route, ROUTES)
     if max_iterations < 0:
         raise InvalidArgumentError(f"imitate: max_iterations must be >= 0, got {max_iterations}")
@@ -371,6 +516,7 @@ def imitate_batch(
             grid,
             route,
             displacement,
+            core,
         )
         again = []
         for b in todo:
@@ -450,7 +596,15 @@ def _tasks(
 
 
 def _solve(
-    tasks: list[_Task], results: list[dict], lam, kernel, radius, grid, method, displacement="warp"
+    tasks: list[_Task],
+    results: list[dict],
+    lam,
+    kernel,
+    radius,
+    grid,
+    method,
+    displacement="warp",
+    core=True,
 ) -> None:
     """Warp, cloud and route a padded batch of tasks; results go into ``results``.
 
@@ -462,7 +616,7 @@ def _solve(
     paths, lengths = padded[0], padded[1]
     m, d = paths.shape[2:]
     numpy = (tasks, results, padded, lam, kernel, radius, grid, method, displacement)
-    if not (_FAST and method == "dp" and np.isfinite(lam) and lam >= 0):
+    if not (core and _FAST and method == "dp" and np.isfinite(lam) and lam >= 0):
         return _solve_numpy(*numpy)
     check_cloud(radius, grid, d)
     # Until the kernels are compiled, small work runs their plain-Python twin (the same bits,
