@@ -270,11 +270,11 @@ def test_the_quick_batch_leaves_bad_input_to_the_general_path_errors() -> None:
     with pytest.raises(ValueError, match="template path 3: contains NaN"):
         imitate_batch(nan, points, tasks)
     with pytest.raises(ValueError, match="template path 2: shape"):
-        imitate_batch(paths[:2] + [paths[2][:, :1]] + paths[3:], points, tasks)
+        imitate_batch([*paths[:2], paths[2][:, :1], *paths[3:]], points, tasks)
     with pytest.raises(ValueError, match="control points 1"):
-        imitate_batch(paths, points[:1] + [points[1][:2]] + points[2:], tasks)
+        imitate_batch(paths, [*points[:1], points[1][:2], *points[2:]], tasks)
     with pytest.raises(ValueError, match="NaN or inf"):
-        imitate_batch(paths, points, tasks[:4] + [np.where(tasks[4] > 100, np.inf, tasks[4])])
+        imitate_batch(paths, points, [*tasks[:4], np.where(tasks[4] > 100, np.inf, tasks[4])])
     with pytest.raises(ValueError, match="radius"):
         imitate_batch(paths, points, tasks, radius=1e6)
     with pytest.raises(ValueError, match="as many template paths"):
