@@ -36,10 +36,12 @@ def test_demo_into_an_unwritable_folder_is_a_one_line_error(tmp_path: Path) -> N
 
 
 def test_the_package_exports_load_on_first_use() -> None:
-    """``import tpi_logs`` stays light; every name in ``__all__`` resolves when asked for."""
+    """``import tpi_logs`` stays light; every name in ``__all__`` resolves when asked for (the
+    planner then loaded, numba still not: its kernels are made on first use)."""
     code = (
         "import sys, tpi_logs; light = 'numba' not in sys.modules and 'cv2' not in sys.modules; "
-        "[getattr(tpi_logs, n) for n in tpi_logs.__all__]; print(light, 'numba' in sys.modules)"
+        "[getattr(tpi_logs, n) for n in tpi_logs.__all__]; "
+        "print(light, 'tpi_logs.imitation.plan' in sys.modules and 'numba' not in sys.modules)"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr

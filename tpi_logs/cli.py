@@ -18,6 +18,7 @@ import typer
 from tpi_logs import __version__
 from tpi_logs.atomic import check_output
 from tpi_logs.choices import MARKER_SOURCES, ROUTES, SPACES, check
+from tpi_logs.cli_values import light_values
 from tpi_logs.errors import InvalidArgumentError, LogError, TpiError
 
 if TYPE_CHECKING:  # the commands import what they use: `--help` loads neither numpy nor rich
@@ -641,7 +642,7 @@ def run() -> None:
     traceback instead.
     """
     try:
-        command = _type_labels(typer.main.get_command(app))
+        command = _type_labels(light_values(typer.main.get_command(app)))
         code = command.main(prog_name="tpi-logs", standalone_mode=False)
     except typer.Abort:
         typer.echo("error: aborted", err=True)

@@ -5,14 +5,18 @@ Compiling the planner's kernels takes seconds on a cold cache (and loading them 
 fraction of one), so they are compiled in a background thread started by the first ``ready()``;
 until it finishes, callers run the kernels' plain-Python twins (same results) or, when the work
 is large, wait for them with ``ready(wait=True)``. ``compiled(defer=True)`` kernels do not even
-import numba until that thread (or a first call) needs them.
+import numba until that thread (or a first call) needs them. Inside ``numpy_paths()`` nothing
+is compiled or loaded: callers take their numpy paths (the kernels' oracles), for work too
+small to repay numba's import and cache loading.
 """
 
 from __future__ import annotations
 
+import contextvars
 import os
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 
@@ -87,14 +91,40 @@ def on_warm_up(func: Callable[[], None]) -> Callable[[], None]:
     return func
 
 
+_numpy = contextvars.ContextVar("tpi_logs.compiled.numpy", default=False)
+
+
+@contextmanager
+def numpy_paths() -> Iterator[None]:
+    """Within this context (of this thread), ``ready()`` is False and starts nothing, and
+    ``numpy_only()`` is True: the callers take their numpy paths and numba is not imported.
+
+    For a process that plans a few times only (``tpi-logs plan``): numba's import and loading
+    the kernels from its cache (~0.5 s of CPU) cost more than the plans on the numpy path.
+    """
+    token = _numpy.set(True)
+    try:
+        yield
+    finally:
+        _numpy.reset(token)
+
+
+def numpy_only() -> bool:
+    """True inside ``numpy_paths()``."""
+    return _numpy.get()
+
+
 def ready(*, wait: bool = False) -> bool:
     """True once every registered kernel is compiled (or loaded from numba's cache).
 
     The first call starts the compilation in a background thread and returns False;
-    ``wait=True`` blocks until it has finished. The thread is a daemon: a process that ends
-    sooner does not wait for it; numba writes each function's cache entry as soon as that
-    function is compiled (to a temporary file, then renamed), so the work done is kept.
+    ``wait=True`` blocks until it has finished. Inside ``numpy_paths()`` it is False at once.
+    The thread is a daemon: a process that ends sooner does not wait for it; numba writes each
+    function's cache entry as soon as that function is compiled (to a temporary file, then
+    renamed), so the work done is kept.
     """
+    if _numpy.get():
+        return False
     done: threading.Event = _state["done"]
     if done.is_set():
         return True

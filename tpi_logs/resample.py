@@ -14,7 +14,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import solve_banded
 
 from tpi_logs.choices import BASES, Basis, check
 from tpi_logs.errors import InvalidArgumentError
@@ -164,6 +163,8 @@ def _splines_at(
     ) / d1[:, None]
     a[0, first[1:]] = 0.0  # no coupling between runs: one solve, the same as one per run
     a[2, last[:-1]] = 0.0
+    from scipy.linalg import solve_banded  # lazily: `plan` resamples nothing, and needs no scipy
+
     s = solve_banded((1, 1), a, rhs, overwrite_ab=True, overwrite_b=True, check_finite=False)
     dxr = dx[:, None]
     t = (s[:-1] + s[1:] - 2 * slope) / dxr

@@ -153,3 +153,26 @@ def test_bad_arguments_are_clear_errors() -> None:
         candidate_cloud(np.zeros((3, 2)), radius=1.0, grid=0.0)
     with pytest.raises(TpiError, match="NaN"):
         candidate_cloud(np.full((3, 2), np.nan))
+
+
+@pytest.mark.parametrize("jump", [0.0, 1e5])
+def test_the_numpy_dp_equals_the_kernel_in_both_of_its_forms(jump: float) -> None:
+    """``_dp_numpy`` sums |a|² - 2a·b + |b|² where every term is surely exact, else (a path
+    step of 1e5 grid units) the differences: both give the kernel's costs and cells."""
+    from tpi_logs.imitation import kernels
+    from tpi_logs.imitation import route as route_module
+
+    rng = np.random.default_rng(31)
+    for d in (2, 3):
+        mapped = np.cumsum(rng.normal(0, 1.2, (3, 30, d)), axis=1) + 5e3
+        mapped[:, 15:] += jump
+        cloud = candidate_cloud(mapped, 2.2, 1.0)
+        base, valid = np.ascontiguousarray(cloud.base), np.ascontiguousarray(cloud.valid)
+        start, offsets = np.ascontiguousarray(mapped[:, 0]), cloud.offsets
+        lengths = np.array([30, 22, 9], np.int64)
+        first = kernels.first_costs(base, start, 1.0, offsets)
+        order = route_module._fortran(cloud.half, d)
+        cost, cells = kernels.dp_kernel(first, base, valid, offsets, order, lengths)
+        twin = route_module._dp_numpy(first, base, valid, offsets, order, lengths)
+        np.testing.assert_array_equal(cost, twin[0])
+        np.testing.assert_array_equal(cells, twin[1])

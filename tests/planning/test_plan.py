@@ -249,3 +249,31 @@ def test_scene_warnings_become_plan_warnings(store: Path, sample_logs: SampleLog
     task = read_task(sample_logs.log(2, 10, task=True))
     assert any("elbow never found by the left camera" in note for note in task.notes)
     assert np.isnan(task.scene.start["left"]).any()
+
+
+@pytest.mark.parametrize("space", ["image", "world"])
+def test_a_plan_of_few_templates_takes_the_numpy_path_and_equals_the_kernels(
+    samples: dict[str, Path], store: Path, tmp_path: Path, space: str, monkeypatch
+) -> None:
+    """``run_plan`` with top and fuse <= FEW_PLANS never calls the compiled core; its plan is
+    the kernels' (same template, routes within 1e-9: the numpy path is their oracle)."""
+    from tpi_logs import compiled
+    from tpi_logs.imitation import fast
+
+    task = samples["exp5_subj02"]
+    kernel_core = fast.solve
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the compiled core was called")
+
+    monkeypatch.setattr(fast, "solve", refuse)
+    options = PlanOptions(space=space)
+    done = run_plan(task, store, options, out_path=tmp_path / "out.mcap")
+    monkeypatch.setattr(fast, "solve", kernel_core)
+    compiled.ready(wait=True)
+    read = read_task(task)
+    again = plan_task(read.scene, load_templates(store), options, t_start=read.t_start)
+    assert done.plan.template_ids == again.template_ids
+    for camera in CAMERAS:
+        np.testing.assert_allclose(done.plan.paths[camera], again.paths[camera], atol=1e-9)
+    np.testing.assert_allclose(done.plan.path_3d, again.path_3d, atol=1e-9)

@@ -77,3 +77,23 @@ def test_bad_input_gives_one_line_and_no_output(
     )
     leftovers = [p.name for p in tmp_path.iterdir() if "out" in p.name]
     assert leftovers == []  # neither the output nor a temporary file of it
+
+
+def test_plan_loads_neither_numba_nor_scipy_nor_pydantic(
+    samples: dict[str, Path], store: Path, tmp_path: Path
+) -> None:
+    """A short plan pays for none of them (``-X importtime`` lists every module imported)."""
+    out = tmp_path / "out.mcap"
+    for space in ("image", "world"):
+        result = subprocess.run(
+            [sys.executable, "-X", "importtime", "-m", "tpi_logs", "plan", "--task",
+             samples["task_exp5_subj02.mcap"], "--store", store, "--out", out, "--force",
+             "--space", space],
+            capture_output=True, text=True, timeout=180,
+        )  # fmt: skip
+        assert result.returncode == 0, result.stderr
+        assert f"wrote {out}" in result.stdout
+        loaded = {line.rsplit("|", 1)[-1].strip() for line in result.stderr.splitlines()}
+        assert "tpi_logs.planning.run" in loaded
+        heavy = {m for m in loaded if m.split(".")[0] in ("numba", "scipy", "pydantic")}
+        assert not heavy, sorted(heavy)[:5]

@@ -93,3 +93,49 @@ def test_absent_class_and_too_many_classes():
     many = tuple(ColourClass(f"c{k}", (0, 1), (0, 1), (0, 1)) for k in range(65))
     with pytest.raises(ValueError, match="classes: at most 64"):
         detect_markers(image, many)
+
+
+def _both(image: np.ndarray, classes=DEFAULT_MARKER_CLASSES) -> tuple[np.ndarray, np.ndarray]:
+    return detect_markers(image, classes), detect_markers(image, classes, compiled=False)
+
+
+def test_the_numpy_twin_finds_the_kernels_positions_bit_for_bit():
+    """``compiled=False`` (``blobs_numpy``) on rendered sample frames, raw and JPEG, at the
+    reference size, enlarged and shrunk (the reference grid), and on tie-laden blob fields."""
+    from tpi_logs.sample.render import Renderer
+    from tpi_logs.sample.world import make_demonstration
+
+    demo = make_demonstration(5, 3, seed=0)
+    renderer = Renderer(demo)
+    found = 0
+    for frame in range(0, demo.frames, 9):
+        image = renderer.render(frame, "left")[0]
+        jpeg = cv2.imdecode(cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 85])[1], 1)
+        for img in (image, np.ascontiguousarray(jpeg[..., ::-1])):
+            for size in (None, (480, 360), (200, 150)):
+                scaled = img if size is None else cv2.resize(img, size)
+                kernel, twin = _both(scaled)
+                np.testing.assert_array_equal(kernel, twin)
+                found += int(np.isfinite(kernel[:, 0]).sum())
+    assert found > 50
+    rng = np.random.default_rng(5)
+    for _ in range(6):  # many equal components: the tie rule
+        image = np.full((240, 320, 3), 128, np.uint8)
+        for _ in range(80):
+            y, x = rng.integers(0, 238), rng.integers(0, 318)
+            image[y : y + rng.integers(1, 3), x : x + rng.integers(1, 3)] = MARKER_RGB["hand"]
+        np.testing.assert_array_equal(*_both(image))
+
+
+def test_the_numpy_twin_with_many_classes_and_none_present():
+    """More than 8 classes (wider bit tables) and a frame without any class pixel."""
+    rng = np.random.default_rng(6)
+    image = rng.integers(0, 256, (120, 160, 3), np.uint8)
+    many = tuple(
+        ColourClass(f"c{k}", (0, 255), (8 * k, 8 * k + 20), (0, 255), min_area=3) for k in range(20)
+    )
+    kernel, twin = _both(image, many)
+    np.testing.assert_array_equal(kernel, twin)
+    assert np.isfinite(kernel).any()
+    flat = np.full((40, 50, 3), 128, np.uint8)
+    assert np.isnan(detect_markers(flat, compiled=False)).all()

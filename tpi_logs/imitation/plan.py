@@ -30,7 +30,7 @@ from tpi_logs.choices import (
     Route,
 )
 from tpi_logs.choices import check as check_choice
-from tpi_logs.compiled import ready
+from tpi_logs.compiled import numpy_only, ready
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation import fast
 from tpi_logs.imitation.adjust import (
@@ -616,7 +616,7 @@ def _solve(
     paths, lengths = padded[0], padded[1]
     m, d = paths.shape[2:]
     numpy = (tasks, results, padded, lam, kernel, radius, grid, method, displacement)
-    if not (core and _FAST and method == "dp" and np.isfinite(lam) and lam >= 0):
+    if not (core and _FAST and method == "dp" and np.isfinite(lam) and lam >= 0) or numpy_only():
         return _solve_numpy(*numpy)
     check_cloud(radius, grid, d)
     # Until the kernels are compiled, small work runs their plain-Python twin (the same bits,

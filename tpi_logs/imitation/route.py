@@ -109,9 +109,24 @@ def _dp_numpy(first, base, valid, offsets, order, lengths) -> tuple[np.ndarray, 
     ends = np.maximum(np.minimum(lengths, p), 2) - 1
     cost = first[rows[:, None], cells[:, 1]] + pad[:, 1]
     back = np.zeros((N, p, width), np.int64)
+    # |a - b|² = |a|² - 2 a·b + |b|² with a, b taken from step - 1's base: small integers and
+    # multiples of QUANTUM, so every term is exact and equals the difference form bit for bit,
+    # without the (N, w', w, d) differences; a path too large for that takes the difference form
+    half = int(np.abs(offsets).max(initial=0))
+    jump = int(np.abs(np.diff(base, axis=1)).max(initial=0)) + half
+    bound = float(first.max(initial=0.0)) + (p + 3) * base.shape[-1] * (jump + half) ** 2
+    product = bound < 2.0**32
     for step in range(2, int(ends.max()) + 1):
-        gap = where[:, step, None, :, :] - where[:, step - 1, :, None, :]  # (N, w', w, d)
-        terms = cost[:, :, None] + (gap * gap).sum(-1)  # (N, w', w)
+        if product:
+            ref = base[:, step - 1, None, :]
+            a, b = where[:, step - 1] - ref, where[:, step] - ref  # (N, w', d), (N, w, d)
+            terms = np.matmul(a, b.swapaxes(1, 2))  # (N, w', w)
+            terms *= -2.0
+            terms += (cost + _norm2(a))[:, :, None]
+            terms += _norm2(b)[:, None, :]
+        else:
+            gap = where[:, step, None, :, :] - where[:, step - 1, :, None, :]  # (N, w', w, d)
+            terms = cost[:, :, None] + (gap * gap).sum(-1)  # (N, w', w)
         arg = terms.argmin(1)
         new = np.take_along_axis(terms, arg[:, None], 1)[:, 0] + pad[:, step]
         live = (step <= ends)[:, None]

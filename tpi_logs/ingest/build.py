@@ -154,16 +154,18 @@ def read_log(
     progress: Callable[[int, int], None] | None = None,
     essential: Collection[str] | None = None,
     max_pairs: int | None = None,
+    compiled: bool | None = None,
 ) -> Reading:
     """Discover, stream and reduce one log; ``progress(done, total)`` counts messages.
 
     ``essential`` markers (all when None) must be found; see ``track_of``. ``max_pairs`` reads
-    only the first stereo pairs (``info``).
+    only the first stereo pairs (``info``). ``compiled``: markers by the compiled kernel or
+    its numpy twin, the same positions (None: by the log's size, see ``stream.observe``).
     """
     config = config or IngestConfig()
     path = Path(path)
     with threadpool_limits(1, user_api="blas"):  # small products: threads only cost here
-        return _read_log(path, config, progress, essential, max_pairs)
+        return _read_log(path, config, progress, essential, max_pairs, compiled)
 
 
 def _read_log(
@@ -172,6 +174,7 @@ def _read_log(
     progress: Callable[[int, int], None] | None,
     essential: Collection[str] | None,
     max_pairs: int | None,
+    compiled: bool | None,
 ) -> Reading:
     with LogReader(path) as reader:
         streams, files = select_streams(reader, config)
@@ -185,6 +188,7 @@ def _read_log(
             progress=report,
             max_pairs=max_pairs,
             calibration=given,
+            compiled=compiled,
         )
     names = config.stream.marker_names
     track, warnings = track_of(

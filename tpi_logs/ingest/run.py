@@ -60,7 +60,8 @@ def _read(
         kind, labels = log_kind(path, config)
         if kind == "task":
             return Outcome(path, SKIPPED, reason=NOT_A_DEMONSTRATION, labels=labels)
-        return template_of(read_log(path, config, progress=progress))
+        # many frames: the compiled marker kernel repays its loading
+        return template_of(read_log(path, config, progress=progress, compiled=True))
     except Exception as exc:  # a damaged file can break a decoder in ways nobody planned for
         return Outcome(path, FAILED, reason=failure_reason(exc))
 

@@ -38,12 +38,18 @@ from tpi_logs.logs.compressed import MAX_IMAGE_SIZE
 from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration, hand_index
+from tpi_logs.vision import blobs
 from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, detect_markers
 from tpi_logs.vision.units import scaled_px
 
 LOOKERS = min(2, os.cpu_count() or 1)
 """Threads that decode, hash and search frames beside the reading thread (0: all in one)."""
 _AHEAD = 6  # stereo pairs in flight at most: memory stays flat on any log
+TWIN_FRAMES = 200
+"""Image frames up to which a log's markers are found by the kernel's numpy twin (the same
+positions, ``vision.blobs_numpy``) unless the kernel is loaded already: for a short log
+numba's import and the kernel's loading (~0.7 s of CPU) cost more than the twin's extra few
+ms per frame."""
 _STAMPED = 12
 """Bytes of a serialised message up to the end of its header stamp (CDR: the encapsulation and
 the stamp; ROS 1: seq and the stamp): a CameraInfo whose bytes after them equal the first's is
@@ -152,8 +158,10 @@ class _Pass:
         options: StreamOptions,
         clock: str,
         calibration: StereoCalibration | None = None,
+        compiled: bool = True,
     ) -> None:
         self.reader, self.streams, self.options = reader, streams, options
+        self.compiled = compiled  # markers by the compiled kernel, else by its numpy twin
         self.clock = clock  # "header" or "log"
         self.last: dict[str, int] = {}  # per topic, the stamp of its latest frame
         self.path = reader.path
@@ -356,7 +364,8 @@ class _Pass:
                 images[cam] = LogError(self.path, str(exc))
         if self.tracking or any(isinstance(i, LogError) for i in images.values()):
             return images, {}, []
-        found = {cam: detect_markers(images[cam], self.options.classes) for cam in CAMERAS}
+        classes, compiled = self.options.classes, self.compiled
+        found = {cam: detect_markers(images[cam], classes, compiled=compiled) for cam in CAMERAS}
         return images, found, [_digest(topic, raw) for topic, raw in raws]
 
     def _checked(
@@ -477,6 +486,7 @@ def observe(
     progress: Callable[[int], None] | None = None,
     max_pairs: int | None = None,
     calibration: StereoCalibration | None = None,
+    compiled: bool | None = None,
 ) -> Observations:
     """Stream the log once and collect its ``Observations``; ``progress(n)`` after n messages.
 
@@ -485,15 +495,23 @@ def observe(
     pair some frames but leave most of both cameras' unpaired, the log time is tried too and
     kept only if it pairs more. ``max_pairs`` stops after that many stereo pairs (``info``'s
     look at the first frames). ``calibration`` (from files) replaces the log's CameraInfo.
+    ``compiled`` chooses the marker kernel (True) or its numpy twin (False), which find the
+    same positions; None: the twin for a log of at most ``TWIN_FRAMES`` image frames (or
+    ``max_pairs`` pairs) unless the kernel is loaded already.
     """
     options = options or StreamOptions()
+    if compiled is None:
+        frames = sum(reader.topics[c.image].count for c in streams.cameras.values() if c.image)
+        if max_pairs is not None:
+            frames = min(frames, 2 * max_pairs)
+        compiled = frames > TWIN_FRAMES or blobs.loaded()
     try:
-        run = _Pass(reader, streams, options, "header", calibration)
+        run = _Pass(reader, streams, options, "header", calibration, compiled)
         return _observe(run, progress, max_pairs)
     except _HeaderStampsError as bad:
         why, by_header = str(bad), bad.observations
     try:
-        run = _Pass(reader, streams, options, "log", calibration)
+        run = _Pass(reader, streams, options, "log", calibration, compiled)
         observations = _observe(run, progress, max_pairs)
     except LogError:
         if by_header is None:

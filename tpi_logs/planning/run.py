@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +21,11 @@ from tpi_logs.planning.task import PlanOptions, TaskPlan, plan_task
 from tpi_logs.planning.writeback import check_output, default_output, write_planned_log
 from tpi_logs.store import TemplateStore
 from tpi_logs.template import Labels, Scene, Template
+
+FEW_PLANS = 8
+"""Templates planned (``top``, ``fuse``) up to which a call plans on the numpy path: the plans
+there (the compiled kernels' oracle: the same routes, coordinates within 1e-9) cost less than
+numba's import and loading the kernels (~0.5 s of CPU)."""
 
 
 @dataclass
@@ -90,14 +96,18 @@ def run_plan(
     options.check()
     out_path = Path(out_path) if out_path is not None else default_output(task_path)
     check_output(task_path, out_path, force=force)
-    compiled.ready()  # the planner's kernels load from numba's cache while the task is read
+    few = max(options.top, options.fuse) <= FEW_PLANS
+    if not few:
+        compiled.ready()  # the planner's kernels load from numba's cache while the task is read
     clock = time.perf_counter()
     templates = load_templates(Path(store_path), template_id)
     task = read_task(task_path, config)
     reading = time.perf_counter() - clock
-    compiled.ready(wait=True)  # one plan, made by the kernels whatever the load
+    if not few:
+        compiled.ready(wait=True)  # the plans made by the kernels whatever the load
     try:
-        plan = plan_task(task.scene, templates, options, t_start=task.t_start, human=task.human)
+        with compiled.numpy_paths() if few else nullcontext():
+            plan = plan_task(task.scene, templates, options, t_start=task.t_start, human=task.human)
     except NoTemplateError as exc:  # name the task: the store is named where it is the cause
         raise NoTemplateError(f"{task_path}: {exc}") from None
     plan.warnings[:0] = task.notes

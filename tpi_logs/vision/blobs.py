@@ -10,19 +10,28 @@ scan: the earliest block in raster order). The centroid follows ``markers``' mod
 step by step, with numpy's orders where they are cheap to keep (column means, median, linear
 percentile); sums and dot products run in plain order, so positions agree with the same
 arithmetic written as numpy calls to about 1e-12 px.
+
+The kernels are made on first use (numba is not imported before): ``blobs_numpy.detect`` is the
+same detection as numpy and OpenCV calls, the same bits, for a process that looks at a few
+frames only.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from tpi_logs.compiled import compiled
+from tpi_logs.compiled import Deferred, compiled
 
 MAX_CLASSES = 64
 """Colour classes one frame pass can tell apart (bits of a uint64)."""
 
 
-@compiled(inline="always")
+def loaded() -> bool:
+    """True once this process has made the kernels (imported numba, loaded or compiled them)."""
+    return not isinstance(detect, Deferred)
+
+
+@compiled(defer=True, inline="always")
 def _bits(r: int, g: int, b: int, luts: np.ndarray) -> np.uint64:
     """Class bits of one RGB pixel: OpenCV's 8-bit ``RGB2YUV`` (14-bit fixed point), then the
     three tables."""
@@ -33,7 +42,7 @@ def _bits(r: int, g: int, b: int, luts: np.ndarray) -> np.uint64:
     return luts[0, y] & luts[1, u] & luts[2, v]
 
 
-@compiled
+@compiled(defer=True)
 def class_bits(rgb: np.ndarray, luts: np.ndarray) -> np.ndarray:
     """``(H, W)`` uint64 class bits of an RGB frame ``(H, W, 3)`` uint8 (see the module text)."""
     height, width = rgb.shape[0], rgb.shape[1]
@@ -45,7 +54,7 @@ def class_bits(rgb: np.ndarray, luts: np.ndarray) -> np.ndarray:
     return out
 
 
-@compiled
+@compiled(defer=True)
 def _sift(values: np.ndarray, root: int, end: int) -> None:
     while 2 * root + 1 <= end:
         child = 2 * root + 1
@@ -57,7 +66,7 @@ def _sift(values: np.ndarray, root: int, end: int) -> None:
         root = child
 
 
-@compiled
+@compiled(defer=True)
 def _sort(values: np.ndarray) -> None:
     """Sort ``values`` in place (heapsort: a few lines for numba to compile; ``np.sort`` takes
     seconds)."""
@@ -69,7 +78,7 @@ def _sort(values: np.ndarray) -> None:
         _sift(values, 0, end - 1)
 
 
-@compiled
+@compiled(defer=True)
 def _median(values: np.ndarray) -> float:
     """numpy's median of a 1-D array (sorted in place)."""
     _sort(values)
@@ -79,7 +88,7 @@ def _median(values: np.ndarray) -> float:
     return (values[n // 2 - 1] + values[n // 2]) / 2.0
 
 
-@compiled
+@compiled(defer=True)
 def _percentile(values: np.ndarray, q: float) -> float:
     """numpy's default (linear) percentile of a 1-D array (sorted in place), its interpolation
     formula included."""
@@ -93,7 +102,7 @@ def _percentile(values: np.ndarray, q: float) -> float:
     return a + (b - a) * t
 
 
-@compiled
+@compiled(defer=True)
 def _dilate(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     """Binary dilation by a symmetric odd kernel, pixels outside the mask ignored (cv2.dilate)."""
     h, w = mask.shape
@@ -115,7 +124,7 @@ def _dilate(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     return out
 
 
-@compiled
+@compiled(defer=True)
 def _on_reference_grid(
     core: np.ndarray,
     xa: int,
@@ -157,7 +166,7 @@ def _on_reference_grid(
     return support, outer
 
 
-@compiled
+@compiled(defer=True)
 def _centroid(
     rgb: np.ndarray,
     core: np.ndarray,
@@ -243,7 +252,7 @@ def _centroid(
     return sx / total, sy / total
 
 
-@compiled(error_model="numpy")
+@compiled(defer=True, error_model="numpy")
 def detect(
     rgb: np.ndarray,
     luts: np.ndarray,

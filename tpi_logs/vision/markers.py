@@ -23,7 +23,7 @@ import numpy as np
 
 from tpi_logs.errors import TpiError
 from tpi_logs.template import MARKER_RGB, MARKERS
-from tpi_logs.vision import blobs
+from tpi_logs.vision import blobs, blobs_numpy
 from tpi_logs.vision.units import odd_kernel, pixel_scale
 
 _RGB_TO_YUV = np.array(
@@ -119,14 +119,20 @@ def _pad(scale: float) -> int:
 
 
 def detect_markers(
-    image_rgb: np.ndarray, classes: tuple[ColourClass, ...] = DEFAULT_MARKER_CLASSES
+    image_rgb: np.ndarray,
+    classes: tuple[ColourClass, ...] = DEFAULT_MARKER_CLASSES,
+    *,
+    compiled: bool = True,
 ) -> np.ndarray:
     """Raw-pixel positions ``(m, 2)`` of the markers of ``classes`` in one RGB frame; NaN if absent.
 
     The largest connected component (8-connected) of each class with at least ``min_area``
     pixels is the marker. All classes are found in one compiled pass over the frame (per-channel
     lookup tables), components are labelled only inside each class's bounding box: see
-    ``tpi_logs.vision.blobs``.
+    ``tpi_logs.vision.blobs``. ``compiled=False`` runs its numpy twin instead
+    (``blobs_numpy``: the same positions, bit for bit; ~5x the kernel's time per frame, but
+    neither numba's import nor the kernel's loading, ~0.7 s of CPU, which a few frames do not
+    repay).
     Sizes (margins, ``min_area``) are reference pixels, scaled to the image (``vision.units``).
     """
     image_rgb = np.asarray(image_rgb)
@@ -139,7 +145,8 @@ def detect_markers(
     scale = pixel_scale(image_rgb.shape[1], image_rgb.shape[0])
     if scale != 1.0:
         areas = np.ceil(areas * scale**2).astype(np.int64)
-    return blobs.detect(
+    detect = blobs.detect if compiled else blobs_numpy.detect
+    return detect(
         image_rgb, luts, areas, _RGB_TO_YUV, _YUV_WEIGHTS, _SUPPORT_KERNEL, _RING_KERNEL,
         _pad(scale), _FULL_PERCENTILE, float(scale),
     )  # fmt: skip
