@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import tpi
+from tests.cli import tpi, tpi_process
 from tpi_logs.logs import LogReader, LogWriter
 from tpi_logs.store import TemplateStore
 
@@ -84,12 +84,11 @@ def test_plan_loads_neither_numba_nor_scipy_nor_pydantic(
 ) -> None:
     """A short plan pays for none of them (``-X importtime`` lists every module imported)."""
     out = tmp_path / "out.mcap"
+    task = samples["task_exp5_subj02.mcap"]
     for space in ("image", "world"):
-        result = subprocess.run(
-            [sys.executable, "-X", "importtime", "-m", "tpi_logs", "plan", "--task",
-             samples["task_exp5_subj02.mcap"], "--store", store, "--out", out, "--force",
-             "--space", space],
-            capture_output=True, text=True, timeout=180,
+        result = tpi_process(
+            "plan", "--task", task, "--store", store, "--out", out, "--force", "--space", space,
+            env={"PYTHONPROFILEIMPORTTIME": "1"},
         )  # fmt: skip
         assert result.returncode == 0, result.stderr
         assert f"wrote {out}" in result.stdout

@@ -279,6 +279,7 @@ def _quick_options(lam, kernel, displacement, adjust, route, max_iterations) -> 
     """Whether the options are valid ones the compiled core plans without IPA."""
     return (
         _FAST
+        and not numpy_only()
         and route == "dp"
         and kernel in KERNELS
         and displacement in DISPLACEMENTS
