@@ -7,17 +7,26 @@ until it finishes, callers run the kernels' plain-Python twins (same results) or
 is large, wait for them with ``ready(wait=True)``. ``compiled(defer=True)`` kernels do not even
 import numba until that thread (or a first call) needs them. Inside ``numpy_paths()`` nothing
 is compiled or loaded: callers take their numpy paths (the kernels' oracles), for work too
-small to repay numba's import and cache loading.
+small to repay numba's import and cache loading. One process at a time compiles (a file lock,
+:func:`compile_lock`): several commands or workers started on a cold cache wait for the first
+instead of each compiling the same kernels, and then load them from the cache.
 """
 
 from __future__ import annotations
 
 import contextvars
 import os
+import tempfile
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no lock, each process compiles for itself
+    fcntl = None  # type: ignore[assignment]
 
 
 def compiled(func: Callable[..., Any] | None = None, *, defer: bool = False, **options: Any) -> Any:
@@ -143,16 +152,47 @@ def ready(*, wait: bool = False) -> bool:
     return done.is_set()
 
 
-def _warm_up(done: threading.Event) -> None:
-    """Run every registered warm-up (also those registered meanwhile), then set ``done``."""
+def lock_path() -> Path:
+    """The file whose lock a compiling process holds: in ``NUMBA_CACHE_DIR`` when set, else in
+    the temporary folder, one per user."""
+    folder = os.environ.get("NUMBA_CACHE_DIR") or tempfile.gettempdir()
+    return Path(folder) / f"tpi-logs-compile-{os.getuid()}.lock"
+
+
+@contextmanager
+def compile_lock() -> Iterator[None]:
+    """Hold the machine-wide compile lock (waiting for another process that holds it); where the
+    lock file cannot be made, go on without it."""
+    path = lock_path()
+    if fcntl is None:
+        yield
+        return
     try:
-        i = 0
-        while True:
-            with _lock:
-                if i >= len(_warmers):
-                    break
-                func = _warmers[i]
-            func()
-            i += 1
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle = open(path, "a")  # noqa: SIM115 - closed below, after the lock is released
+    except OSError:
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _warm_up(done: threading.Event) -> None:
+    """Run every registered warm-up (also those registered meanwhile) under the compile lock,
+    then set ``done``."""
+    try:
+        with compile_lock():
+            i = 0
+            while True:
+                with _lock:
+                    if i >= len(_warmers):
+                        break
+                    func = _warmers[i]
+                func()
+                i += 1
     finally:
         done.set()
