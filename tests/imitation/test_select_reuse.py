@@ -11,8 +11,18 @@ import numpy as np
 import pytest
 
 from tests.factories import similarity, task_scene, template_of, template_scene
-from tpi_logs.imitation.correspond import correspond, distinct_pairs, match_descriptors, matchable
+from tpi_logs import compiled
+from tpi_logs.imitation.correspond import (
+    Correspondence,
+    _distinct_pairs,
+    correspond,
+    distinct_pairs,
+    match_descriptors,
+    matchable,
+)
+from tpi_logs.imitation.correspond_kernels import distinct_mask, layout_rows
 from tpi_logs.imitation.select import (
+    _layout_rows,
     _spread,
     layout_bending,
     layout_bendings,
@@ -141,3 +151,43 @@ def test_sides_of_another_camera_are_refused(scenes):
     left = matchable(tasks[0], "left")
     with pytest.raises(ValueError, match="sides of the left"):
         correspond(templates[0].scene, tasks[0], "right", sides=(left, left))
+
+
+def test_compiled_near_twins_and_layout_rows_are_the_numpy_ones(scenes):
+    """``correspond_kernels`` against the numpy code they replace once compiled: random points
+    on a grid (exact twins and ties), and the layout rows of real correspondences."""
+    compiled.ready(wait=True)
+    rng = np.random.default_rng(11)
+    for k in [1, 2, 7, 30, 90]:
+        for d in (2, 3):
+            a = np.round(rng.uniform(0, 6, size=(k, d)), 1)
+            b = a + np.round(rng.normal(0, 0.8, size=(k, d)), 1)
+            for tol in (0.5, 1.0, 2.0):
+                want = _distinct_pairs(a, b, tol)
+                np.testing.assert_array_equal(distinct_mask(a, b, tol), want)
+                np.testing.assert_array_equal(distinct_pairs(a, b, tol), want)
+            roles = rng.choice(np.array([1, 2, 7], np.uint8), size=k)
+            index = np.where(rng.uniform(size=k) < 0.2, -1, np.arange(k)).astype(np.int64)
+            corr = Correspondence("left", a, b, roles, index, index, np.zeros(k, bool))
+            for per_role in (1, 4, 50):
+                np.testing.assert_array_equal(
+                    layout_rows(index, roles, a, per_role),
+                    np.concatenate(
+                        [np.flatnonzero(index < 0)]
+                        + [
+                            np.flatnonzero((index >= 0) & (roles == r))[
+                                _spread(a[(index >= 0) & (roles == r)], per_role)
+                            ]
+                            for r in np.unique(roles[index >= 0])
+                        ]
+                    ),
+                )
+            np.testing.assert_array_equal(layout_rows(index, roles, a, 4), _layout_rows(corr))
+    templates, tasks = scenes
+    for template in templates:
+        for task in tasks:
+            corr = correspond(template.scene, task, "left", markers=template.marker_names)
+            np.testing.assert_array_equal(
+                layout_rows(corr.template_index, corr.roles, corr.template_points, 4),
+                _layout_rows(corr),
+            )

@@ -23,7 +23,9 @@ from typing import Any, Literal
 import cv2
 import numpy as np
 
+from tpi_logs import compiled
 from tpi_logs.errors import InvalidArgumentError, NoTemplateError
+from tpi_logs.imitation.correspond_kernels import distinct_mask
 from tpi_logs.template import CAMERAS, MARKERS, Features, Role, Scene, hand_index
 from tpi_logs.vision.stereo import stereo_match, triangulate
 
@@ -620,7 +622,19 @@ def _layout(
 
 
 def distinct_pairs(template_points: np.ndarray, task_points: np.ndarray, tol: float) -> np.ndarray:
-    """Mask keeping each pair unless its template or task point is within ``tol`` of a kept one."""
+    """Mask keeping each pair unless its template or task point is within ``tol`` of a kept one.
+
+    Compiled (``correspond_kernels.distinct_mask``, the same decisions) once the kernels are
+    ready, numpy until then."""
+    a = np.asarray(template_points, dtype=np.float64)
+    b = np.asarray(task_points, dtype=np.float64)
+    if len(a) and compiled.ready():
+        return distinct_mask(np.ascontiguousarray(a), np.ascontiguousarray(b), float(tol))
+    return _distinct_pairs(a, b, tol)
+
+
+def _distinct_pairs(template_points: np.ndarray, task_points: np.ndarray, tol: float) -> np.ndarray:
+    """``distinct_pairs`` in numpy: the distance matrices, then the greedy pass."""
     n = len(template_points)
     if n == 0:
         return np.zeros(0, dtype=bool)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tpi_logs import compiled
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation.correspond import (
     EVIDENCE,
@@ -21,6 +22,7 @@ from tpi_logs.imitation.correspond import (
     matchable,
     weakest,
 )
+from tpi_logs.imitation.correspond_kernels import layout_rows
 from tpi_logs.imitation.warp import fit_warp, fit_warps
 from tpi_logs.template import CAMERAS, Scene, Template
 
@@ -228,14 +230,27 @@ def layout_bendings(corrs: Sequence[Correspondence]) -> list[float]:
 
 
 def _layout_pairs(corr: Correspondence) -> tuple[np.ndarray, np.ndarray]:
-    """The control pairs of the layout warp: the start pairs, then per role the spread ones."""
+    """The control pairs of the layout warp: the start pairs, then per role the spread ones
+    (compiled, ``correspond_kernels.layout_rows``, once the kernels are ready: the same rows)."""
+    points, roles, index = corr.template_points, corr.roles, corr.template_index
+    if (
+        points.dtype == np.float64 and roles.dtype == np.uint8 and index.dtype == np.int64
+        and compiled.ready()
+    ):  # fmt: skip
+        sel = layout_rows(index, roles, np.ascontiguousarray(points), LAYOUT_PAIRS)
+    else:
+        sel = _layout_rows(corr)
+    return corr.template_points[sel], corr.task_points[sel]
+
+
+def _layout_rows(corr: Correspondence) -> np.ndarray:
+    """``_layout_pairs``'s rows in numpy."""
     feature = corr.template_index >= 0
     rows = [np.flatnonzero(~feature)]
     for role in np.unique(corr.roles[feature]):
         group = np.flatnonzero(feature & (corr.roles == role))
         rows.append(group[_spread(corr.template_points[group], LAYOUT_PAIRS)])
-    sel = np.concatenate(rows)
-    return corr.template_points[sel], corr.task_points[sel]
+    return np.concatenate(rows)
 
 
 def _spread(points: np.ndarray, n: int) -> np.ndarray:
