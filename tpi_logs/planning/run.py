@@ -11,6 +11,8 @@ from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from threadpoolctl import threadpool_limits
+
 from tpi_logs import compiled
 from tpi_logs.errors import NoTemplateError
 from tpi_logs.ingest.build import SceneWarning, read_scene
@@ -90,7 +92,25 @@ def run_plan(
     force: bool = False,
     config: IngestConfig | None = None,
 ) -> PlanRun:
-    """Plan ``task_path`` from the store and write the planned log (see ``tpi-logs plan``)."""
+    """Plan ``task_path`` from the store and write the planned log (see ``tpi-logs plan``).
+
+    Its linear algebra (matrices of a few hundred entries a side) runs on one BLAS thread:
+    OpenBLAS's threads cost more than they save there (an eigen-decomposition of 63 x 63:
+    ~0.5 ms of CPU on one thread, ~40 ms with two on a busy machine).
+    """
+    with threadpool_limits(1, user_api="blas"):
+        return _run_plan(task_path, store_path, options, template_id, out_path, force, config)
+
+
+def _run_plan(
+    task_path: Path,
+    store_path: Path,
+    options: PlanOptions | None,
+    template_id: str | None,
+    out_path: Path | None,
+    force: bool,
+    config: IngestConfig | None,
+) -> PlanRun:
     task_path = Path(task_path)
     options = options or PlanOptions()
     options.check()

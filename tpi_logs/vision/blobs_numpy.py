@@ -158,11 +158,9 @@ def _centroid(
     is_core, is_support, is_foreign = core != 0, support != 0, foreign
     n_core = int(is_core.sum())
     inner = patch[is_core]  # (n_core, 3), raster order
-    marker = np.array([_total(inner[:, c]) for c in range(3)]) / n_core
+    marker = np.cumsum(inner, axis=0)[-1] / n_core
     ring = patch[~is_core & (outer != 0) & ~is_support & ~is_foreign]
-    background = np.zeros(3)
-    if len(ring):
-        background = np.array([np.median(ring[:, c]) for c in range(3)])
+    background = np.median(ring, axis=0) if len(ring) else np.zeros(3)
     direction = marker - background
     norm = direction[0] * direction[0] + direction[1] * direction[1] + direction[2] * direction[2]
     if norm < 1e-6:
