@@ -356,10 +356,17 @@ def test_the_python_twin_of_the_kernels_gives_the_same_bits(d: int) -> None:
     shift_of = np.array([-1, 0, -1, 0])
     starts = np.full((n, 2, d), np.nan)
     starts[2, 1] = items[2][2][0]
-    for lam, linear in ((0.0, False), (0.3, True)):
+    shared = np.array([0, 1, 1, 2])  # items 1 and 2: one template, two tasks
+    paths[2], src[2], lengths[2], counts[2] = paths[1], src[1], lengths[1], counts[1]
+    for lam, linear, blend, template_of in (
+        (0.0, False, None, None),
+        (0.3, True, None, None),
+        (0.0, False, np.ones(n, np.int64), shared),
+    ):
         args = (paths, lengths, src, dst, counts, shifts, shift_of, starts, lam, linear)
-        quick = fast.solve(*args, 2 * unit, unit)
-        slow = fast.solve(*args, 2 * unit, unit, compiled=False)
+        options = dict(blend_of=blend, template_of=template_of)
+        quick = fast.solve(*args, 2 * unit, unit, **options)
+        slow = fast.solve(*args, 2 * unit, unit, compiled=False, **options)
         assert quick["ok"].all()
         for name in fast.FIELDS:
             np.testing.assert_array_equal(quick[name], slow[name], err_msg=name)
@@ -415,3 +422,42 @@ def _plan_paths(paths, points, tasks) -> list[np.ndarray]:
     plans = imitate_batch(paths, points, tasks)
     assert len(started) == 1  # the child split the batch too
     return [p.path for p in plans]
+
+
+@pytest.mark.parametrize("d", [2, 3])
+@pytest.mark.parametrize("displacement", ["warp", "blend"])
+def test_items_sharing_a_template_give_the_bits_of_copies(monkeypatch, d, displacement) -> None:
+    """A batch whose items share template arrays (as a study's row does) does the template's
+    work once per run of equal items: the plans are bit for bit those of a batch of copies, and
+    equal the numpy path's. Runs interleave (A A B A B B), a template is degenerate, and items
+    have 1 or 3 markers."""
+    rng = np.random.default_rng(40 + d)
+    unit = 1.0 if d == 2 else 1e-3
+    for m in (1, 3):
+        a = problem(rng, d, m, 45, 7, unit)
+        b = problem(rng, d, m, 30, d + 2, unit)
+        line = np.outer(np.linspace(0, 1, d + 2), np.arange(1, d + 1)) * 100 * unit  # collinear
+        templates = [a, a, b, a, b, b, (a[0], line, line), (a[0], line, line), a]
+        tasks = [problem(rng, d, m, 5, len(t[1]), unit)[2] for t in templates]
+        options = dict(displacement=displacement, radius=2 * unit, grid=unit)
+        shared = imitate_batch(
+            [t[0] for t in templates], [t[1] for t in templates], tasks, **options
+        )
+        copies = imitate_batch(
+            [t[0].copy() for t in templates], [t[1].copy() for t in templates], tasks, **options
+        )
+        for x, y in zip(shared, copies, strict=True):
+            np.testing.assert_array_equal(x.path, y.path)
+            np.testing.assert_array_equal(x.mapped, y.mapped)
+            np.testing.assert_array_equal(x.cost, y.cost)
+            assert x.bending_energy == y.bending_energy and x.warnings == y.warnings
+            for name in ("centre", "control", "weights", "affine"):
+                np.testing.assert_array_equal(getattr(x.warp, name), getattr(y.warp, name))
+        quick, slow, _ = both(
+            monkeypatch,
+            lambda templates=templates, tasks=tasks, options=options: imitate_batch(
+                [t[0] for t in templates], [t[1] for t in templates], tasks, **options
+            ),
+        )
+        for x, y in zip(quick, slow, strict=True):
+            assert_same(x, y)

@@ -57,6 +57,7 @@ def solve(
     grid: float,
     *,
     blend_of: np.ndarray | None = None,
+    template_of: np.ndarray | None = None,
     compiled: bool = True,
 ) -> Solution:
     """Plan a padded batch with the ``"dp"`` route.
@@ -77,6 +78,10 @@ def solve(
     blend_of : ndarray, shape (n,), optional
         1 where the kernel computes item b's ``"blend"`` correction (``warp.blend_correction``
         of its warp) and adds it to the warped path before any shift.
+    template_of : ndarray, shape (n,), optional
+        Consecutive items with the same value >= 0 have the same template path, template
+        control points and length (the caller's promise): the kernel does their template's
+        work once (the same numbers). Default: every item its own.
     compiled : bool
         Run the numba kernel (else its plain-Python twin, slow but giving the same bits, for
         when the kernel is not compiled yet).
@@ -120,6 +125,7 @@ def solve(
         _contiguous(np.zeros(n, np.int64) if blend_of is None else blend_of, np.int64),
         float(BLEND_RATE),
         float(BLEND_WIDTH),
+        _contiguous(np.full(n, -1, np.int64) if template_of is None else template_of, np.int64),
     )
     if not compiled:
         kernels.python_twin().plan_kernel(*out, 0, n, *args)

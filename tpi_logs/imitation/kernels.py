@@ -213,10 +213,15 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
 def plan_kernel(  # pragma: no cover - compiled
     reals, tracks, base, valid, lo, hi, paths, lengths, sources, targets, counts, shifts,
     shift_of, starts, lam, linear, room, grid, grid2, offsets, order, blend_of, blend_rate,
-    blend_width,
+    blend_width, template_of,
 ):  # fmt: skip
     """``solve``'s kernel for items ``lo`` to ``hi`` - 1 (two threads take disjoint ranges);
     ``room`` is the squared radius in grid steps (times 1 + 1e-12).
+
+    Consecutive items with the same ``template_of`` (>= 0; the caller's promise that their
+    template paths and control points are the same) share what depends on the template alone:
+    the fit's elimination (``gauss_lu``), the kernel values of the path points (``warp_point``)
+    and the blend weights (``blend_weights``); the same numbers, computed once.
 
     It writes into four zeroed arrays (``fast.Solution``): ``reals`` (n, 2d + 3 + (2K + d)d + m)
     each item's warp, cost and ok flag, ``tracks`` (3, n, P, m, d) the warped paths, the routes
@@ -237,8 +242,17 @@ def plan_kernel(  # pragma: no cover - compiled
     x = np.empty(d)
     half = -offsets[0, 0]
     sq = np.empty((d, 2 * half + 1))
+    piv = np.empty(K + d + 1, np.int64)
+    mult = np.empty((K + d + 1, K + d + 1))
+    memo = np.zeros(2)  # the prepared template's scale and whether it is regular
+    centre_t = np.empty(d)
+    control_t = np.empty((K, d))
+    phis = np.empty((P, m, K))
+    weights_t = np.empty((m, 2, P))
+    fitted_t = warped_t = blended_t = -1  # the template each cache holds
     for b in range(lo, hi):
         k = counts[b]
+        t = template_of[b]
         row = reals[b]
         centre_b = row[:d]
         control_b = row[d + 1 : d + 1 + K * d].reshape((K, d))
@@ -246,24 +260,37 @@ def plan_kernel(  # pragma: no cover - compiled
         at = d + 1 + 2 * K * d
         affine_b = row[at : at + (d + 1) * d].reshape((d + 1, d))
         at += (d + 1) * d
+        fresh = t < 0 or t != fitted_t
+        fitted_t = t
         s, e, fitted = fit_one(
-            sources[b], targets[b], k, lam, linear, centre_b, control_b, weights_b, affine_b,
-            system, rhs, phi,
+            sources[b], targets[b], k, lam, linear, centre_t, control_t, weights_b, affine_b,
+            system, rhs, phi, piv, mult, memo, fresh,
         )  # fmt: skip
         if not fitted:
             continue
+        centre_b[:] = centre_t
+        control_b[:k] = control_t[:k]
         row[d], row[at] = s, e  # scale, bending energy
         p = min(lengths[b], P)
         good = True
         mapped_b = mapped[b]
-        for mk in range(m):
-            base_r, valid_r = base[b, mk], valid[b, mk]
+        fresh = t < 0 or t != warped_t
+        warped_t = t
+        for mk in range(m):  # every marker's warp first: the kernel values are then all known
             for step in range(p):
                 for a in range(d):
                     x[a] = (paths[b, step, mk, a] - centre_b[a]) / s
-                warp_point(x, control_b, weights_b, affine_b, k, linear, mapped_b, step, mk)
+                warp_point(
+                    x, control_b, weights_b, affine_b, k, linear, mapped_b, step, mk, phis, fresh
+                )
+        if blend_of[b] and (t < 0 or t != blended_t):
+            blended_t = t
+            for mk in range(m):
+                blend_weights(paths[b], p, mk, blend_rate, blend_width, weights_t[mk])
+        for mk in range(m):
+            base_r, valid_r = base[b, mk], valid[b, mk]
             if blend_of[b]:
-                blend_row(paths[b], mapped_b, correction[b], p, mk, blend_rate, blend_width)
+                blend_apply(paths[b], mapped_b, correction[b], p, mk, weights_t[mk])
             for step in range(p):
                 if shift_of[b] >= 0:
                     for a in range(d):
@@ -303,10 +330,51 @@ def phi_of(sq, linear):  # pragma: no cover - compiled
 
 
 @compiled(defer=True)
-def fit_one(src, dst, k, lam, linear, centre, x, w, aff, system, rhs, phi):  # pragma: no cover
+def fit_one(  # pragma: no cover - compiled
+    src, dst, k, lam, linear, centre, x, w, aff, system, rhs, phi, piv, mult, memo, fresh
+):  # fmt: skip
     """Fit one regular warp (``warp.fit_warps``): writes ``centre`` (d,), the normalised points
     ``x`` (k, d), ``w`` (k, d) and ``aff`` (d+1, d); returns (scale, bending energy, fitted),
-    fitted False when the points are not surely regular or the system is singular."""
+    fitted False when the points are not surely regular or the system is singular.
+
+    ``fresh`` False reuses the previous call's template work (``centre``, ``x``, ``phi``, the
+    elimination in ``system``, ``piv``, ``mult``; ``memo`` its scale and regularity): the same
+    template points and λ, other task points."""
+    d = src.shape[1]
+    size = k + d + 1
+    if fresh:
+        memo[0] = prepare_fit(src, k, lam, linear, centre, x, system, phi, piv, mult)
+        memo[1] = memo[0] > 0
+    s = memo[0]
+    if not memo[1]:
+        return abs(s), 0.0, False
+    for i in range(size):
+        for a in range(d):
+            rhs[i, a] = dst[i, a] if i < k else 0.0
+    if not gauss_solve(system, rhs, size, piv, mult):
+        return s, 0.0, False
+    for i in range(k):
+        for a in range(d):
+            w[i, a] = rhs[i, a]
+    for r in range(d + 1):
+        for a in range(d):
+            aff[r, a] = rhs[k + r, a]
+    bend = 0.0
+    for a in range(d):
+        for i in range(k):
+            row = 0.0
+            for j in range(k):
+                row += phi[i, j] * w[j, a]
+            bend += w[i, a] * row
+    bend /= s if linear else s**2
+    return s, max(bend, 0.0), True
+
+
+@compiled(defer=True)
+def prepare_fit(src, k, lam, linear, centre, x, system, phi, piv, mult):  # pragma: no cover
+    """The template's part of ``fit_one``: centre, normalised points, regularity, the system of
+    eq (8) and its elimination. Returns the scale, negated when the points are not surely
+    regular or the system is singular."""
     d = src.shape[1]
     for a in range(d):
         total = 0.0
@@ -333,7 +401,7 @@ def fit_one(src, dst, k, lam, linear, centre, x, w, aff, system, rhs, phi):  # p
                 v = x[i, a] - x[j, a]
                 sq += v * v
             if not sq > _REGULAR**2:
-                return s, 0.0, False
+                return -s
     G = np.zeros((d, d))
     for i in range(k):
         for a in range(d):
@@ -350,15 +418,13 @@ def fit_one(src, dst, k, lam, linear, centre, x, w, aff, system, rhs, phi):  # p
         )
         trace = G[0, 0] + G[1, 1] + G[2, 2]
     if not det > _REGULAR**2 * trace**d:
-        return s, 0.0, False
+        return -s
     # The system of eq (8) with λ in normalised units (``warp._solve_tps``).
     lam_n = lam / (s if linear else s**2)
     size = k + d + 1
     for i in range(size):
         for j in range(size):
             system[i, j] = 0.0
-        for a in range(d):
-            rhs[i, a] = 0.0
     for i in range(k):
         for j in range(k):
             sq = 0.0
@@ -372,51 +438,52 @@ def fit_one(src, dst, k, lam, linear, centre, x, w, aff, system, rhs, phi):  # p
         for a in range(d):
             system[i, k + 1 + a] = x[i, a]
             system[k + 1 + a, i] = x[i, a]
-            rhs[i, a] = dst[i, a]
-    if not gauss(system, rhs, size):
-        return s, 0.0, False
-    for i in range(k):
-        for a in range(d):
-            w[i, a] = rhs[i, a]
-    for r in range(d + 1):
-        for a in range(d):
-            aff[r, a] = rhs[k + r, a]
-    bend = 0.0
-    for a in range(d):
-        for i in range(k):
-            row = 0.0
-            for j in range(k):
-                row += phi[i, j] * w[j, a]
-            bend += w[i, a] * row
-    bend /= s if linear else s**2
-    return s, max(bend, 0.0), True
+    if not gauss_lu(system, size, piv, mult):
+        return -s
+    return s
 
 
 @compiled(defer=True)
-def gauss(A, B, size):  # pragma: no cover - compiled
-    """Solve A X = B in place (X into B) by Gaussian elimination with partial pivoting, as
-    LAPACK's gesv; False when a pivot is 0 or the solution is not finite."""
-    cols = B.shape[1]
+def gauss_lu(A, size, piv, mult):  # pragma: no cover - compiled
+    """Gaussian elimination of A in place with partial pivoting, as LAPACK's gesv: the upper
+    triangle stays in A, the row swaps in ``piv`` and the multipliers in ``mult`` (for
+    ``gauss_solve``); False when a pivot is 0."""
     for col in range(size):
-        piv = col
+        p = col
         big = abs(A[col, col])
         for r in range(col + 1, size):
             if abs(A[r, col]) > big:
                 big = abs(A[r, col])
-                piv = r
+                p = r
         if big == 0.0:
             return False
-        if piv != col:
+        piv[col] = p
+        if p != col:
             for j in range(size):
-                A[col, j], A[piv, j] = A[piv, j], A[col, j]
-            for j in range(cols):
-                B[col, j], B[piv, j] = B[piv, j], B[col, j]
+                A[col, j], A[p, j] = A[p, j], A[col, j]
         inv = 1.0 / A[col, col]
         for r in range(col + 1, size):
             f = A[r, col] * inv
+            mult[r, col] = f
             if f != 0.0:
                 for j in range(col + 1, size):
                     A[r, j] -= f * A[col, j]
+    return True
+
+
+@compiled(defer=True)
+def gauss_solve(A, B, size, piv, mult):  # pragma: no cover - compiled
+    """Solve A X = B (X into B) after ``gauss_lu``: B's row swaps and eliminations in the order
+    they were made on A, then back substitution; False when the solution is not finite."""
+    cols = B.shape[1]
+    for col in range(size):
+        p = piv[col]
+        if p != col:
+            for j in range(cols):
+                B[col, j], B[p, j] = B[p, j], B[col, j]
+        for r in range(col + 1, size):
+            f = mult[r, col]
+            if f != 0.0:
                 for j in range(cols):
                     B[r, j] -= f * B[col, j]
     for col in range(size - 1, -1, -1):
@@ -431,9 +498,10 @@ def gauss(A, B, size):  # pragma: no cover - compiled
 
 
 @compiled(defer=True)
-def blend_row(path, mapped, out, p, mk, rate, width):  # pragma: no cover - compiled
-    """The ``"blend"`` correction (``warp.blend_correction``) of marker ``mk``'s first p steps:
-    written to ``out[:p, mk]`` and added to ``mapped[:p, mk]`` (``path``, ``mapped`` (P, m, d))."""
+def blend_weights(path, p, mk, rate, width, out):  # pragma: no cover - compiled
+    """The template's part of the ``"blend"`` correction (``warp.blend_correction``) of marker
+    ``mk``'s first p steps (``path`` (P, m, d)): the start's share k(u) and the blend weight w
+    of each step into ``out`` (2, P)."""
     d = path.shape[2]
     total = 0.0
     for step in range(1, p):
@@ -460,7 +528,7 @@ def blend_row(path, mapped, out, p, mk, rate, width):  # pragma: no cover - comp
             u = step / (p - 1)
         else:
             u = 0.0
-        kk = (1.0 + rate * u) * math.exp(-rate * u)
+        out[0, step] = (1.0 + rate * u) * math.exp(-rate * u)
         along = 0.0
         for a in range(d):
             along += (path[step, mk, a] - path[0, mk, a]) * (path[p - 1, mk, a] - path[0, mk, a])
@@ -469,7 +537,16 @@ def blend_row(path, mapped, out, p, mk, rate, width):  # pragma: no cover - comp
         for a in range(d):
             v = path[step, mk, a] - path[0, mk, a] - t * (path[p - 1, mk, a] - path[0, mk, a])
             r_sq += v * v
-        w = math.exp(-r_sq / (width * width * seg_sq)) if seg_sq > 0 else 0.0
+        out[1, step] = math.exp(-r_sq / (width * width * seg_sq)) if seg_sq > 0 else 0.0
+
+
+@compiled(defer=True)
+def blend_apply(path, mapped, out, p, mk, weights):  # pragma: no cover - compiled
+    """The ``"blend"`` correction of marker ``mk``'s first p steps from ``blend_weights``:
+    written to ``out[:p, mk]`` and added to ``mapped[:p, mk]`` (``path``, ``mapped`` (P, m, d))."""
+    d = path.shape[2]
+    for step in range(p):
+        kk, w = weights[0, step], weights[1, step]
         for a in range(d):
             start = mapped[0, mk, a] - path[0, mk, a]
             goal = mapped[p - 1, mk, a] - path[p - 1, mk, a]
@@ -481,9 +558,12 @@ def blend_row(path, mapped, out, p, mk, rate, width):  # pragma: no cover - comp
 
 
 @compiled(defer=True, inline="always")
-def warp_point(x, control, weights, affine, k, linear, out, step, mk):  # pragma: no cover
+def warp_point(  # pragma: no cover - compiled
+    x, control, weights, affine, k, linear, out, step, mk, phis, fresh
+):  # fmt: skip
     """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) of one normalised point x (d,) into
-    ``out[step, mk]`` (indices, not a view: a view per point costs more than its arithmetic)."""
+    ``out[step, mk]`` (indices, not a view: a view per point costs more than its arithmetic);
+    the φ values are computed into ``phis[step, mk]`` when ``fresh``, else read from there."""
     d = x.shape[0]
     for a in range(d):
         lin = 0.0
@@ -492,11 +572,15 @@ def warp_point(x, control, weights, affine, k, linear, out, step, mk):  # pragma
         out[step, mk, a] = affine[0, a] + lin
     bend0 = bend1 = bend2 = 0.0
     for i in range(k):
-        sq = 0.0
-        for e in range(d):
-            v = control[i, e] - x[e]
-            sq += v * v
-        f = phi_of(sq, linear)
+        if fresh:
+            sq = 0.0
+            for e in range(d):
+                v = control[i, e] - x[e]
+                sq += v * v
+            f = phi_of(sq, linear)
+            phis[step, mk, i] = f
+        else:
+            f = phis[step, mk, i]
         bend0 += weights[i, 0] * f
         bend1 += weights[i, 1] * f
         if d == 3:
@@ -588,7 +672,7 @@ def _warm_up() -> None:
            np.zeros((1, 1, 2, 9), bool))  # fmt: skip
     plan_kernel(*out, 0, 1, np.zeros((1, 2, 1, 2)), 2 * one, src, src + 1, 3 * one,
                 np.zeros((0, 2, 1, 2)), -one, np.full((1, 1, 2), np.nan), 0.0, False, 1.0, 1.0,
-                1.0, offsets, order, one, 6.0, 1.0)  # fmt: skip
+                1.0, offsets, order, one, 6.0, 1.0, -one)  # fmt: skip
 
 
 on_warm_up(_warm_up)

@@ -347,6 +347,14 @@ def _quick_batch(
     src[~real] = 0.0
     dst[~real] = 0.0
     relaxations = int(lengths.sum()) * m * ((2 * box_half(radius, grid) + 1) ** d) ** 2
+    # Items given the same template path and control point arrays (a study's row) share the
+    # kernel's template work: numbered by the arrays' identity, alive for this call.
+    seen: dict[tuple[int, int], int] = {}
+    template_of = np.fromiter(
+        (seen.setdefault((id(a), id(s)), len(seen)) for a, s in zip(arrays, srcs, strict=True)),
+        np.int64,
+        B,
+    )
     out = fast.solve(
         padded,
         lengths,
@@ -361,6 +369,7 @@ def _quick_batch(
         radius,
         grid,
         blend_of=np.full(B, displacement == "blend", np.int64),
+        template_of=template_of,
         compiled=ready(wait=relaxations > _TWIN_WORK),
     )
     ok = out.reals[:, -1] > 0.5
