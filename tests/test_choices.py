@@ -28,6 +28,7 @@ def test_each_choice_lists_its_literal_once() -> None:
         (choices.Method, choices.METHODS),
         (choices.Kernel, choices.KERNELS),
         (choices.Adjust, choices.ADJUSTS),
+        (choices.Refine, choices.REFINES),
     ]
     for literal, values in pairs:
         assert values == get_args(literal)
@@ -45,6 +46,7 @@ def test_each_choice_lists_its_literal_once() -> None:
         (lambda: path_metrics(np.zeros((3, 2)), np.zeros((3, 2)), basis="arclength"), "basis"),
         (lambda: resample(np.zeros((3, 2)), 5, basis="speed"), "basis"),
         (lambda: imitate(np.zeros((4, 2)), np.eye(2), np.eye(2), route="astar"), "route"),
+        (lambda: imitate(np.zeros((4, 2)), np.eye(2), np.eye(2), refine="smooth"), "refine"),
     ],
 )
 def test_a_bad_choice_is_an_invalid_argument_named_without_a_flag(call, argument: str) -> None:

@@ -57,12 +57,14 @@ def both(monkeypatch: pytest.MonkeyPatch, run) -> tuple[list[Plan], list[Plan], 
 
 
 def assert_same(quick: Plan, slow: Plan) -> None:
-    """Routes equal step for step (the start within TOL), every other field within TOL, relative
-    to the size of the warped path's coordinates when they exceed 1 (a wild extrapolation
-    amplifies rounding like any other difference of large numbers)."""
+    """Routes' grid points equal step for step (the start within TOL), every other field (the taut
+    path through them too) within TOL, relative to the size of the warped path's coordinates
+    when they exceed 1 (a wild extrapolation amplifies rounding like any other difference of
+    large numbers)."""
     tol = TOL * max(1.0, float(np.abs(slow.mapped).max()))
-    np.testing.assert_array_equal(quick.path[1:], slow.path[1:])
-    np.testing.assert_allclose(quick.path[:1], slow.path[:1], rtol=0, atol=tol)
+    np.testing.assert_array_equal(quick.lattice[1:], slow.lattice[1:])
+    np.testing.assert_allclose(quick.lattice[:1], slow.lattice[:1], rtol=0, atol=tol)
+    np.testing.assert_allclose(quick.path, slow.path, rtol=0, atol=tol)
     np.testing.assert_allclose(quick.mapped, slow.mapped, rtol=0, atol=tol)
     np.testing.assert_allclose(quick.cost, slow.cost, rtol=TOL, atol=TOL)
     np.testing.assert_array_equal(quick.control_source, slow.control_source)
@@ -75,8 +77,7 @@ def assert_same(quick: Plan, slow: Plan) -> None:
     assert quick.warnings == slow.warnings
     assert len(quick.routes) == len(slow.routes)
     for a, b in zip(quick.routes, slow.routes, strict=True):
-        np.testing.assert_array_equal(a[1:], b[1:])
-        np.testing.assert_allclose(a[:1], b[:1], rtol=0, atol=tol)
+        np.testing.assert_allclose(a, b, rtol=0, atol=tol)
     np.testing.assert_array_equal(quick.cloud.base, slow.cloud.base)
     np.testing.assert_array_equal(quick.cloud.valid, slow.cloud.valid)
     qw, sw = quick.warp, slow.warp
@@ -336,6 +337,25 @@ def test_the_numpy_twins_of_the_route_kernels_give_the_same_routes(d: int) -> No
         np.testing.assert_array_equal(
             kernels.assemble(base, cells, offsets, grid, start, lengths),
             route_module._assemble_numpy(base, cells, offsets, grid, start, lengths),
+        )
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_the_taut_kernel_and_its_python_twin_give_the_same_bits(d: int) -> None:
+    """``route.taut`` runs the compiled kernel once it is ready, the twin before."""
+    ready(wait=True)
+    rng = np.random.default_rng(30 + d)
+    for _ in range(10):
+        n, p = int(rng.integers(1, 6)), int(rng.integers(2, 60))
+        grid = float(rng.choice([1.0, 0.125, 1e-3]))
+        mapped = np.cumsum(rng.normal(0, 0.6 * grid, (n, p, d)), axis=1)
+        path, _ = route_module.route(candidate_cloud(mapped, 1.5 * grid, grid), mapped[:, 0])
+        lo, hi = path - grid / 2, path + grid / 2
+        start = np.ascontiguousarray(path[:, 0])
+        lengths = rng.integers(1, p + 1, n).astype(np.int64)
+        np.testing.assert_array_equal(
+            kernels.taut_kernel(lo, hi, start, lengths),
+            kernels.python_twin().taut_kernel(lo, hi, start, lengths),
         )
 
 

@@ -45,7 +45,10 @@ def test_identical_control_points_reproduce_the_template_within_the_radius(
     plan = imitate(path, points, points, radius=radius)
     assert plan.path.shape == path.shape
     np.testing.assert_allclose(plan.mapped, path, atol=1e-8)
-    assert np.linalg.norm(plan.path - path, axis=1).max() <= radius + 1e-9
+    assert np.linalg.norm(plan.lattice - path, axis=1).max() <= radius + 1e-9
+    # the taut path: within the grid points' cells (half a step per axis) and its end nearest
+    assert np.linalg.norm(plan.path - path, axis=1).max() <= radius + np.sqrt(0.5) + 1e-9
+    assert np.linalg.norm(plan.path[-1] - path[-1]) <= np.linalg.norm(plan.lattice[-1] - path[-1])
     np.testing.assert_array_equal(plan.path[0], plan.mapped[0])
     assert plan.bending_energy < 1e-9 and plan.converged and plan.ipa_iterations == 0
 
@@ -58,7 +61,7 @@ def test_affine_task_gives_the_affine_image_of_the_template_path(seed: int) -> N
     plan = imitate(path, points, points @ A.T + t, displacement="warp")
     expected = path @ A.T + t
     np.testing.assert_allclose(plan.mapped, expected, atol=1e-7)
-    assert np.linalg.norm(plan.path - expected, axis=1).max() <= 2.0 + 1e-7
+    assert np.linalg.norm(plan.lattice - expected, axis=1).max() <= 2.0 + 1e-7
     assert plan.cost == pytest.approx(float((np.diff(plan.path, axis=0) ** 2).sum()), abs=1e-4)
 
 
@@ -322,8 +325,15 @@ def test_3d_paths_in_metres_on_a_millimetre_grid() -> None:
     points = np.vstack([path[0], path[-1], rng.uniform(-0.2, 0.3, (4, 3)) + np.array([0, 0, 0.6])])
     plan = imitate(path, points, points + SHIFT_3D, radius=0.002, grid=0.001)
     expected = path + SHIFT_3D
-    assert np.linalg.norm(plan.path - expected, axis=1).max() <= 0.002 + 1e-12
-    np.testing.assert_allclose(plan.path[1:] / 0.001, np.round(plan.path[1:] / 0.001), atol=1e-9)
+    lattice = plan.lattice  # the route's grid points, within the radius of the warped path
+    assert np.linalg.norm(lattice - expected, axis=1).max() <= 0.002 + 1e-12
+    np.testing.assert_allclose(lattice[1:] / 0.001, np.round(lattice[1:] / 0.001), atol=1e-9)
+    # the taut path stays in the cells of those grid points, its end the goal's nearest point
+    assert np.abs(plan.path[1:] - lattice[1:]).max() <= 0.0005 + 1e-12
+    end = np.clip(expected[-1], lattice[-1] - 0.0005, lattice[-1] + 0.0005)
+    np.testing.assert_allclose(plan.path[-1], end, atol=1e-12)
+    same = imitate(path, points, points + SHIFT_3D, radius=0.002, grid=0.001, refine="lattice")
+    np.testing.assert_array_equal(same.path, lattice)
 
 
 def test_degenerate_control_points_fall_back_with_a_warning() -> None:
@@ -331,7 +341,7 @@ def test_degenerate_control_points_fall_back_with_a_warning() -> None:
     plan = imitate(path, path[:1], path[:1] + SHIFT_2D)
     assert plan.warp.kind == "translation"
     assert any("translation" in w for w in plan.warnings)
-    assert np.linalg.norm(plan.path - (path + SHIFT_2D), axis=1).max() <= 2.0
+    assert np.linalg.norm(plan.lattice - (path + SHIFT_2D), axis=1).max() <= 2.0
     assert isinstance(plan, Plan)
 
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from tpi_logs.errors import TpiError
 from tpi_logs.imitation import candidate_cloud
-from tpi_logs.imitation.route import route
+from tpi_logs.imitation.route import route, taut
 
 SETTINGS = settings(max_examples=30, deadline=None)
 
@@ -176,3 +176,57 @@ def test_the_numpy_dp_equals_the_kernel_in_both_of_its_forms(jump: float) -> Non
         twin = route_module._dp_numpy(first, base, valid, offsets, order, lengths)
         np.testing.assert_array_equal(cost, twin[0])
         np.testing.assert_array_equal(cells, twin[1])
+
+
+def box_minimum(lo: np.ndarray, hi: np.ndarray, x0: float) -> np.ndarray:
+    """min Σ (x_{l+1} - x_l)² with x_0 = x0 and lo <= x <= hi after it, by scipy's bounded
+    least squares (the oracle of ``taut``)."""
+    from scipy.optimize import lsq_linear
+
+    q = len(lo) - 1
+    steps = np.eye(q) - np.eye(q, k=-1)  # row l: x_{l+1} - x_l; row 0: x_1 - x0
+    rhs = np.zeros(q)
+    rhs[0] = x0
+    fit = lsq_linear(steps, rhs, bounds=(lo[1:], hi[1:]), method="bvls", tol=1e-14)
+    return np.concatenate([[x0], fit.x])
+
+
+@SETTINGS
+@given(seed=st.integers(0, 10**6), p=st.integers(2, 60), d=st.sampled_from([2, 3]))
+def test_taut_is_the_minimum_energy_path_through_the_routes_cells(seed, p, d) -> None:
+    rng = np.random.default_rng(seed)
+    grid = float(rng.choice([1.0, 0.125]))
+    slow = np.cumsum(rng.normal(0, 0.4 * grid, (2, p, d)), axis=1) + 7 * grid  # < a cell a step
+    cloud = candidate_cloud(slow, radius=1.5 * grid, grid=grid)
+    lengths = np.array([p, max(2, p // 2)])
+    path, cost = route(cloud, slow[:, 0], lengths=lengths)
+    tight = taut(path, grid, lengths)
+    for n, q in enumerate(lengths):
+        np.testing.assert_array_equal(tight[n, 0], path[n, 0])
+        assert np.abs(tight[n, 1:q] - path[n, 1:q]).max() <= grid / 2 * (1 + 1e-12)
+        assert energy(tight[n, :q]) <= cost[n] + 1e-9 * grid**2
+        for a in range(d):
+            half = grid / 2
+            oracle = box_minimum(path[n, :q, a] - half, path[n, :q, a] + half, path[n, 0, a])
+            assert energy(tight[n, :q, a, None]) == pytest.approx(
+                energy(oracle[:, None]), rel=1e-9, abs=1e-12 * grid**2
+            )
+            np.testing.assert_allclose(tight[n, :q, a], oracle, atol=1e-6 * grid)
+        pad = tight[n, q:]
+        np.testing.assert_array_equal(pad, np.broadcast_to(tight[n, q - 1], pad.shape))
+
+
+def test_taut_removes_the_lattice_staircase_of_a_slow_line() -> None:
+    # a straight line at 0.3 cells a step, off the lattice's axes and diagonals: the route
+    # repeats cells and jumps a cell at a time (a staircase: longer, its steps 0 or a cell), the
+    # taut path through the same cells is the line again (as long, even steps)
+    mapped = (np.arange(200)[:, None] * 0.3 * np.array([1.0, 0.37]) + 0.2)[None]
+    cloud = candidate_cloud(mapped, radius=0.6, grid=1.0)
+    path, _ = route(cloud, mapped[:, 0])
+    tight = taut(path, 1.0)
+    length = lambda x: float(np.linalg.norm(np.diff(x, axis=0), axis=1).sum())  # noqa: E731
+    spread = lambda x: float(np.linalg.norm(np.diff(x[1:], axis=0), axis=1).std())  # noqa: E731
+    straight = length(mapped[0])
+    assert length(path[0]) > 1.2 * straight and spread(path[0]) > 0.4
+    assert length(tight[0]) == pytest.approx(straight, rel=0.02) and spread(tight[0]) < 0.05
+    assert np.linalg.norm(tight[0] - mapped[0], axis=1).max() < 0.6 + np.sqrt(0.5)

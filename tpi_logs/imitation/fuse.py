@@ -32,7 +32,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tpi_logs.choices import BASES, DISPLACEMENTS, Basis, Displacement, Kernel, Route, check
+from tpi_logs.choices import (
+    BASES,
+    DISPLACEMENTS,
+    Basis,
+    Displacement,
+    Kernel,
+    Refine,
+    Route,
+    check,
+)
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.adjust import as_waypoints
 from tpi_logs.imitation.correspond import distinct_pairs
@@ -209,6 +218,7 @@ def imitate_fused(
     radius: float = 2.0,
     grid: float = 1.0,
     route: Route = "dp",
+    refine: Refine = "taut",
     max_iterations: int = 10,
     start: np.ndarray | None = None,
     marker: int = -1,
@@ -271,6 +281,7 @@ def imitate_fused(
         radius=radius,
         grid=grid,
         route=route,
+        refine=refine,
         max_iterations=max_iterations,
         start=start,
         marker=marker,

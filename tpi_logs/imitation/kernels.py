@@ -1,4 +1,5 @@
-"""Every compiled kernel of the planner: the route's DP, and the plan core behind ``fast.solve``.
+"""Every compiled kernel of the planner: the route's DP and taut string, and the plan core behind
+``fast.solve``.
 
 They live in one module on purpose: numba's on-disk cache checks only the source file of the
 function it loads, while a kernel's cached machine code contains the kernels it calls; with
@@ -644,6 +645,64 @@ def cloud_cell(
     return True
 
 
+@compiled(defer=True)
+def taut_kernel(lo, hi, start, lengths):  # pragma: no cover - compiled
+    """(N, p, d) taut strings through the boxes ``lo``/``hi`` (N, p, d) from ``start`` (N, d):
+    ``route.taut``'s kernel, one route and axis at a time (``taut_axis``); steps past
+    ``lengths`` (N,) repeat the last real point."""
+    N, p, d = lo.shape
+    out = np.empty((N, p, d))
+    for n in range(N):
+        q = min(lengths[n], p)
+        for a in range(d):
+            taut_axis(lo[n, :, a], hi[n, :, a], start[n, a], q, out[n, :, a])
+        for step in range(q, p):
+            out[n, step] = out[n, q - 1]
+    return out
+
+
+@compiled(defer=True)
+def taut_axis(lo, hi, x0, q, out):  # pragma: no cover - compiled
+    """min Σ (x_{l+1} - x_l)² over x_0..x_{q-1} with x_0 = ``x0`` and lo_l <= x_l <= hi_l
+    (l >= 1), into ``out``: the shortest path through the boxes in the (l, x) plane (the taut
+    string, which minimises every convex sum of the steps at once). From the last bend (a, x_a)
+    it keeps the steepest lower and the flattest upper slope seen; when a box leaves that window
+    the string bends at the box corner that set the slope it crossed. The end is free: the last
+    piece is flat where the window allows, else it bends at the corner of the nearer slope."""
+    out[0] = x0
+    a, xa = 0, x0
+    while a < q - 1:
+        low, high = -np.inf, np.inf
+        at_low, at_high = a, a
+        bend, slope, corner = -1, 0.0, 0.0
+        for t in range(a + 1, q):
+            s_lo = (lo[t] - xa) / (t - a)
+            s_hi = (hi[t] - xa) / (t - a)
+            if s_lo > high:
+                bend, slope, corner = at_high, high, hi[at_high]
+                break
+            if s_hi < low:
+                bend, slope, corner = at_low, low, lo[at_low]
+                break
+            if s_lo > low:
+                low, at_low = s_lo, t
+            if s_hi < high:
+                high, at_high = s_hi, t
+        if bend < 0:  # the free end
+            if low <= 0.0 <= high:
+                for t in range(a + 1, q):
+                    out[t] = xa
+                return
+            if low > 0.0:
+                bend, slope, corner = at_low, low, lo[at_low]
+            else:
+                bend, slope, corner = at_high, high, hi[at_high]
+        for t in range(a + 1, bend):
+            out[t] = xa + slope * (t - a)
+        out[bend] = corner
+        a, xa = bend, corner
+
+
 @cache
 def python_twin() -> types.SimpleNamespace:
     """This module's kernels as plain Python functions calling each other (slow, same bits)."""
@@ -665,7 +724,8 @@ def _warm_up() -> None:
     lengths = np.full(1, 3, np.int64)
     first = first_costs(base, start, 1.0, offsets)
     _, cells = dp_kernel(first, base, np.ones((1, 3, 9), bool), offsets, order, lengths)
-    assemble(base, cells, offsets, 1.0, start, lengths)
+    path = assemble(base, cells, offsets, 1.0, start, lengths)
+    taut_kernel(path - 0.5, path + 0.5, start, lengths)
     src = np.array([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]])
     one = np.ones(1, np.int64)
     out = (np.zeros((1, 24)), np.zeros((3, 1, 2, 1, 2)), np.zeros((1, 1, 2, 2), np.int64),

@@ -23,10 +23,12 @@ from tpi_logs.choices import (
     ADJUSTS,
     DISPLACEMENTS,
     KERNELS,
+    REFINES,
     ROUTES,
     Adjust,
     Displacement,
     Kernel,
+    Refine,
     Route,
 )
 from tpi_logs.choices import check as check_choice
@@ -42,7 +44,7 @@ from tpi_logs.imitation.adjust import (
     spread_shift,
 )
 from tpi_logs.imitation.cloud import Cloud, box_half, candidate_cloud, check_cloud
-from tpi_logs.imitation.route import route
+from tpi_logs.imitation.route import route, taut
 from tpi_logs.imitation.warp import Warp, WarpBatch, blend_correction, fit_warps
 
 _FAST = True  # plan on the compiled core when it handles the options (tests turn it off)
@@ -87,6 +89,8 @@ class Plan:
     obstacles_clear: np.ndarray  # (o,) bool
     warnings: tuple[str, ...] = ()
     routes: tuple[np.ndarray, ...] = ()  # the routed path after 0, 1, … re-warps; last is path
+    lattice: np.ndarray | None = None  # the final route's grid points, which ``refine="taut"``
+    # moved within their cells to give path (the path itself with ``refine="lattice"``)
     _solved: _Solved | None = field(default=None, repr=False, compare=False)
     _index: int = field(default=0, repr=False, compare=False)
 
@@ -126,6 +130,7 @@ def imitate(
     radius: float = 2.0,
     grid: float = 1.0,
     route: Route = "dp",
+    refine: Refine = "taut",
     max_iterations: int = 10,
     start: np.ndarray | None = None,
     marker: int = -1,
@@ -164,6 +169,16 @@ def imitate(
         Candidate cloud radius ρ and lattice step, in path units.
     route : {"dp", "single"}
         Exact dynamic programme or the paper's single-pass rule.
+    refine : {"taut", "lattice"}
+        "taut" (default) moves each of the route's grid points within its cell (±``grid``/2 per
+        axis) to the taut string through those cells, the points that minimise the route
+        energy there (``route.taut``): the same cells without the lattice's staircase, each
+        marker's end at its cell's point nearest the goal, each step IPA fixed at its cell's
+        point nearest the target. Constraints are checked on the reported path, ``cost`` is its
+        energy and ``Plan.lattice`` keeps the grid points. "lattice" reports the grid points
+        (the paper). Chosen by measurement (README, "Recorded demonstrations"): worst ratio to
+        DMP on the recorded sets 1.05 → 1.00, to ProMP 1.08 → 1.02; sample world's 3-D mean
+        MSD 9 374 → 8 958 mm² on the cells triangulated both ways.
     max_iterations : int
         Cap on IPA re-warps.
     start : array_like, shape (d,) or (m, d), optional
@@ -198,6 +213,7 @@ def imitate(
         radius=radius,
         grid=grid,
         route=route,
+        refine=refine,
         max_iterations=max_iterations,
         marker=marker,
     )[0]
@@ -428,6 +444,7 @@ class _Task:
     shifts: dict[int, np.ndarray] = field(default_factory=dict)  # spread: step -> (d,) shift
     wp_steps: dict[int, int] = field(default_factory=dict)  # spread: waypoint -> its step
     correction: np.ndarray | None = None  # blend: (p, m, d) added to the warped path
+    anchors: dict[int, np.ndarray] = field(default_factory=dict)  # IPA: step -> (d,) target
 
 
 def imitate_batch(
@@ -446,6 +463,7 @@ def imitate_batch(
     radius: float = 2.0,
     grid: float = 1.0,
     route: Route = "dp",
+    refine: Refine = "taut",
     max_iterations: int = 10,
     marker: int = -1,
 ) -> list[Plan]:
@@ -513,6 +531,7 @@ def _imitate_batch(
     check_choice("kernel", kernel, KERNELS)
     check_choice("adjust", adjust, ADJUSTS)
     check_choice("displacement", displacement, DISPLACEMENTS)
+    check_choice("refine", refine, REFINES)
     clearance = max(radius, grid * np.sqrt(d) / 2)
     results: list[dict] = [{} for _ in range(B)]
     todo = list(range(B))
@@ -528,6 +547,8 @@ def _imitate_batch(
             displacement,
             core,
         )
+        if refine == "taut":
+            _taut([tasks[b] for b in todo], [results[b] for b in todo], grid, marker)
         again = []
         for b in todo:
             task, res = tasks[b], results[b]
@@ -550,6 +571,31 @@ def _imitate_batch(
         if not todo:
             break
     return [_plan(r, one) for r, one in zip(results, single, strict=True)]
+
+
+def _taut(tasks: list[_Task], results: list[dict], grid: float, marker: int) -> None:
+    """Replace each result's routed path (p, m, d) by ``route.taut`` of it, its cost by the taut
+    path's energy per marker (the grid points kept as ``lattice``); one call for the batch, its
+    routes padded to one length. Each marker's last point is held at the point of its cell
+    nearest the warped end (the task's goal), ``marker``'s steps that IPA fixed at their cells'
+    points nearest their targets."""
+    paths = [np.asarray(res["path"]) for res in results]
+    p, m, d = max(len(x) for x in paths), *paths[0].shape[1:]
+    routes = np.empty((len(paths), m, p, d))
+    anchors = []
+    hand = marker % m
+    for n, (task, path) in enumerate(zip(tasks, paths, strict=True)):
+        routes[n, :, : len(path)] = path.swapaxes(0, 1)
+        routes[n, :, len(path) :] = path[-1, :, None]
+        ends = results[n]["mapped"][len(path) - 1]  # (m, d)
+        anchors += [(n * m + k, len(path) - 1, ends[k]) for k in range(m)]
+        anchors += [(n * m + hand, step, target) for step, target in task.anchors.items()]
+    lengths = np.repeat([len(x) for x in paths], m)
+    tight = taut(routes.reshape(-1, p, d), grid, lengths, anchors).reshape(routes.shape)
+    for n, (res, path) in enumerate(zip(results, paths, strict=True)):
+        mine = tight[n, :, : len(path)].swapaxes(0, 1)  # (p, m, d)
+        res["lattice"], res["path"] = path, mine
+        res["cost"] = (np.diff(mine, axis=0) ** 2).sum(axis=(0, 2))
 
 
 def _tasks(
@@ -811,6 +857,7 @@ def _adjust(task: _Task, check: Check, route: np.ndarray, marker: int, how: str)
         steps[n] = task.wp_steps.setdefault(int(i), steps[n])
     for step, target in zip(steps, check.targets, strict=True):
         task.shifts[step] = task.shifts.get(step, 0.0) + target - route[step]
+        task.anchors[step] = target
     return bool(steps)
 
 
@@ -819,6 +866,7 @@ def _add_pairs(task: _Task, check: Check, marker: int) -> bool:
     added = False
     scale = max(float(np.ptp(task.source, axis=0).max()), 1.0)
     for step, target in zip(check.steps, check.targets, strict=True):
+        task.anchors.setdefault(step, target)
         point = task.path[step, marker]
         if task.correction is not None:  # the warp must take the point to target - correction
             target = target - task.correction[step, marker]
@@ -845,9 +893,10 @@ def _plan(res: dict, single: bool) -> Plan:
             f"IPA: {unmet} constraint(s) unmet after {res['iterations']} re-warp(s) ({why})"
         )
     path, mapped, cost = res["path"], res["mapped"], res["cost"]
+    lattice = res.get("lattice", path)
     routes = tuple(res["routes"])
     if single:
-        path, mapped, cost = path[:, 0], mapped[:, 0], cost[0]
+        path, mapped, cost, lattice = path[:, 0], mapped[:, 0], cost[0], lattice[:, 0]
         routes = tuple(r[:, 0] for r in routes)
     return Plan(
         path=path,
@@ -861,6 +910,7 @@ def _plan(res: dict, single: bool) -> Plan:
         obstacles_clear=_NONE if check is None else check.obstacles_clear,
         warnings=tuple(notes),
         routes=routes,
+        lattice=lattice,
         _solved=solved,
         _index=index,
     )

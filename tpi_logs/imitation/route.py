@@ -13,10 +13,15 @@ C = Σ_l |m'_l - m'_{l+1}|² (eq 9). Two methods:
 * ``"single-pass"``: the paper's rule (10): keep only the best point of the previous step and
   take the candidate nearest to it. It is greedy, O(p·c), and its cost is never below the DP's;
   it is worse when an early cheap step forces expensive later ones.
+
+``taut`` then moves the route's points within their lattice cells to the minimum of the same
+energy (the taut string through the cells), which removes the lattice's staircase where the path
+moves less than a grid step per sample.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import cache
 
 import numpy as np
@@ -169,3 +174,34 @@ def _single(first, steps, invalid, offsets, lengths) -> tuple[np.ndarray, np.nda
         cur = np.where(active, nxt, cur)
         cells[:, step - 1] = cur
     return cost, cells
+
+
+def taut(
+    path: np.ndarray,
+    grid: float,
+    lengths: np.ndarray | None = None,
+    anchors: Sequence[tuple[int, int, np.ndarray]] = (),
+) -> np.ndarray:
+    """The route's points moved within their lattice cells to minimise its energy (eq 9).
+
+    ``path`` (N, p, d) are routes from ``route`` (first point the start, the others grid
+    points), ``lengths`` (N,) their real numbers of steps. Each point after the first may move
+    anywhere in its grid point's cell, the box ±``grid``/2 per axis; the start stays; an anchor
+    ``(n, step, position)`` holds that point of route n at the point of its cell nearest
+    ``position`` (plan adjustment's targets, which the cell was chosen to meet). Energy and
+    boxes separate by axis, so each axis is the 1-D problem min Σ (x_{l+1} - x_l)² with
+    lo_l <= x_l <= hi_l, x_0 fixed, x_{p-1} free, whose solution is the taut string through the
+    boxes (``kernels.taut_axis``). The result (N, p, d) passes through the cells the route
+    chose, its energy at most the route's, without the lattice's staircase: where the path moves
+    less than a cell per step the route repeats a cell and then jumps, which adds length off the
+    lattice's diagonals and bunches the points. Padded steps repeat the last real point.
+    """
+    path = np.ascontiguousarray(path, dtype=float)
+    N, p = path.shape[:2]
+    lengths = np.full(N, p, np.int64) if lengths is None else np.asarray(lengths, np.int64)
+    lo, hi = path - 0.5 * grid, path + 0.5 * grid
+    for n, step, position in anchors:
+        lo[n, step] = hi[n, step] = np.clip(position, lo[n, step], hi[n, step])
+    start = np.ascontiguousarray(path[:, 0])
+    kernel = kernels.taut_kernel if ready() else kernels.python_twin().taut_kernel
+    return kernel(lo, hi, start, np.ascontiguousarray(lengths))
