@@ -21,7 +21,8 @@ from tpi_logs.viewer.review import ipa_steps, log_world_plan_on_images, plan_bui
 from tpi_logs.vision.undistort import distort_points
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
-TASK = SAMPLES / "task_exp5_subj01.mcap"
+TASK = SAMPLES / "task_exp5_subj02.mcap"  # its single-template plan needs IPA in one camera
+FUSED_TASK = SAMPLES / "task_exp5_subj01.mcap"  # its fused plan needs IPA in one camera
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +118,7 @@ def test_world_space_plan_is_projected_onto_both_frames(store: Path, tmp_path: P
 
 
 def test_ipa_steps_of_a_fused_plan_are_recorded(store: Path, tmp_path: Path) -> None:
-    run = run_plan(TASK, store, PlanOptions(fuse=2), out_path=tmp_path / "f.mcap")
+    run = run_plan(FUSED_TASK, store, PlanOptions(fuse=2), out_path=tmp_path / "f.mcap")
     plan = run.plan
     assert len(plan.template_ids) == 2
     for camera in CAMERAS:
