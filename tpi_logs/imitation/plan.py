@@ -194,7 +194,7 @@ def imitate(
     if waypoints is None and obstacles is None and waypoint_tolerance is None:
         plan = _quick(
             template_path, template_points, task_points, start, lam, kernel, displacement,
-            adjust, radius, grid, route, max_iterations, marker,
+            adjust, radius, grid, route, refine, max_iterations, marker,
         )  # fmt: skip
         if plan is not None:
             return plan
@@ -221,12 +221,12 @@ def imitate(
 
 def _quick(
     path, source, target, start, lam, kernel, displacement, adjust, radius, grid, route,
-    max_iterations, marker,
+    refine, max_iterations, marker,
 ) -> Plan | None:  # fmt: skip
     """``imitate`` of one plan without constraints on the compiled core, checking only what it
     needs; None for anything else (a bad argument, a degenerate warp, a value the core leaves to
     numpy), which ``imitate_batch`` then plans or refuses with its own errors."""
-    if not _quick_options(lam, kernel, displacement, adjust, route, max_iterations):
+    if not _quick_options(lam, kernel, displacement, adjust, route, refine, max_iterations):
         return None
     path = np.asarray(path, dtype=float)
     single = path.ndim == 2
@@ -271,8 +271,12 @@ def _quick(
     if not reals[-1] > 0.5:  # left to the numpy path
         return None
     routed, mapped, cost = out.tracks[1, 0], out.tracks[0, 0], reals[-1 - m : -1]
+    lattice = routed
+    if refine == "taut":
+        tight, cost = _taut_padded(out.tracks[1], out.tracks[0], np.array([p]), grid)
+        routed, cost = tight[0], cost[0]
     if single:
-        routed, mapped, cost = routed[:, 0], mapped[:, 0], cost[0]
+        routed, mapped, cost, lattice = routed[:, 0], mapped[:, 0], cost[0], lattice[:, 0]
     solved = _Solved(out.base, out.valid, grid, radius, partial(_warps_of, out, kernel), _CLEAN)
     return Plan(
         path=routed,
@@ -286,17 +290,19 @@ def _quick(
         obstacles_clear=_NONE,
         warnings=(),
         routes=(routed.copy(),),
+        lattice=lattice,
         _solved=solved,
         _index=0,
     )
 
 
-def _quick_options(lam, kernel, displacement, adjust, route, max_iterations) -> bool:
+def _quick_options(lam, kernel, displacement, adjust, route, refine, max_iterations) -> bool:
     """Whether the options are valid ones the compiled core plans without IPA."""
     return (
         _FAST
         and not numpy_only()
         and route == "dp"
+        and refine in REFINES
         and kernel in KERNELS
         and displacement in DISPLACEMENTS
         and adjust in ADJUSTS
@@ -309,7 +315,7 @@ def _quick_options(lam, kernel, displacement, adjust, route, max_iterations) -> 
 
 
 def _quick_batch(
-    paths, sources, targets, lam, kernel, displacement, adjust, radius, grid, route,
+    paths, sources, targets, lam, kernel, displacement, adjust, radius, grid, route, refine,
     max_iterations, marker,
 ) -> list[Plan] | None:  # fmt: skip
     """``imitate_batch`` without constraints or starts on the compiled core, its checks and
@@ -319,7 +325,7 @@ def _quick_batch(
     B = len(paths)
     if not (B and len(sources) == B and len(targets) == B):
         return None
-    if not _quick_options(lam, kernel, displacement, adjust, route, max_iterations):
+    if not _quick_options(lam, kernel, displacement, adjust, route, refine, max_iterations):
         return None
     try:
         arrays = [np.asarray(x, dtype=float) for x in paths]
@@ -392,14 +398,18 @@ def _quick_batch(
     solved = _Solved(out.base, out.valid, grid, radius, partial(_warps_of, out, kernel), _CLEAN * B)
     mapped_all, routed_all = out.tracks[0], out.tracks[1]
     costs = out.reals[:, -1 - m : -1]
+    lattice_all = routed_all
+    if refine == "taut":  # items left to the numpy path are planned again below
+        routed_all, costs = _taut_padded(routed_all, mapped_all, lengths, grid)
     plans: list = [None] * B
     for b, p in zip(np.flatnonzero(ok).tolist(), lengths[ok].tolist(), strict=True):
         routed, mapped, cost = routed_all[b, :p], mapped_all[b, :p], costs[b]
+        lattice = lattice_all[b, :p]
         if single:
-            routed, mapped, cost = routed[:, 0], mapped[:, 0], cost[0]
+            routed, mapped, cost, lattice = routed[:, 0], mapped[:, 0], cost[0], lattice[:, 0]
         plans[b] = Plan(
             routed, mapped, srcs[b], dsts[b], cost, 0, True, _NONE, _NONE, (),
-            (routed.copy(),), solved, b,
+            (routed.copy(),), lattice, solved, b,
         )  # fmt: skip
     if not ok.all():
         rest = np.flatnonzero(~ok).tolist()
@@ -414,6 +424,7 @@ def _quick_batch(
             radius=radius,
             grid=grid,
             route=route,
+            refine=refine,
             max_iterations=max_iterations,
             marker=marker,
             core=False,  # the compiled core just left them
@@ -482,6 +493,7 @@ def imitate_batch(
         radius=radius,
         grid=grid,
         route=route,
+        refine=refine,
         max_iterations=max_iterations,
         marker=marker,
     )
@@ -504,7 +516,7 @@ def imitate_batch(
 def _imitate_batch(
     template_paths, template_points, task_points, *, waypoints=None, obstacles=None,
     starts=None, waypoint_tolerance=None, lam, kernel, displacement, adjust, radius, grid,
-    route, max_iterations, marker, core=True,
+    route, refine="taut", max_iterations, marker, core=True,
 ) -> list[Plan]:  # fmt: skip
     """``imitate_batch`` on the general path (IPA, constraints, starts, the numpy fallbacks);
     ``core=False`` plans on the numpy path only."""
@@ -574,28 +586,42 @@ def _imitate_batch(
 
 
 def _taut(tasks: list[_Task], results: list[dict], grid: float, marker: int) -> None:
-    """Replace each result's routed path (p, m, d) by ``route.taut`` of it, its cost by the taut
-    path's energy per marker (the grid points kept as ``lattice``); one call for the batch, its
-    routes padded to one length. Each marker's last point is held at the point of its cell
-    nearest the warped end (the task's goal), ``marker``'s steps that IPA fixed at their cells'
-    points nearest their targets."""
+    """Replace each result's routed path (p, m, d) by its taut path (``_taut_padded``, with
+    ``marker``'s steps that IPA fixed held at their cells' points nearest their targets), its
+    cost by the taut path's energy per marker; the grid points are kept as ``lattice``. One
+    call for the batch, its routes padded to one length."""
     paths = [np.asarray(res["path"]) for res in results]
-    p, m, d = max(len(x) for x in paths), *paths[0].shape[1:]
-    routes = np.empty((len(paths), m, p, d))
-    anchors = []
+    lengths = np.array([len(x) for x in paths], np.int64)
+    P, m = int(lengths.max()), paths[0].shape[1]
+    pad = np.minimum(np.arange(P), lengths[:, None] - 1)  # (n, P): padded steps repeat the last
+    routed = np.stack([x[i] for x, i in zip(paths, pad, strict=True)])
+    mapped = np.stack([np.asarray(r["mapped"])[i] for r, i in zip(results, pad, strict=True)])
     hand = marker % m
-    for n, (task, path) in enumerate(zip(tasks, paths, strict=True)):
-        routes[n, :, : len(path)] = path.swapaxes(0, 1)
-        routes[n, :, len(path) :] = path[-1, :, None]
-        ends = results[n]["mapped"][len(path) - 1]  # (m, d)
-        anchors += [(n * m + k, len(path) - 1, ends[k]) for k in range(m)]
-        anchors += [(n * m + hand, step, target) for step, target in task.anchors.items()]
-    lengths = np.repeat([len(x) for x in paths], m)
-    tight = taut(routes.reshape(-1, p, d), grid, lengths, anchors).reshape(routes.shape)
+    anchors = [
+        (n * m + hand, step, target)
+        for n, task in enumerate(tasks)
+        for step, target in task.anchors.items()
+    ]
+    tight, cost = _taut_padded(routed, mapped, lengths, grid, anchors)
     for n, (res, path) in enumerate(zip(results, paths, strict=True)):
-        mine = tight[n, :, : len(path)].swapaxes(0, 1)  # (p, m, d)
-        res["lattice"], res["path"] = path, mine
-        res["cost"] = (np.diff(mine, axis=0) ** 2).sum(axis=(0, 2))
+        res["lattice"], res["path"], res["cost"] = path, tight[n, : len(path)], cost[n]
+
+
+def _taut_padded(routed, mapped, lengths, grid, anchors=()) -> tuple[np.ndarray, np.ndarray]:
+    """``route.taut`` of padded routes (n, P, m, d) (``mapped`` the warped paths they follow,
+    ``lengths`` (n,)), each marker's last point held at its cell's point nearest the warped
+    end (the task's goal); ``anchors`` (route n·m + marker, step, target) as ``route.taut``'s.
+    Returns the taut paths (n, P, m, d) and their energies (n, m)."""
+    n, P, m, d = routed.shape
+    rows = np.arange(n)
+    ends = mapped[rows, lengths - 1].reshape(n * m, d)
+    flat = routed.transpose(0, 2, 1, 3).reshape(n * m, P, d)
+    tight = taut(flat, grid, np.repeat(lengths, m), anchors, ends)
+    tight = tight.reshape(n, m, P, d).transpose(0, 2, 1, 3)
+    steps = (np.diff(tight, axis=1) ** 2).sum(axis=3)  # (n, P-1, m)
+    # summed in step order, so the padded steps' zeros leave a route's energy as it is alone
+    cost = np.cumsum(steps, axis=1)[:, -1] if P > 1 else np.zeros((n, m))
+    return tight, cost
 
 
 def _tasks(

@@ -181,6 +181,7 @@ def taut(
     grid: float,
     lengths: np.ndarray | None = None,
     anchors: Sequence[tuple[int, int, np.ndarray]] = (),
+    ends: np.ndarray | None = None,
 ) -> np.ndarray:
     """The route's points moved within their lattice cells to minimise its energy (eq 9).
 
@@ -188,7 +189,8 @@ def taut(
     points), ``lengths`` (N,) their real numbers of steps. Each point after the first may move
     anywhere in its grid point's cell, the box ±``grid``/2 per axis; the start stays; an anchor
     ``(n, step, position)`` holds that point of route n at the point of its cell nearest
-    ``position`` (plan adjustment's targets, which the cell was chosen to meet). Energy and
+    ``position`` (plan adjustment's targets, which the cell was chosen to meet), and ``ends``
+    (N, d) likewise holds each route's last real point (at the goal, say). Energy and
     boxes separate by axis, so each axis is the 1-D problem min Σ (x_{l+1} - x_l)² with
     lo_l <= x_l <= hi_l, x_0 fixed, x_{p-1} free, whose solution is the taut string through the
     boxes (``kernels.taut_axis``). The result (N, p, d) passes through the cells the route
@@ -200,6 +202,9 @@ def taut(
     N, p = path.shape[:2]
     lengths = np.full(N, p, np.int64) if lengths is None else np.asarray(lengths, np.int64)
     lo, hi = path - 0.5 * grid, path + 0.5 * grid
+    if ends is not None:
+        rows, last = np.arange(N), np.minimum(lengths, p) - 1
+        lo[rows, last] = hi[rows, last] = np.clip(ends, lo[rows, last], hi[rows, last])
     for n, step, position in anchors:
         lo[n, step] = hi[n, step] = np.clip(position, lo[n, step], hi[n, step])
     start = np.ascontiguousarray(path[:, 0])
