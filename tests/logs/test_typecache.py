@@ -24,7 +24,7 @@ def _build() -> object:
 
 @pytest.fixture
 def cache_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    monkeypatch.setattr(typecache, "_folders", lambda: [tmp_path])
+    monkeypatch.setattr(typecache, "cache_folders", lambda: [tmp_path])
     return tmp_path
 
 

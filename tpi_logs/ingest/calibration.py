@@ -25,7 +25,6 @@ from typing import Any
 
 import cv2
 import numpy as np
-from ruamel.yaml import YAML, YAMLError
 
 from tpi_logs.errors import LogError, TpiError
 from tpi_logs.ingest.discover import side_of
@@ -79,6 +78,8 @@ def _load_yaml(path: Path) -> Any:
         raise CalibrationFileError(path, f"unreadable calibration file ({exc})") from None
     if text.startswith("%YAML:1"):  # OpenCV FileStorage header, plain YAML below
         text = text.split("\n", 1)[1] if "\n" in text else ""
+    from ruamel.yaml import YAML, YAMLError  # lazily: only a calibration file needs it
+
     try:
         data = YAML(typ="safe", pure=True).load(text)
     except YAMLError as exc:

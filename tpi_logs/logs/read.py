@@ -12,7 +12,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 from mcap.reader import SeekingReader
 from mcap.records import Channel as McapChannel
@@ -22,15 +22,16 @@ from mcap.records import Metadata as McapMetadata
 from mcap.records import Schema as McapSchema
 from mcap.stream_reader import CRCValidationError, StreamReader
 from rosbags.interfaces import MessageDefinitionFormat
-from rosbags.rosbag1 import Reader as Bag1Reader
-from rosbags.rosbag2 import Reader as Bag2Reader
 from rosbags.serde import SerdeError
-from ruamel.yaml import YAML
 
 from tpi_logs.closing import Closing
 from tpi_logs.errors import LogError
 from tpi_logs.logs.formats import LogFormat, Message, Schema, schema_for
 from tpi_logs.logs.schemas import msgdef, parse_definition, ros1_msgdef, ros1_typestore, typestore
+
+if TYPE_CHECKING:  # imported where a bag is opened: an MCAP reader needs neither
+    from rosbags.rosbag1 import Reader as Bag1Reader
+    from rosbags.rosbag2 import Reader as Bag2Reader
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
@@ -55,6 +56,8 @@ class TopicInfo:
 
 def _bag2_metadata(path: Path) -> dict[str, Any]:
     try:
+        from ruamel.yaml import YAML  # lazily: only a ROS 2 bag has metadata.yaml
+
         data = YAML(typ="safe").load((path / "metadata.yaml").read_text(encoding="utf-8"))
         return dict(data["rosbag2_bagfile_information"])
     except FileNotFoundError:
@@ -330,6 +333,10 @@ class LogReader(Closing):
         self.start_ns, self.end_ns = times or (0, 0)
 
     def _open_bag(self) -> None:
+        # the bag readers are imported when a bag is read (~0.1 s of CPU for both)
+        from rosbags.rosbag1 import Reader as Bag1Reader
+        from rosbags.rosbag2 import Reader as Bag2Reader
+
         bag: Bag1Reader | Bag2Reader
         if self.format is LogFormat.ROS1:
             bag = Bag1Reader(self.path)

@@ -14,6 +14,7 @@ from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from tpi_logs.logs.serdecache import cache_serde_bytecode
 from tpi_logs.logs.typecache import cached_typestore
 
 SCHEMA_DIR = Path(__file__).resolve().parent / "msg"
@@ -46,6 +47,7 @@ def _with_ours(store: Stores) -> Typestore:
         types.register(parsed)
         return types
 
+    cache_serde_bytecode()  # the store's (de)serialisers compile once per install, not per process
     return cached_typestore(store.value, schema_texts(), build)
 
 

@@ -24,7 +24,7 @@ from rosbags.interfaces import Nodetype
 from rosbags.typesys.codegen import generate_python_code
 from rosbags.typesys.store import Typestore
 
-__all__ = ["cached_typestore"]
+__all__ = ["cache_folders", "cached_typestore"]
 
 _FORMAT = 1  # of the cache file: bump when its layout changes
 
@@ -89,7 +89,9 @@ def _fielddefs(data: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _folders() -> list[Path]:
+def cache_folders() -> list[Path]:
+    """Where tpi-logs keeps its caches, first choice first: beside the package's bytecode, else
+    under ``$XDG_CACHE_HOME/tpi-logs``."""
     here = Path(__file__).resolve().parent / "__pycache__"
     xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return [here, Path(xdg) / "tpi-logs"]
@@ -103,7 +105,7 @@ def _key(store: str, texts: dict[str, str]) -> str:
 
 
 def _load(name: str) -> dict[str, Any] | None:
-    for folder in _folders():
+    for folder in cache_folders():
         try:
             return _fielddefs(json.loads((folder / name).read_text(encoding="utf-8")))
         except (OSError, ValueError, KeyError, IndexError, TypeError):
@@ -113,7 +115,7 @@ def _load(name: str) -> dict[str, Any] | None:
 
 def _save(name: str, fielddefs: dict[str, Any]) -> None:
     data = json.dumps(fielddefs)  # tuples become lists, Nodetype its int
-    for folder in _folders():
+    for folder in cache_folders():
         tmp = folder / f".{name}.{os.getpid()}.tmp"
         try:
             folder.mkdir(parents=True, exist_ok=True)

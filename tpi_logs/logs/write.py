@@ -15,10 +15,6 @@ from typing import Any, BinaryIO, Protocol
 
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapFileWriter
-from rosbags.rosbag1 import Writer as Bag1Writer
-from rosbags.rosbag2 import StoragePlugin
-from rosbags.rosbag2 import Writer as Bag2Writer
-from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import Stores, get_typestore
 
 from tpi_logs import __version__
@@ -89,12 +85,18 @@ def _rihs01(schema: Schema) -> str:
 class _Bag2Backend:
     """A ROS 2 bag directory (rosbag2 version 9) with sqlite3 or mcap storage."""
 
-    def __init__(self, path: Path, storage: StoragePlugin, compression: str) -> None:
-        self._bag = Bag2Writer(path, version=9, storage_plugin=storage)
+    def __init__(self, path: Path, storage: str, compression: str) -> None:
+        # the bag writers are imported when a bag is written (~0.1 s of CPU for both)
+        from rosbags.rosbag2 import StoragePlugin
+        from rosbags.rosbag2 import Writer as Bag2Writer
+        from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+
+        plugin = StoragePlugin[storage]
+        self._bag = Bag2Writer(path, version=9, storage_plugin=plugin)
         if compression == "zstd":
             mode = (
                 CompressionMode.STORAGE
-                if storage == StoragePlugin.MCAP
+                if plugin == StoragePlugin.MCAP
                 else CompressionMode.MESSAGE
             )
             self._bag.set_compression(mode, CompressionFormat.ZSTD)
@@ -120,6 +122,8 @@ class _Bag1Backend:
     """A ROS 1 bag (format 2.0) carrying ROS 1 definitions and md5sums."""
 
     def __init__(self, path: Path, compression: str) -> None:
+        from rosbags.rosbag1 import Writer as Bag1Writer
+
         self._bag = Bag1Writer(path)
         if compression != "none":
             self._bag.set_compression(Bag1Writer.CompressionFormat[compression.upper()])
@@ -144,9 +148,9 @@ def _open_backend(path: Path, fmt: LogFormat, compression: str) -> _Backend:
     if fmt is LogFormat.MCAP:
         return _McapBackend(path, compression)
     if fmt is LogFormat.ROS2:
-        return _Bag2Backend(path, StoragePlugin.SQLITE3, compression)
+        return _Bag2Backend(path, "SQLITE3", compression)
     if fmt is LogFormat.ROS2_MCAP:
-        return _Bag2Backend(path, StoragePlugin.MCAP, compression)
+        return _Bag2Backend(path, "MCAP", compression)
     return _Bag1Backend(path, compression)
 
 
