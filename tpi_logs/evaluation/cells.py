@@ -67,11 +67,6 @@ def new_cell(template: Template, task: TaskCase, method: Method) -> Cell:
     return cell
 
 
-def _finite(value: float) -> float | None:
-    value = float(value)
-    return value if math.isfinite(value) else None
-
-
 Measured = tuple[Cell, dict[str, np.ndarray], TaskCase]
 """A cell, its planned hand paths (per camera px, ``3d`` mm) and its task."""
 
@@ -92,9 +87,11 @@ def measure(items: Sequence[Measured]) -> None:
         plans = [p for _, p, _ in group]
         humans = [t.human[space] for _, _, t in group]  # type: ignore[index]
         values = study_metrics(space, plans, humans)
+        columns = {key: column.tolist() for key, column in values.items()}
         for n, (cell, _, _) in enumerate(group):
-            for key, column in values.items():
-                cell[key] = _finite(column[n])
+            for key, column in columns.items():
+                value = column[n]
+                cell[key] = value if math.isfinite(value) else None
 
 
 def study_metrics(
