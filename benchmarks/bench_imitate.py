@@ -9,8 +9,9 @@ the compiled kernels are ready (``tpi_logs.compiled.ready``), as medians of repe
 plan after a fresh install is timed in a fresh process with an empty numba cache
 (``NUMBA_CACHE_DIR`` a new folder), from ``import tpi_logs`` to the returned plan, with the time
 until its kernels were compiled in the background. The load average (``os.getloadavg``, as
-``uptime``) is printed at the start and the end; the summary ends with the four figures and
-``imitate vs DMP speedup: <x>`` (2-D, single plans).
+``uptime``) is printed at the start and the end; wall times come with CPU times (all threads of
+the process: the batch plans on two), which load inflates less; the summary ends with the four
+figures and ``imitate vs DMP speedup: <x>`` (2-D, single plans).
 
     python benchmarks/bench_imitate.py [--repeats 30]
 """
@@ -40,13 +41,21 @@ RATE = 20.0  # Hz, the sample world's frame rate
 
 def median_us(run: Callable[[], object], repeats: int) -> float:
     """Median wall time of ``run`` in microseconds, after one warm-up call."""
+    return timed_us(run, repeats)[0]
+
+
+def timed_us(run: Callable[[], object], repeats: int) -> tuple[float, float]:
+    """Median wall time and median CPU time (``time.process_time``: every thread of the
+    process) of ``run`` in microseconds, after one warm-up call. CPU time is what a loaded
+    machine inflates least."""
     run()
-    times = []
+    walls, cpus = [], []
     for _ in range(repeats):
-        start = time.perf_counter()
+        cpu, start = time.process_time(), time.perf_counter()
         run()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times) * 1e6
+        walls.append(time.perf_counter() - start)
+        cpus.append(time.process_time() - cpu)
+    return statistics.median(walls) * 1e6, statistics.median(cpus) * 1e6
 
 
 def case(seed: int, p: int, k: int, d: int, unit: float) -> tuple[np.ndarray, ...]:
@@ -102,21 +111,27 @@ def single(name: str, p: int, k: int, d: int, unit: float, repeats: int) -> dict
     radius, grid = 2 * unit, unit
     plan = imitate(path, points, task, radius=radius, grid=grid)
     peer_cost = peer_rbf_python_dp(path, points, task, radius, grid)
-    ours = median_us(lambda: imitate(path, points, task, radius=radius, grid=grid), repeats)
+    ours, ours_cpu = timed_us(
+        lambda: imitate(path, points, task, radius=radius, grid=grid), repeats
+    )
     rbf = median_us(
         lambda: peer_rbf_python_dp(path, points, task, radius, grid), max(3, repeats // 5)
     )
-    dmp = median_us(lambda: peer_dmp(path, task), max(3, repeats // 3))
+    dmp, dmp_cpu = timed_us(lambda: peer_dmp(path, task), max(3, repeats // 3))
     print(f"{name}: p={p} k={k} rho={radius:g} grid={grid:g}")
     print(f"  route cost: imitate {float(plan.cost):.6g}, RBF + Python DP {peer_cost:.6g}")
-    print(f"  imitate              {ours:12.0f} us/plan")
+    print(f"  imitate              {ours:12.0f} us/plan   (CPU {ours_cpu:.0f} us)")
     print(f"  RBF + Python DP      {rbf:12.0f} us/plan   ({rbf / ours:.1f}x imitate)")
-    print(f"  DMP                  {dmp:12.0f} us/plan   ({dmp / ours:.1f}x imitate)")
-    return {"imitate": ours, "rbf": rbf, "dmp": dmp}
+    print(
+        f"  DMP                  {dmp:12.0f} us/plan   ({dmp / ours:.1f}x imitate;"
+        f" CPU {dmp_cpu:.0f} us, {dmp_cpu / ours_cpu:.1f}x)"
+    )
+    return {"imitate": ours, "rbf": rbf, "dmp": dmp, "imitate_cpu": ours_cpu, "dmp_cpu": dmp_cpu}
 
 
-def batch(dmp_us: float) -> float:
-    """75 templates × 75 tasks × 2 cameras through ``imitate_batch`` in one call; seconds."""
+def batch(dmp_us: float) -> tuple[float, float]:
+    """75 templates × 75 tasks × 2 cameras through ``imitate_batch`` in one call (each
+    template's arrays passed for its 75 tasks, as a study's row); wall and CPU seconds."""
     rng = np.random.default_rng(7)
     templates = [case(100 + i, int(rng.integers(70, 91)), 8, 2, 1.0) for i in range(75)]
     tasks = [case(500 + j, 80, 8, 2, 1.0)[2] for j in range(150)]  # 75 per camera
@@ -127,11 +142,14 @@ def batch(dmp_us: float) -> float:
                 paths.append(path)
                 sources.append(points)
                 targets.append(tasks[75 * camera + j])
-    total = median_us(lambda: imitate_batch(paths, sources, targets), 3) * 1e-6
+    total, cpu = (t * 1e-6 for t in timed_us(lambda: imitate_batch(paths, sources, targets), 3))
     per_plan = total / len(paths) * 1e6
-    print(f"batch: {len(paths)} 2-D plans in {total:.3f} s (median of 3) = {per_plan:.1f} us/plan")
+    print(
+        f"batch: {len(paths)} 2-D plans in {total:.3f} s (median of 3) = {per_plan:.1f} us/plan;"
+        f" CPU {cpu:.3f} s (all threads)"
+    )
     print(f"  DMP per plan / batched per plan: {dmp_us / per_plan:.1f}x")
-    return total
+    return total, cpu
 
 
 FIRST = """
@@ -184,15 +202,17 @@ def main() -> None:
     ready(wait=True)  # this process's kernels (from the on-disk cache when it is warm)
     two = single("2-D", 80, 8, 2, 1.0, args.repeats)
     three = single("3-D", 500, 6, 3, 0.001, max(5, args.repeats // 3))
-    total = batch(two["dmp"])
+    total, cpu = batch(two["dmp"])
     print(f"load average at end: {load()}")
     print("summary (targets of issue 14 in brackets):")
     for name, res in (("2-D", two), ("3-D", three)):
         print(
             f"  {name} single plan: {res['imitate']:.0f} us, DMP {res['dmp']:.0f} us:"
             f" {res['dmp'] / res['imitate']:.1f}x DMP [>= 40x]"
+            f" (CPU {res['imitate_cpu']:.0f} us vs {res['dmp_cpu']:.0f} us:"
+            f" {res['dmp_cpu'] / res['imitate_cpu']:.1f}x)"
         )
-    print(f"  11,250 batched 2-D plans: {total:.3f} s [<= 0.25 s]")
+    print(f"  11,250 batched 2-D plans: {total:.3f} s [<= 0.25 s] (CPU {cpu:.3f} s)")
     print(f"  first plan after a fresh install: {first:.2f} s [<= 2 s] (kernels: {compiled:.1f} s)")
     print(f"imitate vs DMP speedup: {two['dmp'] / two['imitate']:.1f}")
 
