@@ -115,25 +115,27 @@ def _dp_numpy(first, base, valid, offsets, order, lengths) -> tuple[np.ndarray, 
     cost = first[rows[:, None], cells[:, 1]] + pad[:, 1]
     back = np.zeros((N, p, width), np.int64)
     # |a - b|² = |a|² - 2 a·b + |b|² with a, b taken from step - 1's base: small integers and
-    # multiples of QUANTUM, so every term is exact and equals the difference form bit for bit,
-    # without the (N, w', w, d) differences; a path too large for that takes the difference form
+    # multiples of QUANTUM, so every term and sum is exact (in any order, as a matrix product
+    # sums) and equals the difference form bit for bit, without the (N, w', w, d) differences;
+    # a path too large for that bound takes the difference form
     half = int(np.abs(offsets).max(initial=0))
     jump = int(np.abs(np.diff(base, axis=1)).max(initial=0)) + half
     bound = float(first.max(initial=0.0)) + (p + 3) * base.shape[-1] * (jump + half) ** 2
     product = bound < 2.0**32
     for step in range(2, int(ends.max()) + 1):
-        if product:
+        if product:  # one product: [a, cost + |a|²] · [-2b, 1]; |b|² added to the minimum
             ref = base[:, step - 1, None, :]
             a, b = where[:, step - 1] - ref, where[:, step] - ref  # (N, w', d), (N, w, d)
-            terms = np.matmul(a, b.swapaxes(1, 2))  # (N, w', w)
-            terms *= -2.0
-            terms += (cost + _norm2(a))[:, :, None]
-            terms += _norm2(b)[:, None, :]
+            left = np.concatenate([a, (cost + _norm2(a))[:, :, None]], axis=2)
+            right = np.concatenate([-2.0 * b, np.ones((N, width, 1))], axis=2)
+            terms = np.matmul(right, left.swapaxes(1, 2))  # (N, w, w'): w' contiguous
+            arg = terms.argmin(2)
+            new = (terms.min(2) + _norm2(b)) + pad[:, step]
         else:
             gap = where[:, step, None, :, :] - where[:, step - 1, :, None, :]  # (N, w', w, d)
             terms = cost[:, :, None] + (gap * gap).sum(-1)  # (N, w', w)
-        arg = terms.argmin(1)
-        new = np.take_along_axis(terms, arg[:, None], 1)[:, 0] + pad[:, step]
+            arg = terms.argmin(1)
+            new = np.take_along_axis(terms, arg[:, None], 1)[:, 0] + pad[:, step]
         live = (step <= ends)[:, None]
         cost = np.where(live, new, cost)
         back[:, step] = arg
