@@ -17,14 +17,20 @@ from tests.viewer.viewer_samples import read_rrd, write_scene_log
 from tpi_logs.store import TemplateStore
 
 pytestmark = pytest.mark.slow  # end-to-end: whole commands
+NO_DISPLAY = ("DISPLAY", "WAYLAND_DISPLAY")
 
 
 def tpi(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
     """``tpi-logs ARGS`` without a display, at home in ``tmp_path``."""
-    return run_tpi(*args, cwd=tmp_path, env=_env(tmp_path), unset=("DISPLAY", "WAYLAND_DISPLAY"))
+    return run_tpi(*args, cwd=tmp_path, env=_home(tmp_path), unset=NO_DISPLAY)
 
 
-def _env(tmp_path: Path) -> dict[str, str]:
+def process_env(tmp_path: Path) -> dict[str, str]:
+    """The environment of a ``tpi-logs`` process without a display, at home in ``tmp_path``."""
+    return {k: v for k, v in os.environ.items() if k not in NO_DISPLAY} | _home(tmp_path)
+
+
+def _home(tmp_path: Path) -> dict[str, str]:
     return dict(
         RERUN_ANALYTICS="false",
         XDG_CONFIG_HOME=str(tmp_path / "config"),
@@ -32,10 +38,6 @@ def _env(tmp_path: Path) -> dict[str, str]:
         HOME=str(tmp_path),
         TMPDIR=str(tmp_path),
     )
-
-
-def _without_display() -> dict[str, str]:
-    return {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
 
 
 def test_view_log_save(tmp_path: Path) -> None:
@@ -124,7 +126,7 @@ def test_serve_binds_to_localhost(tmp_path: Path) -> None:
             "--web-port",
             str(web),
         ],
-        env={**_without_display(), **_env(tmp_path)},
+        env=process_env(tmp_path),
         cwd=tmp_path,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,

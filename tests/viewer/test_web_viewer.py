@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from tests.viewer.browser import Browser, find_chromium
-from tests.viewer.test_view_cli import _env
+from tests.viewer.test_view_cli import process_env
 from tpi_logs.planning import run_plan
 
 CHROMIUM = find_chromium()
@@ -68,7 +68,7 @@ def test_the_printed_url_opens_the_planned_recording(planned: Path, tmp_path: Pa
     command = [sys.executable, "-m", "tpi_logs", "view", "--serve", str(planned)]
     command += ["--port", str(grpc), "--web-port", str(web)]
     proc = subprocess.Popen(
-        command, env=_env(tmp_path), cwd=tmp_path, stderr=subprocess.PIPE, text=True
+        command, env=process_env(tmp_path), cwd=tmp_path, stderr=subprocess.PIPE, text=True
     )
     try:
         url = _served_url(proc, timeout=120)
