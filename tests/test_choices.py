@@ -29,6 +29,7 @@ def test_each_choice_lists_its_literal_once() -> None:
         (choices.Kernel, choices.KERNELS),
         (choices.Adjust, choices.ADJUSTS),
         (choices.Refine, choices.REFINES),
+        (choices.Align, choices.ALIGNS),
     ]
     for literal, values in pairs:
         assert values == get_args(literal)

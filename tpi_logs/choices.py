@@ -57,6 +57,11 @@ template's start-goal segment and, beyond it, by the start's and goal's displace
 along the path's arc length (``warp.blend_correction``)."""
 DISPLACEMENTS: tuple[Displacement, ...] = get_args(Displacement)
 
+Align = Literal["time", "arc", "dtw"]
+"""How fusion puts the warped templates side by side before averaging them: at equal normalised
+times, at equal fractions of their length, or by dynamic time warping onto their mean."""
+ALIGNS: tuple[Align, ...] = get_args(Align)
+
 Refine = Literal["lattice", "taut"]
 """What the plan reports of its route: the route's grid points (the paper), or the taut string
 through the cells they stand for (``route.taut``)."""

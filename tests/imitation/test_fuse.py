@@ -38,7 +38,7 @@ def test_resample_keeps_ends_and_reproduces_a_smooth_path():
     assert resample(fine[:1], 5).shape == (5, 2)
 
 
-@pytest.mark.parametrize("align", ["arc", "time"])
+@pytest.mark.parametrize("align", ["arc", "time", "dtw"])
 def test_fusing_copies_returns_the_path(align):
     path = _truth(47)
     np.testing.assert_allclose(fuse_paths([path, path, path], [0.2, 0.5, 0.3], align=align), path)
@@ -152,8 +152,38 @@ def test_arclength_alignment_keeps_the_shape_of_paths_timed_differently():
     # the fused timing is the mean one: its half-length point comes between the two paths'
     halfway = [np.searchsorted(progress(p), 0.5) / (len(p) - 1) for p in (early, by_arc, late)]
     assert halfway[0] < halfway[1] < halfway[2]
+    by_dtw = fuse_paths([early, late], align="dtw")
+    assert off_shape(by_dtw) < 0.5 * off_shape(by_time)
     with pytest.raises(TpiError, match="align must be one of"):
-        fuse_paths([early, late], align="dtw")
+        fuse_paths([early, late], align="warp")
+
+
+def test_dtw_alignment_matches_the_shifted_feature_of_each_template():
+    # two templates with the same bump at different times: time alignment averages two half
+    # bumps, the time warping matches the bumps and keeps one bump of full height
+    t = np.linspace(0, 1, 300)
+    bump = lambda c: np.stack([t, 10 * np.exp(-(((t - c) / 0.05) ** 2))], axis=1)  # noqa: E731
+    a, b = bump(0.47), bump(0.53)  # 18 steps apart: within the band (0.1 · 300 steps)
+    by_time = fuse_paths([a, b], align="time")
+    by_dtw = fuse_paths([a, b], align="dtw")
+    assert by_time[:, 1].max() < 7.5 < 9.0 < by_dtw[:, 1].max() <= 10.0 + 1e-9
+    np.testing.assert_array_equal(by_dtw[[0, -1]], by_time[[0, -1]])  # the ends stay
+
+
+def test_the_dtw_kernel_and_its_python_twin_give_the_same_bits():
+    from tpi_logs.compiled import ready
+    from tpi_logs.imitation import kernels
+
+    ready(wait=True)
+    rng = np.random.default_rng(5)
+    for S, T, D in ((40, 40, 2), (30, 45, 3), (25, 18, 6)):
+        mean, path = rng.normal(size=(S, D)), rng.normal(size=(T, D))
+        band = float(max(abs(S - T) + 2, 0.2 * S))
+        fast_out, twin_out = np.empty((S, D)), np.empty((S, D))
+        kernels.dtw_means(mean, path, band, fast_out)
+        kernels.python_twin().dtw_means(mean, path, band, twin_out)
+        np.testing.assert_array_equal(fast_out, twin_out)
+        assert np.isfinite(fast_out).all()
 
 
 def test_bending_weights_favour_the_templates_bent_least():

@@ -9,7 +9,10 @@ adjustment still meet the task's waypoints.
 Alignment (``align``): ``"time"`` (default) averages the points at equal normalised times;
 ``"arc"`` averages the points where the paths reach the same fraction of their length, at
 the weighted-mean time of that fraction, so the fused shape is not blurred by paths that are
-faster in one part and slower in another while the fused timing is the mean timing. Weighting:
+faster in one part and slower in another while the fused timing is the mean timing; ``"dtw"``
+time-warps each path onto the time alignment's mean and averages the points matched to each of
+its steps, a few rounds (DTW barycentre averaging), which matches features the templates reach at
+different times. Weighting:
 ``bending=True`` multiplies each given weight by exp(-E / median E), E the bending energy of the
 template's warp (``Warp.bending_energy``), so the templates whose scene must be bent least to fit
 the task count most; the rule is scale-free.
@@ -22,6 +25,10 @@ fusion weighted by template score) the same options are worse: mean left-camera 
 px² (time basis), 42.5 → 46.8 px² (arc), and 3-D 490 → 5738 mm², where the two cameras' fused
 paths get different timings and weights and no longer triangulate point for point. So the
 defaults stay time alignment and the given weights; the options are for one path in one space.
+``align="dtw"`` (full protocol, fused/ProMP arc basis): 3D_viapoint_3 1.02 → 0.99,
+lasa_BendedLine 0.93 → 0.84, 3D_Cshape_bottom 0.86 → 0.80, worse on 2 sets by 0.01; time basis
+3D_Cshape_bottom 0.91 → 1.01; on the sample world's fused cells (``--fuse 3``) mean MSD left
+32.7 → 33.4 px² (time basis) and 3-D 362 → 410 mm²: an option, not the default.
 """
 
 from __future__ import annotations
@@ -33,9 +40,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from tpi_logs.choices import (
-    BASES,
+    ALIGNS,
     DISPLACEMENTS,
-    Basis,
+    Align,
     Displacement,
     Kernel,
     Refine,
@@ -81,31 +88,40 @@ def fuse_paths(
     paths: Sequence[np.ndarray],
     weights: Sequence[float] | None = None,
     *,
-    align: Basis = "time",
+    align: Align = "time",
 ) -> np.ndarray:
     """Weighted mean of ``paths`` (each (p_i, ...)) on the weighted-mean number of steps S.
 
     ``align="time"``: each path resampled at S equal normalised times (``resample``).
     ``align="arc"``: the fused progress ū(t) = Σ w_k u_k(t) (u_k = ``progress`` of path k
     over normalised time) is the mean timing; path k contributes its point at the time it reaches
-    progress ū(t) (inverting u_k linearly, then the time spline of ``resample``). Identical paths
-    fuse to themselves exactly under both.
+    progress ū(t) (inverting u_k linearly, then the time spline of ``resample``).
+    ``align="dtw"``: DTW barycentre averaging from the time alignment's mean μ: each path is
+    time-warped onto μ (``kernels.dtw_means``, within ``DTW_BAND`` of the diagonal), μ's step l
+    takes the weighted mean of the points matched to it, ``DTW_ITERATIONS`` times; the ends stay
+    the time alignment's. Identical paths fuse to themselves exactly under all three.
     """
     w = normalised_weights(weights, len(paths))
     return np.einsum("k,k...->...", w, aligned_paths(paths, w, align=align))
 
 
+DTW_BAND = 0.1  # the warping's band: this share of the S steps either side of the diagonal
+DTW_ITERATIONS = 5  # rounds of warping onto the mean and averaging
+
+
 def aligned_paths(
-    paths: Sequence[np.ndarray], weights: np.ndarray, *, align: Basis = "time"
+    paths: Sequence[np.ndarray], weights: np.ndarray, *, align: Align = "time"
 ) -> np.ndarray:
     """The paths side by side as ``fuse_paths`` averages them: (K, S, ...), ``weights`` (K,)
     normalised."""
-    check("align", align, BASES)
+    check("align", align, ALIGNS)
     w = np.asarray(weights, dtype=np.float64)
     steps = max(2, round(float(np.dot(w, [len(p) for p in paths]))))
     paths = [np.asarray(p, dtype=np.float64) for p in paths]
     if align == "time":
         return np.stack([resample(p, steps) for p in paths])
+    if align == "dtw":
+        return _dtw_aligned(np.stack([resample(p, steps) for p in paths]), w)
     t = np.linspace(0.0, 1.0, steps)
     times = [np.linspace(0.0, 1.0, len(p)) for p in paths]
     fractions = [progress(p) for p in paths]
@@ -121,6 +137,25 @@ def aligned_paths(
         when = np.interp(mean, uk[rising], tk[rising])
         out[n] = CubicSpline(tk, path, axis=0)(when)
     return out
+
+
+def _dtw_aligned(timed: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``aligned_paths``' DTW alignment of the time-aligned paths ``timed`` (K, S, ...)."""
+    from tpi_logs.compiled import ready
+    from tpi_logs.imitation import kernels
+
+    K, S = timed.shape[:2]
+    flat = np.ascontiguousarray(timed.reshape(K, S, -1))
+    # the Python twin takes seconds for a few long paths: wait for the compiled kernel
+    warp = kernels.dtw_means if ready(wait=True) else kernels.python_twin().dtw_means
+    band = max(1.0, DTW_BAND * S)
+    out = flat.copy()
+    for _ in range(DTW_ITERATIONS):
+        mean = np.ascontiguousarray(np.einsum("k,kij->ij", w, out))
+        for k in range(K):
+            warp(mean, flat[k], band, out[k])
+        out[:, 0], out[:, -1] = flat[:, 0], flat[:, -1]
+    return out.reshape(timed.shape)
 
 
 SHRINK = 1.0  # conditioning noise: this share of the templates' variance at the waypoint
@@ -208,7 +243,7 @@ def imitate_fused(
     obstacles: Sequence[Obstacle] | np.ndarray | None = None,
     waypoint_tolerance: float | None = None,
     weights: Sequence[float] | None = None,
-    align: Basis = "time",
+    align: Align = "time",
     bending: bool = False,
     conditioned: bool = False,
     lam: float = 0.0,

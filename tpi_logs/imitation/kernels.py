@@ -1,5 +1,5 @@
-"""Every compiled kernel of the planner: the route's DP and taut string, and the plan core behind
-``fast.solve``.
+"""Every compiled kernel of the planner: the route's DP and taut string, fusion's time warping,
+and the plan core behind ``fast.solve``.
 
 They live in one module on purpose: numba's on-disk cache checks only the source file of the
 function it loads, while a kernel's cached machine code contains the kernels it calls; with
@@ -703,6 +703,47 @@ def taut_axis(lo, hi, x0, q, out):  # pragma: no cover - compiled
         a, xa = bend, corner
 
 
+@compiled(defer=True)
+def dtw_means(mean, path, band, out):  # pragma: no cover - compiled
+    """Dynamic time warping of ``path`` (T, D) onto ``mean`` (S, D), into ``out`` (S, D): for each
+    step of ``mean`` the average of the ``path`` points the warping matches to it.
+
+    The warping minimises the summed squared distances of its matched pairs, from (0, 0) to
+    (S-1, T-1) by steps (1, 0), (0, 1), (1, 1), within ``band`` steps of the diagonal l·T/S
+    (Sakoe-Chiba); ties prefer the diagonal, then the ``mean``'s step."""
+    S, T, D = mean.shape[0], path.shape[0], mean.shape[1]
+    cost = np.full((S + 1, T + 1), np.inf)
+    cost[0, 0] = 0.0
+    for i in range(1, S + 1):
+        centre = i * T / S
+        lo = max(1, int(centre - band))
+        hi = min(T, int(centre + band) + 1)
+        for j in range(lo, hi + 1):
+            total = 0.0
+            for a in range(D):
+                gap = mean[i - 1, a] - path[j - 1, a]
+                total += gap * gap
+            cost[i, j] = total + min(cost[i - 1, j - 1], cost[i - 1, j], cost[i, j - 1])
+    count = np.zeros(S)
+    out[:] = 0.0
+    i, j = S, T
+    while i > 0 and j > 0:
+        count[i - 1] += 1.0
+        for a in range(D):
+            out[i - 1, a] += path[j - 1, a]
+        diagonal, up, left = cost[i - 1, j - 1], cost[i - 1, j], cost[i, j - 1]
+        if diagonal <= up and diagonal <= left:
+            i -= 1
+            j -= 1
+        elif up <= left:
+            i -= 1
+        else:
+            j -= 1
+    for step in range(S):
+        for a in range(D):
+            out[step, a] /= count[step]
+
+
 @cache
 def python_twin() -> types.SimpleNamespace:
     """This module's kernels as plain Python functions calling each other (slow, same bits)."""
@@ -726,6 +767,7 @@ def _warm_up() -> None:
     _, cells = dp_kernel(first, base, np.ones((1, 3, 9), bool), offsets, order, lengths)
     path = assemble(base, cells, offsets, 1.0, start, lengths)
     taut_kernel(path - 0.5, path + 0.5, start, lengths)
+    dtw_means(path[0], path[0][::-1].copy(), 1.0, np.empty((3, 2)))
     src = np.array([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]])
     one = np.ones(1, np.int64)
     out = (np.zeros((1, 24)), np.zeros((3, 1, 2, 1, 2)), np.zeros((1, 1, 2, 2), np.int64),
