@@ -214,6 +214,7 @@ def unconstrained(draw):
         displacement=draw(st.sampled_from(["warp", "blend"])),
         radius=draw(st.sampled_from([0.0, 0.4, 1.0, 2.0, 3.5])) * unit,
         grid=unit,
+        refine=draw(st.sampled_from(["taut", "lattice"])),
     )
     return path, points, task, options
 

@@ -39,6 +39,8 @@ FIELDS = (
     "cost",
     "ok",
     "correction",
+    "taut",
+    "taut_cost",
 )
 
 
@@ -58,6 +60,7 @@ def solve(
     *,
     blend_of: np.ndarray | None = None,
     template_of: np.ndarray | None = None,
+    taut: bool = False,
     compiled: bool = True,
 ) -> Solution:
     """Plan a padded batch with the ``"dp"`` route.
@@ -82,6 +85,10 @@ def solve(
         Consecutive items with the same value >= 0 have the same template path, template
         control points and length (the caller's promise): the kernel does their template's
         work once (the same numbers). Default: every item its own.
+    taut : bool
+        Also the routes' taut paths (``route.taut``, each route's last real point held at the
+        point of its cell nearest its warped end, as ``plan._taut_padded``) and their energies
+        (summed in step order).
     compiled : bool
         Run the numba kernel (else its plain-Python twin, slow but giving the same bits, for
         when the kernel is not compiled yet).
@@ -94,15 +101,16 @@ def solve(
         paths ``mapped`` (n, P, m, d), the clouds ``base`` (n, m, P, d) and ``valid``
         (n, m, P, S**d), the routes ``path`` (n, P, m, d) and ``cost`` (n, m), and ``ok`` (n,):
         False for the items left to the numpy path (their other entries are meaningless), and
-        ``correction`` (n, P, m, d), the blend corrections computed (0 elsewhere).
+        ``correction`` (n, P, m, d), the blend corrections computed (0 elsewhere); with
+        ``taut``, ``taut`` (n, P, m, d) and ``taut_cost`` (n, m) (0 without).
     """
     n, P, m, d = paths.shape
     K = sources.shape[1]
     half = box_half(radius, grid)
     offsets = box_offsets(half, d)
     out = (
-        np.zeros((n, 2 * d + 3 + (2 * K + d) * d + m)),
-        np.zeros((3, n, P, m, d)),
+        np.zeros((n, 2 * d + 3 + (2 * K + d) * d + 2 * m)),
+        np.zeros((4, n, P, m, d)),
         np.zeros((n, m, P, d), np.int64),
         np.zeros((n, m, P, len(offsets)), bool),
     )
@@ -126,6 +134,7 @@ def solve(
         float(BLEND_RATE),
         float(BLEND_WIDTH),
         _contiguous(np.full(n, -1, np.int64) if template_of is None else template_of, np.int64),
+        bool(taut),
     )
     if not compiled:
         kernels.python_twin().plan_kernel(*out, 0, n, *args)
@@ -183,6 +192,7 @@ class Solution:
             "affine": (d + 1, d),
             "energy": (),
             "cost": (m,),
+            "taut_cost": (m,),
             "ok": (),
         }
         at = 0
@@ -195,7 +205,7 @@ class Solution:
         raise KeyError(name)
 
 
-_TRACKS = {"mapped": 0, "path": 1, "correction": 2}
+_TRACKS = {"mapped": 0, "path": 1, "correction": 2, "taut": 3}
 
 
 def _cores() -> int:

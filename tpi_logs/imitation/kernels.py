@@ -214,7 +214,7 @@ def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - co
 def plan_kernel(  # pragma: no cover - compiled
     reals, tracks, base, valid, lo, hi, paths, lengths, sources, targets, counts, shifts,
     shift_of, starts, lam, linear, room, grid, grid2, offsets, order, blend_of, blend_rate,
-    blend_width, template_of,
+    blend_width, template_of, taut,
 ):  # fmt: skip
     """``solve``'s kernel for items ``lo`` to ``hi`` - 1 (two threads take disjoint ranges);
     ``room`` is the squared radius in grid steps (times 1 + 1e-12).
@@ -224,13 +224,16 @@ def plan_kernel(  # pragma: no cover - compiled
     the fit's elimination (``gauss_lu``), the kernel values of the path points (``warp_point``)
     and the blend weights (``blend_weights``); the same numbers, computed once.
 
-    It writes into four zeroed arrays (``fast.Solution``): ``reals`` (n, 2d + 3 + (2K + d)d + m)
-    each item's warp, cost and ok flag, ``tracks`` (3, n, P, m, d) the warped paths, the routes
-    and the blend corrections, and the clouds ``base`` (n, m, P, d) and ``valid`` (n, m, P, c)."""
+    It writes into four zeroed arrays (``fast.Solution``): ``reals`` (n, 2d + 3 + (2K + d)d + 2m)
+    each item's warp, costs and ok flag, ``tracks`` (4, n, P, m, d) the warped paths, the
+    routes, the blend corrections and, with ``taut``, the routes' taut paths (``route.taut`` with
+    each route's end held nearest its warped end), and the clouds ``base`` (n, m, P, d) and
+    ``valid`` (n, m, P, c)."""
     P, m, d = paths.shape[1:]
     K = sources.shape[1]
     c = offsets.shape[0]
-    mapped, routed, correction = tracks[0], tracks[1], tracks[2]
+    mapped, routed, correction, tight = tracks[0], tracks[1], tracks[2], tracks[3]
+    lo_s, hi_s, out_s = np.empty(P), np.empty(P), np.empty(P)
     work = dp_work(P, c, d)
     names, valid_counts = work[0], work[1]
     first = np.empty(c)
@@ -312,14 +315,25 @@ def plan_kernel(  # pragma: no cover - compiled
                 start[a] = starts[b, mk, a] if known else mapped[b, 0, mk, a]
             if P == 1:
                 routed[b, 0, mk] = start
+                tight[b, 0, mk] = start
                 continue
             first_row(base[b, mk, 1], start, grid, offsets, first)
             total = dp_row(first, base[b, mk], offsets, lengths[b], chosen, work)
             row[at + 1 + mk] = total * grid2  # cost
             assemble_row(base[b, mk], chosen, offsets, grid, start, lengths[b], track)
             routed[b, :, mk] = track
+            if taut:
+                taut_route(track, mapped_b, mk, lengths[b], grid, tight[b], lo_s, hi_s, out_s)
+                total = 0.0  # the energy in step order, as _taut_padded sums it
+                for step in range(P - 1):
+                    gap2 = 0.0
+                    for a in range(d):
+                        v = tight[b, step + 1, mk, a] - tight[b, step, mk, a]
+                        gap2 += v * v
+                    total += gap2
+                row[at + 1 + m + mk] = total
         if good:
-            row[at + 1 + m] = 1.0  # ok
+            row[at + 1 + 2 * m] = 1.0  # ok
 
 
 @compiled(defer=True, inline="always")
@@ -662,6 +676,27 @@ def taut_kernel(lo, hi, start, lengths):  # pragma: no cover - compiled
 
 
 @compiled(defer=True)
+def taut_route(track, mapped, mk, length, grid, out, lo, hi, line):  # pragma: no cover
+    """``route.taut`` of one route ``track`` (P, d) of marker ``mk`` into ``out[:, mk]``
+    (``out`` (P, m, d)), its last real point held at the point of its cell nearest the warped
+    end ``mapped[length - 1, mk]``; ``lo``, ``hi``, ``line`` (P,) are scratch."""
+    P, d = track.shape
+    q = min(length, P)
+    for a in range(d):
+        for step in range(P):
+            lo[step] = track[step, a] - 0.5 * grid
+            hi[step] = track[step, a] + 0.5 * grid
+        end = min(max(mapped[q - 1, mk, a], lo[q - 1]), hi[q - 1])  # np.clip
+        lo[q - 1] = end
+        hi[q - 1] = end
+        taut_axis(lo, hi, track[0, a], q, line)
+        for step in range(q):
+            out[step, mk, a] = line[step]
+        for step in range(q, P):
+            out[step, mk, a] = line[q - 1]
+
+
+@compiled(defer=True)
 def taut_axis(lo, hi, x0, q, out):  # pragma: no cover - compiled
     """min Σ (x_{l+1} - x_l)² over x_0..x_{q-1} with x_0 = ``x0`` and lo_l <= x_l <= hi_l
     (l >= 1), into ``out``: the shortest path through the boxes in the (l, x) plane (the taut
@@ -770,11 +805,11 @@ def _warm_up() -> None:
     dtw_means(path[0], path[0][::-1].copy(), 1.0, np.empty((3, 2)))
     src = np.array([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]])
     one = np.ones(1, np.int64)
-    out = (np.zeros((1, 24)), np.zeros((3, 1, 2, 1, 2)), np.zeros((1, 1, 2, 2), np.int64),
+    out = (np.zeros((1, 25)), np.zeros((4, 1, 2, 1, 2)), np.zeros((1, 1, 2, 2), np.int64),
            np.zeros((1, 1, 2, 9), bool))  # fmt: skip
     plan_kernel(*out, 0, 1, np.zeros((1, 2, 1, 2)), 2 * one, src, src + 1, 3 * one,
                 np.zeros((0, 2, 1, 2)), -one, np.full((1, 1, 2), np.nan), 0.0, False, 1.0, 1.0,
-                1.0, offsets, order, one, 6.0, 1.0, -one)  # fmt: skip
+                1.0, offsets, order, one, 6.0, 1.0, -one, True)  # fmt: skip
 
 
 on_warm_up(_warm_up)

@@ -265,16 +265,16 @@ def _quick(
         radius,
         grid,
         blend_of=_ONE if displacement == "blend" else _ZERO,
+        taut=refine == "taut",
         compiled=ready(wait=relaxations > _TWIN_WORK),
     )
     reals = out.reals[0]
     if not reals[-1] > 0.5:  # left to the numpy path
         return None
-    routed, mapped, cost = out.tracks[1, 0], out.tracks[0, 0], reals[-1 - m : -1]
+    routed, mapped, cost = out.tracks[1, 0], out.tracks[0, 0], reals[-1 - 2 * m : -1 - m]
     lattice = routed
-    if refine == "taut":
-        tight, cost = _taut_padded(out.tracks[1], out.tracks[0], np.array([p]), grid)
-        routed, cost = tight[0], cost[0]
+    if refine == "taut":  # the kernel's _taut_padded
+        routed, cost = out.tracks[3, 0], reals[-1 - m : -1]
     if single:
         routed, mapped, cost, lattice = routed[:, 0], mapped[:, 0], cost[0], lattice[:, 0]
     solved = _Solved(out.base, out.valid, grid, radius, partial(_warps_of, out, kernel), _CLEAN)
@@ -392,15 +392,16 @@ def _quick_batch(
         grid,
         blend_of=np.full(B, displacement == "blend", np.int64),
         template_of=template_of,
+        taut=refine == "taut",
         compiled=ready(wait=relaxations > _TWIN_WORK),
     )
     ok = out.reals[:, -1] > 0.5
     solved = _Solved(out.base, out.valid, grid, radius, partial(_warps_of, out, kernel), _CLEAN * B)
     mapped_all, routed_all = out.tracks[0], out.tracks[1]
-    costs = out.reals[:, -1 - m : -1]
+    costs = out.reals[:, -1 - 2 * m : -1 - m]
     lattice_all = routed_all
-    if refine == "taut":  # items left to the numpy path are planned again below
-        routed_all, costs = _taut_padded(routed_all, mapped_all, lengths, grid)
+    if refine == "taut":  # the kernel's _taut_padded
+        routed_all, costs = out.tracks[3], out.reals[:, -1 - m : -1]
     plans: list = [None] * B
     for b, p in zip(np.flatnonzero(ok).tolist(), lengths[ok].tolist(), strict=True):
         routed, mapped, cost = routed_all[b, :p], mapped_all[b, :p], costs[b]

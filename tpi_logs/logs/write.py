@@ -95,9 +95,7 @@ class _Bag2Backend:
         self._bag = Bag2Writer(path, version=9, storage_plugin=plugin)
         if compression == "zstd":
             mode = (
-                CompressionMode.STORAGE
-                if plugin == StoragePlugin.MCAP
-                else CompressionMode.MESSAGE
+                CompressionMode.STORAGE if plugin == StoragePlugin.MCAP else CompressionMode.MESSAGE
             )
             self._bag.set_compression(mode, CompressionFormat.ZSTD)
         self._bag.open()
