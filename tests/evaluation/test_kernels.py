@@ -184,3 +184,24 @@ def test_metric_kernels_python_twin_gives_the_same_bits() -> None:
         twin, twin_done = kernels.python_twin().pair_metrics(*args, arc)
         np.testing.assert_array_equal(got, twin)
         np.testing.assert_array_equal(done, twin_done)
+
+
+def test_numpy_paths_take_the_oracles_themselves() -> None:
+    """Inside ``compiled.numpy_paths()`` the study triangulates with ``triangulate`` and measures
+    with ``keyed_metrics``: the oracles' own bits."""
+    stereo = rectified_pair()
+    left, right, _ = observed(stereo, 30, 0.4, seed=9)
+
+    class Scene:
+        calibration = stereo
+
+    rng = np.random.default_rng(9)
+    plans = [lattice_path(rng, 25, 2, 0.3) for _ in range(3)]
+    humans = [np.cumsum(rng.normal(0, 2, (n, 2)), 0) for n in (20, 25, 40)]
+    with compiled.numpy_paths():
+        (points,) = triangulate_many([(left, right, Scene)], grid=1.0)  # type: ignore[list-item]
+        got = study_metrics("left", plans, humans)
+    expected, _ = triangulate_path(left[:, None], right[:, None], stereo, grid=1.0)
+    np.testing.assert_array_equal(points, expected[:, 0])
+    for key, column in keyed_metrics("left", plans, humans).items():
+        np.testing.assert_array_equal(got[key], column)

@@ -19,7 +19,7 @@ from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.evaluation.cases import TaskCase
 from tpi_logs.evaluation.kernels import pair_metrics
 from tpi_logs.imitation.plan import Plan
-from tpi_logs.metrics import metric_key, path_metrics_many
+from tpi_logs.metrics import keyed_metrics, metric_key, path_metrics_many
 from tpi_logs.template import Template
 
 Cell = dict[str, Any]
@@ -98,9 +98,9 @@ def study_metrics(
     space: MetricSpace, plans: Sequence[np.ndarray], humans: Sequence[np.ndarray]
 ) -> dict[str, np.ndarray]:
     """``metrics.keyed_metrics`` of many (plan, human) pairs of (p, d) paths, the same bits:
-    ``kernels.pair_metrics`` per basis (compiled, waited for), the pairs whose spline is one of
-    scipy's special cases by ``metrics.path_metrics_many``."""
-    compiled.ready(wait=True)
+    ``kernels.pair_metrics`` per basis once the kernels are compiled (``keyed_metrics`` until
+    then), the pairs whose spline is one of scipy's special cases by
+    ``metrics.path_metrics_many``."""
     a = [np.asarray(p, dtype=float) for p in plans]
     b = [np.asarray(h, dtype=float) for h in humans]
     if len(a) != len(b):
@@ -111,6 +111,8 @@ def study_metrics(
     out: dict[str, np.ndarray] = {}
     if not a:
         return {metric_key(m, basis, space): np.zeros(0) for basis in BASES for m in METRICS}
+    if not compiled.ready():
+        return keyed_metrics(space, a, b)
     flat = [np.ascontiguousarray(np.concatenate(paths)) for paths in (a, b)]
     at = [np.cumsum([0, *map(len, paths)]).astype(np.int64) for paths in (a, b)]
     for basis in BASES:

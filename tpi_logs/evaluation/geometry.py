@@ -23,14 +23,13 @@ def triangulate_many(
     ``vision.stereo.triangulate_path`` smooths them (the runs padded with NaN to one length as
     the columns of one ``smooth_path`` call, which smooths them separately), their points
     ``triangulate``'s by the compiled ``kernels.dlt_points`` (waited for: the same bits in
-    every run)."""
+    every run; ``triangulate`` itself inside ``compiled.numpy_paths()``)."""
     groups: dict[bytes, list[int]] = {}
     for n, (_, _, scene) in enumerate(pairs):
         cal = scene.calibration
         groups.setdefault(cal.left.P.tobytes() + cal.right.P.tobytes(), []).append(n)
     out: list[np.ndarray] = [np.empty((0, 3))] * len(pairs)
-    if grid is not None:
-        compiled.ready(wait=True)
+    fast = grid is not None and compiled.ready(wait=True)  # False in compiled.numpy_paths()
     for group in groups.values():
         left, right = ([pairs[n][c] for n in group] for c in (0, 1))
         stereo = pairs[group[0]][2].calibration
@@ -40,7 +39,10 @@ def triangulate_many(
             parts = np.split(xyz, ends)
         else:
             smooth = [smooth_path(_columns(runs), smoothing_px=grid) for runs in (left, right)]
-            xyz = triangulate_points(*smooth, np.stack([stereo.left.P, stereo.right.P]))
+            if fast:
+                xyz = triangulate_points(*smooth, np.stack([stereo.left.P, stereo.right.P]))
+            else:
+                xyz, _ = triangulate(*smooth, stereo)
             parts = [xyz[: len(p), k] for k, p in enumerate(left)]
         for n, part in zip(group, parts, strict=True):
             out[n] = part

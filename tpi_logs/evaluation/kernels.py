@@ -183,14 +183,16 @@ def block_sum(values, start, n):  # pragma: no cover - compiled
 
 
 @compiled(defer=True)
-def resampled(path, n, arc):  # pragma: no cover - compiled
-    """``path`` (p, D) on n points as ``resample.resample_many`` makes it, and True; or False
-    when its spline is one of scipy's special cases (2 or 3 advancing points)."""
-    p, dim = path.shape
-    out = np.empty((n, dim))
+def resampled(paths, start, p, n, arc, out):  # pragma: no cover - compiled
+    """``out`` (n, D) ← the path ``paths[start:start + p]`` on n points as
+    ``resample.resample_many`` makes it; False when its spline is one of scipy's special cases
+    (2 or 3 advancing points), which ``out`` then does not hold."""
+    dim = paths.shape[1]
     if not arc and p == n:
-        out[:] = path
-        return out, True
+        for i in range(n):
+            for c in range(dim):
+                out[i, c] = paths[start + i, c]
+        return True
     u = np.empty(p)
     ramp = 1.0 / max(p - 1, 1)
     for i in range(p):
@@ -202,7 +204,7 @@ def resampled(path, n, arc):  # pragma: no cover - compiled
         for i in range(1, p):
             step = -0.0
             for c in range(dim):
-                gap = path[i, c] - path[i - 1, c]
+                gap = paths[start + i, c] - paths[start + i - 1, c]
                 step += gap * gap
             length[i] = length[i - 1] + math.sqrt(step)
         total = length[p - 1]
@@ -218,16 +220,19 @@ def resampled(path, n, arc):  # pragma: no cover - compiled
             k += 1
     if k < 2:
         for j in range(n):
-            out[j] = path[0]
-        return out, True
+            for c in range(dim):
+                out[j, c] = paths[start, c]
+        return True
     if k < 4:
-        return out, False
-    x = u[keep[:k]]
+        return False
+    x = np.empty(k)
     y = np.empty((k, dim))
     for i in range(k):
-        y[i] = path[keep[i]]
+        x[i] = u[keep[i]]
+        for c in range(dim):
+            y[i, c] = paths[start + keep[i], c]
     spline_at(x, y, n, out)
-    return out, True
+    return True
 
 
 @compiled(defer=True)
@@ -320,18 +325,23 @@ def pair_metrics(plans, plan_at, humans, human_at, arc):  # pragma: no cover - c
     human b likewise), both on n = max(p, q) points (time or ``arc`` basis), as
     ``metrics.path_metrics_many``; and (B,) False where that needs scipy (``resampled``)."""
     pairs = len(plan_at) - 1
+    dim = plans.shape[1]
     out = np.full((3, pairs), np.nan)
     done = np.ones(pairs, np.bool_)
+    values = np.empty(3)
     for b in range(pairs):
-        plan = plans[plan_at[b] : plan_at[b + 1]]
-        human = humans[human_at[b] : human_at[b + 1]]
-        n = max(len(plan), len(human))
-        a, ok_a = resampled(plan, n, arc)
-        h, ok_h = resampled(human, n, arc)
-        if not (ok_a and ok_h):
+        p, q = plan_at[b + 1] - plan_at[b], human_at[b + 1] - human_at[b]
+        n = max(p, q)
+        a, h = np.empty((n, dim)), np.empty((n, dim))
+        if not (
+            resampled(plans, plan_at[b], p, n, arc, a)
+            and resampled(humans, human_at[b], q, n, arc, h)
+        ):
             done[b] = False
             continue
-        equal_length(a, h, out[:, b])
+        equal_length(a, h, values)
+        for m in range(3):
+            out[m, b] = values[m]
     return out, done
 
 
@@ -342,11 +352,10 @@ def equal_length(a, b, out):  # pragma: no cover - compiled
     steps = np.empty(max(n - 1, 1))
     lengths = np.empty(2)
     for side in range(2):
-        path = a if side == 0 else b
         for i in range(n - 1):
             total = -0.0
             for c in range(dim):
-                gap = path[i + 1, c] - path[i, c]
+                gap = a[i + 1, c] - a[i, c] if side == 0 else b[i + 1, c] - b[i, c]
                 total += gap * gap
             steps[i] = math.sqrt(total)
         lengths[side] = pairwise_sum(steps, 0, n - 1)
