@@ -6,7 +6,9 @@ Frames: every camera frame of a sample demonstration, decoded once, then the sam
 JPEG-encoded (quality 90) and decoded again (JPEG noise makes more stray class pixels). "ours"
 is the whole ``detect_markers`` (every colour class, largest component, sub-pixel centroid);
 "OpenCV" is only its segmentation step done the plain way, ``cv2.inRange`` and
-``cv2.connectedComponentsWithStats`` once per colour class, no centroid. Medians over
+``cv2.connectedComponentsWithStats`` once per colour class, no centroid; "twin" is
+``detect_markers(compiled=False)``, the kernel's numpy twin that short logs use (the same
+positions, ``tpi_logs/vision/blobs_numpy.py``). Medians over
 ``--repeat`` passes of wall time and of this process's CPU time (the machine is shared: CPU
 time is the steadier figure), with the load average.
 """
@@ -76,10 +78,11 @@ def main() -> None:
     for name, frames in (("raw", raw), ("jpeg q90", jpeg(raw))):
         ours = per_frame(detect_markers, frames, args.repeat)
         plain = per_frame(opencv_segmentation, frames, args.repeat)
+        twin = per_frame(lambda f: detect_markers(f, compiled=False), frames, args.repeat)
         print(
             f"{name:9s} ours {ours[0]:.3f} ms wall {ours[1]:.3f} ms CPU | OpenCV inRange + "
             f"components per class {plain[0]:.3f} ms wall {plain[1]:.3f} ms CPU | "
-            f"ours/OpenCV CPU {ours[1] / plain[1]:.2f}"
+            f"ours/OpenCV CPU {ours[1] / plain[1]:.2f} | twin {twin[1]:.3f} ms CPU"
         )
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
