@@ -6,11 +6,10 @@ from pathlib import Path
 
 import pytest
 from rosbags.serde import cdr, ros1, utils
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from tests.conftest import SampleLogs
+from tests.logs.test_typecache import _build
 from tpi_logs.logs import LogReader, serdecache, typecache
-from tpi_logs.logs.schemas import schema_texts
 
 
 @pytest.fixture
@@ -26,12 +25,7 @@ def _store(compile_lines, monkeypatch: pytest.MonkeyPatch):
     """A fresh typestore whose serialisers are compiled by ``compile_lines``."""
     for module in (cdr, ros1):
         monkeypatch.setattr(module, "compile_lines", compile_lines)
-    types = get_typestore(Stores.ROS2_HUMBLE)
-    parsed: dict = {}
-    for name, text in schema_texts().items():
-        parsed.update(get_types_from_msg(text, name))
-    types.register(parsed)
-    return types
+    return _build()
 
 
 def test_cached_serialisers_give_rosbags_bytes_and_objects(

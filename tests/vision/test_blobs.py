@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tpi_logs.template import MARKER_RGB, MARKERS
-from tpi_logs.vision import blobs
+from tpi_logs.vision import blobs, blobs_numpy
 from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, _tables, detect_markers
 
 
@@ -75,6 +75,7 @@ def test_tie_goes_to_the_earlier_2x2_block_not_the_earlier_pixel():
 
 
 def test_sort_median_and_percentile_are_numpy_s():
+    """The kernel's and the twin's order statistics give numpy's values exactly."""
     rng = np.random.default_rng(3)
     for n in (1, 2, 3, 10, 101, 1000):
         values = rng.normal(size=n)
@@ -83,8 +84,11 @@ def test_sort_median_and_percentile_are_numpy_s():
         blobs._sort(mine)
         assert np.array_equal(mine, np.sort(values))
         assert blobs._median(values.copy()) == np.median(values)
+        columns = np.stack([values, values[::-1] * 2, -values], axis=1)
+        assert np.array_equal(blobs_numpy._median(columns), np.median(columns, axis=0))
         for q in (0.0, 25.0, 50.0, 75.0, 100.0):
             assert blobs._percentile(values.copy(), q) == np.percentile(values, q)
+            assert blobs_numpy._percentile(values, q) == np.percentile(values, q)
 
 
 def test_absent_class_and_too_many_classes():

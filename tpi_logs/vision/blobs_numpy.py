@@ -123,7 +123,30 @@ def _on_reference_grid(
 
 def _total(values: np.ndarray) -> float:
     """The sum of ``values`` in their order, one addition after another (the kernel's loop)."""
-    return float(np.cumsum(values)[-1]) if values.size else 0.0
+    return float(np.cumsum(values.ravel())[-1]) if values.size else 0.0
+
+
+def _median(values: np.ndarray) -> np.ndarray:
+    """numpy's median of each column of ``values`` (n, c) (``blobs._median``), by partition."""
+    n = len(values)
+    k = n // 2
+    if n % 2:
+        return np.partition(values, k, axis=0)[k]
+    part = np.partition(values, (k - 1, k), axis=0)
+    return (part[k - 1] + part[k]) / 2.0
+
+
+def _percentile(values: np.ndarray, q: float) -> float:
+    """numpy's default (linear) percentile of a 1-D array (``blobs._percentile``), by
+    partition: the same index and interpolation formula."""
+    index = (values.size - 1) * (q / 100.0)
+    lo = int(np.floor(index))
+    hi = min(lo + 1, values.size - 1)
+    part = np.partition(values, (lo, hi) if hi != lo else lo)
+    a, b, t = float(part[lo]), float(part[hi]), index - lo
+    if t >= 0.5:
+        return b - (b - a) * (1.0 - t)
+    return a + (b - a) * t
 
 
 def _centroid(
@@ -160,7 +183,7 @@ def _centroid(
     inner = patch[is_core]  # (n_core, 3), raster order
     marker = np.cumsum(inner, axis=0)[-1] / n_core
     ring = patch[~is_core & (outer != 0) & ~is_support & ~is_foreign]
-    background = np.median(ring, axis=0) if len(ring) else np.zeros(3)
+    background = _median(ring) if len(ring) else np.zeros(3)
     direction = marker - background
     norm = direction[0] * direction[0] + direction[1] * direction[1] + direction[2] * direction[2]
     if norm < 1e-6:
@@ -170,13 +193,12 @@ def _centroid(
         a = a + (patch[..., 1] - background[1]) * direction[1]
         a = a + (patch[..., 2] - background[2]) * direction[2]
         alpha = a / norm
-        full = np.percentile(alpha[is_core], full_percentile)
+        full = _percentile(alpha[is_core], full_percentile)
         with np.errstate(divide="ignore", invalid="ignore"):
             alpha = np.minimum(np.maximum(alpha / full, 0.0), 1.0)
         alpha[~is_support | (is_foreign & ~is_core)] = 0.0
-    flat = alpha.ravel()
-    xs = np.tile(np.arange(xa, xa + w, dtype=np.float64), h)
-    ys = np.repeat(np.arange(ya, ya + h, dtype=np.float64), w)
-    total, sx, sy = _total(flat), _total(flat * xs), _total(flat * ys)
+    xs = np.arange(xa, xa + w, dtype=np.float64)[None, :]
+    ys = np.arange(ya, ya + h, dtype=np.float64)[:, None]
+    total, sx, sy = _total(alpha.ravel()), _total(alpha * xs), _total(alpha * ys)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.float64(sx) / total, np.float64(sy) / total
