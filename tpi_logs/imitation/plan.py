@@ -314,14 +314,18 @@ def _quick_options(lam, kernel, displacement, adjust, route, refine, max_iterati
     )
 
 
-def _quick_batch(
-    paths, sources, targets, lam, kernel, displacement, adjust, radius, grid, route, refine,
-    max_iterations, marker,
-) -> list[Plan] | None:  # fmt: skip
+def _quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
     """``imitate_batch`` without constraints or starts on the compiled core, its checks and
     padding done on whole arrays; None for anything else (bad arguments or values, which the
     general path refuses with its own errors). Items the core leaves (degenerate warps) are
-    planned by the general path."""
+    planned by the numpy path. ``options``: ``imitate_batch``'s keywords but the constraints."""
+    lam, kernel, displacement, adjust, radius, grid, route, refine, max_iterations, marker = (
+        options[name]
+        for name in (
+            "lam", "kernel", "displacement", "adjust", "radius", "grid", "route", "refine",
+            "max_iterations", "marker",
+        )
+    )  # fmt: skip
     B = len(paths)
     if not (B and len(sources) == B and len(targets) == B):
         return None
@@ -418,16 +422,7 @@ def _quick_batch(
             [paths[i] for i in rest],
             [sources[i] for i in rest],
             [targets[i] for i in rest],
-            lam=lam,
-            kernel=kernel,
-            displacement=displacement,
-            adjust=adjust,
-            radius=radius,
-            grid=grid,
-            route=route,
-            refine=refine,
-            max_iterations=max_iterations,
-            marker=marker,
+            **options,
             core=False,  # the compiled core just left them
         )
         for i, plan in zip(rest, again, strict=True):
@@ -499,7 +494,7 @@ def imitate_batch(
         marker=marker,
     )
     if waypoints is None and obstacles is None and starts is None and waypoint_tolerance is None:
-        plans = _quick_batch(template_paths, template_points, task_points, **options)
+        plans = _quick_batch(template_paths, template_points, task_points, options)
         if plans is not None:
             return plans
     return _imitate_batch(
