@@ -205,3 +205,14 @@ def test_numpy_paths_take_the_oracles_themselves() -> None:
     np.testing.assert_array_equal(points, expected[:, 0])
     for key, column in keyed_metrics("left", plans, humans).items():
         np.testing.assert_array_equal(got[key], column)
+
+
+def test_study_metrics_of_paths_not_finite_are_keyed_metrics_refusal() -> None:
+    rng = np.random.default_rng(10)
+    plans = [lattice_path(rng, 20, 2, 0.3) for _ in range(2)]
+    humans = [np.cumsum(rng.normal(0, 2, (n, 2)), 0) for n in (30, 40)]
+    humans[1][5] = np.nan
+    with pytest.raises(InvalidArgumentError, match="NaN"):
+        keyed_metrics("left", plans, humans)
+    with pytest.raises(InvalidArgumentError, match="NaN"):
+        study_metrics("left", plans, humans)

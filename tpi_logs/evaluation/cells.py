@@ -99,8 +99,8 @@ def study_metrics(
 ) -> dict[str, np.ndarray]:
     """``metrics.keyed_metrics`` of many (plan, human) pairs of (p, d) paths, the same bits:
     ``kernels.pair_metrics`` per basis once the kernels are compiled (``keyed_metrics`` until
-    then), the pairs whose spline is one of scipy's special cases by
-    ``metrics.path_metrics_many``."""
+    then, and for paths that are not finite), the pairs whose spline is one of scipy's special
+    cases by ``metrics.path_metrics_many``."""
     a = [np.asarray(p, dtype=float) for p in plans]
     b = [np.asarray(h, dtype=float) for h in humans]
     if len(a) != len(b):
@@ -111,9 +111,9 @@ def study_metrics(
     out: dict[str, np.ndarray] = {}
     if not a:
         return {metric_key(m, basis, space): np.zeros(0) for basis in BASES for m in METRICS}
-    if not compiled.ready():
-        return keyed_metrics(space, a, b)
     flat = [np.ascontiguousarray(np.concatenate(paths)) for paths in (a, b)]
+    if not (compiled.ready() and np.isfinite(flat[0]).all() and np.isfinite(flat[1]).all()):
+        return keyed_metrics(space, a, b)  # not finite: its values, or its refusal
     at = [np.cumsum([0, *map(len, paths)]).astype(np.int64) for paths in (a, b)]
     for basis in BASES:
         values, done = pair_metrics(flat[0], at[0], flat[1], at[1], basis == "arc")
