@@ -265,6 +265,7 @@ def _quick(
         radius,
         grid,
         blend_of=_ONE if displacement == "blend" else _ZERO,
+        template_of=_MINUS_ONE,
         taut=refine == "taut",
         compiled=ready(wait=relaxations > _TWIN_WORK),
     )
