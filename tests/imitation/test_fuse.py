@@ -231,8 +231,8 @@ def test_conditioned_fusion_meets_the_waypoint_and_bends_like_the_templates():
     base, bump, paths = _bumped([-20.0, 0.0, 20.0, 40.0])
     points = np.vstack([base[0], base[-1], base[-1] + [0.0, 20.0], [140.0, 30.0]])
     target = base[30] + 60.0 * bump[30]
-    options = {"waypoints": target[None], "waypoint_tolerance": 2.0}
-    plain = imitate_fused([(p, points) for p in paths], points, **options)
+    options = {"waypoints": target[None], "waypoint_tolerance": 2.0, "align": "time"}
+    plain = imitate_fused([(p, points) for p in paths], points, conditioned=False, **options)
     shaped = imitate_fused([(p, points) for p in paths], points, conditioned=True, **options)
     for plan in (plain, shaped):
         assert plan.converged and np.linalg.norm(plan.path - target, axis=1).min() <= 2.0

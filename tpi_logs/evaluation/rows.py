@@ -21,7 +21,7 @@ from tpi_logs.evaluation.cells import Cell, failed, measure, new_cell, record_ad
 from tpi_logs.evaluation.geometry import with_3d
 from tpi_logs.evaluation.runner import shared_value
 from tpi_logs.imitation.correspond import weakest
-from tpi_logs.imitation.fuse import imitate_fused
+from tpi_logs.imitation.fuse import STEREO_FUSION, imitate_fused
 from tpi_logs.imitation.plan import imitate_batch
 from tpi_logs.imitation.select import TemplateScore, fusion_weights, scene_sides, score_pairs
 from tpi_logs.planning.task import camera_mismatch, obstacles_in, waypoints_in
@@ -138,6 +138,7 @@ def fused_cell(task: TaskCase, templates: Sequence[Template], options: StudyOpti
                 obstacles=obstacles_in(task.scene, camera),
                 weights=weights,
                 start=_start(task.scene, camera, hand_index(best.marker_names)),
+                **STEREO_FUSION,
                 **options.planner(),
             )
     except TpiError as exc:

@@ -6,7 +6,7 @@ weights on their weighted-mean number of steps, and the average is planned as a 
 in task space (identity control points), so the cloud, the minimum-energy route and the plan
 adjustment still meet the task's waypoints.
 
-Alignment (``align``): ``"time"`` (default) averages the points at equal normalised times;
+Alignment (``align``): ``"time"`` averages the points at equal normalised times;
 ``"arc"`` averages the points where the paths reach the same fraction of their length, at
 the weighted-mean time of that fraction, so the fused shape is not blurred by paths that are
 faster in one part and slower in another while the fused timing is the mean timing; ``"dtw"``
@@ -23,12 +23,13 @@ Measured (README, "Recorded demonstrations"; mean MSD relative to ProMP on the r
 to 1.14. On the sample world's fused study (``tpi-logs evaluate --fuse 3``, 75 tasks, per-camera
 fusion weighted by template score) the same options are worse: mean left-camera MSD 50.5 → 71.8
 px² (time basis), 42.5 → 46.8 px² (arc), and 3-D 490 → 5738 mm², where the two cameras' fused
-paths get different timings and weights and no longer triangulate point for point. So the
-defaults stay time alignment and the given weights; the options are for one path in one space.
-``align="dtw"`` (full protocol, fused/ProMP arc basis): 3D_viapoint_3 1.02 → 0.99,
-lasa_BendedLine 0.93 → 0.84, 3D_Cshape_bottom 0.86 → 0.80, worse on 2 sets by 0.01; time basis
-3D_Cshape_bottom 0.91 → 1.01; on the sample world's fused cells (``--fuse 3``) mean MSD left
-32.7 → 33.4 px² (time basis) and 3-D 362 → 410 mm²: an option, not the default.
+paths get different timings and weights and no longer triangulate point for point; those
+weights stay an option.
+``align="dtw"`` with ``conditioned=True`` (the defaults; full protocol, fused/ProMP arc basis):
+worst set 1.02 → 0.84 (3D_viapoint_3 1.02 → 0.69, lasa_BendedLine 0.93 → 0.84), worse on 2 sets
+by 0.01; time basis 3D_Cshape_bottom 0.91 → 1.01. On the sample world's per-camera fused cells
+(``--fuse 3``) DTW took the mean MSD left from 32.7 to 33.4 px² (time basis) and 3-D from 362
+to 410 mm², so ``tpi-logs plan`` and ``evaluate`` fuse with ``STEREO_FUSION``.
 """
 
 from __future__ import annotations
@@ -158,6 +159,13 @@ def _dtw_aligned(timed: np.ndarray, w: np.ndarray) -> np.ndarray:
     return out.reshape(timed.shape)
 
 
+STEREO_FUSION: dict = {"align": "time", "conditioned": False}
+"""``imitate_fused``'s options for per-camera plans that are triangulated together (``tpi-logs
+plan`` and ``evaluate``): each camera's fusion keeps the templates' common normalised timing
+and is not conditioned on its own image of a waypoint, so the two cameras' fused paths still
+correspond point for point (README, "Recorded demonstrations": DTW alignment and conditioning
+each made the sample world's fused 3-D paths worse)."""
+
 SHRINK = 1.0  # conditioning noise: this share of the templates' variance at the waypoint
 
 
@@ -243,9 +251,9 @@ def imitate_fused(
     obstacles: Sequence[Obstacle] | np.ndarray | None = None,
     waypoint_tolerance: float | None = None,
     weights: Sequence[float] | None = None,
-    align: Align = "time",
+    align: Align = "dtw",
     bending: bool = False,
-    conditioned: bool = False,
+    conditioned: bool = True,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
     displacement: Displacement = "blend",
@@ -263,9 +271,11 @@ def imitate_fused(
 
     Each path is warped to the task by its own thin-plate spline (``lam``, ``kernel``,
     ``displacement`` as in ``imitate``), the
-    warped paths are fused (``fuse_paths`` with ``align``; ``weights``, default equal, times
-    ``bending_weights`` when ``bending``; with ``conditioned`` the fused path is first
-    conditioned on the waypoints by the templates' spread, ``condition``) and the fusion is
+    warped paths are fused (``fuse_paths`` with ``align``, default ``"dtw"``; ``weights``,
+    default equal, times ``bending_weights`` when ``bending``; with ``conditioned``, the
+    default, the fused path is first conditioned on the waypoints by the templates' spread,
+    ``condition``; per-camera plans that are triangulated together take ``STEREO_FUSION``
+    instead) and the fusion is
     planned by the
     core's ``imitate`` as a template already in task space: identity control points at every task
     control point, so the cloud, the route and the plan adjustment run on the fused path and

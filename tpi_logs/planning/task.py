@@ -29,7 +29,7 @@ from tpi_logs.imitation.correspond import (
     correspond_3d,
     weakest,
 )
-from tpi_logs.imitation.fuse import imitate_fused
+from tpi_logs.imitation.fuse import STEREO_FUSION, imitate_fused
 from tpi_logs.imitation.plan import Plan, imitate
 from tpi_logs.imitation.select import TemplateScore, fusion_weights, rank_key, score_templates
 from tpi_logs.metrics import keyed_metrics
@@ -374,6 +374,7 @@ def _fused(
             weights=weights,
             obstacles=constraints[camera][1],
             start=_start(task.start[camera]),
+            **STEREO_FUSION,
             **planner_options(options, hand),
         )
         corrs[camera] = scores[0].cameras[camera].correspondence
