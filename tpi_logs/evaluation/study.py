@@ -105,7 +105,7 @@ def _study(
     row_jobs = [[load(i) for i in ids] for ids in chunked(list(template_ids), size)]
     done, total = 0, len(template_ids) + (len(tasks) if options.fuse > 1 else 0)
     if workers > 1 and not scheduler:
-        compiled.ready(wait=True)  # forked workers inherit the planner's kernels, none loads them
+        compiled.ready(wait=True)  # forked workers inherit every compiled kernel, none loads them
     scored: list[tuple[str, str, float]] = []  # (task, template, score) of the usable tpi cells
     with open_executor(tasks, workers=workers, scheduler=scheduler) as (executor, shared, ahead):
         for chunk in run_jobs(executor, run_rows, row_jobs, shared, options, in_flight=ahead):
