@@ -18,10 +18,12 @@ START is not a feature role here: the start is the hand marker at the first fram
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import cv2
 import numpy as np
 
-from tpi_logs.template import CAMERAS, Calibration, Features, Role, StereoCalibration
+from tpi_logs.template import Calibration, Features, Role, StereoCalibration
 from tpi_logs.vision.stereo import stereo_match, triangulate
 from tpi_logs.vision.undistort import undistort_points
 from tpi_logs.vision.units import rectified_px
@@ -111,13 +113,11 @@ def scene_features(
     """
     masks = masks or {}
     max_dy = rectified_px(max_dy, stereo.left)
-    found = {
-        cam: extract_features(img, cal, mask=masks.get(cam))
-        for cam, img, cal in zip(
-            CAMERAS, (left_rgb, right_rgb), (stereo.left, stereo.right), strict=True
-        )
-    }
-    (lp, ld, _), (rp, rd, _) = found["left"], found["right"]
+    # SIFT releases the GIL: the right camera's runs on a thread while the left's runs here
+    with ThreadPoolExecutor(1) as pool:
+        right = pool.submit(extract_features, right_rgb, stereo.right, mask=masks.get("right"))
+        lp, ld, _ = extract_features(left_rgb, stereo.left, mask=masks.get("left"))
+        rp, rd, _ = right.result()
     i, j = stereo_match(lp, ld, rp, rd, stereo, max_dy=max_dy)
     points_3d = np.full((len(lp), 3), np.nan)
     points_3d[i] = triangulate(lp[i], rp[j], stereo)[0]
