@@ -18,6 +18,7 @@ import contextvars
 import os
 import tempfile
 import threading
+import types
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -84,6 +85,18 @@ class Deferred:
 
     def __call__(self, *args: Any) -> Any:
         return self.dispatcher()(*args)
+
+
+def twins(space: dict[str, Any]) -> types.SimpleNamespace:
+    """A kernel module's namespace ``space`` (its ``globals()``) with every kernel replaced by its
+    plain-Python function, bound to the new namespace so that twins call twins: the same
+    arithmetic in the same order as the compiled code, hence the same bits, without numba."""
+    twin = dict(space)
+    for name, value in space.items():
+        py = getattr(value, "py_func", None)
+        if py is not None:
+            twin[name] = types.FunctionType(py.__code__, twin, name, py.__defaults__)
+    return types.SimpleNamespace(**twin)
 
 
 _warmers: list[Callable[[], None]] = []

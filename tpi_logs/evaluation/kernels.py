@@ -24,7 +24,7 @@ from functools import cache
 
 import numpy as np
 
-from tpi_logs.compiled import compiled, on_warm_up
+from tpi_logs.compiled import compiled, on_warm_up, twins
 
 AT_INFINITY = 1e-12
 """Homogeneous coordinate of a unit DLT solution below which the point is at infinity (the
@@ -405,12 +405,7 @@ def triangulate_points(left: np.ndarray, right: np.ndarray, projections: np.ndar
 @cache
 def python_twin() -> types.SimpleNamespace:
     """This module's kernels as plain Python functions calling each other (slow)."""
-    space = dict(globals())
-    for name, value in list(space.items()):
-        py = getattr(value, "py_func", None)
-        if py is not None:
-            space[name] = types.FunctionType(py.__code__, space, name, py.__defaults__)
-    return types.SimpleNamespace(**space)
+    return twins(globals())
 
 
 def _warm_up() -> None:

@@ -20,7 +20,7 @@ from functools import cache
 
 import numpy as np
 
-from tpi_logs.compiled import compiled, on_warm_up
+from tpi_logs.compiled import compiled, on_warm_up, twins
 
 QUANTUM = 2.0**-20  # first-step costs are rounded to this (grid² units) to keep sums exact
 _REGULAR = 1e-6  # relative pair distance and singular value bound that are surely regular
@@ -782,12 +782,7 @@ def dtw_means(mean, path, band, out):  # pragma: no cover - compiled
 @cache
 def python_twin() -> types.SimpleNamespace:
     """This module's kernels as plain Python functions calling each other (slow, same bits)."""
-    space = dict(globals())
-    for name, value in list(space.items()):
-        py = getattr(value, "py_func", None)
-        if py is not None:
-            space[name] = types.FunctionType(py.__code__, space, name, py.__defaults__)
-    return types.SimpleNamespace(**space)
+    return twins(globals())
 
 
 def _warm_up() -> None:
