@@ -15,6 +15,7 @@ instead of each compiling the same kernels, and then load them from the cache.
 from __future__ import annotations
 
 import contextvars
+import hashlib
 import os
 import tempfile
 import threading
@@ -166,10 +167,12 @@ def ready(*, wait: bool = False) -> bool:
 
 
 def lock_path() -> Path:
-    """The file whose lock a compiling process holds: in ``NUMBA_CACHE_DIR`` when set, else in
-    the temporary folder, one per user."""
+    """The file whose lock a compiling process holds: one per user and installed copy of
+    tpi-logs (whose kernels share one numba cache), in ``NUMBA_CACHE_DIR`` when set, else in
+    the temporary folder. Another checkout compiles its own kernels without waiting."""
     folder = os.environ.get("NUMBA_CACHE_DIR") or tempfile.gettempdir()
-    return Path(folder) / f"tpi-logs-compile-{os.getuid()}.lock"
+    install = hashlib.sha256(str(Path(__file__).resolve().parent).encode()).hexdigest()[:12]
+    return Path(folder) / f"tpi-logs-compile-{os.getuid()}-{install}.lock"
 
 
 @contextmanager
