@@ -20,7 +20,6 @@ import marshal
 import os
 import sys
 import threading
-from importlib.metadata import version
 from importlib.util import module_from_spec, spec_from_loader
 from pathlib import Path
 from types import CodeType, ModuleType
@@ -37,7 +36,7 @@ _state = {"installed": False}
 
 def _name() -> str:
     python = f"{sys.implementation.cache_tag}"
-    return f"serde-{version('rosbags')}-{python}.marshal"
+    return f"serde-{typecache.rosbags_version()}-{python}.marshal"
 
 
 def _read(path: Path) -> dict[bytes, CodeType]:

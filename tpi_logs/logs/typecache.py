@@ -12,11 +12,11 @@ writable: no cache, the store is built as before. A damaged cache file is rebuil
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
 from collections.abc import Callable, Iterator
-from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -97,8 +97,24 @@ def cache_folders() -> list[Path]:
     return [here, Path(xdg) / "tpi-logs"]
 
 
+@functools.cache
+def rosbags_version() -> str:
+    """The installed rosbags' version, read from the name of its ``dist-info`` folder beside the
+    package (importing ``importlib.metadata`` for it costs ~40 ms of a command's start); where
+    that is not one folder, from ``importlib.metadata``."""
+    import rosbags.typesys
+
+    site = Path(rosbags.typesys.__file__).resolve().parents[2]
+    found = list(site.glob("rosbags-*.dist-info"))
+    if len(found) == 1:
+        return found[0].name.removeprefix("rosbags-").removesuffix(".dist-info")
+    from importlib.metadata import version
+
+    return version("rosbags")
+
+
 def _key(store: str, texts: dict[str, str]) -> str:
-    digest = hashlib.sha256(f"{_FORMAT}\0{version('rosbags')}\0{store}".encode())
+    digest = hashlib.sha256(f"{_FORMAT}\0{rosbags_version()}\0{store}".encode())
     for name in sorted(texts):
         digest.update(f"\0{name}\0{texts[name]}".encode())
     return digest.hexdigest()[:16]
