@@ -18,7 +18,7 @@ _EXPORTS: dict[str, str] = {
     "correspond": "tpi_logs.imitation.correspond",
     "correspond_3d": "tpi_logs.imitation.correspond",
     "imitate_fused": "tpi_logs.imitation.fuse",
-    "Plan": "tpi_logs.imitation.plan",
+    "Plan": "tpi_logs.imitation.result",
     "imitate": "tpi_logs.imitation.plan",
     "imitate_batch": "tpi_logs.imitation.plan",
     "TemplateScore": "tpi_logs.imitation.select",
@@ -44,7 +44,8 @@ if TYPE_CHECKING:
     from tpi_logs.imitation.adjust import Obstacle, Waypoint
     from tpi_logs.imitation.correspond import Correspondence, correspond, correspond_3d
     from tpi_logs.imitation.fuse import imitate_fused
-    from tpi_logs.imitation.plan import Plan, imitate, imitate_batch
+    from tpi_logs.imitation.plan import imitate, imitate_batch
+    from tpi_logs.imitation.result import Plan
     from tpi_logs.imitation.select import TemplateScore, score_templates
 
 

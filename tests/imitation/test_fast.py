@@ -1,7 +1,7 @@
 """The compiled planner core against its oracle, the numpy path: same routes, paths within 1e-9.
 
 Every test plans the same problems twice, once with the compiled core (``fast.solve``, checked
-to have run) and once on the numpy path (``plan._FAST`` off), and compares every field of the
+to have run) and once on the numpy path (``batch.FAST`` off), and compares every field of the
 plans. Random and hypothesis-generated problems cover 2-D and 3-D, several markers, batches of
 different lengths and control point counts, λ, both kernels, both displacements, starts,
 waypoints and obstacles with both IPA rules; degenerate control points and the single-pass route
@@ -17,7 +17,8 @@ from hypothesis import strategies as st
 
 from tpi_logs import Obstacle, Plan, Waypoint, imitate, imitate_batch
 from tpi_logs.compiled import ready
-from tpi_logs.imitation import fast, kernels, plan
+from tpi_logs.imitation import batch, fast, kernels
+from tpi_logs.imitation import quick as quick_module
 from tpi_logs.imitation import route as route_module
 from tpi_logs.imitation.cloud import candidate_cloud
 
@@ -51,7 +52,7 @@ def both(monkeypatch: pytest.MonkeyPatch, run) -> tuple[list[Plan], list[Plan], 
     spy = Spy(monkeypatch)
     quick = run()
     with monkeypatch.context() as patch:
-        patch.setattr(plan, "_FAST", False)
+        patch.setattr(batch, "FAST", False)
         slow = run()
     return quick, slow, spy
 
@@ -225,10 +226,11 @@ def test_hypothesis_quick_single_plans_equal_the_numpy_path(case) -> None:
     path, points, task, options = case
     with pytest.MonkeyPatch.context() as monkeypatch:
         made = []
-        quick_path = plan._quick
-        monkeypatch.setattr(plan, "_quick", lambda *a: made.append(quick_path(*a)) or made[-1])
+        quick_path = quick_module.quick_plan
+        spied = lambda *a: made.append(quick_path(*a)) or made[-1]  # noqa: E731
+        monkeypatch.setattr(quick_module, "quick_plan", spied)
         quick, slow, spy = both(monkeypatch, lambda: [imitate(path, points, task, **options)])
-    assert made[0] is not None and spy.planned == 1 and spy.left == 0  # planned by _quick
+    assert made[0] is not None and spy.planned == 1 and spy.left == 0  # planned by quick_plan
     assert_same(quick[0], slow[0])
     assert quick[0].routes[0] is not quick[0].path  # a copy, as imitate_batch's
     np.testing.assert_array_equal(quick[0].routes[0], quick[0].path)

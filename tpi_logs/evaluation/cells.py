@@ -18,7 +18,7 @@ from tpi_logs.choices import BASES, METRIC_SPACES, METRICS, Method, MetricSpace
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.evaluation.cases import TaskCase
 from tpi_logs.evaluation.kernels import pair_metrics
-from tpi_logs.imitation.plan import Plan
+from tpi_logs.imitation.result import Plan
 from tpi_logs.metrics import keyed_metrics, metric_key, path_metrics_many
 from tpi_logs.template import Template
 

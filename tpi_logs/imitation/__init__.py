@@ -6,7 +6,8 @@ The route solver is ``tpi_logs.imitation.route.route`` (not re-exported, so that
 
 from tpi_logs.imitation.adjust import Obstacle, Waypoint
 from tpi_logs.imitation.cloud import Cloud, candidate_cloud
-from tpi_logs.imitation.plan import Plan, imitate, imitate_batch
+from tpi_logs.imitation.plan import imitate, imitate_batch
+from tpi_logs.imitation.result import Plan
 from tpi_logs.imitation.warp import Warp, WarpBatch, fit_warp, fit_warps
 
 __all__ = [

@@ -87,7 +87,7 @@ def solve(
         work once (the same numbers). Default: every item its own.
     taut : bool
         Also the routes' taut paths (``route.taut``, each route's last real point held at the
-        point of its cell nearest its warped end, as ``plan._taut_padded``) and their energies
+        point of its cell nearest its warped end, as ``batch._taut_padded``) and their energies
         (summed in step order).
     compiled : bool
         Run the numba kernel (else its plain-Python twin, slow but giving the same bits, for

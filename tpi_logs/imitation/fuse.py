@@ -59,7 +59,7 @@ from tpi_logs.resample import resample
 if TYPE_CHECKING:
     from tpi_logs.choices import Adjust
     from tpi_logs.imitation.adjust import Obstacle, Waypoint
-    from tpi_logs.imitation.plan import Plan
+    from tpi_logs.imitation.result import Plan
 
 
 def normalised_weights(weights: Sequence[float] | np.ndarray | None, count: int) -> np.ndarray:

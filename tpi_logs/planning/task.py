@@ -30,7 +30,8 @@ from tpi_logs.imitation.correspond import (
     weakest,
 )
 from tpi_logs.imitation.fuse import STEREO_FUSION, imitate_fused
-from tpi_logs.imitation.plan import Plan, imitate
+from tpi_logs.imitation.plan import imitate
+from tpi_logs.imitation.result import Plan
 from tpi_logs.imitation.select import TemplateScore, fusion_weights, rank_key, score_templates
 from tpi_logs.metrics import keyed_metrics
 from tpi_logs.template import CAMERAS, Calibration, Scene, StereoCalibration, Template, hand_index

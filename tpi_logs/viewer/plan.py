@@ -31,7 +31,7 @@ from tpi_logs.vision.undistort import distort_points
 
 if TYPE_CHECKING:  # the viewer shows plans, it never runs the planner
     from tpi_logs.imitation.adjust import Obstacle, Waypoint
-    from tpi_logs.imitation.plan import Plan
+    from tpi_logs.imitation.result import Plan
 
 
 def as_markers(path: np.ndarray) -> np.ndarray:

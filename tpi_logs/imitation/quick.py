@@ -1,0 +1,251 @@
+"""The quick paths of ``imitate`` and ``imitate_batch``: plans without constraints on the
+compiled core, checking only what it needs.
+
+Anything they do not plan (a bad argument, a degenerate warp, a value the core leaves to numpy)
+comes back as None and goes to the general planner (``batch.plan_batch``), which plans it or
+refuses it with its own errors; items of a batch the core leaves are planned by the numpy path.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache, partial
+
+import numpy as np
+
+from tpi_logs.choices import (
+    ADJUSTS,
+    DISPLACEMENTS,
+    KERNELS,
+    REFINES,
+)
+from tpi_logs.compiled import numpy_only, ready
+from tpi_logs.errors import InvalidArgumentError
+from tpi_logs.imitation import batch, fast
+from tpi_logs.imitation.cloud import box_half, check_cloud
+from tpi_logs.imitation.result import Plan, Solved
+
+_MINUS_ONE, _ZERO, _ONE = (np.full(1, v, np.int64) for v in (-1, 0, 1))
+
+
+def quick_plan(
+    path, source, target, start, lam, kernel, displacement, adjust, radius, grid, route,
+    refine, max_iterations, marker,
+) -> Plan | None:  # fmt: skip
+    """``imitate`` of one plan without constraints on the compiled core, checking only what it
+    needs; None for anything else (a bad argument, a degenerate warp, a value the core leaves to
+    numpy), which ``imitate_batch`` then plans or refuses with its own errors."""
+    if not quick_options(lam, kernel, displacement, adjust, route, refine, max_iterations):
+        return None
+    path = np.asarray(path, dtype=float)
+    single = path.ndim == 2
+    path3 = path[:, None] if single else path
+    if path3.ndim != 3 or path3.shape[2] not in (2, 3) or not len(path3):
+        return None
+    p, m, d = path3.shape
+    src, dst = np.asarray(source, dtype=float), np.asarray(target, dtype=float)
+    if src.ndim != 2 or src.shape != dst.shape or src.shape[1] != d or not len(src):
+        return None
+    if start is None:
+        starts = _no_starts(m, d)
+    else:
+        starts = np.array(np.broadcast_to(np.asarray(start, dtype=float), (m, d)))[None]
+        nan = np.isnan(starts)
+        if np.isinf(starts).any() or (nan.any(-1) != nan.all(-1)).any():
+            return None
+    if not -m <= marker < m:
+        return None
+    try:
+        check_cloud(radius, grid, d)
+    except InvalidArgumentError:
+        return None
+    relaxations = m * p * ((2 * box_half(radius, grid) + 1) ** d) ** 2
+    out = fast.solve(
+        path3[None],
+        np.array([p], np.int64),
+        src[None],
+        dst[None],
+        np.array([len(src)], np.int64),
+        batch.NO_SHIFTS[d - 2],
+        _MINUS_ONE,
+        starts,
+        lam,
+        kernel == "linear",
+        radius,
+        grid,
+        blend_of=_ONE if displacement == "blend" else _ZERO,
+        template_of=_MINUS_ONE,
+        taut=refine == "taut",
+        compiled=ready(wait=relaxations > batch.TWIN_WORK),
+    )
+    reals = out.reals[0]
+    if not reals[-1] > 0.5:  # left to the numpy path
+        return None
+    routed, mapped, cost = out.tracks[1, 0], out.tracks[0, 0], reals[-1 - 2 * m : -1 - m]
+    lattice = routed
+    if refine == "taut":  # the kernel's _taut_padded
+        routed, cost = out.tracks[3, 0], reals[-1 - m : -1]
+    if single:
+        routed, mapped, cost, lattice = routed[:, 0], mapped[:, 0], cost[0], lattice[:, 0]
+    solved = Solved(
+        out.base, out.valid, grid, radius, partial(batch.warps_of, out, kernel), batch.CLEAN
+    )
+    return Plan(
+        path=routed,
+        mapped=mapped,
+        control_source=src,
+        control_target=dst,
+        cost=cost,
+        ipa_iterations=0,
+        converged=True,
+        waypoints_met=batch.NONE,
+        obstacles_clear=batch.NONE,
+        warnings=(),
+        routes=(routed.copy(),),
+        lattice=lattice,
+        _solved=solved,
+        _index=0,
+    )
+
+
+def quick_options(lam, kernel, displacement, adjust, route, refine, max_iterations) -> bool:
+    """Whether the options are valid ones the compiled core plans without IPA."""
+    return (
+        batch.FAST
+        and not numpy_only()
+        and route == "dp"
+        and refine in REFINES
+        and kernel in KERNELS
+        and displacement in DISPLACEMENTS
+        and adjust in ADJUSTS
+        and type(max_iterations) is int
+        and max_iterations >= 0
+        and isinstance(lam, int | float)
+        and math.isfinite(lam)
+        and lam >= 0
+    )
+
+
+def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
+    """``imitate_batch`` without constraints or starts on the compiled core, its checks and
+    padding done on whole arrays; None for anything else (bad arguments or values, which the
+    general path refuses with its own errors). Items the core leaves (degenerate warps) are
+    planned by the numpy path. ``options``: ``imitate_batch``'s keywords but the constraints."""
+    lam, kernel, displacement, adjust, radius, grid, route, refine, max_iterations, marker = (
+        options[name]
+        for name in (
+            "lam", "kernel", "displacement", "adjust", "radius", "grid", "route", "refine",
+            "max_iterations", "marker",
+        )
+    )  # fmt: skip
+    B = len(paths)
+    if not (B and len(sources) == B and len(targets) == B):
+        return None
+    if not quick_options(lam, kernel, displacement, adjust, route, refine, max_iterations):
+        return None
+    try:
+        arrays = [np.asarray(x, dtype=float) for x in paths]
+        srcs = [np.asarray(x, dtype=float) for x in sources]
+        dsts = [np.asarray(x, dtype=float) for x in targets]
+    except (TypeError, ValueError):
+        return None
+    lead = arrays[0].shape[1:]  # (d,) or (m, d)
+    single = len(lead) == 1
+    if not (1 <= len(lead) <= 2 and lead[-1] in (2, 3)):
+        return None
+    m, d = (1, lead[0]) if single else lead
+    if not all(a.shape[1:] == lead for a in arrays):
+        return None
+    if not all(
+        s.ndim == 2 and s.shape == t.shape and s.shape[1] == d
+        for s, t in zip(srcs, dsts, strict=True)
+    ):
+        return None
+    lengths = np.fromiter(map(len, arrays), np.int64, B)
+    counts = np.fromiter(map(len, srcs), np.int64, B)
+    if lengths.min() == 0 or counts.min() == 0 or not -m <= marker < m:
+        return None
+    try:
+        check_cloud(radius, grid, d)
+    except InvalidArgumentError:
+        return None
+    flat = np.concatenate(arrays).reshape(-1, m, d)
+    src_flat, dst_flat = np.concatenate(srcs), np.concatenate(dsts)
+    if not (
+        np.isfinite(flat).all() and np.isfinite(src_flat).all() and np.isfinite(dst_flat).all()
+    ):
+        return None
+    P, K = int(lengths.max()), int(counts.max())
+    begin = np.cumsum(lengths) - lengths
+    padded = flat[np.minimum(np.arange(P), lengths[:, None] - 1) + begin[:, None]]  # (B, P, m, d)
+    rows = np.arange(K)
+    real = rows < counts[:, None]  # (B, K)
+    pick = np.where(real, rows + (np.cumsum(counts) - counts)[:, None], 0)
+    src, dst = src_flat[pick], dst_flat[pick]
+    src[~real] = 0.0
+    dst[~real] = 0.0
+    relaxations = int(lengths.sum()) * m * ((2 * box_half(radius, grid) + 1) ** d) ** 2
+    # Items given the same template path and control point arrays (a study's row) share the
+    # kernel's template work: numbered by the arrays' identity, alive for this call.
+    seen: dict[tuple[int, int], int] = {}
+    template_of = np.fromiter(
+        (seen.setdefault((id(a), id(s)), len(seen)) for a, s in zip(arrays, srcs, strict=True)),
+        np.int64,
+        B,
+    )
+    out = fast.solve(
+        padded,
+        lengths,
+        src,
+        dst,
+        counts,
+        batch.NO_SHIFTS[d - 2],
+        np.full(B, -1, np.int64),
+        np.full((B, m, d), np.nan),
+        lam,
+        kernel == "linear",
+        radius,
+        grid,
+        blend_of=np.full(B, displacement == "blend", np.int64),
+        template_of=template_of,
+        taut=refine == "taut",
+        compiled=ready(wait=relaxations > batch.TWIN_WORK),
+    )
+    ok = out.reals[:, -1] > 0.5
+    solved = Solved(
+        out.base, out.valid, grid, radius, partial(batch.warps_of, out, kernel), batch.CLEAN * B
+    )
+    mapped_all, routed_all = out.tracks[0], out.tracks[1]
+    costs = out.reals[:, -1 - 2 * m : -1 - m]
+    lattice_all = routed_all
+    if refine == "taut":  # the kernel's _taut_padded
+        routed_all, costs = out.tracks[3], out.reals[:, -1 - m : -1]
+    plans: list = [None] * B
+    for b, p in zip(np.flatnonzero(ok).tolist(), lengths[ok].tolist(), strict=True):
+        routed, mapped, cost = routed_all[b, :p], mapped_all[b, :p], costs[b]
+        lattice = lattice_all[b, :p]
+        if single:
+            routed, mapped, cost, lattice = routed[:, 0], mapped[:, 0], cost[0], lattice[:, 0]
+        plans[b] = Plan(
+            routed, mapped, srcs[b], dsts[b], cost, 0, True, batch.NONE, batch.NONE, (),
+            (routed.copy(),), lattice, solved, b,
+        )  # fmt: skip
+    if not ok.all():
+        rest = np.flatnonzero(~ok).tolist()
+        again = batch.plan_batch(
+            [paths[i] for i in rest],
+            [sources[i] for i in rest],
+            [targets[i] for i in rest],
+            **options,
+            core=False,  # the compiled core just left them
+        )
+        for i, plan in zip(rest, again, strict=True):
+            plans[i] = plan
+    return plans
+
+
+@cache
+def _no_starts(m: int, d: int) -> np.ndarray:
+    """(1, m, d) NaN: every marker starts at its warped first point (shared; the kernel only
+    reads it, and a read-only array would be another compiled specialisation)."""
+    return np.full((1, m, d), np.nan)
