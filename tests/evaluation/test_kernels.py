@@ -14,7 +14,7 @@ from tpi_logs.evaluation.cells import study_metrics
 from tpi_logs.evaluation.geometry import triangulate_many
 from tpi_logs.metrics import keyed_metrics
 from tpi_logs.template import Calibration, StereoCalibration
-from tpi_logs.vision.stereo import project, triangulate, triangulate_path
+from tpi_logs.vision.stereo import depth_limit, project, triangulate, triangulate_path
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -75,6 +75,24 @@ def test_refused_pairs_are_nan_as_in_triangulate() -> None:
     np.testing.assert_allclose(got[4:], expected[4:], rtol=1e-9)
 
 
+@pytest.mark.parametrize("min_disparity", [0.5, 1.0, 3.0])
+def test_depth_bound_drops_the_points_triangulate_drops(min_disparity: float) -> None:
+    """Points 0.2-60 m away, noisy: the same points beyond ``depth_limit`` are NaN in both."""
+    stereo = rectified_pair()
+    rng = np.random.default_rng(5)
+    xyz = np.column_stack([rng.uniform(-0.4, 0.4, (3000, 2)), rng.uniform(0.2, 60.0, 3000)])
+    left = project(xyz, stereo.left) + rng.normal(0, 0.5, (3000, 2))
+    right = project(xyz, stereo.right) + rng.normal(0, 0.5, (3000, 2))
+    expected, _ = triangulate(left, right, stereo, min_disparity=min_disparity)
+    limit = depth_limit(stereo, min_disparity)
+    got = kernels.triangulate_points(left, right, projections(stereo), limit)
+    unbounded = kernels.triangulate_points(left, right, projections(stereo))
+    dropped = np.isnan(got[:, 2]) & ~np.isnan(unbounded[:, 2])
+    assert dropped.sum() > 100 and (unbounded[dropped, 2] >= limit).all()
+    assert np.array_equal(np.isnan(got), np.isnan(expected))
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12)
+
+
 def test_shapes_are_kept() -> None:
     stereo = distorted_pair()
     left, right, _ = observed(stereo, 24, 0.5, seed=2)
@@ -93,7 +111,8 @@ def test_python_twin_gives_the_same_bits() -> None:
     left, right, _ = observed(stereo, 40, 1.0, seed=3)
     P = projections(stereo)
     np.testing.assert_array_equal(
-        kernels.python_twin().dlt_points(left, right, P), kernels.dlt_points(left, right, P)
+        kernels.python_twin().dlt_points(left, right, P, 2.0),
+        kernels.dlt_points(left, right, P, 2.0),
     )
 
 
@@ -108,6 +127,9 @@ def test_study_paths_are_triangulate_path() -> None:
         left = np.round(project(xyz, stereo.left) + rng.normal(0, 0.2, (steps, 2)))
         right = np.round(project(xyz, stereo.right) + rng.normal(0, 0.2, (steps, 2)))
         runs.append((left, right))
+    astray = runs[1][1].copy()  # the right plan of one run mid-path at zero disparity
+    astray[15:25, 0] = runs[1][0][15:25, 0] - stereo.right.P[0, 2] + stereo.left.P[0, 2]
+    runs.append((runs[1][0], astray))
 
     class Scene:  # triangulate_many reads only the calibration
         calibration = stereo
@@ -117,6 +139,7 @@ def test_study_paths_are_triangulate_path() -> None:
         expected, _ = triangulate_path(left[:, None], right[:, None], stereo, grid=1.0)
         assert points.shape == (len(left), 3)
         np.testing.assert_allclose(points, expected[:, 0], rtol=1e-9, atol=1e-12)
+    assert np.isnan(got[-1][18:22]).all() and np.isfinite(got[-1][:10]).all()
 
 
 def lattice_path(rng: np.random.Generator, steps: int, dim: int, still: float) -> np.ndarray:

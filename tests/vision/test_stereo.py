@@ -118,3 +118,52 @@ def test_triangulate_path_columns_are_separate_paths(rig):
     np.testing.assert_allclose(both[:, 0], alone[0][:, 0], atol=1e-12)
     np.testing.assert_allclose(both[:41, 1], alone[1][:, 0], atol=1e-12)
     assert np.isnan(both[41:, 1]).all()
+
+
+def _disagreeing_plans(rig, steps: int = 60) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lattice plans (steps, 1, 2) of a reach at 0.35-0.5 m whose right plan went astray, as
+    in a pair of the sample study: 7 px below the left's rows and, mid-path, shifted right
+    until the disparity (~26 px at the ends) is 0.3 px. The mask marks the points whose
+    disparity is below half a px."""
+    truth = _reach(steps)
+    left, right = project(truth, rig.left), project(truth, rig.right)
+    disparity = left[..., 0] - right[..., 0]
+    bump = np.sin(np.linspace(0.0, np.pi, steps))[:, None] ** 4  # 0 at the ends, 1 mid-path
+    right[..., 0] += bump * (disparity - 0.3)
+    right[..., 1] += 7.0
+    near_zero = (left[..., 0] - right[..., 0]) < 0.5
+    return np.round(left), np.round(right), near_zero
+
+
+def test_triangulate_path_drops_points_without_resolvable_disparity(rig):
+    """Where the two plans' disparity collapses below one grid step the point would land
+    metres away (tens of metres for a reach at half a metre): those points are NaN, the
+    others are the points ``triangulate`` gives the smoothed plans."""
+    from tpi_logs.vision.smoothing import smooth_path
+    from tpi_logs.vision.stereo import depth_limit
+
+    left, right, near_zero = _disagreeing_plans(rig)
+    assert near_zero.sum() >= 2
+    unbounded, _ = triangulate(smooth_path(left, smoothing_px=1.0),
+                               smooth_path(right, smoothing_px=1.0), rig)  # fmt: skip
+    assert np.nanmax(unbounded[..., 2]) > 10.0  # what the plan's 3-D path was without a bound
+    path, error = triangulate_path(left, right, rig, grid=1.0)
+    limit = depth_limit(rig, 1.0)
+    assert limit == rig.left.P[0, 0] * rig.baseline  # f b / 1 px: 12.9 m for this rig
+    dropped = np.isnan(path[..., 2])
+    assert dropped[near_zero].all() and np.isnan(error[dropped]).all()
+    np.testing.assert_array_equal(dropped, ~(unbounded[..., 2] < limit))
+    np.testing.assert_array_equal(path[~dropped], unbounded[~dropped])
+    assert np.nanmax(path[..., 2]) < limit
+
+
+def test_triangulate_keeps_far_points_unless_bounded(rig):
+    """Exact projections of a point 30 m away (0.43 px disparity) triangulate by default and
+    are dropped with ``min_disparity=1`` px; 5 m (2.6 px) stays either way."""
+    X = np.array([[0.1, 0.0, 30.0], [0.1, 0.0, 5.0]])
+    left, right = project(X, rig.left), project(X, rig.right)
+    points, _ = triangulate(left, right, rig)
+    np.testing.assert_allclose(points, X, rtol=1e-6)
+    bounded, error = triangulate(left, right, rig, min_disparity=1.0)
+    assert np.isnan(bounded[0]).all() and np.isnan(error[0])
+    np.testing.assert_allclose(bounded[1], X[1], rtol=1e-6)

@@ -11,7 +11,7 @@ from tpi_logs.evaluation.cases import MM
 from tpi_logs.evaluation.kernels import triangulate_points
 from tpi_logs.template import Scene
 from tpi_logs.vision.smoothing import smooth_path
-from tpi_logs.vision.stereo import triangulate
+from tpi_logs.vision.stereo import depth_limit, triangulate
 
 
 def triangulate_many(
@@ -22,8 +22,9 @@ def triangulate_many(
     few per row); otherwise the runs are lattice plans of that step, smoothed as
     ``vision.stereo.triangulate_path`` smooths them (the runs padded with NaN to one length as
     the columns of one ``smooth_path`` call, which smooths them separately), their points
-    ``triangulate``'s by the compiled ``kernels.dlt_points`` (waited for: the same bits in
-    every run; ``triangulate`` itself inside ``compiled.numpy_paths()``)."""
+    ``triangulate``'s (points deeper than ``depth_limit(stereo, grid)`` dropped, as
+    ``triangulate_path`` drops them) by the compiled ``kernels.dlt_points`` (waited for: the
+    same bits in every run; ``triangulate`` itself inside ``compiled.numpy_paths()``)."""
     groups: dict[bytes, list[int]] = {}
     for n, (_, _, scene) in enumerate(pairs):
         cal = scene.calibration
@@ -40,9 +41,10 @@ def triangulate_many(
         else:
             smooth = [smooth_path(_columns(runs), smoothing_px=grid) for runs in (left, right)]
             if fast:
-                xyz = triangulate_points(*smooth, np.stack([stereo.left.P, stereo.right.P]))
+                P = np.stack([stereo.left.P, stereo.right.P])
+                xyz = triangulate_points(*smooth, P, depth_limit(stereo, grid))
             else:
-                xyz, _ = triangulate(*smooth, stereo)
+                xyz, _ = triangulate(*smooth, stereo, min_disparity=grid)
             parts = [xyz[: len(p), k] for k, p in enumerate(left)]
         for n, part in zip(group, parts, strict=True):
             out[n] = part

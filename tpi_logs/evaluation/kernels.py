@@ -34,9 +34,10 @@ _ORTHOGONAL = 1e-15  # columns whose cosine is below this are taken as orthogona
 
 
 @compiled(defer=True)
-def dlt_points(left, right, projections):  # pragma: no cover - compiled
+def dlt_points(left, right, projections, max_depth):  # pragma: no cover - compiled
     """3-D points (n, 3) of the pairs ``left``/``right`` (n, 2) px seen through ``projections``
-    (2, 3, 4): NaN where a pair is not finite, its point at infinity or behind the cameras."""
+    (2, 3, 4): NaN where a pair is not finite, its point at infinity, behind the cameras or at
+    a depth of ``max_depth`` or more (``vision.stereo.depth_limit``; ``inf``: no bound)."""
     n = left.shape[0]
     out = np.full((n, 3), np.nan)
     a = np.empty((4, 4))
@@ -65,7 +66,7 @@ def dlt_points(left, right, projections):  # pragma: no cover - compiled
         if abs(h[3]) < AT_INFINITY:
             continue
         z = h[2] / h[3]
-        if z > 0:
+        if 0 < z < max_depth:
             out[i, 0] = h[0] / h[3]
             out[i, 1] = h[1] / h[3]
             out[i, 2] = z
@@ -387,9 +388,12 @@ def equal_length(a, b, out):  # pragma: no cover - compiled
     out[2] = num / den if den > 0 else np.nan
 
 
-def triangulate_points(left: np.ndarray, right: np.ndarray, projections: np.ndarray) -> np.ndarray:
+def triangulate_points(
+    left: np.ndarray, right: np.ndarray, projections: np.ndarray, max_depth: float = math.inf
+) -> np.ndarray:
     """``dlt_points`` of (..., 2) pixel arrays through the (2, 3, 4) left/right projections:
-    points (..., 3) in the projections' unit (``vision.stereo.triangulate``'s points)."""
+    points (..., 3) in the projections' unit (``vision.stereo.triangulate``'s points; its
+    ``min_disparity`` is ``max_depth = vision.stereo.depth_limit(stereo, min_disparity)``)."""
     left = np.asarray(left, dtype=np.float64)
     right = np.asarray(right, dtype=np.float64)
     if left.shape != right.shape or left.shape[-1:] != (2,):
@@ -398,6 +402,7 @@ def triangulate_points(left: np.ndarray, right: np.ndarray, projections: np.ndar
         np.ascontiguousarray(left.reshape(-1, 2)),
         np.ascontiguousarray(right.reshape(-1, 2)),
         np.ascontiguousarray(projections, dtype=np.float64),
+        float(max_depth),
     )
     return flat.reshape(*left.shape[:-1], 3)
 
@@ -413,7 +418,7 @@ def _warm_up() -> None:
     projections = np.zeros((2, 3, 4))
     projections[:, 0, 0] = projections[:, 1, 1] = projections[:, 2, 2] = 1.0
     projections[1, 0, 3] = -0.1
-    dlt_points(np.zeros((1, 2)), np.full((1, 2), -0.1), projections)
+    dlt_points(np.zeros((1, 2)), np.full((1, 2), -0.1), projections, math.inf)
     path = np.column_stack([np.linspace(0.0, 1.0, 5), np.linspace(0.0, 2.0, 5) ** 2])
     at = np.array([0, 5], np.int64)
     pair_metrics(path, at, path[::-1].copy(), at, True)
