@@ -6,7 +6,7 @@ the sample recorder on first use; either way each log exists once per run, in a 
 pytest-xdist workers share (each log written by one worker under a file lock, into a temporary
 name renamed into place), so a test may read but never change it. ``sample_logs.store`` builds
 real template stores from them, ingesting each demonstration once per worker however many stores
-hold it.
+hold it. Hypothesis runs derandomized (the ``suite`` profile).
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.logs.formats import LogFormat
@@ -32,6 +33,11 @@ SAMPLE_LOGS = Path(__file__).resolve().parents[1] / "sample_logs"
 
 Key = tuple[int, int]
 """(experiment, subject) of a sample demonstration."""
+
+settings.register_profile("suite", derandomize=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "suite"))
+"""Property tests draw the same examples on every run (a red CI names a change, not a draw);
+``HYPOTHESIS_PROFILE=default`` lets them search new ones."""
 
 
 @pytest.fixture(autouse=True)
