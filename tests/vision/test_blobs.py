@@ -75,20 +75,69 @@ def test_tie_goes_to_the_earlier_2x2_block_not_the_earlier_pixel():
 
 
 def test_sort_median_and_percentile_are_numpy_s():
-    """The kernel's and the twin's order statistics give numpy's values exactly."""
+    """The kernel's and the twin's order statistics give numpy's values exactly: random,
+    repeated, sorted, reversed, constant and organ-pipe values (quickselect's hard cases)."""
     rng = np.random.default_rng(3)
-    for n in (1, 2, 3, 10, 101, 1000):
+    for n in (1, 2, 3, 4, 10, 101, 1000, 3001):
         values = rng.normal(size=n)
         values[: n // 3] = values[n // 2]  # repeated values
-        mine = values.copy()
-        blobs._sort(mine)
-        assert np.array_equal(mine, np.sort(values))
-        assert blobs._median(values.copy()) == np.median(values)
+        pipe = np.concatenate([np.arange(n // 2), np.arange(n - n // 2)[::-1]]).astype(float)
+        cases = (values, np.sort(values), np.sort(values)[::-1], np.full(n, 0.5), pipe,
+                 np.round(rng.normal(size=n)))  # fmt: skip
+        for case in cases:
+            mine = case.copy()
+            blobs._sort(mine)
+            assert np.array_equal(mine, np.sort(case))
+            assert blobs._median(case.copy()) == np.median(case)
+            k = int(rng.integers(n))
+            mine = case.copy()
+            blobs._select(mine, k)
+            assert mine[k] == np.sort(case)[k]
+            assert (mine[:k] <= mine[k]).all() and (mine[k + 1 :] >= mine[k]).all()
+            for q in (0.0, 10.0, 25.0, 50.0, 75.0, 99.0, 100.0):
+                assert blobs._percentile(case.copy(), q) == np.percentile(case, q)
         columns = np.stack([values, values[::-1] * 2, -values], axis=1)
         assert np.array_equal(blobs_numpy._median(columns), np.median(columns, axis=0))
         for q in (0.0, 25.0, 50.0, 75.0, 100.0):
-            assert blobs._percentile(values.copy(), q) == np.percentile(values, q)
             assert blobs_numpy._percentile(values, q) == np.percentile(values, q)
+
+
+@pytest.mark.parametrize("kernel", ["ellipse", "rect", "cross", "holes", "wide"])
+def test_dilation_is_opencv_s(kernel):
+    """The kernel's dilation (bit words per row up to 64 px, cell by cell beyond) is
+    ``cv2.dilate`` with nothing outside the mask, for masks narrower and wider than 64 px."""
+    kernels = {
+        "ellipse": cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)),
+        "rect": np.ones((5, 5), np.uint8),
+        "cross": cv2.getStructuringElement(cv2.MORPH_CROSS, (7, 3)),
+        "holes": np.array([[1, 0, 1], [0, 1, 0], [1, 0, 1]], np.uint8),
+        "wide": cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 15)),
+    }
+    rng = np.random.default_rng(11)
+    for h, w in ((1, 1), (3, 40), (20, 63), (17, 64), (9, 65), (30, 130)):
+        for density in (0.02, 0.2, 0.9):
+            mask = (rng.random((h, w)) < density).astype(np.uint8)
+            expected = cv2.dilate(mask, kernels[kernel], borderType=cv2.BORDER_CONSTANT,
+                                  borderValue=0)  # fmt: skip
+            np.testing.assert_array_equal(blobs._dilate(mask, kernels[kernel]), expected)
+
+
+def test_class_bits_of_tables_that_are_not_boxes():
+    """Tables with holes (no box: each pixel through the tables) and nine classes (more than
+    the box path's eight) give each pixel exactly the AND of its three table entries."""
+    rng = np.random.default_rng(12)
+    rgb = rng.integers(0, 256, (60, 90, 3), np.uint8)
+    yuv = cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV).astype(np.int64)
+    for m, holes in ((3, True), (9, False)):
+        luts = np.zeros((3, 256), np.uint64)
+        for k in range(m):
+            for c in range(3):
+                lo, hi = sorted(rng.integers(0, 256, 2))
+                luts[c, lo : hi + 1] |= np.uint64(1 << k)
+                if holes:
+                    luts[c, rng.integers(0, 256, 40)] &= ~np.uint64(1 << k)
+        expected = luts[0, yuv[..., 0]] & luts[1, yuv[..., 1]] & luts[2, yuv[..., 2]]
+        np.testing.assert_array_equal(blobs.class_bits(rgb, luts), expected)
 
 
 def test_absent_class_and_too_many_classes():

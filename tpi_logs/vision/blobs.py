@@ -1,15 +1,18 @@
 """The compiled marker kernel behind ``markers.detect_markers``: every colour class of a frame in
 one pass, then each class's largest component and its coverage-weighted centroid.
 
-One pass over the RGB frame converts each pixel to YUV (OpenCV's integer ``COLOR_RGB2YUV``,
-bit for bit) and ANDs three per-channel lookup tables (bit k of ``luts[c, v]`` set iff class k's
-box holds value v in channel c), keeping the few pixels that belong to any class. Components
+Each pixel's class bits are the AND of three per-channel lookup tables (bit k of ``luts[c, v]``
+set iff class k's box holds value v in channel c) over its YUV (OpenCV's integer
+``COLOR_RGB2YUV``, bit for bit). Tables that are boxes (``markers._tables`` makes them so), up
+to 8 classes, are applied as range tests on the frame's Y, U and V planes, in loops the
+compiler vectorises; other tables pixel by pixel. The few pixels of any class are kept. Components
 are grown over those pixels alone (8-connected), never over the frame; the largest wins, ties
 going to the component OpenCV's ``connectedComponentsWithStats`` numbers first (its 2x2-block
 scan: the earliest block in raster order). The centroid follows ``markers``' module docstring
-step by step, with numpy's orders where they are cheap to keep (column means, median, linear
-percentile); sums and dot products run in plain order, so positions agree with the same
-arithmetic written as numpy calls to about 1e-12 px.
+step by step, with numpy's orders where they are cheap to keep (column means, median and
+linear percentile as exact order statistics, by quickselect); the margin and ring dilations
+run on one bit word per crop row; sums and dot products run in plain order, so positions agree
+with the same arithmetic written as numpy calls to about 1e-12 px.
 
 The kernels are made on first use (numba is not imported before): ``blobs_numpy.detect`` is the
 same detection as numpy and OpenCV calls, the same bits, for a process that looks at a few
@@ -43,15 +46,118 @@ def _bits(r: int, g: int, b: int, luts: np.ndarray) -> np.uint64:
 
 
 @compiled(defer=True)
-def class_bits(rgb: np.ndarray, luts: np.ndarray) -> np.ndarray:
-    """``(H, W)`` uint64 class bits of an RGB frame ``(H, W, 3)`` uint8 (see the module text)."""
+def _yuv_planes(flat: np.ndarray, npx: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Y, U, V ``(npx,)`` uint8 of ``npx`` interleaved RGB pixels: ``_bits``' arithmetic, in
+    int32 lanes the compiler vectorises (Y needs no clamp: its weights sum to 2^14)."""
+    ys = np.empty(npx, np.uint8)
+    us = np.empty(npx, np.uint8)
+    vs = np.empty(npx, np.uint8)
+    for i in range(npx):
+        r, g, b = np.int32(flat[3 * i]), np.int32(flat[3 * i + 1]), np.int32(flat[3 * i + 2])
+        y = (r * 4899 + g * 9617 + b * 1868 + 8192) >> 14
+        v = ((r - y) * 14369 + 2105344) >> 14
+        u = ((b - y) * 8061 + 2105344) >> 14
+        ys[i] = y
+        us[i] = min(max(u, 0), 255)
+        vs[i] = min(max(v, 0), 255)
+    return ys, us, vs
+
+
+@compiled(defer=True)
+def _boxes(luts: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Each class's ``[lo, hi]`` value range per channel ``(m, 3)`` (``lo > hi`` where a channel
+    admits no value) and whether every class's table is that one range in every channel (what
+    ``markers._tables`` makes of a box)."""
+    lo = np.ones((m, 3), np.uint8)
+    hi = np.zeros((m, 3), np.uint8)
+    runs = True
+    for k in range(m):
+        bit = np.uint64(1) << np.uint64(k)
+        for c in range(3):
+            first, last = -1, -1
+            for value in range(256):
+                if luts[c, value] & bit:
+                    if first < 0:
+                        first = value
+                    last = value
+            if first < 0:
+                continue
+            lo[k, c], hi[k, c] = first, last
+            for value in range(first, last + 1):
+                if not luts[c, value] & bit:
+                    runs = False
+    return lo, hi, runs
+
+
+@compiled(defer=True)
+def _class_pixels(
+    rgb: np.ndarray, luts: np.ndarray, m: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The pixels of an RGB frame that belong to any of the ``m`` classes: their flat indices
+    in raster order, their class bits, and each pixel's ``1 +`` place in that list (0 for none),
+    with the count.
+
+    Up to 8 classes whose tables are ranges (boxes) are tested on the YUV planes box by box, in
+    loops the compiler vectorises; otherwise each pixel goes through ``_bits``' tables. Both
+    give the tables' bits exactly."""
     height, width = rgb.shape[0], rgb.shape[1]
-    out = np.empty((height, width), np.uint64)
-    for y in range(height):
-        for x in range(width):
-            out[y, x] = _bits(np.int64(rgb[y, x, 0]), np.int64(rgb[y, x, 1]),
-                              np.int64(rgb[y, x, 2]), luts)  # fmt: skip
-    return out
+    npx = height * width
+    where = np.empty(npx, np.int64)
+    bits = np.empty(npx, np.uint64)
+    slot = np.zeros(npx, np.int32)
+    n = 0
+    lo, hi, runs = _boxes(luts, m)
+    flat = np.ascontiguousarray(rgb).reshape(-1)
+    if m <= 8 and runs:
+        ys, us, vs = _yuv_planes(flat, npx)
+        dense = np.zeros(npx, np.uint8)
+        for k in range(m):
+            bit = np.uint8(1 << k)
+            y0, y1, u0, u1, v0, v1 = lo[k, 0], hi[k, 0], lo[k, 1], hi[k, 1], lo[k, 2], hi[k, 2]
+            for i in range(npx):
+                y, u, v = ys[i], us[i], vs[i]
+                inside = (y >= y0) & (y <= y1) & (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
+                dense[i] |= bit if inside else np.uint8(0)
+        whole = npx - npx % 8
+        words = dense[:whole].view(np.uint64)
+        for w in range(words.size + 1):
+            if w < words.size and not words[w]:
+                continue
+            for i in range(8 * w, min(8 * w + 8, npx)):
+                if dense[i]:
+                    where[n] = i
+                    bits[n] = dense[i]
+                    n += 1
+                    slot[i] = n
+        return where, bits, slot, n
+    for i in range(npx):
+        b = _bits(np.int64(flat[3 * i]), np.int64(flat[3 * i + 1]), np.int64(flat[3 * i + 2]), luts)
+        if b:
+            where[n] = i
+            bits[n] = b
+            n += 1
+            slot[i] = n
+    return where, bits, slot, n
+
+
+@compiled(defer=True)
+def class_bits(rgb: np.ndarray, luts: np.ndarray) -> np.ndarray:
+    """``(H, W)`` uint64 class bits of an RGB frame ``(H, W, 3)`` uint8 (see the module text),
+    through ``detect``'s own pass (``_class_pixels``)."""
+    height, width = rgb.shape[0], rgb.shape[1]
+    used = np.uint64(0)
+    for c in range(3):
+        for value in range(256):
+            used |= luts[c, value]
+    m = 0
+    for k in range(64):
+        if used & (np.uint64(1) << np.uint64(k)):
+            m = k + 1
+    where, bits, _, n = _class_pixels(rgb, luts, m)
+    out = np.zeros(height * width, np.uint64)
+    for i in range(n):
+        out[where[i]] = bits[i]
+    return out.reshape((height, width))
 
 
 @compiled(defer=True)
@@ -79,24 +185,73 @@ def _sort(values: np.ndarray) -> None:
 
 
 @compiled(defer=True)
+def _select(values: np.ndarray, k: int) -> None:
+    """Reorder ``values`` in place so that ``values[k]`` is its k-th smallest, none after it
+    smaller and none before it larger (quickselect, median-of-three pivots; a range that does
+    not shrink fast enough is heapsorted, so the time stays O(n log n) at worst)."""
+    lo, hi = 0, values.size - 1
+    rounds = 0
+    while hi > lo:
+        rounds += 1
+        if rounds > 64:
+            _sort(values[lo : hi + 1])
+            return
+        mid = (lo + hi) // 2
+        a, b, c = values[lo], values[mid], values[hi]
+        pivot = max(min(a, b), min(max(a, b), c))
+        i, j = lo, hi
+        while i <= j:
+            while values[i] < pivot:
+                i += 1
+            while values[j] > pivot:
+                j -= 1
+            if i <= j:
+                values[i], values[j] = values[j], values[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            return
+
+
+@compiled(defer=True)
+def _smallest(values: np.ndarray, start: int) -> float:
+    """The smallest of ``values[start:]``."""
+    best = values[start]
+    for i in range(start + 1, values.size):
+        best = min(best, values[i])
+    return best
+
+
+@compiled(defer=True)
 def _median(values: np.ndarray) -> float:
-    """numpy's median of a 1-D array (sorted in place)."""
-    _sort(values)
+    """numpy's median of a 1-D array (reordered in place): the middle order statistics by
+    ``_select``, numpy's mean of the two for an even count."""
     n = values.size
+    k = n // 2
+    _select(values, k)
     if n % 2:
-        return values[n // 2]
-    return (values[n // 2 - 1] + values[n // 2]) / 2.0
+        return values[k]
+    below = values[0]
+    for i in range(1, k):
+        below = max(below, values[i])
+    return (below + values[k]) / 2.0
 
 
 @compiled(defer=True)
 def _percentile(values: np.ndarray, q: float) -> float:
-    """numpy's default (linear) percentile of a 1-D array (sorted in place), its interpolation
-    formula included."""
-    _sort(values)
+    """numpy's default (linear) percentile of a 1-D array (reordered in place), its
+    interpolation formula included; the two order statistics by ``_select``."""
     index = (values.size - 1) * (q / 100.0)
     lo = int(np.floor(index))
     hi = min(lo + 1, values.size - 1)
-    a, b, t = values[lo], values[hi], index - lo
+    _select(values, lo)
+    a = values[lo]
+    b = _smallest(values, hi) if hi != lo else a
+    t = index - lo
     if t >= 0.5:
         return b - (b - a) * (1.0 - t)
     return a + (b - a) * t
@@ -104,7 +259,51 @@ def _percentile(values: np.ndarray, q: float) -> float:
 
 @compiled(defer=True)
 def _dilate(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """Binary dilation by a symmetric odd kernel, pixels outside the mask ignored (cv2.dilate)."""
+    """Binary dilation by an odd kernel, pixels outside the mask ignored (cv2.dilate):
+    ``out[y, x]`` is set iff ``mask[y - dy + ry, x - dx + rx]`` is for some set
+    ``kernel[dy, dx]``. A mask up to 64 pixels wide is dilated as one bit word per row
+    (shifted and ORed per kernel cell), a wider one (or kernel) cell by cell."""
+    h, w = mask.shape
+    kh, kw = kernel.shape
+    if w > 64 or kw > 64:
+        return _dilate_cells(mask, kernel)
+    ry, rx = kh // 2, kw // 2
+    one = np.uint64(1)
+    rows = np.zeros(h, np.uint64)
+    for y in range(h):
+        word = np.uint64(0)
+        for x in range(w):
+            if mask[y, x]:
+                word |= one << np.uint64(x)
+        rows[y] = word
+    keep = ~np.uint64(0) if w == 64 else (one << np.uint64(w)) - one
+    grown = np.zeros(h, np.uint64)
+    for dy in range(kh):
+        source = dy - ry
+        for y in range(max(source, 0), min(h + source, h)):
+            word = rows[y - source]
+            if not word:
+                continue
+            spread = np.uint64(0)
+            for dx in range(kw):
+                if kernel[dy, dx]:
+                    shift = dx - rx
+                    if shift >= 0:
+                        spread |= word << np.uint64(shift)
+                    else:
+                        spread |= word >> np.uint64(-shift)
+            grown[y] |= spread & keep
+    out = np.empty_like(mask)
+    for y in range(h):
+        word = grown[y]
+        for x in range(w):
+            out[y, x] = (word >> np.uint64(x)) & one
+    return out
+
+
+@compiled(defer=True)
+def _dilate_cells(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    """``_dilate`` for any kernel, cell by cell."""
     h, w = mask.shape
     kh, kw = kernel.shape
     ry, rx = kh // 2, kw // 2
@@ -199,7 +398,7 @@ def _centroid(
     n_core = 0
     n_ring = 0
     marker = np.zeros(3)
-    ring = np.empty((h * w, 3))
+    ring = np.empty((3, h * w))
     for y in range(h):
         for x in range(w):
             if core[y, x]:
@@ -208,13 +407,13 @@ def _centroid(
                     marker[c] += patch[y, x, c]
             elif outer[y, x] and not support[y, x] and not foreign[y, x]:
                 for c in range(3):
-                    ring[n_ring, c] = patch[y, x, c]
+                    ring[c, n_ring] = patch[y, x, c]
                 n_ring += 1
     marker /= n_core
     background = np.zeros(3)
     if n_ring:
         for c in range(3):
-            background[c] = _median(ring[:n_ring, c].copy())
+            background[c] = _median(ring[c, :n_ring])
     direction = marker - background
     norm = direction[0] * direction[0] + direction[1] * direction[1] + direction[2] * direction[2]
     alpha = np.zeros(h * w)
@@ -273,18 +472,7 @@ def detect(
     height, width = rgb.shape[0], rgb.shape[1]
     m = min_area.size
     out = np.full((m, 2), np.nan)
-    where = np.empty(height * width, np.int64)  # flat index of each class pixel, raster order
-    bits = np.empty(height * width, np.uint64)
-    slot = np.zeros(height * width, np.int32)  # 1 + its place in ``where``, 0 for no class
-    n = 0
-    for y in range(height):
-        for x in range(width):
-            b = _bits(np.int64(rgb[y, x, 0]), np.int64(rgb[y, x, 1]), np.int64(rgb[y, x, 2]), luts)
-            if b:
-                where[n] = y * width + x
-                bits[n] = b
-                n += 1
-                slot[y * width + x] = n
+    where, bits, slot, n = _class_pixels(rgb, luts, m)  # raster order; slot: 1 + place, or 0
     label = np.zeros(n, np.int32)
     stack = np.empty(n, np.int64)
     for k in range(m):
