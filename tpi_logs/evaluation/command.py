@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -15,7 +16,7 @@ from tpi_logs.errors import InvalidArgumentError, NoTemplateError
 from tpi_logs.evaluation.baseline import dmp_available
 from tpi_logs.evaluation.cases import StudyOptions, TaskCase, cases_of_templates, task_cases
 from tpi_logs.evaluation.document import write_documents
-from tpi_logs.evaluation.report import REPORT_FILES, Summary, write_summary, write_tables
+from tpi_logs.evaluation.report import REPORT_FILES, Summariser, Summary, write_summary_json
 from tpi_logs.evaluation.runner import open_executor
 from tpi_logs.evaluation.study import Progress, StudyResult, run_study
 from tpi_logs.lifetime import terminate_on_signals
@@ -105,6 +106,8 @@ def evaluate(
             atomic_path(out_dir, overwrite=overwrite, replaceable=is_evaluation) as work,
         ):
             work.mkdir()
+            summariser = Summariser()
+            drawing = _Preload(plots)
             study = run_study(
                 ids,
                 load,
@@ -113,13 +116,16 @@ def evaluate(
                 options,
                 workers=workers,
                 scheduler=scheduler,
-                progress=progress,
+                progress=drawing.after(progress),
+                tables=True,
+                cells=summariser.add_all,
             )
             if phase is not None:
                 phase("writing the report and plots")
+            drawing.join()
             plotters = 1 if scheduler else workers or os.cpu_count() or 1  # local processes
-            summary, files = _write_report(summary_of=study, tasks=tasks, out_dir=work,
-                                           plots=plots, warnings=warnings,
+            summary, files = _write_report(summariser.summary(), study=study, tasks=tasks,
+                                           out_dir=work, plots=plots, warnings=warnings,
                                            workers=plotters)  # fmt: skip
     moved = {p: out_dir / p.relative_to(work) for p in files}
     study = replace(
@@ -147,27 +153,54 @@ def is_evaluation(folder: Path) -> bool:
     return isinstance(listed, list) and present <= {MANIFEST, *map(str, listed)}
 
 
+class _Preload:
+    """matplotlib imported and its fonts loaded (``plots.warm_up``) in a thread of this process
+    while the study's workers run, started once they exist (after the first chunk: a fork never
+    sees an import half done), so that neither this process nor the plotting workers forked
+    from it later pay for it after the study."""
+
+    def __init__(self, plots: bool) -> None:
+        self.wanted, self.thread = plots, None
+
+    def after(self, progress: Progress | None) -> Progress:
+        def told(done: int, total: int) -> None:
+            if self.wanted and self.thread is None:
+                from tpi_logs.evaluation.plots import warm_up
+
+                self.thread = threading.Thread(target=warm_up, name="tpi_logs.plots", daemon=True)
+                self.thread.start()
+            if progress is not None:
+                progress(done, total)
+
+        return told
+
+    def join(self) -> None:
+        if self.thread is not None:
+            self.thread.join()
+
+
 def _write_report(
-    summary_of: StudyResult,
+    summary: Summary,
+    study: StudyResult,
     tasks: list[TaskCase],
     out_dir: Path,
     plots: bool,
     warnings: list[str],
     workers: int,
 ) -> tuple[Summary, list[Path]]:
-    """Tables, plots, documents and (last) the manifest of the study in ``out_dir``.
+    """``summary.json``, plots, documents and (last) the manifest of the study in ``out_dir``
+    (the matrix files are the study's: ``run_study(tables=True)``).
 
-    With ``workers`` > 1 the matrix files and Fig. 3 are written by other processes while this
-    one groups the cells, then the heatmaps are drawn there too (matplotlib imported before
-    they are forked, so none imports it again)."""
+    With ``workers`` > 1 the heatmaps and Fig. 3 are drawn by other processes (matplotlib
+    imported before they are forked, so none imports it again)."""
     from tpi_logs.evaluation import plots as figures_of
 
-    cells, plans = summary_of.cells_path, summary_of.plans_path
+    cells, plans = study.cells_path, study.plans_path
     workers = max(1, min(workers, 16))
+    write_summary_json(summary, out_dir)
     if plots and workers > 1:
         figures_of.load_matplotlib()
     with open_executor(None, workers=workers) as (executor, _, _):
-        tables = executor.submit(write_tables, cells, out_dir)
         fig3 = None
         if plots and plans is not None:
             left = tasks[0].scene.calibration.left
@@ -175,7 +208,6 @@ def _write_report(
             fig3 = executor.submit(figures_of.figure3_file, human, plans,
                                    out_dir / "fig3_paths.png",
                                    image_size=(left.width, left.height))  # fmt: skip
-        summary = write_summary(cells, out_dir)
         heatmaps = [
             executor.submit(figures_of.heatmap, summary, out_dir, m, space=space, basis=basis)
             for space in (("left", "3d") if plots else ())
@@ -183,7 +215,6 @@ def _write_report(
             for m in METRICS
         ]
         figures = [f.result() for f in heatmaps] + ([fig3.result()] if fig3 else [])
-        tables.result()
     files = [cells, *(out_dir / n for n in REPORT_FILES)]
     write_documents(summary, out_dir, figures=figures, notes=warnings)
     files += figures

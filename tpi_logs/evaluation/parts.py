@@ -16,11 +16,15 @@ from tpi_logs.atomic import atomic_path
 from tpi_logs.evaluation.cells import Cell
 
 
-def write_part(path: Path, cells: list[Cell]) -> None:
+def write_part(path: Path, cells: list[Cell], lines: str | None = None) -> None:
     """One chunk's cells as JSONL, written in place: parts live in the study's own scratch folder,
-    which a failed run leaves for the next one to remove, so they need no temporary or flush."""
+    which a failed run leaves for the next one to remove, so they need no temporary or flush.
+    ``lines``: the cells' JSONL already formatted (by the worker that made them)."""
     with open(path, "x", encoding="utf-8") as f:
-        f.writelines(json.dumps(cell, allow_nan=False) + "\n" for cell in cells)
+        if lines is not None:
+            f.write(lines)
+        else:
+            f.writelines(json.dumps(cell, allow_nan=False) + "\n" for cell in cells)
 
 
 def write_plans(path: Path, plans: list[tuple[int, int, np.ndarray]]) -> None:

@@ -130,6 +130,26 @@ def load_matplotlib() -> None:
     _pyplot()
 
 
+def warm_up() -> None:
+    """``load_matplotlib`` and draw a tiny figure with text, an image and a colour bar (not
+    saved), so that the fonts and glyph caches a first figure loads are loaded in this process
+    and in the processes forked from it: a first heatmap or Fig. 3 took ~0.4 s more than the
+    next."""
+    import io
+
+    from scipy.spatial import ConvexHull  # noqa: F401 - Fig. 3's, imported here once
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(1.0, 1.0))
+    image = ax.imshow(np.eye(2))
+    ax.text(0, 0, "0.1", fontsize=7)
+    ax.set_title("a\nb", fontsize=9)
+    ax.set_xlabel("x", fontsize=8)
+    fig.colorbar(image, ax=ax).set_label("c")
+    fig.savefig(io.BytesIO(), format="png", dpi=20)
+    plt.close(fig)
+
+
 def figure3_file(
     human: Sequence[tuple[int, np.ndarray]],
     plans: Path,

@@ -10,6 +10,7 @@ Every metric exists twice: resampled over time, as the paper does, and over arc 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from collections.abc import Iterable, Iterator
@@ -221,37 +222,54 @@ class _FusionGain:
 
 def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
     """Group cell rows into Tables I–IV, the R² > 0.7 share and the waypoint hit rate, streaming."""
-    self_acc: dict[str, dict[str, dict[int, _Mean]]] = {}
-    cross_acc: dict[str, dict[str, dict[tuple[int, int], _Mean]]] = {}
-    good_acc: dict[str, dict[str, dict[str, _Mean]]] = {}
-    verified_acc: dict[str, dict[str, dict[str, _Mean]]] = {}
-    hit_acc: dict[str, _Mean] = {}
-    fusion = _FusionGain()
-    summary = Summary()
-    experiments: set[int] = set()
-    templates: set[str] = set()
-    tasks: set[str] = set()
+    summariser = Summariser()
     for cell in cells:
+        summariser.add(cell)
+    return summariser.summary()
+
+
+class Summariser:
+    """``summarise`` one cell at a time (``add``), e.g. as a study's chunks arrive in order;
+    ``summary()`` groups the cells added so far. The means sum in the order the cells come."""
+
+    def __init__(self) -> None:
+        self._self: dict[str, dict[str, dict[int, _Mean]]] = {}
+        self._cross: dict[str, dict[str, dict[tuple[int, int], _Mean]]] = {}
+        self._good: dict[str, dict[str, dict[str, _Mean]]] = {}
+        self._verified: dict[str, dict[str, dict[str, _Mean]]] = {}
+        self._hits: dict[str, _Mean] = {}
+        self._fusion = _FusionGain()
+        self._counts = Summary()
+        self._experiments: set[int] = set()
+        self._templates: set[str] = set()
+        self._tasks: set[str] = set()
+
+    def add_all(self, cells: Iterable[dict[str, Any]]) -> None:
+        for cell in cells:
+            self.add(cell)
+
+    def add(self, cell: dict[str, Any]) -> None:
+        summary = self._counts
         method, status = cell["method"], cell["status"]
         if method == "tpi":
-            templates.add(cell["template"])
-            tasks.add(cell["task"])
+            self._templates.add(cell["template"])
+            self._tasks.add(cell["task"])
         counts = summary.cells.setdefault(method, {})
         counts[status] = counts.get(status, 0) + 1
         if cell.get("problem"):
             summary.problems[cell["problem"]] = summary.problems.get(cell["problem"], 0) + 1
         out, inp = cell["task_experiment"], cell["template_experiment"]
-        experiments.update((out, inp))
+        self._experiments.update((out, inp))
         if cell.get("waypoint_hit") is not None:
-            hit_acc.setdefault(method, _Mean()).add(float(cell["waypoint_hit"]))
+            self._hits.setdefault(method, _Mean()).add(float(cell["waypoint_hit"]))
         if status != OK:
-            continue
+            return
         evidence = cell.get("evidence") or "features"
         by_evidence = summary.evidence.setdefault(method, {})
         by_evidence[evidence] = by_evidence.get(evidence, 0) + 1
-        fusion.add(cell)
-        own_acc = self_acc.setdefault(method, {}) if cell["template"] == cell["task"] else None
-        cross_of = cross_acc.setdefault(method, {})
+        self._fusion.add(cell)
+        own_acc = self._self.setdefault(method, {}) if cell["template"] == cell["task"] else None
+        cross_of = self._cross.setdefault(method, {})
         for key in METRIC_KEYS:
             value = cell.get(key)
             if own_acc is not None:
@@ -261,20 +279,30 @@ def summarise(cells: Iterable[dict[str, Any]]) -> Summary:
             for basis in BASES:
                 r2 = cell.get(metric_key("r2", basis, space))
                 if r2 is not None:
-                    for acc in (good_acc, verified_acc) if evidence == "features" else (good_acc,):
+                    accs = (self._good, self._verified) if evidence == "features" else (self._good,)
+                    for acc in accs:
                         good = acc.setdefault(method, {}).setdefault(space, {})
                         good.setdefault(basis, _Mean()).add(float(r2 > R2_GOOD))
-    summary.experiments = tuple(sorted(experiments))
-    summary.templates, summary.tasks = len(templates), len(tasks)
-    summary.self_mapping = _values(self_acc)
-    summary.matrix = _values(cross_acc)
-    summary.good_share = _values(good_acc)
-    summary.good_share_verified = _values(verified_acc)
-    summary.waypoint_hits = {m: acc.value for m, acc in hit_acc.items()}
-    summary.waypoint_cases = {m: acc.count for m, acc in hit_acc.items()}
-    if fusion.fused:
-        summary.fusion = fusion.means()
-    return summary
+
+    def summary(self) -> Summary:
+        """The ``Summary`` of the cells added so far."""
+        counts = self._counts
+        summary = Summary(
+            cells={m: dict(c) for m, c in counts.cells.items()},
+            problems=dict(counts.problems),
+            evidence={m: dict(e) for m, e in counts.evidence.items()},
+        )
+        summary.experiments = tuple(sorted(self._experiments))
+        summary.templates, summary.tasks = len(self._templates), len(self._tasks)
+        summary.self_mapping = _values(self._self)
+        summary.matrix = _values(self._cross)
+        summary.good_share = _values(self._good)
+        summary.good_share_verified = _values(self._verified)
+        summary.waypoint_hits = {m: acc.value for m, acc in self._hits.items()}
+        summary.waypoint_cases = {m: acc.count for m, acc in self._hits.items()}
+        if self._fusion.fused:
+            summary.fusion = self._fusion.means()
+        return summary
 
 
 def _mean_at(means: dict[Any, _Mean], key: Any) -> _Mean:
@@ -311,6 +339,61 @@ def write_json(cells: Iterable[dict[str, Any]], path: Path) -> None:
             files.add(cell)
 
 
+def csv_row(cell: dict[str, Any]) -> list[Any]:
+    """A cell's row of ``cells.csv``: the ``COLUMNS`` in order, "" where missing."""
+    return ["" if cell.get(k) is None else cell[k] for k in COLUMNS]
+
+
+def json_entry(cell: dict[str, Any]) -> str:
+    """A cell's object in ``cells.json``: every one of ``COLUMNS``, ``null`` where missing."""
+    return json.dumps({k: cell.get(k) for k in COLUMNS}, allow_nan=False)
+
+
+@dataclass(frozen=True)
+class CellText:
+    """Cells formatted for the three matrix files, so that a worker formats its chunk's rows
+    and the files are joined from the chunks' texts in order (``join_tables``): ``jsonl``
+    their ``cells.jsonl`` lines, ``csv`` their ``cells.csv`` rows (CRLF, as ``csv`` writes
+    them), ``json`` their ``cells.json`` objects joined by ",\\n" ("" for no cells)."""
+
+    jsonl: str
+    csv: str
+    json: str
+
+    @classmethod
+    def of(cls, cells: Iterable[dict[str, Any]]) -> CellText:
+        cells = list(cells)
+        rows = io.StringIO()
+        csv.writer(rows).writerows(csv_row(c) for c in cells)
+        return cls(
+            "".join(json.dumps(c, allow_nan=False) + "\n" for c in cells),
+            rows.getvalue(),
+            ",\n".join(json_entry(c) for c in cells),
+        )
+
+
+def join_tables(texts: Iterable[tuple[str, str]], out_dir: Path) -> None:
+    """``cells.csv`` and ``cells.json`` from chunks' (``CellText.csv``, ``CellText.json``) in
+    order (each file atomic): the same bytes as ``write_tables`` of their cells."""
+    with ExitStack() as stack:
+        paths = [stack.enter_context(atomic_path(out_dir / n, overwrite=True))
+                 for n in ("cells.csv", "cells.json")]  # fmt: skip
+        csv_file = stack.enter_context(open(paths[0], "w", newline="", encoding="utf-8"))
+        json_file = stack.enter_context(open(paths[1], "w", encoding="utf-8"))
+        header = io.StringIO()
+        csv.writer(header).writerow(COLUMNS)
+        csv_file.write(header.getvalue())
+        json_file.write("[")
+        first = True
+        for rows, objects in texts:
+            csv_file.write(rows)
+            if objects:
+                json_file.write("\n" if first else ",\n")
+                json_file.write(objects)
+                first = False
+        json_file.write("\n]\n")
+
+
 class _CellFiles:
     """``cells.csv`` and/or ``cells.json`` written together, one ``add`` per cell (atomic)."""
 
@@ -327,8 +410,8 @@ class _CellFiles:
             if csv_path is not None:
                 tmp = stack.enter_context(atomic_path(csv_path, overwrite=True))
                 f = stack.enter_context(open(tmp, "w", newline="", encoding="utf-8"))
-                self._csv = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
-                self._csv.writeheader()
+                self._csv = csv.writer(f)
+                self._csv.writerow(COLUMNS)
             if json_path is not None:
                 tmp = stack.enter_context(atomic_path(json_path, overwrite=True))
                 self._json = stack.enter_context(open(tmp, "w", encoding="utf-8"))
@@ -338,10 +421,10 @@ class _CellFiles:
 
     def add(self, cell: dict[str, Any]) -> None:
         if self._csv is not None:
-            self._csv.writerow({k: "" if cell.get(k) is None else cell[k] for k in COLUMNS})
+            self._csv.writerow(csv_row(cell))
         if self._json is not None:
             self._json.write(",\n" if self._rows else "\n")
-            self._json.write(json.dumps({k: cell.get(k) for k in COLUMNS}, allow_nan=False))
+            self._json.write(json_entry(cell))
         self._rows += 1
 
     def __exit__(self, *exc: Any) -> None:
@@ -366,7 +449,7 @@ def write_report(cells_path: Path, out_dir: Path) -> Summary:
                 yield cell
 
         summary = summarise(written())
-    _write_summary(summary, out_dir)
+    write_summary_json(summary, out_dir)
     return summary
 
 
@@ -374,7 +457,7 @@ def write_summary(cells_path: Path, out_dir: Path) -> Summary:
     """``summary.json`` from ``cells.jsonl``; the summary."""
     out_dir.mkdir(parents=True, exist_ok=True)
     summary = summarise(read_cells(cells_path))
-    _write_summary(summary, out_dir)
+    write_summary_json(summary, out_dir)
     return summary
 
 
@@ -386,7 +469,8 @@ def write_tables(cells_path: Path, out_dir: Path) -> None:
             files.add(cell)
 
 
-def _write_summary(summary: Summary, out_dir: Path) -> None:
+def write_summary_json(summary: Summary, out_dir: Path) -> None:
+    """``summary.json`` of ``summary`` (atomic)."""
     with atomic_path(out_dir / "summary.json", overwrite=True) as tmp:
         tmp.write_text(json.dumps(summary.to_json(), indent=1, allow_nan=False) + "\n")
 

@@ -19,6 +19,7 @@ from tpi_logs.evaluation.baseline import baseline_row, dmp_available
 from tpi_logs.evaluation.cases import StudyOptions, TaskCase
 from tpi_logs.evaluation.cells import Cell, failed, measure, new_cell, record_adjustment
 from tpi_logs.evaluation.geometry import with_3d
+from tpi_logs.evaluation.report import CellText
 from tpi_logs.evaluation.runner import shared_value
 from tpi_logs.imitation.correspond import weakest
 from tpi_logs.imitation.fuse import STEREO_FUSION, imitate_fused
@@ -35,6 +36,7 @@ class Chunk:
     index: int
     cells: list[Cell]
     plans: list[tuple[int, int, np.ndarray]] = field(default_factory=list)  # (in, out, (p, 2))
+    text: CellText | None = None  # the cells formatted for the matrix files, when asked for
 
 
 def _scores(template: Template, tasks: Sequence[TaskCase]) -> list[TemplateScore]:
@@ -151,14 +153,18 @@ def fused_cell(task: TaskCase, templates: Sequence[Template], options: StudyOpti
     return cell
 
 
-def run_rows(index: int, templates: list[Template], tasks: Any, options: StudyOptions) -> Chunk:
-    """One chunk of template rows against every task."""
+def run_rows(
+    index: int, templates: list[Template], tasks: Any, options: StudyOptions, text: bool = False
+) -> Chunk:
+    """One chunk of template rows against every task (``text``: its cells formatted too)."""
     tasks = shared_value(tasks)
     chunk = Chunk(index, [])
     for template in templates:
         cells, kept = template_row(template, tasks, options)
         chunk.cells += cells
         chunk.plans += [(a, b, p.astype(np.float32)) for a, b, p in kept]
+    if text:
+        chunk.text = CellText.of(chunk.cells)
     return chunk
 
 
@@ -167,7 +173,11 @@ def run_fused(
     jobs: list[tuple[int, list[Template]]],
     tasks: Any,
     options: StudyOptions,
+    text: bool = False,
 ) -> Chunk:
     """One chunk of fused plans: (task index, its K templates) per job."""
     tasks = shared_value(tasks)
-    return Chunk(index, [fused_cell(tasks[j], ts, options) for j, ts in jobs])
+    chunk = Chunk(index, [fused_cell(tasks[j], ts, options) for j, ts in jobs])
+    if text:
+        chunk.text = CellText.of(chunk.cells)
+    return chunk

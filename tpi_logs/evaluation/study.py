@@ -24,8 +24,10 @@ from tpi_logs import compiled
 from tpi_logs.atomic import new_temp
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.evaluation.cases import StudyOptions, TaskCase
+from tpi_logs.evaluation.cells import Cell
 from tpi_logs.evaluation.parts import join, join_plans, write_part, write_plans
-from tpi_logs.evaluation.rows import run_fused, run_rows
+from tpi_logs.evaluation.report import join_tables
+from tpi_logs.evaluation.rows import Chunk, run_fused, run_rows
 from tpi_logs.evaluation.runner import open_executor, run_jobs
 from tpi_logs.template import Template
 
@@ -40,10 +42,13 @@ class StudyResult:
     tasks: int
     cells: int
     chunks: int
+    tables: bool = False  # cells.csv and cells.json written beside cells.jsonl
 
 
 Progress = Callable[[int, int], None]
 """Called with (template rows or fused tasks done, total) as chunks arrive."""
+CellsSink = Callable[[list[Cell]], None]
+"""Called with each chunk's cells in the order of ``cells.jsonl`` (rows, then fused plans)."""
 
 
 def chunked(items: Sequence[Any], size: int) -> list[list[Any]]:
@@ -62,8 +67,14 @@ def run_study(
     scheduler: str | None = None,
     chunk_rows: int | None = None,
     progress: Progress | None = None,
+    tables: bool = False,
+    cells: CellsSink | None = None,
 ) -> StudyResult:
     """Run the study and write ``work_dir/cells.jsonl`` (and ``plans.npz``), chunk order.
+
+    ``tables``: also ``cells.csv`` and ``cells.json`` (``report.write_tables``'s bytes, each
+    chunk's rows formatted by its worker). ``cells`` is handed every chunk's cells in file
+    order (e.g. ``report.Summariser.add_all``), so nothing needs to read the file back.
 
     The part files go to a scratch folder of this run's own (``.parts.tpi-tmp-<pid>-…``),
     removed at the end; a killed run's is removed by the next write into ``work_dir``.
@@ -85,7 +96,7 @@ def run_study(
     parts = new_temp(work_dir / "parts", folder=True)  # its own scratch, never a user's folder
     try:
         return _study(template_ids, load, tasks, work_dir, parts, options, workers, scheduler,
-                      size, progress)  # fmt: skip
+                      size, progress, tables, cells)  # fmt: skip
     finally:
         shutil.rmtree(parts, ignore_errors=True)
 
@@ -101,21 +112,26 @@ def _study(
     scheduler: str | None,
     size: int,
     progress: Progress | None,
+    tables: bool,
+    sink: CellsSink | None,
 ) -> StudyResult:
     row_jobs = [[load(i) for i in ids] for ids in chunked(list(template_ids), size)]
     done, total = 0, len(template_ids) + (len(tasks) if options.fuse > 1 else 0)
     if workers > 1 and not scheduler:
         compiled.ready(wait=True)  # forked workers inherit every compiled kernel, none loads them
     scored: list[tuple[str, str, float]] = []  # (task, template, score) of the usable tpi cells
+    rows, fused = _InOrder(sink), _InOrder(sink)
     with open_executor(tasks, workers=workers, scheduler=scheduler) as (executor, shared, ahead):
-        for chunk in run_jobs(executor, run_rows, row_jobs, shared, options, in_flight=ahead):
-            write_part(parts / f"rows-{chunk.index:06d}.jsonl", chunk.cells)
+        for chunk in run_jobs(executor, run_rows, row_jobs, shared, options, tables,
+                              in_flight=ahead):  # fmt: skip
+            _write_chunk(parts / f"rows-{chunk.index:06d}", chunk)
             write_plans(parts / f"plans-{chunk.index:06d}.npz", chunk.plans)
             scored += [
                 (c["task"], c["template"], c["score"])
                 for c in chunk.cells
                 if c["method"] == "tpi" and c["score"] is not None
             ]
+            rows.add(chunk.index, chunk.cells)
             done += len(row_jobs[chunk.index])
             if progress:
                 progress(done, total)
@@ -123,15 +139,19 @@ def _study(
         if options.fuse > 1:
             order = {name: n for n, name in enumerate(template_ids)}
             fuse_jobs = chunked(_fusion_jobs(scored, tasks, options.fuse, order, load), size)
-            for chunk in run_jobs(executor, run_fused, fuse_jobs, shared, options, in_flight=ahead):
-                write_part(parts / f"fused-{chunk.index:06d}.jsonl", chunk.cells)
+            for chunk in run_jobs(executor, run_fused, fuse_jobs, shared, options, tables,
+                                  in_flight=ahead):  # fmt: skip
+                _write_chunk(parts / f"fused-{chunk.index:06d}", chunk)
+                fused.add(chunk.index, chunk.cells)
                 done += len(fuse_jobs[chunk.index])
                 if progress:
                     progress(done, total)
+    names = sorted(p.stem for p in parts.glob("rows-*.jsonl"))
+    names += sorted(p.stem for p in parts.glob("fused-*.jsonl"))
     cells_path = work_dir / "cells.jsonl"
-    count = join(
-        sorted(parts.glob("rows-*.jsonl")) + sorted(parts.glob("fused-*.jsonl")), cells_path
-    )
+    count = join([parts / f"{n}.jsonl" for n in names], cells_path)
+    if tables:
+        join_tables((_tables_of(parts / n) for n in names), work_dir)
     plans_path = join_plans(sorted(parts.glob("plans-*.npz")), work_dir / "plans.npz")
     return StudyResult(
         cells_path,
@@ -140,7 +160,44 @@ def _study(
         len(tasks),
         count,
         math.ceil(len(template_ids) / size),
+        tables,
     )
+
+
+class _InOrder:
+    """Hands chunks' cells to a sink in chunk order, whatever order they arrive in (a chunk
+    waits here only until the ones before it have come)."""
+
+    def __init__(self, sink: CellsSink | None) -> None:
+        self.sink, self.next, self.waiting = sink, 0, {}
+
+    def add(self, index: int, cells: list[Cell]) -> None:
+        if self.sink is None:
+            return
+        self.waiting[index] = cells
+        while self.next in self.waiting:
+            self.sink(self.waiting.pop(self.next))
+            self.next += 1
+
+
+def _write_chunk(stem: Path, chunk: Chunk) -> None:
+    """A chunk's part files: ``.jsonl`` (its worker's lines when it formatted them), and its
+    ``.csv`` and ``.json`` texts when it did."""
+    text = chunk.text
+    write_part(stem.with_suffix(".jsonl"), chunk.cells, text.jsonl if text else None)
+    if text is not None:
+        for suffix, part in ((".csv", text.csv), (".json", text.json)):
+            with open(stem.with_suffix(suffix), "x", encoding="utf-8", newline="") as f:
+                f.write(part)
+
+
+def _tables_of(stem: Path) -> tuple[str, str]:
+    """A chunk's ``cells.csv`` rows and ``cells.json`` objects back from its part files."""
+    texts = []
+    for suffix in (".csv", ".json"):
+        with open(stem.with_suffix(suffix), encoding="utf-8", newline="") as f:
+            texts.append(f.read())
+    return texts[0], texts[1]
 
 
 def _fusion_jobs(
