@@ -88,124 +88,171 @@ def dp_kernel(  # pragma: no cover - compiled
 
     Returns the cost (N,) in grid² and the chosen cell (N, p-1) per step (``dp_row``)."""
     N, p, c = valid.shape
+    d = offsets.shape[1]
     total = np.empty(N)
     chosen = np.empty((N, p - 1), np.int64)
-    work = dp_work(p, c, offsets.shape[1])
-    names, counts = work[0], work[1]
+    work = dp_work(p, c, d)
+    names, counts, where = work[0], work[1], work[2]
     for n in range(N):
         for step in range(p):
             w = 0
             for f in range(c):
                 if valid[n, step, order[f]]:
                     names[step, w] = order[f]
+                    for a in range(d):
+                        where[step, a, w] = offsets[order[f], a]
                     w += 1
             counts[step] = w
-        total[n] = dp_row(first[n], base[n], offsets, lengths[n], chosen[n], work)
+        total[n] = dp_row(first[n], base[n], -offsets[0, 0], lengths[n], chosen[n], work)
     return total, chosen
 
 
 @compiled(defer=True)
 def dp_work(p, c, d):  # pragma: no cover - compiled
     """Scratch arrays of ``dp_row`` for routes of up to p steps over c box cells; the caller
-    fills the first two, ``names`` (p, c) and ``counts`` (p,): the C indices of each step's
-    valid cells in Fortran order, and how many there are."""
+    fills the first three, ``names`` (p, c), ``counts`` (p,) and ``where`` (p, d, c): the C
+    indices of each step's valid cells in Fortran order, how many there are, and their offsets
+    from the step's base (grid units, as floats)."""
     names = np.empty((p, c), np.int64)
     counts = np.empty(p, np.int64)
-    back = np.empty((p, c), np.int64)  # back[l, j]: best previous cell (its j) of cell j
-    where = np.empty((2, d, c))  # offsets of the previous and this step's valid cells
-    cost = np.empty((2, c))  # cheapest route to each of those cells
+    where = np.empty((p, d, c))
+    cost = np.empty((p, c))  # cost[l, j]: cheapest route to step l's valid cell j
+    lift = np.empty(c)  # the previous cells' cost + |gap|² (expanded form)
+    slope = np.empty((d, c))  # the previous cells' 2·gap (expanded form)
     best = np.empty(c)
-    arg = np.empty(c)  # float, so that the relaxation's selects vectorise
-    return names, counts, back, where, cost, best, arg
+    return names, counts, where, cost, lift, slope, best
 
 
 @compiled(defer=True)
-def dp_row(first, base, offsets, length, chosen, work):  # pragma: no cover - compiled
+def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compiled
     """Exact Viterbi of one route: ``first`` (c,) step-1 costs, ``base`` (p, d), each step's
-    valid cells in ``work`` (``dp_work``); writes the chosen cell of each step into ``chosen``
-    (p-1,) and returns the cost (grid²).
+    valid cells in ``work`` (``dp_work``; offsets within ``half`` grid steps); writes the chosen
+    cell of each step into ``chosen`` (p-1,) and returns the cost (grid²).
 
-    Cells are taken in Fortran order (invalid cells never win, so dropping them keeps the
-    tie-breaks: among equal costs the first in Fortran order wins). The relaxation runs
-    previous cell by previous cell over all cells of the step, a strict ``<`` keeping the first
-    minimum (branch-free selects). Cell positions are integers (grid units), so every sum is
-    exact."""
-    names, counts, back, where, cost, best, arg = work
-    p = base.shape[0]
-    d = offsets.shape[1]
+    The forward pass keeps only each cell's cheapest cost; the route is then traced back from
+    the cheapest last cell (the first in Fortran order on ties), each step taking the first
+    previous cell in Fortran order whose cost plus squared step equals the cell's cost: the
+    first minimum, as a strict ``<`` over the previous cells in that order would keep.
+
+    Cell positions are integers (grid units) and first-step costs multiples of ``QUANTUM``, so
+    while every cost stays below 2**32 grid² (a bound checked per route, as ``route._dp_numpy``
+    does) every sum is exact, in any order: the relaxation then takes the expanded form
+    |b + e - a|² = |b|² + b·2(e - a) + |e - a|² (a, b the previous and this step's offsets,
+    e the step between their bases) over four previous cells per pass, its minimum plus |b|²
+    equal bit for bit to the difference form that the trace back recomputes. A route beyond
+    the bound relaxes in the difference form, which the trace back repeats operation for
+    operation."""
+    names, counts, where, cost, lift, slope, best = work
+    p, d = base.shape
     end = max(min(length, p), 2) - 1
-    for step in range(1, end + 1):
-        now = step % 2
-        was = 1 - now
-        w = counts[step]
-        for j in range(w):
-            for a in range(d):
-                where[now, a, j] = offsets[names[step, j], a]
-        if step == 1:
-            for j in range(w):
-                cost[1, j] = first[names[1, j]]
-            continue
+    top = 0.0
+    for j in range(counts[1]):
+        cost[1, j] = first[names[1, j]]
+        top = max(top, cost[1, j])
+    jump = 0
+    for step in range(2, end + 1):
+        for a in range(d):
+            jump = max(jump, abs(base[step, a] - base[step - 1, a]))
+    reach = float(jump + 2 * half)
+    expanded = top + (p + 3) * d * reach * reach < 2.0**32
+    for step in range(2, end + 1):
+        w, wp = counts[step], counts[step - 1]
+        e0 = float(base[step, 0] - base[step - 1, 0])
+        e1 = float(base[step, 1] - base[step - 1, 1])
+        e2 = float(base[step, 2] - base[step - 1, 2]) if d == 3 else 0.0
+        b0, b1 = where[step, 0], where[step, 1]
+        b2 = where[step, 2] if d == 3 else b1
         for j in range(w):
             best[j] = np.inf
-        # Two previous cells per pass over the step's cells: half the loads and stores of the
-        # running minima; the earlier cell is tested first, so it wins a tie.
-        e0s = base[step, 0] - base[step - 1, 0]
-        e1s = base[step, 1] - base[step - 1, 1]
-        e2s = base[step, 2] - base[step - 1, 2] if d == 3 else 0.0
-        for i in range(0, counts[step - 1], 2):
-            i2 = min(i + 1, counts[step - 1] - 1)  # an odd count tests its last cell twice
-            fi, fi2 = float(i), float(i2)
-            ci, ci2 = cost[was, i], cost[was, i2]
-            a0, b0 = e0s - where[was, 0, i], e0s - where[was, 0, i2]
-            a1, b1 = e1s - where[was, 1, i], e1s - where[was, 1, i2]
-            if d == 2:
-                for j in range(w):
-                    g0, g1 = where[now, 0, j] + a0, where[now, 1, j] + a1
-                    v = ci + g0 * g0 + g1 * g1
-                    h0, h1 = where[now, 0, j] + b0, where[now, 1, j] + b1
-                    u = ci2 + h0 * h0 + h1 * h1
-                    top, who = best[j], arg[j]
-                    better = v < top
-                    top = v if better else top
-                    who = fi if better else who
-                    better = u < top
-                    best[j] = u if better else top
-                    arg[j] = fi2 if better else who
-            else:
-                a2, b2 = e2s - where[was, 2, i], e2s - where[was, 2, i2]
-                for j in range(w):
-                    g0, g1, g2 = (
-                        where[now, 0, j] + a0,
-                        where[now, 1, j] + a1,
-                        where[now, 2, j] + a2,
-                    )
-                    v = ci + g0 * g0 + g1 * g1 + g2 * g2
-                    h0, h1, h2 = (
-                        where[now, 0, j] + b0,
-                        where[now, 1, j] + b1,
-                        where[now, 2, j] + b2,
-                    )
-                    u = ci2 + h0 * h0 + h1 * h1 + h2 * h2
-                    top, who = best[j], arg[j]
-                    better = v < top
-                    top = v if better else top
-                    who = fi if better else who
-                    better = u < top
-                    best[j] = u if better else top
-                    arg[j] = fi2 if better else who
-        for j in range(w):
-            cost[now, j] = best[j]
-            back[step, j] = np.int64(arg[j])
-    final = end % 2
+        if expanded:
+            for i in range(wp):
+                g0 = e0 - where[step - 1, 0, i]
+                g1 = e1 - where[step - 1, 1, i]
+                slope[0, i] = 2.0 * g0
+                slope[1, i] = 2.0 * g1
+                sq = g0 * g0 + g1 * g1
+                if d == 3:
+                    g2 = e2 - where[step - 1, 2, i]
+                    slope[2, i] = 2.0 * g2
+                    sq += g2 * g2
+                lift[i] = cost[step - 1, i] + sq
+            for i in range(0, wp, 4):  # the last pass repeats the last cell to fill four
+                i1, i2, i3 = min(i + 1, wp - 1), min(i + 2, wp - 1), min(i + 3, wp - 1)
+                l0, l1, l2, l3 = lift[i], lift[i1], lift[i2], lift[i3]
+                p0, p1, p2, p3 = slope[0, i], slope[0, i1], slope[0, i2], slope[0, i3]
+                q0, q1, q2, q3 = slope[1, i], slope[1, i1], slope[1, i2], slope[1, i3]
+                if d == 2:
+                    for j in range(w):
+                        x, y = b0[j], b1[j]
+                        v0 = l0 + x * p0 + y * q0
+                        v1 = l1 + x * p1 + y * q1
+                        v2 = l2 + x * p2 + y * q2
+                        v3 = l3 + x * p3 + y * q3
+                        v0 = v1 if v1 < v0 else v0
+                        v2 = v3 if v3 < v2 else v2
+                        v0 = v2 if v2 < v0 else v0
+                        top = best[j]
+                        best[j] = v0 if v0 < top else top
+                else:
+                    r0, r1, r2, r3 = slope[2, i], slope[2, i1], slope[2, i2], slope[2, i3]
+                    for j in range(w):
+                        x, y, z = b0[j], b1[j], b2[j]
+                        v0 = l0 + x * p0 + y * q0 + z * r0
+                        v1 = l1 + x * p1 + y * q1 + z * r1
+                        v2 = l2 + x * p2 + y * q2 + z * r2
+                        v3 = l3 + x * p3 + y * q3 + z * r3
+                        v0 = v1 if v1 < v0 else v0
+                        v2 = v3 if v3 < v2 else v2
+                        v0 = v2 if v2 < v0 else v0
+                        top = best[j]
+                        best[j] = v0 if v0 < top else top
+            for j in range(w):
+                norm = b0[j] * b0[j] + b1[j] * b1[j]
+                if d == 3:
+                    norm += b2[j] * b2[j]
+                cost[step, j] = best[j] + norm
+        else:
+            for i in range(wp):
+                ci = cost[step - 1, i]
+                a0 = e0 - where[step - 1, 0, i]
+                a1 = e1 - where[step - 1, 1, i]
+                if d == 2:
+                    for j in range(w):
+                        g0, g1 = b0[j] + a0, b1[j] + a1
+                        v = ci + g0 * g0 + g1 * g1
+                        top = best[j]
+                        best[j] = v if v < top else top
+                else:
+                    a2 = e2 - where[step - 1, 2, i]
+                    for j in range(w):
+                        g0, g1, g2 = b0[j] + a0, b1[j] + a1, b2[j] + a2
+                        v = ci + g0 * g0 + g1 * g1 + g2 * g2
+                        top = best[j]
+                        best[j] = v if v < top else top
+            for j in range(w):
+                cost[step, j] = best[j]
     cur = 0
     for j in range(1, counts[end]):
-        if cost[final, j] < cost[final, cur]:
+        if cost[end, j] < cost[end, cur]:
             cur = j
-    total = cost[final, cur]
+    total = cost[end, cur]
     for step in range(end, p):  # steps past the route's end repeat its last cell
         chosen[step - 1] = names[end, cur]
     for step in range(end, 1, -1):
-        cur = back[step, cur]
+        want = cost[step, cur]
+        e0 = float(base[step, 0] - base[step - 1, 0])
+        e1 = float(base[step, 1] - base[step - 1, 1])
+        e2 = float(base[step, 2] - base[step - 1, 2]) if d == 3 else 0.0
+        for i in range(counts[step - 1]):
+            g0 = where[step, 0, cur] + (e0 - where[step - 1, 0, i])
+            g1 = where[step, 1, cur] + (e1 - where[step - 1, 1, i])
+            v = cost[step - 1, i] + g0 * g0 + g1 * g1
+            if d == 3:
+                g2 = where[step, 2, cur] + (e2 - where[step - 1, 2, i])
+                v += g2 * g2
+            if v == want:
+                cur = i
+                break
         chosen[step - 2] = names[step - 1, cur]
     return total
 
@@ -235,7 +282,7 @@ def plan_kernel(  # pragma: no cover - compiled
     mapped, routed, correction, tight = tracks[0], tracks[1], tracks[2], tracks[3]
     lo_s, hi_s, out_s = np.empty(P), np.empty(P), np.empty(P)
     work = dp_work(P, c, d)
-    names, valid_counts = work[0], work[1]
+    names, valid_counts, where = work[0], work[1], work[2]
     first = np.empty(c)
     chosen = np.empty(max(P - 1, 1), np.int64)
     track = np.empty((P, d))
@@ -300,8 +347,9 @@ def plan_kernel(  # pragma: no cover - compiled
                     for a in range(d):
                         mapped_b[step, mk, a] += shifts[shift_of[b], step, mk, a]
                 good &= cloud_cell(
-                    mapped_b, step, mk, grid, room, half, base_r, valid_r, names, valid_counts, sq
-                )
+                    mapped_b, step, mk, grid, room, half, base_r, valid_r, names, valid_counts,
+                    where, sq,
+                )  # fmt: skip
             if not good:
                 break
             for step in range(p, P):  # padded steps repeat the last real one
@@ -318,7 +366,7 @@ def plan_kernel(  # pragma: no cover - compiled
                 tight[b, 0, mk] = start
                 continue
             first_row(base[b, mk, 1], start, grid, offsets, first)
-            total = dp_row(first, base[b, mk], offsets, lengths[b], chosen, work)
+            total = dp_row(first, base[b, mk], half, lengths[b], chosen, work)
             row[at + 1 + mk] = total * grid2  # cost
             assemble_row(base[b, mk], chosen, offsets, grid, start, lengths[b], track)
             routed[b, :, mk] = track
@@ -608,12 +656,13 @@ def warp_point(  # pragma: no cover - compiled
 
 @compiled(defer=True, inline="always")
 def cloud_cell(
-    mapped, step, mk, grid, room, half, base, valid, names, counts, sq
+    mapped, step, mk, grid, room, half, base, valid, names, counts, where, sq
 ):  # pragma: no cover
     """The cloud of ``mapped[step, mk]`` (``cloud.candidate_cloud``): its nearest grid point into
     ``base[step]`` (d,), the box cells within the radius into ``valid[step]`` (c,), and those
-    cells' C indices in Fortran order into ``names[step]``, their number into ``counts[step]``;
-    ``sq`` (d, S) is scratch. False when the point is not finite or too large for the grid."""
+    cells' C indices in Fortran order into ``names[step]``, their number into ``counts[step]``
+    and their offsets into ``where[step]`` (d, c); ``sq`` (d, S) is scratch. False when the point
+    is not finite or too large for the grid."""
     d = mapped.shape[2]
     S = 2 * half + 1
     for a in range(d):
@@ -641,6 +690,8 @@ def cloud_cell(
                 inside = (sq[1, t1] <= room - sq[0, t0]) | (j == centre)
                 valid[step, j] = inside
                 names[step, w] = j  # branch-free: kept when inside
+                where[step, 0, w] = t0 - half
+                where[step, 1, w] = t1 - half
                 w += inside
     else:
         for t2 in range(S):
@@ -654,6 +705,9 @@ def cloud_cell(
                     inside = (sq[2, t2] <= (room - sq[0, t0]) - sq[1, t1]) | (j == centre)
                     valid[step, j] = inside
                     names[step, w] = j
+                    where[step, 0, w] = t0 - half
+                    where[step, 1, w] = t1 - half
+                    where[step, 2, w] = t2 - half
                     w += inside
     counts[step] = w
     return True
