@@ -23,6 +23,7 @@ from tpi_logs.imitation.correspond import (
     weakest,
 )
 from tpi_logs.imitation.correspond_kernels import layout_rows
+from tpi_logs.imitation.correspond_row import correspond_row
 from tpi_logs.imitation.warp import fit_warp, fit_warps
 from tpi_logs.template import CAMERAS, Scene, Template
 
@@ -130,25 +131,20 @@ def score_pairs(
     the loop. ``sides`` are each pair's (template, task) ``scene_sides``, when one scene is in
     many pairs (a task scored against every template, a template against every task); the
     layout warps of all pairs are fitted in one batch per number of control points."""
-    scores, corrs = [], []
-    for n, (template, task) in enumerate(pairs):
-        label_match = experiment is not None and template.labels.experiment == experiment
-        result = TemplateScore(n, template, 0.0, label_match)
-        scores.append(result)
-        t_sides, k_sides = sides[n] if sides is not None else ({}, {})
+    scores = [
+        TemplateScore(n, template, 0.0, experiment is not None
+                      and template.labels.experiment == experiment)
+        for n, (template, _) in enumerate(pairs)
+    ]  # fmt: skip
+    made = _correspondences(pairs, cameras, sides, correspond_options)
+    corrs = []
+    for result, per_camera in zip(scores, made, strict=True):
         for camera in cameras:
-            both = (t_sides.get(camera), k_sides.get(camera))
-            try:
-                corr = correspond(
-                    template.scene,
-                    task,
-                    camera,
-                    markers=template.marker_names,
-                    sides=both if None not in both else None,  # type: ignore[arg-type]
-                    **correspond_options,  # type: ignore[arg-type]
-                )
-            except TpiError as exc:
-                result.problem = str(exc)
+            if camera not in per_camera:
+                break
+            corr = per_camera[camera]
+            if isinstance(corr, TpiError):
+                result.problem = str(corr)
                 break
             corrs.append((result, camera, corr))
     energies = layout_bendings([corr for _, _, corr in corrs])
@@ -165,6 +161,76 @@ def score_pairs(
             geometric = float(np.mean([c.score for c in result.cameras.values()]))
             result.score = geometric + (LABEL_BONUS if result.label_match else 0.0)
     return scores
+
+
+def _correspondences(
+    pairs: Sequence[tuple[Template, Scene]],
+    cameras: Sequence[str],
+    sides: Sequence[tuple[Sides, Sides]] | None,
+    options: dict[str, object],
+) -> list[dict[str, Correspondence | TpiError]]:
+    """Per pair, camera by camera in order, its correspondence or the error that ends its
+    cameras (no camera after it is computed, as in a loop of ``correspond``). The pairs of one
+    template whose sides are prepared go through ``correspond_row`` together."""
+    made: list[dict[str, Correspondence | TpiError]] = [{} for _ in pairs]
+    rows: dict[int, list[int]] = {}
+    for n, (template, _) in enumerate(pairs):
+        rows.setdefault(id(template), []).append(n)
+    for members in rows.values():
+        template = pairs[members[0]][0]
+        for camera in cameras:
+            live = [n for n in members if not _failed(made[n])]
+            both = {n: _sides_of(sides, n, camera) for n in live}
+            t_side = both[live[0]][0] if live else None
+            batch = [n for n in live if both[n][0] is t_side and both[n][1] is not None]
+            if t_side is not None and len(batch) > 1:
+                found = correspond_row(
+                    template.scene,
+                    [pairs[n][1] for n in batch],
+                    camera,
+                    t_side,
+                    [both[n][1] for n in batch],  # type: ignore[misc]
+                    markers=template.marker_names,
+                    **options,  # type: ignore[arg-type]
+                )
+                for n, corr in zip(batch, found, strict=True):
+                    made[n][camera] = corr
+            for n in live:
+                if camera not in made[n]:
+                    made[n][camera] = _correspond(pairs[n], camera, both[n], options)
+    return made
+
+
+def _failed(cameras: dict[str, Correspondence | TpiError]) -> bool:
+    return any(isinstance(c, TpiError) for c in cameras.values())
+
+
+def _sides_of(
+    sides: Sequence[tuple[Sides, Sides]] | None, n: int, camera: str
+) -> tuple[Matchable | None, Matchable | None]:
+    if sides is None:
+        return None, None
+    return sides[n][0].get(camera), sides[n][1].get(camera)
+
+
+def _correspond(
+    pair: tuple[Template, Scene],
+    camera: str,
+    both: tuple[Matchable | None, Matchable | None],
+    options: dict[str, object],
+) -> Correspondence | TpiError:
+    template, task = pair
+    try:
+        return correspond(
+            template.scene,
+            task,
+            camera,
+            markers=template.marker_names,
+            sides=both if None not in both else None,  # type: ignore[arg-type]
+            **options,  # type: ignore[arg-type]
+        )
+    except TpiError as exc:
+        return exc
 
 
 def score_templates(
