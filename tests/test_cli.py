@@ -26,6 +26,30 @@ def test_help_lists_the_program() -> None:
     assert "Template path imitation" in result.stdout
 
 
+def test_the_program_ends_with_the_commands_exit_code_after_the_exit_handlers(
+    tmp_path: Path,
+) -> None:
+    """``program`` (``python -m tpi_logs``, the ``tpi-logs`` script) skips only the interpreter's
+    teardown: exit handlers run, buffered output reaches the pipe, and the exit code is the
+    command's (0 done, 1 bad input, 2 usage)."""
+    code = (
+        "import atexit, sys; atexit.register(lambda: print('handler ran'));"
+        "sys.stdout.write('buffered '); sys.argv = ['tpi-logs', *sys.argv[1:]];"
+        "from tpi_logs.cli import program; program()"
+    )
+    done = subprocess.run([sys.executable, "-c", code, "--version"], capture_output=True, text=True)
+    assert (done.returncode, done.stdout) == (0, f"buffered tpi-logs {__version__}\nhandler ran\n")
+    missing = tmp_path / "missing.mcap"
+    args = ["plan", "--task", str(missing), "--store", str(tmp_path / "s.sqlite")]
+    done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True)
+    assert done.returncode == 1
+    assert done.stderr.count("\n") == 1 and done.stderr.startswith("error: ")
+    assert done.stdout == "buffered handler ran\n"
+    done = subprocess.run([sys.executable, "-c", code, "plan", "--top", "0"], capture_output=True)
+    assert done.returncode == 2
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_demo_into_an_unwritable_folder_is_a_one_line_error(tmp_path: Path) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")

@@ -1,5 +1,5 @@
 """``python -m tpi_logs`` runs the command line."""
 
-from tpi_logs.cli import run
+from tpi_logs.cli import program
 
-run()
+program()

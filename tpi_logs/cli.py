@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import functools
 import inspect
 import json
@@ -635,7 +636,8 @@ TRACEBACK_VAR = "TPI_LOGS_TRACEBACK"
 
 
 def run() -> None:
-    """Console entry point: any error becomes one line on stderr and a non-zero exit code.
+    """The command line (``program`` runs it as a program): any error becomes one line on stderr
+    and a non-zero exit code.
 
     Usage errors (an unknown option, a value of the wrong type) exit 2, everything else 1.
     ``$TPI_LOGS_TRACEBACK=1`` lets errors that are not the user's (a bug) raise with their
@@ -657,6 +659,33 @@ def run() -> None:
         typer.echo(f"error: {error_line(exc)}", err=True)
         sys.exit(1)
     sys.exit(code or 0)
+
+
+def program() -> None:
+    """``run()`` as a program (``python -m tpi_logs``, the ``tpi-logs`` script): once the command
+    is done, the exit handlers run and the output streams are flushed as at any exit, then the
+    process ends without tearing the interpreter down (freeing every module and object: ~0.1 s
+    of CPU after a plan, as much as its matching and planning together). Every file a command
+    writes is closed and renamed into place before ``run`` returns. A process that loaded
+    rerun ends the ordinary way (its recording sinks flush in the interpreter's own teardown),
+    and so does an error that escapes ``run`` with its traceback."""
+    try:
+        run()
+        code: object = 0
+    except SystemExit as exc:
+        code = exc.code
+    if "rerun" in sys.modules:
+        sys.exit(code)
+    if code is not None and not isinstance(code, int):
+        print(code, file=sys.stderr)  # what sys.exit does with a message
+        code = 1
+    atexit._run_exitfuncs()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):  # a closed pipe (``| head``): Python's own exit status then
+        code = code or 120
+    os._exit(code or 0)
 
 
 def _is_usage_error(exc: BaseException) -> bool:

@@ -79,7 +79,7 @@ def test_bad_input_gives_one_line_and_no_output(
     assert leftovers == []  # neither the output nor a temporary file of it
 
 
-def test_plan_loads_neither_numba_nor_scipy_nor_pydantic(
+def test_plan_loads_neither_numba_nor_scipy_nor_pydantic_nor_numpy_ma(
     samples: dict[str, Path], store: Path, tmp_path: Path
 ) -> None:
     """A short plan pays for none of them (``-X importtime`` lists every module imported)."""
@@ -95,4 +95,5 @@ def test_plan_loads_neither_numba_nor_scipy_nor_pydantic(
         loaded = {line.rsplit("|", 1)[-1].strip() for line in result.stderr.splitlines()}
         assert "tpi_logs.planning.run" in loaded
         heavy = {m for m in loaded if m.split(".")[0] in ("numba", "scipy", "pydantic")}
+        heavy |= {m for m in loaded if m.split(".")[:2] == ["numpy", "ma"]}  # np.median, np.unique
         assert not heavy, sorted(heavy)[:5]

@@ -313,7 +313,7 @@ def _layout_rows(corr: Correspondence) -> np.ndarray:
     """``_layout_pairs``'s rows in numpy."""
     feature = corr.template_index >= 0
     rows = [np.flatnonzero(~feature)]
-    for role in np.unique(corr.roles[feature]):
+    for role in sorted(set(corr.roles[feature].tolist())):  # np.unique loads numpy.ma
         group = np.flatnonzero(feature & (corr.roles == role))
         rows.append(group[_spread(corr.template_points[group], LAYOUT_PAIRS)])
     return np.concatenate(rows)

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from tpi_logs import __version__
+from tpi_logs.imitation.cloud import Cloud
 from tpi_logs.imitation.correspond import WORLD, Correspondence
 from tpi_logs.logs.cdr import CdrBuilder, float64_bytes
 from tpi_logs.logs.messages import header, points
@@ -56,13 +57,30 @@ def _pose(stamp_ns: int, frame_id: str, xyz: np.ndarray) -> object:
     return t["geometry_msgs/msg/PoseStamped"](header=header(stamp_ns, frame_id), pose=pose)
 
 
-def step_clouds(plan: TaskPlan, camera: str, cal: Calibration) -> list[np.ndarray]:
+def cloud_candidates(cloud: Cloud) -> tuple[np.ndarray, np.ndarray]:
+    """``cloud.steps()`` concatenated ``(n, d)`` and the number of candidates of each step
+    ``(p,)``: the same coordinates, made from the valid cells alone (a world cloud's box holds
+    729 cells per path point, of which about a fifth are candidates)."""
+    valid = np.asarray(cloud.valid, dtype=bool)
+    *lead, cell = np.nonzero(valid)  # C order: step, marker, cell, as ``steps`` takes them
+    points = cloud.grid * (cloud.base[tuple(lead)] + cloud.offsets[cell]).astype(float)
+    return points, valid.reshape(len(valid), -1).sum(axis=1)
+
+
+def step_clouds(
+    plan: TaskPlan,
+    camera: str,
+    cal: Calibration,
+    candidates: tuple[np.ndarray, np.ndarray] | None = None,
+) -> list[np.ndarray]:
     """The candidate cloud of every step in ``camera``'s undistorted px, all markers together.
 
-    A world-space plan's 3-D candidates are projected into the camera.
+    A world-space plan's 3-D candidates are projected into the camera; ``candidates`` are its
+    cloud's ``cloud_candidates`` when already made (both cameras draw the one world cloud).
     """
     source = plan.plans.get(camera) or plan.plans[WORLD]
-    steps = source.cloud.steps()
+    points, counts = candidates if candidates is not None else cloud_candidates(source.cloud)
+    steps = np.split(points, np.cumsum(counts)[:-1])
     return [project(s, cal) if s.shape[-1] == 3 else s for s in steps]
 
 
@@ -80,15 +98,21 @@ def _points_annotation(
     out.float64(size)
 
 
-def annotations(plan: TaskPlan, camera: str, cal: Calibration) -> Iterator[Outgoing]:
+def annotations(
+    plan: TaskPlan,
+    camera: str,
+    cal: Calibration,
+    candidates: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Iterator[Outgoing]:
     """Per step: every marker's planned path, the step's cloud and positions, the task's control
     points, in raw px of ``camera``, stamped along the plan's timeline.
 
     Each message is ``foxglove_msgs/msg/ImageAnnotations`` built as CDR bytes from the arrays
     (the paths and control points every step repeats are made once per camera).
+    ``candidates``: as for ``step_clouds``.
     """
     raw = distort_points(plan.paths[camera], cal)  # (p, m, 2)
-    clouds = step_clouds(plan, camera, cal)
+    clouds = step_clouds(plan, camera, cal, candidates)
     sizes = [len(c) for c in clouds]
     flat = distort_points(np.concatenate(clouds) if clouds else np.zeros((0, 2)), cal)
     raw_clouds = np.split(flat, np.cumsum(sizes)[:-1]) if clouds else []
@@ -215,8 +239,12 @@ def plan_messages(plan: TaskPlan) -> Iterator[Outgoing]:
     yield from control_pairs(plan, frame)
     yield from path_messages(plan, frame)
     yield from markers_3d(plan, frame)
+    world = plan.plans.get(WORLD)
+    candidates = cloud_candidates(world.cloud) if world is not None else None
     for camera in CAMERAS:
-        yield from annotations(plan, camera, cals[camera])
+        yield from annotations(
+            plan, camera, cals[camera], candidates if camera not in plan.plans else None
+        )
     for rank, alternative in enumerate(plan.alternatives, start=2):
         prefix = f"{ROOT}/alternatives/{rank}"
         yield plan_info(alternative, f"{prefix}/info")

@@ -266,7 +266,7 @@ def detect_patch(
         edge = cv2.dilate(component, edge_kernel)  # the anti-aliased border is not the surface
         ring = (cv2.dilate(component, ring_kernel) > 0) & (edge == 0)
         luma = yuv[..., 0][ring].astype(np.float64)
-        level = float(np.median(luma))
+        level = float(blobs_numpy._median(luma[:, None])[0])  # np.median's, no numpy.ma
         plain = float(np.mean(np.abs(luma - level) < 15.0)) >= 0.8
         if plain and level >= max_y + min_contrast:
             best = Patch(centroids[i].astype(np.float64), area, float(np.sqrt(4 * area / np.pi)))
