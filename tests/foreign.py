@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -28,7 +29,7 @@ from typing import Any
 import cv2
 import numpy as np
 from mcap.reader import make_reader
-from mcap.writer import IndexType
+from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
 from rosbags.rosbag1 import Reader as Bag1Reader
 from rosbags.rosbag1 import Writer as Bag1Writer
@@ -244,6 +245,14 @@ def _side(topic: str) -> str | None:
     return next((s for s in SIDES if f"/{s}/" in topic), None)
 
 
+@functools.lru_cache(maxsize=1024)
+def _decoded(jpeg: bytes) -> np.ndarray:
+    """The RGB pixels of a sample frame (read-only; decoded once however many rigs rewrite it)."""
+    rgb = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)[..., ::-1]
+    rgb.flags.writeable = False
+    return rgb
+
+
 def rig_records(source: Source, rig: Rig) -> list[Record]:
     """The source's messages rewritten for ``rig`` (images, CameraInfo and DemoInfo only)."""
     store = source.store
@@ -261,7 +270,7 @@ def rig_records(source: Source, rig: Rig) -> list[Record]:
                 out.append(Record(topic, CAMERA_INFO, record.log_ns, info))
         elif record.msgtype == COMPRESSED and side is not None:
             jpeg = bytes(record.msg.data)
-            rgb = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)[..., ::-1]
+            rgb = _decoded(jpeg)
             if rig.scale != 1:
                 rgb = np.repeat(np.repeat(rgb, rig.scale, axis=0), rig.scale, axis=1)
                 jpeg = None
@@ -472,10 +481,12 @@ def _register(store: Any, records: Sequence[Record]) -> None:
 
 
 def _write_mcap(path: Path, records: Sequence[Record], store: Any, *, ros1: bool) -> None:
-    """mcap's writer: CDR with ROS 2 definitions, or (``ros1``) ROS 1 bytes and definitions."""
+    """mcap's writer: CDR with ROS 2 definitions, or (``ros1``) ROS 1 bytes and definitions; chunks
+    uncompressed, as ``ros2 bag record -s mcap`` writes them by default (the sample logs and the
+    ``mcap_*`` copies below have zstd chunks)."""
     noetic = ros1_typestore(store, {r.msgtype for r in records}) if ros1 else None
     with open(path, "wb") as stream:
-        writer = McapWriter(stream)
+        writer = McapWriter(stream, compression=CompressionType.NONE)
         writer.start(profile="ros1" if ros1 else "ros2", library="tests/foreign.py")
         channels: dict[str, int] = {}
         for r in records:
