@@ -51,10 +51,12 @@ Adjust = Literal["spread", "pair"]
 path, or the paper's new control pair for the warp."""
 ADJUSTS: tuple[Adjust, ...] = get_args(Adjust)
 
-Displacement = Literal["warp", "blend"]
-"""How the template path is moved into the task: by the warp everywhere, or by the warp near the
+Displacement = Literal["warp", "blend", "scaled"]
+"""How the template path is moved into the task: by the warp everywhere; by the warp near the
 template's start-goal segment and, beyond it, by the start's and goal's displacements blended
-along the path's arc length (``warp.blend_correction``)."""
+along the path's arc length (``warp.blend_correction``); or as "blend" with the template's shape
+first scaled about its goal by the task's change of the start-goal distance
+(``warp.scaled_correction``)."""
 DISPLACEMENTS: tuple[Displacement, ...] = get_args(Displacement)
 
 Align = Literal["time", "arc", "dtw"]

@@ -3,7 +3,7 @@
 Every test plans the same problems twice, once with the compiled core (``fast.solve``, checked
 to have run) and once on the numpy path (``batch.FAST`` off), and compares every field of the
 plans. Random and hypothesis-generated problems cover 2-D and 3-D, several markers, batches of
-different lengths and control point counts, λ, both kernels, both displacements, starts,
+different lengths and control point counts, λ, both kernels, every displacement, starts,
 waypoints and obstacles with both IPA rules; degenerate control points and the single-pass route
 fall back.
 """
@@ -106,7 +106,7 @@ def problem(rng: np.random.Generator, d: int, m: int, p: int, k: int, unit: floa
 
 @pytest.mark.parametrize("d", [2, 3])
 @pytest.mark.parametrize("kernel", ["thin_plate_spline", "linear"])
-@pytest.mark.parametrize("displacement", ["warp", "blend"])
+@pytest.mark.parametrize("displacement", ["warp", "blend", "scaled"])
 def test_random_batches_equal_the_numpy_path(
     monkeypatch, d: int, kernel: str, displacement: str
 ) -> None:
@@ -172,7 +172,7 @@ def constrained(draw):
         start=start,
         lam=draw(st.sampled_from([0.0, 0.1, 2.0])),
         kernel=draw(st.sampled_from(["thin_plate_spline", "linear"])),
-        displacement=draw(st.sampled_from(["warp", "blend"])),
+        displacement=draw(st.sampled_from(["warp", "blend", "scaled"])),
         adjust=draw(st.sampled_from(["pair", "spread"])),
         radius=draw(st.sampled_from([0.4, 1.0, 2.0, 3.5])) * unit,
         grid=unit,
@@ -448,7 +448,7 @@ def _plan_paths(paths, points, tasks) -> list[np.ndarray]:
 
 
 @pytest.mark.parametrize("d", [2, 3])
-@pytest.mark.parametrize("displacement", ["warp", "blend"])
+@pytest.mark.parametrize("displacement", ["warp", "blend", "scaled"])
 def test_items_sharing_a_template_give_the_bits_of_copies(monkeypatch, d, displacement) -> None:
     """A batch whose items share template arrays (as a study's row does) does the template's
     work once per run of equal items: the plans are bit for bit those of a batch of copies, and

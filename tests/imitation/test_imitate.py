@@ -438,3 +438,41 @@ def test_blend_displacement_still_meets_waypoints(adjust: str) -> None:
     )
     assert plan.converged and plan.ipa_iterations >= 1
     assert np.linalg.norm(plan.path - target, axis=1).min() <= 2.0
+
+
+def arch_case() -> tuple[np.ndarray, np.ndarray]:
+    """An arch from (-10, 0) to the goal (0, 0) rising 4 high, and its control points: the
+    start, the goal and a rigid object of two more points at the goal."""
+    t = np.linspace(0.0, np.pi, 200)
+    path = np.c_[-5.0 - 5.0 * np.cos(t), 4.0 * np.sin(t)]
+    goal = path[-1]
+    return path, np.vstack([path[0], goal, goal + np.eye(2)])
+
+
+def test_scaled_displacement_is_the_blend_where_the_warp_explains_the_start_goal_distance():
+    path, points = arch_case()
+    angle = 0.4
+    rotate = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    for task in (points + SHIFT_2D, 1.7 * points @ rotate.T + SHIFT_2D):  # similarities
+        blend = imitate(path, points, task, displacement="blend", radius=0.05, grid=0.025)
+        scaled = imitate(path, points, task, displacement="scaled", radius=0.05, grid=0.025)
+        np.testing.assert_allclose(scaled.mapped, blend.mapped, atol=1e-9)
+
+
+@pytest.mark.parametrize("factor", [2.0, 4.0])
+def test_scaled_displacement_grows_the_shape_with_the_start_goal_distance(factor: float):
+    # the start moves away from the goal along the chord, the object at the goal stays: the
+    # warp stretches the arch along the chord only, "scaled" also raises it by about
+    # sqrt(factor) (ρ = factor, σ = ρ^0.5), still from the task's start to its goal
+    path, points = arch_case()
+    task = points.copy()
+    task[0] = factor * points[0]
+    options = dict(radius=0.05, grid=0.025)
+    blend = imitate(path, points, task, displacement="blend", **options)
+    scaled = imitate(path, points, task, displacement="scaled", **options)
+    rise = scaled.mapped[:, 1].max() / blend.mapped[:, 1].max()
+    assert 0.7 * np.sqrt(factor) <= rise <= np.sqrt(factor) + 1e-9
+    np.testing.assert_allclose(scaled.mapped[0], task[0], atol=1e-9)
+    np.testing.assert_allclose(scaled.path[0], task[0], atol=1e-9)
+    assert np.linalg.norm(scaled.path[-1] - task[1]) <= 2 * options["grid"]
+    assert np.linalg.norm(scaled.mapped[-1] - task[1]) <= 1e-9

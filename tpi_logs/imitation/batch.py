@@ -37,7 +37,12 @@ from tpi_logs.imitation.adjust import (
 from tpi_logs.imitation.cloud import Cloud, box_half, candidate_cloud, check_cloud
 from tpi_logs.imitation.result import Plan, Solved
 from tpi_logs.imitation.route import route, taut
-from tpi_logs.imitation.warp import WarpBatch, blend_correction, fit_warps
+from tpi_logs.imitation.warp import (
+    WarpBatch,
+    blend_correction,
+    fit_warps,
+    scaled_correction,
+)
 
 FAST = True  # plan on the compiled core when it handles the options (tests turn it off)
 TWIN_WORK = 8e6  # DP cell pairs (steps × box²) up to which the Python twin plans meanwhile
@@ -336,16 +341,19 @@ def warps_of(out: fast.Solution, kernel: Kernel) -> WarpBatch:
 
 
 def _shift(task: _Task, lam: float, kernel: Kernel, displacement: str) -> np.ndarray | None:
-    """What is added to a task's warped path (p, m, d): the ``"blend"`` correction plus IPA's
-    ``"spread"`` shift (None when neither applies). The correction is computed once, from the
-    task's own control points (before any IPA pair), and kept on the task."""
+    """What is added to a task's warped path (p, m, d): the ``"blend"`` or ``"scaled"``
+    correction plus IPA's ``"spread"`` shift (None when neither applies). The correction is
+    computed once, from the task's own control points (before any IPA pair), and kept on the
+    task."""
     if displacement == "blend" and task.correction is None:
         warp = fit_warps(task.source[None], task.target[None], lam=lam, kernel=kernel)
         d = task.path.shape[-1]
         mapped = warp.apply(task.path.reshape(1, -1, d)).reshape(task.path.shape)
         per_marker = blend_correction(task.path.swapaxes(0, 1), mapped.swapaxes(0, 1))
         task.correction = per_marker.swapaxes(0, 1)
-    shift = task.correction if displacement == "blend" else None
+    elif displacement == "scaled" and task.correction is None:
+        task.correction = scaled_correction(task.path, task.source, task.target, lam, kernel)
+    shift = task.correction if displacement != "warp" else None
     if task.shifts:
         spread = spread_shift(len(task.path), task.shifts)[:, None]  # every marker alike
         shift = spread if shift is None else shift + spread

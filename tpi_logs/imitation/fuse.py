@@ -53,7 +53,7 @@ from tpi_logs.choices import (
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.adjust import as_waypoints
 from tpi_logs.imitation.correspond import distinct_pairs
-from tpi_logs.imitation.warp import blend_correction, fit_warp
+from tpi_logs.imitation.warp import blend_correction, fit_warp, scaled_correction
 from tpi_logs.resample import resample
 
 if TYPE_CHECKING:
@@ -297,6 +297,11 @@ def imitate_fused(
             mapped = mapped + np.swapaxes(
                 blend_correction(np.swapaxes(path, 0, -2), np.swapaxes(mapped, 0, -2)), 0, -2
             )
+        elif displacement == "scaled":
+            one = path.ndim == 2
+            three = path[:, None] if one else path
+            shift = scaled_correction(three, source, target, lam, kernel)
+            mapped = mapped + (shift[:, 0] if one else shift)
         warped.append(mapped)
         energy.append(warp.bending_energy)
         notes.extend(f"template {n}: {note}" for note in warp.warnings)

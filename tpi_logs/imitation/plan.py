@@ -68,14 +68,18 @@ def imitate(
         Thin-plate regulariser λ >= 0 (0 interpolates the control points).
     kernel : {"thin_plate_spline", "linear"}
         Radial kernel of the warp, r² log r or -r (``warp`` module).
-    displacement : {"blend", "warp"}
+    displacement : {"blend", "warp", "scaled"}
         "blend" (default) keeps the warp near the template's start-goal segment and farther out
         blends the start's and goal's displacements along the path (``warp.blend_correction``,
         computed once from the task's own control points; IPA's control pairs and shifts act on
-        top of it); "warp" moves every path point by the warp (the paper). Chosen by measurement
-        (README, "Recorded demonstrations"): closer to the human on the recorded sets (worst
-        ratio to DMP 3.01 → 1.05) and on the sample world's study (3-D mean MSD 14 965 → 9 374
-        mm², left 5 313 → 5 300 px²).
+        top of it); "warp" moves every path point by the warp (the paper); "scaled" is "blend"
+        on the template first scaled about its goal by the square root of the change of the
+        start-goal distance that the warp does not explain (``warp.scaled_correction``; the
+        shape grows with the reach, as recorded handwriting does). Chosen by measurement
+        (README, "Recorded demonstrations"): "blend" is closer to the human on the recorded
+        sets (worst ratio to DMP 3.01 → 1.05) and on the sample world's study (3-D mean MSD
+        14 965 → 9 374 mm², left 5 313 → 5 300 px²) than "warp"; "scaled" is closer still on
+        8 of the 12 recorded sets but worse on the sample world's cross-experiment cells.
     adjust : {"spread", "pair"}
         How Iterative Plan Adjustment fixes an unmet constraint (``adjust`` module): "pair" is
         the paper's step, a new control pair (that step's template point → the target) for the

@@ -15,7 +15,6 @@ import numpy as np
 
 from tpi_logs.choices import (
     ADJUSTS,
-    DISPLACEMENTS,
     KERNELS,
     REFINES,
 )
@@ -25,6 +24,7 @@ from tpi_logs.imitation import batch, fast
 from tpi_logs.imitation.cloud import box_half, check_cloud
 from tpi_logs.imitation.result import Plan, Solved
 
+QUICK_DISPLACEMENTS = ("warp", "blend")  # "scaled" corrections are made in numpy (batch)
 _MINUS_ONE, _ZERO, _ONE = (np.full(1, v, np.int64) for v in (-1, 0, 1))
 
 
@@ -116,7 +116,7 @@ def quick_options(lam, kernel, displacement, adjust, route, refine, max_iteratio
         and route == "dp"
         and refine in REFINES
         and kernel in KERNELS
-        and displacement in DISPLACEMENTS
+        and displacement in QUICK_DISPLACEMENTS
         and adjust in ADJUSTS
         and type(max_iterations) is int
         and max_iterations >= 0

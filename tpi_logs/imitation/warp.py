@@ -17,6 +17,9 @@ independent template points fall back to a lower-order map: one point → transl
 points → similarity from the start pair (first) and the goal pair (the one farthest from it);
 coplanar points in 3-D → affine (least squares in the plane, the normal mapped to the normal of the
 image plane with the mean in-plane scale). NaN or inf raises ``TpiError``.
+
+Beyond the spline, the displacement models of ``imitate(displacement=...)``: ``blend_correction``
+("blend") and ``scaled_correction`` ("scaled"), each what to add to the warped path.
 """
 
 from __future__ import annotations
@@ -394,3 +397,64 @@ def blend_correction(path: np.ndarray, mapped: np.ndarray) -> np.ndarray:
     width_sq = BLEND_WIDTH**2 * seg_sq
     w = np.where(seg_sq > 0, np.exp(-r_sq / np.where(seg_sq > 0, width_sq, 1.0)), 0.0)
     return (1.0 - w) * (blended - disp)
+
+
+SIZE_EXPONENT = 0.5  # α: the template's shape is scaled by ρ^α (``scaled_correction``)
+
+
+def _arc_fraction(x: np.ndarray) -> np.ndarray:
+    """Arc-length fraction (p,) along a path (p, d); normalised time where it has no length."""
+    steps = np.linalg.norm(np.diff(x, axis=0), axis=1)
+    length = np.concatenate([[0.0], np.cumsum(steps)])
+    if length[-1] > 0:
+        return length / length[-1]
+    return np.linspace(0.0, 1.0, len(x)) if len(x) > 1 else np.zeros(1)
+
+
+def scaled_correction(
+    path: np.ndarray, source: np.ndarray, target: np.ndarray, lam: float, kernel: Kernel
+) -> np.ndarray:
+    """What to add to the warped path for the ``"scaled"`` displacement, (p, m, d).
+
+    Per marker, with s, g its template path's ends, f the warp and A = ∂f/∂x at g, the size
+    ratio the warp does not explain is ρ = |f(s) - f(g)| / |A (s - g)| (1 where the task's start
+    and goal keep the distance the warp predicts at the goal). The template path is scaled about
+    g by σ = ρ^α (α = ``SIZE_EXPONENT``), x̃ = g + σ (x - g); the template control points at s
+    move to x̃(0) and the warp f̃ of those points maps x̃, with the ``"blend"`` correction of x̃;
+    the start's remaining offset f(s) - f̃(x̃(0)) decays by the blend's spring over arc
+    fraction. Returns that path minus f(x).
+    """
+    x = np.asarray(path, dtype=float)
+    src = np.asarray(source, dtype=float)
+    dst = np.asarray(target, dtype=float)
+    p, m, d = x.shape
+    warp = fit_warp(src, dst, lam, kernel=kernel)
+    base = warp.apply(x)
+    out = np.zeros_like(x)
+    tol = 1e-12 * max(1.0, float(np.abs(src).max(initial=0.0)))
+    for k in range(m):
+        xk = x[:, k]
+        s, g = xk[0], xk[-1]
+        chord = s - g
+        length = float(np.linalg.norm(chord))
+        if p < 2 or length == 0:
+            continue
+        h = 1e-4 * length
+        jac = np.stack(
+            [(warp.apply(g + h * e) - warp.apply(g - h * e)) / (2 * h) for e in np.eye(d)], 1
+        )
+        predicted = float(np.linalg.norm(jac @ chord))
+        reached = float(np.linalg.norm(base[0, k] - base[-1, k]))
+        if predicted <= 0 or reached <= 0:
+            continue
+        sigma = (reached / predicted) ** SIZE_EXPONENT
+        scaled = g + sigma * (xk - g)
+        moved = src.copy()
+        moved[np.abs(src - s).max(1) <= tol] = scaled[0]
+        refit = fit_warp(moved, dst, lam, kernel=kernel) if (moved != src).any() else warp
+        y = refit.apply(scaled)
+        y = y + blend_correction(scaled, y)
+        u = _arc_fraction(xk)[:, None]
+        y = y + (base[0, k] - y[0]) * ((1.0 + BLEND_RATE * u) * np.exp(-BLEND_RATE * u))
+        out[:, k] = y - base[:, k]
+    return out
