@@ -7,6 +7,8 @@ import os
 import threading
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future
+from contextlib import ExitStack
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -107,26 +109,25 @@ def evaluate(
         ):
             work.mkdir()
             summariser = Summariser()
-            drawing = _Preload(plots)
-            study = run_study(
-                ids,
-                load,
-                tasks,
-                work,
-                options,
-                workers=workers,
-                scheduler=scheduler,
-                progress=drawing.after(progress),
-                tables=True,
-                cells=summariser.add_all,
-            )
-            if phase is not None:
-                phase("writing the report and plots")
-            drawing.join()
             plotters = 1 if scheduler else workers or os.cpu_count() or 1  # local processes
-            summary, files = _write_report(summariser.summary(), study=study, tasks=tasks,
-                                           out_dir=work, plots=plots, warnings=warnings,
-                                           workers=plotters)  # fmt: skip
+            with _Figures(plots, plotters, tasks, work, summariser) as drawing:
+                study = run_study(
+                    ids,
+                    load,
+                    tasks,
+                    work,
+                    options,
+                    workers=workers,
+                    scheduler=scheduler,
+                    progress=drawing.after(progress),
+                    tables=True,
+                    cells=summariser.add_all,
+                    rows_done=drawing.start,
+                )
+                if phase is not None:
+                    phase("writing the report and plots")
+                summary, files = _write_report(summariser.summary(), study, work, drawing,
+                                               warnings)  # fmt: skip
     moved = {p: out_dir / p.relative_to(work) for p in files}
     study = replace(
         study,
@@ -153,18 +154,31 @@ def is_evaluation(folder: Path) -> bool:
     return isinstance(listed, list) and present <= {MANIFEST, *map(str, listed)}
 
 
-class _Preload:
-    """matplotlib imported and its fonts loaded (``plots.warm_up``) in a thread of this process
-    while the study's workers run, started once they exist (after the first chunk: a fork never
-    sees an import half done), so that neither this process nor the plotting workers forked
-    from it later pay for it after the study."""
+class _Figures:
+    """The report's figures, drawn while the fused plans are still being made.
 
-    def __init__(self, plots: bool) -> None:
-        self.wanted, self.thread = plots, None
+    matplotlib is imported and its fonts loaded (``plots.warm_up``) in a thread of this process
+    while the study's workers run, started once they exist (after the first chunk: a fork never
+    sees an import half done). When the rows are in (``start``, the study's ``rows_done``) the
+    heatmaps and Fig. 3 go to a pool of their own, forked then (matplotlib already loaded):
+    they show the single-template plans only, which no later (fused) cell changes.
+    ``files()`` waits for them."""
+
+    def __init__(
+        self, plots: bool, workers: int, tasks: list[TaskCase], out_dir: Path,
+        summariser: Summariser,
+    ) -> None:  # fmt: skip
+        self.plots, self.workers, self.tasks = plots, max(1, min(workers, 16)), tasks
+        self.out_dir, self.summariser = out_dir, summariser
+        self.thread: threading.Thread | None = None
+        self.pool = ExitStack()
+        self.pending: list[Future[Path]] = []
 
     def after(self, progress: Progress | None) -> Progress:
+        """``progress``, starting the matplotlib thread at its first call."""
+
         def told(done: int, total: int) -> None:
-            if self.wanted and self.thread is None:
+            if self.plots and self.thread is None:
                 from tpi_logs.evaluation.plots import warm_up
 
                 self.thread = threading.Thread(target=warm_up, name="tpi_logs.plots", daemon=True)
@@ -174,50 +188,61 @@ class _Preload:
 
         return told
 
-    def join(self) -> None:
+    def start(self, plans: Path | None) -> None:
+        """Submit the heatmaps of the rows' summary so far and Fig. 3 of ``plans``."""
         if self.thread is not None:
             self.thread.join()
+        if not self.plots:
+            return
+        from tpi_logs.evaluation import plots as figures_of
+
+        if self.workers > 1:
+            figures_of.load_matplotlib()
+        executor, _, _ = self.pool.enter_context(open_executor(None, workers=self.workers))
+        summary = self.summariser.summary()
+        self.pending = [
+            executor.submit(
+                figures_of.heatmap, summary, self.out_dir, m, space=space, basis=basis
+            )
+            for space in ("left", "3d")
+            for basis in BASES
+            for m in METRICS
+        ]
+        if plans is not None:
+            left = self.tasks[0].scene.calibration.left
+            human = [(t.labels.experiment, t.human["left"]) for t in self.tasks
+                     if t.human is not None]  # fmt: skip
+            size = (left.width, left.height)
+            self.pending.append(
+                executor.submit(figures_of.figure3_file, human, plans,
+                                self.out_dir / "fig3_paths.png", image_size=size)
+            )  # fmt: skip
+
+    def files(self) -> list[Path]:
+        """The figures' files, once drawn (the heatmaps, then Fig. 3)."""
+        return [f.result() for f in self.pending]
+
+    def __enter__(self) -> _Figures:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.pool.__exit__(*exc)  # an error stops the plotting workers now
 
 
 def _write_report(
     summary: Summary,
     study: StudyResult,
-    tasks: list[TaskCase],
     out_dir: Path,
-    plots: bool,
+    figures: _Figures,
     warnings: list[str],
-    workers: int,
 ) -> tuple[Summary, list[Path]]:
-    """``summary.json``, plots, documents and (last) the manifest of the study in ``out_dir``
-    (the matrix files are the study's: ``run_study(tables=True)``).
-
-    With ``workers`` > 1 the heatmaps and Fig. 3 are drawn by other processes (matplotlib
-    imported before they are forked, so none imports it again)."""
-    from tpi_logs.evaluation import plots as figures_of
-
-    cells, plans = study.cells_path, study.plans_path
-    workers = max(1, min(workers, 16))
+    """``summary.json``, the figures, documents and (last) the manifest of the study in
+    ``out_dir`` (the matrix files are the study's: ``run_study(tables=True)``)."""
     write_summary_json(summary, out_dir)
-    if plots and workers > 1:
-        figures_of.load_matplotlib()
-    with open_executor(None, workers=workers) as (executor, _, _):
-        fig3 = None
-        if plots and plans is not None:
-            left = tasks[0].scene.calibration.left
-            human = [(t.labels.experiment, t.human["left"]) for t in tasks if t.human is not None]
-            fig3 = executor.submit(figures_of.figure3_file, human, plans,
-                                   out_dir / "fig3_paths.png",
-                                   image_size=(left.width, left.height))  # fmt: skip
-        heatmaps = [
-            executor.submit(figures_of.heatmap, summary, out_dir, m, space=space, basis=basis)
-            for space in (("left", "3d") if plots else ())
-            for basis in BASES
-            for m in METRICS
-        ]
-        figures = [f.result() for f in heatmaps] + ([fig3.result()] if fig3 else [])
-    files = [cells, *(out_dir / n for n in REPORT_FILES)]
-    write_documents(summary, out_dir, figures=figures, notes=warnings)
-    files += figures
+    drawn = figures.files()
+    files = [study.cells_path, *(out_dir / n for n in REPORT_FILES)]
+    write_documents(summary, out_dir, figures=drawn, notes=warnings)
+    files += drawn
     listed = sorted(p.name for p in out_dir.iterdir())
     (out_dir / MANIFEST).write_text(
         json.dumps({"complete": True, "files": listed}, indent=1) + "\n", encoding="utf-8"

@@ -344,9 +344,12 @@ def csv_row(cell: dict[str, Any]) -> list[Any]:
     return ["" if cell.get(k) is None else cell[k] for k in COLUMNS]
 
 
+_ENCODE = json.JSONEncoder(allow_nan=False).encode  # json.dumps(..., allow_nan=False)
+
+
 def json_entry(cell: dict[str, Any]) -> str:
     """A cell's object in ``cells.json``: every one of ``COLUMNS``, ``null`` where missing."""
-    return json.dumps({k: cell.get(k) for k in COLUMNS}, allow_nan=False)
+    return _ENCODE({k: cell.get(k) for k in COLUMNS})
 
 
 @dataclass(frozen=True)
@@ -362,14 +365,16 @@ class CellText:
 
     @classmethod
     def of(cls, cells: Iterable[dict[str, Any]]) -> CellText:
-        cells = list(cells)
+        lines, entries = [], []
         rows = io.StringIO()
-        csv.writer(rows).writerows(csv_row(c) for c in cells)
-        return cls(
-            "".join(json.dumps(c, allow_nan=False) + "\n" for c in cells),
-            rows.getvalue(),
-            ",\n".join(json_entry(c) for c in cells),
-        )
+        write = csv.writer(rows).writerow
+        for cell in cells:
+            line = _ENCODE(cell)
+            lines.append(line)
+            # a cell with every column, in order, is its own cells.json object
+            entries.append(line if tuple(cell) == COLUMNS else json_entry(cell))
+            write(csv_row(cell))
+        return cls("".join(f"{line}\n" for line in lines), rows.getvalue(), ",\n".join(entries))
 
 
 def join_tables(texts: Iterable[tuple[str, str]], out_dir: Path) -> None:

@@ -49,6 +49,8 @@ Progress = Callable[[int, int], None]
 """Called with (template rows or fused tasks done, total) as chunks arrive."""
 CellsSink = Callable[[list[Cell]], None]
 """Called with each chunk's cells in the order of ``cells.jsonl`` (rows, then fused plans)."""
+RowsDone = Callable[[Path | None], None]
+"""Called once every template row is in (before the fused plans), with ``plans.npz``."""
 
 
 def chunked(items: Sequence[Any], size: int) -> list[list[Any]]:
@@ -69,12 +71,15 @@ def run_study(
     progress: Progress | None = None,
     tables: bool = False,
     cells: CellsSink | None = None,
+    rows_done: RowsDone | None = None,
 ) -> StudyResult:
     """Run the study and write ``work_dir/cells.jsonl`` (and ``plans.npz``), chunk order.
 
     ``tables``: also ``cells.csv`` and ``cells.json`` (``report.write_tables``'s bytes, each
     chunk's rows formatted by its worker). ``cells`` is handed every chunk's cells in file
     order (e.g. ``report.Summariser.add_all``), so nothing needs to read the file back.
+    ``rows_done`` is called when the rows are in and ``plans.npz`` written, while the fused
+    plans are still to come (the report's figures of the rows can be drawn meanwhile).
 
     The part files go to a scratch folder of this run's own (``.parts.tpi-tmp-<pid>-…``),
     removed at the end; a killed run's is removed by the next write into ``work_dir``.
@@ -96,7 +101,7 @@ def run_study(
     parts = new_temp(work_dir / "parts", folder=True)  # its own scratch, never a user's folder
     try:
         return _study(template_ids, load, tasks, work_dir, parts, options, workers, scheduler,
-                      size, progress, tables, cells)  # fmt: skip
+                      size, progress, tables, cells, rows_done)  # fmt: skip
     finally:
         shutil.rmtree(parts, ignore_errors=True)
 
@@ -114,6 +119,7 @@ def _study(
     progress: Progress | None,
     tables: bool,
     sink: CellsSink | None,
+    rows_done: RowsDone | None,
 ) -> StudyResult:
     row_jobs = [[load(i) for i in ids] for ids in chunked(list(template_ids), size)]
     done, total = 0, len(template_ids) + (len(tasks) if options.fuse > 1 else 0)
@@ -136,6 +142,9 @@ def _study(
             if progress:
                 progress(done, total)
         del row_jobs
+        plans_path = join_plans(sorted(parts.glob("plans-*.npz")), work_dir / "plans.npz")
+        if rows_done is not None:
+            rows_done(plans_path)
         if options.fuse > 1:
             order = {name: n for n, name in enumerate(template_ids)}
             fuse_jobs = chunked(_fusion_jobs(scored, tasks, options.fuse, order, load), size)
@@ -152,7 +161,6 @@ def _study(
     count = join([parts / f"{n}.jsonl" for n in names], cells_path)
     if tables:
         join_tables((_tables_of(parts / n) for n in names), work_dir)
-    plans_path = join_plans(sorted(parts.glob("plans-*.npz")), work_dir / "plans.npz")
     return StudyResult(
         cells_path,
         plans_path,
