@@ -34,7 +34,7 @@ def detect(
     height, width = rgb.shape[0], rgb.shape[1]
     out = np.full((min_area.size, 2), np.nan)
     bits = _class_bits(rgb, luts, min_area.size)
-    ys, xs = np.nonzero(bits)  # the few class pixels, raster order
+    ys, xs = np.divmod(np.flatnonzero(bits), width)  # the few class pixels, raster order
     if not len(ys):
         return out
     found = bits[ys, xs]
