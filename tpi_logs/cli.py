@@ -1,7 +1,5 @@
 """The ``tpi-logs`` command line: it parses arguments and calls the library, nothing more."""
 
-from __future__ import annotations
-
 import atexit
 import functools
 import inspect
@@ -169,7 +167,7 @@ def log_selection(command: Callable[..., None]) -> Callable[..., None]:
     return parsed
 
 
-def _open_store(store: Path | None) -> TemplateStore:
+def _open_store(store: Path | None) -> "TemplateStore":
     from tpi_logs.store import TemplateStore
 
     return TemplateStore(store or default_store_path(), create=False)
@@ -270,7 +268,7 @@ def view(
     port: Annotated[int, typer.Option("--port", help="Viewer gRPC port.")] = 9876,
     web_port: Annotated[int, typer.Option("--web-port", help="Web viewer HTTP port.")] = 9090,
     *,
-    selection: IngestConfig,
+    selection: "IngestConfig",
 ) -> None:
     """Review logs and templates on rerun's timeline (native viewer, --save or --serve)."""
     from tpi_logs.viewer.command import view as view_logs
@@ -341,7 +339,7 @@ def ingest(
         typer.Option("--jobs", "-j", min=1, help="Logs read at once (default: one per core)."),
     ] = None,
     *,
-    selection: IngestConfig,
+    selection: "IngestConfig",
 ) -> None:
     """Turn logs of stereo demonstrations into templates in the store (idempotent)."""
     from rich.console import Console
@@ -366,7 +364,7 @@ def info(
     log: Annotated[Path, typer.Argument(metavar="LOG", help="An MCAP, ROS 1 bag or ROS 2 bag.")],
     as_json: JsonOption = False,
     *,
-    selection: IngestConfig,
+    selection: "IngestConfig",
 ) -> None:
     """Show a log's topics with counts, which of them ingest would use and how, and the plan a
     planned log holds."""
@@ -420,7 +418,7 @@ def plan(
     ] = None,
     as_json: JsonOption = False,
     *,
-    selection: IngestConfig,
+    selection: "IngestConfig",
 ) -> None:
     """Plan a task log from the stored templates and write the plan into a new log."""
     from tpi_logs.planning import PlanOptions, run_plan, summary_lines
