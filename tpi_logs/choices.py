@@ -46,9 +46,10 @@ Kernel = Literal["thin_plate_spline", "linear"]
 """The warp's radial kernel φ (scipy ``RBFInterpolator``'s names): r² log r, or -r."""
 KERNELS: tuple[Kernel, ...] = get_args(Kernel)
 
-Adjust = Literal["spread", "pair"]
+Adjust = Literal["spread", "pair", "neighbourhood"]
 """How Iterative Plan Adjustment fixes an unmet constraint: a smooth displacement of the warped
-path, or the paper's new control pair for the warp."""
+path, the paper's new control pair for the warp, or that pair and two more beside it carrying the
+same offset."""
 ADJUSTS: tuple[Adjust, ...] = get_args(Adjust)
 
 Displacement = Literal["warp", "blend", "scaled"]

@@ -173,7 +173,7 @@ def constrained(draw):
         lam=draw(st.sampled_from([0.0, 0.1, 2.0])),
         kernel=draw(st.sampled_from(["thin_plate_spline", "linear"])),
         displacement=draw(st.sampled_from(["warp", "blend", "scaled"])),
-        adjust=draw(st.sampled_from(["pair", "spread"])),
+        adjust=draw(st.sampled_from(["pair", "spread", "neighbourhood"])),
         radius=draw(st.sampled_from([0.4, 1.0, 2.0, 3.5])) * unit,
         grid=unit,
         max_iterations=draw(st.integers(0, 6)),

@@ -185,7 +185,7 @@ def test_spread_shift_meets_its_knots_with_zero_slope() -> None:
     assert jumps.max() < 0.25 * np.linalg.norm(shifts[20] - shifts[55])  # no kink, no jump
 
 
-@pytest.mark.parametrize("adjust", ["pair", "spread"])
+@pytest.mark.parametrize("adjust", ["pair", "spread", "neighbourhood"])
 def test_waypoints_and_obstacles_as_arrays_equal_the_objects(adjust: str) -> None:
     path, points = template_case(12)
     A, t = affine(12)
@@ -419,7 +419,7 @@ def test_blend_displacement_bounds_the_far_displacement_by_the_start_and_goal_on
     assert out[-1] < 0.5 * out[0] and out[0] <= 10.0 + 1e-9
 
 
-@pytest.mark.parametrize("adjust", ["pair", "spread"])
+@pytest.mark.parametrize("adjust", ["pair", "spread", "neighbourhood"])
 def test_blend_displacement_still_meets_waypoints(adjust: str) -> None:
     path, points = loop_case()
     task = points.copy()
@@ -476,3 +476,30 @@ def test_scaled_displacement_grows_the_shape_with_the_start_goal_distance(factor
     np.testing.assert_allclose(scaled.path[0], task[0], atol=1e-9)
     assert np.linalg.norm(scaled.path[-1] - task[1]) <= 2 * options["grid"]
     assert np.linalg.norm(scaled.mapped[-1] - task[1]) <= 1e-9
+
+
+def test_neighbourhood_pairs_carry_the_stretch_around_the_waypoint_step_onto_it() -> None:
+    # one waypoint 15 px off a straight reach of 101 steps: "pair" pins the nearest step l to
+    # it, "neighbourhood" also pins l ± 3 (3% of the steps) moved by the same offset, so the
+    # warped path there is the old one translated
+    path = np.c_[np.linspace(0.0, 200.0, 101), np.zeros(101)]
+    points = np.array([[0.0, 0.0], [200.0, 0.0], [200.0, 80.0], [0.0, 80.0]])
+    target = np.array([100.0, 15.0])
+    options = dict(waypoints=target[None], waypoint_tolerance=2.0, displacement="warp")
+    pair = imitate(path, points, points, adjust="pair", **options)
+    near = imitate(path, points, points, adjust="neighbourhood", **options)
+    assert pair.converged and near.converged
+    assert len(pair.control_source) == len(points) + 1
+    assert len(near.control_source) == len(points) + 3
+    step = int(np.flatnonzero((path == near.control_source[len(points)]).all(1))[0])
+    assert abs(step - 50) <= 1  # the route step nearest the waypoint
+    steps = [step, step - 3, step + 3]
+    np.testing.assert_allclose(near.control_source[len(points) :], path[steps])
+    offset = near.control_target[len(points)] - path[step]
+    np.testing.assert_allclose(near.mapped[steps], path[steps] + offset, atol=1e-9)
+    assert np.linalg.norm(near.path - target, axis=1).min() <= 2.0
+    # the pair lifts one point, the path falls away on both sides; the neighbourhood lifts the
+    # stretch l - 3 … l + 3 as a whole (within 0.05 px of the waypoint's height)
+    around = slice(step - 3, step + 4)
+    assert np.abs(near.mapped[around, 1] - 15.0).max() <= 0.05
+    assert np.abs(pair.mapped[around, 1] - 15.0).max() >= 0.1

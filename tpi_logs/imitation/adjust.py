@@ -7,6 +7,9 @@ point → the waypoint) for the warp, which bends the path around it in space. `
 instead gives the warped path a smooth displacement that is the miss at that step (chosen once
 per waypoint, the misses accumulated over the iterations) and fades to 0 at the path's ends and
 at the other fixed steps (``spread_shift``): a bump along the path rather than a bend in space.
+``adjust="neighbourhood"`` pairs the steps 3% of the path before and after that step too, each
+moved by the same offset, so the stretch around it moves onto the waypoint as a whole
+(``batch._neighbours``).
 
 Measured (README, "Recorded demonstrations"): on the recorded via-point reaches of
 ``../shared/realdemos`` spread is a little closer to the human (mean arc-length MSD 0.96 of

@@ -431,12 +431,15 @@ def _store(res: dict, task: _Task, index: int, path, mapped, cost, solved: Solve
 def _adjust(task: _Task, check: Check, route: np.ndarray, marker: int, how: str) -> bool:
     """Fix the unmet constraints for the next re-warp; False when nothing could be changed.
 
-    "pair": new control pairs (``_add_pairs``). "spread": each fix (step → target) adds the
+    "pair": new control pairs (``_add_pairs``); "neighbourhood": also at the steps beside each
+    fixed one (``_neighbours``). "spread": each fix (step → target) adds the
     route's miss at that step to the step's shift (``spread_shift``); a waypoint keeps the step
     it was first fixed at, an obstacle fixes its deepest offending step of this iteration.
     """
     if how == "pair":
         return _add_pairs(task, check, marker)
+    if how == "neighbourhood":
+        return _add_pairs(task, _neighbours(check, route), marker)
     unmet = np.flatnonzero(~check.waypoints_met) if len(route) > 1 else np.zeros(0, int)
     steps = list(check.steps)
     for n, i in enumerate(unmet):
@@ -445,6 +448,24 @@ def _adjust(task: _Task, check: Check, route: np.ndarray, marker: int, how: str)
         task.shifts[step] = task.shifts.get(step, 0.0) + target - route[step]
         task.anchors[step] = target
     return bool(steps)
+
+
+NEIGHBOUR_SPACING = 0.03  # "neighbourhood": the extra pairs' distance from the fixed step
+
+
+def _neighbours(check: Check, route: np.ndarray) -> Check:
+    """``check`` with, for each fix (step l → target), the steps l ± h (h = ``NEIGHBOUR_SPACING``
+    of the route's steps, at least 1) fixed too, each moved by l's offset (target - route[l]),
+    so the stretch of path around l is carried onto the target rather than bent to it."""
+    p = len(route)
+    h = max(1, round(NEIGHBOUR_SPACING * (p - 1)))
+    steps, targets = list(check.steps), list(check.targets)
+    for step, target in zip(check.steps, check.targets, strict=True):
+        for other in (step - h, step + h):
+            if 0 < other < p - 1 and other not in steps:
+                steps.append(other)
+                targets.append(route[other] + (target - route[step]))
+    return Check(check.waypoints_met, check.obstacles_clear, steps, targets)
 
 
 def _add_pairs(task: _Task, check: Check, marker: int) -> bool:

@@ -80,11 +80,13 @@ def imitate(
         sets (worst ratio to DMP 3.01 → 1.05) and on the sample world's study (3-D mean MSD
         14 965 → 9 374 mm², left 5 313 → 5 300 px²) than "warp"; "scaled" is closer still on
         8 of the 12 recorded sets but worse on the sample world's cross-experiment cells.
-    adjust : {"spread", "pair"}
+    adjust : {"spread", "pair", "neighbourhood"}
         How Iterative Plan Adjustment fixes an unmet constraint (``adjust`` module): "pair" is
         the paper's step, a new control pair (that step's template point → the target) for the
-        warp; "spread" adds to the warped path the smooth displacement ``spread_shift`` that
-        takes the chosen route step onto its target.
+        warp; "neighbourhood" adds that pair and two more, at the steps 3% of the path before
+        and after it, moved by the same offset (``batch.NEIGHBOUR_SPACING``); "spread" adds to
+        the warped path the smooth displacement ``spread_shift`` that takes the chosen route
+        step onto its target.
     radius, grid : float
         Candidate cloud radius ρ and lattice step, in path units.
     route : {"dp", "single"}
