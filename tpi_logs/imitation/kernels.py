@@ -142,7 +142,7 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
     equal bit for bit to the difference form that the trace back recomputes. A route beyond
     the bound relaxes in the difference form, which the trace back repeats operation for
     operation."""
-    names, counts, where, cost, lift, slope, best = work
+    names, counts, where, cost = work[:4]
     p, d = base.shape
     end = max(min(length, p), 2) - 1
     top = 0.0
@@ -155,82 +155,10 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
             jump = max(jump, abs(base[step, a] - base[step - 1, a]))
     reach = float(jump + 2 * half)
     expanded = top + (p + 3) * d * reach * reach < 2.0**32
-    for step in range(2, end + 1):
-        w, wp = counts[step], counts[step - 1]
-        e0 = float(base[step, 0] - base[step - 1, 0])
-        e1 = float(base[step, 1] - base[step - 1, 1])
-        e2 = float(base[step, 2] - base[step - 1, 2]) if d == 3 else 0.0
-        b0, b1 = where[step, 0], where[step, 1]
-        b2 = where[step, 2] if d == 3 else b1
-        for j in range(w):
-            best[j] = np.inf
-        if expanded:
-            for i in range(wp):
-                g0 = e0 - where[step - 1, 0, i]
-                g1 = e1 - where[step - 1, 1, i]
-                slope[0, i] = 2.0 * g0
-                slope[1, i] = 2.0 * g1
-                sq = g0 * g0 + g1 * g1
-                if d == 3:
-                    g2 = e2 - where[step - 1, 2, i]
-                    slope[2, i] = 2.0 * g2
-                    sq += g2 * g2
-                lift[i] = cost[step - 1, i] + sq
-            for i in range(0, wp, 4):  # the last pass repeats the last cell to fill four
-                i1, i2, i3 = min(i + 1, wp - 1), min(i + 2, wp - 1), min(i + 3, wp - 1)
-                l0, l1, l2, l3 = lift[i], lift[i1], lift[i2], lift[i3]
-                p0, p1, p2, p3 = slope[0, i], slope[0, i1], slope[0, i2], slope[0, i3]
-                q0, q1, q2, q3 = slope[1, i], slope[1, i1], slope[1, i2], slope[1, i3]
-                if d == 2:
-                    for j in range(w):
-                        x, y = b0[j], b1[j]
-                        v0 = l0 + x * p0 + y * q0
-                        v1 = l1 + x * p1 + y * q1
-                        v2 = l2 + x * p2 + y * q2
-                        v3 = l3 + x * p3 + y * q3
-                        v0 = v1 if v1 < v0 else v0
-                        v2 = v3 if v3 < v2 else v2
-                        v0 = v2 if v2 < v0 else v0
-                        top = best[j]
-                        best[j] = v0 if v0 < top else top
-                else:
-                    r0, r1, r2, r3 = slope[2, i], slope[2, i1], slope[2, i2], slope[2, i3]
-                    for j in range(w):
-                        x, y, z = b0[j], b1[j], b2[j]
-                        v0 = l0 + x * p0 + y * q0 + z * r0
-                        v1 = l1 + x * p1 + y * q1 + z * r1
-                        v2 = l2 + x * p2 + y * q2 + z * r2
-                        v3 = l3 + x * p3 + y * q3 + z * r3
-                        v0 = v1 if v1 < v0 else v0
-                        v2 = v3 if v3 < v2 else v2
-                        v0 = v2 if v2 < v0 else v0
-                        top = best[j]
-                        best[j] = v0 if v0 < top else top
-            for j in range(w):
-                norm = b0[j] * b0[j] + b1[j] * b1[j]
-                if d == 3:
-                    norm += b2[j] * b2[j]
-                cost[step, j] = best[j] + norm
-        else:
-            for i in range(wp):
-                ci = cost[step - 1, i]
-                a0 = e0 - where[step - 1, 0, i]
-                a1 = e1 - where[step - 1, 1, i]
-                if d == 2:
-                    for j in range(w):
-                        g0, g1 = b0[j] + a0, b1[j] + a1
-                        v = ci + g0 * g0 + g1 * g1
-                        top = best[j]
-                        best[j] = v if v < top else top
-                else:
-                    a2 = e2 - where[step - 1, 2, i]
-                    for j in range(w):
-                        g0, g1, g2 = b0[j] + a0, b1[j] + a1, b2[j] + a2
-                        v = ci + g0 * g0 + g1 * g1 + g2 * g2
-                        top = best[j]
-                        best[j] = v if v < top else top
-            for j in range(w):
-                cost[step, j] = best[j]
+    if expanded:
+        relax_expanded(base, end, work)
+    else:
+        relax_difference(base, end, work)
     cur = 0
     for j in range(1, counts[end]):
         if cost[end, j] < cost[end, cur]:
@@ -255,6 +183,105 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
                 break
         chosen[step - 2] = names[step - 1, cur]
     return total
+
+
+@compiled(defer=True, fastmath={"contract"})
+def relax_expanded(base, end, work):  # pragma: no cover - compiled
+    """``dp_row``'s forward pass in the expanded form, for routes within its exactness bound:
+    every product and sum is exact, so fused multiply-adds (allowed here) give the same bits."""
+    counts, where, cost, lift, slope, best = work[1:]
+    d = base.shape[1]
+    for step in range(2, end + 1):
+        w, wp = counts[step], counts[step - 1]
+        e0 = float(base[step, 0] - base[step - 1, 0])
+        e1 = float(base[step, 1] - base[step - 1, 1])
+        e2 = float(base[step, 2] - base[step - 1, 2]) if d == 3 else 0.0
+        b0, b1 = where[step, 0], where[step, 1]
+        b2 = where[step, 2] if d == 3 else b1
+        for j in range(w):
+            best[j] = np.inf
+        for i in range(wp):
+            g0 = e0 - where[step - 1, 0, i]
+            g1 = e1 - where[step - 1, 1, i]
+            slope[0, i] = 2.0 * g0
+            slope[1, i] = 2.0 * g1
+            sq = g0 * g0 + g1 * g1
+            if d == 3:
+                g2 = e2 - where[step - 1, 2, i]
+                slope[2, i] = 2.0 * g2
+                sq += g2 * g2
+            lift[i] = cost[step - 1, i] + sq
+        for i in range(0, wp, 4):  # the last pass repeats the last cell to fill four
+            i1, i2, i3 = min(i + 1, wp - 1), min(i + 2, wp - 1), min(i + 3, wp - 1)
+            l0, l1, l2, l3 = lift[i], lift[i1], lift[i2], lift[i3]
+            p0, p1, p2, p3 = slope[0, i], slope[0, i1], slope[0, i2], slope[0, i3]
+            q0, q1, q2, q3 = slope[1, i], slope[1, i1], slope[1, i2], slope[1, i3]
+            if d == 2:
+                for j in range(w):
+                    x, y = b0[j], b1[j]
+                    v0 = l0 + x * p0 + y * q0
+                    v1 = l1 + x * p1 + y * q1
+                    v2 = l2 + x * p2 + y * q2
+                    v3 = l3 + x * p3 + y * q3
+                    v0 = v1 if v1 < v0 else v0
+                    v2 = v3 if v3 < v2 else v2
+                    v0 = v2 if v2 < v0 else v0
+                    top = best[j]
+                    best[j] = v0 if v0 < top else top
+            else:
+                r0, r1, r2, r3 = slope[2, i], slope[2, i1], slope[2, i2], slope[2, i3]
+                for j in range(w):
+                    x, y, z = b0[j], b1[j], b2[j]
+                    v0 = l0 + x * p0 + y * q0 + z * r0
+                    v1 = l1 + x * p1 + y * q1 + z * r1
+                    v2 = l2 + x * p2 + y * q2 + z * r2
+                    v3 = l3 + x * p3 + y * q3 + z * r3
+                    v0 = v1 if v1 < v0 else v0
+                    v2 = v3 if v3 < v2 else v2
+                    v0 = v2 if v2 < v0 else v0
+                    top = best[j]
+                    best[j] = v0 if v0 < top else top
+        for j in range(w):
+            norm = b0[j] * b0[j] + b1[j] * b1[j]
+            if d == 3:
+                norm += b2[j] * b2[j]
+            cost[step, j] = best[j] + norm
+
+
+@compiled(defer=True)
+def relax_difference(base, end, work):  # pragma: no cover - compiled
+    """``dp_row``'s forward pass in the difference form (any route; the trace back repeats its
+    operations)."""
+    counts, where, cost, best = work[1], work[2], work[3], work[6]
+    d = base.shape[1]
+    for step in range(2, end + 1):
+        w, wp = counts[step], counts[step - 1]
+        e0 = float(base[step, 0] - base[step - 1, 0])
+        e1 = float(base[step, 1] - base[step - 1, 1])
+        e2 = float(base[step, 2] - base[step - 1, 2]) if d == 3 else 0.0
+        b0, b1 = where[step, 0], where[step, 1]
+        b2 = where[step, 2] if d == 3 else b1
+        for j in range(w):
+            best[j] = np.inf
+        for i in range(wp):
+            ci = cost[step - 1, i]
+            a0 = e0 - where[step - 1, 0, i]
+            a1 = e1 - where[step - 1, 1, i]
+            if d == 2:
+                for j in range(w):
+                    g0, g1 = b0[j] + a0, b1[j] + a1
+                    v = ci + g0 * g0 + g1 * g1
+                    top = best[j]
+                    best[j] = v if v < top else top
+            else:
+                a2 = e2 - where[step - 1, 2, i]
+                for j in range(w):
+                    g0, g1, g2 = b0[j] + a0, b1[j] + a1, b2[j] + a2
+                    v = ci + g0 * g0 + g1 * g1 + g2 * g2
+                    top = best[j]
+                    best[j] = v if v < top else top
+        for j in range(w):
+            cost[step, j] = best[j]
 
 
 @compiled(defer=True)
