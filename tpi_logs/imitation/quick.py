@@ -143,10 +143,15 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
         return None
     if not quick_options(lam, kernel, displacement, adjust, route, refine, max_iterations):
         return None
+    # Each distinct input object is converted, checked and padded once (a study's row passes
+    # one template's arrays for all its tasks), then gathered per item.
+    path_u, path_of = _distinct(paths)
+    src_u, src_of = _distinct(sources)
+    dst_u, dst_of = _distinct(targets)
     try:
-        arrays = [np.asarray(x, dtype=float) for x in paths]
-        srcs = [np.asarray(x, dtype=float) for x in sources]
-        dsts = [np.asarray(x, dtype=float) for x in targets]
+        arrays = [np.asarray(x, dtype=float) for x in path_u]
+        srcs_u = [np.asarray(x, dtype=float) for x in src_u]
+        dsts_u = [np.asarray(x, dtype=float) for x in dst_u]
     except (TypeError, ValueError):
         return None
     lead = arrays[0].shape[1:]  # (d,) or (m, d)
@@ -156,13 +161,14 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
     m, d = (1, lead[0]) if single else lead
     if not all(a.shape[1:] == lead for a in arrays):
         return None
-    if not all(
-        s.ndim == 2 and s.shape == t.shape and s.shape[1] == d
-        for s, t in zip(srcs, dsts, strict=True)
-    ):
+    if not all(s.ndim == 2 and s.shape[1] == d for s in (*srcs_u, *dsts_u)):
         return None
-    lengths = np.fromiter(map(len, arrays), np.int64, B)
-    counts = np.fromiter(map(len, srcs), np.int64, B)
+    lengths_u = np.fromiter(map(len, arrays), np.int64, len(arrays))
+    counts_u = np.fromiter(map(len, srcs_u), np.int64, len(srcs_u))
+    dst_counts_u = np.fromiter(map(len, dsts_u), np.int64, len(dsts_u))
+    lengths, counts = lengths_u[path_of], counts_u[src_of]
+    if not np.array_equal(counts, dst_counts_u[dst_of]):
+        return None
     if lengths.min() == 0 or counts.min() == 0 or not -m <= marker < m:
         return None
     try:
@@ -170,29 +176,19 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
     except InvalidArgumentError:
         return None
     flat = np.concatenate(arrays).reshape(-1, m, d)
-    src_flat, dst_flat = np.concatenate(srcs), np.concatenate(dsts)
+    src_flat, dst_flat = np.concatenate(srcs_u), np.concatenate(dsts_u)
     if not (
         np.isfinite(flat).all() and np.isfinite(src_flat).all() and np.isfinite(dst_flat).all()
     ):
         return None
     P, K = int(lengths.max()), int(counts.max())
-    begin = np.cumsum(lengths) - lengths
-    padded = flat[np.minimum(np.arange(P), lengths[:, None] - 1) + begin[:, None]]  # (B, P, m, d)
-    rows = np.arange(K)
-    real = rows < counts[:, None]  # (B, K)
-    pick = np.where(real, rows + (np.cumsum(counts) - counts)[:, None], 0)
-    src, dst = src_flat[pick], dst_flat[pick]
-    src[~real] = 0.0
-    dst[~real] = 0.0
+    padded = _pad_rows(flat, lengths_u, P)[path_of]  # (B, P, m, d)
+    src = _pad_rows(src_flat, counts_u, K, 0.0)[src_of]  # (B, K, d), rows past a count 0
+    dst = _pad_rows(dst_flat, dst_counts_u, K, 0.0)[dst_of]
     relaxations = int(lengths.sum()) * m * ((2 * box_half(radius, grid) + 1) ** d) ** 2
     # Items given the same template path and control point arrays (a study's row) share the
-    # kernel's template work: numbered by the arrays' identity, alive for this call.
-    seen: dict[tuple[int, int], int] = {}
-    template_of = np.fromiter(
-        (seen.setdefault((id(a), id(s)), len(seen)) for a, s in zip(arrays, srcs, strict=True)),
-        np.int64,
-        B,
-    )
+    # kernel's template work: numbered by the pair of distinct inputs, alive for this call.
+    template_of = path_of * len(src_u) + src_of
     out = fast.solve(
         padded,
         lengths,
@@ -220,15 +216,16 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
     lattice_all = routed_all
     if refine == "taut":  # the kernel's _taut_padded
         routed_all, costs = out.tracks[3], out.reals[:, -1 - m : -1]
+    tracks = lattice_all, routed_all, mapped_all
+    if single:
+        tracks, costs = tuple(a[:, :, 0] for a in tracks), costs[:, 0]
+    lattice_all, routed_all, mapped_all = tracks
     plans: list = [None] * B
     for b, p in zip(np.flatnonzero(ok).tolist(), lengths[ok].tolist(), strict=True):
-        routed, mapped, cost = routed_all[b, :p], mapped_all[b, :p], costs[b]
-        lattice = lattice_all[b, :p]
-        if single:
-            routed, mapped, cost, lattice = routed[:, 0], mapped[:, 0], cost[0], lattice[:, 0]
+        routed = routed_all[b, :p]
         plans[b] = Plan(
-            routed, mapped, srcs[b], dsts[b], cost, 0, True, batch.NONE, batch.NONE, (),
-            (routed.copy(),), lattice, solved, b,
+            routed, mapped_all[b, :p], srcs_u[src_of[b]], dsts_u[dst_of[b]], costs[b], 0, True,
+            batch.NONE, batch.NONE, (), (routed.copy(),), lattice_all[b, :p], solved, b,
         )  # fmt: skip
     if not ok.all():
         rest = np.flatnonzero(~ok).tolist()
@@ -242,6 +239,27 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
         for i, plan in zip(rest, again, strict=True):
             plans[i] = plan
     return plans
+
+
+def _distinct(items) -> tuple[list, np.ndarray]:
+    """The distinct objects of ``items`` (by identity, in order of first appearance) and the
+    index among them of each item (int64)."""
+    first: dict[int, object] = {}
+    for x in items:
+        first.setdefault(id(x), x)
+    place = {key: i for i, key in enumerate(first)}
+    return list(first.values()), np.fromiter(map(place.__getitem__, map(id, items)), np.int64)
+
+
+def _pad_rows(flat: np.ndarray, lengths: np.ndarray, width: int, fill: float | None = None):
+    """(n, width, ...) from the concatenated rows ``flat`` of n runs of ``lengths`` rows: each
+    run padded by repeating its last row, or with ``fill``."""
+    begin = np.cumsum(lengths) - lengths
+    rows = np.arange(width)
+    padded = flat[np.minimum(rows, lengths[:, None] - 1) + begin[:, None]]
+    if fill is not None:
+        padded[rows >= lengths[:, None]] = fill
+    return padded
 
 
 @cache
