@@ -39,10 +39,13 @@ class Chunk:
     text: CellText | None = None  # the cells formatted for the matrix files, when asked for
 
 
-def _scores(template: Template, tasks: Sequence[TaskCase]) -> list[TemplateScore]:
+def _scores(
+    template: Template, tasks: Sequence[TaskCase], own: TaskCase | None = None
+) -> list[TemplateScore]:
     """The selection score of the template for each task, its correspondences per camera: the
-    template's features prepared once, each task's once per process (``TaskCase.sides``)."""
-    t_sides = scene_sides(template.scene)
+    template's features prepared once, each task's once per process (``TaskCase.sides``);
+    ``own`` is the task whose scene is the template's (its sides serve for both)."""
+    t_sides = own.sides() if own is not None else scene_sides(template.scene)
     scores = score_pairs(
         [(template, task.scene) for task in tasks], sides=[(t_sides, t.sides()) for t in tasks]
     )
@@ -56,6 +59,11 @@ def _scores(template: Template, tasks: Sequence[TaskCase]) -> list[TemplateScore
     return scores
 
 
+def _own_task(template: Template, tasks: Sequence[TaskCase]) -> TaskCase | None:
+    """The task whose scene is ``template``'s own demonstration's (the default tasks)."""
+    return next((t for t in tasks if t.own == template.id), None)
+
+
 def _start(scene: Scene, camera: str, hand: int) -> np.ndarray | None:
     point = np.asarray(scene.start[camera], float)[hand]
     return point if np.isfinite(point).all() else None
@@ -66,7 +74,7 @@ def template_row(
 ) -> tuple[list[Cell], list[tuple[int, int, np.ndarray]]]:
     """Cells of one template against every task: its single-template plans and the baseline."""
     hand = hand_index(template.marker_names)
-    scores = _scores(template, tasks)
+    scores = _scores(template, tasks, _own_task(template, tasks))
     usable = [j for j, s in enumerate(scores) if s.usable]
     cells = []
     for task, score in zip(tasks, scores, strict=True):
@@ -109,12 +117,19 @@ def template_row(
     return cells, kept
 
 
-def fused_cell(task: TaskCase, templates: Sequence[Template], options: StudyOptions) -> Cell:
-    """The fused plan of ``task`` from ``templates`` (the K best), weighted by their scores."""
+def fused_cell(
+    task: TaskCase,
+    templates: Sequence[Template],
+    options: StudyOptions,
+    own: dict[str, TaskCase] | None = None,
+) -> Cell:
+    """The fused plan of ``task`` from ``templates`` (the K best), weighted by their scores.
+    ``own`` maps a template id to the task of its own scene, when there is one."""
+    own = own or {}
     best = templates[0]
     cell = new_cell(best, task, "fused")
     cell["template"] = "+".join(t.id for t in templates)
-    scores = [_scores(t, [task])[0] for t in templates]
+    scores = [_scores(t, [task], own.get(t.id))[0] for t in templates]
     if not all(s.usable for s in scores):
         return failed(cell, next(s.problem for s in scores if not s.usable))
     weights = fusion_weights(scores)
@@ -177,7 +192,8 @@ def run_fused(
 ) -> Chunk:
     """One chunk of fused plans: (task index, its K templates) per job."""
     tasks = shared_value(tasks)
-    chunk = Chunk(index, [fused_cell(tasks[j], ts, options) for j, ts in jobs])
+    own = {t.own: t for t in tasks if t.own}
+    chunk = Chunk(index, [fused_cell(tasks[j], ts, options, own) for j, ts in jobs])
     if text:
         chunk.text = CellText.of(chunk.cells)
     return chunk
