@@ -40,8 +40,8 @@ class Plan:
     """One imitated path and how it was made (units are the template path's: px or metres)."""
 
     path: np.ndarray  # routed path, the template path's shape (p, d) or (p, m, d)
-    mapped: np.ndarray  # warped template path (plus the "blend" correction and the "spread"
-    # IPA shift) before routing
+    mapped: np.ndarray  # warped template path (plus the "blend" or "scaled" correction and
+    # the "spread" IPA shift) before routing
     control_source: np.ndarray  # (k', d) template control points used, IPA pairs appended
     control_target: np.ndarray  # (k', d) their task positions
     cost: np.ndarray  # route energy (eq 9) per marker: () for (p, d) paths, (m,) otherwise
