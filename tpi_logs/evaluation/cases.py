@@ -44,6 +44,8 @@ class TaskCase:
     _sides: dict[str, Matchable] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
+    memo: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+    """Per-scene inputs of the study's plans, made once per process (``rows._inputs``)."""
 
     def sides(self) -> dict[str, Matchable]:
         """The scene's features prepared for matching (``select.scene_sides``), made once."""

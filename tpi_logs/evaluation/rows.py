@@ -69,6 +69,20 @@ def _start(scene: Scene, camera: str, hand: int) -> np.ndarray | None:
     return point if np.isfinite(point).all() else None
 
 
+def _inputs(task: TaskCase, camera: str, hand: int) -> tuple[list | None, list | None, Any]:
+    """A task's waypoints and obstacles in ``camera`` (None for none: ``imitate_batch`` then
+    skips checking them) and its start hand, made once per task and process."""
+    key = (camera, hand)
+    made = task.memo.get(key)
+    if made is None:
+        made = task.memo[key] = (
+            waypoints_in(task.scene, camera) or None,
+            obstacles_in(task.scene, camera) or None,
+            _start(task.scene, camera, hand),
+        )
+    return made
+
+
 def template_row(
     template: Template, tasks: Sequence[TaskCase], options: StudyOptions
 ) -> tuple[list[Cell], list[tuple[int, int, np.ndarray]]]:
@@ -91,9 +105,9 @@ def template_row(
                 [template.paths[camera][:, hand]] * len(usable),
                 [c.template_points for c in corr],
                 [c.task_points for c in corr],
-                waypoints=[waypoints_in(tasks[j].scene, camera) for j in usable],
-                obstacles=[obstacles_in(tasks[j].scene, camera) for j in usable],
-                starts=[_start(tasks[j].scene, camera, hand) for j in usable],
+                waypoints=[_inputs(tasks[j], camera, hand)[0] for j in usable],
+                obstacles=[_inputs(tasks[j], camera, hand)[1] for j in usable],
+                starts=[_inputs(tasks[j], camera, hand)[2] for j in usable],
                 **options.planner(),
             )
             if usable
