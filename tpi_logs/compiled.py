@@ -69,6 +69,7 @@ class Deferred:
         self.py_func = func
         self.options = options
         self.made: Any = None
+        self.first = True
         self.__name__ = func.__name__
         self.__doc__ = func.__doc__
 
@@ -85,7 +86,12 @@ class Deferred:
         return self.made
 
     def __call__(self, *args: Any) -> Any:
-        return self.dispatcher()(*args)
+        if self.first:  # numba compiles (or loads) at a kernel's first call: one process at a time
+            with compile_lock():
+                result = self.dispatcher()(*args)
+            self.first = False
+            return result
+        return self.made(*args)
 
 
 def twins(space: dict[str, Any]) -> types.SimpleNamespace:
@@ -175,10 +181,39 @@ def lock_path() -> Path:
     return Path(folder) / f"tpi-logs-compile-{os.getuid()}-{install}.lock"
 
 
+_held = threading.RLock()  # the holding thread re-enters; the process's other threads wait
+_depth = [0]  # nesting of compile_lock in the thread holding _held
+
+
+def _reset_after_fork() -> None:  # a forked child holds nothing, whatever its parent's threads did
+    global _held
+    _held = threading.RLock()
+    _depth[0] = 0
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_reset_after_fork)
+
+
 @contextmanager
 def compile_lock() -> Iterator[None]:
     """Hold the machine-wide compile lock (waiting for another process that holds it); where the
-    lock file cannot be made, go on without it."""
+    lock file cannot be made, go on without it. Re-entrant within a thread (a warm-up calls
+    kernels whose first call takes the lock too); the process's other threads wait for it."""
+    with _held:
+        _depth[0] += 1
+        try:
+            if _depth[0] > 1:
+                yield
+            else:
+                with _file_lock():
+                    yield
+        finally:
+            _depth[0] -= 1
+
+
+@contextmanager
+def _file_lock() -> Iterator[None]:
     path = lock_path()
     if fcntl is None:
         yield

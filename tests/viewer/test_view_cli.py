@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from tests.cli import tpi as run_tpi
+from tests.cli import tpi_process
 from tests.factories import reach_template
 from tests.viewer.viewer_samples import read_rrd, write_scene_log
 from tpi_logs.store import TemplateStore
@@ -48,6 +49,20 @@ def test_view_log_save(tmp_path: Path) -> None:
     rec = read_rrd(tmp_path / "out.rrd")
     assert rec.frames("/world/rig/left/image") == [0, 1, 2]
     assert "/viewport" in rec.blueprint_entities
+
+
+def test_viewing_a_short_log_loads_no_numba(tmp_path: Path) -> None:
+    """Its markers are found by the kernel's numpy twin: numba's import and the kernel's loading
+    (or, on a cold cache, compiling) would cost more than a few frames (``-X importtime``)."""
+    log = write_scene_log(tmp_path / "s.mcap", frames=3, compressed=True)
+    result = tpi_process(
+        "view", log, "--save", tmp_path / "out.rrd", cwd=tmp_path,
+        env={**process_env(tmp_path), "PYTHONPROFILEIMPORTTIME": "1"},
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    loaded = {line.rsplit("|", 1)[-1].strip() for line in result.stderr.splitlines()}
+    assert "tpi_logs.vision.blobs" in loaded  # the markers were looked for
+    assert not {m for m in loaded if m.split(".")[0] == "numba"}
 
 
 def test_view_template_from_store(tmp_path: Path) -> None:

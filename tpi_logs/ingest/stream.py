@@ -38,18 +38,12 @@ from tpi_logs.logs.compressed import MAX_IMAGE_SIZE
 from tpi_logs.logs.read import LogReader, Message
 from tpi_logs.logs.schemas import typestore
 from tpi_logs.template import CAMERAS, Calibration, Labels, StereoCalibration, hand_index
-from tpi_logs.vision import blobs
-from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, detect_markers
+from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, detect_markers, kernel_pays
 from tpi_logs.vision.units import scaled_px
 
 LOOKERS = min(2, os.cpu_count() or 1)
 """Threads that decode, hash and search frames beside the reading thread (0: all in one)."""
 _AHEAD = 6  # stereo pairs in flight at most: memory stays flat on any log
-TWIN_FRAMES = 200
-"""Image frames up to which a log's markers are found by the kernel's numpy twin (the same
-positions, ``vision.blobs_numpy``) unless the kernel is loaded already: for a short log
-numba's import and the kernel's loading (~0.7 s of CPU) cost more than the twin's extra few
-ms per frame."""
 _STAMPED = 12
 """Bytes of a serialised message up to the end of its header stamp (CDR: the encapsulation and
 the stamp; ROS 1: seq and the stamp): a CameraInfo whose bytes after them equal the first's is
@@ -496,15 +490,15 @@ def observe(
     kept only if it pairs more. ``max_pairs`` stops after that many stereo pairs (``info``'s
     look at the first frames). ``calibration`` (from files) replaces the log's CameraInfo.
     ``compiled`` chooses the marker kernel (True) or its numpy twin (False), which find the
-    same positions; None: the twin for a log of at most ``TWIN_FRAMES`` image frames (or
-    ``max_pairs`` pairs) unless the kernel is loaded already.
+    same positions; None: the twin for a log of at most ``vision.markers.TWIN_FRAMES`` image
+    frames (or ``max_pairs`` pairs) unless the kernel is loaded already.
     """
     options = options or StreamOptions()
     if compiled is None:
         frames = sum(reader.topics[c.image].count for c in streams.cameras.values() if c.image)
         if max_pairs is not None:
             frames = min(frames, 2 * max_pairs)
-        compiled = frames > TWIN_FRAMES or blobs.loaded()
+        compiled = kernel_pays(frames)
     try:
         run = _Pass(reader, streams, options, "header", calibration, compiled)
         return _observe(run, progress, max_pairs)

@@ -32,7 +32,7 @@ from tpi_logs.viewer.layout import (
     set_step_time,
 )
 from tpi_logs.viewer.model import log_camera, points, strips
-from tpi_logs.vision.markers import detect_markers
+from tpi_logs.vision.markers import detect_markers, kernel_pays
 from tpi_logs.vision.undistort import distort_points
 
 FLUSH_EVERY = 256
@@ -110,6 +110,7 @@ class _Replay:
         self.summary = summary
         self.has_images = has_images
         self.detect = detect
+        self.compiled = True  # detect_markers' kernel (False: its numpy twin, the same positions)
         self.clock = FrameClock(tolerance_ns)
         self.frame = 0
         self.stereo = StereoFrames()
@@ -147,7 +148,7 @@ class _Replay:
             rgb = image_rgb(msg, where)
             self.rec.log(entity, rr.Image(rgb))
         if rgb is not None and camera in self.detect:
-            raw = detect_markers(rgb)
+            raw = detect_markers(rgb, compiled=self.compiled)
             self._marker_points(camera_entity(camera), MARKERS, raw, truth=False)
             self._triangulated(camera, raw, rectified=False)
         self.summary.frames[camera] = self.summary.frames.get(camera, 0) + 1
@@ -417,7 +418,9 @@ def log_scene_log(
             named.get(t) or camera_name(t) for t in shown if reader.topics[t].msgtype in IMAGE_TYPES
         }
         detected = cameras - tracked if detect else set()
+        images = [t for t in shown if reader.topics[t].msgtype in IMAGE_TYPES]
         replay = _Replay(rec, summary, has_images, detected, named, tolerance_ns)
+        replay.compiled = kernel_pays(sum(reader.topics[t].count for t in images))
         total = sum(reader.topics[t].count for t in shown)
         for done, message in enumerate(reader.messages(shown), start=1):
             replay.handle(message, reader.decode(message))

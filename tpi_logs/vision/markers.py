@@ -118,6 +118,19 @@ def _pad(scale: float) -> int:
     return int(np.ceil((_MARGIN + _RING + 1) * scale))
 
 
+TWIN_FRAMES = 200
+"""Image frames up to which markers are found by the kernel's numpy twin (the same positions,
+``vision.blobs_numpy``) unless the kernel is loaded already: for a short log numba's import and
+the kernel's loading (~0.7 s of CPU; ~20 s to compile it on a cold cache) cost more than the
+twin's extra few ms per frame."""
+
+
+def kernel_pays(frames: int) -> bool:
+    """Whether ``frames`` image frames are worth ``detect_markers(compiled=True)``: more than
+    ``TWIN_FRAMES``, or the kernel is loaded in this process already."""
+    return frames > TWIN_FRAMES or blobs.loaded()
+
+
 def detect_markers(
     image_rgb: np.ndarray,
     classes: tuple[ColourClass, ...] = DEFAULT_MARKER_CLASSES,
