@@ -295,7 +295,7 @@ def plan_kernel(  # pragma: no cover - compiled
 
     Consecutive items with the same ``template_of`` (>= 0; the caller's promise that their
     template paths and control points are the same) share what depends on the template alone:
-    the fit's elimination (``gauss_lu``), the kernel values of the path points (``warp_point``)
+    the fit's elimination (``gauss_lu``), the kernel values of the path points (``warp_steps``)
     and the blend weights (``blend_weights``); the same numbers, computed once.
 
     It writes into four zeroed arrays (``fast.Solution``): ``reals`` (n, 2d + 3 + (2K + d)d + 2m)
@@ -355,12 +355,10 @@ def plan_kernel(  # pragma: no cover - compiled
         fresh = t < 0 or t != warped_t
         warped_t = t
         for mk in range(m):  # every marker's warp first: the kernel values are then all known
-            for step in range(p):
-                for a in range(d):
-                    x[a] = (paths[b, step, mk, a] - centre_b[a]) / s
-                warp_point(
-                    x, control_b, weights_b, affine_b, k, linear, mapped_b, step, mk, phis, fresh
-                )
+            warp_steps(
+                paths[b], p, mk, centre_b, s, x, control_b, weights_b, affine_b, k, linear,
+                mapped_b, phis, fresh,
+            )  # fmt: skip
         if blend_of[b] and (t < 0 or t != blended_t):
             blended_t = t
             for mk in range(m):
@@ -369,14 +367,13 @@ def plan_kernel(  # pragma: no cover - compiled
             base_r, valid_r = base[b, mk], valid[b, mk]
             if blend_of[b]:
                 blend_apply(paths[b], mapped_b, correction[b], p, mk, weights_t[mk])
-            for step in range(p):
-                if shift_of[b] >= 0:
+            if shift_of[b] >= 0:
+                for step in range(p):
                     for a in range(d):
                         mapped_b[step, mk, a] += shifts[shift_of[b], step, mk, a]
-                good &= cloud_cell(
-                    mapped_b, step, mk, grid, room, half, base_r, valid_r, names, valid_counts,
-                    where, sq,
-                )  # fmt: skip
+            good = cloud_steps(
+                mapped_b, p, mk, grid, room, half, base_r, valid_r, names, valid_counts, where, sq
+            )
             if not good:
                 break
             for step in range(p, P):  # padded steps repeat the last real one
@@ -647,96 +644,103 @@ def blend_apply(path, mapped, out, p, mk, weights):  # pragma: no cover - compil
             mapped[step, mk, a] += out[step, mk, a]
 
 
-@compiled(defer=True, inline="always")
-def warp_point(  # pragma: no cover - compiled
-    x, control, weights, affine, k, linear, out, step, mk, phis, fresh
+@compiled(defer=True)
+def warp_steps(  # pragma: no cover - compiled
+    path, p, mk, centre, s, x, control, weights, affine, k, linear, out, phis, fresh
 ):  # fmt: skip
-    """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) of one normalised point x (d,) into
-    ``out[step, mk]`` (indices, not a view: a view per point costs more than its arithmetic);
-    the φ values are computed into ``phis[step, mk]`` when ``fresh``, else read from there."""
+    """f(x) = a0 + A x + Σ ω_i φ(|x - c_i|) of marker ``mk``'s first p points of ``path``
+    (P, m, d), each normalised (x - ``centre``) / ``s`` into the scratch ``x`` (d,), into
+    ``out[:p, mk]``; the φ values are computed into ``phis[step, mk]`` when ``fresh``, else read
+    from there. One call per marker: array arguments cost reference counting per call, more
+    than a point's arithmetic, so the loop over the points is inside."""
     d = x.shape[0]
-    for a in range(d):
-        lin = 0.0
-        for e in range(d):
-            lin += x[e] * affine[1 + e, a]
-        out[step, mk, a] = affine[0, a] + lin
-    bend0 = bend1 = bend2 = 0.0
-    for i in range(k):
-        if fresh:
-            sq = 0.0
+    for step in range(p):
+        for a in range(d):
+            x[a] = (path[step, mk, a] - centre[a]) / s
+        for a in range(d):
+            lin = 0.0
             for e in range(d):
-                v = control[i, e] - x[e]
-                sq += v * v
-            f = phi_of(sq, linear)
-            phis[step, mk, i] = f
-        else:
-            f = phis[step, mk, i]
-        bend0 += weights[i, 0] * f
-        bend1 += weights[i, 1] * f
+                lin += x[e] * affine[1 + e, a]
+            out[step, mk, a] = affine[0, a] + lin
+        bend0 = bend1 = bend2 = 0.0
+        for i in range(k):
+            if fresh:
+                sq = 0.0
+                for e in range(d):
+                    v = control[i, e] - x[e]
+                    sq += v * v
+                f = phi_of(sq, linear)
+                phis[step, mk, i] = f
+            else:
+                f = phis[step, mk, i]
+            bend0 += weights[i, 0] * f
+            bend1 += weights[i, 1] * f
+            if d == 3:
+                bend2 += weights[i, 2] * f
+        out[step, mk, 0] += bend0
+        out[step, mk, 1] += bend1
         if d == 3:
-            bend2 += weights[i, 2] * f
-    out[step, mk, 0] += bend0
-    out[step, mk, 1] += bend1
-    if d == 3:
-        out[step, mk, 2] += bend2
+            out[step, mk, 2] += bend2
 
 
-@compiled(defer=True, inline="always")
-def cloud_cell(
-    mapped, step, mk, grid, room, half, base, valid, names, counts, where, sq
+@compiled(defer=True)
+def cloud_steps(
+    mapped, p, mk, grid, room, half, base, valid, names, counts, where, sq
 ):  # pragma: no cover
-    """The cloud of ``mapped[step, mk]`` (``cloud.candidate_cloud``): its nearest grid point into
+    """The clouds of ``mapped[:p, mk]`` (``cloud.candidate_cloud``), one call per marker (array
+    arguments cost reference counting per call): each point's nearest grid point into
     ``base[step]`` (d,), the box cells within the radius into ``valid[step]`` (c,), and those
     cells' C indices in Fortran order into ``names[step]``, their number into ``counts[step]``
-    and their offsets into ``where[step]`` (d, c); ``sq`` (d, S) is scratch. False when the point
-    is not finite or too large for the grid."""
+    and their offsets into ``where[step]`` (d, c); ``sq`` (d, S) is scratch. False (at once)
+    when a point is not finite or too large for the grid."""
     d = mapped.shape[2]
     S = 2 * half + 1
-    for a in range(d):
-        q = mapped[step, mk, a] / grid
-        if not abs(q) <= _HUGE:
-            return False
-        r = np.rint(q)
-        base[step, a] = np.int64(r)
-        frac = q - r
-        for t in range(S):
-            v = (t - half) - frac
-            sq[a, t] = v * v
-    # Cells are visited in Fortran order (the first axis fastest); a line of cells is skipped
-    # when even its largest room is too small (room - a - b <= room - b <= room in floating
-    # point, as a, b >= 0), so the cells tested are those of the exact rule. ``valid`` comes
-    # zeroed.
-    w = 0
     centre = (S**d) // 2  # the nearest grid point, always a candidate
-    if d == 2:
-        for t1 in range(S):
-            if sq[1, t1] > room and t1 != half:
-                continue
-            for t0 in range(S):
-                j = t0 * S + t1
-                inside = (sq[1, t1] <= room - sq[0, t0]) | (j == centre)
-                valid[step, j] = inside
-                names[step, w] = j  # branch-free: kept when inside
-                where[step, 0, w] = t0 - half
-                where[step, 1, w] = t1 - half
-                w += inside
-    else:
-        for t2 in range(S):
-            if sq[2, t2] > room and t2 != half:
-                continue
+    for step in range(p):
+        for a in range(d):
+            q = mapped[step, mk, a] / grid
+            if not abs(q) <= _HUGE:
+                return False
+            r = np.rint(q)
+            base[step, a] = np.int64(r)
+            frac = q - r
+            for t in range(S):
+                v = (t - half) - frac
+                sq[a, t] = v * v
+        # Cells are visited in Fortran order (the first axis fastest); a line of cells is
+        # skipped when even its largest room is too small (room - a - b <= room - b <= room in
+        # floating point, as a, b >= 0), so the cells tested are those of the exact rule.
+        # ``valid`` comes zeroed.
+        w = 0
+        if d == 2:
             for t1 in range(S):
-                if sq[2, t2] > room - sq[1, t1] and not (t1 == half and t2 == half):
+                if sq[1, t1] > room and t1 != half:
                     continue
                 for t0 in range(S):
-                    j = (t0 * S + t1) * S + t2
-                    inside = (sq[2, t2] <= (room - sq[0, t0]) - sq[1, t1]) | (j == centre)
+                    j = t0 * S + t1
+                    inside = (sq[1, t1] <= room - sq[0, t0]) | (j == centre)
                     valid[step, j] = inside
-                    names[step, w] = j
+                    names[step, w] = j  # branch-free: kept when inside
                     where[step, 0, w] = t0 - half
                     where[step, 1, w] = t1 - half
-                    where[step, 2, w] = t2 - half
                     w += inside
-    counts[step] = w
+        else:
+            for t2 in range(S):
+                if sq[2, t2] > room and t2 != half:
+                    continue
+                for t1 in range(S):
+                    if sq[2, t2] > room - sq[1, t1] and not (t1 == half and t2 == half):
+                        continue
+                    for t0 in range(S):
+                        j = (t0 * S + t1) * S + t2
+                        inside = (sq[2, t2] <= (room - sq[0, t0]) - sq[1, t1]) | (j == centre)
+                        valid[step, j] = inside
+                        names[step, w] = j
+                        where[step, 0, w] = t0 - half
+                        where[step, 1, w] = t1 - half
+                        where[step, 2, w] = t2 - half
+                        w += inside
+        counts[step] = w
     return True
 
 
