@@ -196,8 +196,6 @@ def relax_expanded(base, end, work):  # pragma: no cover - compiled
         e0 = float(base[step, 0] - base[step - 1, 0])
         e1 = float(base[step, 1] - base[step - 1, 1])
         e2 = float(base[step, 2] - base[step - 1, 2]) if d == 3 else 0.0
-        b0, b1 = where[step, 0], where[step, 1]
-        b2 = where[step, 2] if d == 3 else b1
         for j in range(w):
             best[j] = np.inf
         for i in range(wp):
@@ -218,7 +216,7 @@ def relax_expanded(base, end, work):  # pragma: no cover - compiled
             q0, q1, q2, q3 = slope[1, i], slope[1, i1], slope[1, i2], slope[1, i3]
             if d == 2:
                 for j in range(w):
-                    x, y = b0[j], b1[j]
+                    x, y = where[step, 0, j], where[step, 1, j]
                     v0 = l0 + x * p0 + y * q0
                     v1 = l1 + x * p1 + y * q1
                     v2 = l2 + x * p2 + y * q2
@@ -231,7 +229,7 @@ def relax_expanded(base, end, work):  # pragma: no cover - compiled
             else:
                 r0, r1, r2, r3 = slope[2, i], slope[2, i1], slope[2, i2], slope[2, i3]
                 for j in range(w):
-                    x, y, z = b0[j], b1[j], b2[j]
+                    x, y, z = where[step, 0, j], where[step, 1, j], where[step, 2, j]
                     v0 = l0 + x * p0 + y * q0 + z * r0
                     v1 = l1 + x * p1 + y * q1 + z * r1
                     v2 = l2 + x * p2 + y * q2 + z * r2
@@ -242,9 +240,9 @@ def relax_expanded(base, end, work):  # pragma: no cover - compiled
                     top = best[j]
                     best[j] = v0 if v0 < top else top
         for j in range(w):
-            norm = b0[j] * b0[j] + b1[j] * b1[j]
+            norm = where[step, 0, j] * where[step, 0, j] + where[step, 1, j] * where[step, 1, j]
             if d == 3:
-                norm += b2[j] * b2[j]
+                norm += where[step, 2, j] * where[step, 2, j]
             cost[step, j] = best[j] + norm
 
 
@@ -259,8 +257,6 @@ def relax_difference(base, end, work):  # pragma: no cover - compiled
         e0 = float(base[step, 0] - base[step - 1, 0])
         e1 = float(base[step, 1] - base[step - 1, 1])
         e2 = float(base[step, 2] - base[step - 1, 2]) if d == 3 else 0.0
-        b0, b1 = where[step, 0], where[step, 1]
-        b2 = where[step, 2] if d == 3 else b1
         for j in range(w):
             best[j] = np.inf
         for i in range(wp):
@@ -269,14 +265,18 @@ def relax_difference(base, end, work):  # pragma: no cover - compiled
             a1 = e1 - where[step - 1, 1, i]
             if d == 2:
                 for j in range(w):
-                    g0, g1 = b0[j] + a0, b1[j] + a1
+                    g0, g1 = where[step, 0, j] + a0, where[step, 1, j] + a1
                     v = ci + g0 * g0 + g1 * g1
                     top = best[j]
                     best[j] = v if v < top else top
             else:
                 a2 = e2 - where[step - 1, 2, i]
                 for j in range(w):
-                    g0, g1, g2 = b0[j] + a0, b1[j] + a1, b2[j] + a2
+                    g0, g1, g2 = (
+                        where[step, 0, j] + a0,
+                        where[step, 1, j] + a1,
+                        where[step, 2, j] + a2,
+                    )
                     v = ci + g0 * g0 + g1 * g1 + g2 * g2
                     top = best[j]
                     best[j] = v if v < top else top
