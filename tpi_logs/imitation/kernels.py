@@ -319,7 +319,7 @@ def plan_kernel(  # pragma: no cover - compiled
     phi = np.empty((K, K))
     x = np.empty(d)
     half = -offsets[0, 0]
-    sq = np.empty((d, 2 * half + 1))
+    sq = np.empty((d + 1, 2 * half + 1))
     piv = np.empty(K + d + 1, np.int64)
     mult = np.empty((K + d + 1, K + d + 1))
     memo = np.zeros(2)  # the prepared template's scale and whether it is regular
@@ -691,11 +691,13 @@ def cloud_steps(
     arguments cost reference counting per call): each point's nearest grid point into
     ``base[step]`` (d,), the box cells within the radius into ``valid[step]`` (c,), and those
     cells' C indices in Fortran order into ``names[step]``, their number into ``counts[step]``
-    and their offsets into ``where[step]`` (d, c); ``sq`` (d, S) is scratch. False (at once)
-    when a point is not finite or too large for the grid."""
+    and their offsets into ``where[step]`` (d, c); ``sq`` (d + 1, S) is scratch. False (at
+    once) when a point is not finite or too large for the grid."""
     d = mapped.shape[2]
     S = 2 * half + 1
     centre = (S**d) // 2  # the nearest grid point, always a candidate
+    for t in range(S):
+        sq[d, t] = t - half  # the offsets, as floats
     for step in range(p):
         for a in range(d):
             q = mapped[step, mk, a] / grid
@@ -707,38 +709,53 @@ def cloud_steps(
             for t in range(S):
                 v = (t - half) - frac
                 sq[a, t] = v * v
+        for t in range(S):  # the room left by the first axis: room - a, as the rule has it
+            sq[0, t] = room - sq[0, t]
+        most = sq[0, 0]  # the most room any first-axis offset leaves
+        for t in range(S):
+            most = max(most, sq[0, t])
         # Cells are visited in Fortran order (the first axis fastest); a line of cells is
-        # skipped when even its largest room is too small (room - a - b <= room - b <= room in
-        # floating point, as a, b >= 0), so the cells tested are those of the exact rule.
+        # skipped when even its largest room is too small ((room - a) - b <= most - b <=
+        # most - fewest in floating point), so the cells tested are those of the exact rule.
         # ``valid`` comes zeroed.
         w = 0
         if d == 2:
             for t1 in range(S):
-                if sq[1, t1] > room and t1 != half:
+                s1 = sq[1, t1]
+                if s1 > most and t1 != half:
                     continue
+                o1 = sq[d, t1]
                 for t0 in range(S):
                     j = t0 * S + t1
-                    inside = (sq[1, t1] <= room - sq[0, t0]) | (j == centre)
+                    inside = (s1 <= sq[0, t0]) | (j == centre)
                     valid[step, j] = inside
                     names[step, w] = j  # branch-free: kept when inside
-                    where[step, 0, w] = t0 - half
-                    where[step, 1, w] = t1 - half
+                    where[step, 0, w] = sq[d, t0]
+                    where[step, 1, w] = o1
                     w += inside
         else:
+            fewest = sq[1, 0]  # the smallest second-axis square
+            for t in range(S):
+                fewest = min(fewest, sq[1, t])
             for t2 in range(S):
-                if sq[2, t2] > room and t2 != half:
+                s2 = sq[2, t2]
+                if s2 > most - fewest and t2 != half:
                     continue
+                o2 = sq[d, t2]
                 for t1 in range(S):
-                    if sq[2, t2] > room - sq[1, t1] and not (t1 == half and t2 == half):
+                    s1 = sq[1, t1]
+                    if s2 > most - s1 and not (t1 == half and t2 == half):
                         continue
+                    o1 = sq[d, t1]
+                    line = t1 * S + t2
                     for t0 in range(S):
-                        j = (t0 * S + t1) * S + t2
-                        inside = (sq[2, t2] <= (room - sq[0, t0]) - sq[1, t1]) | (j == centre)
+                        j = t0 * S * S + line
+                        inside = (s2 <= sq[0, t0] - s1) | (j == centre)
                         valid[step, j] = inside
                         names[step, w] = j
-                        where[step, 0, w] = t0 - half
-                        where[step, 1, w] = t1 - half
-                        where[step, 2, w] = t2 - half
+                        where[step, 0, w] = sq[d, t0]
+                        where[step, 1, w] = o1
+                        where[step, 2, w] = o2
                         w += inside
         counts[step] = w
     return True
