@@ -122,3 +122,18 @@ def test_ransac_without_refinement_keeps_the_refined_fits_inliers(model) -> None
                                   method=cv2.RANSAC, ransacReprojThreshold=4.0, maxIters=2000,
                                   confidence=0.999, refineIters=10)  # fmt: skip
             np.testing.assert_array_equal(mask, refined.ravel().astype(bool))
+
+
+def test_arguments_correspond_refuses_are_refused_per_pair_as_it_does(row) -> None:
+    template, tasks = row
+    assert compiled.ready(wait=True)
+    t_side = matchable(template.scene, "left")
+    k_sides = [matchable(k, "left") for k in tasks]
+    got = correspond_row(template.scene, tasks, "left", t_side, k_sides, model="bogus")  # type: ignore[arg-type]
+    for task, k_side, g in zip(tasks, k_sides, got, strict=True):
+        with pytest.raises(TpiError) as want:
+            correspond(template.scene, task, "left", sides=(t_side, k_side), model="bogus")  # type: ignore[arg-type]
+        _same(g, want.value)
+    right = [matchable(k, "right") for k in tasks]
+    wrong = correspond_row(template.scene, tasks, "left", t_side, right)
+    assert all(isinstance(g, TpiError) and "right" in str(g) for g in wrong)

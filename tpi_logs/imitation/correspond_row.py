@@ -31,6 +31,8 @@ from tpi_logs.imitation.correspond import (
 from tpi_logs.imitation.correspond_kernels import row_matches, row_pairs
 from tpi_logs.template import CAMERAS, MARKERS, Scene, hand_index
 
+MODELS = ("similarity", "affine")
+"""The 2-D models of ``verify_matches``."""
 Outcome = Correspondence | TpiError
 """A pair's correspondence, or the error ``correspond`` raised for it."""
 
@@ -54,8 +56,8 @@ def correspond_row(
 ) -> list[Outcome]:
     """``correspond(template, task, camera, sides=(t_side, k_side), ...)`` for every task, or
     the ``TpiError`` it raises, in task order; compiled once the kernels are ready, the loop of
-    ``correspond`` until then (and for scenes the row path does not take: another number of
-    start markers than ``markers``, an anchor not among them)."""
+    ``correspond`` until then (and for what the row path does not take: another number of start
+    markers than ``markers``, an anchor not among them, arguments ``correspond`` refuses)."""
     options = {
         "ratio": ratio, "mutual": mutual, "ransac_threshold": ransac_threshold, "model": model,
         "anchors": anchors, "min_separation": min_separation, "min_pairs": min_pairs,
@@ -69,7 +71,7 @@ def correspond_row(
             return exc
 
     starts = _starts(template, tasks, camera, anchors, markers) if compiled.ready() else None
-    if starts is None or camera not in CAMERAS or t_side.camera != camera:
+    if starts is None or camera not in CAMERAS or t_side.camera != camera or model not in MODELS:
         return [one(n) for n in range(len(tasks))]
     start_t, start_k, seen, hand_known = starts
     found: list[Outcome | None] = [None] * len(tasks)
