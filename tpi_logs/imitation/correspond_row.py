@@ -6,7 +6,8 @@ template (a row) ``correspond_row`` computes each role's descriptor distances ag
 row's tasks at once, matches them in one compiled call (``correspond_kernels.row_matches``),
 runs RANSAC per pair and role as ``correspond`` does (``verify_matches``), and assembles every
 pair's control points in one more call (``row_pairs``): the same pairs, bit for bit. Pairs whose
-verified matches are too few take ``correspond`` itself (the relaxed, layout and start tiers).
+verified matches are too few go through the relaxed tier the same way, then ``correspond``'s
+layout rule (``correspond._ladder``'s order).
 """
 
 from __future__ import annotations
@@ -19,11 +20,14 @@ from tpi_logs import compiled
 from tpi_logs.errors import NoTemplateError, TpiError
 from tpi_logs.imitation.correspond import (
     REJECTION_REASONS,
+    RELAXED_RATIO,
     STEERING_ROLES,
     Correspondence,
     Matchable,
     Model,
     _Group,
+    _layout,
+    _summary,
     correspond,
     minimal_sample,
     verify_matches,
@@ -85,13 +89,42 @@ def correspond_row(
             )
         else:
             rows.append(n)
-    made = _assemble_row(t_side, [k_sides[n] for n in rows], ratio, mutual, model,
-                         ransac_threshold, start_t[rows], start_k[rows], seen[rows],
-                         min_separation) if rows else []  # fmt: skip
+    def tier(members: list[int], tier_ratio: float, tier_mutual: bool) -> list | None:
+        if not members:
+            return []
+        sides = [k_sides[n] for n in members]
+        return _assemble_row(t_side, sides, tier_ratio, tier_mutual, model, ransac_threshold,
+                             start_t[members], start_k[members], seen[members], min_separation,
+                             background=members is rows)  # fmt: skip
+
+    made = tier(rows, ratio, mutual)
     if made is None:  # a distance that is not finite: correspond's own rule for it
         return [one(n) for n in range(len(tasks))]
+    weak, strict = [], {}
     for n, corr in zip(rows, made, strict=True):
-        found[n] = corr if corr.k >= min_pairs else one(n)  # too few: the weaker tiers
+        if corr.k >= min_pairs:
+            found[n] = corr
+            continue
+        problem = (
+            f"{camera}: {corr.k} control point pairs found ({corr.matched} feature matches "
+            f"+ start), at least {min_pairs} needed; rejected: {_summary(corr.rejected)}"
+        )
+        if not fallback:
+            found[n] = NoTemplateError(problem)
+            continue
+        weak.append(n)
+        strict[n] = (corr, problem)
+    relaxed = tier(weak, max(ratio, RELAXED_RATIO), True)  # _ladder's next tiers
+    if relaxed is None:
+        return [one(n) for n in range(len(tasks))]
+    minimal = minimal_sample(model, t_side.points.shape[1])
+    for n, corr in zip(weak, relaxed, strict=True):
+        first, problem = strict[n]
+        if corr.k >= min_pairs and corr.verified > minimal:
+            corr.evidence, corr.problem = "relaxed", problem
+            found[n] = corr
+        else:
+            found[n] = _layout(camera, t_side, k_sides[n], first, problem, min_separation)
     return found  # type: ignore[return-value]
 
 
@@ -144,9 +177,12 @@ def _assemble_row(
     start_k: np.ndarray,
     seen: np.ndarray,
     min_separation: float,
+    *,
+    background: bool = True,
 ) -> list[Correspondence] | None:
     """``correspond._assemble``'s strict tier for each of ``k_sides`` (see the module); None
-    when a descriptor distance is not finite."""
+    when a descriptor distance is not finite. ``background``: count the template's background
+    features among the rejected (the strict tier does, the relaxed one does not)."""
     tasks = len(k_sides)
     roles = STEERING_ROLES
     minimal = minimal_sample(model, t_side.points.shape[1])
@@ -205,13 +241,13 @@ def _assemble_row(
         k_points, k_index, k_starts, match_t, match_k, match_d, inlier, group_starts,
         len(roles), minimal, start_t, start_k, seen, float(min_separation),
     )  # fmt: skip
-    background = len(t_side.features) - len(t_side.index)
+    skipped = len(t_side.features) - len(t_side.index) if background else 0
     made = []
     for n in range(tasks):
         lo, hi = offsets[n], offsets[n + 1]
         rejected = dict.fromkeys(REJECTION_REASONS, 0)
         rejected.update(
-            background=background, ratio=int(ratio_rejected[n]), mutual=int(mutual_rejected[n]),
+            background=skipped, ratio=int(ratio_rejected[n]), mutual=int(mutual_rejected[n]),
             ransac=int(ransac[n]), duplicate=int(duplicates[n]),
         )  # fmt: skip
         made.append(
