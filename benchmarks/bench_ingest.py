@@ -72,7 +72,7 @@ def bare(path: Path) -> dict[str, float]:
 
 
 def ingest(path: Path, jobs: int | None = None) -> dict[str, float]:
-    from tpi_logs.ingest.run import ingest_paths
+    from tpi_logs.ingest.run import FAILED, ingest_paths
     from tpi_logs.vision.markers import detect_markers
 
     detect_markers(np.zeros((8, 8, 3), np.uint8))  # numba's compiled code loaded, as imports are
@@ -81,7 +81,7 @@ def ingest(path: Path, jobs: int | None = None) -> dict[str, float]:
         start, cpu = time.perf_counter(), time.process_time()
         outcomes = ingest_paths([path], Path(folder) / "store.sqlite", jobs=jobs)
         seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
-    failed = [o for o in outcomes if o.status not in ("ingested", "skipped")]
+    failed = [o for o in outcomes if o.status == FAILED]  # a log in two formats: present
     if failed:
         raise SystemExit(f"ingest failed: {failed[0].path}: {failed[0].reason}")
     pairs = sum(o.steps for o in outcomes)
