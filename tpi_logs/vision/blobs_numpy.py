@@ -72,9 +72,9 @@ def _class_bits(rgb: np.ndarray, luts: np.ndarray, m: int) -> np.ndarray:
     """``(H, W)`` class bits of each pixel (bit k: class k), in the narrowest unsigned type:
     OpenCV's YUV, then the three per-channel tables ANDed (``blobs.class_bits``)."""
     yuv = cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV)
-    if m <= 8:  # OpenCV looks up all three channels in one pass
-        table = np.ascontiguousarray(luts.astype(np.uint8).T).reshape(256, 1, 3)
-        y, u, v = cv2.split(cv2.LUT(yuv, table))
+    if m <= 8:  # a one-channel table per plane (OpenCV's three-channel LUT is slower)
+        tables = luts.astype(np.uint8)
+        y, u, v = (cv2.LUT(plane, tables[c]) for c, plane in enumerate(cv2.split(yuv)))
         return cv2.bitwise_and(cv2.bitwise_and(y, u), v)
     dtype = np.uint16 if m <= 16 else np.uint32 if m <= 32 else np.uint64
     tables = luts.astype(dtype)
@@ -121,11 +121,6 @@ def _on_reference_grid(
     return grid_support[jy[:, None], jx[None, :]], grid_outer[jy[:, None], jx[None, :]]
 
 
-def _total(values: np.ndarray) -> float:
-    """The sum of ``values`` in their order, one addition after another (the kernel's loop)."""
-    return float(np.cumsum(values.ravel())[-1]) if values.size else 0.0
-
-
 def _median(values: np.ndarray) -> np.ndarray:
     """numpy's median of each column of ``values`` (n, c) (``blobs._median``), by partition."""
     n = len(values)
@@ -165,14 +160,11 @@ def _centroid(
     """``blobs._centroid``: the coverage-weighted centroid of a component's crop."""
     h, w = core.shape
     crop = rgb[ya : ya + h, xa : xa + w].astype(np.float64)
-    patch = np.empty((h, w, 3))
-    for c in range(3):
-        value = 0.0 + crop[..., 0] * to_yuv[c, 0]
-        value = value + crop[..., 1] * to_yuv[c, 1]
-        value = value + crop[..., 2] * to_yuv[c, 2]
-        if c:
-            value = value + 128.0
-        patch[..., c] = value * weights[c]
+    value = 0.0 + crop[..., 0:1] * to_yuv[:, 0]  # (h, w, 3): the three channels side by side
+    value = value + crop[..., 1:2] * to_yuv[:, 1]
+    value = value + crop[..., 2:3] * to_yuv[:, 2]
+    value[..., 1:] += 128.0
+    patch = value * weights
     if scale == 1.0:
         support = _dilate(core, support_kernel)
         outer = _dilate(support, ring_kernel)
@@ -199,6 +191,7 @@ def _centroid(
         alpha[~is_support | (is_foreign & ~is_core)] = 0.0
     xs = np.arange(xa, xa + w, dtype=np.float64)[None, :]
     ys = np.arange(ya, ya + h, dtype=np.float64)[:, None]
-    total, sx, sy = _total(alpha.ravel()), _total(alpha * xs), _total(alpha * ys)
+    sums = np.stack([alpha, alpha * xs, alpha * ys]).reshape(3, -1)
+    total, sx, sy = np.cumsum(sums, axis=1)[:, -1]  # rows added in raster order, as the kernel
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.float64(sx) / total, np.float64(sy) / total
