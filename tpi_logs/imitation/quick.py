@@ -220,12 +220,13 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
     if single:
         tracks, costs = tuple(a[:, :, 0] for a in tracks), costs[:, 0]
     lattice_all, routed_all, mapped_all = tracks
+    routes_all = routed_all.copy()  # each plan's routes[0]: a copy of its path, made at once
     plans: list = [None] * B
     for b, p in zip(np.flatnonzero(ok).tolist(), lengths[ok].tolist(), strict=True):
-        routed = routed_all[b, :p]
         plans[b] = Plan(
-            routed, mapped_all[b, :p], srcs_u[src_of[b]], dsts_u[dst_of[b]], costs[b], 0, True,
-            batch.NONE, batch.NONE, (), (routed.copy(),), lattice_all[b, :p], solved, b,
+            routed_all[b, :p], mapped_all[b, :p], srcs_u[src_of[b]], dsts_u[dst_of[b]], costs[b],
+            0, True, batch.NONE, batch.NONE, (), (routes_all[b, :p],), lattice_all[b, :p],
+            solved, b,
         )  # fmt: skip
     if not ok.all():
         rest = np.flatnonzero(~ok).tolist()
@@ -244,11 +245,10 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
 def _distinct(items) -> tuple[list, np.ndarray]:
     """The distinct objects of ``items`` (by identity, in order of first appearance) and the
     index among them of each item (int64)."""
-    first: dict[int, object] = {}
-    for x in items:
-        first.setdefault(id(x), x)
-    place = {key: i for i, key in enumerate(first)}
-    return list(first.values()), np.fromiter(map(place.__getitem__, map(id, items)), np.int64)
+    ids = list(map(id, items))
+    objects = dict(zip(ids, items, strict=True))  # an id names one object while items lives
+    place = {key: i for i, key in enumerate(dict.fromkeys(ids))}
+    return [objects[key] for key in place], np.fromiter(map(place.__getitem__, ids), np.int64)
 
 
 def _pad_rows(flat: np.ndarray, lengths: np.ndarray, width: int, fill: float | None = None):
