@@ -92,13 +92,12 @@ def dp_kernel(  # pragma: no cover - compiled
     total = np.empty(N)
     chosen = np.empty((N, p - 1), np.int64)
     work = dp_work(p, c, d)
-    names, counts, where = work[0], work[1], work[2]
+    counts, where = work[0], work[1]
     for n in range(N):
         for step in range(p):
             w = 0
             for f in range(c):
                 if valid[n, step, order[f]]:
-                    names[step, w] = order[f]
                     for a in range(d):
                         where[step, a, w] = offsets[order[f], a]
                     w += 1
@@ -110,17 +109,15 @@ def dp_kernel(  # pragma: no cover - compiled
 @compiled(defer=True)
 def dp_work(p, c, d):  # pragma: no cover - compiled
     """Scratch arrays of ``dp_row`` for routes of up to p steps over c box cells; the caller
-    fills the first three, ``names`` (p, c), ``counts`` (p,) and ``where`` (p, d, c): the C
-    indices of each step's valid cells in Fortran order, how many there are, and their offsets
-    from the step's base (grid units, as floats)."""
-    names = np.empty((p, c), np.int64)
+    fills the first two, ``counts`` (p,) and ``where`` (p, d, c): how many valid cells each
+    step has and their offsets from the step's base (grid units, as floats), in Fortran order."""
     counts = np.empty(p, np.int64)
     where = np.empty((p, d, c))
     cost = np.empty((p, c))  # cost[l, j]: cheapest route to step l's valid cell j
     lift = np.empty(c)  # the previous cells' cost + |gap|² (expanded form)
     slope = np.empty((d, c))  # the previous cells' 2·gap (expanded form)
     best = np.empty(c)
-    return names, counts, where, cost, lift, slope, best
+    return counts, where, cost, lift, slope, best
 
 
 @compiled(defer=True)
@@ -142,12 +139,16 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
     equal bit for bit to the difference form that the trace back recomputes. A route beyond
     the bound relaxes in the difference form, which the trace back repeats operation for
     operation."""
-    names, counts, where, cost = work[:4]
+    counts, where, cost = work[:3]
+    S = 2 * half + 1
     p, d = base.shape
     end = max(min(length, p), 2) - 1
     top = 0.0
     for j in range(counts[1]):
-        cost[1, j] = first[names[1, j]]
+        at = 0  # the cell's C index in the box
+        for a in range(d):
+            at = at * S + int(where[1, a, j]) + half
+        cost[1, j] = first[at]
         top = max(top, cost[1, j])
     jump = 0
     for step in range(2, end + 1):
@@ -165,7 +166,10 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
             cur = j
     total = cost[end, cur]
     for step in range(end, p):  # steps past the route's end repeat its last cell
-        chosen[step - 1] = names[end, cur]
+        at = 0
+        for a in range(d):
+            at = at * S + int(where[end, a, cur]) + half
+        chosen[step - 1] = at
     for step in range(end, 1, -1):
         want = cost[step, cur]
         e0 = float(base[step, 0] - base[step - 1, 0])
@@ -181,7 +185,10 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
             if v == want:
                 cur = i
                 break
-        chosen[step - 2] = names[step - 1, cur]
+        at = 0  # the cell's C index in the box
+        for a in range(d):
+            at = at * S + int(where[step - 1, a, cur]) + half
+        chosen[step - 2] = at
     return total
 
 
@@ -189,7 +196,7 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
 def relax_expanded(base, end, work):  # pragma: no cover - compiled
     """``dp_row``'s forward pass in the expanded form, for routes within its exactness bound:
     every product and sum is exact, so fused multiply-adds (allowed here) give the same bits."""
-    counts, where, cost, lift, slope, best = work[1:]
+    counts, where, cost, lift, slope, best = work
     d = base.shape[1]
     for step in range(2, end + 1):
         w, wp = counts[step], counts[step - 1]
@@ -250,7 +257,7 @@ def relax_expanded(base, end, work):  # pragma: no cover - compiled
 def relax_difference(base, end, work):  # pragma: no cover - compiled
     """``dp_row``'s forward pass in the difference form (any route; the trace back repeats its
     operations)."""
-    counts, where, cost, best = work[1], work[2], work[3], work[6]
+    counts, where, cost, best = work[0], work[1], work[2], work[5]
     d = base.shape[1]
     for step in range(2, end + 1):
         w, wp = counts[step], counts[step - 1]
@@ -309,7 +316,7 @@ def plan_kernel(  # pragma: no cover - compiled
     mapped, routed, correction, tight = tracks[0], tracks[1], tracks[2], tracks[3]
     lo_s, hi_s, out_s = np.empty(P), np.empty(P), np.empty(P)
     work = dp_work(P, c, d)
-    names, valid_counts, where = work[0], work[1], work[2]
+    valid_counts, where = work[0], work[1]
     first = np.empty(c)
     chosen = np.empty(max(P - 1, 1), np.int64)
     track = np.empty((P, d))
@@ -372,7 +379,7 @@ def plan_kernel(  # pragma: no cover - compiled
                     for a in range(d):
                         mapped_b[step, mk, a] += shifts[shift_of[b], step, mk, a]
             good = cloud_steps(
-                mapped_b, p, mk, grid, room, half, base_r, valid_r, names, valid_counts, where, sq
+                mapped_b, p, mk, grid, room, half, base_r, valid_r, valid_counts, where, sq
             )
             if not good:
                 break
@@ -685,14 +692,14 @@ def warp_steps(  # pragma: no cover - compiled
 
 @compiled(defer=True)
 def cloud_steps(
-    mapped, p, mk, grid, room, half, base, valid, names, counts, where, sq
+    mapped, p, mk, grid, room, half, base, valid, counts, where, sq
 ):  # pragma: no cover
     """The clouds of ``mapped[:p, mk]`` (``cloud.candidate_cloud``), one call per marker (array
     arguments cost reference counting per call): each point's nearest grid point into
-    ``base[step]`` (d,), the box cells within the radius into ``valid[step]`` (c,), and those
-    cells' C indices in Fortran order into ``names[step]``, their number into ``counts[step]``
-    and their offsets into ``where[step]`` (d, c); ``sq`` (d + 1, S) is scratch. False (at
-    once) when a point is not finite or too large for the grid."""
+    ``base[step]`` (d,), the box cells within the radius into ``valid[step]`` (c,), their
+    number into ``counts[step]`` and their offsets in Fortran order into ``where[step]``
+    (d, c); ``sq`` (d + 1, S) is scratch. False (at once) when a point is not finite or too
+    large for the grid."""
     d = mapped.shape[2]
     S = 2 * half + 1
     centre = (S**d) // 2  # the nearest grid point, always a candidate
@@ -729,7 +736,7 @@ def cloud_steps(
                     j = t0 * S + t1
                     inside = (s1 <= sq[0, t0]) | (j == centre)
                     valid[step, j] = inside
-                    names[step, w] = j  # branch-free: kept when inside
+                    # branch-free: kept when inside
                     where[step, 0, w] = sq[d, t0]
                     where[step, 1, w] = o1
                     w += inside
@@ -752,7 +759,6 @@ def cloud_steps(
                         j = t0 * S * S + line
                         inside = (s2 <= sq[0, t0] - s1) | (j == centre)
                         valid[step, j] = inside
-                        names[step, w] = j
                         where[step, 0, w] = sq[d, t0]
                         where[step, 1, w] = o1
                         where[step, 2, w] = o2
