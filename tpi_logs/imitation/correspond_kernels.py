@@ -256,15 +256,10 @@ def row_pairs(
                 cand_t[count, c] = t_points[pick_t[row], c]
                 cand_k[count, c] = k_points[base + pick_k[row], c]
             count += 1
+        keep = distinct_mask(cand_t[:count], cand_k[:count], tol)
         kept_count = 0
         for row in range(count):
-            near = False
-            for m in range(kept_count):
-                k = kept_rows[m]
-                if distance(cand_t, row, k) < tol or distance(cand_k, row, k) < tol:
-                    near = True
-                    break
-            if not near:
+            if keep[row]:
                 kept_rows[kept_count] = row
                 kept_count += 1
         for m in range(kept_count):
