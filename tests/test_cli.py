@@ -50,6 +50,20 @@ def test_the_program_ends_with_the_commands_exit_code_after_the_exit_handlers(
     assert list(tmp_path.iterdir()) == []
 
 
+def test_the_program_waits_for_a_thread_that_is_not_a_daemon(tmp_path: Path) -> None:
+    """A thread still running when the command returns (not a daemon) finishes its work: the
+    program then ends through the interpreter's teardown, which joins it."""
+    done_file = tmp_path / "written"
+    code = (
+        "import sys, threading, time; sys.argv = ['tpi-logs', '--version'];"
+        f"threading.Thread(target=lambda: (time.sleep(0.5), open({str(done_file)!r}, 'w').close()))"
+        ".start(); from tpi_logs.cli import program; program()"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done_file.exists()
+
+
 def test_demo_into_an_unwritable_folder_is_a_one_line_error(tmp_path: Path) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")

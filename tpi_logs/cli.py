@@ -7,6 +7,7 @@ import json
 import os
 import sqlite3
 import sys
+import threading
 import typing
 from collections.abc import Callable
 from pathlib import Path
@@ -666,14 +667,16 @@ def program() -> None:
     of CPU after a plan, as much as its matching and planning together). Every file a command
     writes is closed and renamed into place before ``run`` returns. A process that loaded
     rerun ends the ordinary way (its recording sinks flush in the interpreter's own teardown),
-    and so does an error that escapes ``run`` with its traceback."""
+    as does one with a thread that is not a daemon still running (the teardown joins it), and so
+    does an error that escapes ``run`` with its traceback."""
     try:
         run()
         code: object = 0
     except SystemExit as exc:
         code = exc.code
-    if "rerun" in sys.modules:
-        sys.exit(code)
+    others = [t for t in threading.enumerate() if t is not threading.main_thread()]
+    if "rerun" in sys.modules or any(not t.daemon for t in others):
+        sys.exit(code)  # the interpreter's teardown joins those threads (an executor's workers)
     if code is not None and not isinstance(code, int):
         print(code, file=sys.stderr)  # what sys.exit does with a message
         code = 1

@@ -148,3 +148,30 @@ def test_a_task_log_gives_a_scene_not_a_template(logs: dict[str, Path], tmp_path
     # a demonstration read as a scene also gives the human path, for the metrics
     scene, human, _ = read_scene(logs["exp5"])
     assert human is not None and human.path_3d.shape == (make_demonstration(5, 2).frames, 4, 3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("names", "kernel"), [(("mcap",), False), (("mcap", "exp5"), True)])
+def test_the_marker_kernel_is_loaded_when_it_repays_its_loading(
+    names: tuple[str, ...], kernel: bool, logs: dict[str, Path], tmp_path: Path
+) -> None:
+    """One short log is read by the kernel's numpy twin (numba's import and the kernel's loading
+    cost more); a process reading several logs loads the kernel. The templates are the same."""
+    from tests.cli import tpi_process
+
+    folder = tmp_path / "logs"
+    folder.mkdir()
+    for name in names:
+        (folder / logs[name].name).write_bytes(logs[name].read_bytes())
+    store = tmp_path / "s.sqlite"
+    result = tpi_process(
+        "ingest", folder, "--store", store, "--jobs", "1", env={"PYTHONPROFILEIMPORTTIME": "1"}
+    )
+    assert result.returncode == 0, result.stderr
+    loaded = {line.rsplit("|", 1)[-1].strip() for line in result.stderr.splitlines()}
+    assert ("numba" in loaded) is kernel
+    with TemplateStore(store) as opened:
+        stored = {t.provenance.source.rsplit("/", 1)[-1]: t for t in opened.load_all()}
+    for name in names:
+        made, _ = template_of(read_log(logs[name], compiled=not kernel))
+        np.testing.assert_array_equal(stored[logs[name].name].paths["left"], made.paths["left"])

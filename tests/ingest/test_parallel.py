@@ -42,10 +42,10 @@ def test_workers_fill_the_store_as_one_process_does(logs, tmp_path):
 _READ = run._read
 
 
-def _crashing(path, config, progress=None):
+def _crashing(path, config, progress=None, compiled=None):
     if path == _crashing.doomed:
         os._exit(70)
-    return _READ(path, config, progress)
+    return _READ(path, config, progress, compiled)
 
 
 def test_a_worker_that_dies_fails_only_its_log(logs, tmp_path, monkeypatch):

@@ -53,15 +53,20 @@ def failure_reason(exc: Exception) -> str:
 
 
 def _read(
-    path: Path, config: IngestConfig | None, progress: Callable[[int, int], None] | None = None
+    path: Path,
+    config: IngestConfig | None,
+    progress: Callable[[int, int], None] | None = None,
+    compiled: bool | None = None,
 ) -> Outcome | tuple[Template, list[Note]]:
-    """A log's template and warnings, or the SKIPPED / FAILED outcome (no store involved)."""
+    """A log's template and warnings, or the SKIPPED / FAILED outcome (no store involved).
+
+    ``compiled``: markers by the compiled kernel (True), its numpy twin (False, the same
+    positions), or by the log's length (None: ``vision.markers.kernel_pays``)."""
     try:
         kind, labels = log_kind(path, config)
         if kind == "task":
             return Outcome(path, SKIPPED, reason=NOT_A_DEMONSTRATION, labels=labels)
-        # many frames: the compiled marker kernel repays its loading
-        return template_of(read_log(path, config, progress=progress, compiled=True))
+        return template_of(read_log(path, config, progress=progress, compiled=compiled))
     except Exception as exc:  # a damaged file can break a decoder in ways nobody planned for
         return Outcome(path, FAILED, reason=failure_reason(exc))
 
@@ -127,15 +132,17 @@ def ingest_paths(
     if jobs is not None and jobs < 1:
         raise InvalidArgumentError(f"jobs must be at least 1, got {jobs}", argument="jobs")
     jobs = min(jobs or default_jobs(), len(logs))
+    # a process that reads several logs repays the marker kernel's loading; one log, by its length
+    compiled = True if len(logs) > jobs else None
     outcomes: list[Outcome] = []
-    reads = _in_workers(logs, config, jobs) if jobs > 1 else None
+    reads = _in_workers(logs, config, jobs, compiled) if jobs > 1 else None
     if reads is not None:
         next(reads)  # the workers are forked before the store is opened
     with TemplateStore(store_path) as store:
         for index, path in enumerate(logs):
             if on_start is not None:
                 on_start(path, index, len(logs))
-            read = next(reads) if reads is not None else _read(path, config, progress)
+            read = next(reads) if reads is not None else _read(path, config, progress, compiled)
             try:
                 outcomes.append(_add(path, store, read))
             except StoreError as exc:
@@ -158,24 +165,28 @@ def _pool(workers: int) -> ProcessPoolExecutor:
 
 
 def _in_workers(
-    logs: list[Path], config: IngestConfig | None, jobs: int
+    logs: list[Path], config: IngestConfig | None, jobs: int, compiled: bool | None
 ) -> Iterator[Outcome | tuple[Template, list[Note]]]:
     """``_read`` of each log in worker processes, yielded in the order of ``logs``; the workers
     are started on the first ``next``."""
     with _pool(jobs) as pool:
-        futures: list[Future[Any]] = [pool.submit(_read, path, config) for path in logs]
+        futures: list[Future[Any]] = [
+            pool.submit(_read, path, config, None, compiled) for path in logs
+        ]
         yield None  # type: ignore[misc]  # started
         for path, future in zip(logs, futures, strict=True):
             try:
                 yield future.result()
             except BrokenProcessPool:
-                yield _alone(path, config)
+                yield _alone(path, config, compiled)
 
 
-def _alone(path: Path, config: IngestConfig | None) -> Outcome | tuple[Template, list[Note]]:
+def _alone(
+    path: Path, config: IngestConfig | None, compiled: bool | None
+) -> Outcome | tuple[Template, list[Note]]:
     """``_read`` of one log in a process of its own: if the process dies, the log is to blame."""
     with _pool(1) as pool:
         try:
-            return pool.submit(_read, path, config).result()
+            return pool.submit(_read, path, config, None, compiled).result()
         except BrokenProcessPool:
             return Outcome(path, FAILED, reason="cannot be read (the reading process crashed)")
