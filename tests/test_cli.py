@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pstats
 import subprocess
 import sys
 from pathlib import Path
@@ -62,6 +63,14 @@ def test_the_program_waits_for_a_thread_that_is_not_a_daemon(tmp_path: Path) -> 
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done_file.exists()
+
+
+def test_the_program_under_cprofile_writes_the_profile(tmp_path: Path) -> None:
+    out = tmp_path / "tpi.prof"
+    command = [sys.executable, "-m", "cProfile", "-o", str(out), "-m", "tpi_logs", "--version"]
+    done = subprocess.run(command, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert pstats.Stats(str(out)).total_calls > 0
 
 
 def test_demo_into_an_unwritable_folder_is_a_one_line_error(tmp_path: Path) -> None:

@@ -667,16 +667,18 @@ def program() -> None:
     of CPU after a plan, as much as its matching and planning together). Every file a command
     writes is closed and renamed into place before ``run`` returns. A process that loaded
     rerun ends the ordinary way (its recording sinks flush in the interpreter's own teardown),
-    as does one with a thread that is not a daemon still running (the teardown joins it), and so
-    does an error that escapes ``run`` with its traceback."""
+    as does one with a thread that is not a daemon still running (the teardown joins it), one
+    run under a profiler or debugger (``python -m cProfile -m tpi_logs``: it writes its output
+    after the teardown), and so does an error that escapes ``run`` with its traceback."""
     try:
         run()
         code: object = 0
     except SystemExit as exc:
         code = exc.code
     others = [t for t in threading.enumerate() if t is not threading.main_thread()]
-    if "rerun" in sys.modules or any(not t.daemon for t in others):
-        sys.exit(code)  # the interpreter's teardown joins those threads (an executor's workers)
+    watched = sys.getprofile() is not None or sys.gettrace() is not None  # cProfile, a debugger
+    if "rerun" in sys.modules or watched or any(not t.daemon for t in others):
+        sys.exit(code)  # the teardown joins those threads; a profiler writes its output after it
     if code is not None and not isinstance(code, int):
         print(code, file=sys.stderr)  # what sys.exit does with a message
         code = 1
