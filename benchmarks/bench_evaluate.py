@@ -40,8 +40,9 @@ def cpu_seconds() -> float:
 
 
 def command(args: argparse.Namespace) -> list[str]:
-    """The ``tpi-logs evaluate`` command line of the benchmark's options."""
-    line = [sys.executable, "-m", "tpi_logs", "evaluate", "--store", str(args.store),
+    """The ``tpi-logs evaluate`` command line of the benchmark's options (``-P``: the package
+    from ``PYTHONPATH`` or the environment, never from the current folder)."""
+    line = [sys.executable, "-P", "-m", "tpi_logs", "evaluate", "--store", str(args.store),
             "--out", str(args.out), "--force", "--fuse", str(max(args.fuse, 1))]  # fmt: skip
     if args.workers:
         line += ["--workers", str(args.workers)]
