@@ -104,13 +104,14 @@ class _Replay:
         detect: set[str],
         names: Mapping[str, str] | None = None,
         tolerance_ns: int | None = None,
+        compiled: bool = True,
     ) -> None:
         self.names = dict(names or {})  # topic -> camera, from the log selection
         self.rec = rec
         self.summary = summary
         self.has_images = has_images
         self.detect = detect
-        self.compiled = True  # detect_markers' kernel (False: its numpy twin, the same positions)
+        self.compiled = compiled  # detect_markers' kernel (False: its twin, the same positions)
         self.clock = FrameClock(tolerance_ns)
         self.frame = 0
         self.stereo = StereoFrames()
@@ -409,18 +410,16 @@ def log_scene_log(
                 shown.append(topic)
             else:
                 summary.skipped[topic] = f"{info.msgtype} is not shown"
-        has_images = any(reader.topics[t].msgtype in IMAGE_TYPES for t in shown)
+        images = [t for t in shown if reader.topics[t].msgtype in IMAGE_TYPES]
+        has_images = bool(images)
         if not has_images:
             summary.skipped.setdefault("cameras", "no image topics in the log")
         tracked = {side_of(t) for t, i in reader.topics.items() if _is_tracker(t, i.msgtype)}
         named = dict(names or {})
-        cameras = {
-            named.get(t) or camera_name(t) for t in shown if reader.topics[t].msgtype in IMAGE_TYPES
-        }
+        cameras = {named.get(t) or camera_name(t) for t in images}
         detected = cameras - tracked if detect else set()
-        images = [t for t in shown if reader.topics[t].msgtype in IMAGE_TYPES]
-        replay = _Replay(rec, summary, has_images, detected, named, tolerance_ns)
-        replay.compiled = kernel_pays(sum(reader.topics[t].count for t in images))
+        compiled = kernel_pays(sum(reader.topics[t].count for t in images))
+        replay = _Replay(rec, summary, has_images, detected, named, tolerance_ns, compiled)
         total = sum(reader.topics[t].count for t in shown)
         for done, message in enumerate(reader.messages(shown), start=1):
             replay.handle(message, reader.decode(message))
