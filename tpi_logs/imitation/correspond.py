@@ -560,10 +560,7 @@ def _ladder(
     )
     if strict.k >= min_pairs:
         return strict
-    problem = (
-        f"{camera}: {strict.k} control point pairs found ({strict.matched} feature matches "
-        f"+ start), at least {min_pairs} needed; rejected: {_summary(rejected)}"
-    )
+    problem = _too_few(camera, strict, min_pairs, rejected)
     if not fallback:
         raise NoTemplateError(problem)
     relaxed = _assemble(
@@ -577,6 +574,32 @@ def _ladder(
         mutual=True,
         **options,
     )
+    return _relaxed_or_layout(camera, t_side, k_side, strict, relaxed, problem, model=model,
+                              min_pairs=min_pairs, min_separation=min_separation)  # fmt: skip
+
+
+def _too_few(camera: str, strict: Correspondence, min_pairs: int, rejected: dict[str, int]) -> str:
+    """What the strict tier's too few pairs say (the problem of any plan a later tier makes)."""
+    return (
+        f"{camera}: {strict.k} control point pairs found ({strict.matched} feature matches "
+        f"+ start), at least {min_pairs} needed; rejected: {_summary(rejected)}"
+    )
+
+
+def _relaxed_or_layout(
+    camera: str,
+    t_side: Matchable,
+    k_side: Matchable,
+    strict: Correspondence,
+    relaxed: Correspondence,
+    problem: str,
+    *,
+    model: Model,
+    min_pairs: int,
+    min_separation: float,
+) -> Correspondence:
+    """The relaxed tier's pairs if there are enough of them, verified beyond RANSAC's minimal
+    sample; else the layout tier's."""
     minimal = minimal_sample(model, t_side.points.shape[1])
     if relaxed.k >= min_pairs and relaxed.verified > minimal:
         relaxed.evidence, relaxed.problem = "relaxed", problem

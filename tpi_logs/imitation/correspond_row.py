@@ -26,8 +26,8 @@ from tpi_logs.imitation.correspond import (
     Matchable,
     Model,
     _Group,
-    _layout,
-    _summary,
+    _relaxed_or_layout,
+    _too_few,
     correspond,
     minimal_sample,
     verify_matches,
@@ -105,10 +105,7 @@ def correspond_row(
         if corr.k >= min_pairs:
             found[n] = corr
             continue
-        problem = (
-            f"{camera}: {corr.k} control point pairs found ({corr.matched} feature matches "
-            f"+ start), at least {min_pairs} needed; rejected: {_summary(corr.rejected)}"
-        )
+        problem = _too_few(camera, corr, min_pairs, corr.rejected)
         if not fallback:
             found[n] = NoTemplateError(problem)
             continue
@@ -117,14 +114,11 @@ def correspond_row(
     relaxed = tier(weak, max(ratio, RELAXED_RATIO), True)  # _ladder's next tiers
     if relaxed is None:
         return [one(n) for n in range(len(tasks))]
-    minimal = minimal_sample(model, t_side.points.shape[1])
     for n, corr in zip(weak, relaxed, strict=True):
         first, problem = strict[n]
-        if corr.k >= min_pairs and corr.verified > minimal:
-            corr.evidence, corr.problem = "relaxed", problem
-            found[n] = corr
-        else:
-            found[n] = _layout(camera, t_side, k_sides[n], first, problem, min_separation)
+        found[n] = _relaxed_or_layout(camera, t_side, k_sides[n], first, corr, problem,
+                                      model=model, min_pairs=min_pairs,
+                                      min_separation=min_separation)  # fmt: skip
     return found  # type: ignore[return-value]
 
 
