@@ -58,3 +58,49 @@ def test_batched_runs_equal_each_run_smoothed_alone():
                 np.testing.assert_allclose(batched[start:stop, j], alone, rtol=0, atol=1e-9)
         assert np.abs(batched - path)[np.isfinite(path)].max() <= tolerance + 1e-9
         assert not np.allclose(batched, path, equal_nan=True)  # it did smooth
+
+
+def _bisected(values, tolerance, t_key):
+    """The ridge bisection done plainly (the oracle of ``_smooth_runs``): every run's fit
+    evaluated at every one of its 40 midpoints, with the same products (``_times``)."""
+    from tpi_logs.vision.smoothing import _basis, _times
+
+    n, b, d = values.shape
+    eigenvalues, eigenvectors, trend_projector = _basis(t_key)
+    flat = values.reshape(n, b * d)
+    trend = _times(trend_projector, flat)
+    coeffs = _times(eigenvectors.T, flat - trend).reshape(n, b, d)
+    scale = eigenvalues.max()
+
+    def fit(log_lam):
+        shrink = eigenvalues[:, None] / (eigenvalues[:, None] + 10.0**log_lam * scale)
+        return trend + _times(eigenvectors, (shrink[:, :, None] * coeffs).reshape(n, b * d))
+
+    def too_far(fitted):
+        return np.abs(fitted - flat).max(axis=0).reshape(b, d).max(axis=1) > tolerance
+
+    lo, hi = np.full(b, -12.0), np.full(b, 12.0)
+    smoothest = ~too_far(fit(hi))
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        bad = too_far(fit(mid))
+        hi, lo = np.where(bad, mid, hi), np.where(bad, lo, mid)
+    return fit(np.where(smoothest, 12.0, lo)).reshape(n, b, d)
+
+
+def test_located_bisection_is_the_plain_bisection():
+    """``_smooth_runs`` decides most bisection steps from Newton-located crossings; its fits
+    must be the plain bisection's bit for bit, also for runs within the tolerance at the
+    strongest ridge (a line, a huge tolerance) or beyond it at the weakest (a tiny one)."""
+    from tpi_logs.vision.smoothing import _smooth_runs
+
+    rng = np.random.default_rng(3)
+    for p in (5, 23, 62, 97):
+        t_key = tuple(np.round(np.arange(p) / 3.0, 9).tolist())
+        runs = np.stack([_reach(rng, p) for _ in range(40)], axis=1)
+        runs = np.round(runs + rng.normal(0, rng.uniform(0.1, 4.0, 40)[None, :, None], runs.shape))
+        line = np.linspace(0, 1, p)[:, None] * np.array([30.0, -7.0]) + 5.0
+        runs[:, 0], runs[:, 1] = line, line + rng.normal(0, 1e-3, (p, 2))
+        for tolerance in (1e-9, 0.25, 0.5, 2.0, 1e4):
+            ours = _smooth_runs(runs, tolerance, t_key)
+            assert np.array_equal(ours, _bisected(runs, tolerance, t_key)), (p, tolerance)
