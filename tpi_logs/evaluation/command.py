@@ -200,6 +200,16 @@ class _Figures:
             figures_of.load_matplotlib()
         executor, _, _ = self.pool.enter_context(open_executor(None, workers=self.workers))
         summary = self.summariser.summary()
+        figure3: list[Future[Path]] = []
+        if plans is not None:  # first: the largest figure, so the pool's workers end together
+            left = self.tasks[0].scene.calibration.left
+            human = [(t.labels.experiment, t.human["left"]) for t in self.tasks
+                     if t.human is not None]  # fmt: skip
+            size = (left.width, left.height)
+            figure3.append(
+                executor.submit(figures_of.figure3_file, human, plans,
+                                self.out_dir / "fig3_paths.png", image_size=size)
+            )  # fmt: skip
         self.pending = [
             executor.submit(
                 figures_of.heatmap, summary, self.out_dir, m, space=space, basis=basis
@@ -207,16 +217,7 @@ class _Figures:
             for space in ("left", "3d")
             for basis in BASES
             for m in METRICS
-        ]
-        if plans is not None:
-            left = self.tasks[0].scene.calibration.left
-            human = [(t.labels.experiment, t.human["left"]) for t in self.tasks
-                     if t.human is not None]  # fmt: skip
-            size = (left.width, left.height)
-            self.pending.append(
-                executor.submit(figures_of.figure3_file, human, plans,
-                                self.out_dir / "fig3_paths.png", image_size=size)
-            )  # fmt: skip
+        ] + figure3
 
     def files(self) -> list[Path]:
         """The figures' files, once drawn (the heatmaps, then Fig. 3)."""
