@@ -33,8 +33,11 @@ class LinearDMP:
     """A DMP imitating one path, evaluated for any start and goal by superposition.
 
     The DMP's transformation system is linear in (start, goal) for fixed weights, dimension by
-    dimension, so three ``open_loop`` runs (as imitated, start + 1, goal + 1) give every other
-    start and goal exactly: Y = Y₀ + a(t)·Δstart + b(t)·Δgoal.
+    dimension, so three runs (as imitated, start + 1, goal + 1) give every other start and goal
+    exactly: Y = Y₀ + a(t)·Δstart + b(t)·Δgoal. Its dimensions are independent systems (each
+    fits its own weights and integrates on its own), so the three runs are made as one
+    ``open_loop`` of a DMP of the path three times side by side (3d dimensions): one pass of
+    movement_primitives' integration loop instead of three (the runs agree to ~1e-15 relative).
     """
 
     start: np.ndarray  # (d,)
@@ -51,19 +54,19 @@ class LinearDMP:
         path = np.asarray(path, float)
         p, d = path.shape
         duration = dt * (p - 1)
-        dmp = DMP(n_dims=d, execution_time=duration, dt=dt, n_weights_per_dim=20, int_dt=dt / 10)
-        dmp.imitate(np.linspace(0.0, duration, p), path)
-        start, goal = path[0], path[-1]
-
-        def run(y0: np.ndarray, g: np.ndarray) -> np.ndarray:
-            dmp.configure(start_y=y0, goal_y=g)
-            return dmp.open_loop()[1][:p]
-
-        base = run(start, goal)
-        ones = np.ones(d)
-        return cls(
-            start, goal, base, run(start + ones, goal) - base, run(start, goal + ones) - base
+        dmp = DMP(
+            n_dims=3 * d, execution_time=duration, dt=dt, n_weights_per_dim=20, int_dt=dt / 10
         )
+        dmp.imitate(np.linspace(0.0, duration, p), np.tile(path, 3))
+        start, goal = path[0], path[-1]
+        ones = np.ones(d)
+        dmp.configure(
+            start_y=np.concatenate([start, start + ones, start]),
+            goal_y=np.concatenate([goal, goal, goal + ones]),
+        )
+        runs = dmp.open_loop()[1][:p]
+        base = runs[:, :d]
+        return cls(start, goal, base, runs[:, d : 2 * d] - base, runs[:, 2 * d :] - base)
 
     def __call__(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """The DMP path (p, d) from ``start`` to ``goal``."""
