@@ -186,6 +186,28 @@ def test_study_metrics_special_splines_are_scipy_s() -> None:
     assert done.tolist() == [True, False, False, True]  # two went to scipy
 
 
+def test_study_metrics_with_memos_resample_each_human_once_and_keep_the_bits() -> None:
+    """A row after row of the same humans (one memo each) against plans of other lengths, some
+    humans shorter and some longer than the plans, special splines on both sides: each call is
+    ``keyed_metrics`` bit for bit, and a human is resampled once per point count and basis."""
+    rng = np.random.default_rng(11)
+    three = np.repeat([[50.0, 50.0], [60.0, 52.0], [61.0, 70.0]], 10, axis=0)
+    humans = [np.cumsum(rng.normal(0, 2, (n, 2)), 0) for n in (25, 48, 67, 80)] + [three]
+    memos: list[dict] = [{} for _ in humans]
+    for length in (40, 62, 62, 90):
+        plans = [lattice_path(rng, length, 2, 0.3) for _ in humans]
+        plans[1] = np.repeat([[50.0, 50.0], [60.0, 52.0]], length // 2, axis=0)  # scipy's line
+        got = study_metrics("left", plans, humans, memos=memos)
+        expected = keyed_metrics("left", plans, humans)
+        assert list(got) == list(expected)
+        for key in expected:
+            np.testing.assert_array_equal(got[key], expected[key], err_msg=(length, key))
+    kept = [sorted(k[2:] for k in memo) for memo in memos]
+    assert kept[0] == [(False, 40), (False, 62), (False, 90), (True, 40), (True, 62), (True, 90)]
+    assert kept[3] == [(False, 80), (False, 90), (True, 80), (True, 90)]  # 80 served 40 and 62
+    assert memos[4][("resampled human", "left", True, 40)] is None  # scipy's parabola, not kept
+
+
 def test_study_metrics_refuses_what_the_metrics_refuse() -> None:
     with pytest.raises(InvalidArgumentError, match="not comparable"):
         study_metrics("left", [np.zeros((5, 2))], [np.zeros((5, 3))])

@@ -17,7 +17,7 @@ from tpi_logs import compiled
 from tpi_logs.choices import BASES, METRIC_SPACES, METRICS, Method, MetricSpace
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.evaluation.cases import TaskCase
-from tpi_logs.evaluation.kernels import pair_metrics
+from tpi_logs.evaluation.kernels import pair_metrics, pair_metrics_given, resample_each
 from tpi_logs.imitation.result import Plan
 from tpi_logs.metrics import keyed_metrics, metric_key, path_metrics_many
 from tpi_logs.template import Template
@@ -86,7 +86,7 @@ def measure(items: Sequence[Measured]) -> None:
     for space, group in pairs.items():
         plans = [p for _, p, _ in group]
         humans = [t.human[space] for _, _, t in group]  # type: ignore[index]
-        values = study_metrics(space, plans, humans)
+        values = study_metrics(space, plans, humans, memos=[t.memo for _, _, t in group])
         columns = {key: column.tolist() for key, column in values.items()}
         for n, (cell, _, _) in enumerate(group):
             for key, column in columns.items():
@@ -95,12 +95,20 @@ def measure(items: Sequence[Measured]) -> None:
 
 
 def study_metrics(
-    space: MetricSpace, plans: Sequence[np.ndarray], humans: Sequence[np.ndarray]
+    space: MetricSpace,
+    plans: Sequence[np.ndarray],
+    humans: Sequence[np.ndarray],
+    *,
+    memos: Sequence[dict[Any, Any]] | None = None,
 ) -> dict[str, np.ndarray]:
     """``metrics.keyed_metrics`` of many (plan, human) pairs of (p, d) paths, the same bits:
     ``kernels.pair_metrics`` per basis once the kernels are compiled (``keyed_metrics`` until
     then, and for paths that are not finite), the pairs whose spline is one of scipy's special
-    cases by ``metrics.path_metrics_many``."""
+    cases by ``metrics.path_metrics_many``.
+
+    ``memos`` (one per pair, e.g. its task's ``TaskCase.memo``): each human path is resampled
+    once per point count and basis (``kernels.resample_each``) and kept there for the next
+    pairs of that human (``kernels.pair_metrics_given``) — the same points, so the same bits."""
     a = [np.asarray(p, dtype=float) for p in plans]
     b = [np.asarray(h, dtype=float) for h in humans]
     if len(a) != len(b):
@@ -116,7 +124,10 @@ def study_metrics(
         return keyed_metrics(space, a, b)  # not finite: its values, or its refusal
     at = [np.cumsum([0, *map(len, paths)]).astype(np.int64) for paths in (a, b)]
     for basis in BASES:
-        values, done = pair_metrics(flat[0], at[0], flat[1], at[1], basis == "arc")
+        if memos is None:
+            values, done = pair_metrics(flat[0], at[0], flat[1], at[1], basis == "arc")
+        else:
+            values, done = _given_humans(space, basis == "arc", flat[0], at[0], b, memos)
         rest = np.flatnonzero(~done)
         if len(rest):
             made = path_metrics_many([a[i] for i in rest], [b[i] for i in rest], basis=basis)
@@ -124,6 +135,44 @@ def study_metrics(
         for row, metric in enumerate(METRICS):
             out[metric_key(metric, basis, space)] = values[row]
     return out
+
+
+def _given_humans(
+    space: str,
+    arc: bool,
+    plans: np.ndarray,
+    plan_at: np.ndarray,
+    humans: list[np.ndarray],
+    memos: Sequence[dict[Any, Any]],
+) -> tuple[np.ndarray, np.ndarray]:
+    """``pair_metrics`` of the pairs with each human resampled from (or into) its memo."""
+    lengths = np.diff(plan_at)
+    keys = [
+        ("resampled human", space, arc, max(int(p), len(h)))
+        for p, h in zip(lengths, humans, strict=True)
+    ]
+    missing: dict[tuple[int, int], int] = {}  # (memo, points) → a pair that needs it
+    for n, (memo, key) in enumerate(zip(memos, keys, strict=True)):
+        if key not in memo:
+            missing.setdefault((id(memo), key[3]), n)
+    if missing:
+        todo = list(missing.values())
+        paths = np.ascontiguousarray(np.concatenate([humans[n] for n in todo]))
+        starts = np.cumsum([0, *(len(humans[n]) for n in todo)]).astype(np.int64)
+        points = np.array([keys[n][3] for n in todo], np.int64)
+        made, ok = resample_each(paths, starts, points, arc)
+        ends = np.cumsum(points)
+        for n, end, count, fine in zip(todo, ends, points, ok, strict=True):
+            memos[n][keys[n]] = made[end - count : end] if fine else None  # None: scipy's case
+    given = [memo[key] for memo, key in zip(memos, keys, strict=True)]
+    special = np.array([h is None for h in given])
+    dim = plans.shape[1]
+    given = [
+        np.zeros((key[3], dim)) if h is None else h for h, key in zip(given, keys, strict=True)
+    ]
+    human_at = np.cumsum([0, *(len(h) for h in given)]).astype(np.int64)
+    values, done = pair_metrics_given(plans, plan_at, np.concatenate(given), human_at, arc)
+    return values, done & ~special
 
 
 def failed(cell: dict[str, Any], problem: str) -> dict[str, Any]:

@@ -347,6 +347,45 @@ def pair_metrics(plans, plan_at, humans, human_at, arc):  # pragma: no cover - c
 
 
 @compiled(defer=True)
+def resample_each(paths, at, ns, arc):  # pragma: no cover - compiled
+    """Path b = ``paths[at[b]:at[b + 1]]`` on ``ns[b]`` points (``resampled``), concatenated
+    (Σ ns, D), and (B,) False where that needs scipy (those rows are not set)."""
+    count = len(at) - 1
+    starts = np.zeros(count + 1, np.int64)
+    for b in range(count):
+        starts[b + 1] = starts[b] + ns[b]
+    out = np.empty((starts[count], paths.shape[1]))
+    done = np.ones(count, np.bool_)
+    for b in range(count):
+        done[b] = resampled(
+            paths, at[b], at[b + 1] - at[b], ns[b], arc, out[starts[b] : starts[b + 1]]
+        )
+    return out, done
+
+
+@compiled(defer=True)
+def pair_metrics_given(plans, plan_at, humans, human_at, arc):  # pragma: no cover - compiled
+    """``pair_metrics`` of B pairs whose human paths are given resampled already (human b =
+    ``humans[human_at[b]:human_at[b + 1]]``, on its n = max(p, q) points, ``resample_each``):
+    each plan is resampled to its human's n points."""
+    pairs = len(plan_at) - 1
+    dim = plans.shape[1]
+    out = np.full((3, pairs), np.nan)
+    done = np.ones(pairs, np.bool_)
+    values = np.empty(3)
+    for b in range(pairs):
+        p, n = plan_at[b + 1] - plan_at[b], human_at[b + 1] - human_at[b]
+        a = np.empty((n, dim))
+        if not resampled(plans, plan_at[b], p, n, arc, a):
+            done[b] = False
+            continue
+        equal_length(a, humans[human_at[b] : human_at[b + 1]], values)
+        for m in range(3):
+            out[m, b] = values[m]
+    return out, done
+
+
+@compiled(defer=True)
 def equal_length(a, b, out):  # pragma: no cover - compiled
     """``out`` (3,) ← APD, MSD, R² of (n, D) paths, as ``metrics.equal_length_metrics`` sums."""
     n, dim = a.shape
@@ -422,6 +461,9 @@ def _warm_up() -> None:
     path = np.column_stack([np.linspace(0.0, 1.0, 5), np.linspace(0.0, 2.0, 5) ** 2])
     at = np.array([0, 5], np.int64)
     pair_metrics(path, at, path[::-1].copy(), at, True)
+    ns = np.array([7], np.int64)
+    resampled_path, _ = resample_each(path, at, ns, True)
+    pair_metrics_given(path, at, resampled_path, np.array([0, 7], np.int64), True)
 
 
 on_warm_up(_warm_up)
