@@ -10,7 +10,7 @@ import pytest
 
 from tpi_logs.choices import BASES, METRIC_SPACES, METRICS
 from tpi_logs.evaluation.document import html, markdown, slug, write_documents
-from tpi_logs.evaluation.plots import heatmap_figure, paths_figure
+from tpi_logs.evaluation.plots import convex_hull, heatmap_figure, paths_figure
 from tpi_logs.evaluation.report import summarise
 from tpi_logs.metrics import metric_key
 
@@ -156,3 +156,23 @@ def test_fig3_axes_and_one_shared_legend() -> None:
         "generated paths (every input experiment)",
     ]
     assert "no data" in [t.get_text() for t in axes[2].texts]
+
+
+def test_convex_hull_is_scipys() -> None:
+    """Fig. 3's hull against ``scipy.spatial.ConvexHull`` (the oracle): the same corners, in
+    counter-clockwise order, for scattered, pixel-rounded (many duplicates and collinear points)
+    and degenerate point sets."""
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng(4)
+    for n in (3, 4, 7, 60, 1500):
+        for points in (rng.normal(100, 40, (n, 2)), np.round(rng.uniform(0, 40, (n, 2)) / 8)):
+            ring = convex_hull(points)
+            hull = ConvexHull(points)
+            assert {tuple(p) for p in ring} == {tuple(p) for p in points[hull.vertices]}
+            a, b = np.roll(ring, -1, 0) - ring, np.roll(ring, -2, 0) - ring
+            turns = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+            assert (turns > 0).all()  # convex and counter-clockwise, no collinear corner
+    line = np.c_[np.arange(5.0), 2 * np.arange(5.0)]
+    assert convex_hull(line).tolist() == [[0.0, 0.0], [4.0, 8.0]]
+    assert len(convex_hull(np.ones((4, 2)))) == 1

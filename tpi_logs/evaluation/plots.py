@@ -137,8 +137,6 @@ def warm_up() -> None:
     next."""
     import io
 
-    from scipy.spatial import ConvexHull  # noqa: F401 - Fig. 3's, imported here once
-
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(1.0, 1.0))
     image = ax.imshow(np.eye(2))
@@ -192,7 +190,6 @@ def paths_figure(
     """The figure of ``figure3``: one panel per experiment, axes in px, one legend below."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
-    from scipy.spatial import ConvexHull, QhullError
 
     plt = _pyplot()
     hull_points: dict[int, list[np.ndarray]] = {e: [] for e in experiments}
@@ -214,12 +211,12 @@ def paths_figure(
         if hull_points[exp]:
             pts = np.concatenate(hull_points[exp])
             pts = pts[np.isfinite(pts).all(1)]
-            try:
-                ring = pts[ConvexHull(pts).vertices]
+            ring = convex_hull(pts)
+            if len(ring) >= 3:
                 ring = np.vstack([ring, ring[:1]])
                 ax.fill(ring[:, 0], ring[:, 1], color="tab:blue", alpha=0.25)
                 ax.plot(ring[:, 0], ring[:, 1], color="tab:blue", lw=1)
-            except QhullError:
+            else:  # on one line: no polygon
                 ax.plot(pts[:, 0], pts[:, 1], color="tab:blue", lw=1)
         if not made[exp] and not hull_points[exp]:
             ax.text(image_size[0] / 2, image_size[1] / 2, "no data", ha="center", va="center",
@@ -242,3 +239,37 @@ def paths_figure(
     fig.suptitle("Fig. 3 (as in the paper): human bounding polygon and generated hand paths")
     fig.subplots_adjust(left=0.05, right=0.98, bottom=0.25, top=0.82, wspace=0.3)
     return fig
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """The corners (k, 2) of the convex hull of ``points`` (n, 2), counter-clockwise from the
+    lowest x (then y), collinear points left out (Andrew's monotone chain); fewer than 3 when
+    the points lie on one line. The same polygon as ``scipy.spatial.ConvexHull``'s vertices,
+    without importing ``scipy.spatial`` (~0.5 s) for one figure."""
+    pts = np.unique(np.asarray(points, dtype=float).reshape(-1, 2), axis=0)  # sorted by x, y
+    if len(pts) < 3:
+        return pts
+    # points strictly inside the polygon of the extremes (in x, y, x + y, x - y) are no corners
+    x, y = pts[:, 0], pts[:, 1]
+    extremes = np.unique([f(v) for v in (x, y, x + y, x - y) for f in (np.argmin, np.argmax)])
+    ring = pts[extremes]
+    ring = ring[np.argsort(np.arctan2(*(ring - ring.mean(0)).T[::-1]))]  # counter-clockwise
+    if len(ring) >= 3:
+        edges = np.roll(ring, -1, axis=0) - ring
+        to = pts[:, None, :] - ring[None]
+        inside = (edges[None, :, 0] * to[..., 1] - edges[None, :, 1] * to[..., 0] > 0).all(1)
+        pts = pts[~inside]
+
+    def chain(ordered: np.ndarray) -> list[np.ndarray]:
+        kept: list[np.ndarray] = []
+        for p in ordered:
+            while len(kept) >= 2:
+                (ax, ay), (bx, by) = kept[-2], kept[-1]
+                if (bx - ax) * (p[1] - ay) - (by - ay) * (p[0] - ax) > 0:  # a left turn
+                    break
+                kept.pop()
+            kept.append(p)
+        return kept
+
+    lower, upper = chain(pts), chain(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
