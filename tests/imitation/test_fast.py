@@ -402,8 +402,13 @@ def _batch_of(n: int) -> tuple[list, list, list]:
 
 
 def test_two_threads_give_the_bits_of_one(monkeypatch) -> None:
-    """A large batch runs on two threads (split by work); the plans are those of one thread."""
+    """A large batch runs on two threads (split by work), its plans made while the second thread
+    still plans: they are those of one thread, and of the numpy path (every field, the types of
+    the costs too), also for the degenerate items the core leaves in either part."""
     paths, points, tasks = _batch_of(300)
+    line = np.outer(np.linspace(0, 1, 8), [1.0, 2.0]) * 50  # collinear: left to numpy
+    for i in (3, 250):
+        points[i], tasks[i] = line, line + 1.0
     steps = 300 * max(map(len, paths))
     assert steps >= fast._SPLIT_STEPS  # the split is taken here
     monkeypatch.setattr(fast, "_cores", lambda: 2)  # also on a one-core machine
@@ -412,15 +417,19 @@ def test_two_threads_give_the_bits_of_one(monkeypatch) -> None:
     monkeypatch.setattr(
         fast.threading.Thread, "start", lambda self: threads.append(self) or start(self)
     )
-    two = imitate_batch(paths, points, tasks)
+    two, slow, spy = both(monkeypatch, lambda: imitate_batch(paths, points, tasks))
     assert len(threads) == 1 and not threads[0].is_alive()  # joined before returning
+    assert spy.left == 2 and spy.planned == 298
     monkeypatch.setattr(fast, "_SPLIT_STEPS", 10**12)
     one = imitate_batch(paths, points, tasks)
     assert len(threads) == 1
-    for a, b in zip(two, one, strict=True):
+    for a, b, c in zip(two, one, slow, strict=True):
         np.testing.assert_array_equal(a.path, b.path)
         np.testing.assert_array_equal(a.mapped, b.mapped)
+        np.testing.assert_array_equal(a.routes[0], b.routes[0])
         assert a.cost == b.cost and a.bending_energy == b.bending_energy
+        assert type(a.cost) is type(c.cost)
+        assert_same(a, c)
 
 
 def test_a_forked_worker_plans_on_two_threads_as_its_parent(monkeypatch) -> None:

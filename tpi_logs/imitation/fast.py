@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import os
 import threading
+from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -24,6 +26,7 @@ from tpi_logs.imitation.route import _fortran
 from tpi_logs.imitation.warp import BLEND_RATE, BLEND_WIDTH
 
 _SPLIT_STEPS = 20_000  # path steps (items × P × markers) from which a batch takes two threads
+_MEANWHILE_SHARE = 0.1  # a ``meanwhile``'s work, as a share of the kernel's, when splitting
 
 FIELDS = (
     "centre",
@@ -62,6 +65,7 @@ def solve(
     template_of: np.ndarray | None = None,
     taut: bool = False,
     compiled: bool = True,
+    meanwhile: Callable[[Solution], None] | None = None,
 ) -> Solution:
     """Plan a padded batch with the ``"dp"`` route.
 
@@ -92,6 +96,11 @@ def solve(
     compiled : bool
         Run the numba kernel (else its plain-Python twin, slow but giving the same bits, for
         when the kernel is not compiled yet).
+    meanwhile : callable, optional
+        Called with the ``Solution`` in the calling thread while a second thread may still be
+        planning part of the batch (after the kernel when there is none): it may make views of
+        the solution's arrays but must not read them. Its work is counted as a tenth of the
+        kernel's in the split, so that both threads end together.
 
     Returns
     -------
@@ -136,13 +145,19 @@ def solve(
         _contiguous(np.full(n, -1, np.int64) if template_of is None else template_of, np.int64),
         bool(taut),
     )
+    solution = Solution(*out, counts, sources.shape[1])
+    after = None if meanwhile is None else partial(meanwhile, solution)
     if not compiled:
         kernels.python_twin().plan_kernel(*out, 0, n, *args)
     elif n * P * m < _SPLIT_STEPS or _cores() < 2:
         kernels.plan_kernel(*out, 0, n, *args)
     else:
-        _on_two_threads(kernels.plan_kernel, out, args, np.cumsum(lengths))
-    return Solution(*out, counts, sources.shape[1])
+        share = 0.0 if after is None else _MEANWHILE_SHARE
+        _on_two_threads(kernels.plan_kernel, out, args, np.cumsum(lengths), after, share)
+        return solution
+    if after is not None:
+        after()
+    return solution
 
 
 class Solution:
@@ -216,13 +231,16 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def _on_two_threads(kernel, out: tuple, args: tuple, work: np.ndarray) -> None:
-    """Run ``kernel`` on two halves of the batch (split by cumulative ``work``) at once: one
-    half in a thread started for it, the other in the calling thread (the kernel releases the
-    GIL). The thread is joined before returning, so no thread outlives the call: a process
+def _on_two_threads(
+    kernel, out: tuple, args: tuple, work: np.ndarray, after=None, share: float = 0.0
+) -> None:
+    """Run ``kernel`` on two parts of the batch (split by cumulative ``work``) at once: one in a
+    thread started for it, the other in the calling thread (the kernel releases the GIL), which
+    then calls ``after`` (whose work is ``share`` of the kernel's: its part is smaller by as
+    much). The thread is joined before returning, so no thread outlives the call: a process
     that forks later (``evaluate``'s workers) forks no half-finished work."""
     n = len(work)
-    cut = int(np.searchsorted(work, work[-1] / 2))
+    cut = int(np.searchsorted(work, work[-1] * (1 - share) / 2))
     cut = min(max(cut, 1), n - 1)
     failed: list[BaseException] = []
 
@@ -236,6 +254,8 @@ def _on_two_threads(kernel, out: tuple, args: tuple, work: np.ndarray) -> None:
     thread.start()
     try:
         kernel(*out, 0, cut, *args)
+        if after is not None:
+            after()
     finally:
         thread.join()
     if failed:

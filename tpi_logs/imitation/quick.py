@@ -189,6 +189,33 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
     # Items given the same template path and control point arrays (a study's row) share the
     # kernel's template work: numbered by the pair of distinct inputs, alive for this call.
     template_of = path_of * len(src_u) + src_of
+    plans: list = [None] * B
+    late: dict = {}  # what is read only once the kernel is done
+
+    def build(out: fast.Solution) -> None:
+        """Every item's Plan from views of ``out``, made while the kernel may still be planning
+        (``fast.solve``'s ``meanwhile``): nothing of ``out`` is read here."""
+        solved = Solved(
+            out.base, out.valid, grid, radius, partial(batch.warps_of, out, kernel), batch.CLEAN * B
+        )
+        mapped_all, routed_all = out.tracks[0], out.tracks[1]
+        costs = out.reals[:, -1 - 2 * m : -1 - m]
+        lattice_all = routed_all
+        if refine == "taut":  # the kernel's _taut_padded
+            routed_all, costs = out.tracks[3], out.reals[:, -1 - m : -1]
+        tracks = lattice_all, routed_all, mapped_all
+        if single:  # each cost a scalar, read once the kernel is done
+            tracks, costs = tuple(a[:, :, 0] for a in tracks), costs[:, 0]
+        lattice_all, routed_all, mapped_all = tracks
+        routes_all = np.empty_like(routed_all)  # each plan's routes[0]: a copy of its path
+        late.update(costs=costs, routes=routes_all, routed=routed_all)
+        for b, p in enumerate(lengths.tolist()):
+            plans[b] = Plan(
+                routed_all[b, :p], mapped_all[b, :p], srcs_u[src_of[b]], dsts_u[dst_of[b]],
+                None if single else costs[b], 0, True, batch.NONE, batch.NONE, (),
+                (routes_all[b, :p],), lattice_all[b, :p], solved, b,
+            )  # fmt: skip
+
     out = fast.solve(
         padded,
         lengths,
@@ -206,28 +233,13 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
         template_of=template_of,
         taut=refine == "taut",
         compiled=ready(wait=relaxations > batch.TWIN_WORK),
+        meanwhile=build,
     )
     ok = out.reals[:, -1] > 0.5
-    solved = Solved(
-        out.base, out.valid, grid, radius, partial(batch.warps_of, out, kernel), batch.CLEAN * B
-    )
-    mapped_all, routed_all = out.tracks[0], out.tracks[1]
-    costs = out.reals[:, -1 - 2 * m : -1 - m]
-    lattice_all = routed_all
-    if refine == "taut":  # the kernel's _taut_padded
-        routed_all, costs = out.tracks[3], out.reals[:, -1 - m : -1]
-    tracks = lattice_all, routed_all, mapped_all
+    np.copyto(late["routes"], late["routed"])
     if single:
-        tracks, costs = tuple(a[:, :, 0] for a in tracks), costs[:, 0]
-    lattice_all, routed_all, mapped_all = tracks
-    routes_all = routed_all.copy()  # each plan's routes[0]: a copy of its path, made at once
-    plans: list = [None] * B
-    for b, p in zip(np.flatnonzero(ok).tolist(), lengths[ok].tolist(), strict=True):
-        plans[b] = Plan(
-            routed_all[b, :p], mapped_all[b, :p], srcs_u[src_of[b]], dsts_u[dst_of[b]], costs[b],
-            0, True, batch.NONE, batch.NONE, (), (routes_all[b, :p],), lattice_all[b, :p],
-            solved, b,
-        )  # fmt: skip
+        for plan, cost in zip(plans, late["costs"], strict=True):
+            plan.cost = cost
     if not ok.all():
         rest = np.flatnonzero(~ok).tolist()
         again = batch.plan_batch(
