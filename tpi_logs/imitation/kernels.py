@@ -699,10 +699,17 @@ def cloud_steps(
     ``base[step]`` (d,), the box cells within the radius into ``valid[step]`` (c,), their
     number into ``counts[step]`` and their offsets in Fortran order into ``where[step]``
     (d, c); ``sq`` (d + 1, S) is scratch. False (at once) when a point is not finite or too
-    large for the grid."""
+    large for the grid.
+
+    A cell is inside when (room - a) - b >= c (2-D: room - a >= b) for the squared distances
+    a, b, c along the axes, or when it is the nearest grid point. Along the first axis,
+    room - a rises to its peak at the middle offset and falls after it (the nearest grid
+    point is at most half a step away; squaring and subtracting are monotone in floating
+    point), so each line's cells inside are one run around the middle, found by walking out
+    from it; a line whose middle cell is not inside (nor the nearest point) is empty.
+    ``valid`` comes zeroed."""
     d = mapped.shape[2]
     S = 2 * half + 1
-    centre = (S**d) // 2  # the nearest grid point, always a candidate
     for t in range(S):
         sq[d, t] = t - half  # the offsets, as floats
     for step in range(p):
@@ -718,51 +725,50 @@ def cloud_steps(
                 sq[a, t] = v * v
         for t in range(S):  # the room left by the first axis: room - a, as the rule has it
             sq[0, t] = room - sq[0, t]
-        most = sq[0, 0]  # the most room any first-axis offset leaves
-        for t in range(S):
-            most = max(most, sq[0, t])
-        # Cells are visited in Fortran order (the first axis fastest); a line of cells is
-        # skipped when even its largest room is too small ((room - a) - b <= most - b <=
-        # most - fewest in floating point), so the cells tested are those of the exact rule.
-        # ``valid`` comes zeroed.
+        peak = sq[0, half]
         w = 0
         if d == 2:
             for t1 in range(S):
                 s1 = sq[1, t1]
-                if s1 > most and t1 != half:
+                if s1 > peak and t1 != half:
                     continue
+                lo = hi = half
+                while lo > 0 and s1 <= sq[0, lo - 1]:
+                    lo -= 1
+                while hi < S - 1 and s1 <= sq[0, hi + 1]:
+                    hi += 1
                 o1 = sq[d, t1]
-                for t0 in range(S):
-                    j = t0 * S + t1
-                    inside = (s1 <= sq[0, t0]) | (j == centre)
-                    valid[step, j] = inside
-                    # branch-free: kept when inside
+                for t0 in range(lo, hi + 1):
+                    valid[step, t0 * S + t1] = True
                     where[step, 0, w] = sq[d, t0]
                     where[step, 1, w] = o1
-                    w += inside
+                    w += 1
         else:
             fewest = sq[1, 0]  # the smallest second-axis square
             for t in range(S):
                 fewest = min(fewest, sq[1, t])
             for t2 in range(S):
-                s2 = sq[2, t2]
-                if s2 > most - fewest and t2 != half:
+                s2 = sq[2, t2]  # a plane is skipped when (room - a) - b <= peak - fewest < c
+                if s2 > peak - fewest and t2 != half:
                     continue
                 o2 = sq[d, t2]
                 for t1 in range(S):
                     s1 = sq[1, t1]
-                    if s2 > most - s1 and not (t1 == half and t2 == half):
+                    if s2 > peak - s1 and not (t1 == half and t2 == half):
                         continue
+                    lo = hi = half
+                    while lo > 0 and s2 <= sq[0, lo - 1] - s1:
+                        lo -= 1
+                    while hi < S - 1 and s2 <= sq[0, hi + 1] - s1:
+                        hi += 1
                     o1 = sq[d, t1]
                     line = t1 * S + t2
-                    for t0 in range(S):
-                        j = t0 * S * S + line
-                        inside = (s2 <= sq[0, t0] - s1) | (j == centre)
-                        valid[step, j] = inside
+                    for t0 in range(lo, hi + 1):
+                        valid[step, t0 * S * S + line] = True
                         where[step, 0, w] = sq[d, t0]
                         where[step, 1, w] = o1
                         where[step, 2, w] = o2
-                        w += inside
+                        w += 1
         counts[step] = w
     return True
 
