@@ -26,7 +26,7 @@ from tpi_logs.imitation.route import _fortran
 from tpi_logs.imitation.warp import BLEND_RATE, BLEND_WIDTH
 
 _SPLIT_STEPS = 20_000  # path steps (items × P × markers) from which a batch takes two threads
-_MEANWHILE_SHARE = 0.1  # a ``meanwhile``'s work, as a share of the kernel's, when splitting
+_CHUNK_STEPS = 5_000  # the fewest path steps a thread takes at a time
 
 FIELDS = (
     "centre",
@@ -98,9 +98,8 @@ def solve(
         when the kernel is not compiled yet).
     meanwhile : callable, optional
         Called with the ``Solution`` in the calling thread while a second thread may still be
-        planning part of the batch (after the kernel when there is none): it may make views of
-        the solution's arrays but must not read them. Its work is counted as a tenth of the
-        kernel's in the split, so that both threads end together.
+        planning the batch (after the kernel when there is none): it may make views of the
+        solution's arrays but must not read them.
 
     Returns
     -------
@@ -152,8 +151,8 @@ def solve(
     elif n * P * m < _SPLIT_STEPS or _cores() < 2:
         kernels.plan_kernel(*out, 0, n, *args)
     else:
-        share = 0.0 if after is None else _MEANWHILE_SHARE
-        _on_two_threads(kernels.plan_kernel, out, args, np.cumsum(lengths), after, share)
+        chunk = max(1, _CHUNK_STEPS // max(1, P * m))
+        _on_two_threads(kernels.plan_kernel, out, args, n, chunk, after)
         return solution
     if after is not None:
         after()
@@ -231,31 +230,41 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def _on_two_threads(
-    kernel, out: tuple, args: tuple, work: np.ndarray, after=None, share: float = 0.0
-) -> None:
-    """Run ``kernel`` on two parts of the batch (split by cumulative ``work``) at once: one in a
-    thread started for it, the other in the calling thread (the kernel releases the GIL), which
-    then calls ``after`` (whose work is ``share`` of the kernel's: its part is smaller by as
-    much). The thread is joined before returning, so no thread outlives the call: a process
-    that forks later (``evaluate``'s workers) forks no half-finished work."""
-    n = len(work)
-    cut = int(np.searchsorted(work, work[-1] * (1 - share) / 2))
-    cut = min(max(cut, 1), n - 1)
-    failed: list[BaseException] = []
+def _on_two_threads(kernel, out: tuple, args: tuple, n: int, chunk: int, after=None) -> None:
+    """Run ``kernel`` on the n items of the batch on two threads: one started for it, and the
+    calling thread once it has called ``after`` (the kernel releases the GIL). They take
+    consecutive ranges of items as they come free, each a third of what is left but at least
+    ``chunk`` items, so that both end together however the machine shares its cores. The
+    thread is joined before returning, so no thread outlives the call: a process that forks
+    later (``evaluate``'s workers) forks no half-finished work."""
+    taken = [0]
+    lock = threading.Lock()
+    failed: list[BaseException | None] = []  # None: the calling thread failed
+
+    def plan() -> None:
+        while not failed:
+            with lock:
+                lo = taken[0]
+                hi = taken[0] = min(n, lo + max(chunk, (n - lo) // 3))
+            if lo >= n:
+                return
+            kernel(*out, lo, hi, *args)
 
     def second() -> None:
         try:
-            kernel(*out, cut, n, *args)
+            plan()
         except BaseException as error:  # re-raised in the caller
             failed.append(error)
 
     thread = threading.Thread(target=second, name="tpi_logs.plan", daemon=True)
     thread.start()
     try:
-        kernel(*out, 0, cut, *args)
         if after is not None:
             after()
+        plan()
+    except BaseException:
+        failed.append(None)  # the other thread stops after its current range
+        raise
     finally:
         thread.join()
     if failed:
