@@ -1,4 +1,5 @@
-"""``compiled``: one process at a time compiles the kernels; the others wait, then load them."""
+"""``compiled``: one process at a time compiles a module's kernels; the others wait, then load
+them, and a process needing another module's kernels compiles those meanwhile."""
 
 from __future__ import annotations
 
@@ -7,12 +8,15 @@ import fcntl
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from tpi_logs.compiled import lock_path
 
+PLANNER = "tpi_logs.imitation.kernels"
+MARKERS = "tpi_logs.vision.blobs"
 WARM = "import tpi_logs.imitation.fast, tpi_logs.compiled as c; c.ready(wait=True); print('warm')"
 """The planner's kernels warmed up (in compiled's background thread)."""
 FIRST_CALL = (
@@ -34,21 +38,44 @@ def _waits_for_a_lock(pid: int, within: float = 120.0) -> bool:
     return False
 
 
+@contextlib.contextmanager
+def _hold(module: str) -> Iterator[None]:
+    """The compile lock of ``module``, held as a process compiling its kernels holds it."""
+    lock_path(module).parent.mkdir(parents=True, exist_ok=True)
+    with open(lock_path(module), "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/wchan").exists(), reason="needs Linux's /proc wchan")
-@pytest.mark.parametrize("code", [WARM, FIRST_CALL], ids=["warm-up", "first call"])
-def test_compiling_waits_for_the_process_that_holds_the_compile_lock(code: str) -> None:
-    lock_path().parent.mkdir(parents=True, exist_ok=True)
-    with open(lock_path(), "a") as held:
-        fcntl.flock(held, fcntl.LOCK_EX)  # as a process compiling the kernels does
+@pytest.mark.parametrize(
+    ("code", "module"), [(WARM, PLANNER), (FIRST_CALL, MARKERS)], ids=["warm-up", "first call"]
+)
+def test_compiling_waits_for_the_process_that_holds_the_compile_lock(code: str, module: str):
+    with _hold(module):
         warming = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
         try:
             assert _waits_for_a_lock(warming.pid)  # waiting: neither compiling nor done
             assert warming.poll() is None
-        finally:
-            fcntl.flock(held, fcntl.LOCK_UN)
+        except BaseException:
+            warming.kill()
+            raise
     out, _ = warming.communicate(timeout=600)
     assert warming.returncode == 0 and out.strip() == "warm"
+
+
+@pytest.mark.slow
+def test_another_modules_kernels_do_not_wait_for_a_held_lock() -> None:
+    """The planner's kernels being compiled elsewhere does not hold up the marker kernel."""
+    with _hold(PLANNER):
+        run = subprocess.run(
+            [sys.executable, "-c", FIRST_CALL], capture_output=True, text=True, timeout=600
+        )
+    assert run.returncode == 0 and run.stdout.strip() == "warm", run.stderr
 
 
 def test_the_lock_is_reentrant_in_a_thread_and_held_against_other_threads() -> None:
@@ -57,9 +84,9 @@ def test_the_lock_is_reentrant_in_a_thread_and_held_against_other_threads() -> N
     from tpi_logs.compiled import compile_lock
 
     entered = threading.Event()
-    with compile_lock(), compile_lock():  # a warm-up calling a kernel's first call
+    with compile_lock(PLANNER), compile_lock(MARKERS):  # a kernel's first call in a warm-up
         def take() -> None:
-            with compile_lock():
+            with compile_lock(PLANNER):
                 entered.set()
 
         other = threading.Thread(target=take)
@@ -73,6 +100,7 @@ def test_the_lock_lives_in_numbas_cache_folder_when_one_is_set(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    assert lock_path().parent == tmp_path
+    assert lock_path(PLANNER).parent == tmp_path
+    assert lock_path(PLANNER) != lock_path(MARKERS)
     monkeypatch.delenv("NUMBA_CACHE_DIR")
-    assert lock_path().parent != tmp_path
+    assert lock_path(PLANNER).parent != tmp_path

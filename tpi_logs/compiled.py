@@ -8,8 +8,9 @@ is large, wait for them with ``ready(wait=True)``. ``compiled(defer=True)`` kern
 import numba until that thread (or a first call) needs them. Inside ``numpy_paths()`` nothing
 is compiled or loaded: callers take their numpy paths (the kernels' oracles), for work too
 small to repay numba's import and cache loading. One process at a time compiles (a file lock,
-:func:`compile_lock`): several commands or workers started on a cold cache wait for the first
-instead of each compiling the same kernels, and then load them from the cache.
+:func:`compile_lock`, one per kernel module): several commands or workers started on a cold
+cache wait for the first instead of each compiling the same kernels, and then load them from the
+cache, while a process that needs another module's kernels compiles those meanwhile.
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ class Deferred:
 
     def __call__(self, *args: Any) -> Any:
         if self.first:  # numba compiles (or loads) at a kernel's first call: one process at a time
-            with compile_lock():
+            with compile_lock(self.py_func.__module__):
                 result = self.dispatcher()(*args)
             self.first = False
             return result
@@ -172,23 +173,25 @@ def ready(*, wait: bool = False) -> bool:
     return done.is_set()
 
 
-def lock_path() -> Path:
-    """The file whose lock a compiling process holds: one per user and installed copy of
-    tpi-logs (whose kernels share one numba cache), in ``NUMBA_CACHE_DIR`` when set, else in
-    the temporary folder. Another checkout compiles its own kernels without waiting."""
+def lock_path(module: str = "tpi_logs") -> Path:
+    """The file whose lock a process compiling the kernels of ``module`` holds: one per user,
+    installed copy of tpi-logs (whose kernels share one numba cache) and kernel module, in
+    ``NUMBA_CACHE_DIR`` when set, else in the temporary folder. Another checkout compiles its own
+    kernels without waiting, and so does a process that needs another module's kernels."""
     folder = os.environ.get("NUMBA_CACHE_DIR") or tempfile.gettempdir()
     install = hashlib.sha256(str(Path(__file__).resolve().parent).encode()).hexdigest()[:12]
-    return Path(folder) / f"tpi-logs-compile-{os.getuid()}-{install}.lock"
+    return Path(folder) / f"tpi-logs-compile-{os.getuid()}-{install}-{module}.lock"
 
 
-_held = threading.RLock()  # the holding thread re-enters; the process's other threads wait
-_depth = [0]  # nesting of compile_lock in the thread holding _held
+_guard = threading.Lock()  # guards _modules
+_modules: dict[str, threading.Lock] = {}  # per kernel module: the thread of this process holding it
+_local = threading.local()  # .depth: nesting of compile_lock in this thread
 
 
 def _reset_after_fork() -> None:  # a forked child holds nothing, whatever its parent's threads did
-    global _held
-    _held = threading.RLock()
-    _depth[0] = 0
+    global _guard, _modules
+    _guard, _modules = threading.Lock(), {}
+    _local.depth = 0
 
 
 if hasattr(os, "register_at_fork"):
@@ -196,25 +199,36 @@ if hasattr(os, "register_at_fork"):
 
 
 @contextmanager
-def compile_lock() -> Iterator[None]:
-    """Hold the machine-wide compile lock (waiting for another process that holds it); where the
-    lock file cannot be made, go on without it. Re-entrant within a thread (a warm-up calls
-    kernels whose first call takes the lock too); the process's other threads wait for it."""
-    with _held:
-        _depth[0] += 1
+def compile_lock(module: str = "tpi_logs") -> Iterator[None]:
+    """Hold the machine-wide lock on compiling ``module``'s kernels (waiting for another process
+    or thread that holds it); where the lock file cannot be made, go on without it.
+
+    Within a thread that holds one already (a warm-up calling a kernel's first call, a kernel
+    compiling another module's) it takes nothing more: a thread never waits while it holds a
+    lock, so no two can wait for each other; at worst two processes compile the same function,
+    and numba writes its cache entries atomically.
+    """
+    depth = getattr(_local, "depth", 0)
+    if depth:
+        _local.depth = depth + 1
         try:
-            if _depth[0] > 1:
-                yield
-            else:
-                with _file_lock():
-                    yield
+            yield
         finally:
-            _depth[0] -= 1
+            _local.depth = depth
+        return
+    with _guard:
+        held = _modules.setdefault(module, threading.Lock())
+    with held:
+        _local.depth = 1
+        try:
+            with _file_lock(lock_path(module)):
+                yield
+        finally:
+            _local.depth = 0
 
 
 @contextmanager
-def _file_lock() -> Iterator[None]:
-    path = lock_path()
+def _file_lock(path: Path) -> Iterator[None]:
     if fcntl is None:
         yield
         return
@@ -233,17 +247,17 @@ def _file_lock() -> Iterator[None]:
 
 
 def _warm_up(done: threading.Event) -> None:
-    """Run every registered warm-up (also those registered meanwhile) under the compile lock,
-    then set ``done``."""
+    """Run every registered warm-up (also those registered meanwhile), each under its module's
+    compile lock, then set ``done``."""
     try:
-        with compile_lock():
-            i = 0
-            while True:
-                with _lock:
-                    if i >= len(_warmers):
-                        break
-                    func = _warmers[i]
+        i = 0
+        while True:
+            with _lock:
+                if i >= len(_warmers):
+                    break
+                func = _warmers[i]
+            with compile_lock(func.__module__):
                 func()
-                i += 1
+            i += 1
     finally:
         done.set()
