@@ -67,12 +67,14 @@ def assemble_row(base, cells, offsets, grid, start, length, path):  # pragma: no
     """One route of ``_assemble`` into ``path`` (p, d)."""
     p, d = base.shape
     last = min(length, p) - 1
-    path[0] = start
+    for a in range(d):  # element by element: an array assignment compiles numba's shape checks
+        path[0, a] = start[a]
     for step in range(1, last + 1):
         for a in range(d):
             path[step, a] = grid * (base[step, a] + offsets[cells[step - 1], a])
     for step in range(last + 1, p):
-        path[step] = path[last]
+        for a in range(d):
+            path[step, a] = path[last, a]
 
 
 @compiled(defer=True)
@@ -353,8 +355,10 @@ def plan_kernel(  # pragma: no cover - compiled
         )  # fmt: skip
         if not fitted:
             continue
-        centre_b[:] = centre_t
-        control_b[:k] = control_t[:k]
+        for a in range(d):  # element by element (no array assignment: see assemble_row)
+            centre_b[a] = centre_t[a]
+            for i in range(k):
+                control_b[i, a] = control_t[i, a]
         row[d], row[at] = s, e  # scale, bending energy
         p = min(lengths[b], P)
         good = True
@@ -384,23 +388,28 @@ def plan_kernel(  # pragma: no cover - compiled
             if not good:
                 break
             for step in range(p, P):  # padded steps repeat the last real one
-                mapped[b, step, mk] = mapped[b, p - 1, mk]
-                base[b, mk, step] = base[b, mk, p - 1]
-                valid[b, mk, step] = valid[b, mk, p - 1]
+                for a in range(d):
+                    mapped[b, step, mk, a] = mapped[b, p - 1, mk, a]
+                    base[b, mk, step, a] = base[b, mk, p - 1, a]
+                for j in range(c):
+                    valid[b, mk, step, j] = valid[b, mk, p - 1, j]
             known = True
             for a in range(d):
                 known &= not np.isnan(starts[b, mk, a])
             for a in range(d):
                 start[a] = starts[b, mk, a] if known else mapped[b, 0, mk, a]
             if P == 1:
-                routed[b, 0, mk] = start
-                tight[b, 0, mk] = start
+                for a in range(d):
+                    routed[b, 0, mk, a] = start[a]
+                    tight[b, 0, mk, a] = start[a]
                 continue
             first_row(base[b, mk, 1], start, grid, offsets, first)
             total = dp_row(first, base[b, mk], half, lengths[b], chosen, work)
             row[at + 1 + mk] = total * grid2  # cost
             assemble_row(base[b, mk], chosen, offsets, grid, start, lengths[b], track)
-            routed[b, :, mk] = track
+            for step in range(P):
+                for a in range(d):
+                    routed[b, step, mk, a] = track[step, a]
             if taut:
                 taut_route(track, mapped_b, mk, lengths[b], grid, tight[b], lo_s, hi_s, out_s)
                 total = 0.0  # the energy in step order, as _taut_padded sums it
@@ -785,7 +794,8 @@ def taut_kernel(lo, hi, start, lengths):  # pragma: no cover - compiled
         for a in range(d):
             taut_axis(lo[n, :, a], hi[n, :, a], start[n, a], q, out[n, :, a])
         for step in range(q, p):
-            out[n, step] = out[n, q - 1]
+            for a in range(d):  # element by element (see assemble_row)
+                out[n, step, a] = out[n, q - 1, a]
     return out
 
 
@@ -874,7 +884,9 @@ def dtw_means(mean, path, band, out):  # pragma: no cover - compiled
                 total += gap * gap
             cost[i, j] = total + min(cost[i - 1, j - 1], cost[i - 1, j], cost[i, j - 1])
     count = np.zeros(S)
-    out[:] = 0.0
+    for step in range(S):
+        for a in range(D):
+            out[step, a] = 0.0
     i, j = S, T
     while i > 0 and j > 0:
         count[i - 1] += 1.0
