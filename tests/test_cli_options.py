@@ -8,7 +8,8 @@ from typing import Any
 import pytest
 import typer
 
-from tpi_logs.cli import SELECTION, app, log_selection
+from tpi_logs.cli import app
+from tpi_logs.cli.options import SELECTION, log_selection
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.ingest.config import IngestConfig
 

@@ -9,7 +9,7 @@ from typing import Any
 import typer
 
 from tpi_logs.cli import app
-from tpi_logs.cli_values import light_values
+from tpi_logs.cli.values import light_values
 
 SAMPLES: dict[str, list[Any]] = {
     "str": ["", "auto", " x ", "dp", "ünï"],
