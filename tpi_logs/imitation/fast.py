@@ -62,6 +62,7 @@ def solve(
     grid: float,
     *,
     blend_of: np.ndarray | None = None,
+    path_of: np.ndarray | None = None,
     template_of: np.ndarray | None = None,
     taut: bool = False,
     compiled: bool = True,
@@ -71,8 +72,9 @@ def solve(
 
     Parameters
     ----------
-    paths : ndarray, shape (n, P, m, d)
-        Template paths, padded past ``lengths`` (n,) (int64) with anything finite.
+    paths : ndarray, shape (u, P, m, d)
+        Template paths, padded past their items' ``lengths`` (n,) (int64) with anything finite:
+        item b's is ``paths[path_of[b]]`` (u = n without ``path_of``).
     sources, targets : ndarray, shape (n, K, d)
         Control points; the first ``counts[b]`` (int64) rows are item b's, the rest 0.
     shifts : ndarray, shape (s, P, m, d)
@@ -85,6 +87,8 @@ def solve(
     blend_of : ndarray, shape (n,), optional
         1 where the kernel computes item b's ``"blend"`` correction (``warp.blend_correction``
         of its warp) and adds it to the warped path before any shift.
+    path_of : ndarray, shape (n,), optional
+        Each item's row of ``paths`` (int64; default: its own, b).
     template_of : ndarray, shape (n,), optional
         Consecutive items with the same value >= 0 have the same template path, template
         control points and length (the caller's promise): the kernel does their template's
@@ -112,7 +116,7 @@ def solve(
         ``correction`` (n, P, m, d), the blend corrections computed (0 elsewhere); with
         ``taut``, ``taut`` (n, P, m, d) and ``taut_cost`` (n, m) (0 without).
     """
-    n, P, m, d = paths.shape
+    n, (P, m, d) = len(lengths), paths.shape[1:]
     K = sources.shape[1]
     half = box_half(radius, grid)
     offsets = box_offsets(half, d)
@@ -124,6 +128,7 @@ def solve(
     )
     args = (
         _contiguous(paths, np.float64),
+        _contiguous(np.arange(n) if path_of is None else path_of, np.int64),
         _contiguous(lengths, np.int64),
         _contiguous(sources, np.float64),
         _contiguous(targets, np.float64),

@@ -295,12 +295,13 @@ def relax_difference(base, end, work):  # pragma: no cover - compiled
 
 @compiled(defer=True)
 def plan_kernel(  # pragma: no cover - compiled
-    reals, tracks, base, valid, lo, hi, paths, lengths, sources, targets, counts, shifts,
-    shift_of, starts, lam, linear, room, grid, grid2, offsets, order, blend_of, blend_rate,
-    blend_width, template_of, taut,
+    reals, tracks, base, valid, lo, hi, paths, path_of, lengths, sources, targets, counts,
+    shifts, shift_of, starts, lam, linear, room, grid, grid2, offsets, order, blend_of,
+    blend_rate, blend_width, template_of, taut,
 ):  # fmt: skip
     """``solve``'s kernel for items ``lo`` to ``hi`` - 1 (two threads take disjoint ranges);
-    ``room`` is the squared radius in grid steps (times 1 + 1e-12).
+    item b's template path is ``paths[path_of[b]]``; ``room`` is the squared radius in grid
+    steps (times 1 + 1e-12).
 
     Consecutive items with the same ``template_of`` (>= 0; the caller's promise that their
     template paths and control points are the same) share what depends on the template alone:
@@ -340,6 +341,7 @@ def plan_kernel(  # pragma: no cover - compiled
     for b in range(lo, hi):
         k = counts[b]
         t = template_of[b]
+        path_b = paths[path_of[b]]  # the item's template path (P, m, d)
         row = reals[b]
         centre_b = row[:d]
         control_b = row[d + 1 : d + 1 + K * d].reshape((K, d))
@@ -367,17 +369,17 @@ def plan_kernel(  # pragma: no cover - compiled
         warped_t = t
         for mk in range(m):  # every marker's warp first: the kernel values are then all known
             warp_steps(
-                paths[b], p, mk, centre_b, s, x, control_b, weights_b, affine_b, k, linear,
+                path_b, p, mk, centre_b, s, x, control_b, weights_b, affine_b, k, linear,
                 mapped_b, phis, fresh,
             )  # fmt: skip
         if blend_of[b] and (t < 0 or t != blended_t):
             blended_t = t
             for mk in range(m):
-                blend_weights(paths[b], p, mk, blend_rate, blend_width, weights_t[mk])
+                blend_weights(path_b, p, mk, blend_rate, blend_width, weights_t[mk])
         for mk in range(m):
             base_r, valid_r = base[b, mk], valid[b, mk]
             if blend_of[b]:
-                blend_apply(paths[b], mapped_b, correction[b], p, mk, weights_t[mk])
+                blend_apply(path_b, mapped_b, correction[b], p, mk, weights_t[mk])
             if shift_of[b] >= 0:
                 for step in range(p):
                     for a in range(d):
@@ -928,7 +930,7 @@ def _warm_up() -> None:
     one = np.ones(1, np.int64)
     out = (np.zeros((1, 25)), np.zeros((4, 1, 2, 1, 2)), np.zeros((1, 1, 2, 2), np.int64),
            np.zeros((1, 1, 2, 9), bool))  # fmt: skip
-    plan_kernel(*out, 0, 1, np.zeros((1, 2, 1, 2)), 2 * one, src, src + 1, 3 * one,
+    plan_kernel(*out, 0, 1, np.zeros((1, 2, 1, 2)), 0 * one, 2 * one, src, src + 1, 3 * one,
                 np.zeros((0, 2, 1, 2)), -one, np.full((1, 1, 2), np.nan), 0.0, False, 1.0, 1.0,
                 1.0, offsets, order, one, 6.0, 1.0, -one, True)  # fmt: skip
 

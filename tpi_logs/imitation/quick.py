@@ -182,7 +182,7 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
     ):
         return None
     P, K = int(lengths.max()), int(counts.max())
-    padded = _pad_rows(flat, lengths_u, P)[path_of]  # (B, P, m, d)
+    padded = _pad_rows(flat, lengths_u, P)  # (distinct paths, P, m, d), item b's: path_of[b]
     src = _pad_rows(src_flat, counts_u, K, 0.0)[src_of]  # (B, K, d), rows past a count 0
     dst = _pad_rows(dst_flat, dst_counts_u, K, 0.0)[dst_of]
     relaxations = int(lengths.sum()) * m * ((2 * box_half(radius, grid) + 1) ** d) ** 2
@@ -230,6 +230,7 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
         radius,
         grid,
         blend_of=np.full(B, displacement == "blend", np.int64),
+        path_of=path_of,
         template_of=template_of,
         taut=refine == "taut",
         compiled=ready(wait=relaxations > batch.TWIN_WORK),
@@ -257,10 +258,12 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
 def _distinct(items) -> tuple[list, np.ndarray]:
     """The distinct objects of ``items`` (by identity, in order of first appearance) and the
     index among them of each item (int64)."""
-    ids = list(map(id, items))
-    objects = dict(zip(ids, items, strict=True))  # an id names one object while items lives
-    place = {key: i for i, key in enumerate(dict.fromkeys(ids))}
-    return [objects[key] for key in place], np.fromiter(map(place.__getitem__, ids), np.int64)
+    ids = np.fromiter(map(id, items), np.uintp, len(items))  # one object per id while items lives
+    _, first, inverse = np.unique(ids, return_index=True, return_inverse=True)
+    order = np.argsort(first)  # the distinct ids in order of first appearance
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order))
+    return [items[i] for i in first[order].tolist()], rank[inverse.ravel()]
 
 
 def _pad_rows(flat: np.ndarray, lengths: np.ndarray, width: int, fill: float | None = None):
