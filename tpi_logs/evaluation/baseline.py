@@ -101,21 +101,45 @@ def baseline_row(
     goals = dict(
         zip(ends, triangulate_many([(*e, tasks[j].scene) for j, e in ends.items()]), strict=True)
     )
-    cells, measured = [], []
+    cells, planned = [], []
     for j, task in enumerate(tasks):
         cell = new_cell(template, task, "dmp")
+        cells.append(cell)
         if j not in goals:
-            cells.append(failed(cell, scores[j].problem))
+            failed(cell, scores[j].problem)
             continue
         goal = goals[j]
         start = np.asarray(task.scene.start_3d, float)[hand]
         if not (np.isfinite(goal).all() and np.isfinite(start).all()):
-            cells.append(failed(cell, "dmp: the task start or goal does not triangulate"))
+            failed(cell, "dmp: the task start or goal does not triangulate")
             continue
-        xyz = dmp(start, goal[0])
-        cals = task.scene.calibration.cameras
-        paths = {c: project(xyz, cals[c]) for c in CAMERAS}
-        paths["3d"] = xyz * MM
-        measured.append((cell, paths, task))
-        cells.append(cell)
+        planned.append((cell, task, start, goal[0]))
+    if not planned:
+        return cells, []
+    # every task's DMP path at once (the superposition is elementwise: each path's own bits)
+    xyz = dmp(
+        np.stack([p[2] for p in planned])[:, None], np.stack([p[3] for p in planned])[:, None]
+    )
+    images = _projected(xyz, [task for _, task, _, _ in planned])
+    measured = [
+        (cell, {**images[n], "3d": xyz[n] * MM}, task)
+        for n, (cell, task, _, _) in enumerate(planned)
+    ]
     return cells, measured
+
+
+def _projected(xyz: np.ndarray, tasks: Sequence[TaskCase]) -> list[dict[str, np.ndarray]]:
+    """Each path of ``xyz`` (k, p, 3) in its task's cameras (``project``): the tasks of one
+    camera pair in one call, whose stacked product is each path's own."""
+    out: list[dict[str, np.ndarray]] = [{} for _ in tasks]
+    groups: dict[bytes, list[int]] = {}
+    for n, task in enumerate(tasks):
+        cal = task.scene.calibration
+        groups.setdefault(cal.left.P.tobytes() + cal.right.P.tobytes(), []).append(n)
+    for members in groups.values():
+        cals = tasks[members[0]].scene.calibration.cameras
+        for camera in CAMERAS:
+            pixels = project(xyz[members], cals[camera])
+            for n, path in zip(members, pixels, strict=True):
+                out[n][camera] = path
+    return out
