@@ -318,6 +318,36 @@ def test_bad_values_raise_the_numpy_path_errors(monkeypatch) -> None:
 
 
 @pytest.mark.parametrize("d", [2, 3])
+def test_the_kernel_cloud_is_the_numpy_cloud(d: int) -> None:
+    """``kernels.cloud_steps`` (each line's run of cells around its middle) gives the cells,
+    offsets (Fortran order) and counts of ``candidate_cloud``, also for points on the grid and
+    exactly half a step off it (ties of the nearest grid point) and radii of 0.5-3 steps."""
+    rng = np.random.default_rng(50 + d)
+    for radius in (0.5, 1.0, 1.7, 2.0, 2.5, 3.0):
+        grid = float(rng.choice([1.0, 0.5, 1e-3]))
+        p = 60
+        mapped = np.cumsum(rng.normal(0, grid, (p, d)), axis=0)
+        mapped[::3] = np.round(mapped[::3] / grid) * grid  # on the grid
+        mapped[1::3] = (np.floor(mapped[1::3] / grid) + 0.5) * grid  # half a step off it
+        cloud = candidate_cloud(mapped, radius * grid, grid)
+        half, S = cloud.half, 2 * cloud.half + 1
+        base = np.zeros((p, d), np.int64)
+        valid = np.zeros((p, S**d), bool)
+        counts = np.zeros(p, np.int64)
+        where = np.zeros((p, d, S**d))
+        room = float(radius**2 * (1 + 1e-12))
+        args = (mapped[:, None].copy(), p, 0, grid, room, half, base, valid, counts, where)
+        assert kernels.cloud_steps(*args, np.empty((d + 1, S)))
+        np.testing.assert_array_equal(base, cloud.base)
+        np.testing.assert_array_equal(valid, cloud.valid)
+        np.testing.assert_array_equal(counts, cloud.valid.sum(1))
+        order = route_module._fortran(half, d)
+        for step in range(p):
+            cells = order[cloud.valid[step][order]]  # the valid cells in Fortran order
+            np.testing.assert_array_equal(where[step, :, : counts[step]].T, cloud.offsets[cells])
+
+
+@pytest.mark.parametrize("d", [2, 3])
 def test_the_numpy_twins_of_the_route_kernels_give_the_same_routes(d: int) -> None:
     rng = np.random.default_rng(10 + d)
     for _ in range(10):
