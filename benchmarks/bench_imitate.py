@@ -109,7 +109,7 @@ def peer_dmp(path, task) -> np.ndarray:
 def single(name: str, p: int, k: int, d: int, unit: float, repeats: int) -> dict[str, float]:
     path, points, task = case(1, p, k, d, unit)
     radius, grid = 2 * unit, unit
-    plan = imitate(path, points, task, radius=radius, grid=grid)
+    lattice = imitate(path, points, task, radius=radius, grid=grid, refine="lattice")
     peer_cost = peer_rbf_python_dp(path, points, task, radius, grid)
     ours, ours_cpu = timed_us(
         lambda: imitate(path, points, task, radius=radius, grid=grid), repeats
@@ -119,7 +119,10 @@ def single(name: str, p: int, k: int, d: int, unit: float, repeats: int) -> dict
     )
     dmp, dmp_cpu = timed_us(lambda: peer_dmp(path, task), max(3, repeats // 3))
     print(f"{name}: p={p} k={k} rho={radius:g} grid={grid:g}")
-    print(f"  route cost: imitate {float(plan.cost):.6g}, RBF + Python DP {peer_cost:.6g}")
+    print(  # the lattice route's cost (the default taut path's energy is lower)
+        f"  route cost: imitate (refine='lattice') {float(lattice.cost):.6g},"
+        f" RBF + Python DP {peer_cost:.6g}"
+    )
     print(f"  imitate              {ours:12.0f} us/plan   (CPU {ours_cpu:.0f} us)")
     print(f"  RBF + Python DP      {rbf:12.0f} us/plan   ({rbf / ours:.1f}x imitate)")
     print(
