@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from rerun.chunk import RrdReader
 
-from tests.cli import tpi
+from tests.commands import tpi
 from tests.conftest import SampleLogs
 from tpi_logs.ingest.run import INGESTED, PRESENT
 from tpi_logs.logs.formats import LogFormat

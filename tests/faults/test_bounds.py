@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.cli import tpi
+from tests.commands import tpi
 from tests.conftest import SampleLogs
 from tests.faults.corpus import copy_mcap
 from tpi_logs.errors import InvalidArgumentError, LogError, TpiError

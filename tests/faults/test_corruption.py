@@ -20,7 +20,7 @@ import pytest
 import simplejpeg
 from mcap.writer import IndexType
 
-from tests.cli import tpi
+from tests.commands import tpi
 from tests.conftest import SampleLogs
 from tests.faults.corpus import chunk_ranges, copy_bag, copy_mcap, flip, read_all
 from tpi_logs.errors import LogError, StoreError

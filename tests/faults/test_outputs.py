@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import tpi
+from tests.commands import tpi
 from tests.conftest import SampleLogs
 from tests.factories import random_template
 from tests.viewer.viewer_samples import read_rrd

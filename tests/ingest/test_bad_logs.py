@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tests.cli import tpi
+from tests.commands import tpi
 from tests.ingest.conftest import rewrite
 from tpi_logs.ingest.run import FAILED, INGESTED, ingest_paths
 from tpi_logs.logs.schemas import typestore

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import tpi
+from tests.commands import tpi
 from tpi_logs.errors import TpiError
 from tpi_logs.ingest.config import config_from_options, load_config
 

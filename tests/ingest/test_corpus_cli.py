@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from tests import foreign
-from tests.cli import tpi
+from tests.commands import tpi
 from tests.foreign import SAMPLES, Source
 from tests.ingest.test_info_predicts import CORPUS, log_name
 

@@ -157,7 +157,7 @@ def test_the_marker_kernel_is_loaded_when_it_repays_its_loading(
 ) -> None:
     """One short log is read by the kernel's numpy twin (numba's import and the kernel's loading
     cost more); a process reading several logs loads the kernel. The templates are the same."""
-    from tests.cli import tpi_process
+    from tests.commands import tpi_process
 
     folder = tmp_path / "logs"
     folder.mkdir()

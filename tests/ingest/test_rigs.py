@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.cli import tpi
+from tests.commands import tpi
 from tests.foreign import (
     KALIBR,
     REALSENSE,

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from rich.console import Console
 
-from tests.cli import tpi
+from tests.commands import tpi
 from tests.conftest import SampleLogs
 from tests.ingest.conftest import rewrite
 from tpi_logs.evaluation.ground_truth import read_ground_truth as ground_truth

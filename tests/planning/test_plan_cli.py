@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import tpi, tpi_process
+from tests.commands import tpi, tpi_process
 from tpi_logs.logs import LogReader, LogWriter
 from tpi_logs.store import TemplateStore
 

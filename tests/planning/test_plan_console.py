@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import tpi
+from tests.commands import tpi
 
 pytestmark = pytest.mark.slow
 

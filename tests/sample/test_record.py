@@ -14,7 +14,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from tests.cli import tpi
+from tests.commands import tpi
 from tpi_logs.logs.formats import LogFormat
 from tpi_logs.sample.record import (
     GROUND_TRUTH_DECIMALS,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import tpi
+from tests.commands import tpi
 from tests.factories import random_template
 from tpi_logs.store import TemplateStore
 

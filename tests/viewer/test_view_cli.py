@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import tpi as run_tpi
-from tests.cli import tpi_process
+from tests.commands import tpi as run_tpi
+from tests.commands import tpi_process
 from tests.factories import reach_template
 from tests.viewer.viewer_samples import read_rrd, write_scene_log
 from tpi_logs.store import TemplateStore

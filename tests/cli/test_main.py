@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import tpi, tpi_process
+from tests.commands import tpi, tpi_process
 from tpi_logs import __version__
 
 pytestmark = pytest.mark.slow  # end-to-end: whole commands
