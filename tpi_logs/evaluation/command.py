@@ -6,9 +6,9 @@ import json
 import os
 import threading
 import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import Future
-from contextlib import ExitStack
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor, Future
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -78,7 +78,11 @@ def evaluate(
     out_dir = Path(out_dir)
     overwrite = force or _empty_folder(out_dir)
     check_output(out_dir, overwrite=overwrite, replaceable=is_evaluation)  # before any work
-    with TemplateStore(store_path, create=False) as store:
+    plotters = 1 if scheduler else workers or os.cpu_count() or 1  # local processes
+    with (
+        _figure_pool(plots, plotters) as figure_pool,  # first: its warm-up overlaps the rest
+        TemplateStore(store_path, create=False) as store,
+    ):
         ids = [s.id for s in store.summaries()]
         if not ids:
             raise NoTemplateError(
@@ -109,8 +113,7 @@ def evaluate(
         ):
             work.mkdir()
             summariser = Summariser()
-            plotters = 1 if scheduler else workers or os.cpu_count() or 1  # local processes
-            with _Figures(plots, plotters, tasks, work, summariser) as drawing:
+            with _Figures(plots, figure_pool, tasks, work, summariser) as drawing:
                 study = run_study(
                     ids,
                     load,
@@ -154,31 +157,47 @@ def is_evaluation(folder: Path) -> bool:
     return isinstance(listed, list) and present <= {MANIFEST, *map(str, listed)}
 
 
+@contextmanager
+def _figure_pool(plots: bool, workers: int) -> Iterator[Executor | None]:
+    """A process pool for the figures when there are several processes (else None), its
+    workers started now: each imports matplotlib and loads its fonts (``plots.warm_up_aside``,
+    at a low priority) while this process reads the store, imports the DMP and loads the
+    compiled kernels, so none of that lands on the study's workers or this process."""
+    if not (plots and workers > 1):
+        yield None
+        return
+    from tpi_logs.evaluation.plots import warm_up_aside
+
+    with open_executor(None, workers=min(workers, 16), setup=warm_up_aside) as (pool, _, _):
+        pool.submit(int)  # a fork pool starts all its workers at the first call
+        yield pool
+
+
 class _Figures:
     """The report's figures, drawn while the fused plans are still being made.
 
-    matplotlib is imported and its fonts loaded (``plots.warm_up``) in a thread of this process
-    while the study's workers run, started once they exist (after the first chunk: a fork never
-    sees an import half done). When the rows are in (``start``, the study's ``rows_done``) the
-    heatmaps and Fig. 3 go to a pool of their own, forked then (matplotlib already loaded):
-    they show the single-template plans only, which no later (fused) cell changes.
-    ``files()`` waits for them."""
+    In ``pool`` (``_figure_pool``, warmed up already) or, without one, in this process, with
+    matplotlib warmed up in a thread of this process once the study's workers run (after the
+    first chunk: a fork never sees an import half done). When the rows are in (``start``, the
+    study's ``rows_done``) Fig. 3 and the heatmaps are submitted: they show the
+    single-template plans only, which no later (fused) cell changes. ``files()`` waits for
+    them."""
 
     def __init__(
-        self, plots: bool, workers: int, tasks: list[TaskCase], out_dir: Path,
+        self, plots: bool, pool: Executor | None, tasks: list[TaskCase], out_dir: Path,
         summariser: Summariser,
     ) -> None:  # fmt: skip
-        self.plots, self.workers, self.tasks = plots, max(1, min(workers, 16)), tasks
+        self.plots, self.executor, self.tasks = plots, pool, tasks
         self.out_dir, self.summariser = out_dir, summariser
         self.thread: threading.Thread | None = None
         self.pool = ExitStack()
         self.pending: list[Future[Path]] = []
 
     def after(self, progress: Progress | None) -> Progress:
-        """``progress``, starting the matplotlib thread at its first call."""
+        """``progress``, starting the matplotlib thread at its first call (one process)."""
 
         def told(done: int, total: int) -> None:
-            if self.plots and self.thread is None:
+            if self.plots and self.executor is None and self.thread is None:
                 from tpi_logs.evaluation.plots import warm_up
 
                 self.thread = threading.Thread(target=warm_up, name="tpi_logs.plots", daemon=True)
@@ -189,16 +208,16 @@ class _Figures:
         return told
 
     def start(self, plans: Path | None) -> None:
-        """Submit the heatmaps of the rows' summary so far and Fig. 3 of ``plans``."""
+        """Submit Fig. 3 of ``plans`` and the heatmaps of the rows' summary so far."""
         if self.thread is not None:
             self.thread.join()
         if not self.plots:
             return
         from tpi_logs.evaluation import plots as figures_of
 
-        if self.workers > 1:
-            figures_of.load_matplotlib()
-        executor, _, _ = self.pool.enter_context(open_executor(None, workers=self.workers))
+        executor = self.executor
+        if executor is None:
+            executor, _, _ = self.pool.enter_context(open_executor(None, workers=1))
         summary = self.summariser.summary()
         figure3: list[Future[Path]] = []
         if plans is not None:  # first: the largest figure, so the pool's workers end together
@@ -211,9 +230,7 @@ class _Figures:
                                 self.out_dir / "fig3_paths.png", image_size=size)
             )  # fmt: skip
         self.pending = [
-            executor.submit(
-                figures_of.heatmap, summary, self.out_dir, m, space=space, basis=basis
-            )
+            executor.submit(figures_of.heatmap, summary, self.out_dir, m, space=space, basis=basis)
             for space in ("left", "3d")
             for basis in BASES
             for m in METRICS

@@ -6,6 +6,9 @@ hand paths in the left camera and the generated paths of the cross-validation as
 
 from __future__ import annotations
 
+import contextlib
+import os
+import threading
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -24,7 +27,13 @@ FIG3_POINTS = 4000
 """Generated path points drawn per experiment at most (evenly subsampled)."""
 
 
+_warming: list[threading.Thread] = []  # this process's ``warm_up_aside`` thread, if any
+
+
 def _pyplot():
+    for thread in _warming:  # a warm-up running aside ends before anything else draws
+        if thread is not threading.current_thread():
+            thread.join()
     try:
         import matplotlib
 
@@ -146,6 +155,21 @@ def warm_up() -> None:
     fig.colorbar(image, ax=ax).set_label("c")
     fig.savefig(io.BytesIO(), format="png", dpi=20)
     plt.close(fig)
+
+
+def warm_up_aside() -> None:
+    """``warm_up`` in a thread of this process at a low priority (nice 5: on Linux a thread's
+    own), returning at once; the figure functions wait for it. For figure workers started while
+    the study starts: their warm-up takes an idle core's time, not the study's."""
+
+    def run() -> None:
+        with contextlib.suppress(OSError, AttributeError):
+            os.nice(5)
+        warm_up()
+
+    thread = threading.Thread(target=run, name="tpi_logs.plots.warm_up", daemon=True)
+    _warming.append(thread)
+    thread.start()
 
 
 def figure3_file(

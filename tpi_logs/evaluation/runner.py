@@ -57,7 +57,7 @@ def shared_value(value: Any) -> Any:
     return _WORKER_VALUES[value.name] if isinstance(value, Shared) else value
 
 
-def _init_worker(name: str, value: Any) -> None:
+def _init_worker(name: str, value: Any, setup: Callable[[], None] | None = None) -> None:
     """Process pool initialiser: the shared value, sent once per worker, and one BLAS thread.
 
     The pool already puts one worker on each core; BLAS threads on top of that only contend
@@ -65,13 +65,20 @@ def _init_worker(name: str, value: Any) -> None:
     """
     threadpool_limits(1, user_api="blas")
     _WORKER_VALUES[name] = value
+    if setup is not None:
+        setup()
 
 
 @contextmanager
 def open_executor(
-    shared: Any, *, workers: int, scheduler: str | None = None
+    shared: Any,
+    *,
+    workers: int,
+    scheduler: str | None = None,
+    setup: Callable[[], None] | None = None,
 ) -> Iterator[tuple[Executor, Any, int]]:
     """(executor, handle of ``shared``, calls to keep in flight) for the mode; shut down on exit.
+    ``setup`` is called once in each pool worker as it starts (a process pool only).
 
     ``scheduler`` is a Dask scheduler address or ``"local"`` (a ``LocalCluster`` of one worker
     per core); without it ``workers`` > 1 is a process pool, 1 runs in this process.
@@ -81,7 +88,7 @@ def open_executor(
             yield opened
     elif workers > 1:
         pool = ProcessPoolExecutor(
-            workers, initializer=pool_worker, initargs=(_init_worker, "tasks", shared)
+            workers, initializer=pool_worker, initargs=(_init_worker, "tasks", shared, setup)
         )
         try:
             yield pool, Shared("tasks"), workers * 64
