@@ -12,6 +12,9 @@ path resampled as ``resample.resample_many`` does it (parameter, advancing knots
 not-a-knot spline's tridiagonal system solved as LAPACK's ``dgtsv`` solves it, evaluation) and
 APD, MSD and R² summed as numpy sums (pairwise along a contiguous axis, in order across points),
 operation for operation, so the cells are the same bits (tests/evaluation/test_kernels.py).
+It is ``resample_each`` of the human paths, then ``pair_metrics_given`` (each plan resampled to
+its human's points, then measured), which the study calls itself with each human resampled once
+per point count and kept (``cells.study_metrics``).
 
 The kernels are numba's (``tpi_logs.compiled``); ``python_twin()`` runs them as plain Python.
 """
@@ -324,25 +327,22 @@ def tridiagonal_solve(lower, diagonal, upper, b):  # pragma: no cover - compiled
 def pair_metrics(plans, plan_at, humans, human_at, arc):  # pragma: no cover - compiled
     """APD, MSD and R² (3, B) of the B pairs (plan b = ``plans[plan_at[b]:plan_at[b + 1]]``,
     human b likewise), both on n = max(p, q) points (time or ``arc`` basis), as
-    ``metrics.path_metrics_many``; and (B,) False where that needs scipy (``resampled``)."""
+    ``metrics.path_metrics_many``; and (B,) False where that needs scipy (``resampled``):
+    the humans resampled (``resample_each``), then ``pair_metrics_given``."""
     pairs = len(plan_at) - 1
-    dim = plans.shape[1]
-    out = np.full((3, pairs), np.nan)
-    done = np.ones(pairs, np.bool_)
-    values = np.empty(3)
+    ns = np.empty(pairs, np.int64)
     for b in range(pairs):
-        p, q = plan_at[b + 1] - plan_at[b], human_at[b + 1] - human_at[b]
-        n = max(p, q)
-        a, h = np.empty((n, dim)), np.empty((n, dim))
-        if not (
-            resampled(plans, plan_at[b], p, n, arc, a)
-            and resampled(humans, human_at[b], q, n, arc, h)
-        ):
+        ns[b] = max(plan_at[b + 1] - plan_at[b], human_at[b + 1] - human_at[b])
+    given, fine = resample_each(humans, human_at, ns, arc)
+    given_at = np.zeros(pairs + 1, np.int64)
+    for b in range(pairs):
+        given_at[b + 1] = given_at[b] + ns[b]
+    out, done = pair_metrics_given(plans, plan_at, given, given_at, arc)
+    for b in range(pairs):
+        if not fine[b]:
             done[b] = False
-            continue
-        equal_length(a, h, values)
-        for m in range(3):
-            out[m, b] = values[m]
+            for m in range(3):
+                out[m, b] = np.nan
     return out, done
 
 
