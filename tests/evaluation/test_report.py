@@ -10,7 +10,7 @@ import pytest
 
 from tpi_logs.choices import BASES, METRIC_SPACES, METRICS
 from tpi_logs.evaluation.document import html, markdown, slug, write_documents
-from tpi_logs.evaluation.plots import convex_hull, heatmap_figure, paths_figure
+from tpi_logs.evaluation.plots import convex_hull, heatmap, heatmap_figure, paths_figure
 from tpi_logs.evaluation.report import summarise
 from tpi_logs.metrics import metric_key
 
@@ -176,3 +176,31 @@ def test_convex_hull_is_scipys() -> None:
     line = np.c_[np.arange(5.0), 2 * np.arange(5.0)]
     assert convex_hull(line).tolist() == [[0.0, 0.0], [4.0, 8.0]]
     assert len(convex_hull(np.ones((4, 2)))) == 1
+
+
+def test_reused_heatmap_figure_writes_a_new_figures_bytes(tmp_path: Path) -> None:
+    """``heatmap(reuse=True)`` refills one figure for heatmaps without gaps: every PNG must be
+    the bytes a new figure writes; a heatmap with a gap ("no data") is drawn anew, and the
+    figure kept after it still refills correctly."""
+    from tpi_logs.evaluation import plots
+
+    gappy = _cells((1, 2, 3))  # 2 → 1 left out: a gap
+    full = [c | {"status": "ok", "problem": ""} for c in gappy]
+    full += [c | {"template_experiment": 2, "template": "e2" + c["template"][2:]}
+             for c in full if c["template_experiment"] == c["task_experiment"] == 1]  # fmt: skip
+    for n, cell in enumerate(full):  # values that differ from cell to cell and key to key
+        for key in [k for k in cell if k.startswith(("apd", "msd", "r2"))]:
+            cell[key] *= 1 + 0.03 * ((n * 7 + len(key)) % 11)
+    order = [(full, m, s, b) for s in ("left", "3d") for b in BASES for m in METRICS]
+    order.insert(4, (gappy, "apd", "left", "arc"))
+    kept = []
+    for cells, metric, space, basis in order:
+        summary = summarise(cells)
+        fresh_dir, reused_dir = tmp_path / "fresh", tmp_path / "reused"
+        fresh_dir.mkdir(exist_ok=True)
+        reused_dir.mkdir(exist_ok=True)
+        a = heatmap(summary, fresh_dir, metric, space=space, basis=basis)
+        b = heatmap(summary, reused_dir, metric, space=space, basis=basis, reuse=True)
+        assert a.read_bytes() == b.read_bytes(), (metric, space, basis, cells is gappy)
+        kept.append(plots._kept.get("heatmap"))
+    assert kept[4] is kept[3] and len({id(f) for f in kept}) == 1  # refilled, gap drawn anew

@@ -229,8 +229,17 @@ class _Figures:
                 executor.submit(figures_of.figure3_file, human, plans,
                                 self.out_dir / "fig3_paths.png", image_size=size)
             )  # fmt: skip
+        reuse = self.executor is not None  # the pool's workers keep one heatmap figure each
         self.pending = [
-            executor.submit(figures_of.heatmap, summary, self.out_dir, m, space=space, basis=basis)
+            executor.submit(
+                figures_of.heatmap,
+                summary,
+                self.out_dir,
+                m,
+                space=space,
+                basis=basis,
+                reuse=reuse,
+            )
             for space in ("left", "3d")
             for basis in BASES
             for m in METRICS

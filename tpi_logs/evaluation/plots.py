@@ -11,6 +11,7 @@ import os
 import threading
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -28,6 +29,7 @@ FIG3_POINTS = 4000
 
 
 _warming: list[threading.Thread] = []  # this process's ``warm_up_aside`` thread, if any
+_kept: dict[str, Any] = {}  # this process's reusable figures (``heatmap(reuse=True)``)
 
 
 def _pyplot():
@@ -63,26 +65,14 @@ def heatmap_figure(summary: Summary, metric: str, *, method: str = "tpi", space:
     from matplotlib.patches import Rectangle
 
     plt = _pyplot()
-    exps = list(summary.experiments)
-    values = summary.matrix.get(method, {}).get(metric_key(metric, basis, space), {})
-    grid = np.array(
-        [[np.nan if values.get((o, i)) is None else values[(o, i)] for i in exps] for o in exps]
-    )
+    exps, grid, cmap, low, high = _heatmap_values(summary, metric, method, space, basis)
     fig, ax = plt.subplots(figsize=(4.8, 4.0))
     fig.subplots_adjust(left=0.15, right=0.85, bottom=0.12, top=0.87)
-    cmap = plt.get_cmap("viridis" if metric == "r2" else "magma_r")
-    finite = grid[np.isfinite(grid)]
-    low, high = (0.0, 1.0) if metric == "r2" else (
-        (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-    )  # fmt: skip
-    high = high if high > low else low + 1.0
     image = ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, vmin=low, vmax=high)
     for (o, i), v in np.ndenumerate(grid):
         if np.isfinite(v):
-            r, g, b, _ = cmap((v - low) / (high - low))
-            dark = 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5  # a light cell gets black text
             ax.text(i, o, fixed(v, metric), ha="center", va="center", fontsize=7,
-                    color="black" if dark else "white")  # fmt: skip
+                    color=_text_colour(cmap, v, low, high))  # fmt: skip
         else:
             ax.add_patch(Rectangle((i - 0.5, o - 0.5), 1, 1, facecolor="0.85", hatch="///",
                                    edgecolor="0.6", linewidth=0))  # fmt: skip
@@ -92,14 +82,64 @@ def heatmap_figure(summary: Summary, metric: str, *, method: str = "tpi", space:
     ax.set_yticks(range(len(exps)), ticks, fontsize=8)
     ax.set_xlabel("input experiment (template)")
     ax.set_ylabel("output experiment (task)")
+    bar = fig.colorbar(image, ax=ax, shrink=0.8)
+    _label_heatmap(ax, bar, metric, method, space, basis)
+    return fig
+
+
+def _heatmap_values(summary: Summary, metric: str, method: str, space: str, basis: str):
+    """(experiments, grid (out, in) with NaN for no value, colour map, low, high) of a heatmap."""
+    plt = _pyplot()
+    exps = list(summary.experiments)
+    values = summary.matrix.get(method, {}).get(metric_key(metric, basis, space), {})
+    grid = np.array(
+        [[np.nan if values.get((o, i)) is None else values[(o, i)] for i in exps] for o in exps]
+    )
+    cmap = plt.get_cmap("viridis" if metric == "r2" else "magma_r")
+    finite = grid[np.isfinite(grid)]
+    low, high = (0.0, 1.0) if metric == "r2" else (
+        (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    )  # fmt: skip
+    return exps, grid, cmap, low, high if high > low else low + 1.0
+
+
+def _text_colour(cmap, value: float, low: float, high: float) -> str:
+    """Black on a light cell, white on a dark one (by the cell colour's luminance)."""
+    r, g, b, _ = cmap((value - low) / (high - low))
+    return "black" if 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5 else "white"
+
+
+def _label_heatmap(ax, bar, metric: str, method: str, space: str, basis: str) -> None:
+    """A heatmap's title, colour-bar label and colour-bar ticks (plain numbers)."""
     where = f"{SPACE_WORDS.get(space, space)}, {basis} basis, {method}"
     ax.set_title(f"{TITLES[metric]}\n{where}", fontsize=9)
     u = unit(metric, space)
-    bar = fig.colorbar(image, ax=ax, shrink=0.8)
     bar.set_label(f"{METRIC_NAMES[metric]} ({u})" if u else f"{METRIC_NAMES[metric]} (no unit)")
     bar.formatter = _plain_formatter()
     bar.update_ticks()
-    return fig
+
+
+def _refill_heatmap(fig, summary: Summary, metric: str, method: str, space: str,
+                    basis: str) -> bool:  # fmt: skip
+    """Turn a ``heatmap_figure`` of a grid without gaps into another such heatmap in place
+    (image, colours, cell texts, title, colour bar): the PNG of a new figure's bytes without
+    building one. False (and ``fig`` unchanged) when either grid has a gap or they differ in
+    size."""
+    exps, grid, cmap, low, high = _heatmap_values(summary, metric, method, space, basis)
+    ax = fig.axes[0]
+    shown = [t.get_text() for t in ax.get_xticklabels()]
+    if not np.isfinite(grid).all() or ax.patches or shown != [f"Exp {e}" for e in exps]:
+        return False
+    image = ax.images[0]
+    image.set_data(np.ma.masked_invalid(grid))
+    image.set_cmap(cmap)
+    image.set_clim(low, high)
+    for text, v in zip(ax.texts, grid.ravel(), strict=True):  # made in the grid's order
+        text.set_text(fixed(v, metric))
+        text.set_color(_text_colour(cmap, v, low, high))
+    image.colorbar.update_normal(image)
+    _label_heatmap(ax, image.colorbar, metric, method, space, basis)
+    return True
 
 
 def _plain_formatter():
@@ -124,13 +164,24 @@ def heatmaps(
 
 
 def heatmap(summary: Summary, out_dir: Path, metric: str, *, method: str = "tpi",
-            space: str = "left", basis: str = "time") -> Path:  # fmt: skip
-    """``heatmap_<metric>_<space>_<basis>.png`` (see ``heatmap_figure``)."""
+            space: str = "left", basis: str = "time", reuse: bool = False) -> Path:  # fmt: skip
+    """``heatmap_<metric>_<space>_<basis>.png`` (see ``heatmap_figure``). ``reuse``: keep the
+    figure in this process and refill it for the next heatmap when both grids have no gaps
+    (the same PNG bytes; ~25 % less drawing time), e.g. in a pool of figure workers."""
     plt = _pyplot()
-    fig = heatmap_figure(summary, metric, method=method, space=space, basis=basis)
     path = out_dir / f"heatmap_{metric}_{space}_{basis}.png"
+    kept = _kept.get("heatmap") if reuse else None
+    if kept is not None and _refill_heatmap(kept, summary, metric, method, space, basis):
+        _save(kept, path)
+        return path
+    fig = heatmap_figure(summary, metric, method=method, space=space, basis=basis)
     _save(fig, path)
-    plt.close(fig)
+    if reuse and not fig.axes[0].patches:
+        if kept is not None:
+            plt.close(kept)
+        _kept["heatmap"] = fig
+    else:
+        plt.close(fig)
     return path
 
 
