@@ -235,6 +235,8 @@ class Summariser:
     def __init__(self) -> None:
         self._self: dict[str, dict[str, dict[int, _Mean]]] = {}
         self._cross: dict[str, dict[str, dict[tuple[int, int], _Mean]]] = {}
+        self._self_rows: dict[str, dict[Any, list[_Mean]]] = {}  # the same means, by group
+        self._cross_rows: dict[str, dict[Any, list[_Mean]]] = {}
         self._good: dict[str, dict[str, dict[str, _Mean]]] = {}
         self._verified: dict[str, dict[str, dict[str, _Mean]]] = {}
         self._hits: dict[str, _Mean] = {}
@@ -268,21 +270,17 @@ class Summariser:
         by_evidence = summary.evidence.setdefault(method, {})
         by_evidence[evidence] = by_evidence.get(evidence, 0) + 1
         self._fusion.add(cell)
-        own_acc = self._self.setdefault(method, {}) if cell["template"] == cell["task"] else None
-        cross_of = self._cross.setdefault(method, {})
-        for key in METRIC_KEYS:
-            value = cell.get(key)
-            if own_acc is not None:
-                _mean_at(own_acc.setdefault(key, {}), out).add(value)
-            _mean_at(cross_of.setdefault(key, {}), (out, inp)).add(value)
-        for space in METRIC_SPACES:
-            for basis in BASES:
-                r2 = cell.get(metric_key("r2", basis, space))
-                if r2 is not None:
-                    accs = (self._good, self._verified) if evidence == "features" else (self._good,)
-                    for acc in accs:
-                        good = acc.setdefault(method, {}).setdefault(space, {})
-                        good.setdefault(basis, _Mean()).add(float(r2 > R2_GOOD))
+        values = [cell.get(key) for key in METRIC_KEYS]
+        if cell["template"] == cell["task"]:
+            _add_row(self._self, self._self_rows, method, out, values)
+        _add_row(self._cross, self._cross_rows, method, (out, inp), values)
+        for space, basis, key in _R2_KEYS:
+            r2 = cell.get(key)
+            if r2 is not None:
+                accs = (self._good, self._verified) if evidence == "features" else (self._good,)
+                for acc in accs:
+                    good = acc.setdefault(method, {}).setdefault(space, {})
+                    good.setdefault(basis, _Mean()).add(float(r2 > R2_GOOD))
 
     def summary(self) -> Summary:
         """The ``Summary`` of the cells added so far."""
@@ -305,12 +303,29 @@ class Summariser:
         return summary
 
 
-def _mean_at(means: dict[Any, _Mean], key: Any) -> _Mean:
-    """``means[key]``, a new ``_Mean`` the first time."""
-    mean = means.get(key)
-    if mean is None:
-        mean = means[key] = _Mean()
-    return mean
+_R2_KEYS = [(s, b, metric_key("r2", b, s)) for s in METRIC_SPACES for b in BASES]
+
+
+def _add_row(
+    tree: dict[str, dict[str, dict[Any, _Mean]]],
+    rows: dict[str, dict[Any, list[_Mean]]],
+    method: str,
+    group: Any,
+    values: list[Any],
+) -> None:
+    """Add a cell's ``METRIC_KEYS`` values to ``tree[method][key][group]`` (a new group gets a
+    ``_Mean`` under every key, in key order), reaching the group's means through ``rows``."""
+    by_group = rows.setdefault(method, {})
+    means = by_group.get(group)
+    if means is None:
+        by_key = tree.setdefault(method, {})
+        means = by_group[group] = [_Mean() for _ in METRIC_KEYS]
+        for key, mean in zip(METRIC_KEYS, means, strict=True):
+            by_key.setdefault(key, {})[group] = mean
+    for mean, value in zip(means, values, strict=True):
+        if value is not None and math.isfinite(value):
+            mean.total += value
+            mean.count += 1
 
 
 def _values(tree: dict) -> dict:
