@@ -12,8 +12,9 @@ disk and then published under its final name:
   ``renameat2(RENAME_EXCHANGE)`` where available, and the old folder is removed only after it.
   Any other folder is refused.
 
-A killed run leaves its temporary sibling behind; the next :func:`atomic_path` in that folder
-removes every leftover whose process id is no longer alive (:func:`clean_leftovers`).
+A killed run leaves its temporary sibling behind (and, for a store, SQLite's ``-wal`` and ``-shm``
+files beside it); the next :func:`atomic_path` in that folder removes every leftover whose
+process id is no longer alive (:func:`clean_leftovers`).
 """
 
 from __future__ import annotations
@@ -45,7 +46,8 @@ __all__ = [
 Recognise = Callable[[Path], bool]
 """Whether an existing folder is of the kind the command writes (so ``--force`` may replace it)."""
 
-_TEMP = re.compile(r"^\.(?P<name>.+)\.tpi-tmp-(?P<pid>\d+)-[0-9a-f]{8}$")
+_TEMP = re.compile(r"^\.(?P<name>.+)\.tpi-tmp-(?P<pid>\d+)-[0-9a-f]{8}(?:-wal|-shm|-journal)?$")
+"""A temporary sibling's name, or that of the WAL or journal file SQLite keeps beside it."""
 _RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
 _AT_FDCWD = -100
 _APPEARED = "was created by another process while this one worked; not replaced"

@@ -218,9 +218,16 @@ def test_leftovers_of_dead_runs_are_removed_and_nothing_else(tmp_path: Path) -> 
 def test_a_new_store_cleans_the_temporaries_of_a_killed_creation(tmp_path: Path) -> None:
     leftover = tmp_path / f".templates.sqlite.tpi-tmp-{_dead_pid()}-0badf00d"
     leftover.write_bytes(b"half a store")
+    sidecars = [leftover.with_name(leftover.name + s) for s in ("-wal", "-shm", "-journal")]
+    for sidecar in sidecars:  # SQLite's files beside the half-made store (killed in WAL mode)
+        sidecar.write_bytes(b"log")
+    users = [tmp_path / "templates.sqlite-wal.bak", tmp_path / f"{leftover.name}-walrus"]
+    for path in users:
+        path.write_text("the user's")
     with TemplateStore(tmp_path / "templates.sqlite") as store:
         assert len(store) == 0
-    assert not leftover.exists()
+    assert not leftover.exists() and not any(s.exists() for s in sidecars)
+    assert all(p.exists() for p in users)
 
 
 # -- rows 15-16: one line for unwritable outputs and bad config values ----------------------------
