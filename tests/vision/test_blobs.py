@@ -17,6 +17,7 @@ def test_class_bits_equal_opencv_masks_for_every_colour():
     for chunk in np.split(codes, 8):
         rgb = np.stack([chunk >> 16, (chunk >> 8) & 255, chunk & 255], axis=-1).astype(np.uint8)
         rgb = rgb.reshape(1024, -1, 3)
+        rgb.flags.writeable = False  # as detect_markers passes frames: one compiled specialisation
         bits = blobs.class_bits(rgb, luts)
         yuv = cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV)
         for k, cls in enumerate(classes):
@@ -127,6 +128,7 @@ def test_class_bits_of_tables_that_are_not_boxes():
     the box path's eight) give each pixel exactly the AND of its three table entries."""
     rng = np.random.default_rng(12)
     rgb = rng.integers(0, 256, (60, 90, 3), np.uint8)
+    rgb.flags.writeable = False
     yuv = cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV).astype(np.int64)
     for m, holes in ((3, True), (9, False)):
         luts = np.zeros((3, 256), np.uint64)

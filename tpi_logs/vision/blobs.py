@@ -149,7 +149,7 @@ def class_bits(rgb: np.ndarray, luts: np.ndarray) -> np.ndarray:
     for c in range(3):
         for value in range(256):
             used |= luts[c, value]
-    m = 0
+    m = np.int64(0)  # not the literal 0, for which numba would compile _class_pixels once more
     for k in range(64):
         if used & (np.uint64(1) << np.uint64(k)):
             m = k + 1

@@ -154,6 +154,9 @@ def detect_markers(
             f"expected an RGB uint8 image (H, W, 3), got {image_rgb.dtype} {image_rgb.shape}"
         )
     image_rgb = np.ascontiguousarray(image_rgb)
+    if image_rgb.flags.writeable:  # numba compiles per writability: frames read from logs are not
+        image_rgb = image_rgb.view()
+        image_rgb.flags.writeable = False
     luts, areas = _tables(tuple(classes))
     scale = pixel_scale(image_rgb.shape[1], image_rgb.shape[0])
     if scale != 1.0:
