@@ -191,7 +191,11 @@ def test_reused_heatmap_figure_writes_a_new_figures_bytes(tmp_path: Path) -> Non
     for n, cell in enumerate(full):  # values that differ from cell to cell and key to key
         for key in [k for k in cell if k.startswith(("apd", "msd", "r2"))]:
             cell[key] *= 1 + 0.03 * ((n * 7 + len(key)) % 11)
-    order = [(full, m, s, b) for s in ("left", "3d") for b in BASES for m in METRICS]
+    # every metric, space and basis, each of them changing between consecutive refills
+    combos = [("apd", "left", "time"), ("msd", "3d", "arc"), ("r2", "left", "arc"),
+              ("msd", "left", "time"), ("r2", "3d", "time"), ("apd", "3d", "arc")]  # fmt: skip
+    assert {c[0] for c in combos} == set(METRICS) and {c[2] for c in combos} == set(BASES)
+    order = [(full, m, s, b) for m, s, b in combos]
     order.insert(4, (gappy, "apd", "left", "arc"))
     kept = []
     for cells, metric, space, basis in order:
