@@ -147,10 +147,7 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
     end = max(min(length, p), 2) - 1
     top = 0.0
     for j in range(counts[1]):
-        at = 0  # the cell's C index in the box
-        for a in range(d):
-            at = at * S + int(where[1, a, j]) + half
-        cost[1, j] = first[at]
+        cost[1, j] = first[cell_index(where, 1, j, S, half)]
         top = max(top, cost[1, j])
     jump = 0
     for step in range(2, end + 1):
@@ -167,11 +164,9 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
         if cost[end, j] < cost[end, cur]:
             cur = j
     total = cost[end, cur]
+    last = cell_index(where, end, cur, S, half)
     for step in range(end, p):  # steps past the route's end repeat its last cell
-        at = 0
-        for a in range(d):
-            at = at * S + int(where[end, a, cur]) + half
-        chosen[step - 1] = at
+        chosen[step - 1] = last
     for step in range(end, 1, -1):
         want = cost[step, cur]
         e0 = float(base[step, 0] - base[step - 1, 0])
@@ -187,11 +182,18 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
             if v == want:
                 cur = i
                 break
-        at = 0  # the cell's C index in the box
-        for a in range(d):
-            at = at * S + int(where[step - 1, a, cur]) + half
-        chosen[step - 2] = at
+        chosen[step - 2] = cell_index(where, step - 1, cur, S, half)
     return total
+
+
+@compiled(defer=True)
+def cell_index(where, step, j, S, half):  # pragma: no cover - compiled
+    """The C index in the box of ``S``**d cells of ``step``'s valid cell ``j``, whose offsets
+    ``where[step, :, j]`` (grid steps) lie within ``half`` of the box's centre."""
+    at = 0
+    for a in range(where.shape[1]):
+        at = at * S + int(where[step, a, j]) + half
+    return at
 
 
 @compiled(defer=True, fastmath={"contract"})
