@@ -106,7 +106,7 @@ def problem(rng: np.random.Generator, d: int, m: int, p: int, k: int, unit: floa
 
 @pytest.mark.parametrize("d", [2, 3])
 @pytest.mark.parametrize("kernel", ["thin_plate_spline", "linear"])
-@pytest.mark.parametrize("displacement", ["warp", "blend", "scaled"])
+@pytest.mark.parametrize("displacement", ["warp", "blend", "scaled", "auto"])
 def test_random_batches_equal_the_numpy_path(
     monkeypatch, d: int, kernel: str, displacement: str
 ) -> None:
@@ -172,7 +172,7 @@ def constrained(draw):
         start=start,
         lam=draw(st.sampled_from([0.0, 0.1, 2.0])),
         kernel=draw(st.sampled_from(["thin_plate_spline", "linear"])),
-        displacement=draw(st.sampled_from(["warp", "blend", "scaled"])),
+        displacement=draw(st.sampled_from(["warp", "blend", "scaled", "auto"])),
         adjust=draw(st.sampled_from(["pair", "spread", "neighbourhood"])),
         radius=draw(st.sampled_from([0.4, 1.0, 2.0, 3.5])) * unit,
         grid=unit,
@@ -212,7 +212,7 @@ def unconstrained(draw):
         start=start,
         lam=draw(st.sampled_from([0.0, 0.1, 2.0])),
         kernel=draw(st.sampled_from(["thin_plate_spline", "linear"])),
-        displacement=draw(st.sampled_from(["warp", "blend"])),
+        displacement=draw(st.sampled_from(["warp", "blend", "auto"])),
         radius=draw(st.sampled_from([0.0, 0.4, 1.0, 2.0, 3.5])) * unit,
         grid=unit,
         refine=draw(st.sampled_from(["taut", "lattice"])),
@@ -487,7 +487,7 @@ def _plan_paths(paths, points, tasks) -> list[np.ndarray]:
 
 
 @pytest.mark.parametrize("d", [2, 3])
-@pytest.mark.parametrize("displacement", ["warp", "blend", "scaled"])
+@pytest.mark.parametrize("displacement", ["warp", "blend", "scaled", "auto"])
 def test_items_sharing_a_template_give_the_bits_of_copies(monkeypatch, d, displacement) -> None:
     """A batch whose items share template arrays (as a study's row does) does the template's
     work once per run of equal items: the plans are bit for bit those of a batch of copies, and
@@ -523,3 +523,56 @@ def test_items_sharing_a_template_give_the_bits_of_copies(monkeypatch, d, displa
         )
         for x, y in zip(quick, slow, strict=True):
             assert_same(x, y)
+
+
+def rigid_task(rng: np.random.Generator, points: np.ndarray, d: int, unit: float) -> np.ndarray:
+    """The task of ``points`` (start first) whose other points moved as one rigid body (a turn
+    and a shift) while the start moved on its own: the case ``displacement="auto"`` scales."""
+    angle = rng.uniform(-0.5, 0.5)
+    turn = np.eye(d)
+    turn[:2, :2] = [[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]]
+    task = points @ turn.T + rng.uniform(-15, 15, d) * unit
+    task[0] = points[0] + rng.uniform(-25, 25, d) * unit
+    return task
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_auto_batches_of_rigid_and_feature_tasks_equal_the_numpy_path_and_their_models(
+    monkeypatch, d: int
+) -> None:
+    """``displacement="auto"``: in one batch, items whose control points beyond the start moved
+    rigidly are planned as "scaled" and the others as "blend", on the compiled core as on the
+    numpy path (its oracle), with and without a waypoint."""
+    rng = np.random.default_rng(70 + d)
+    unit = 1.0 if d == 2 else 1e-3
+    items = []
+    for n in range(8):
+        path, points, task = problem(rng, d, 1, int(rng.integers(20, 50)), d + 3, unit)
+        if n % 2:
+            task = rigid_task(rng, points, d, unit)
+        items.append((path, points, task))
+    paths, points, tasks = zip(*items, strict=True)
+    options = dict(radius=2 * unit, grid=unit)
+    for waypoints in (None, [tasks[b][1] * 0.5 + tasks[b][0] * 0.5 for b in range(8)]):
+        wp = {} if waypoints is None else dict(
+            waypoints=[w[None] for w in waypoints], waypoint_tolerance=3 * unit
+        )  # fmt: skip
+
+        def run(model, wp=wp):
+            return imitate_batch(paths, points, tasks, displacement=model, **wp, **options)
+
+        quick, slow, _ = both(monkeypatch, lambda: run("auto"))
+        for x, y in zip(quick, slow, strict=True):
+            assert_same(x, y)
+        scaled, blend = run("scaled"), run("blend")
+        for n, plan in enumerate(quick):
+            model = scaled[n] if n % 2 else blend[n]
+            np.testing.assert_allclose(plan.mapped, model.mapped, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(plan.path, model.path, rtol=0, atol=1e-9)
+            single = imitate(paths[n], points[n], tasks[n], **options, **(
+                {} if waypoints is None else dict(
+                    waypoints=waypoints[n][None], waypoint_tolerance=3 * unit
+                )
+            ))  # fmt: skip
+            np.testing.assert_allclose(single.path, plan.path, rtol=0, atol=1e-9)
+        assert not np.allclose(scaled[1].mapped, blend[1].mapped)  # the models differ there

@@ -104,7 +104,7 @@ def test_fusing_copies_of_one_template_gives_its_single_plan():
     assert fused.warnings[0].startswith("fused 3 templates, weights 0.333 0.333 0.333")
 
 
-@pytest.mark.parametrize("displacement", ["warp", "blend", "scaled"])
+@pytest.mark.parametrize("displacement", ["warp", "blend", "scaled", "auto"])
 def test_fusing_copies_moves_each_template_like_a_single_plan(displacement):
     rng = np.random.default_rng(23)
     source, target, _ = _scene_points(rng)

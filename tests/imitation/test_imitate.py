@@ -11,6 +11,7 @@ from tpi_logs import Obstacle, Plan, Waypoint, imitate
 from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.imitation import imitate_batch
 from tpi_logs.imitation.adjust import spread_shift
+from tpi_logs.imitation.warp import rigid_beyond_start, rigid_beyond_start_batch
 
 SETTINGS = settings(max_examples=25, deadline=None)
 SHIFT_2D = np.array([10.0, -5.0])
@@ -476,6 +477,57 @@ def test_scaled_displacement_grows_the_shape_with_the_start_goal_distance(factor
     np.testing.assert_allclose(scaled.path[0], task[0], atol=1e-9)
     assert np.linalg.norm(scaled.path[-1] - task[1]) <= 2 * options["grid"]
     assert np.linalg.norm(scaled.mapped[-1] - task[1]) <= 1e-9
+
+
+def turned(angle: float) -> np.ndarray:
+    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+
+def test_rigid_beyond_start_tells_a_start_and_one_rigid_object_from_a_scene() -> None:
+    path, points = arch_case()  # the start, the goal and two more points of an object there
+    task = points @ turned(0.3).T + SHIFT_2D
+    task[0] = [-25.0, 3.0]  # the start moves on its own
+    assert rigid_beyond_start(path, points, task)
+    assert rigid_beyond_start(path[:, None], points, task)  # (p, m, d) alike
+    assert rigid_beyond_start(path, points[:2], task[:2])  # a start and a goal only
+    grown = task.copy()
+    grown[1:] = 1.001 * task[1:]  # the object grew: not rigid
+    assert not rigid_beyond_start(path, points, grown)
+    mirrored = task.copy()
+    mirrored[1:, 0] *= -1.0  # a reflection is no rigid motion
+    assert not rigid_beyond_start(path, points, mirrored)
+    assert not rigid_beyond_start(path[1:], points, task)  # no control point at the start
+    assert not rigid_beyond_start(path, points[:1], task[:1])  # nothing beyond the start
+    nan = task.copy()
+    nan[2, 0] = np.nan
+    assert not rigid_beyond_start(path, points, nan)
+    # the batch test is the single one, item by item, past each item's count
+    starts = np.stack([path[:1]] * 4)
+    sources = np.stack([points] * 4)
+    targets = np.stack([task, grown, mirrored, nan])
+    counts = np.array([4, 4, 4, 2])
+    np.testing.assert_array_equal(
+        rigid_beyond_start_batch(starts, sources, targets, counts), [True, False, False, True]
+    )
+
+
+def test_auto_displacement_scales_for_a_rigid_object_and_blends_for_a_scene() -> None:
+    path, points = arch_case()
+    options = dict(radius=0.05, grid=0.025)
+    rigid = points.copy()
+    rigid[0] = 3.0 * points[0]  # the start moves away, the object at the goal stays
+    scene = np.vstack([rigid, [[-20.0, 9.0], [-5.0, -8.0]]])  # and two scene points ...
+    source = np.vstack([points, [[-19.0, 8.0], [-6.0, -7.0]]])  # ... that moved apart
+    auto = imitate(path, points, rigid, **options)  # the default
+    np.testing.assert_allclose(
+        auto.mapped, imitate(path, points, rigid, displacement="scaled", **options).mapped
+    )
+    assert (
+        auto.mapped[:, 1].max()
+        > 1.3 * imitate(path, points, rigid, displacement="blend", **options).mapped[:, 1].max()
+    )  # the shape grows with the reach
+    blend = imitate(path, source, scene, displacement="blend", **options)
+    np.testing.assert_array_equal(imitate(path, source, scene, **options).mapped, blend.mapped)
 
 
 def test_neighbourhood_pairs_carry_the_stretch_around_the_waypoint_step_onto_it() -> None:

@@ -41,6 +41,7 @@ from tpi_logs.imitation.warp import (
     WarpBatch,
     blend_correction,
     fit_warps,
+    rigid_beyond_start,
     scaled_correction,
 )
 
@@ -67,6 +68,7 @@ class _Task:
     shifts: dict[int, np.ndarray] = field(default_factory=dict)  # spread: step -> (d,) shift
     wp_steps: dict[int, int] = field(default_factory=dict)  # spread: waypoint -> its step
     correction: np.ndarray | None = None  # blend: (p, m, d) added to the warped path
+    sized: bool | None = None  # "auto": whether it takes the size law (``_displacement``)
     anchors: dict[int, np.ndarray] = field(default_factory=dict)  # IPA: step -> (d,) target
 
 
@@ -269,7 +271,7 @@ def _solve(
     for i, t in enumerate(tasks):
         if t.start is not None:
             starts[i] = t.start.reshape(m, d)
-        if displacement == "blend" and t.correction is None and not t.shifts:
+        if _displacement(t, displacement) == "blend" and t.correction is None and not t.shifts:
             blend_of[i] = 1
             continue
         shift = _shift(t, lam, kernel, displacement)
@@ -340,11 +342,23 @@ def warps_of(out: fast.Solution, kernel: Kernel) -> WarpBatch:
     )
 
 
+def _displacement(task: _Task, displacement: str) -> str:
+    """The displacement model a task takes: ``"auto"`` is ``"scaled"`` where the control points
+    beyond the start moved as one rigid body (``warp.rigid_beyond_start``), else ``"blend"``;
+    decided once, on the task's own control points (before any IPA pair), and kept on the task."""
+    if displacement != "auto":
+        return displacement
+    if task.sized is None:
+        task.sized = rigid_beyond_start(task.path, task.source, task.target)
+    return "scaled" if task.sized else "blend"
+
+
 def _shift(task: _Task, lam: float, kernel: Kernel, displacement: str) -> np.ndarray | None:
     """What is added to a task's warped path (p, m, d): the ``"blend"`` or ``"scaled"``
     correction plus IPA's ``"spread"`` shift (None when neither applies). The correction is
     computed once, from the task's own control points (before any IPA pair), and kept on the
     task."""
+    displacement = _displacement(task, displacement)
     if displacement == "blend" and task.correction is None:
         warp = fit_warps(task.source[None], task.target[None], lam=lam, kernel=kernel)
         d = task.path.shape[-1]

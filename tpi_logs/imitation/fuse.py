@@ -53,7 +53,12 @@ from tpi_logs.choices import (
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.adjust import as_waypoints
 from tpi_logs.imitation.correspond import distinct_pairs
-from tpi_logs.imitation.warp import blend_correction, fit_warp, scaled_correction
+from tpi_logs.imitation.warp import (
+    blend_correction,
+    fit_warp,
+    rigid_beyond_start,
+    scaled_correction,
+)
 from tpi_logs.resample import resample
 
 if TYPE_CHECKING:
@@ -293,11 +298,14 @@ def imitate_fused(
     for n, (path, source, target) in enumerate(items):
         warp = fit_warp(source, target, lam=lam, kernel=kernel)
         mapped = warp.apply(path)
-        if displacement == "blend":
+        model = displacement
+        if model == "auto":
+            model = "scaled" if rigid_beyond_start(path, source, target) else "blend"
+        if model == "blend":
             mapped = mapped + np.swapaxes(
                 blend_correction(np.swapaxes(path, 0, -2), np.swapaxes(mapped, 0, -2)), 0, -2
             )
-        elif displacement == "scaled":
+        elif model == "scaled":
             one = path.ndim == 2
             three = path[:, None] if one else path
             shift = scaled_correction(three, source, target, lam, kernel)
@@ -327,6 +335,7 @@ def imitate_fused(
         waypoint_tolerance=waypoint_tolerance,
         lam=lam,
         kernel=kernel,
+        displacement="blend",  # the identity warp: no correction, as in every earlier plan
         adjust=adjust,
         radius=radius,
         grid=grid,

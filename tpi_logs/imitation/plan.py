@@ -41,7 +41,7 @@ def imitate(
     waypoint_tolerance: float | None = None,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
-    displacement: Displacement = "blend",
+    displacement: Displacement = "auto",
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,
@@ -68,18 +68,24 @@ def imitate(
         Thin-plate regulariser λ >= 0 (0 interpolates the control points).
     kernel : {"thin_plate_spline", "linear"}
         Radial kernel of the warp, r² log r or -r (``warp`` module).
-    displacement : {"blend", "warp", "scaled"}
-        "blend" (default) keeps the warp near the template's start-goal segment and farther out
-        blends the start's and goal's displacements along the path (``warp.blend_correction``,
+    displacement : {"auto", "blend", "warp", "scaled"}
+        "blend" keeps the warp near the template's start-goal segment and farther out blends
+        the start's and goal's displacements along the path (``warp.blend_correction``,
         computed once from the task's own control points; IPA's control pairs and shifts act on
         top of it); "warp" moves every path point by the warp (the paper); "scaled" is "blend"
         on the template first scaled about its goal by the square root of the change of the
         start-goal distance that the warp does not explain (``warp.scaled_correction``; the
-        shape grows with the reach, as recorded handwriting does). Chosen by measurement
-        (README, "Recorded demonstrations"): "blend" is closer to the human on the recorded
-        sets (worst ratio to DMP 3.01 → 1.05) and on the sample world's study (3-D mean MSD
-        14 965 → 9 374 mm², left 5 313 → 5 300 px²) than "warp"; "scaled" is closer still on
-        8 of the 12 recorded sets but worse on the sample world's cross-experiment cells.
+        shape grows with the reach, as recorded handwriting does); "auto" (default) is
+        "scaled" where the control points other than the start are the template's moved as
+        one rigid body (``warp.rigid_beyond_start``: a start and one object of known geometry,
+        which say nothing of how the space between them stretches) and "blend" everywhere
+        else (features found in a scene). Chosen by measurement (README, "Recorded
+        demonstrations"): "blend" is closer to the human than "warp" on the recorded sets
+        (worst ratio to DMP 3.01 → 1.05) and on the sample world's study (3-D mean MSD
+        14 965 → 9 374 mm², left 5 313 → 5 300 px²); on the recorded sets, whose tasks are a
+        start and a rigid object, "scaled" is closer still on 7 of the 12 sets (8 of them
+        within 0.85 of DMP's MSD against 7), while on the sample world's feature-matched
+        cells it is worse, and "auto" leaves those cells as "blend" plans them.
     adjust : {"spread", "pair", "neighbourhood"}
         How Iterative Plan Adjustment fixes an unmet constraint (``adjust`` module): "pair" is
         the paper's step, a new control pair (that step's template point → the target) for the
@@ -152,7 +158,7 @@ def imitate_batch(
     waypoint_tolerance: float | None = None,
     lam: float = 0.0,
     kernel: Kernel = "thin_plate_spline",
-    displacement: Displacement = "blend",
+    displacement: Displacement = "auto",
     adjust: Adjust = "pair",
     radius: float = 2.0,
     grid: float = 1.0,

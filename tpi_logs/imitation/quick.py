@@ -23,8 +23,9 @@ from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation import batch, fast
 from tpi_logs.imitation.cloud import box_half, check_cloud
 from tpi_logs.imitation.result import Plan, Solved
+from tpi_logs.imitation.warp import rigid_beyond_start, rigid_beyond_start_batch
 
-QUICK_DISPLACEMENTS = ("warp", "blend")  # "scaled" corrections are made in numpy (batch)
+QUICK_DISPLACEMENTS = ("warp", "blend", "auto")  # "scaled" corrections are made in numpy (batch)
 _MINUS_ONE, _ZERO, _ONE = (np.full(1, v, np.int64) for v in (-1, 0, 1))
 
 
@@ -55,6 +56,8 @@ def quick_plan(
             return None
     if not -m <= marker < m:
         return None
+    if displacement == "auto" and rigid_beyond_start(path3, src, dst):
+        return None  # the size law ("scaled") is made in numpy
     try:
         check_cloud(radius, grid, d)
     except InvalidArgumentError:
@@ -73,7 +76,7 @@ def quick_plan(
         kernel == "linear",
         radius,
         grid,
-        blend_of=_ONE if displacement == "blend" else _ZERO,
+        blend_of=_ONE if displacement != "warp" else _ZERO,
         template_of=_MINUS_ONE,
         taut=refine == "taut",
         compiled=ready(wait=relaxations > batch.TWIN_WORK),
@@ -185,6 +188,9 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
     padded = _pad_rows(flat, lengths_u, P)  # (distinct paths, P, m, d), item b's: path_of[b]
     src = _pad_rows(src_flat, counts_u, K, 0.0)[src_of]  # (B, K, d), rows past a count 0
     dst = _pad_rows(dst_flat, dst_counts_u, K, 0.0)[dst_of]
+    rigid = rigid_beyond_start_batch
+    if displacement == "auto" and rigid(padded[path_of, 0], src, dst, counts).any():
+        return None  # the size law ("scaled") is made in numpy, on the general path
     relaxations = int(lengths.sum()) * m * ((2 * box_half(radius, grid) + 1) ** d) ** 2
     # Items given the same template path and control point arrays (a study's row) share the
     # kernel's template work: numbered by the pair of distinct inputs, alive for this call.
@@ -229,7 +235,7 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
         kernel == "linear",
         radius,
         grid,
-        blend_of=np.full(B, displacement == "blend", np.int64),
+        blend_of=np.full(B, displacement != "warp", np.int64),
         path_of=path_of,
         template_of=template_of,
         taut=refine == "taut",

@@ -19,11 +19,13 @@ coplanar points in 3-D → affine (least squares in the plane, the normal mapped
 image plane with the mean in-plane scale). NaN or inf raises ``TpiError``.
 
 Beyond the spline, the displacement models of ``imitate(displacement=...)``: ``blend_correction``
-("blend") and ``scaled_correction`` ("scaled"), each what to add to the warped path.
+("blend") and ``scaled_correction`` ("scaled"), each what to add to the warped path, and
+``rigid_beyond_start``, the test of "auto" that picks one of them from the control points.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -457,4 +459,122 @@ def scaled_correction(
         u = _arc_fraction(xk)[:, None]
         y = y + (base[0, k] - y[0]) * ((1.0 + BLEND_RATE * u) * np.exp(-BLEND_RATE * u))
         out[:, k] = y - base[:, k]
+    return out
+
+
+RIGID_TOLERANCE = 1e-6  # relative residual up to which control points moved as one rigid body
+
+
+def rigid_beyond_start(path: np.ndarray, source: np.ndarray, target: np.ndarray) -> bool:
+    """Whether the task's control points tell nothing of the scene's size but the start's place.
+
+    ``path`` (p, d) or (p, m, d) is the template path, ``source`` and ``target`` (k, d) the
+    control points. True when at least one template control point is a marker's start (the
+    path's first point) and the others, at least one, are the template's moved by one rigid
+    motion (rotation and translation, reflections excluded): every residual of the best such
+    motion (Kabsch) within ``RIGID_TOLERANCE`` times their extent. Then the warp has only the
+    start and one rigid object, an object of known geometry such as a tracked or modelled one,
+    and nothing of how the space between them stretches, which is what ``displacement="auto"``
+    takes the size law of ``scaled_correction`` for; features found in images are not rigid to
+    that tolerance, and a scene of several objects moved apart is not rigid at all, so they keep
+    the warp's own evidence (the ``"blend"`` correction). ``rigid_beyond_start_batch`` is the
+    same test for a padded batch.
+    """
+    x = np.asarray(path, dtype=float)
+    src = np.asarray(source, dtype=float)
+    dst = np.asarray(target, dtype=float)
+    starts = x[0].reshape(1, -1, src.shape[1])
+    if len(src) >= 3 and _moved_apart(starts[0], src, dst):
+        return False  # the quick refusal of rigid_beyond_start_batch, on Python floats
+    counts = np.array([len(src)], np.int64)
+    return bool(rigid_beyond_start_batch(starts, src[None], dst[None], counts)[0])
+
+
+def _moved_apart(starts: np.ndarray, src: np.ndarray, dst: np.ndarray) -> bool:
+    """Whether the 2nd and 3rd control points (rows of ``src``, ``dst`` (k, d)), both off every
+    start (rows of ``starts``), changed their distance by more than a rigid motion within the
+    tolerance can (see ``rigid_beyond_start_batch``); False where that does not tell (or a value
+    is not finite). On Python floats: a single plan's test costs a few microseconds."""
+    d = src.shape[1]
+    s, t = src.ravel().tolist(), dst.ravel().tolist()
+    big = max(max(s), -min(s), max(t), -min(t))
+    if not math.isfinite(big):
+        return False
+    near = 1e-12 * max(1.0, big) * math.sqrt(d)  # every point the full test puts at a start
+    s1, s2 = s[d : 2 * d], s[2 * d : 3 * d]
+    for q in starts.tolist():
+        if math.dist(s1, q) <= near or math.dist(s2, q) <= near:
+            return False
+    change = abs(math.dist(t[d : 2 * d], t[2 * d : 3 * d]) - math.dist(s1, s2))
+    return change > 8 * math.sqrt(d) * RIGID_TOLERANCE * big
+
+
+def rigid_beyond_start_batch(
+    starts: np.ndarray, source: np.ndarray, target: np.ndarray, counts: np.ndarray
+) -> np.ndarray:
+    """``rigid_beyond_start`` of B items at once → (B,) bool.
+
+    ``starts`` (B, m, d) are the markers' first path points, ``source`` and ``target``
+    (B, K, d) the control points padded past ``counts`` (B,) with anything. Items whose second
+    and third control points are off the start and change their distance are refused first
+    (a study's row of feature-matched tasks costs a few element-wise passes over B).
+    """
+    src = np.asarray(source, dtype=float)
+    dst = np.asarray(target, dtype=float)
+    starts = np.asarray(starts, dtype=float)
+    counts = np.asarray(counts)
+    out = np.ones(len(src), bool)
+    if src.shape[1] >= 3:
+        # A rigid motion within the tolerance changes the distance of two control points off
+        # the start by at most 2 √d τ times the extent, which is at most twice the largest
+        # coordinate M: items whose 2nd and 3rd points change it by more than 8 √d τ M are out.
+        flat = len(src), -1  # padded rows too: a larger M only keeps more items in
+        big = np.maximum(np.abs(src.reshape(flat)).max(1), np.abs(dst.reshape(flat)).max(1))
+        tol = 1e-12 * np.maximum(1.0, big)  # as _rigid_beyond_start's test of the start
+        (s1, s2), (t1, t2) = src[:, 1:3].swapaxes(0, 1), dst[:, 1:3].swapaxes(0, 1)
+        off = (np.abs(s1[:, None] - starts).max(-1) > tol[:, None]).all(1)
+        off &= (np.abs(s2[:, None] - starts).max(-1) > tol[:, None]).all(1)
+        change = np.abs(np.linalg.norm(t1 - t2, axis=-1) - np.linalg.norm(s1 - s2, axis=-1))
+        bound = 8 * np.sqrt(src.shape[2]) * RIGID_TOLERANCE * big
+        out = ~(off & (counts >= 3) & (change > bound))  # NaN stays in, for the full test
+    if out.any():
+        c = np.flatnonzero(out)
+        out[c] = _rigid_beyond_start(starts[c], src[c], dst[c], counts[c])
+    return out
+
+
+def _rigid_beyond_start(starts, src, dst, counts) -> np.ndarray:
+    """``rigid_beyond_start_batch`` without the first refusal."""
+    K, d = src.shape[1:]
+    real = np.arange(K)[None, :] < counts[:, None]
+    finite = np.where(real, np.isfinite(src).all(-1) & np.isfinite(dst).all(-1), True).all(1)
+    finite &= np.isfinite(starts).all((1, 2))  # NaN or inf: never rigid (the planner refuses it)
+    keep = (real & finite[:, None])[..., None]  # padded rows may hold anything
+    src, dst = np.where(keep, src, 0.0), np.where(keep, dst, 0.0)
+    starts = np.where(finite[:, None, None], starts, np.inf)
+    size = np.abs(src).max((1, 2), initial=0.0)
+    tol = 1e-12 * np.maximum(1.0, size)
+    gap = np.abs(src[:, :, None, :] - starts[:, None]).max(-1)
+    at_start = real & finite[:, None] & (gap <= tol[:, None, None]).any(2)
+    rest = real & ~at_start
+    n = rest.sum(1)
+    out = at_start.any(1) & (n > 0)
+    w = rest[..., None]
+    safe = np.maximum(n, 1)[:, None]
+    a = np.where(w, src - ((src * w).sum(1) / safe)[:, None], 0.0)
+    b = np.where(w, dst - ((dst * w).sum(1) / safe)[:, None], 0.0)
+    extent = np.maximum(np.abs(a).max((1, 2)), np.abs(b).max((1, 2)))
+    extent = np.maximum(extent, 1e-300)
+    # a rigid motion keeps the spread about the centroid: a cheap screen before the SVD
+    spread_a, spread_b = (a * a).sum((1, 2)), (b * b).sum((1, 2))
+    out &= np.abs(spread_a - spread_b) <= 4 * K * d * RIGID_TOLERANCE * extent**2
+    if out.any():
+        c = np.flatnonzero(out)
+        u, _, vt = np.linalg.svd(a[c].transpose(0, 2, 1) @ b[c])
+        flip = np.ones((len(c), d))
+        sign = np.sign(np.linalg.det(u @ vt))
+        flip[:, -1] = np.where(sign == 0, 1.0, sign)
+        rotation = (u * flip[:, None, :]) @ vt  # a @ rotation ≈ b
+        residual = np.abs(a[c] @ rotation - b[c]).max((1, 2))
+        out[c] = residual <= RIGID_TOLERANCE * extent[c]
     return out
