@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import fcntl
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,7 +15,6 @@ import pytest
 from tests.conftest import SampleLogs
 from tests.foreign import SAMPLES, Source, sample_records
 from tpi_logs.evaluation.ground_truth import read_ground_truth
-from tpi_logs.ingest.run import INGESTED, ingest_paths
 from tpi_logs.logs.read import LogReader
 from tpi_logs.logs.write import LogWriter
 from tpi_logs.sample.record import write_log as write_sample_log
@@ -48,17 +49,23 @@ def rewrite(src: Path, dst: Path, fmt: str, transform: Transform) -> Path:
     return dst
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def demo() -> Source:
     """The committed sample demonstration (1, 1), decoded by mcap and rosbags for
     ``tests/foreign.py`` to rewrite."""
     return sample_records(SAMPLES / "exp1_subj01.mcap")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def task() -> Source:
     """Its task scene, decoded the same way."""
     return sample_records(SAMPLES / "task_exp1_subj01.mcap")
+
+
+@pytest.fixture(scope="session")
+def original(sample_logs: SampleLogs) -> Template:
+    """The template ingest makes of the committed sample_logs/exp1_subj01.mcap (``demo``)."""
+    return sample_logs.template(1, 1)
 
 
 @dataclass(frozen=True)
@@ -72,18 +79,26 @@ class Native:
 
 
 @pytest.fixture(scope="session")
-def native(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Native]:
+def native(sample_logs: SampleLogs) -> Callable[..., Native]:
     """``native(rate_hz=20.0, lens="plumb_bob", task=False)``: demonstration (1, 1) rendered
-    natively (cached per session)."""
-    folder = tmp_path_factory.mktemp("native")
+    natively, once per run: in the session's sample-logs folder that the pytest-xdist workers
+    share (written by one worker under a file lock, into a temporary name renamed into place),
+    decoded once per worker."""
+    folder = sample_logs.root / "native"
+    folder.mkdir(exist_ok=True)
     made: dict[tuple[float, str, bool], Native] = {}
 
     def render(rate_hz: float = 20.0, lens: str = "plumb_bob", task: bool = False) -> Native:
         key = (rate_hz, lens, task)
         if key not in made:
             path = folder / f"{'task_' if task else ''}exp1_subj01_{rate_hz:g}hz_{lens}.mcap"
-            demo = make_demonstration(1, 1, rate_hz=rate_hz, lens=lens)
-            write_sample_log(path, demo, "mcap", task=task)
+            with open(folder / f".{path.name}.lock", "w") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)  # another worker may be rendering it
+                if not path.exists():
+                    partial = folder / f".partial-{os.getpid()}-{path.name}"
+                    demo = make_demonstration(1, 1, rate_hz=rate_hz, lens=lens)
+                    write_sample_log(partial, demo, "mcap", task=task)
+                    partial.rename(path)
             made[key] = Native(path, sample_records(path))
         return made[key]
 
@@ -132,10 +147,8 @@ def accuracy(template: Template, truth_log: Path) -> Accuracy:
     )
 
 
-@pytest.fixture(scope="module")
-def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A real store holding the committed sample demonstration's template (for ``plan``)."""
-    path = tmp_path_factory.mktemp("store") / "templates.db"
-    (outcome,) = ingest_paths([SAMPLES / "exp1_subj01.mcap"], path)
-    assert outcome.status == INGESTED
-    return path
+@pytest.fixture(scope="session")
+def store(sample_logs: SampleLogs, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real store holding the committed sample demonstration's template (for ``plan``, which
+    only reads it), made once per worker from the session's template of (1, 1)."""
+    return sample_logs.store(tmp_path_factory.mktemp("store") / "templates.db", [(1, 1)])

@@ -85,15 +85,17 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
 def test_info_verdict_is_what_ingest_does(row: str, demo: Source, tmp_path: Path) -> None:
     name = log_name(row)
     path = CORPUS[row](demo, tmp_path / name)
-    prediction = predict(path)
+    try:
+        info = describe(path)  # predicts, unless discovery already failed
+        problem, prediction = info.problem, info.prediction
+    except LogError as exc:  # a log that does not even open: the CLI prints this one line
+        problem, prediction = exc.problem, None
+    if prediction is None:
+        prediction = predict(path)
     with TemplateStore(tmp_path / "store.db") as store:
         outcome = ingest_log(path, store)
     status = INGESTED if outcome.status == PRESENT else outcome.status
     assert (prediction.status, prediction.reason) == (status, outcome.reason), row
-    try:
-        problem = describe(path).problem
-    except LogError as exc:  # a log that does not even open: the CLI prints this one line
-        problem = exc.problem
     assert problem == outcome.reason if status == FAILED else problem == ""
     assert "\n" not in outcome.reason
     if status != FAILED:

@@ -47,11 +47,6 @@ from tpi_logs.template import CAMERAS, Template
 NO_INFO = {"left": None, "right": None}
 
 
-@pytest.fixture(scope="module")
-def original() -> Template:
-    return template_of(read_log(SAMPLES / "exp1_subj01.mcap"))[0]
-
-
 def ingest(log: Path, calibration=(), left=None, right=None) -> Template:
     config = config_from_options(None, left, right, "auto", calibration=calibration)
     return template_of(read_log(log, config))[0]

@@ -1,8 +1,8 @@
 """Time as real rigs record it: a lagging right camera, broken header stamps, 15-60 Hz cameras.
 
 Each log is a sample-world log rewritten by ``tests/foreign.py`` (mcap's writer, rosbags'
-messages). Ingest must give the template of the log it was rewritten from to 0.01 px (a 15, 30
-or 60 Hz camera: the sample world renders the motion natively at that rate first), and ``plan``
+messages). Ingest must give the template of the log it was rewritten from to 0.01 px (a 15 or
+60 Hz camera: the sample world renders the motion natively at that rate first), and ``plan``
 must take the task log rewritten the same way.
 """
 
@@ -21,16 +21,6 @@ from tpi_logs.planning.run import run_plan
 
 MS = 1_000_000
 STAMPS_NOTE = "header stamps unusable: frames timed by log time"
-
-
-@pytest.fixture(scope="module")
-def original(sample_logs):
-    return sample_logs.template(1, 1)  # of the committed sample_logs/exp1_subj01.mcap
-
-
-@pytest.fixture(scope="module")
-def store(sample_logs, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return sample_logs.store(tmp_path_factory.mktemp("store") / "templates.db", [(1, 1)])
 
 
 ROWS = {
@@ -88,7 +78,7 @@ def test_zero_stamps_with_a_dropped_frame_do_not_shift_the_pairs(demo, original,
     assert gap == 1
 
 
-@pytest.mark.parametrize("rate", [15, 30, 60])
+@pytest.mark.parametrize("rate", [15, 60])  # fewer frames than the sample's 20 Hz, and more
 def test_frame_rates_of_real_cameras(
     rate: int, native, sample_logs, original, store, tmp_path
 ) -> None:
@@ -96,7 +86,7 @@ def test_frame_rates_of_real_cameras(
     rewritten as a ZED records it: the native log's template to 0.01 px (measured 7e-15), its
     frame period measured and the pairing tolerance a fraction of it; the motion lasts as long
     as at 20 Hz, and the template is as near the ground truth as the 20 Hz sample's (median px
-    within 0.03: measured 0.087, 0.055, 0.053 px at 15, 30, 60 Hz against 0.069, with fewer or
+    within 0.03: measured 0.087 and 0.053 px at 15 and 60 Hz against 0.069, with fewer or
     more frames under the 0.15 s smoothing kernel)."""
     rendered = native(rate_hz=rate)
     expected = template_of(read_log(rendered.log))[0]
