@@ -20,9 +20,21 @@ from tpi_logs.logs.write import LogWriter
 from tpi_logs.sample.record import write_log as write_sample_log
 from tpi_logs.sample.world import make_demonstration
 from tpi_logs.template import CAMERAS, Template
+from tpi_logs.vision.markers import detect_markers
 from tpi_logs.vision.undistort import undistort_points
 
 Transform = Callable[[str, str, Any], list[tuple[str, str, Any]]]
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _marker_kernel() -> None:
+    """The compiled marker kernel, loaded once per worker before its first ingest test, so every
+    log is read with it (``vision.markers.kernel_pays``), as a process ingesting several logs
+    reads them, instead of by its numpy twin: the same positions bit for bit
+    (``tests/vision/test_blobs.py``; the twin's ingest in ``test_ingest.py``) at about 2.3x the
+    CPU per frame. On a cold numba cache the kernel is compiled here, once per run
+    (``compiled.compile_lock``: the other worker waits and loads it)."""
+    detect_markers(np.zeros((240, 320, 3), np.uint8))
 
 
 @pytest.fixture(scope="session")

@@ -28,7 +28,8 @@ def test_truncated_logs_fail_with_a_reason(
     data = logs[name].read_bytes()
     cut = tmp_path / logs[name].name
     cut.write_bytes(data[: int(len(data) * keep)])
-    assert "truncated" in failure(cut, tmp_path) or "corrupt" in failure(cut, tmp_path)
+    reason = failure(cut, tmp_path)
+    assert "truncated" in reason or "corrupt" in reason
     assert logs[name].read_bytes() == data  # inputs are never modified
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.conftest import SampleLogs
 from tpi_logs.evaluation.ground_truth import read_ground_truth as ground_truth
 from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, read_log, read_scene, template_of
 from tpi_logs.ingest.run import INGESTED, PRESENT, SKIPPED, ingest_log, ingest_paths
@@ -19,9 +20,13 @@ from tpi_logs.vision.undistort import undistort_points
 
 
 @pytest.fixture(scope="module")
-def templates(logs: dict[str, Path]) -> dict[str, Template]:
+def templates(logs: dict[str, Path], sample_logs: SampleLogs) -> dict[str, Template]:
+    """The templates of ``logs``; the two MCAP demonstrations' are the session's (read once per
+    worker from the same files)."""
     return {
-        k: template_of(read_log(logs[k]))[0] for k in ("mcap", "ros1", "ros2", "exp5", "exp5_raw")
+        "mcap": sample_logs.template(1, 1),
+        "exp5": sample_logs.template(5, 2),
+        **{k: template_of(read_log(logs[k]))[0] for k in ("ros1", "ros2", "exp5_raw")},
     }
 
 

@@ -42,6 +42,7 @@ from tpi_logs.ingest.run import INGESTED, ingest_paths
 from tpi_logs.logs import decode
 from tpi_logs.logs.read import LogReader
 from tpi_logs.planning.run import run_plan
+from tpi_logs.store import TemplateStore
 from tpi_logs.template import CAMERAS, Template
 
 NO_INFO = {"left": None, "right": None}
@@ -142,15 +143,17 @@ def test_a_640x480_rig_gives_the_template_scaled(demo, task, original, tmp_path)
     templates of the task's own camera, so the 640 task plans from the 640 template."""
     rig = replace(ZED, scale=2)
     log = build(tmp_path / "big.mcap", demo, rig)
-    template = ingest(log)
+    config = config_from_options(None, None, None, "auto")  # as ``ingest`` reads it
+    (outcome,) = ingest_paths([log], tmp_path / "big.db", config)
+    assert outcome.status == INGESTED
+    with TemplateStore(tmp_path / "big.db") as store:
+        template = store.get(outcome.id)  # the store's round trip is exact (test_ingest)
     assert template.scene.calibration.left.width == 640
     assert len(template.stamps) == len(original.stamps)
     assert deviation(template, original) <= 0.01
     for cam in CAMERAS:
         back = (template.paths[cam] - 0.5) / 2
         assert np.nanmax(np.abs(back - original.paths[cam])) <= 0.005
-    (outcome,) = ingest_paths([log], tmp_path / "big.db")
-    assert outcome.status == INGESTED
     task_log = build(tmp_path / "task.mcap", task, rig)
     done = run_plan(task_log, tmp_path / "big.db", out_path=tmp_path / "p.mcap")
     assert np.isfinite(done.plan.path_3d[:, -1]).all()
