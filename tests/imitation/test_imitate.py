@@ -511,6 +511,33 @@ def test_rigid_beyond_start_tells_a_start_and_one_rigid_object_from_a_scene() ->
     )
 
 
+@pytest.mark.parametrize("d", [2, 3])
+def test_rigid_beyond_start_single_and_batch_agree_around_the_tolerance(d: int) -> None:
+    rng = np.random.default_rng(90 + d)
+    starts, sources, targets, counts, single = [], [], [], [], []
+    for n in range(60):
+        k = int(rng.integers(2, 7))
+        path = rng.uniform(-50, 50, (10, d))
+        src = np.vstack([path[0], rng.uniform(-50, 50, (k - 1, d))])
+        q, _ = np.linalg.qr(rng.normal(size=(d, d)))
+        q *= np.sign(np.linalg.det(q))  # a rotation
+        dst = src @ q.T + rng.uniform(-20, 20, d)
+        dst[0] = rng.uniform(-50, 50, d)
+        scale = np.abs(dst[1:] - dst[1:].mean(0)).max() if k > 2 else 1.0
+        dst[1:] += rng.normal(size=(k - 1, d)) * scale * [0.0, 1e-8, 1e-5][n % 3]
+        if n % 7 == 0:
+            dst[1:, 0] *= -1  # a reflection
+        single.append(rigid_beyond_start(path, src, dst))
+        starts.append(path[:1])
+        sources.append(np.vstack([src, np.full((7 - k, d), np.nan)]))
+        targets.append(np.vstack([dst, np.full((7 - k, d), np.nan)]))
+        counts.append(k)
+    batch = rigid_beyond_start_batch(np.stack(starts), np.stack(sources), np.stack(targets),
+                                     np.array(counts))  # fmt: skip
+    np.testing.assert_array_equal(batch, single)
+    assert 10 < sum(single) < 50  # both outcomes are tested
+
+
 def test_auto_displacement_scales_for_a_rigid_object_and_blends_for_a_scene() -> None:
     path, points = arch_case()
     options = dict(radius=0.05, grid=0.025)

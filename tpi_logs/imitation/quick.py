@@ -57,7 +57,12 @@ def quick_plan(
     if not -m <= marker < m:
         return None
     if displacement == "auto" and rigid_beyond_start(path3, src, dst):
-        return None  # the size law ("scaled") is made in numpy
+        # the size law ("scaled") is made in numpy, on the general path, decided here once
+        return batch.plan_batch(
+            [path], [src], [dst], starts=[start], lam=lam, kernel=kernel,
+            displacement="scaled", adjust=adjust, radius=radius, grid=grid, route=route,
+            refine=refine, max_iterations=max_iterations, marker=marker,
+        )[0]  # fmt: skip
     try:
         check_cloud(radius, grid, d)
     except InvalidArgumentError:

@@ -442,9 +442,8 @@ def scaled_correction(
         if p < 2 or length == 0:
             continue
         h = 1e-4 * length
-        jac = np.stack(
-            [(warp.apply(g + h * e) - warp.apply(g - h * e)) / (2 * h) for e in np.eye(d)], 1
-        )
+        probes = warp.apply(g + h * np.vstack([np.eye(d), -np.eye(d)]))  # g ± h e_i
+        jac = ((probes[:d] - probes[d:]) / (2 * h)).T  # central differences, columns ∂f/∂x_i
         predicted = float(np.linalg.norm(jac @ chord))
         reached = float(np.linalg.norm(base[0, k] - base[-1, k]))
         if predicted <= 0 or reached <= 0:
@@ -486,8 +485,25 @@ def rigid_beyond_start(path: np.ndarray, source: np.ndarray, target: np.ndarray)
     starts = x[0].reshape(1, -1, src.shape[1])
     if len(src) >= 3 and _moved_apart(starts[0], src, dst):
         return False  # the quick refusal of rigid_beyond_start_batch, on Python floats
-    counts = np.array([len(src)], np.int64)
-    return bool(rigid_beyond_start_batch(starts, src[None], dst[None], counts)[0])
+    if not (np.isfinite(src).all() and np.isfinite(dst).all() and np.isfinite(starts).all()):
+        return False
+    return _rigid_one(starts[0], src, dst)
+
+
+def _rigid_one(starts: np.ndarray, src: np.ndarray, dst: np.ndarray) -> bool:
+    """``_rigid_beyond_start`` of one item with finite values: starts (m, d), points (k, d)."""
+    tol = 1e-12 * max(1.0, float(np.abs(src).max(initial=0.0)))
+    at_start = (np.abs(src[:, None, :] - starts[None]).max(-1) <= tol).any(1)
+    if not at_start.any() or at_start.all():
+        return False
+    a, b = src[~at_start], dst[~at_start]
+    a = a - a.mean(0)
+    b = b - b.mean(0)
+    extent = max(float(np.abs(a).max()), float(np.abs(b).max()), 1e-300)
+    u, _, vt = np.linalg.svd(a.T @ b)
+    if np.linalg.det(u @ vt) < 0:
+        u[:, -1] = -u[:, -1]
+    return float(np.abs(a @ (u @ vt) - b).max()) <= RIGID_TOLERANCE * extent
 
 
 def _moved_apart(starts: np.ndarray, src: np.ndarray, dst: np.ndarray) -> bool:
