@@ -275,7 +275,9 @@ def imitate_fused(
     ``task_points``, or ``(template_path, template_points, task_points)`` triples of their own.
 
     Each path is warped to the task by its own thin-plate spline (``lam``, ``kernel``,
-    ``displacement`` as in ``imitate``), the
+    ``displacement`` as in ``imitate``, but by default ``"blend"``: on the recorded sets the
+    size law of ``"scaled"``/``"auto"`` takes the fused plan on 3D_Cshape_bottom from 0.80 to
+    0.86 of ProMP's MSD, README "Recorded demonstrations"), the
     warped paths are fused (``fuse_paths`` with ``align``, default ``"dtw"``; ``weights``,
     default equal, times ``bending_weights`` when ``bending``; with ``conditioned``, the
     default, the fused path is first conditioned on the waypoints by the templates' spread,
