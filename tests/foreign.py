@@ -189,14 +189,15 @@ STEREO = Rig(
 # -- pixels ----------------------------------------------------------------------------------
 
 
+_FROM_RGB = {"bgr8": cv2.COLOR_RGB2BGR, "rgba8": cv2.COLOR_RGB2RGBA, "bgra8": cv2.COLOR_RGB2BGRA}
+
+
 def encode(rgb: np.ndarray, encoding: str) -> tuple[np.ndarray, str]:
     """``(pixel array as the message holds it, Image encoding)`` of an RGB uint8 image."""
-    if encoding in ("rgb8", "bgr8", "rgba8", "bgra8"):
-        order = rgb if encoding.startswith("rgb") else rgb[..., ::-1]
-        if len(encoding) == 5:  # with alpha
-            alpha = np.full((*rgb.shape[:2], 1), 255, np.uint8)
-            order = np.concatenate([order, alpha], axis=2)
-        return np.ascontiguousarray(order), encoding
+    if encoding == "rgb8":
+        return np.ascontiguousarray(rgb), encoding
+    if encoding in _FROM_RGB:  # channels reordered, alpha 255: OpenCV's one pass over the frame
+        return cv2.cvtColor(rgb, _FROM_RGB[encoding]), encoding
     if encoding in ("rgb16", "bgr16"):
         order = rgb if encoding.startswith("rgb") else rgb[..., ::-1]
         return np.ascontiguousarray(order.astype("<u2") * 257), encoding
