@@ -153,15 +153,20 @@ def digest(path: Path) -> str:
     return h.hexdigest()
 
 
+TASK_S = 0.5
+"""Seconds of the task scenes written here: 10 frames, every one rendered, noised and encoded
+as in a full log (the properties below hold frame by frame)."""
+
+
 @pytest.mark.parametrize("fmt", list(LogFormat))
 def test_same_seed_identical_bytes(tmp_path: Path, fmt: LogFormat) -> None:
-    task = make_demonstration(2, 3)
-    a = write_log(tmp_path / "a" / log_name(2, 3, fmt, task=True), task, fmt, task=True)
-    b = write_log(tmp_path / "b" / log_name(2, 3, fmt, task=True), task, fmt, task=True)
+    task = make_demonstration(2, 3).task(seconds=TASK_S)
+    a = write_log(tmp_path / "a" / log_name(2, 3, fmt, task=True), task, fmt)
+    b = write_log(tmp_path / "b" / log_name(2, 3, fmt, task=True), task, fmt)
     assert digest(a) == digest(b)
     if fmt is LogFormat.ROS1:  # and another seed is another log
-        other = make_demonstration(2, 3, seed=1)
-        assert digest(write_log(tmp_path / "c" / a.name, other, fmt, task=True)) != digest(a)
+        other = make_demonstration(2, 3, seed=1).task(seconds=TASK_S)
+        assert digest(write_log(tmp_path / "c" / a.name, other, fmt)) != digest(a)
 
 
 def test_committed_samples_regenerate_bit_for_bit(tmp_path: Path) -> None:
@@ -217,9 +222,9 @@ def test_command_writes_demonstrations_and_tasks(tmp_path: Path) -> None:
 
 
 def test_raw_images_are_the_rendered_frames(tmp_path: Path) -> None:
-    demo = make_demonstration(3, 5)
-    path = write_log(tmp_path / "raw.mcap", demo, "mcap", task=True, compressed=False)
+    task = make_demonstration(3, 5).task(seconds=TASK_S)
+    path = write_log(tmp_path / "raw.mcap", task, "mcap", compressed=False)
     frames = [m for t, _, m in canonical(with_mcap(path)) if t == "/stereo/right/image_raw"]
-    assert len(frames) == 20 and frames[0]["encoding"] == "rgb8"
+    assert len(frames) == 10 and frames[0]["encoding"] == "rgb8"
     image = np.array(frames[3]["data"], np.uint8).reshape(240, 320, 3)
-    assert np.array_equal(image, render(demo.task(), 3, "right")[0])
+    assert np.array_equal(image, render(task, 3, "right")[0])
