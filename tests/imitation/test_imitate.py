@@ -490,6 +490,9 @@ def test_rigid_beyond_start_tells_a_start_and_one_rigid_object_from_a_scene() ->
     assert rigid_beyond_start(path, points, task)
     assert rigid_beyond_start(path[:, None], points, task)  # (p, m, d) alike
     assert rigid_beyond_start(path, points[:2], task[:2])  # a start and a goal only
+    whole = points @ turned(0.3).T + SHIFT_2D  # the start moved with the object: ρ = 1
+    assert not rigid_beyond_start(path, points, whole)
+    assert not rigid_beyond_start(path, points, points)
     grown = task.copy()
     grown[1:] = 1.001 * task[1:]  # the object grew: not rigid
     assert not rigid_beyond_start(path, points, grown)
@@ -522,7 +525,8 @@ def test_rigid_beyond_start_single_and_batch_agree_around_the_tolerance(d: int) 
         q, _ = np.linalg.qr(rng.normal(size=(d, d)))
         q *= np.sign(np.linalg.det(q))  # a rotation
         dst = src @ q.T + rng.uniform(-20, 20, d)
-        dst[0] = rng.uniform(-50, 50, d)
+        if n % 5:  # else the start moves with the rest: the whole scene moved rigidly
+            dst[0] = rng.uniform(-50, 50, d)
         scale = np.abs(dst[1:] - dst[1:].mean(0)).max() if k > 2 else 1.0
         dst[1:] += rng.normal(size=(k - 1, d)) * scale * [0.0, 1e-8, 1e-5][n % 3]
         if n % 7 == 0:

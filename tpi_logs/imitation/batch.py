@@ -42,6 +42,7 @@ from tpi_logs.imitation.warp import (
     blend_correction,
     fit_warps,
     rigid_beyond_start,
+    rigid_beyond_start_batch,
     scaled_correction,
 )
 
@@ -256,6 +257,8 @@ def _solve(
     padded = _pad(tasks)
     paths, lengths = padded[0], padded[1]
     m, d = paths.shape[2:]
+    if displacement == "auto":
+        _decide_sized(tasks, padded)
     numpy = (tasks, results, padded, lam, kernel, radius, grid, method, displacement)
     if not (core and FAST and method == "dp" and np.isfinite(lam) and lam >= 0) or numpy_only():
         return _solve_numpy(*numpy)
@@ -340,6 +343,17 @@ def warps_of(out: fast.Solution, kernel: Kernel) -> WarpBatch:
         [()] * n,
         kernel,
     )
+
+
+def _decide_sized(tasks: list[_Task], padded: tuple[np.ndarray, ...]) -> None:
+    """``_displacement``'s decision for every task of a padded batch not yet decided, at once
+    (``warp.rigid_beyond_start_batch``, the single test's result item by item)."""
+    todo = [i for i, t in enumerate(tasks) if t.sized is None]
+    if todo:
+        paths, _, src, dst, counts = padded
+        sized = rigid_beyond_start_batch(paths[todo, 0], src[todo], dst[todo], counts[todo])
+        for i, one in zip(todo, sized.tolist(), strict=True):
+            tasks[i].sized = one
 
 
 def _displacement(task: _Task, displacement: str) -> str:

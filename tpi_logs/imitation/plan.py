@@ -77,15 +77,16 @@ def imitate(
         start-goal distance that the warp does not explain (``warp.scaled_correction``; the
         shape grows with the reach, as recorded handwriting does); "auto" (default) is
         "scaled" where the control points other than the start are the template's moved as
-        one rigid body (``warp.rigid_beyond_start``: a start and one object of known geometry,
-        which say nothing of how the space between them stretches) and "blend" everywhere
-        else (features found in a scene). Chosen by measurement (README, "Recorded
-        demonstrations"): "blend" is closer to the human than "warp" on the recorded sets
-        (worst ratio to DMP 3.01 → 1.05) and on the sample world's study (3-D mean MSD
-        14 965 → 9 374 mm², left 5 313 → 5 300 px²); on the recorded sets, whose tasks are a
-        start and a rigid object, "scaled" is closer still on 7 of the 12 sets (8 of them
-        within 0.85 of DMP's MSD against 7), while on the sample world's feature-matched
-        cells it is worse, and "auto" leaves those cells as "blend" plans them.
+        one rigid body and the start is not (``warp.rigid_beyond_start``: a start and one
+        object of known geometry, which say nothing of how the space between them
+        stretches) and "blend" everywhere else (features found in a scene). Chosen by
+        measurement (README, "Recorded demonstrations"): "blend" is closer to the human than
+        "warp" on the recorded sets (worst ratio to DMP 3.01 → 1.05) and on the sample
+        world's study (3-D mean MSD 14 965 → 9 374 mm², left 5 313 → 5 300 px²); on the
+        recorded sets, whose tasks are a start and a rigid object, "scaled" is closer still
+        on 7 of the 12 sets (8 of them within 0.85 of DMP's MSD against 7), while on the
+        sample world's feature-matched cells it is worse, and "auto" plans those cells as
+        "blend" does.
     adjust : {"spread", "pair", "neighbourhood"}
         How Iterative Plan Adjustment fixes an unmet constraint (``adjust`` module): "pair" is
         the paper's step, a new control pair (that step's template point → the target) for the

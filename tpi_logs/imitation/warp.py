@@ -471,7 +471,9 @@ def rigid_beyond_start(path: np.ndarray, source: np.ndarray, target: np.ndarray)
     control points. True when at least one template control point is a marker's start (the
     path's first point) and the others, at least one, are the template's moved by one rigid
     motion (rotation and translation, reflections excluded): every residual of the best such
-    motion (Kabsch) within ``RIGID_TOLERANCE`` times their extent. Then the warp has only the
+    motion (Kabsch) within ``RIGID_TOLERANCE`` times their extent, while the start pairs are
+    not all carried by that motion (then the whole scene moved rigidly, the warp is that
+    motion, the size ratio ρ is 1 and ``"scaled"`` is ``"blend"``). Then the warp has only the
     start and one rigid object, an object of known geometry such as a tracked or modelled one,
     and nothing of how the space between them stretches, which is what ``displacement="auto"``
     takes the size law of ``scaled_correction`` for; features found in images are not rigid to
@@ -503,7 +505,14 @@ def _rigid_one(starts: np.ndarray, src: np.ndarray, dst: np.ndarray) -> bool:
     u, _, vt = np.linalg.svd(a.T @ b)
     if np.linalg.det(u @ vt) < 0:
         u[:, -1] = -u[:, -1]
-    return float(np.abs(a @ (u @ vt) - b).max()) <= RIGID_TOLERANCE * extent
+    rotation = u @ vt
+    if float(np.abs(a @ rotation - b).max()) > RIGID_TOLERANCE * extent:
+        return False
+    ca, cb = src[~at_start].mean(0), dst[~at_start].mean(0)
+    first = src[at_start] - ca  # the start pairs carried by the same motion: the whole
+    off = np.abs(first @ rotation + cb - dst[at_start]).max(1)  # scene moved rigidly
+    reach = np.maximum(np.abs(first).max(1), extent)
+    return not bool((off <= RIGID_TOLERANCE * reach).all())
 
 
 def _moved_apart(starts: np.ndarray, src: np.ndarray, dst: np.ndarray) -> bool:
@@ -593,4 +602,12 @@ def _rigid_beyond_start(starts, src, dst, counts) -> np.ndarray:
         rotation = (u * flip[:, None, :]) @ vt  # a @ rotation ≈ b
         residual = np.abs(a[c] @ rotation - b[c]).max((1, 2))
         out[c] = residual <= RIGID_TOLERANCE * extent[c]
+        # the start pairs carried by the same motion: the whole scene moved rigidly
+        ca = ((src[c] * w[c]).sum(1) / safe[c])[:, None]
+        cb = ((dst[c] * w[c]).sum(1) / safe[c])[:, None]
+        moved = (src[c] - ca) @ rotation + cb
+        off = np.abs(moved - dst[c]).max(-1)  # (len(c), K)
+        reach = np.maximum(np.abs(src[c] - ca).max(-1), extent[c][:, None])
+        carried = np.where(at_start[c], off <= RIGID_TOLERANCE * reach, True).all(1)
+        out[c] &= ~carried
     return out
