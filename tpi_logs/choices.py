@@ -58,7 +58,8 @@ template's start-goal segment and, beyond it, by the start's and goal's displace
 along the path's arc length (``warp.blend_correction``); as "blend" with the template's shape
 first scaled about its goal by the task's change of the start-goal distance
 (``warp.scaled_correction``); or "scaled" where the control points beyond the start moved as one
-rigid body without the start (``warp.rigid_beyond_start``) and "blend" elsewhere."""
+rigid body without the start (``warp.rigid_beyond_start``; with waypoints, anchored at them:
+``warp.anchored_correction``) and "blend" elsewhere."""
 DISPLACEMENTS: tuple[Displacement, ...] = get_args(Displacement)
 
 Align = Literal["time", "arc", "dtw"]

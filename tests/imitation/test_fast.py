@@ -541,8 +541,9 @@ def test_auto_batches_of_rigid_and_feature_tasks_equal_the_numpy_path_and_their_
     monkeypatch, d: int
 ) -> None:
     """``displacement="auto"``: in one batch, items whose control points beyond the start moved
-    rigidly are planned as "scaled" and the others as "blend", on the compiled core as on the
-    numpy path (its oracle), with and without a waypoint."""
+    rigidly are planned as "scaled" (with a waypoint: anchored at it) and the others as
+    "blend", on the compiled core as on the numpy path (its oracle), with and without a
+    waypoint."""
     rng = np.random.default_rng(70 + d)
     unit = 1.0 if d == 2 else 1e-3
     items = []
@@ -566,6 +567,10 @@ def test_auto_batches_of_rigid_and_feature_tasks_equal_the_numpy_path_and_their_
             assert_same(x, y)
         scaled, blend = run("scaled"), run("blend")
         for n, plan in enumerate(quick):
+            if n % 2 and waypoints is not None:  # anchored: through the waypoint, not "scaled"
+                assert plan.waypoints_met.all()
+                assert not np.allclose(plan.mapped, scaled[n].mapped)
+                continue
             model = scaled[n] if n % 2 else blend[n]
             np.testing.assert_allclose(plan.mapped, model.mapped, rtol=0, atol=1e-9)
             np.testing.assert_allclose(plan.path, model.path, rtol=0, atol=1e-9)

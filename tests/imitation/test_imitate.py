@@ -561,6 +561,32 @@ def test_auto_displacement_scales_for_a_rigid_object_and_blends_for_a_scene() ->
     np.testing.assert_array_equal(imitate(path, source, scene, **options).mapped, blend.mapped)
 
 
+def test_auto_anchors_a_rigid_object_task_at_its_waypoint() -> None:
+    # a start moved on its own, a rigid object at the goal and a waypoint above the arch: the
+    # template is cut at its step nearest the waypoint and each piece moved from its ends (the
+    # task's start or the waypoint, the waypoint or the goal) as a DMP moves a start and goal
+    path, points = arch_case()
+    task = points.copy()
+    task[0] = points[0] + [-1.0, 0.5]
+    waypoint = np.array([-5.0, 5.5])
+    options = dict(radius=0.05, grid=0.025, waypoints=waypoint[None], waypoint_tolerance=0.1)
+    plan = imitate(path, points, task, **options)
+    assert plan.converged and plan.waypoints_met.all()
+    step = int(np.argmin(np.linalg.norm(plan.mapped - waypoint, axis=1)))
+    assert abs(step - 100) <= 10  # the arch's top, where the waypoint is
+    if plan.ipa_iterations == 0:  # the warped path passes through the waypoint itself
+        np.testing.assert_allclose(plan.mapped[step], waypoint, atol=1e-9)
+    np.testing.assert_allclose(plan.mapped[0], task[0], atol=1e-9)
+    np.testing.assert_allclose(plan.mapped[-1], task[1], atol=1e-9)
+    # each piece is the template's translated and scaled: the far half keeps its shape
+    far = plan.mapped[step:] - plan.mapped[-1]
+    ref = path[step:] - path[-1]
+    scale = np.linalg.norm(waypoint - task[1]) / np.linalg.norm(path[step] - path[-1])
+    np.testing.assert_allclose(far[-20:], np.sqrt(scale) * ref[-20:], atol=0.05)
+    scaled = imitate(path, points, task, displacement="scaled", **options)
+    assert not np.allclose(scaled.mapped, plan.mapped)
+
+
 def test_neighbourhood_pairs_carry_the_stretch_around_the_waypoint_step_onto_it() -> None:
     # one waypoint 15 px off a straight reach of 101 steps: "pair" pins the nearest step l to
     # it, "neighbourhood" also pins l ± 3 (3% of the steps) moved by the same offset, so the

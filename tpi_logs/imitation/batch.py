@@ -39,6 +39,7 @@ from tpi_logs.imitation.result import Plan, Solved
 from tpi_logs.imitation.route import route, taut
 from tpi_logs.imitation.warp import (
     WarpBatch,
+    anchored_correction,
     blend_correction,
     fit_warps,
     rigid_beyond_start,
@@ -70,6 +71,7 @@ class _Task:
     wp_steps: dict[int, int] = field(default_factory=dict)  # spread: waypoint -> its step
     correction: np.ndarray | None = None  # blend: (p, m, d) added to the warped path
     sized: bool | None = None  # "auto": whether it takes the size law (``_displacement``)
+    marker: int = -1  # the marker the constraints act on
     anchors: dict[int, np.ndarray] = field(default_factory=dict)  # IPA: step -> (d,) target
 
 
@@ -100,6 +102,8 @@ def plan_batch(
     m, d = tasks[0].path.shape[1:]
     if not -m <= marker < m:
         raise InvalidArgumentError(f"imitate: marker {marker} out of range for {m} marker(s)")
+    for task in tasks:
+        task.marker = marker
     check_choice("kernel", kernel, KERNELS)
     check_choice("adjust", adjust, ADJUSTS)
     check_choice("displacement", displacement, DISPLACEMENTS)
@@ -358,13 +362,16 @@ def _decide_sized(tasks: list[_Task], padded: tuple[np.ndarray, ...]) -> None:
 
 def _displacement(task: _Task, displacement: str) -> str:
     """The displacement model a task takes: ``"auto"`` is ``"scaled"`` where the control points
-    beyond the start moved as one rigid body (``warp.rigid_beyond_start``), else ``"blend"``;
+    beyond the start moved as one rigid body (``warp.rigid_beyond_start``), ``"anchored"``
+    (``warp.anchored_correction``) there when the task has waypoints, else ``"blend"``;
     decided once, on the task's own control points (before any IPA pair), and kept on the task."""
     if displacement != "auto":
         return displacement
     if task.sized is None:
         task.sized = rigid_beyond_start(task.path, task.source, task.target)
-    return "scaled" if task.sized else "blend"
+    if not task.sized:
+        return "blend"
+    return "anchored" if task.waypoints else "scaled"
 
 
 def _shift(task: _Task, lam: float, kernel: Kernel, displacement: str) -> np.ndarray | None:
@@ -381,6 +388,11 @@ def _shift(task: _Task, lam: float, kernel: Kernel, displacement: str) -> np.nda
         task.correction = per_marker.swapaxes(0, 1)
     elif displacement == "scaled" and task.correction is None:
         task.correction = scaled_correction(task.path, task.source, task.target, lam, kernel)
+    elif displacement == "anchored" and task.correction is None:
+        task.correction = anchored_correction(
+            task.path, task.source, task.target, [w.position for w in task.waypoints],
+            task.marker, lam, kernel,
+        )  # fmt: skip
     shift = task.correction if displacement != "warp" else None
     if task.shifts:
         spread = spread_shift(len(task.path), task.shifts)[:, None]  # every marker alike

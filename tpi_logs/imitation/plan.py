@@ -79,7 +79,9 @@ def imitate(
         "scaled" where the control points other than the start are the template's moved as
         one rigid body and the start is not (``warp.rigid_beyond_start``: a start and one
         object of known geometry, which say nothing of how the space between them
-        stretches) and "blend" everywhere else (features found in a scene). Chosen by
+        stretches; with waypoints the template is cut at them and each piece moved from its
+        ends, ``warp.anchored_correction``) and "blend" everywhere else (features found in a
+        scene). Chosen by
         measurement (README, "Recorded demonstrations"): "blend" is closer to the human than
         "warp" on the recorded sets (worst ratio to DMP 3.01 → 1.05) and on the sample
         world's study (3-D mean MSD 14 965 → 9 374 mm², left 5 313 → 5 300 px²); on the

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -458,6 +459,70 @@ def scaled_correction(
         u = _arc_fraction(xk)[:, None]
         y = y + (base[0, k] - y[0]) * ((1.0 + BLEND_RATE * u) * np.exp(-BLEND_RATE * u))
         out[:, k] = y - base[:, k]
+    return out
+
+
+def anchored_correction(
+    path: np.ndarray,
+    source: np.ndarray,
+    target: np.ndarray,
+    waypoints: list[np.ndarray],
+    marker: int,
+    lam: float,
+    kernel: Kernel,
+) -> np.ndarray:
+    """What to add to the warped path where ``"auto"`` anchors a rigid-object task at its
+    waypoints, (p, m, d); the other markers take ``scaled_correction``'s.
+
+    For marker ``marker`` with s, g its template path's ends and f the warp: each waypoint w is
+    given the step l nearest it on the template moved as a DMP moves a start and goal, x + Δg +
+    (Δs - Δg) (1 + ω u) e^(-ω u) (Δs = f(s) - s, Δg = f(g) - g, u the arc-length fraction, ω =
+    ``BLEND_RATE``, the spring shifted and scaled to end at 0 for u = 1), and the template is
+    cut at those steps. Each piece, from its task end a (f(s) or a waypoint) to b (a waypoint or
+    f(g)), is scaled about its far end by (|b - a| / |x_b - x_a|)^α (α = ``SIZE_EXPONENT``),
+    translated onto b and given a's offset dying out by that spring over the piece's own
+    arc-length fraction, so that it runs from a to b exactly: between known points
+    of the task path and with no scene between them, each piece moves as a start and a goal
+    move the whole path under ``"scaled"``, without the spline's interpolation. Waypoints
+    nearest the first or last step, or a step another waypoint took first, are left to IPA.
+    """
+    x = np.asarray(path, dtype=float)
+    src = np.asarray(source, dtype=float)
+    dst = np.asarray(target, dtype=float)
+    out = scaled_correction(x, src, dst, lam, kernel)
+    p = len(x)
+    k = marker % x.shape[1]
+    base = fit_warp(src, dst, lam, kernel=kernel).apply(x[:, k])
+    xk = x[:, k]
+    start, goal = base[0], base[-1]
+
+    end = (1.0 + BLEND_RATE) * np.exp(-BLEND_RATE)
+
+    def spring(u: np.ndarray) -> np.ndarray:  # 1 at u = 0, 0 at u = 1
+        return (((1.0 + BLEND_RATE * u) * np.exp(-BLEND_RATE * u) - end) / (1.0 - end))[:, None]
+
+    moved = xk + (goal - xk[-1]) + ((start - xk[0]) - (goal - xk[-1])) * spring(_arc_fraction(xk))
+    steps: dict[int, np.ndarray] = {}
+    for w in waypoints:
+        w = np.asarray(w, dtype=float)
+        step = int(np.argmin(((moved - w) ** 2).sum(1)))
+        if 0 < step < p - 1 and step not in steps:
+            steps[step] = w
+    if not steps:
+        return out
+    knots = [0, *sorted(steps), p - 1]
+    ends = [start, *(steps[step] for step in sorted(steps)), goal]
+    y = np.empty_like(xk)
+    for (i, j), (a, b) in zip(pairwise(knots), pairwise(ends), strict=True):
+        piece = xk[i : j + 1]
+        chord = float(np.linalg.norm(piece[-1] - piece[0]))
+        reach = float(np.linalg.norm(b - a))
+        if chord > 0 and reach > 0:
+            piece = piece[-1] + (reach / chord) ** SIZE_EXPONENT * (piece - piece[-1])
+        y[i : j + 1] = piece + (b - piece[-1]) + ((a - piece[0]) - (b - piece[-1])) * spring(
+            _arc_fraction(piece)
+        )
+    out[:, k] = y - base
     return out
 
 
