@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import fcntl
+import functools
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -15,6 +16,7 @@ import pytest
 from tests.conftest import SampleLogs
 from tests.foreign import SAMPLES, Source, sample_records
 from tpi_logs.evaluation.ground_truth import read_ground_truth
+from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.logs.read import LogReader
 from tpi_logs.logs.write import LogWriter
 from tpi_logs.sample.record import write_log as write_sample_log
@@ -88,6 +90,11 @@ class Native:
 
     log: Path
     source: Source
+
+    @functools.cached_property
+    def template(self) -> Template:
+        """The template ingest makes of the native log (read once per worker)."""
+        return template_of(read_log(self.log))[0]
 
 
 @pytest.fixture(scope="session")

@@ -96,7 +96,9 @@ def test_every_format_gives_the_same_paths(templates: dict[str, Template]) -> No
     assert hashes["mcap"] == hashes["ros2"] == hashes["ros1"]
 
 
-def test_store_round_trip_and_idempotency(logs: dict[str, Path], tmp_path: Path) -> None:
+def test_store_round_trip_and_idempotency(
+    logs: dict[str, Path], templates: dict[str, Template], tmp_path: Path
+) -> None:
     store_path = tmp_path / "templates.sqlite"
     first = ingest_paths([logs["exp5"], logs["mcap"]], store_path)
     assert [o.status for o in first] == [INGESTED, INGESTED]
@@ -109,7 +111,7 @@ def test_store_round_trip_and_idempotency(logs: dict[str, Path], tmp_path: Path)
     with TemplateStore(store_path) as store:
         assert len(store) == 2
         stored = store.get(ids[logs["exp5"].name])
-    fresh, _ = template_of(read_log(logs["exp5"]))
+    fresh = templates["exp5"]  # template_of(read_log(logs["exp5"])), read once per worker
     assert stored.provenance == fresh.provenance
     assert stored.labels == fresh.labels
     np.testing.assert_array_equal(stored.path_3d, fresh.path_3d)

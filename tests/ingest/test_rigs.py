@@ -165,7 +165,7 @@ def test_a_fisheye_rig_gives_its_native_template(native, original, store, tmp_pa
     template as near the ground truth as the plumb_bob sample's (median px within 0.01;
     measured 0.074 and 0.069). The task rewritten the same way plans."""
     fisheye: Native = native(lens="equidistant")
-    expected = template_of(read_log(fisheye.log))[0]
+    expected = fisheye.template
     template = ingest(build(tmp_path / "fisheye.mcap", fisheye.source, STEREO))
     assert template.scene.calibration.left.distortion_model == "equidistant"
     assert len(template.stamps) == len(expected.stamps)
@@ -205,7 +205,7 @@ def test_kalibr_camchain_is_rectified_by_us(lens, demo, task, original, native, 
         source, expected = demo, original
     else:  # a fisheye pair, rendered natively
         fisheye = native(lens="equidistant")
-        source, expected = fisheye.source, template_of(read_log(fisheye.log))[0]
+        source, expected = fisheye.source, fisheye.template
     cals = calibrations(rig_records(source, STEREO))
     assert cals["left"].model == lens
     chain = tmp_path / "camchain.yaml"

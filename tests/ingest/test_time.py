@@ -89,7 +89,7 @@ def test_frame_rates_of_real_cameras(
     within 0.03: measured 0.087 and 0.053 px at 15 and 60 Hz against 0.069, with fewer or
     more frames under the 0.15 s smoothing kernel)."""
     rendered = native(rate_hz=rate)
-    expected = template_of(read_log(rendered.log))[0]
+    expected = rendered.template
     reading = read_log(build(tmp_path / "zed.mcap", rendered.source, ZED))
     template, warnings = template_of(reading)
     assert "frames without a stereo partner" not in [w.label for w in warnings]
