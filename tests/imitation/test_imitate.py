@@ -11,7 +11,12 @@ from tpi_logs import Obstacle, Plan, Waypoint, imitate
 from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.imitation import imitate_batch
 from tpi_logs.imitation.adjust import spread_shift
-from tpi_logs.imitation.warp import rigid_beyond_start, rigid_beyond_start_batch
+from tpi_logs.imitation.warp import (
+    anchored_correction,
+    fit_warp,
+    rigid_beyond_start,
+    rigid_beyond_start_batch,
+)
 
 SETTINGS = settings(max_examples=25, deadline=None)
 SHIFT_2D = np.array([10.0, -5.0])
@@ -585,6 +590,27 @@ def test_auto_anchors_a_rigid_object_task_at_its_waypoint() -> None:
     np.testing.assert_allclose(far[-20:], np.sqrt(scale) * ref[-20:], atol=0.05)
     scaled = imitate(path, points, task, displacement="scaled", **options)
     assert not np.allclose(scaled.mapped, plan.mapped)
+
+
+def test_auto_anchors_at_every_waypoint_in_path_order_and_leaves_an_end_one_to_ipa() -> None:
+    path, points = arch_case()
+    task = points.copy()
+    task[0] = points[0] + [-1.0, 0.5]
+    # a later one, an earlier one and one by the start (left to IPA)
+    waypoints = np.array([[-1.5, 3.5], [-8.5, 3.0], task[0] + [0.05, 0.05]])
+    correction = anchored_correction(
+        path[:, None], points, task, list(waypoints), -1, 0.0, "thin_plate_spline"
+    )
+    mapped = fit_warp(points, task).apply(path) + correction[:, 0]
+    near = [int(np.argmin(np.linalg.norm(mapped - w, axis=1))) for w in waypoints[:2]]
+    assert near[1] < 100 < near[0]  # each waypoint at its own step, in path order
+    for step, w in zip(near, waypoints[:2], strict=True):
+        np.testing.assert_allclose(mapped[step], w, atol=1e-9)
+    np.testing.assert_allclose(mapped[[0, -1]], task[:2], atol=1e-9)
+    assert np.isfinite(mapped).all() and np.abs(np.diff(mapped, axis=0)).max() < 0.5
+    options = dict(radius=0.05, grid=0.025, waypoints=waypoints, waypoint_tolerance=0.1)
+    plan = imitate(path, points, task, **options)
+    assert plan.converged and plan.waypoints_met.all()
 
 
 def test_neighbourhood_pairs_carry_the_stretch_around_the_waypoint_step_onto_it() -> None:
