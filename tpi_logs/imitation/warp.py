@@ -462,6 +462,9 @@ def scaled_correction(
     return out
 
 
+DMP_RATE = 12.5  # a DMP's start-offset decay (1 + r t) e^(-r t): α_y / 2 of movement_primitives
+
+
 def anchored_correction(
     path: np.ndarray,
     source: np.ndarray,
@@ -475,13 +478,14 @@ def anchored_correction(
     waypoints, (p, m, d); the other markers take ``scaled_correction``'s.
 
     For marker ``marker`` with s, g its template path's ends and f the warp: each waypoint w is
-    given the step l nearest it on the template moved as a DMP moves a start and goal, x + Δg +
-    (Δs - Δg) (1 + ω u) e^(-ω u) (Δs = f(s) - s, Δg = f(g) - g, u the arc-length fraction, ω =
-    ``BLEND_RATE``, the spring shifted and scaled to end at 0 for u = 1), and the template is
+    given the step l nearest it on the template moved as a DMP moves a start and goal, x(t) +
+    Δg + (Δs - Δg) (1 + 12.5 t) e^(-12.5 t) over normalised time t (Δs = f(s) - s, Δg =
+    f(g) - g; ``DMP_RATE``, movement_primitives' critically damped spring), and the template is
     cut at those steps. Each piece, from its task end a (f(s) or a waypoint) to b (a waypoint or
     f(g)), is scaled about its far end by (|b - a| / |x_b - x_a|)^α (α = ``SIZE_EXPONENT``),
-    translated onto b and given a's offset dying out by that spring over the piece's own
-    arc-length fraction, so that it runs from a to b exactly: between known points
+    translated onto b and given a's offset dying out by the blend's spring (1 + ω u) e^(-ω u)
+    (ω = ``BLEND_RATE``, shifted and scaled to end at 0) over the piece's own arc-length
+    fraction u, so that it runs from a to b exactly: between known points
     of the task path and with no scene between them, each piece moves as a start and a goal
     move the whole path under ``"scaled"``, without the spline's interpolation. Waypoints
     nearest the first or last step, or a step another waypoint took first, are left to IPA.
@@ -501,7 +505,9 @@ def anchored_correction(
     def spring(u: np.ndarray) -> np.ndarray:  # 1 at u = 0, 0 at u = 1
         return (((1.0 + BLEND_RATE * u) * np.exp(-BLEND_RATE * u) - end) / (1.0 - end))[:, None]
 
-    moved = xk + (goal - xk[-1]) + ((start - xk[0]) - (goal - xk[-1])) * spring(_arc_fraction(xk))
+    t = np.linspace(0.0, 1.0, p)[:, None]  # a DMP's own move: its phase is the template's time
+    dmp = (1.0 + DMP_RATE * t) * np.exp(-DMP_RATE * t)
+    moved = xk + (goal - xk[-1]) + ((start - xk[0]) - (goal - xk[-1])) * dmp
     steps: dict[int, np.ndarray] = {}
     for w in waypoints:
         w = np.asarray(w, dtype=float)
