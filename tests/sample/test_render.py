@@ -97,13 +97,15 @@ def test_only_markers_strip_and_patch_are_saturated() -> None:
 
 def test_background_is_far_and_task_frames_are_demo_frames() -> None:
     demo = make_demonstration(1, 3)
-    view = Renderer(demo).static["left"]
+    renderer = Renderer(demo)  # render(demo, ...) is Renderer(demo).render(...): one cast
+    view = renderer.static["left"]
     assert view.depth[view.labels == Label.WALL].min() > 1.2
     assert view.depth[view.labels == Label.TARGET].max() < 0.6
-    task = demo.task()
+    task = Renderer(demo.task())
     for frame in (0, demo.rest_frames - 1):
-        assert np.array_equal(render(task, frame, "right")[0], render(demo, frame, "right")[0])
-    assert not np.array_equal(render(demo, 1, "left")[0], render(demo, 2, "left")[0])  # noise
+        assert np.array_equal(task.render(frame, "right")[0], renderer.render(frame, "right")[0])
+    assert np.array_equal(render(demo, 2, "left")[0], renderer.render(2, "left")[0])
+    assert not np.array_equal(renderer.render(1, "left")[0], renderer.render(2, "left")[0])  # noise
 
 
 def test_the_project_marker_detector_finds_every_visible_marker() -> None:
