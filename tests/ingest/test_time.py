@@ -13,7 +13,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.foreign import ZED, build, dropped, header_stamps, lagged, own_clock, write_log
+from tests.foreign import (
+    ZED,
+    Source,
+    build,
+    dropped,
+    header_stamps,
+    lagged,
+    own_clock,
+    resampled,
+    write_log,
+)
 from tests.ingest.conftest import accuracy, deviation
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.pairing import PERIOD_FRACTION
@@ -80,14 +90,16 @@ def test_zero_stamps_with_a_dropped_frame_do_not_shift_the_pairs(demo, original,
 
 @pytest.mark.parametrize("rate", [15, 60])  # fewer frames than the sample's 20 Hz, and more
 def test_frame_rates_of_real_cameras(
-    rate: int, native, sample_logs, original, store, tmp_path
+    rate: int, native, task, sample_logs, original, store, tmp_path
 ) -> None:
     """The sample's motion rendered natively at ``rate`` Hz (``tpi-logs sample --rate``) and
     rewritten as a ZED records it: the native log's template to 0.01 px (measured 7e-15), its
     frame period measured and the pairing tolerance a fraction of it; the motion lasts as long
     as at 20 Hz, and the template is as near the ground truth as the 20 Hz sample's (median px
     within 0.03: measured 0.087 and 0.053 px at 15 and 60 Hz against 0.069, with fewer or
-    more frames under the 0.15 s smoothing kernel)."""
+    more frames under the 0.15 s smoothing kernel). The task, a scene at rest, is the sample's
+    resampled to ``rate`` Hz (``foreign.resampled``: its frames repeated or dropped on the new
+    clock) and rewritten the same way: ``plan`` takes it."""
     rendered = native(rate_hz=rate)
     expected = rendered.template
     reading = read_log(build(tmp_path / "zed.mcap", rendered.source, ZED))
@@ -103,8 +115,8 @@ def test_frame_rates_of_real_cameras(
     )
     truth_20 = accuracy(original, sample_logs.log(1, 1))
     assert accuracy(expected, rendered.log).median_px <= truth_20.median_px + 0.03
-    task = build(tmp_path / "task.mcap", native(rate_hz=rate, task=True).source, ZED)
-    assert run_plan(task, store).out_path.exists()
+    at_rate = Source(resampled(task, rate), task.store)
+    assert run_plan(build(tmp_path / "task.mcap", at_rate, ZED), store).out_path.exists()
 
 
 def test_pair_tolerance_is_settable_on_the_command_line(demo, tmp_path: Path) -> None:
