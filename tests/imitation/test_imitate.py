@@ -13,9 +13,11 @@ from tpi_logs.imitation import imitate_batch
 from tpi_logs.imitation.adjust import spread_shift
 from tpi_logs.imitation.warp import (
     anchored_correction,
+    blend_correction,
     fit_warp,
     rigid_beyond_start,
     rigid_beyond_start_batch,
+    straight_width,
 )
 
 SETTINGS = settings(max_examples=25, deadline=None)
@@ -456,13 +458,36 @@ def arch_case() -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_scaled_displacement_is_the_blend_where_the_warp_explains_the_start_goal_distance():
+    # under a similarity of the whole scene ρ = 1: the warp plus the blend correction with the
+    # template's straightness gate (the half-ellipse arch is 1.42 times its chord: width
+    # 0.42²), and for a translation, whose displacement is the same everywhere, exactly "blend"
     path, points = arch_case()
     angle = 0.4
     rotate = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    width = straight_width(path)
+    excess = np.linalg.norm(np.diff(path, axis=0), axis=1).sum() / 10.0 - 1.0
+    assert width == pytest.approx(excess**2) and 0.1 < width < 0.3
+    options = dict(radius=0.05, grid=0.025)
     for task in (points + SHIFT_2D, 1.7 * points @ rotate.T + SHIFT_2D):  # similarities
-        blend = imitate(path, points, task, displacement="blend", radius=0.05, grid=0.025)
-        scaled = imitate(path, points, task, displacement="scaled", radius=0.05, grid=0.025)
-        np.testing.assert_allclose(scaled.mapped, blend.mapped, atol=1e-9)
+        scaled = imitate(path, points, task, displacement="scaled", **options)
+        mapped = fit_warp(points, task).apply(path)
+        oracle = mapped + blend_correction(path, mapped, width)
+        np.testing.assert_allclose(scaled.mapped, oracle, atol=1e-9)
+    blend = imitate(path, points, points + SHIFT_2D, displacement="blend", **options)
+    scaled = imitate(path, points, points + SHIFT_2D, displacement="scaled", **options)
+    np.testing.assert_allclose(scaled.mapped, blend.mapped, atol=1e-9)
+
+
+def test_straight_width_narrows_the_gate_only_for_templates_shorter_than_twice_their_chord():
+    line = np.c_[np.linspace(0.0, 10.0, 50), np.zeros(50)]
+    assert straight_width(line) == 1e-3  # on the chord: the floor
+    t = np.linspace(0.0, np.pi, 400)
+    for height in (1.0, 3.0, 5.0, 10.0):  # arches 10 wide
+        arch = np.c_[-5.0 * np.cos(t), height * np.sin(t)]
+        excess = np.linalg.norm(np.diff(arch, axis=0), axis=1).sum() / 10.0 - 1.0
+        assert straight_width(arch) == pytest.approx(min(1.0, max(excess**2, 1e-3)))
+    assert straight_width(np.c_[-5.0 * np.cos(t), 10.0 * np.sin(t)]) == 1.0  # L > 2 D
+    assert straight_width(np.zeros((5, 2))) == 1.0  # no chord
 
 
 @pytest.mark.parametrize("factor", [2.0, 4.0])

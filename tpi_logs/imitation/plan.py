@@ -85,10 +85,10 @@ def imitate(
         measurement (README, "Recorded demonstrations"): "blend" is closer to the human than
         "warp" on the recorded sets (worst ratio to DMP 3.01 → 1.05) and on the sample
         world's study (3-D mean MSD 14 965 → 9 374 mm², left 5 313 → 5 300 px²); on the
-        recorded sets, whose tasks are a start and a rigid object, "scaled" is closer still
-        on 7 of the 12 sets (8 of them within 0.85 of DMP's MSD against 7), while on the
-        sample world's feature-matched cells it is worse, and "auto" plans those cells as
-        "blend" does.
+        recorded sets, whose tasks are a start and a rigid object, "auto" is closer still
+        (8 of the 12 sets within 0.85 of DMP's MSD against 7, all 12 at most DMP's on the
+        time basis against 9), while "scaled" is worse on the sample world's feature-matched
+        cells, which "auto" plans as "blend" does.
     adjust : {"spread", "pair", "neighbourhood"}
         How Iterative Plan Adjustment fixes an unmet constraint (``adjust`` module): "pair" is
         the paper's step, a new control pair (that step's template point → the target) for the

@@ -363,7 +363,9 @@ BLEND_WIDTH = 1.0  # gate width c: distance from the start-goal segment, in segm
 BLEND_RATE = 6.0  # ω of the start displacement's decay (1 + ω u) e^(-ω u) over arc fraction u
 
 
-def blend_correction(path: np.ndarray, mapped: np.ndarray) -> np.ndarray:
+def blend_correction(
+    path: np.ndarray, mapped: np.ndarray, width: float = BLEND_WIDTH
+) -> np.ndarray:
     """What to add to the warped path ``mapped`` for the ``"blend"`` displacement, (..., p, d).
 
     ``path`` (..., p, d) is the template path, ``mapped`` its image under the warp. With
@@ -375,7 +377,8 @@ def blend_correction(path: np.ndarray, mapped: np.ndarray) -> np.ndarray:
     (the decay of a critically damped spring over the path's progress, as a DMP absorbs a start
     offset, here over arc length with ω = ``BLEND_RATE``), and the path is moved by
     w D(x) + (1 - w) D_b(u) with w = exp(-(r / (c L))²), r the point's distance from the segment
-    s-g of length L and c = ``BLEND_WIDTH``: the warp where its control points (the start and
+    s-g of length L and c = ``width`` (default ``BLEND_WIDTH``): the warp where its control
+    points (the start and
     the goal, conventionally) surround the path, and where the path strays farther than the
     segment is long, where the spline's affine part only extrapolates, the blend. A path whose
     ends coincide (L = 0) takes the blend everywhere. Returns (1 - w) (D_b - D).
@@ -397,12 +400,29 @@ def blend_correction(path: np.ndarray, mapped: np.ndarray) -> np.ndarray:
     seg_sq = (seg * seg).sum(-1, keepdims=True)
     t = np.clip(((x - s) * seg).sum(-1, keepdims=True) / np.where(seg_sq > 0, seg_sq, 1.0), 0, 1)
     r_sq = ((x - s - t * seg) ** 2).sum(-1, keepdims=True)
-    width_sq = BLEND_WIDTH**2 * seg_sq
+    width_sq = width**2 * seg_sq
     w = np.where(seg_sq > 0, np.exp(-r_sq / np.where(seg_sq > 0, width_sq, 1.0)), 0.0)
     return (1.0 - w) * (blended - disp)
 
 
 SIZE_EXPONENT = 0.5  # α: the template's shape is scaled by ρ^α (``scaled_correction``)
+
+
+def straight_width(path: np.ndarray) -> float:
+    """The blend's gate width for the template path (p, d) under ``"scaled"``: min(c, (L/D - 1)²)
+    with L its length, D its start-goal distance and c = ``BLEND_WIDTH`` (c where D = 0).
+
+    A template not much longer than its chord lies within the gate everywhere, so the spline
+    would spread the start's offset along the whole reach; the narrower gate hands its farther
+    parts to the blend's spring, as a DMP absorbs the offset early. Templates with L ≥ 2 D keep
+    c; the width is at least 1e-3 (points on the chord keep the warp). Measured on the recorded
+    sets (README, "Recorded demonstrations")."""
+    x = np.asarray(path, dtype=float)
+    chord = float(np.linalg.norm(x[-1] - x[0])) if len(x) else 0.0
+    if chord <= 0:
+        return BLEND_WIDTH
+    length = float(np.linalg.norm(np.diff(x, axis=0), axis=1).sum())
+    return max(min(BLEND_WIDTH, (length / chord - 1.0) ** 2), 1e-3)
 
 
 def _arc_fraction(x: np.ndarray) -> np.ndarray:
@@ -423,9 +443,10 @@ def scaled_correction(
     ratio the warp does not explain is ρ = |f(s) - f(g)| / |A (s - g)| (1 where the task's start
     and goal keep the distance the warp predicts at the goal). The template path is scaled about
     g by σ = ρ^α (α = ``SIZE_EXPONENT``), x̃ = g + σ (x - g); the template control points at s
-    move to x̃(0) and the warp f̃ of those points maps x̃, with the ``"blend"`` correction of x̃;
-    the start's remaining offset f(s) - f̃(x̃(0)) decays by the blend's spring over arc
-    fraction. Returns that path minus f(x).
+    move to x̃(0) and the warp f̃ of those points maps x̃, with the ``"blend"`` correction of x̃
+    (its gate width ``straight_width`` of the marker's template path: narrower for a template
+    not much longer than its chord); the start's remaining offset f(s) - f̃(x̃(0)) decays by
+    the blend's spring over arc fraction. Returns that path minus f(x).
     """
     x = np.asarray(path, dtype=float)
     src = np.asarray(source, dtype=float)
@@ -455,7 +476,7 @@ def scaled_correction(
         moved[np.abs(src - s).max(1) <= tol] = scaled[0]
         refit = fit_warp(moved, dst, lam, kernel=kernel) if (moved != src).any() else warp
         y = refit.apply(scaled)
-        y = y + blend_correction(scaled, y)
+        y = y + blend_correction(scaled, y, straight_width(xk))
         u = _arc_fraction(xk)[:, None]
         y = y + (base[0, k] - y[0]) * ((1.0 + BLEND_RATE * u) * np.exp(-BLEND_RATE * u))
         out[:, k] = y - base[:, k]
