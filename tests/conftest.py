@@ -18,6 +18,7 @@ import shutil
 from collections.abc import Iterable
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import settings
 
@@ -27,6 +28,7 @@ from tpi_logs.sample.record import log_name, write_log
 from tpi_logs.sample.world import Demonstration, make_demonstration
 from tpi_logs.store import TemplateStore
 from tpi_logs.template import Template
+from tpi_logs.vision.markers import detect_markers
 
 SAMPLE_LOGS = Path(__file__).resolve().parents[1] / "sample_logs"
 """The committed sample logs (seed 0, JPEG frames)."""
@@ -52,6 +54,15 @@ def _quiet_rerun(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
 def demonstration(experiment: int, subject: int) -> Demonstration:
     """The sample world's demonstration (seed 0), made once per session."""
     return make_demonstration(experiment, subject)
+
+
+@functools.cache
+def load_marker_kernel() -> None:
+    """Load (on a cold numba cache: compile) the compiled marker kernel in this process, so every
+    log read here takes it (``vision.markers.kernel_pays``), as a process ingesting several logs
+    does, instead of its numpy twin: the same positions bit for bit (``tests/vision/test_blobs.py``)
+    at about 2.3x the CPU per frame."""
+    detect_markers(np.zeros((240, 320, 3), np.uint8))
 
 
 class SampleLogs:
@@ -117,9 +128,11 @@ class SampleLogs:
         return folder
 
     def template(self, experiment: int, subject: int) -> Template:
-        """The template ingest makes of the MCAP demonstration, read once per session."""
+        """The template ingest makes of the MCAP demonstration, read once per session (with the
+        compiled marker kernel, ``load_marker_kernel``)."""
         path = self.log(experiment, subject)
         if path not in self._templates:
+            load_marker_kernel()
             self._templates[path], _ = template_of(read_log(path))
         return self._templates[path]
 

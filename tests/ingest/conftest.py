@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tests.conftest import SampleLogs
+from tests.conftest import SampleLogs, load_marker_kernel
 from tests.foreign import SAMPLES, Source, sample_records
 from tpi_logs.evaluation.ground_truth import read_ground_truth
 from tpi_logs.ingest.build import read_log, template_of
@@ -22,7 +22,6 @@ from tpi_logs.logs.write import LogWriter
 from tpi_logs.sample.record import write_log as write_sample_log
 from tpi_logs.sample.world import make_demonstration
 from tpi_logs.template import CAMERAS, Template
-from tpi_logs.vision.markers import detect_markers
 from tpi_logs.vision.undistort import undistort_points
 
 Transform = Callable[[str, str, Any], list[tuple[str, str, Any]]]
@@ -36,7 +35,7 @@ def _marker_kernel() -> None:
     (``tests/vision/test_blobs.py``; the twin's ingest in ``test_ingest.py``) at about 2.3x the
     CPU per frame. On a cold numba cache the kernel is compiled here, once per run
     (``compiled.compile_lock``: the other worker waits and loads it)."""
-    detect_markers(np.zeros((240, 320, 3), np.uint8))
+    load_marker_kernel()
 
 
 @pytest.fixture(scope="session")
