@@ -560,70 +560,45 @@ def rigid_beyond_start(path: np.ndarray, source: np.ndarray, target: np.ndarray)
     """Whether the task's control points tell nothing of the scene's size but the start's place.
 
     ``path`` (p, d) or (p, m, d) is the template path, ``source`` and ``target`` (k, d) the
-    control points. True when at least one template control point is a marker's start (the
-    path's first point) and the others, at least one, are the template's moved by one rigid
-    motion (rotation and translation, reflections excluded): every residual of the best such
-    motion (Kabsch) within ``RIGID_TOLERANCE`` times their extent, while the start pairs are
-    not all carried by that motion (then the whole scene moved rigidly, the warp is that
-    motion, the size ratio ρ is 1 and ``"scaled"`` is ``"blend"``). Then the warp has only the
-    start and one rigid object, an object of known geometry such as a tracked or modelled one,
-    and nothing of how the space between them stretches, which is what ``displacement="auto"``
-    takes the size law of ``scaled_correction`` for; features found in images are not rigid to
-    that tolerance, and a scene of several objects moved apart is not rigid at all, so they keep
-    the warp's own evidence (the ``"blend"`` correction). ``rigid_beyond_start_batch`` is the
-    same test for a padded batch.
+    control points. A control point is at a start when it is within 1e-12 of a marker's first
+    path point q (per coordinate, times max(1, |q|)). True when at least one control point is
+    at a start and the others, at least one, are the template's moved by one rigid motion:
+    every distance between two of them kept within 4τ of the two distances' sum, the best
+    rotation and translation (Kabsch) leaving every residual within τ times their extent, no
+    reflection (τ = ``RIGID_TOLERANCE``), while the start pairs are not all carried by that
+    motion (then the whole scene moved rigidly, the warp is that motion, the size ratio ρ is 1
+    and ``"scaled"`` is ``"blend"``). Then the warp has only the start and one rigid object, an
+    object of known geometry such as a tracked or modelled one, and nothing of how the space
+    between them stretches, which is what ``displacement="auto"`` takes the size law of
+    ``scaled_correction`` for; features found in images are not rigid to that tolerance, and a
+    scene of several objects moved apart is not rigid at all, so they keep the warp's own
+    evidence (the ``"blend"`` correction). ``rigid_beyond_start_batch`` is the same test for a
+    padded batch.
     """
     x = np.asarray(path, dtype=float)
     src = np.asarray(source, dtype=float)
     dst = np.asarray(target, dtype=float)
-    starts = x[0].reshape(1, -1, src.shape[1])
-    if len(src) >= 3 and _moved_apart(starts[0], src, dst):
-        return False  # the quick refusal of rigid_beyond_start_batch, on Python floats
+    starts = x[0].reshape(-1, src.shape[1])
+    if len(src) >= 3 and _pair_moved(starts, src, dst):
+        return False  # the 2nd and 3rd points, off the start, changed their distance
     if not (np.isfinite(src).all() and np.isfinite(dst).all() and np.isfinite(starts).all()):
         return False
-    return _rigid_one(starts[0], src, dst)
+    counts = np.array([len(src)], np.int64)
+    return bool(_rigid_beyond_start(starts[None], src[None], dst[None], counts)[0])
 
 
-def _rigid_one(starts: np.ndarray, src: np.ndarray, dst: np.ndarray) -> bool:
-    """``_rigid_beyond_start`` of one item with finite values: starts (m, d), points (k, d)."""
-    tol = 1e-12 * max(1.0, float(np.abs(src).max(initial=0.0)))
-    at_start = (np.abs(src[:, None, :] - starts[None]).max(-1) <= tol).any(1)
-    if not at_start.any() or at_start.all():
-        return False
-    a, b = src[~at_start], dst[~at_start]
-    a = a - a.mean(0)
-    b = b - b.mean(0)
-    extent = max(float(np.abs(a).max()), float(np.abs(b).max()), 1e-300)
-    u, _, vt = np.linalg.svd(a.T @ b)
-    if np.linalg.det(u @ vt) < 0:
-        u[:, -1] = -u[:, -1]
-    rotation = u @ vt
-    if float(np.abs(a @ rotation - b).max()) > RIGID_TOLERANCE * extent:
-        return False
-    ca, cb = src[~at_start].mean(0), dst[~at_start].mean(0)
-    first = src[at_start] - ca  # the start pairs carried by the same motion: the whole
-    off = np.abs(first @ rotation + cb - dst[at_start]).max(1)  # scene moved rigidly
-    reach = np.maximum(np.abs(first).max(1), extent)
-    return not bool((off <= RIGID_TOLERANCE * reach).all())
-
-
-def _moved_apart(starts: np.ndarray, src: np.ndarray, dst: np.ndarray) -> bool:
+def _pair_moved(starts: np.ndarray, src: np.ndarray, dst: np.ndarray) -> bool:
     """Whether the 2nd and 3rd control points (rows of ``src``, ``dst`` (k, d)), both off every
-    start (rows of ``starts``), changed their distance by more than a rigid motion within the
-    tolerance can (see ``rigid_beyond_start_batch``); False where that does not tell (or a value
-    is not finite). On Python floats: a single plan's test costs a few microseconds."""
+    start (rows of ``starts`` (m, d)), changed their distance by more than the tolerance: a
+    condition of ``rigid_beyond_start`` read on a few Python floats (a single plan's test)."""
     d = src.shape[1]
-    s, t = src.ravel().tolist(), dst.ravel().tolist()
-    big = max(max(s), -min(s), max(t), -min(t))
-    if not math.isfinite(big):
-        return False
-    near = 1e-12 * max(1.0, big) * math.sqrt(d)  # every point the full test puts at a start
-    s1, s2 = s[d : 2 * d], s[2 * d : 3 * d]
+    (s1, s2), (t1, t2) = src[1:3].tolist(), dst[1:3].tolist()
     for q in starts.tolist():
-        if math.dist(s1, q) <= near or math.dist(s2, q) <= near:
-            return False
-    change = abs(math.dist(t[d : 2 * d], t[2 * d : 3 * d]) - math.dist(s1, s2))
-    return change > 8 * math.sqrt(d) * RIGID_TOLERANCE * big
+        near = 1e-12 * max(1.0, *map(abs, q)) * math.sqrt(d)  # all the full test puts at q
+        if not (math.dist(s1, q) > near and math.dist(s2, q) > near):
+            return False  # at a start, or a NaN: left to the full test
+    before, after = math.dist(s1, s2), math.dist(t1, t2)
+    return abs(after - before) > 4 * RIGID_TOLERANCE * (before + after)
 
 
 def rigid_beyond_start_batch(
@@ -633,7 +608,7 @@ def rigid_beyond_start_batch(
 
     ``starts`` (B, m, d) are the markers' first path points, ``source`` and ``target``
     (B, K, d) the control points padded past ``counts`` (B,) with anything. Items whose second
-    and third control points are off the start and change their distance are refused first
+    and third control points are off the start and changed their distance are refused first
     (a study's row of feature-matched tasks costs a few element-wise passes over B).
     """
     src = np.asarray(source, dtype=float)
@@ -642,18 +617,14 @@ def rigid_beyond_start_batch(
     counts = np.asarray(counts)
     out = np.ones(len(src), bool)
     if src.shape[1] >= 3:
-        # A rigid motion within the tolerance changes the distance of two control points off
-        # the start by at most 2 √d τ times the extent, which is at most twice the largest
-        # coordinate M: items whose 2nd and 3rd points change it by more than 8 √d τ M are out.
-        flat = len(src), -1  # padded rows too: a larger M only keeps more items in
-        big = np.maximum(np.abs(src.reshape(flat)).max(1), np.abs(dst.reshape(flat)).max(1))
-        tol = 1e-12 * np.maximum(1.0, big)  # as _rigid_beyond_start's test of the start
+        tol = 1e-12 * np.maximum(1.0, np.abs(starts).max(-1))  # (B, m)
         (s1, s2), (t1, t2) = src[:, 1:3].swapaxes(0, 1), dst[:, 1:3].swapaxes(0, 1)
-        off = (np.abs(s1[:, None] - starts).max(-1) > tol[:, None]).all(1)
-        off &= (np.abs(s2[:, None] - starts).max(-1) > tol[:, None]).all(1)
-        change = np.abs(np.linalg.norm(t1 - t2, axis=-1) - np.linalg.norm(s1 - s2, axis=-1))
-        bound = 8 * np.sqrt(src.shape[2]) * RIGID_TOLERANCE * big
-        out = ~(off & (counts >= 3) & (change > bound))  # NaN stays in, for the full test
+        off = (np.abs(s1[:, None] - starts).max(-1) > tol).all(1)
+        off &= (np.abs(s2[:, None] - starts).max(-1) > tol).all(1)
+        before = np.linalg.norm(s1 - s2, axis=-1)
+        after = np.linalg.norm(t1 - t2, axis=-1)
+        moved = np.abs(after - before) > 4 * RIGID_TOLERANCE * (before + after)
+        out = ~(off & (counts >= 3) & moved)  # NaN stays in, for the full test
     if out.any():
         c = np.flatnonzero(out)
         out[c] = _rigid_beyond_start(starts[c], src[c], dst[c], counts[c])
@@ -669,22 +640,25 @@ def _rigid_beyond_start(starts, src, dst, counts) -> np.ndarray:
     keep = (real & finite[:, None])[..., None]  # padded rows may hold anything
     src, dst = np.where(keep, src, 0.0), np.where(keep, dst, 0.0)
     starts = np.where(finite[:, None, None], starts, np.inf)
-    size = np.abs(src).max((1, 2), initial=0.0)
-    tol = 1e-12 * np.maximum(1.0, size)
-    gap = np.abs(src[:, :, None, :] - starts[:, None]).max(-1)
-    at_start = real & finite[:, None] & (gap <= tol[:, None, None]).any(2)
+    tol = 1e-12 * np.maximum(1.0, np.abs(np.where(np.isfinite(starts), starts, 0.0)).max(-1))
+    gap = np.abs(src[:, :, None, :] - starts[:, None]).max(-1)  # (B, K, m)
+    at_start = real & finite[:, None] & (gap <= tol[:, None, :]).any(2)
     rest = real & ~at_start
     n = rest.sum(1)
     out = at_start.any(1) & (n > 0)
+    if out.any():  # every distance between two rest points kept
+        c = np.flatnonzero(out)
+        pair = rest[c, :, None] & rest[c, None, :]
+        before = np.linalg.norm(src[c, :, None] - src[c, None], axis=-1)
+        after = np.linalg.norm(dst[c, :, None] - dst[c, None], axis=-1)
+        kept = np.abs(after - before) <= 4 * RIGID_TOLERANCE * (before + after)
+        out[c] = np.where(pair, kept, True).all((1, 2))
     w = rest[..., None]
     safe = np.maximum(n, 1)[:, None]
     a = np.where(w, src - ((src * w).sum(1) / safe)[:, None], 0.0)
     b = np.where(w, dst - ((dst * w).sum(1) / safe)[:, None], 0.0)
     extent = np.maximum(np.abs(a).max((1, 2)), np.abs(b).max((1, 2)))
     extent = np.maximum(extent, 1e-300)
-    # a rigid motion keeps the spread about the centroid: a cheap screen before the SVD
-    spread_a, spread_b = (a * a).sum((1, 2)), (b * b).sum((1, 2))
-    out &= np.abs(spread_a - spread_b) <= 4 * K * d * RIGID_TOLERANCE * extent**2
     if out.any():
         c = np.flatnonzero(out)
         u, _, vt = np.linalg.svd(a[c].transpose(0, 2, 1) @ b[c])
