@@ -638,6 +638,24 @@ def test_auto_anchors_at_every_waypoint_in_path_order_and_leaves_an_end_one_to_i
     assert plan.converged and plan.waypoints_met.all()
 
 
+def test_auto_anchors_only_the_constrained_marker() -> None:
+    path, points = arch_case()
+    lift = np.array([0.0, 1.0])
+    three = np.stack([path + lift, path + 0.5 * lift, path], axis=1)  # (p, 3, 2), hand last
+    task = points.copy()
+    task[0] = points[0] + [-1.0, 0.5]
+    waypoint = np.array([-5.0, 5.5])
+    options = dict(radius=0.05, grid=0.025, waypoints=waypoint[None], waypoint_tolerance=0.1)
+    plan = imitate(three, points, task, **options)
+    assert plan.converged and plan.waypoints_met.all() and plan.ipa_iterations == 0
+    # the other markers as "scaled" moves them (without IPA: the hand needed no step)
+    scaled = imitate(three, points, task, displacement="scaled", radius=0.05, grid=0.025)
+    np.testing.assert_allclose(plan.mapped[:, :2], scaled.mapped[:, :2], atol=1e-9)
+    assert not np.allclose(plan.mapped[:, 2], scaled.mapped[:, 2])
+    single = imitate(path, points, task, **options)  # the hand alone plans the same
+    np.testing.assert_allclose(plan.mapped[:, 2], single.mapped, atol=1e-9)
+
+
 def test_neighbourhood_pairs_carry_the_stretch_around_the_waypoint_step_onto_it() -> None:
     # one waypoint 15 px off a straight reach of 101 steps: "pair" pins the nearest step l to
     # it, "neighbourhood" also pins l ± 3 (3% of the steps) moved by the same offset, so the
