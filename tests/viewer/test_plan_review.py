@@ -1,7 +1,7 @@
 """``plan --save-rrd`` and ``view`` of a planned log, on the committed experiment-5 sample logs.
 
-The store is ingested from the real demonstration, the task planned by the real planner and the
-recording read back with rerun's reader; nothing is mocked.
+The stores are ingested from the real demonstrations, the task planned by the real planner and
+the recording read back with rerun's reader; nothing is mocked.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from tpi_logs.viewer.review import ipa_steps, log_world_plan_on_images, plan_bui
 from tpi_logs.vision.undistort import distort_points
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
-TASK = SAMPLES / "task_exp5_subj02.mcap"  # its single-template plan needs IPA in one camera
+TASK = SAMPLES / "task_exp5_subj02.mcap"  # planned from exp 2, it needs IPA in both cameras
 FUSED_TASK = SAMPLES / "task_exp5_subj01.mcap"  # its fused plan needs IPA in one camera
 
 
@@ -33,9 +33,14 @@ def store(sample_logs: SampleLogs, tmp_path_factory: pytest.TempPathFactory) -> 
 
 
 @pytest.fixture(scope="module")
-def planned(store: Path, tmp_path_factory: pytest.TempPathFactory) -> PlanRun:
-    out = tmp_path_factory.mktemp("planned") / "task.planned.mcap"
-    return run_plan(TASK, store, out_path=out)
+def planned(sample_logs: SampleLogs, tmp_path_factory: pytest.TempPathFactory) -> PlanRun:
+    """The task planned from an experiment-2 template: a warp of matched features, whose plan
+    IPA adjusts to the waypoint. (An experiment-5 template shows the task's own scene, its
+    features moved rigidly, where ``displacement="auto"`` anchors the plan at the waypoint and
+    IPA has nothing to do.)"""
+    root = tmp_path_factory.mktemp("planned")
+    store = sample_logs.store(root / "templates.sqlite", [(2, 1)])
+    return run_plan(TASK, store, out_path=root / "task.planned.mcap")
 
 
 def _strip(rec, entity: str) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -49,6 +54,7 @@ def test_plan_review_draws_the_plan_on_the_frames_with_each_ipa_step(
     plan = planned.plan
     iterated = [c for c in CAMERAS if plan.plans[c].ipa_iterations > 0]
     assert iterated, "the experiment-5 task should need IPA in at least one camera"
+    assert not plan.warnings  # every point triangulates: the 3-D path is drawn whole
     rec = read_rrd(save_rrd(tmp_path / "plan.rrd", plan_builder(planned)))
     assert {("2D", "world/rig/left"), ("2D", "world/rig/right"), ("3D", "world")} <= rec.views
     for camera in CAMERAS:
