@@ -11,14 +11,14 @@ from tpi_logs import Obstacle, Plan, Waypoint, imitate
 from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.imitation import imitate_batch
 from tpi_logs.imitation.adjust import spread_shift
-from tpi_logs.imitation.warp import (
+from tpi_logs.imitation.displacement import (
     anchored_correction,
     blend_correction,
-    fit_warp,
     rigid_beyond_start,
     rigid_beyond_start_batch,
     straight_width,
 )
+from tpi_logs.imitation.warp import fit_warp
 
 SETTINGS = settings(max_examples=25, deadline=None)
 SHIFT_2D = np.array([10.0, -5.0])

@@ -35,17 +35,16 @@ from tpi_logs.imitation.adjust import (
     spread_shift,
 )
 from tpi_logs.imitation.cloud import Cloud, box_half, candidate_cloud, check_cloud
-from tpi_logs.imitation.result import Plan, Solved
-from tpi_logs.imitation.route import route, taut
-from tpi_logs.imitation.warp import (
-    WarpBatch,
+from tpi_logs.imitation.displacement import (
     anchored_correction,
     blend_correction,
-    fit_warps,
     rigid_beyond_start,
     rigid_beyond_start_batch,
     scaled_correction,
 )
+from tpi_logs.imitation.result import Plan, Solved
+from tpi_logs.imitation.route import route, taut
+from tpi_logs.imitation.warp import WarpBatch, fit_warps
 
 FAST = True  # plan on the compiled core when it handles the options (tests turn it off)
 TWIN_WORK = 8e6  # DP cell pairs (steps × box²) up to which the Python twin plans meanwhile
@@ -351,7 +350,7 @@ def warps_of(out: fast.Solution, kernel: Kernel) -> WarpBatch:
 
 def _decide_sized(tasks: list[_Task], padded: tuple[np.ndarray, ...]) -> None:
     """``_displacement``'s decision for every task of a padded batch not yet decided, at once
-    (``warp.rigid_beyond_start_batch``, the single test's result item by item)."""
+    (``displacement.rigid_beyond_start_batch``, the single test's result item by item)."""
     todo = [i for i, t in enumerate(tasks) if t.sized is None]
     if todo:
         paths, _, src, dst, counts = padded
@@ -362,8 +361,8 @@ def _decide_sized(tasks: list[_Task], padded: tuple[np.ndarray, ...]) -> None:
 
 def _displacement(task: _Task, displacement: str) -> str:
     """The displacement model a task takes: ``"auto"`` is ``"scaled"`` where the control points
-    beyond the start moved as one rigid body (``warp.rigid_beyond_start``), ``"anchored"``
-    (``warp.anchored_correction``) there when the task has waypoints, else ``"blend"``;
+    beyond the start moved as one rigid body (``displacement.rigid_beyond_start``), ``"anchored"``
+    (``displacement.anchored_correction``) there when the task has waypoints, else ``"blend"``;
     decided once, on the task's own control points (before any IPA pair), and kept on the task."""
     if displacement != "auto":
         return displacement

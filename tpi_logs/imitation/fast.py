@@ -22,8 +22,8 @@ import numpy as np
 
 from tpi_logs.imitation import kernels
 from tpi_logs.imitation.cloud import box_half, box_offsets
+from tpi_logs.imitation.displacement import BLEND_RATE, BLEND_WIDTH
 from tpi_logs.imitation.route import _fortran
-from tpi_logs.imitation.warp import BLEND_RATE, BLEND_WIDTH
 
 _SPLIT_STEPS = 20_000  # path steps (items × P × markers) from which a batch takes two threads
 _CHUNK_STEPS = 5_000  # the fewest path steps a thread takes at a time
@@ -85,7 +85,7 @@ def solve(
     lam, linear, radius, grid
         λ >= 0, the -r kernel (else r² log r), cloud radius and grid (checked by the caller).
     blend_of : ndarray, shape (n,), optional
-        1 where the kernel computes item b's ``"blend"`` correction (``warp.blend_correction``
+        1 where the kernel computes item b's ``"blend"`` correction (``displacement.blend_correction``
         of its warp) and adds it to the warped path before any shift.
     path_of : ndarray, shape (n,), optional
         Each item's row of ``paths`` (int64; default: its own, b).

@@ -53,12 +53,8 @@ from tpi_logs.choices import (
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation.adjust import as_waypoints
 from tpi_logs.imitation.correspond import distinct_pairs
-from tpi_logs.imitation.warp import (
-    blend_correction,
-    fit_warp,
-    rigid_beyond_start,
-    scaled_correction,
-)
+from tpi_logs.imitation.displacement import blend_correction, rigid_beyond_start, scaled_correction
+from tpi_logs.imitation.warp import fit_warp
 from tpi_logs.resample import resample
 
 if TYPE_CHECKING:

@@ -22,8 +22,8 @@ from tpi_logs.compiled import numpy_only, ready
 from tpi_logs.errors import InvalidArgumentError
 from tpi_logs.imitation import batch, fast
 from tpi_logs.imitation.cloud import box_half, check_cloud
+from tpi_logs.imitation.displacement import rigid_beyond_start, rigid_beyond_start_batch
 from tpi_logs.imitation.result import Plan, Solved
-from tpi_logs.imitation.warp import rigid_beyond_start, rigid_beyond_start_batch
 
 QUICK_DISPLACEMENTS = ("warp", "blend", "auto")  # "scaled" corrections are made in numpy (batch)
 _MINUS_ONE, _ZERO, _ONE = (np.full(1, v, np.int64) for v in (-1, 0, 1))
