@@ -55,11 +55,11 @@ ADJUSTS: tuple[Adjust, ...] = get_args(Adjust)
 Displacement = Literal["warp", "blend", "scaled", "auto"]
 """How the template path is moved into the task: by the warp everywhere; by the warp near the
 template's start-goal segment and, beyond it, by the start's and goal's displacements blended
-along the path's arc length (``displacement.blend_correction``); as "blend" with the template's shape
-first scaled about its goal by the task's change of the start-goal distance
-(``displacement.scaled_correction``); or "scaled" where the control points beyond the start moved as one
-rigid body without the start (``displacement.rigid_beyond_start``; with waypoints, anchored at them:
-``displacement.anchored_correction``) and "blend" elsewhere."""
+along the path's arc length (``displacement.blend_correction``); as "blend" with the template's
+shape first scaled about its goal by the task's change of the start-goal distance
+(``displacement.scaled_correction``); or "scaled" where the control points beyond the start
+moved as one rigid body without the start (``displacement.rigid_beyond_start``; with waypoints,
+anchored at them: ``displacement.anchored_correction``) and "blend" elsewhere."""
 DISPLACEMENTS: tuple[Displacement, ...] = get_args(Displacement)
 
 Align = Literal["time", "arc", "dtw"]

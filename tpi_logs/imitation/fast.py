@@ -85,8 +85,9 @@ def solve(
     lam, linear, radius, grid
         λ >= 0, the -r kernel (else r² log r), cloud radius and grid (checked by the caller).
     blend_of : ndarray, shape (n,), optional
-        1 where the kernel computes item b's ``"blend"`` correction (``displacement.blend_correction``
-        of its warp) and adds it to the warped path before any shift.
+        1 where the kernel computes item b's ``"blend"`` correction
+        (``displacement.blend_correction`` of its warp) and adds it to the warped path before any
+        shift.
     path_of : ndarray, shape (n,), optional
         Each item's row of ``paths`` (int64; default: its own, b).
     template_of : ndarray, shape (n,), optional

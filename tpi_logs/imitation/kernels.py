@@ -606,9 +606,9 @@ def gauss_solve(A, B, size, piv, mult):  # pragma: no cover - compiled
 
 @compiled(defer=True)
 def blend_weights(path, p, mk, rate, width, out):  # pragma: no cover - compiled
-    """The template's part of the ``"blend"`` correction (``displacement.blend_correction``) of marker
-    ``mk``'s first p steps (``path`` (P, m, d)): the start's share k(u) and the blend weight w
-    of each step into ``out`` (2, P)."""
+    """The template's part of the ``"blend"`` correction (``displacement.blend_correction``) of
+    marker ``mk``'s first p steps (``path`` (P, m, d)): the start's share k(u) and the blend
+    weight w of each step into ``out`` (2, P)."""
     d = path.shape[2]
     total = 0.0
     for step in range(1, p):
