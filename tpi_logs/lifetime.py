@@ -20,21 +20,34 @@ from typing import Any
 __all__ = ["die_with_parent", "pool_worker", "terminate_on_signals"]
 
 _PR_SET_PDEATHSIG = 1
+_forker = os.getpid()
+"""The process that forked this one, as it was just before the fork (this one's own pid in a
+process that was not forked since it imported this module)."""
+
+
+def _note_forker() -> None:
+    global _forker
+    _forker = os.getpid()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(before=_note_forker)  # the child inherits the parent's pid
 
 
 def die_with_parent(sig: int = signal.SIGTERM) -> None:
     """Ask for ``sig`` when the parent process dies (Linux; elsewhere nothing).
 
     Call it in the child (a pool initializer, ``Popen(preexec_fn=...)``). If the parent died
-    before the call, the child exits now.
+    before the call (between the fork and the call, when ``os.getppid()`` already names the
+    process that adopted the child), the child exits now.
     """
     if not sys.platform.startswith("linux"):
         return
-    parent = os.getppid()
+    parent = _forker if _forker != os.getpid() else os.getppid()
     with contextlib.suppress(OSError, AttributeError):
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
         libc.prctl(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
-    if os.getppid() != parent:  # orphaned between fork and prctl
+    if os.getppid() != parent:  # orphaned before prctl took effect
         os._exit(1)
 
 
