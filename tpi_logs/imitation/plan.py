@@ -69,24 +69,24 @@ def imitate(
     kernel : {"thin_plate_spline", "linear"}
         Radial kernel of the warp, r² log r or -r (``warp`` module).
     displacement : {"auto", "blend", "warp", "scaled"}
-        "blend" keeps the warp near the template's start-goal segment and farther out blends
-        the start's and goal's displacements along the path (``displacement.blend_correction``,
+        "blend" keeps the warp near the template's start-goal segment and farther out blends the
+        start's and goal's displacements along the path (``displacement.blend_correction``,
         computed once from the task's own control points; IPA's control pairs and shifts act on
         top of it); "warp" moves every path point by the warp (the paper); "scaled" is "blend"
         on the template first scaled about its goal by the square root of the change of the
-        start-goal distance that the warp does not explain (``displacement.scaled_correction``; the
-        shape grows with the reach, as recorded handwriting does); "auto" (default) is
-        "scaled" where the control points other than the start are the template's moved as
-        one rigid body and the start is not (``displacement.rigid_beyond_start``: a start and one
-        object of known geometry, which say nothing of how the space between them
-        stretches; with waypoints the template is cut at them and each piece moved from its
-        ends, ``displacement.anchored_correction``) and "blend" everywhere else (features found in a
-        scene). Chosen by
-        measurement (README, "Recorded demonstrations"): "blend" is closer to the human than
-        "warp" on the recorded sets (worst ratio to DMP 3.01 → 1.05) and on the sample
-        world's study (3-D mean MSD 14 965 → 9 374 mm², left 5 313 → 5 300 px²); on the
-        recorded sets, whose tasks are a start and a rigid object, "auto" is closer still
-        (8 of the 12 sets within 0.85 of DMP's MSD against 7, all 12 at most DMP's on the
+        start-goal distance that the warp does not explain (``displacement.scaled_correction``;
+        the shape grows with the reach, as recorded handwriting does); "auto" (default) is
+        "scaled" where the control points other than the start are the template's moved as one
+        rigid body and the start is not (``displacement.rigid_beyond_start``: a start and one
+        object of known geometry, which say nothing of how the space between them stretches;
+        with waypoints the template is cut at them and each piece moved from its ends,
+        ``displacement.anchored_correction``) and "blend" everywhere else (features found in a
+        scene whose objects moved apart; a scene whose objects all stayed while the start moved
+        counts as rigid). Chosen by measurement (README, "Recorded demonstrations"): "blend" is
+        closer to the human than "warp" on the recorded sets (worst ratio to DMP 3.01 → 1.05)
+        and on the sample world's study (3-D mean MSD 14 965 → 9 374 mm², left 5 313 → 5 300
+        px²); on the recorded sets, whose tasks are a start and a rigid object, "auto" is closer
+        still (8 of the 12 sets within 0.85 of DMP's MSD against 7, all 12 at most DMP's on the
         time basis against 9), while "scaled" is worse on the sample world's feature-matched
         cells, which "auto" plans as "blend" does.
     adjust : {"spread", "pair", "neighbourhood"}

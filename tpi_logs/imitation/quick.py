@@ -193,8 +193,8 @@ def quick_batch(paths, sources, targets, options: dict) -> list[Plan] | None:
     padded = _pad_rows(flat, lengths_u, P)  # (distinct paths, P, m, d), item b's: path_of[b]
     src = _pad_rows(src_flat, counts_u, K, 0.0)[src_of]  # (B, K, d), rows past a count 0
     dst = _pad_rows(dst_flat, dst_counts_u, K, 0.0)[dst_of]
-    rigid = rigid_beyond_start_batch
-    if displacement == "auto" and rigid(padded[path_of, 0], src, dst, counts).any():
+    first = padded[path_of, 0]  # (B, m, d): each item's first path point per marker
+    if displacement == "auto" and rigid_beyond_start_batch(first, src, dst, counts).any():
         return None  # the size law ("scaled") is made in numpy, on the general path
     relaxations = int(lengths.sum()) * m * ((2 * box_half(radius, grid) + 1) ** d) ** 2
     # Items given the same template path and control point arrays (a study's row) share the
