@@ -226,19 +226,20 @@ def rigid_beyond_start(path: np.ndarray, source: np.ndarray, target: np.ndarray)
 
     ``path`` (p, d) or (p, m, d) is the template path, ``source`` and ``target`` (k, d) the
     control points. A control point is at a start when it is within 1e-12 of a marker's first
-    path point q (per coordinate, times max(1, |q|)). True when at least one control point is
-    at a start and the others, at least one, are the template's moved by one rigid motion:
-    every distance between two of them kept within 4τ of the two distances' sum, the best
-    rotation and translation (Kabsch) leaving every residual within τ times their extent, no
-    reflection (τ = ``RIGID_TOLERANCE``), while the start pairs are not all carried by that
-    motion (then the whole scene moved rigidly, the warp is that motion, the size ratio ρ is 1
-    and ``"scaled"`` is ``"blend"``). Then the warp has only the start and one rigid object, an
-    object of known geometry such as a tracked or modelled one, and nothing of how the space
-    between them stretches, which is what ``displacement="auto"`` takes the size law of
-    ``scaled_correction`` for; features found in images are not rigid to that tolerance, and a
-    scene of several objects moved apart is not rigid at all, so they keep the warp's own
-    evidence (the ``"blend"`` correction). ``rigid_beyond_start_batch`` is the same test for a
-    padded batch.
+    path point q (per coordinate, times max(1, |q|)). True when at least one control point is at
+    a start and the others, at least one, are the template's moved by one rigid motion: every
+    distance between two of them kept within 4τ of the two distances' sum, the best rotation and
+    translation (Kabsch) leaving every residual within τ times their extent, no reflection (τ =
+    ``RIGID_TOLERANCE``), while the start pairs are not all carried by that motion (then the
+    whole scene moved rigidly, the warp is that motion, the size ratio ρ is 1 and ``"scaled"``
+    is ``"blend"``). Then the warp has only the start and one rigid object, an object of known
+    geometry such as a tracked or modelled one, and nothing of how the space between them
+    stretches, which is what ``displacement="auto"`` takes the size law of ``scaled_correction``
+    for. Features found in two recordings are not rigid to that tolerance unless the scene is
+    the same picture (the sample world's renders of one experiment's scene, whose task logs then
+    take the size law), and a scene of several objects moved apart is not rigid at all: they
+    keep the warp's own evidence (the ``"blend"`` correction). ``rigid_beyond_start_batch`` is
+    the same test for a padded batch.
     """
     x = np.asarray(path, dtype=float)
     src = np.asarray(source, dtype=float)
