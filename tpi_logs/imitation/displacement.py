@@ -26,6 +26,12 @@ BLEND_WIDTH = 1.0  # gate width c: distance from the start-goal segment, in segm
 BLEND_RATE = 6.0  # ω of the start displacement's decay (1 + ω u) e^(-ω u) over arc fraction u
 
 
+def spring(u: np.ndarray | float, rate: float) -> np.ndarray | float:
+    """A critically damped spring's decay (1 + r u) e^(-r u) at ``u`` (array_like or float):
+    1 at u = 0, falling with rate r; every displacement model here shares it."""
+    return (1.0 + rate * u) * np.exp(-rate * u)
+
+
 def blend_correction(
     path: np.ndarray, mapped: np.ndarray, width: float = BLEND_WIDTH
 ) -> np.ndarray:
@@ -55,7 +61,7 @@ def blend_correction(
     u = np.where(total > 0, length / np.where(total > 0, total, 1.0), 0.0)
     if x.shape[-2] > 1:
         u = np.where(total > 0, u, np.linspace(0.0, 1.0, x.shape[-2]))
-    k = ((1.0 + BLEND_RATE * u) * np.exp(-BLEND_RATE * u))[..., None]
+    k = spring(u, BLEND_RATE)[..., None]
     start, goal = disp[..., :1, :], disp[..., -1:, :]
     blended = goal + (start - goal) * k
     s, g = x[..., :1, :], x[..., -1:, :]
@@ -141,7 +147,7 @@ def scaled_correction(
         y = refit.apply(scaled)
         y = y + blend_correction(scaled, y, straight_width(xk))
         u = _arc_fraction(xk)[:, None]
-        y = y + (base[0, k] - y[0]) * ((1.0 + BLEND_RATE * u) * np.exp(-BLEND_RATE * u))
+        y = y + (base[0, k] - y[0]) * spring(u, BLEND_RATE)
         out[:, k] = y - base[:, k]
     return out
 
@@ -184,13 +190,13 @@ def anchored_correction(
     xk = x[:, k]
     start, goal = base[0], base[-1]
 
-    end = (1.0 + BLEND_RATE) * np.exp(-BLEND_RATE)
+    end = spring(1.0, BLEND_RATE)
 
-    def spring(u: np.ndarray) -> np.ndarray:  # 1 at u = 0, 0 at u = 1
-        return (((1.0 + BLEND_RATE * u) * np.exp(-BLEND_RATE * u) - end) / (1.0 - end))[:, None]
+    def to_zero(u: np.ndarray) -> np.ndarray:  # the spring shifted and scaled: 1 at 0, 0 at 1
+        return ((spring(u, BLEND_RATE) - end) / (1.0 - end))[:, None]
 
     t = np.linspace(0.0, 1.0, p)[:, None]  # a DMP's own move: its phase is the template's time
-    dmp = (1.0 + DMP_RATE * t) * np.exp(-DMP_RATE * t)
+    dmp = spring(t, DMP_RATE)
     moved = xk + (goal - xk[-1]) + ((start - xk[0]) - (goal - xk[-1])) * dmp
     steps: dict[int, np.ndarray] = {}
     for w in waypoints:
@@ -212,7 +218,7 @@ def anchored_correction(
         y[i : j + 1] = (
             piece
             + (b - piece[-1])
-            + ((a - piece[0]) - (b - piece[-1])) * spring(_arc_fraction(piece))
+            + ((a - piece[0]) - (b - piece[-1])) * to_zero(_arc_fraction(piece))
         )
     out[:, k] = y - base
     return out
