@@ -88,7 +88,13 @@ class TemplateStore(Closing):
             raise
 
     def _open(self) -> None:
-        """Check the file is a store of a known version; give an empty SQLite file the schema."""
+        """Check the file is a store of a known version; give an empty SQLite file the schema.
+
+        The file is only read until it is known to be a store (or an empty SQLite file): an
+        SQLite file of another tool (a ROS 2 bag's ``.db3``, say) is refused byte for byte
+        unchanged, not first switched to WAL mode.
+        """
+        self._check_is_store()
         if self._db.execute("PRAGMA journal_mode = WAL").fetchone()[0].lower() != "wal":
             raise StoreError(self.path, "cannot switch the store to WAL mode")
         with self._transaction():
@@ -111,6 +117,14 @@ class TemplateStore(Closing):
                 self._migrate_from_1()
             elif version != SCHEMA_VERSION:
                 raise StoreError(self.path, f"unknown store schema version {version}")
+
+    def _check_is_store(self) -> None:
+        """Refuse an SQLite file that is neither a tpi-logs store nor empty, reading only."""
+        app_id = self._db.execute("PRAGMA application_id").fetchone()[0]
+        version = self._db.execute("PRAGMA user_version").fetchone()[0]
+        tables = self._db.execute("SELECT count(*) FROM sqlite_schema").fetchone()[0]
+        if app_id != APPLICATION_ID and (app_id, version, tables) != (0, 0, 0):
+            raise StoreError(self.path, "an SQLite file, but not a tpi-logs store")
 
     def _migrate_from_1(self) -> None:
         """Version 1 → 2: add the checksum columns and fill them from the rows as they are."""
