@@ -30,15 +30,20 @@ def default_output(task_path: Path) -> Path:
 
 
 def check_output(task_path: Path, out_path: Path, *, force: bool) -> None:
-    """Refuse to write over the input (or a folder holding it), over an existing output without
-    ``force``, and over any folder but a ROS 2 bag even with it."""
+    """Refuse to write over the input (or a folder holding it), into it (a ROS 2 bag folder),
+    over an existing output without ``force``, and over any folder but a ROS 2 bag even with it."""
     task_path, out_path = Path(task_path), Path(out_path)
+    task, out = task_path.resolve(), out_path.resolve()
     if out_path.exists():
-        task, out = task_path.resolve(), out_path.resolve()
         if out == task:
             raise OutputError(out_path, "is the task log itself; choose another --out")
         if task.is_relative_to(out):
             raise OutputError(out_path, f"holds the task log {task_path}; choose another --out")
+    if task.is_dir() and out.is_relative_to(task):
+        raise OutputError(
+            out_path,
+            f"is inside the task log {task_path} (a ROS 2 bag folder); choose another --out",
+        )
     atomic.check_output(out_path, overwrite=force, replaceable=is_bag_folder)
 
 
