@@ -153,3 +153,38 @@ def sample_logs(tmp_path_factory: pytest.TempPathFactory) -> SampleLogs:
         root.mkdir(exist_ok=True)
         return SampleLogs(root)
     return SampleLogs(tmp_path_factory.mktemp("sample_logs"))
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under pytest-xdist (``--dist worksteal``) worker k starts on the k-th slice of the
+    collection and an idle worker steals the tail of a busy one's queue, so the last tests to
+    run are the slices' tails. The modules that hold ``slow`` tests are therefore dealt out,
+    whole and in their own order, to the slices' heads (the one with the most slow tests first,
+    each to the slice with the fewest so far), and the other modules fill the rest in their
+    order: no minute-long command is left for the end while the other worker idles. The order
+    is the same in every worker (xdist requires it); without workers it is left as it is."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if workers < 2 or len(items) < 2 * workers:
+        return
+    modules: dict[str, list[pytest.Item]] = {}
+    for item in items:
+        modules.setdefault(item.nodeid.split("::")[0], []).append(item)
+    slow = {m: sum(t.get_closest_marker("slow") is not None for t in tests)
+            for m, tests in modules.items()}  # fmt: skip
+    heads: list[list[pytest.Item]] = [[] for _ in range(workers)]
+    weights = [0] * workers
+    for module in sorted((m for m in modules if slow[m]), key=lambda m: -slow[m]):
+        k = weights.index(min(weights))
+        heads[k] += modules[module]
+        weights[k] += slow[module]
+    quick = [t for m, tests in modules.items() if not slow[m] for t in tests]
+    order: list[pytest.Item] = []
+    left = len(items)
+    for k, head in enumerate(heads):  # xdist deals slice k len(pending) // (workers - k) tests
+        size = left // (workers - k)
+        take = max(0, size - len(head))
+        order += head + quick[:take]
+        del quick[:take]
+        left -= max(size, len(head) + take)
+    order += quick
+    items[:] = order
