@@ -204,6 +204,8 @@ def encode(rgb: np.ndarray, encoding: str) -> tuple[np.ndarray, str]:
     if encoding in ("mono8", "mono16"):
         grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         return (grey if encoding == "mono8" else grey.astype("<u2") * 257), encoding
+    if encoding in _YUV422_ORDER:  # what a V4L2 camera sends: BT.601 video range, 4:2:2
+        return yuv422(rgb, _YUV422_ORDER[encoding]), encoding
     if encoding.startswith("bayer_") and encoding.endswith("8"):
         pattern = encoding[6:10]
         channel = {"r": 0, "g": 1, "b": 2}
@@ -213,6 +215,28 @@ def encode(rgb: np.ndarray, encoding: str) -> tuple[np.ndarray, str]:
             out[dy::2, dx::2] = rgb[dy::2, dx::2, channel[letter]]
         return out, encoding
     raise ValueError(f"encoding {encoding!r} not written by the foreign-log builder")
+
+
+_YUV422_ORDER = {"yuv422": "UYVY", "uyvy": "UYVY", "yuv422_yuy2": "YUYV", "yuyv": "YUYV"}
+
+
+def yuv422(rgb: np.ndarray, order: str) -> np.ndarray:
+    """``rgb`` (H, W even, 3) as packed 4:2:2 bytes (H, W, 2) in ``order`` (``UYVY``, ``YUYV``):
+    BT.601 video-range Y per pixel, Cb and Cr averaged over each pair (numpy, not OpenCV)."""
+    x = rgb.astype(np.float32)
+    r, g, b = x[..., 0], x[..., 1], x[..., 2]
+    planes = {
+        "Y": 16 + (65.481 * r + 128.553 * g + 24.966 * b) / 255,
+        "U": 128 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255,
+        "V": 128 + (112.0 * r - 93.786 * g - 18.214 * b) / 255,
+    }
+    for c in "UV":
+        planes[c] = np.repeat((planes[c][:, 0::2] + planes[c][:, 1::2]) / 2, 2, axis=1)
+    out = np.empty((rgb.shape[0], rgb.shape[1] * 2), np.uint8)
+    for i, name in enumerate(order):  # 4 bytes per pixel pair: two Y, one U, one V
+        plane = planes[name][:, (0 if name != "Y" else order[:i].count("Y")) :: 2]
+        out[:, i::4] = np.clip(np.rint(plane), 0, 255).astype(np.uint8)
+    return out.reshape(rgb.shape[0], rgb.shape[1], 2)
 
 
 def _image_msg(store: Any, header: Any, rgb: np.ndarray, encoding: str) -> Any:

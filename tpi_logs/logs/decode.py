@@ -29,10 +29,19 @@ ENCODINGS: dict[str, int] = {
     "bayer_bggr8": 1,
     "bayer_gbrg8": 1,
     "bayer_grbg8": 1,
+    "bayer_rggb16": 1,
+    "bayer_bggr16": 1,
+    "bayer_gbrg16": 1,
+    "bayer_grbg16": 1,
+    "yuv422": 2,
+    "uyvy": 2,
+    "yuv422_yuy2": 2,
+    "yuyv": 2,
     "mono8": 1,
     "mono16": 1,
 }
-"""Raw ``Image`` encodings ingest reads, with their channel counts (16-bit ones are scaled to 8)."""
+"""Raw ``Image`` encodings ingest reads, with their bytes per pixel (16-bit ones are scaled to 8;
+the 4:2:2 ones hold two bytes a pixel, a chroma sample shared by each pair of pixels)."""
 
 MONO: frozenset[str] = frozenset({"mono8", "mono16", "8uc1", "16uc1"})
 """Grey encodings: fine for the scene, useless for colour markers."""
@@ -43,10 +52,19 @@ _BAYER = {  # OpenCV names a Bayer pattern by the 2x2 block one row and column i
     "bayer_gbrg8": cv2.COLOR_BayerGR2RGB,
     "bayer_grbg8": cv2.COLOR_BayerGB2RGB,
 }
+_BAYER.update({name[:-1] + "16": code for name, code in _BAYER.items()})  # scaled to 8 bit first
 """Bilinear demosaicing. OpenCV's edge-aware (``_EA``) and variable-number-of-gradients
 (``_VNG``) variants give no better template of the sample world's bayer_rggb8 rewrite against
 its ground truth (median px error 0.092 bilinear, 0.092 VNG, 0.095 edge-aware; median 3-D error
 1.31, 1.40, 1.45 mm; the colour original 0.069 px, 0.70 mm), and cost more."""
+
+_YUV422 = {
+    "yuv422": cv2.COLOR_YUV2RGB_UYVY,  # ROS's name for U Y0 V Y1 (cv_bridge reads it so)
+    "uyvy": cv2.COLOR_YUV2RGB_UYVY,
+    "yuv422_yuy2": cv2.COLOR_YUV2RGB_YUY2,  # Y0 U Y1 V, what V4L2 (usb_cam) cameras send
+    "yuyv": cv2.COLOR_YUV2RGB_YUY2,
+}
+"""4:2:2 YUV, BT.601 video range, as cv_bridge converts it (OpenCV's ``cvtColor``)."""
 
 
 def mono_problem(topic: str, encoding: str) -> str:
@@ -89,11 +107,12 @@ def image_rgb(
 ) -> np.ndarray:
     """An ``Image`` or ``CompressedImage`` as RGB (H, W, 3) uint8; grey frames as grey RGB.
 
-    ``Image``: the encodings of ``ENCODINGS`` (Bayer demosaiced by OpenCV, 16 bit scaled to 8,
-    alpha dropped, ``is_bigendian`` honoured). ``CompressedImage``: jpeg or png under any
-    image_transport format string (the bytes say which). Frames larger than ``max_size``
-    ``(width, height)`` are refused before they are decoded. Whether grey frames will do is
-    the caller's question (``is_mono``, ``mono_problem``).
+    ``Image``: the encodings of ``ENCODINGS`` (Bayer demosaiced by OpenCV, 4:2:2 YUV converted
+    by OpenCV, 16 bit scaled to 8, alpha dropped, ``is_bigendian`` honoured).
+    ``CompressedImage``: jpeg or png under any image_transport format string (the bytes say
+    which). Frames larger than ``max_size`` ``(width, height)`` are refused before they are
+    decoded. Whether grey frames will do is the caller's question (``is_mono``,
+    ``mono_problem``).
     """
     if hasattr(msg, "format"):
         if "compresseddepth" in str(msg.format).lower():
@@ -105,6 +124,8 @@ def image_rgb(
             where, f"image encoding {msg.encoding!r} not supported ({', '.join(ENCODINGS)})"
         )
     wide = encoding.endswith("16")
+    if encoding in _YUV422 and int(msg.width) % 2:
+        raise LogError(where, f"{encoding} image of odd width {msg.width} (pixels come in pairs)")
     height, width, step, channels = (
         int(msg.height),
         int(msg.width),
@@ -126,6 +147,8 @@ def image_rgb(
     else:
         pixels = rows
     pixels = pixels.reshape(height, width, channels)
+    if encoding in _YUV422:
+        return cv2.cvtColor(np.ascontiguousarray(pixels), _YUV422[encoding])
     if encoding in _BAYER:
         return cv2.cvtColor(np.ascontiguousarray(pixels[..., 0]), _BAYER[encoding])
     if channels == 1:
