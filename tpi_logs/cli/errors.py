@@ -54,7 +54,7 @@ def error_line(exc: BaseException) -> str:
     if isinstance(exc, MemoryError):
         return "out of memory (try smaller inputs or options)"
     return (
-        f"internal error: {type(exc).__name__}: {exc} "
+        f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())} "
         f"(set {TRACEBACK_VAR}=1 to see the traceback, and please report it)"
     )
 

@@ -29,7 +29,7 @@ import numpy as np
 from tpi_logs.errors import LogError, TpiError
 from tpi_logs.ingest.discover import side_of
 from tpi_logs.template import CAMERAS, Calibration, StereoCalibration
-from tpi_logs.vision.undistort import MODELS
+from tpi_logs.vision.undistort import MODELS, pinhole_coefficients
 
 _KALIBR_MODELS = {"radtan": "plumb_bob", "equidistant": "equidistant"}
 
@@ -120,6 +120,8 @@ def _ros_camera(path: Path, data: dict[str, Any]) -> Calibration:
     )
     model = str(data.get("distortion_model", "plumb_bob"))
     _check_model(path, model, D)
+    if model != "equidistant":
+        D = pinhole_coefficients(D)
     width, height = int(data["image_width"]), int(data["image_height"])
     if width <= 0 or height <= 0 or K[0, 0] <= 0 or P[0, 0] <= 0:
         raise CalibrationFileError(path, "image size or focal length is zero")
@@ -134,6 +136,11 @@ def _check_model(path: Path | str, model: str, D: np.ndarray) -> None:
     if model == "equidistant" and D.size != 4:
         raise CalibrationFileError(
             path, f"equidistant distortion needs 4 coefficients, got {D.size}"
+        )
+    if model != "equidistant" and pinhole_coefficients(D) is None:
+        raise CalibrationFileError(
+            path,
+            f"{model} distortion with {D.size} coefficients (the pinhole model has at most 14)",
         )
 
 

@@ -49,7 +49,7 @@ def failure_reason(exc: Exception) -> str:
         return exc.problem
     if isinstance(exc, TpiError):
         return str(exc)
-    return f"cannot be read ({type(exc).__name__}: {exc})"
+    return f"cannot be read ({type(exc).__name__}: {' '.join(str(exc).split())})"  # one line
 
 
 def _read(

@@ -16,7 +16,7 @@ import numpy as np
 from tpi_logs.errors import LogError
 from tpi_logs.logs import compressed
 from tpi_logs.template import Calibration, Labels
-from tpi_logs.vision.undistort import MODELS
+from tpi_logs.vision.undistort import MODELS, pinhole_coefficients
 
 ENCODINGS: dict[str, int] = {
     "rgb8": 3,
@@ -192,6 +192,14 @@ def calibration(msg: Any, where: str) -> Calibration:
         )
     if model == "equidistant" and D.size not in (0, 4):
         raise LogError(where, f"equidistant distortion needs 4 coefficients, got {D.size}")
+    if model != "equidistant":
+        pinhole = pinhole_coefficients(D)
+        if pinhole is None:
+            raise LogError(
+                where,
+                f"{model} distortion with {D.size} coefficients (the pinhole model has at most 14)",
+            )
+        D = pinhole
     return Calibration(width, height, K, D, R, P, model, str(msg.header.frame_id))
 
 

@@ -22,6 +22,24 @@ from tpi_logs.template import Calibration
 MODELS: tuple[str, ...] = ("plumb_bob", "rational_polynomial", "equidistant")
 """Distortion models mapped here (``Calibration.distortion_model``)."""
 
+PINHOLE_LENGTHS: tuple[int, ...] = (4, 5, 8, 12, 14)
+"""The coefficient counts OpenCV's pinhole model takes: k1 k2 p1 p2, then k3, then k4 k5 k6, then
+s1..s4, then tau_x tau_y."""
+
+
+def pinhole_coefficients(D: np.ndarray) -> np.ndarray | None:
+    """``D`` as OpenCV's pinhole model takes it: zeros appended up to the next of
+    ``PINHOLE_LENGTHS`` (a missing coefficient is a zero one, so the lens is the same), trailing
+    zeros beyond 14 dropped; None when more than 14 coefficients are non-zero (no such model)."""
+    D = np.asarray(D, dtype=np.float64).reshape(-1)
+    if D.size == 0 or D.size in PINHOLE_LENGTHS:
+        return D
+    if D.size > PINHOLE_LENGTHS[-1]:
+        return D[: PINHOLE_LENGTHS[-1]] if not D[PINHOLE_LENGTHS[-1] :].any() else None
+    size = next(n for n in PINHOLE_LENGTHS if n >= D.size)
+    return np.concatenate([D, np.zeros(size - D.size)])
+
+
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-10)
 """Iterate the inverse distortion to convergence (OpenCV's default is a fixed 5 steps)."""
 
