@@ -40,7 +40,10 @@ def plan(
     ] = 1,
     space: Annotated[str, typer.Option("--space", help=" or ".join(SPACES) + ".")] = "image",
     out: Annotated[
-        Path | None, typer.Option("--out", help="Output log (default: beside the task, .planned).")
+        Path | None,
+        typer.Option(
+            "--out", help="Output log, in the task's format (default: beside the task, .planned)."
+        ),
     ] = None,
     force: Annotated[
         bool, typer.Option("--force", help="Overwrite an existing output (and --save-rrd file).")

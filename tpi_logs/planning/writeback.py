@@ -12,6 +12,7 @@ from pathlib import Path
 
 from tpi_logs import atomic
 from tpi_logs.errors import OutputError
+from tpi_logs.logs.formats import LogFormat
 from tpi_logs.logs.read import LogReader, detect_format
 from tpi_logs.logs.write import DEMO_INFO, LABELS_METADATA, LogWriter, is_bag_folder
 from tpi_logs.planning.messages import plan_messages
@@ -39,12 +40,37 @@ def check_output(task_path: Path, out_path: Path, *, force: bool) -> None:
             raise OutputError(out_path, "is the task log itself; choose another --out")
         if task.is_relative_to(out):
             raise OutputError(out_path, f"holds the task log {task_path}; choose another --out")
+    _check_suffix(out_path, detect_format(task_path))
     if task.is_dir() and out.is_relative_to(task):
         raise OutputError(
             out_path,
             f"is inside the task log {task_path} (a ROS 2 bag folder); choose another --out",
         )
     atomic.check_output(out_path, overwrite=force, replaceable=is_bag_folder)
+
+
+_NAMED = {".mcap": "an MCAP file", ".bag": "a ROS 1 bag", ".db3": "a ROS 2 bag's database"}
+"""What a log's name says it holds (other tools open a log by its suffix)."""
+_KINDS = {
+    LogFormat.MCAP: ("an MCAP file", ".mcap"),
+    LogFormat.ROS1: ("a ROS 1 bag", ".bag"),
+    LogFormat.ROS2: ("a ROS 2 bag folder", ""),
+    LogFormat.ROS2_MCAP: ("a ROS 2 bag folder", ""),
+}
+
+
+def _check_suffix(out_path: Path, fmt: LogFormat) -> None:
+    """Refuse an ``--out`` whose suffix names another format than the task's (the plan is
+    written in the task's format, and rosbag, ``ros2 bag``, Foxglove or rerun would take an
+    MCAP named ``.bag`` for a broken bag)."""
+    named = _NAMED.get(out_path.suffix.lower())
+    kind, suffix = _KINDS[fmt]
+    if named is not None and out_path.suffix.lower() != suffix:
+        name = f"name it {suffix}" if suffix else "name the folder without a log suffix"
+        raise OutputError(
+            out_path,
+            f"names {named}, but the plan is written as {kind}, like the task ({name})",
+        )
 
 
 def write_planned_log(task_path: Path, out_path: Path, task_plan: TaskPlan, *, force: bool) -> Path:
