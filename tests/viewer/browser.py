@@ -29,10 +29,29 @@ def find_chromium() -> str | None:
     return next((found for name in CANDIDATES if (found := shutil.which(name))), None)
 
 
-class Browser:
-    """Headless Chromium with one page; use as a context manager (the browser is stopped)."""
+QUIET = (
+    "--disable-background-networking",
+    "--disable-breakpad",
+    "--disable-component-update",
+    "--disable-default-apps",
+    "--disable-extensions",
+    "--disable-sync",
+    "--disable-features=Translate,OptimizationHints,MediaRouter",
+    "--metrics-recording-only",
+    "--mute-audio",
+)
+"""Chromium's background work that a test page never needs (puppeteer's defaults do the same)."""
 
-    def __init__(self, executable: str, *, size: tuple[int, int] = (1400, 900)) -> None:
+
+class Browser:
+    """Headless Chromium with one page; use as a context manager (the browser is stopped).
+
+    The window is small (800 x 500 by default): the page is drawn by a software rasterizer
+    (SwiftShader), whose CPU grows with the pixels of every frame the viewer renders while it
+    loads, and 800 x 500 still shows every panel of the viewer's layout.
+    """
+
+    def __init__(self, executable: str, *, size: tuple[int, int] = (800, 500)) -> None:
         self.profile = tempfile.mkdtemp(prefix="tpi-logs-chromium-")
         self.process = subprocess.Popen(
             [
@@ -40,6 +59,7 @@ class Browser:
                 "--headless=new",
                 "--no-sandbox",
                 "--no-first-run",
+                *QUIET,
                 "--disable-gpu",
                 "--use-angle=swiftshader",
                 "--enable-unsafe-swiftshader",
