@@ -223,6 +223,12 @@ def discover(
     infos = of_type(CAMERA_INFO)
     calibrated_by_file = bool(ov.calibration)
     chosen = {side: named(getattr(ov, side), (IMAGE, COMPRESSED), f"--{side}") for side in CAMERAS}
+    if chosen["left"] is not None and chosen["left"] == chosen["right"]:
+        raise LogError(
+            path,
+            f"--left and --right both name {chosen['left']}: a stereo pair is two image topics, "
+            f"one per camera{_side_by_side(chosen['left'])}",
+        )
     pairs = stereo_pairs(images)
     namespace: dict[str, str] = {}
     for pair in pairs:
@@ -400,6 +406,22 @@ def require_stereo(path: Path, streams: StreamSet, topics: Mapping[str, TopicInf
                 raise LogError(path, mono_problem(str(cams[side].image), encoding))
 
 
+_SIDE_BY_SIDE = frozenset({"stereo", "sbs", "side_by_side", "stereo_raw"})
+
+
+def _side_by_side(topic: str) -> str:
+    """A hint for a topic whose last camera-level name says it holds both cameras in one frame
+    (the ZED wrapper's ``.../stereo/image_rect_color``), which is not read."""
+    parts = [p for p in topic.lower().split("/") if p]
+    if len(parts) >= 2 and (parts[-2] in _SIDE_BY_SIDE or parts[-1] in _SIDE_BY_SIDE):
+        return (
+            "; it looks like a side-by-side image of both cameras, which is not split: record "
+            "the left and right image topics and their CameraInfo (on a ZED: "
+            ".../left/image_rect_color and .../right/image_rect_color)"
+        )
+    return ""
+
+
 def _wrong_types(topics: Mapping[str, TopicInfo]) -> str:
     """A hint naming the image topics that make no pair, or camera-like topics of other types."""
     images = sorted(
@@ -407,6 +429,8 @@ def _wrong_types(topics: Mapping[str, TopicInfo]) -> str:
         for n, t in topics.items()
         if t.msgtype in (IMAGE, COMPRESSED) and not n.startswith(IGNORED_PREFIXES)
     )
+    if len(images) == 1 and _side_by_side(images[0]):
+        return f" (one image topic, {images[0]}{_side_by_side(images[0])})"
     if images:
         return (
             f" among the image topics ({', '.join(images)}): name the pair with "
