@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from tpi_logs import __version__
-from tpi_logs.errors import TpiError
+from tpi_logs.errors import OutputError, TpiError
 from tpi_logs.lifetime import pool_worker
 from tpi_logs.logs.formats import LogFormat
 from tpi_logs.logs.messages import header, points
@@ -274,6 +274,10 @@ def write_sample_set(out_dir: Path, jobs: Sequence[Job],
         probe.unlink()
     except OSError as exc:
         raise TpiError(f"{out_dir}: cannot write there ({exc.strerror})") from None
+    for job in jobs:  # all names checked before any log is written: none or all appear
+        path = out_dir / log_name(job.experiment, job.subject, job.fmt, task=job.task)
+        if os.path.lexists(path):
+            raise OutputError(path, "exists; sample never replaces a file (choose another folder)")
     workers = workers or min(len(jobs), os.cpu_count() or 1)
     args = [(out_dir, job) for job in jobs]
     done: list[Written] = []

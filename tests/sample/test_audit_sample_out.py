@@ -1,0 +1,27 @@
+"""``tpi-logs sample`` into a folder that already holds a log of that name writes nothing.
+
+It has no ``--force``, yet said "exists (use --force to overwrite)", and only after writing the
+logs before that name: a partial set beside the user's file. Every name is now checked first.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tests.commands import tpi_process
+
+
+def test_sample_onto_an_existing_log_name_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "logs"
+    out.mkdir()
+    mine = out / "exp1_subj02.mcap"
+    mine.write_bytes(b"the user's own recording\n")
+    (out / "notes.txt").write_text("notes")
+    ran = tpi_process("sample", out, "--experiments", "1", "--subjects", "2")
+    assert ran.returncode == 1
+    assert ran.stderr.strip() == (
+        f"error: {mine}: exists; sample never replaces a file (choose another folder)"
+    )
+    assert "--force" not in ran.stderr + ran.stdout
+    assert sorted(p.name for p in out.iterdir()) == ["exp1_subj02.mcap", "notes.txt"]
+    assert mine.read_bytes() == b"the user's own recording\n"
