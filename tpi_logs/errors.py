@@ -38,6 +38,11 @@ class _PathError(TpiError):
         self.path = path
         self.problem = problem
 
+    def __reduce__(self) -> tuple[type, tuple[object, str]]:
+        """Rebuilt from the path and problem, so the error survives a worker process's pipe (a
+        pool worker's exception is pickled back to the caller)."""
+        return type(self), (self.path, self.problem)
+
 
 class LogError(_PathError):
     """A log file that cannot be read as the log contract expects; names the file."""

@@ -41,6 +41,10 @@ class CalibrationFileError(TpiError):
         super().__init__(f"{path}: {problem}")
         self.path, self.problem = Path(path), problem
 
+    def __reduce__(self) -> tuple[type, tuple[Path, str]]:
+        """Rebuilt from the path and problem (a worker process pickles it back)."""
+        return type(self), (self.path, self.problem)
+
 
 @dataclass(frozen=True)
 class CalibrationFiles:
