@@ -53,13 +53,14 @@ TASK_LOGS = {
 @pytest.mark.parametrize("row", list(TASK_LOGS))
 def test_plan_takes_every_row_as_the_task(row: str, task: Source, store: Path, tmp_path) -> None:
     log = TASK_LOGS[row](task, tmp_path / log_name(row))
-    done = tpi("plan", "--task", log, "--store", store, "--out", tmp_path / "planned.mcap")
+    out = tmp_path / ("planned" + (log.suffix if log.is_file() else ""))  # the task's format
+    done = tpi("plan", "--task", log, "--store", store, "--out", out)
     if row in PLAN_REFUSED:
         assert done.returncode == 1, row
         (line,) = [x for x in (done.stdout + done.stderr).splitlines() if x.strip()]
         assert PLAN_REFUSED[row] in line, line
         assert str(log) in line, line  # the one line names the file
-        assert not (tmp_path / "planned.mcap").exists()
+        assert not out.exists()
     else:
         assert done.returncode == 0, (row, done.stdout, done.stderr)
-        assert (tmp_path / "planned.mcap").exists()
+        assert out.exists()
