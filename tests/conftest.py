@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import fcntl
 import functools
+import importlib
 import os
 import shutil
 from collections.abc import Iterable
@@ -22,6 +23,7 @@ import numpy as np
 import pytest
 from hypothesis import settings
 
+from tpi_logs import compiled
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.logs.formats import LogFormat
 from tpi_logs.sample.record import log_name, write_log
@@ -63,6 +65,36 @@ def load_marker_kernel() -> None:
     does, instead of its numpy twin: the same positions bit for bit (``tests/vision/test_blobs.py``)
     at about 2.3x the CPU per frame."""
     detect_markers(np.zeros((240, 320, 3), np.uint8))
+
+
+KERNEL_MODULES = (
+    "tpi_logs.imitation.kernels",
+    "tpi_logs.imitation.correspond_kernels",
+    "tpi_logs.vision.blobs",
+    "tpi_logs.evaluation.kernels",
+)
+"""The compiled kernels' modules, in two halves of about equal compile time (~25 s of CPU each
+on a cold cache: the planner's, then the marker kernel and the study's)."""
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _kernels_in_numbas_cache() -> None:
+    """Every compiled kernel loaded in this process, and so in numba's cache, before the first
+    test: each pytest-xdist worker compiles its share first (worker k starts k halves along
+    ``KERNEL_MODULES``) and then loads the rest, waiting for the worker that compiles it
+    (``compiled.compile_lock``, one per module). So no test runs a kernel's numpy twin while the
+    kernel compiles in the background, and no command a test starts compiles, which would
+    otherwise happen in the command a test times or kills (``tests/faults/test_kill.py``)."""
+    k = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
+    half = len(KERNEL_MODULES) // 2
+    start = (k % 2) * half
+    for name in KERNEL_MODULES[start:] + KERNEL_MODULES[:start]:
+        if name == "tpi_logs.vision.blobs":
+            load_marker_kernel()  # its kernels compile at their first call, each under the lock
+            continue
+        module = importlib.import_module(name)
+        with compiled.compile_lock(name):
+            module._warm_up()
 
 
 class SampleLogs:
