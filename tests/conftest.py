@@ -77,14 +77,21 @@ KERNEL_MODULES = (
 on a cold cache: the planner's, then the marker kernel and the study's)."""
 
 
+WHOLE_RUN = 300
+"""Tests in a run from which on ``_kernels_in_numbas_cache`` loads every kernel first: a run of
+most of the suite needs them all; a smaller one loads only what its tests call."""
+
+
 @pytest.fixture(scope="session", autouse=True)
-def _kernels_in_numbas_cache() -> None:
+def _kernels_in_numbas_cache(request: pytest.FixtureRequest) -> None:
     """Every compiled kernel loaded in this process, and so in numba's cache, before the first
     test: each pytest-xdist worker compiles its share first (worker k starts k halves along
     ``KERNEL_MODULES``) and then loads the rest, waiting for the worker that compiles it
     (``compiled.compile_lock``, one per module). So no test runs a kernel's numpy twin while the
     kernel compiles in the background, and no command a test starts compiles, which would
     otherwise happen in the command a test times or kills (``tests/faults/test_kill.py``)."""
+    if len(request.session.items) < WHOLE_RUN:
+        return
     k = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
     half = len(KERNEL_MODULES) // 2
     start = (k % 2) * half
