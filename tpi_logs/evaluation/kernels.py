@@ -129,7 +129,7 @@ def pairwise_sum(values, start, n):  # pragma: no cover - compiled
     to 128 values, else the sum of two halves split at a multiple of 8, recursively (written
     with a stack: numba's cache does not load recursive functions)."""
     if n <= 128:
-        return block_sum(values, start, n)
+        return block_sum(values, np.int64(start), n)  # not a literal 0: one specialisation
     depth = 64
     starts, sizes = np.empty(depth, np.int64), np.empty(depth, np.int64)
     stage, left, right = np.zeros(depth, np.int64), np.empty(depth), np.empty(depth)

@@ -58,7 +58,7 @@ def layout_rows(template_index, roles, points, per_role):  # pragma: no cover - 
     sampling of their ``points`` from the centroid (``select._spread``)."""
     k = template_index.shape[0]
     rows = np.empty(k, np.int64)
-    count = 0
+    count = np.int64(0)  # not the literal 0, for which numba would compile spread once more
     seen = np.zeros(256, np.bool_)
     for i in range(k):
         if template_index[i] < 0:

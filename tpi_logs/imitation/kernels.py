@@ -186,7 +186,7 @@ def dp_row(first, base, half, length, chosen, work):  # pragma: no cover - compi
     return total
 
 
-@compiled(defer=True)
+@compiled(defer=True, inline="always")  # one copy per call site: no literal-typed specialisations
 def cell_index(where, step, j, S, half):  # pragma: no cover - compiled
     """The C index in the box of ``S``**d cells of ``step``'s valid cell ``j``, whose offsets
     ``where[step, :, j]`` (grid steps) lie within ``half`` of the box's centre."""

@@ -181,7 +181,7 @@ def _sort(values: np.ndarray) -> None:
         _sift(values, start, n - 1)
     for end in range(n - 1, 0, -1):
         values[0], values[end] = values[end], values[0]
-        _sift(values, 0, end - 1)
+        _sift(values, np.int64(0), end - 1)  # not the literal 0: one specialisation of _sift
 
 
 @compiled(defer=True)
