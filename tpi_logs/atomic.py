@@ -6,7 +6,9 @@ disk and then published under its final name:
 - a new name is taken *exclusively*: ``os.link`` for a file, ``renameat2(RENAME_NOREPLACE)`` for
   a folder (Linux), so of two writers racing for one name the second is refused, never silently
   lost;
-- an existing file is replaced only with ``overwrite`` (``--force``), by ``os.replace``;
+- an existing file is replaced only with ``overwrite`` (``--force``), by ``os.replace``, and
+  only by a file: a folder output (a ROS 2 bag, an evaluation) never replaces a file or a
+  symbolic link of the user's;
 - an existing folder is replaced only with ``overwrite`` *and* when ``replaceable(folder)``
   recognises it as one of the command's own kind (a ROS 2 bag, an evaluation); the swap is
   ``renameat2(RENAME_EXCHANGE)`` where available, and the old folder is removed only after it.
@@ -109,11 +111,22 @@ def clean_leftovers(folder: Path) -> list[Path]:
     return removed
 
 
-def check_output(final: Path, *, overwrite: bool, replaceable: Recognise = _never) -> None:
-    """Refuse ``final`` now, before any work, if publishing onto it would be refused later."""
+def check_output(
+    final: Path, *, overwrite: bool, replaceable: Recognise = _never, folder: bool = False
+) -> None:
+    """Refuse ``final`` now, before any work, if publishing onto it would be refused later.
+
+    ``folder``: the output is a folder, so an existing file or link there is not of its kind.
+    """
     final = Path(final)
     if not os.path.lexists(final):
         return
+    if folder and (final.is_symlink() or not final.is_dir()):
+        raise OutputError(
+            final,
+            f"is a {'link' if final.is_symlink() else 'file'}, not a folder this command writes; "
+            "refusing to replace it (choose another name)",
+        )
     if final.is_dir() and not final.is_symlink():
         if not replaceable(final):
             raise OutputError(
@@ -216,7 +229,7 @@ def publish(
     fsync_tree(tmp)
     if not overwrite and os.path.lexists(final):
         raise OutputError(final, _APPEARED)
-    check_output(final, overwrite=overwrite, replaceable=replaceable)
+    check_output(final, overwrite=overwrite, replaceable=replaceable, folder=tmp.is_dir())
     try:
         if not os.path.lexists(final):
             _take_name(tmp, final)
@@ -227,9 +240,6 @@ def publish(
             else:
                 shutil.rmtree(final)
                 _take_name(tmp, final)
-        elif tmp.is_dir():  # a file (or link) replaced by a folder, with overwrite
-            final.unlink()
-            _take_name(tmp, final)
         else:
             os.replace(tmp, final)
     except FileExistsError:
@@ -240,16 +250,17 @@ def publish(
 
 @contextmanager
 def atomic_path(
-    final: Path, *, overwrite: bool = False, replaceable: Recognise = _never
+    final: Path, *, overwrite: bool = False, replaceable: Recognise = _never, folder: bool = False
 ) -> Iterator[Path]:
     """Yield a temporary path for ``final`` (not yet existing); on success publish it there.
 
     The caller writes a file or creates a folder at the yielded path. On an exception the
     temporary is removed and ``final`` is left as it was; see :func:`publish` for when ``final``
-    may be replaced. Leftovers of killed runs beside ``final`` are removed first.
+    may be replaced (``folder``: the caller will make a folder, see :func:`check_output`).
+    Leftovers of killed runs beside ``final`` are removed first.
     """
     final = Path(final)
-    check_output(final, overwrite=overwrite, replaceable=replaceable)
+    check_output(final, overwrite=overwrite, replaceable=replaceable, folder=folder)
     final.parent.mkdir(parents=True, exist_ok=True)
     clean_leftovers(final.parent)
     root = new_temp(final, folder=True)

@@ -87,3 +87,22 @@ def test_a_plan_of_a_bag_task_goes_beside_it_never_into_it(
     assert ran.returncode == 0, ran.stderr
     assert (full_task_bag.parent / "task_ros2.planned" / "metadata.yaml").is_file()
     assert _tree(full_task_bag) == before
+
+
+@pytest.mark.parametrize("kind", ["file", "link"])
+def test_a_bag_plan_never_replaces_a_users_file_or_link_even_with_force(
+    task_bag: Path, tmp_path: Path, kind: str
+) -> None:
+    mine = tmp_path / "notes.txt"
+    mine.write_text("the user's notes")
+    out = mine if kind == "file" else tmp_path / "link"
+    if kind == "link":
+        out.symlink_to(mine)
+    ran = tpi("plan", "--task", task_bag, "--out", out, "--force", "--store", tmp_path / "s")
+    assert ran.returncode == 1
+    assert ran.stderr.strip() == (
+        f"error: {out}: is a {kind}, not a folder this command writes; refusing to replace it "
+        "(choose another name)"
+    )
+    assert mine.read_text() == "the user's notes"
+    assert out.is_symlink() == (kind == "link")

@@ -77,7 +77,7 @@ def evaluate(
     warnings: list[str] = []
     out_dir = Path(out_dir)
     overwrite = force or _empty_folder(out_dir)
-    check_output(out_dir, overwrite=overwrite, replaceable=is_evaluation)  # before any work
+    check_output(out_dir, overwrite=overwrite, replaceable=is_evaluation, folder=True)  # first
     plotters = 1 if scheduler else workers or os.cpu_count() or 1  # local processes
     with (
         _figure_pool(plots, plotters) as figure_pool,  # first: its warm-up overlaps the rest
@@ -109,7 +109,9 @@ def evaluate(
             warnings.append("no DMP baseline: install the bench extra (movement_primitives)")
         with (
             terminate_on_signals(),  # SIGTERM unwinds: the workers stop, the temporary goes
-            atomic_path(out_dir, overwrite=overwrite, replaceable=is_evaluation) as work,
+            atomic_path(
+                out_dir, overwrite=overwrite, replaceable=is_evaluation, folder=True
+            ) as work,
         ):
             work.mkdir()
             summariser = Summariser()

@@ -204,7 +204,12 @@ class LogWriter:
         self._channels: dict[str, tuple[Schema, Any]] = {}
 
     def __enter__(self) -> LogWriter:
-        self._atomic = atomic_path(self.path, overwrite=self.overwrite, replaceable=is_bag_folder)
+        self._atomic = atomic_path(
+            self.path,
+            overwrite=self.overwrite,
+            replaceable=is_bag_folder,
+            folder=self.format in (LogFormat.ROS2, LogFormat.ROS2_MCAP),
+        )
         tmp = self._atomic.__enter__()
         try:
             self._backend = _open_backend(tmp, self.format, self.compression)
