@@ -169,6 +169,7 @@ def calibration(msg: Any, where: str) -> Calibration:
     R = np.asarray(_field(msg, "r"), dtype=np.float64).reshape(3, 3)
     D = np.asarray(_field(msg, "d"), dtype=np.float64).reshape(-1)
     width, height = int(msg.width), int(msg.height)
+    K, P, width, height = _delivered(msg, K, P, width, height, where)
     if not np.isfinite(np.concatenate([K.ravel(), P.ravel(), R.ravel(), D])).all():
         raise LogError(where, "CameraInfo holds NaN or infinite values")
     if not (K[0, 0] > 0 and K[1, 1] > 0 and P[0, 0] > 0 and P[1, 1] > 0):
@@ -201,6 +202,44 @@ def calibration(msg: Any, where: str) -> Calibration:
             )
         D = pinhole
     return Calibration(width, height, K, D, R, P, model, str(msg.header.frame_id))
+
+
+def _delivered(
+    msg: Any, K: np.ndarray, P: np.ndarray, width: int, height: int, where: str
+) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """``K``, ``P`` and size of the image a camera delivers, from a CameraInfo that calibrates the
+    full sensor and says the image is a region of it (``roi``) and/or binned (REP 104: the ROI
+    in full-resolution pixels, binning after it).
+
+    Exact for every lens model, whose distortion acts on normalised coordinates: a delivered
+    pixel ``u`` covers full-resolution pixels ``x0 + b u .. x0 + b u + b - 1``, centred on
+    ``x0 + b u + (b - 1) / 2``, so ``fx -> fx / b`` and ``cx -> (cx - x0 - (b - 1) / 2) / b``
+    (rows of ``P`` alike, its ``Tx`` scaled with ``fx``). image_geometry leaves out the
+    half-pixel term, 0.25 px at 2x2 binning.
+    """
+    bx, by = int(getattr(msg, "binning_x", 0) or 1), int(getattr(msg, "binning_y", 0) or 1)
+    roi = getattr(msg, "roi", None)
+    x0, y0, w, h = (
+        (int(roi.x_offset), int(roi.y_offset), int(roi.width), int(roi.height))
+        if roi is not None
+        else (0, 0, 0, 0)
+    )
+    if (bx, by) == (1, 1) and (w == 0 or (x0, y0, w, h) == (0, 0, width, height)):
+        return K, P, width, height  # the whole sensor, unbinned (an unset ROI is all zeros)
+    if bx < 1 or by < 1:
+        raise LogError(where, f"CameraInfo binning {bx}x{by} is not a positive factor")
+    if w == 0 or h == 0:
+        x0, y0, w, h = 0, 0, width, height
+    if x0 + w > width or y0 + h > height:
+        raise LogError(
+            where, f"CameraInfo region of interest {w}x{h}+{x0}+{y0} exceeds {width}x{height}"
+        )
+    K, P = K.copy(), P.copy()
+    for M in (K, P):
+        for row, b, offset in ((0, bx, x0), (1, by, y0)):
+            M[row, 2] -= (offset + (b - 1) / 2) * M[2, 2]
+            M[row] /= b
+    return K, P, w // bx, h // by
 
 
 def labels(msg: Any) -> tuple[str, Labels]:
