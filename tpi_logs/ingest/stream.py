@@ -255,8 +255,8 @@ class _Pass:
             try:
                 self.first_info[side] = decode.calibration(self.reader.decode(message), where)
                 self.first_raw[side] = message.raw[_STAMPED:]
-            except LogError as exc:
-                self.bad_info.setdefault(side, exc)
+            except LogError as exc:  # named by the log, so a failed ingest says which topic
+                self.bad_info.setdefault(side, LogError(self.path, f"{topic}: {exc.problem}"))
                 return
             self.calibration.setdefault(side, self.first_info[side])
             self.use(message)

@@ -173,7 +173,11 @@ def calibration(msg: Any, where: str) -> Calibration:
     if not np.isfinite(np.concatenate([K.ravel(), P.ravel(), R.ravel(), D])).all():
         raise LogError(where, "CameraInfo holds NaN or infinite values")
     if not (K[0, 0] > 0 and K[1, 1] > 0 and P[0, 0] > 0 and P[1, 1] > 0):
-        raise LogError(where, "CameraInfo has no calibration (K or P is zero)")
+        raise LogError(
+            where,
+            "CameraInfo has no calibration (K or P is zero): calibrate the camera, or pass "
+            "--calibration FILE (ROS camera_calibration YAML per camera, or a Kalibr camchain)",
+        )
     if width <= 0 or height <= 0:
         raise LogError(where, f"CameraInfo has no image size ({width}x{height})")
     focal = max(K[0, 0], K[1, 1], P[0, 0], P[1, 1])

@@ -68,7 +68,7 @@ def save_rrd(path: Path, build: Builder, *, overwrite: bool = False) -> Path:
             finally:
                 rec.flush()
                 rec.disconnect()
-            data = stream.read(flush=True) or b""
+                data = stream.read(flush=True) or b""  # also on failure: rerun warns of unread data
             with open(tmp, "wb") as f:
                 f.write(data)
             del data
