@@ -7,6 +7,7 @@ whatever the format. Any problem with the file is a one-line :class:`LogError`.
 
 from __future__ import annotations
 
+import errno
 import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -184,6 +185,17 @@ def detect_format(path: Path) -> LogFormat:
     raise LogError(path, "not a log: neither MCAP, ROS 1 bag nor ROS 2 bag folder")
 
 
+def _damaged(fmt: str, exc: Exception) -> str:
+    """The problem of a log a reader failed on: its words, or its kind when it has none (mcap's
+    ``EndOfFile()``: the file ends inside a record)."""
+    if isinstance(exc, OSError) and exc.errno == errno.EINVAL:  # a seek before the file's start
+        return f"corrupt or truncated {fmt} log (too short to hold its header and footer)"
+    cause = " ".join(str(exc).split()) or {"EndOfFile": "the file ends inside a record"}.get(
+        type(exc).__name__, type(exc).__name__
+    )
+    return f"corrupt or truncated {fmt} log ({cause})"
+
+
 @cache
 def _differing_type(definition: str, msgtype: str, definition_encoding: str, encoding: str) -> str:
     """The first type a log's embedded ``definition`` of ``msgtype`` defines otherwise than the
@@ -243,7 +255,7 @@ class LogReader(Closing):
             raise LogError(self.path, _crc_problem(exc)) from None
         except Exception as exc:
             self.close()
-            raise LogError(self.path, f"corrupt or truncated {self.format} log ({exc})") from None
+            raise LogError(self.path, _damaged(self.format, exc)) from None
         return self
 
     def close(self) -> None:
@@ -414,7 +426,7 @@ class LogReader(Closing):
         except CRCValidationError as exc:
             raise LogError(self.path, _crc_problem(exc)) from None
         except Exception as exc:
-            raise LogError(self.path, f"corrupt or truncated {self.format} log ({exc})") from None
+            raise LogError(self.path, _damaged(self.format, exc)) from None
 
     def _stream_sequential(self, wanted: set[str]) -> Iterator[Message]:
         """Messages of a summary-less MCAP in file order (a recorder writes them as they come)."""
