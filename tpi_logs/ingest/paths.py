@@ -8,6 +8,15 @@ from pathlib import Path
 from tpi_logs.errors import LogError
 
 LOG_SUFFIXES: tuple[str, ...] = (".mcap", ".bag")
+UNFINISHED: str = ".bag.active"
+"""What ``rosbag record`` names a bag until it closes it: left so by a crash, without an index."""
+
+
+def is_log_name(path: Path) -> bool:
+    """A log file's name: ``.mcap`` or ``.bag`` in any case, or an unfinished ``.bag.active``
+    (listed so that its refusal says how to repair it, not skipped without a word)."""
+    name = path.name.lower()
+    return path.suffix.lower() in LOG_SUFFIXES or name.endswith(UNFINISHED)
 
 
 def is_ros2_bag(path: Path) -> bool:
@@ -30,7 +39,7 @@ def find_logs(paths: Iterable[Path | str]) -> list[Path]:
         if not given.exists():
             raise LogError(given, "no such file or directory")
         if given.is_file():
-            if given.suffix not in LOG_SUFFIXES:
+            if not is_log_name(given):
                 raise LogError(given, "not a log (expected .mcap, .bag or a ROS 2 bag folder)")
             found.setdefault(given.resolve(), given)
             continue
@@ -52,5 +61,5 @@ def _walk(folder: Path, visited: set[Path]) -> Iterable[Path]:
             continue
         if child.is_dir():
             yield from _walk(child, visited)
-        elif child.suffix in LOG_SUFFIXES and child.is_file():
+        elif is_log_name(child) and child.is_file():
             yield child

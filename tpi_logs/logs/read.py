@@ -188,6 +188,12 @@ def detect_format(path: Path) -> LogFormat:
 def _damaged(fmt: str, exc: Exception) -> str:
     """The problem of a log a reader failed on: its words, or its kind when it has none (mcap's
     ``EndOfFile()``: the file ends inside a record)."""
+    text = str(exc)
+    if fmt == "ros1" and ("not indexed" in text or "index looks damaged" in text):
+        return (
+            "corrupt or truncated ros1 log (no readable index: a recording that did not finish, "
+            "e.g. a .bag.active; `rosbag reindex` rebuilds the index)"
+        )
     if isinstance(exc, OSError) and exc.errno == errno.EINVAL:  # a seek before the file's start
         return f"corrupt or truncated {fmt} log (too short to hold its header and footer)"
     cause = " ".join(str(exc).split()) or {"EndOfFile": "the file ends inside a record"}.get(
