@@ -29,7 +29,7 @@ import re
 import secrets
 import shutil
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path
 
@@ -39,6 +39,7 @@ __all__ = [
     "Recognise",
     "atomic_path",
     "check_output",
+    "check_outside",
     "clean_leftovers",
     "fsync_tree",
     "new_temp",
@@ -137,6 +138,18 @@ def check_output(
         return
     if not overwrite:
         raise OutputError(final, "exists (use --force to overwrite)")
+
+
+def check_outside(final: Path, logs: Iterable[Path], *, what: str, flag: str) -> None:
+    """Refuse an output inside one of the input ``logs`` that is a folder (a ROS 2 bag): a
+    command never adds files to its input. ``what`` names the log in the message ("the task
+    log"), ``flag`` the option to change."""
+    out = Path(final).resolve()
+    for log in map(Path, logs):
+        if log.is_dir() and out.is_relative_to(log.resolve()):
+            raise OutputError(
+                final, f"is inside {what} {log} (a ROS 2 bag folder); choose another {flag}"
+            )
 
 
 def _libc() -> ctypes.CDLL | None:

@@ -106,3 +106,16 @@ def test_a_bag_plan_never_replaces_a_users_file_or_link_even_with_force(
     )
     assert mine.read_text() == "the user's notes"
     assert out.is_symlink() == (kind == "link")
+
+
+def test_plan_save_rrd_inside_the_task_bag_is_refused(task_bag: Path, tmp_path: Path) -> None:
+    before = _tree(task_bag)
+    rrd = task_bag / "plan.rrd"
+    ran = tpi(
+        "plan", "--task", task_bag, "--out", tmp_path / "out", "--save-rrd", rrd,
+        "--store", tmp_path / "none.sqlite",
+    )  # fmt: skip
+    assert ran.returncode == 1
+    problem = f"is inside the task log {task_bag} (a ROS 2 bag folder); choose another --save-rrd"
+    assert ran.stderr.strip().splitlines() == [f"error: {rrd}: {problem}"]
+    assert _tree(task_bag) == before

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from tpi_logs.atomic import check_output
+from tpi_logs.atomic import check_output, check_outside
 from tpi_logs.choices import ROUTES, SPACES, check
 from tpi_logs.cli.app import app
 from tpi_logs.cli.options import (
@@ -75,6 +75,7 @@ def plan(
     if save_rrd is not None and save_rrd.suffix != ".rrd":
         raise TpiError(f"{save_rrd}: a rerun recording must end in .rrd")
     if save_rrd is not None:
+        check_outside(save_rrd, [task], what="the task log", flag="--save-rrd")
         check_output(save_rrd, overwrite=force)  # before planning, not after
     store_path = store or default_store_path()
     done = run_plan(

@@ -40,11 +40,7 @@ def check_output(task_path: Path, out_path: Path, *, force: bool) -> None:
             raise OutputError(out_path, "is the task log itself; choose another --out")
         if task.is_relative_to(out):
             raise OutputError(out_path, f"holds the task log {task_path}; choose another --out")
-    if task.is_dir() and out.is_relative_to(task):
-        raise OutputError(
-            out_path,
-            f"is inside the task log {task_path} (a ROS 2 bag folder); choose another --out",
-        )
+    atomic.check_outside(out_path, [task_path], what="the task log", flag="--out")
     fmt = detect_format(task_path)
     _check_suffix(out_path, fmt)
     folder = fmt in (LogFormat.ROS2, LogFormat.ROS2_MCAP)

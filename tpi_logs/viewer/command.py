@@ -11,7 +11,8 @@ import rerun.blueprint as rrb
 from rich.console import Console
 from rich.progress import Progress
 
-from tpi_logs.errors import InvalidArgumentError, OutputError, TpiError
+from tpi_logs.atomic import check_outside
+from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.store import TemplateStore, default_store_path
 from tpi_logs.template import Template
@@ -144,11 +145,7 @@ def view(
                 f"{name} {value}: must be a TCP port, 1-65535", argument=name
             )
     if save is not None:
-        for log in map(Path, logs):
-            if log.is_dir() and Path(save).resolve().is_relative_to(log.resolve()):
-                raise OutputError(
-                    save, f"is inside the log {log} (a ROS 2 bag folder); choose another --save"
-                )
+        check_outside(save, logs, what="the log", flag="--save")
     template = None
     if template_id is not None:
         with TemplateStore(store or default_store_path(), create=False) as opened:
