@@ -119,3 +119,13 @@ def test_plan_save_rrd_inside_the_task_bag_is_refused(task_bag: Path, tmp_path: 
     problem = f"is inside the task log {task_bag} (a ROS 2 bag folder); choose another --save-rrd"
     assert ran.stderr.strip().splitlines() == [f"error: {rrd}: {problem}"]
     assert _tree(task_bag) == before
+
+
+def test_ingest_store_inside_a_bag_it_reads_is_refused(task_bag: Path) -> None:
+    before = _tree(task_bag)
+    store = task_bag / "templates.sqlite"
+    ran = tpi("ingest", task_bag, "--store", store)
+    assert ran.returncode == 1
+    problem = f"is inside the log {task_bag} (a ROS 2 bag folder); choose another --store"
+    assert ran.stderr.strip().splitlines() == [f"error: {store}: {problem}"]
+    assert _tree(task_bag) == before

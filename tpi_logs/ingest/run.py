@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tpi_logs.atomic import check_outside
 from tpi_logs.errors import InvalidArgumentError, LogError, StoreError, TpiError
 from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, log_kind, read_log, template_of
 from tpi_logs.ingest.config import IngestConfig
@@ -131,6 +132,7 @@ def ingest_paths(
         )
     if jobs is not None and jobs < 1:
         raise InvalidArgumentError(f"jobs must be at least 1, got {jobs}", argument="jobs")
+    check_outside(store_path, logs, what="the log", flag="--store")  # inputs stay as they are
     jobs = min(jobs or default_jobs(), len(logs))
     # a process that reads several logs repays the marker kernel's loading; one log, by its length
     compiled = True if len(logs) > jobs else None
