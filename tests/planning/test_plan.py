@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +19,7 @@ from tpi_logs.errors import TpiError
 from tpi_logs.imitation.correspond import CONFIDENCE
 from tpi_logs.logs import LogFormat, LogReader
 from tpi_logs.planning import PlanOptions, load_templates, plan_task, read_task, run_plan
+from tpi_logs.planning.run import TaskInput
 from tpi_logs.planning.task import camera_mismatch
 from tpi_logs.template import CAMERAS
 from tpi_logs.vision.stereo import project
@@ -39,6 +42,13 @@ def ground_truth(path: Path, topic: str) -> list[object]:
         return [reader.decode(m) for m in reader.messages([topic])]
 
 
+@pytest.fixture(scope="module")
+def tasks(samples: dict[str, Path]) -> Callable[[str], TaskInput]:
+    """``tasks(name)``: ``read_task`` of the sample ``name``, read once per module (several tests
+    plan the same task; none changes what it is given: variants are made with ``replace``)."""
+    return functools.cache(lambda name: read_task(samples[name]))
+
+
 def digest(path: Path) -> str:
     files = sorted(path.rglob("*")) if path.is_dir() else [path]
     h = hashlib.sha256()
@@ -50,11 +60,11 @@ def digest(path: Path) -> str:
 
 @pytest.mark.parametrize(("experiment", "space"), [(1, "image"), (5, "image"), (1, "world")])
 def test_same_experiment_template_reaches_r2_above_09(
-    samples: dict[str, Path], store: Path, experiment: int, space: str
+    tasks: Callable[[str], TaskInput], store: Path, experiment: int, space: str
 ) -> None:
     """Subject 2's recorded hand path, planned from subject 1's demonstration of the same
     experiment: the plan keeps APD/MSD/R² against it, R² > 0.9 in both cameras and in 3-D."""
-    task = read_task(samples[f"exp{experiment}_subj02"])
+    task = tasks(f"exp{experiment}_subj02")
     assert task.human is not None
     plan = plan_task(
         task.scene,
@@ -74,12 +84,12 @@ def test_same_experiment_template_reaches_r2_above_09(
 
 
 def test_experiment_5_plan_passes_through_the_waypoint(
-    samples: dict[str, Path], store: Path
+    samples: dict[str, Path], tasks: Callable[[str], TaskInput], store: Path
 ) -> None:
     """The task log (arm at rest) of experiment 5: the hand route meets the true waypoint,
     projected into each camera, within the scene's tolerance; the 3-D path passes near it."""
     path = samples["task_exp5_subj02.mcap"]
-    task = read_task(path)
+    task = tasks("task_exp5_subj02.mcap")
     assert task.human is None
     (truth,) = ground_truth(path, "/tpi/ground_truth/waypoint")
     waypoint = np.array([[p.x, p.y, p.z] for p in truth.points])[0]
@@ -160,8 +170,8 @@ def test_overlays_are_in_raw_pixels(samples: dict[str, Path], store: Path, tmp_p
         assert np.linalg.norm(undistorted - circles[names.index("hand")]) > error.max()
 
 
-def test_top_and_fuse(samples: dict[str, Path], store: Path) -> None:
-    task = read_task(samples["exp1_subj02"])
+def test_top_and_fuse(tasks: Callable[[str], TaskInput], store: Path) -> None:
+    task = tasks("exp1_subj02")
     templates = load_templates(store)
     top = plan_task(task.scene, templates, PlanOptions(top=2, experiment=1), human=task.human)
     assert len(top.alternatives) == 1
@@ -187,10 +197,10 @@ def test_existing_output_needs_force(samples: dict[str, Path], store: Path, tmp_
         run_plan(task_path, store, out_path=task_path, force=True)
 
 
-def test_template_of_another_rig_is_refused(samples: dict[str, Path], store: Path) -> None:
+def test_template_of_another_rig_is_refused(tasks: Callable[[str], TaskInput], store: Path) -> None:
     from dataclasses import replace
 
-    task = read_task(samples["task_exp5_subj02.mcap"])
+    task = tasks("task_exp5_subj02.mcap")
     (template,) = [t for t in load_templates(store) if t.labels.experiment == 5]
     cal = template.scene.calibration
     P = cal.right.P.copy()
@@ -204,11 +214,11 @@ def test_template_of_another_rig_is_refused(samples: dict[str, Path], store: Pat
 
 
 def test_a_scene_without_features_is_planned_from_the_start_and_says_so(
-    samples: dict[str, Path], store: Path
+    tasks: Callable[[str], TaskInput], store: Path
 ) -> None:
     from dataclasses import replace
 
-    task = read_task(samples["task_exp5_subj02.mcap"])
+    task = tasks("task_exp5_subj02.mcap")
     empty = {c: f.with_role() for c, f in task.scene.features.items()}  # no features at all
     scene = replace(task.scene, features=empty)
     plan = plan_task(scene, load_templates(store), PlanOptions())
@@ -253,7 +263,12 @@ def test_scene_warnings_become_plan_warnings(store: Path, sample_logs: SampleLog
 
 @pytest.mark.parametrize("space", ["image", "world"])
 def test_a_plan_of_few_templates_takes_the_numpy_path_and_equals_the_kernels(
-    samples: dict[str, Path], store: Path, tmp_path: Path, space: str, monkeypatch
+    samples: dict[str, Path],
+    tasks: Callable[[str], TaskInput],
+    store: Path,
+    tmp_path: Path,
+    space: str,
+    monkeypatch,
 ) -> None:
     """``run_plan`` with top and fuse <= FEW_PLANS never calls the compiled core; its plan is
     the kernels' (same template, routes within 1e-9: the numpy path is their oracle)."""
@@ -271,7 +286,7 @@ def test_a_plan_of_few_templates_takes_the_numpy_path_and_equals_the_kernels(
     done = run_plan(task, store, options, out_path=tmp_path / "out.mcap")
     monkeypatch.setattr(fast, "solve", kernel_core)
     compiled.ready(wait=True)
-    read = read_task(task)
+    read = tasks("exp5_subj02")
     again = plan_task(read.scene, load_templates(store), options, t_start=read.t_start)
     assert done.plan.template_ids == again.template_ids
     for camera in CAMERAS:
