@@ -165,6 +165,19 @@ def accuracy(template: Template, truth_log: Path) -> Accuracy:
     )
 
 
+def assert_near_the_original(template: Template, original: Template, truth_log: Path, px: float):
+    """``template`` (a rig that loses information: Bayer, 4:2:2) against the ground truth of
+    ``truth_log``: at most ``px`` worse in the median than ``original``, ``2 px`` at the 95th
+    percentile, and in 3-D what ``2 px`` of disparity makes at the original's median depth
+    (z^2 / (f b) per px)."""
+    mine, theirs = accuracy(template, truth_log), accuracy(original, truth_log)
+    assert mine.median_px <= theirs.median_px + px
+    assert mine.p95_px <= theirs.p95_px + 2 * px
+    cal = original.scene.calibration
+    z = float(np.nanmedian(original.path_3d[..., 2]))
+    assert mine.median_m <= theirs.median_m + z**2 / (cal.left.P[0, 0] * cal.baseline) * (2 * px)
+
+
 @pytest.fixture(scope="session")
 def store(sample_logs: SampleLogs, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A real store holding the committed sample demonstration's template (for ``plan``, which

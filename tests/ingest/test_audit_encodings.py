@@ -15,7 +15,7 @@ import pytest
 
 from tests.commands import tpi
 from tests.foreign import SAMPLES, STEREO, build, encode
-from tests.ingest.conftest import accuracy
+from tests.ingest.conftest import assert_near_the_original
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.logs import decode
@@ -77,11 +77,4 @@ def test_a_usb_camera_yuyv_log_ingests_near_the_colour_original(demo, original, 
     assert "ingest will succeed" in ran.stdout
     template = template_of(read_log(log))[0]
     truth = SAMPLES / "exp1_subj01.mcap"  # the same cameras and scene, with its ground truth
-    mine, theirs = accuracy(template, truth), accuracy(original, truth)
-    assert mine.median_px <= theirs.median_px + YUV_PX
-    assert mine.p95_px <= theirs.p95_px + 2 * YUV_PX
-    cal = original.scene.calibration
-    z = float(np.nanmedian(original.path_3d[..., 2]))
-    assert mine.median_m <= theirs.median_m + z**2 / (cal.left.P[0, 0] * cal.baseline) * (
-        2 * YUV_PX
-    )
+    assert_near_the_original(template, original, truth, YUV_PX)

@@ -34,7 +34,7 @@ from tests.foreign import (
     rig_records,
     ros_yaml,
 )
-from tests.ingest.conftest import Native, accuracy, deviation
+from tests.ingest.conftest import Native, accuracy, assert_near_the_original, deviation
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.config import config_from_options
@@ -126,14 +126,7 @@ def test_bayer_rggb8_is_held_against_the_ground_truth(demo, original, tmp_path):
     template's median depth (z^2 / (f b) per px)."""
     template = ingest(build(tmp_path / "bayer.mcap", demo, STEREO.with_encoding("bayer_rggb8")))
     truth = SAMPLES / "exp1_subj01.mcap"  # the same cameras, the same scene
-    mine, theirs = accuracy(template, truth), accuracy(original, truth)
-    assert mine.median_px <= theirs.median_px + BAYER_PX
-    assert mine.p95_px <= theirs.p95_px + 2 * BAYER_PX
-    cal = original.scene.calibration
-    z = float(np.nanmedian(original.path_3d[..., 2]))
-    assert mine.median_m <= theirs.median_m + z**2 / (cal.left.P[0, 0] * cal.baseline) * (
-        2 * BAYER_PX
-    )
+    assert_near_the_original(template, original, truth, BAYER_PX)
 
 
 def test_a_640x480_rig_gives_the_template_scaled(demo, task, original, tmp_path):
