@@ -1,6 +1,6 @@
 """The options several commands share, declared once: the store, ``--json``, the log selection
-(``--left/--right/--config/--calibration/--markers/--pair-tolerance-ms``), the cloud radius and
-the route."""
+(``--left/--right/--side-by-side/--config/--calibration/--markers/--pair-tolerance-ms``), the
+cloud radius and the route."""
 
 import functools
 import inspect
@@ -45,6 +45,15 @@ LeftOption = Annotated[
 RightOption = Annotated[
     str | None, typer.Option("--right", metavar="TOPIC", help="Right camera image topic.")
 ]
+SideBySideOption = Annotated[
+    str | None,
+    typer.Option(
+        "--side-by-side",
+        metavar="TOPIC",
+        help="One image topic holding both cameras side by side (left half: left camera), "
+        "split into the stereo pair.",
+    ),
+]
 CalibrationOption = Annotated[
     list[Path] | None,
     typer.Option(
@@ -81,6 +90,7 @@ RouteOption = Annotated[
 SELECTION: tuple[tuple[str, Any, Any], ...] = (
     ("left", LeftOption, None),
     ("right", RightOption, None),
+    ("side_by_side", SideBySideOption, None),
     ("config", ConfigOption, None),
     ("calibration", CalibrationOption, None),
     ("markers", MarkersOption, "auto"),
@@ -93,9 +103,10 @@ def log_selection(command: Callable[..., None]) -> Callable[..., None]:
     """Give a command that reads logs the log-selection options, declared and parsed here once.
 
     The command declares a keyword-only ``selection: IngestConfig`` instead of the options; its
-    ``--help`` shows ``--left``, ``--right``, ``--config``, ``--calibration``, ``--markers`` and
-    ``--pair-tolerance-ms`` after its own options, and it is called with them parsed (the config
-    file read, the marker source checked) into ``selection``.
+    ``--help`` shows ``--left``, ``--right``, ``--side-by-side``, ``--config``,
+    ``--calibration``, ``--markers`` and ``--pair-tolerance-ms`` after its own options, and it is
+    called with them parsed (the config file read, the marker source checked) into
+    ``selection``.
     """
     # typer reads each option from its parameter's ``Annotated`` (evaluated: this module's
     # annotations are strings); ``selection`` is the command's, not typer's
@@ -122,6 +133,7 @@ def log_selection(command: Callable[..., None]) -> Callable[..., None]:
             check("marker_source", chosen["markers"], MARKER_SOURCES),
             chosen["pair_tolerance_ms"],
             chosen["calibration"] or (),
+            chosen["side_by_side"],
         )
         command(*args, **kwargs)
 

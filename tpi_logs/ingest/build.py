@@ -138,9 +138,11 @@ def select_streams(
     config = config or IngestConfig()
     overrides = config.overrides
     files = load_calibration(overrides.calibration) if overrides.calibration else None
-    if files is not None and overrides.left is None and overrides.right is None:
+    if files is not None and not (overrides.left or overrides.right or overrides.side_by_side):
         named = {s: t for s, t in files.topics.items() if t in reader.topics}
-        if len(named) == 2:
+        if len(named) == 2 and named["left"] == named["right"]:  # one side-by-side topic
+            overrides = Overrides(side_by_side=named["left"]).merged(overrides)
+        elif len(named) == 2:
             overrides = Overrides(**named).merged(overrides)
     streams = discover(reader.path, reader.topics, overrides, probe=probe_encodings(reader))
     require_stereo(reader.path, streams, reader.topics)

@@ -2,7 +2,7 @@
 
 ```toml
 [topics]            # any of: left right left_info right_info left_markers right_markers
-left = "/cam/left/image_raw"
+left = "/cam/left/image_raw"  # side_by_side: one topic of both cameras, split in halves
 [markers]
 source = "auto"     # auto | images | tracker
 max_gap_frames = 5  # default: as many frames as 0.25 s at the log's frame rate
@@ -176,14 +176,16 @@ def config_from_options(
     marker_source: str = "auto",
     pair_tolerance_ms: float | None = None,
     calibration: Sequence[Path | str] = (),
+    side_by_side: str | None = None,
 ) -> IngestConfig:
-    """The config file (if any) with the command line's ``--left/--right/--markers`` and
-    ``--pair-tolerance-ms`` on top; ``calibration`` files replace the config's
+    """The config file (if any) with the command line's ``--left/--right/--side-by-side/
+    --markers`` and ``--pair-tolerance-ms`` on top; ``calibration`` files replace the config's
     ``[calibration] files`` when given."""
     base = load_config(path) if path is not None else IngestConfig()
     given = Overrides(
         left=left,
         right=right,
+        side_by_side=side_by_side,
         marker_source=marker_source,
         calibration=tuple(str(c) for c in calibration),
     )

@@ -127,6 +127,7 @@ def info_json(info: LogInfo, plans: Sequence[PlanFacts] = ()) -> dict[str, objec
             for r in info.topics
         ],
         "marker_source": info.streams.marker_source if info.streams is not None else None,
+        "side_by_side": info.streams.side_by_side if info.streams is not None else None,
         "ingest": {
             "status": FAILED if info.problem else (check.status if check else None),
             "reason": info.problem or (check.reason if check else ""),
@@ -150,6 +151,12 @@ def print_info(info: LogInfo, console: Console, plans: Sequence[PlanFacts] = ())
     console.print(table)
     if info.streams is not None:
         console.print(f"markers from: {info.streams.marker_source}", markup=False)
+        if info.streams.side_by_side:
+            _line(
+                console,
+                f"stereo frames: each {info.streams.side_by_side} frame is split in halves "
+                "(left half: left camera, right half: right camera)",
+            )
     check = info.prediction
     if check is not None and check.pairs:
         period = ""

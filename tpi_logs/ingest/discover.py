@@ -16,6 +16,15 @@ Pairs still tied are ambiguous: the one-line error lists them and the flags that
 Each camera's ``CameraInfo`` is the one that shares most of the image topic's namespace.
 Explicit topics (``--left/--right`` or a config file) replace what discovery would pick; a
 ``--left`` alone brings its partner as the right camera.
+
+A side-by-side topic holds both cameras in one frame (the ZED wrapper's
+``.../stereo/image_rect_color`` and ``.../stereo_raw/image_raw_color``; its camera-level name is
+one of ``SIDE_BY_SIDE_NAMES``): the left half is the left camera, the right half the right one.
+Discovery reads it when the log holds no left/right pair (rectified over raw, ``Image`` over
+``CompressedImage``; ties are ambiguous), or when ``--side-by-side TOPIC`` names it. Both
+cameras of the ``StreamSet`` then read that one topic (``StreamSet.side_by_side``); their
+CameraInfo are the ``left``/``right`` ones nearest to it (raw ones for a raw frame), whose width
+is the half frame's.
 """
 
 from __future__ import annotations
@@ -68,6 +77,12 @@ class StreamSet:
     encodings: dict[str, str | None] = field(default_factory=dict)  # per side, if probed
     calibration_files: tuple[str, ...] = ()  # the calibration comes from these, not CameraInfo
 
+    @property
+    def side_by_side(self) -> str | None:
+        """The topic whose frames hold both cameras side by side (both cameras read it), if so."""
+        left, right = (self.cameras.get(side, CameraStreams()).image for side in CAMERAS)
+        return left if left is not None and left == right else None
+
     def topics(self) -> tuple[str, ...]:
         """Every topic the stream pass reads, sorted."""
         names = {self.demo_info, self.waypoints}
@@ -79,9 +94,9 @@ class StreamSet:
     def usage(self) -> dict[str, str]:
         """What each used topic is for, as ``info`` prints it."""
         used: dict[str, str] = {}
+        what = "markers and scene" if self.marker_source == "images" else "scene"
         for side, cam in self.cameras.items():
             if cam.image:
-                what = "markers and scene" if self.marker_source == "images" else "scene"
                 used[cam.image] = f"{side} images ({what})"
             if cam.info:
                 used[cam.info] = f"{side} calibration"
@@ -93,6 +108,11 @@ class StreamSet:
             used[self.demo_info] = "labels"
         if self.waypoints:
             used[self.waypoints] = "given waypoints"
+        if self.side_by_side:
+            used[self.side_by_side] = (
+                f"left and right images, each frame split in halves (left half: left camera; "
+                f"{what})"
+            )
         return used
 
 
@@ -106,6 +126,7 @@ class Overrides:
     right_info: str | None = None
     left_markers: str | None = None
     right_markers: str | None = None
+    side_by_side: str | None = None  # one topic holding both cameras, left half the left one
     marker_source: str = "auto"
     calibration: tuple[str, ...] = ()  # calibration files (ROS YAML per camera, Kalibr camchain)
 
@@ -229,6 +250,13 @@ def discover(
             f"--left and --right both name {chosen['left']}: a stereo pair is two image topics, "
             f"one per camera{_side_by_side(chosen['left'])}",
         )
+    split = named(ov.side_by_side, (IMAGE, COMPRESSED), "--side-by-side")
+    if split is not None and (chosen["left"] or chosen["right"]):
+        raise LogError(
+            path,
+            f"--side-by-side {split} and --left/--right both name the cameras' images: pass "
+            "one or the other",
+        )
     pairs = stereo_pairs(images)
     namespace: dict[str, str] = {}
     for pair in pairs:
@@ -244,21 +272,27 @@ def discover(
     def info_of(image: str | None) -> str | None:
         return _pick_info(image, namespace.get(image or ""), infos)
 
-    if chosen["left"] is None or chosen["right"] is None:
+    if split is None and (chosen["left"] is None or chosen["right"] is None):
         given = chosen["left"] or chosen["right"]
         fitting = [p for p in pairs if given in (None, p.left, p.right)]
         if fitting:
             pair = _best_pair(path, fitting, info_of, encoding, calibrated_by_file)
             chosen = {"left": chosen["left"] or pair.left, "right": chosen["right"] or pair.right}
         elif given is None:
-            for side in CAMERAS:
-                chosen[side] = _pick_image(path, side, images)
+            split = _pick_side_by_side(path, images)
+            if split is None:
+                chosen = {side: _pick_image(path, side, images) for side in CAMERAS}
+    if split is not None:
+        chosen = {side: split for side in CAMERAS}
     cameras: dict[str, CameraStreams] = {}
     for side in CAMERAS:
         image = chosen[side]
         info = named(getattr(ov, f"{side}_info"), (CAMERA_INFO,), f"{side}_info")
         if info is None and not calibrated_by_file:
-            info = info_of(image) if image in namespace else _pick_near(side, image, infos)
+            if split is not None:
+                info = _side_by_side_info(side, split, infos)
+            else:
+                info = info_of(image) if image in namespace else _pick_near(side, image, infos)
         markers = named(getattr(ov, f"{side}_markers"), (TRACKED,), f"{side}_markers")
         markers = markers or _pick_near(side, image, of_type(TRACKED))
         cameras[side] = CameraStreams(image=image, info=info, markers=markers)
@@ -406,18 +440,57 @@ def require_stereo(path: Path, streams: StreamSet, topics: Mapping[str, TopicInf
                 raise LogError(path, mono_problem(str(cams[side].image), encoding))
 
 
-_SIDE_BY_SIDE = frozenset({"stereo", "sbs", "side_by_side", "stereo_raw"})
+SIDE_BY_SIDE_NAMES = frozenset({"stereo", "sbs", "side_by_side", "stereo_raw"})
+"""Camera-level names of a topic that holds both cameras side by side in one frame."""
+_TRANSPORTS = frozenset({"compressed", "theora", "ffmpeg", "h264"})
+
+
+def is_side_by_side(topic: str) -> bool:
+    """Whether a topic's camera-level name (the last or second-to-last part, after an
+    image_transport suffix) says it holds both cameras in one frame (``SIDE_BY_SIDE_NAMES``)."""
+    parts = [p for p in topic.lower().split("/") if p]
+    while len(parts) > 1 and parts[-1] in _TRANSPORTS:
+        parts.pop()
+    return bool(set(parts[-2:]) & SIDE_BY_SIDE_NAMES) and not _words(topic) & _NOT_CAMERAS
+
+
+def _pick_side_by_side(path: Path, images: list[TopicInfo]) -> str | None:
+    """The side-by-side topic of a log without a left/right pair: rectified over raw,
+    ``Image`` over ``CompressedImage``; a tie is an ``AmbiguousTopicsError``."""
+    found = [t for t in images if is_side_by_side(t.name)]
+    if not found:
+        return None
+
+    def rank(t: TopicInfo) -> tuple[int, int]:
+        return ("rect" not in t.name.lower(), t.msgtype != IMAGE)
+
+    found.sort(key=lambda t: (rank(t), t.name))
+    ties = [t.name for t in found if rank(t) == rank(found[0])]
+    if len(ties) > 1:
+        raise AmbiguousTopicsError(
+            path,
+            f"{len(ties)} side-by-side image topics fit equally ({', '.join(ties)}); choose one "
+            f"with --side-by-side {ties[0]} (or [topics] side_by_side in --config)",
+        )
+    return found[0].name
+
+
+def _side_by_side_info(side: str, topic: str, infos: list[TopicInfo]) -> str | None:
+    """The CameraInfo of ``side`` for a side-by-side ``topic``: a ``side`` topic sharing the
+    deepest namespace with it, raw (``left_raw/camera_info``) for a raw frame, else not."""
+    raw = "raw" in topic.lower()
+    mine = [t.name for t in infos if side_of(t.name) == side]
+    if not mine:
+        return None
+    return min(mine, key=lambda n: (-_shared_depth(n, topic), ("raw" in n.lower()) != raw, n))
 
 
 def _side_by_side(topic: str) -> str:
-    """A hint for a topic whose last camera-level name says it holds both cameras in one frame
-    (the ZED wrapper's ``.../stereo/image_rect_color``), which is not read."""
-    parts = [p for p in topic.lower().split("/") if p]
-    if len(parts) >= 2 and (parts[-2] in _SIDE_BY_SIDE or parts[-1] in _SIDE_BY_SIDE):
+    """A hint for ``--left`` and ``--right`` naming one side-by-side topic."""
+    if is_side_by_side(topic):
         return (
-            "; it looks like a side-by-side image of both cameras, which is not split: record "
-            "the left and right image topics and their CameraInfo (on a ZED: "
-            ".../left/image_rect_color and .../right/image_rect_color)"
+            "; it looks like a side-by-side frame of both cameras: split it with "
+            f"--side-by-side {topic}"
         )
     return ""
 
@@ -429,8 +502,6 @@ def _wrong_types(topics: Mapping[str, TopicInfo]) -> str:
         for n, t in topics.items()
         if t.msgtype in (IMAGE, COMPRESSED) and not n.startswith(IGNORED_PREFIXES)
     )
-    if len(images) == 1 and _side_by_side(images[0]):
-        return f" (one image topic, {images[0]}{_side_by_side(images[0])})"
     if images:
         return (
             f" among the image topics ({', '.join(images)}): name the pair with "

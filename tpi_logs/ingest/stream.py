@@ -8,6 +8,10 @@ The reading thread reads and deserialises; decoding a pair's images, hashing the
 their markers run on ``LOOKERS`` threads beside it (OpenCV, hashlib and the compiled marker
 kernel release the GIL), a few pairs ahead at most, their results taken back in log order.
 
+A side-by-side topic (``StreamSet.side_by_side``) is one message per stereo pair: it is
+decoded and hashed once, its left half is the left camera's frame and its right half the
+right camera's, both at its stamp.
+
 Frames are paired and timed by their header stamps. A camera whose header stamps are zero, or
 do not increase (constant, repeated or going backwards: a driver that never sets them, a clock
 reset), cannot be paired or timed by them: the pass starts again on the log times, with a
@@ -160,10 +164,11 @@ class _Pass:
         self.last: dict[str, int] = {}  # per topic, the stamp of its latest frame
         self.path = reader.path
         self.tracking = streams.marker_source == "tracker"
+        self.split = streams.side_by_side  # the topic holding both cameras' frames, if any
         self.by_topic: dict[str, tuple[str, str]] = {}
         for side, cam in streams.cameras.items():
             if cam.image:
-                self.by_topic[cam.image] = ("image", side)
+                self.by_topic[cam.image] = ("split" if self.split else "image", side)
             if cam.info:
                 self.by_topic[cam.info] = ("info", side)
             if cam.markers and self.tracking:
@@ -274,8 +279,14 @@ class _Pass:
         if self.tracking and self.rest.done:
             return  # the tracker gives the path, the first stereo pair gives the scene
         msg = self.reader.decode(message)
-        for stamp, left, right in self.images.push(side, self._stamp(message, msg), (message, msg)):
-            self._frame(stamp, left, right)
+        stamp = self._stamp(message, msg)
+        for camera in CAMERAS if what == "split" else (side,):  # a split frame: both at once
+            for at, left, right in self.images.push(camera, stamp, (message, msg)):
+                self._frame(at, left, right)
+
+    def _messages(self, pair: tuple[tuple[Message, Any], ...]) -> tuple[tuple[Message, Any], ...]:
+        """The distinct messages of a pair: one for a side-by-side frame, else both."""
+        return pair[:1] if self.split else pair
 
     def _same_calibration(self, side: str, message: Message, where: str) -> None:
         """Refuse a CameraInfo that differs from the camera's first: a template has one.
@@ -320,7 +331,7 @@ class _Pass:
 
     def _frame(self, stamp: int, *pair: tuple[Message, Any]) -> None:
         if not self.tracking:  # colour markers: a grey camera is refused before any work
-            for message, msg in pair:
+            for message, msg in self._messages(pair):
                 encoding = decode.encoding_of(msg)
                 if decode.is_mono(encoding):
                     raise LogError(self.path, decode.mono_problem(message.topic, encoding))
@@ -329,10 +340,10 @@ class _Pass:
             images = self._checked(pair, calibration, self._look(pair, [])[0])
             self.rest.add(images, None)
             self.rest.done = True
-            for message, _ in pair:
+            for message, _ in self._messages(pair):
                 self.use(message)
             return
-        raws = [(message.topic, self._cdr(message)) for message, _ in pair]
+        raws = [(message.topic, self._cdr(message)) for message, _ in self._messages(pair)]
         if self.pool is None:
             self._take(stamp, pair, calibration, self._look(pair, raws))
             return
@@ -351,7 +362,17 @@ class _Pass:
         """A pair's images (or why one cannot be decoded), markers and digests: the work that
         runs on the looker threads. Nothing of the pass changes here (``_take`` does that)."""
         images: dict[str, np.ndarray | LogError] = {}
+        if self.split:
+            message, msg = pair[0]
+            try:
+                rgb = decode.image_rgb(msg, _at(message), self.options.max_image_size)
+                halves = decode.split_side_by_side(rgb, _at(message))
+                images.update(zip(CAMERAS, halves, strict=True))
+            except LogError as exc:
+                images = dict.fromkeys(CAMERAS, LogError(self.path, str(exc)))
         for cam, (message, msg) in zip(CAMERAS, pair, strict=True):
+            if cam in images:
+                continue
             try:
                 images[cam] = decode.image_rgb(msg, _at(message), self.options.max_image_size)
             except LogError as exc:  # named by the log, so a failed ingest says which frame
@@ -384,9 +405,10 @@ class _Pass:
                 )
             cal = calibration[cam]
             if cal is not None and (h, w) != (cal.height, cal.width):
+                what = f"{cam} halves of side-by-side frames are" if self.split else "images but"
                 raise LogError(
                     self.path,
-                    f"{message.topic}: {w}x{h} images but CameraInfo says {cal.width}x{cal.height}",
+                    f"{message.topic}: {w}x{h} {what} CameraInfo says {cal.width}x{cal.height}",
                 )
         return images  # type: ignore[return-value]  # every one checked above
 
@@ -401,8 +423,9 @@ class _Pass:
         images, found, digests = looked
         images = self._checked(pair, calibration, images)
         self.rest.add(images, {cam: found[cam][self.options.hand] for cam in CAMERAS})
-        for cam, (message, _), digest in zip(CAMERAS, pair, digests, strict=True):
+        for (message, _), digest in zip(self._messages(pair), digests, strict=True):
             self.use(message, digest)
+        for cam in CAMERAS:
             self.markers[cam].append(found[cam])
         self.stamps.append(stamp)
         self.rectified.add(False)

@@ -102,6 +102,21 @@ def is_mono(encoding: str) -> bool:
     return encoding.lower() in MONO
 
 
+def split_side_by_side(rgb: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """The left and right halves (H, W/2, 3) of a frame (H, W, 3) holding both cameras side by
+    side, left camera on the left (the ZED wrapper's ``stereo/image_rect_color``), as contiguous
+    arrays; an odd width is a ``LogError`` naming ``where``."""
+    height, width = rgb.shape[:2]
+    if width % 2:
+        raise LogError(
+            where,
+            f"a {width}x{height} side-by-side frame has an odd width: it cannot be split into "
+            "left and right halves of one size",
+        )
+    half = width // 2
+    return np.ascontiguousarray(rgb[:, :half]), np.ascontiguousarray(rgb[:, half:])
+
+
 def image_rgb(
     msg: Any, where: str, max_size: tuple[int, int] = compressed.MAX_IMAGE_SIZE
 ) -> np.ndarray:

@@ -38,8 +38,11 @@ def progress_bar(label: str) -> Iterator[OnProgress]:
         yield lambda done, total: bar.update(task, completed=done, total=total)
 
 
-def selected_cameras(log: Path, selection: IngestConfig | None) -> tuple[dict[str, str], set[str]]:
-    """``(topic -> camera, topics to leave out)`` of the stereo pair the selection picks.
+def selected_cameras(
+    log: Path, selection: IngestConfig | None
+) -> tuple[dict[str, str], set[str], tuple[str, ...] | None]:
+    """``(topic -> camera, topics to leave out, side-by-side topics)`` of the stereo pair the
+    selection picks (the last None where discovery made no pair: ``log_scene_log`` decides).
 
     The other image and CameraInfo topics of a record-all log are left out. A log whose
     topics fit several stereo pairs equally is refused as ingest, plan and info refuse it
@@ -61,7 +64,7 @@ def selected_cameras(log: Path, selection: IngestConfig | None) -> tuple[dict[st
         except TpiError:
             if asked:
                 raise
-            return {}, set()
+            return {}, set(), None
         kinds = (IMAGE, COMPRESSED, CAMERA_INFO)
         cameras = {t: i.msgtype for t, i in reader.topics.items() if i.msgtype in kinds}
     names = {}
@@ -69,7 +72,10 @@ def selected_cameras(log: Path, selection: IngestConfig | None) -> tuple[dict[st
         for topic in (cam.image, cam.info):
             if topic:
                 names[topic] = side
-    return names, {t for t in cameras if t not in names}
+    split = (streams.side_by_side,) if streams.side_by_side else ()
+    for topic in split:
+        del names[topic]  # both cameras': not one camera's name
+    return names, {t for t in cameras if t not in names and t not in split}, split
 
 
 def scene_builder(
@@ -85,12 +91,18 @@ def scene_builder(
         log_legend(rec)
         summaries: list[SceneSummary] = []
         for log in logs:
-            names, skip = chosen[log]
+            names, skip, split = chosen[log]
             with progress_bar(f"replaying {log}") as progress:
                 tolerance = selection.stream.tolerance_ns if selection is not None else None
                 summaries.append(
                     log_scene_log(
-                        rec, log, progress=progress, names=names, skip=skip, tolerance_ns=tolerance
+                        rec,
+                        log,
+                        progress=progress,
+                        names=names,
+                        skip=skip,
+                        tolerance_ns=tolerance,
+                        split=split,
                     )
                 )
             echo(summaries[-1].describe())

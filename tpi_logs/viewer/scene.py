@@ -18,10 +18,11 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from tpi_logs.ingest.discover import side_of
-from tpi_logs.logs.decode import ENCODINGS, calibration, image_rgb, stamp_ns
+from tpi_logs.errors import LogError
+from tpi_logs.ingest.discover import discover, side_of
+from tpi_logs.logs.decode import ENCODINGS, calibration, image_rgb, split_side_by_side, stamp_ns
 from tpi_logs.logs.read import LogReader, Message
-from tpi_logs.template import MARKERS
+from tpi_logs.template import CAMERAS, MARKERS
 from tpi_logs.viewer.frames import FrameClock, StereoFrames
 from tpi_logs.viewer.layout import (
     GROUND_TRUTH_COLOUR,
@@ -105,8 +106,10 @@ class _Replay:
         names: Mapping[str, str] | None = None,
         tolerance_ns: int | None = None,
         compiled: bool = True,
+        split: Collection[str] = (),
     ) -> None:
         self.names = dict(names or {})  # topic -> camera, from the log selection
+        self.split = set(split)  # side-by-side topics: left half the left camera, right the right
         self.rec = rec
         self.summary = summary
         self.has_images = has_images
@@ -131,6 +134,9 @@ class _Replay:
         self.summary.messages += 1
 
     def image(self, message: Message, msg: Any) -> None:
+        if message.topic in self.split:
+            self._split_image(message, msg)
+            return
         camera = self.names.get(message.topic) or camera_name(message.topic)
         entity = f"{camera_entity(camera)}/image"
         where = f"{self.summary.path}: {message.topic}"
@@ -148,6 +154,10 @@ class _Replay:
                 return
             rgb = image_rgb(msg, where)
             self.rec.log(entity, rr.Image(rgb))
+        self._shown(camera, rgb)
+
+    def _shown(self, camera: str, rgb: np.ndarray | None) -> None:
+        """Count a camera's frame; find and triangulate its markers (``detect``)."""
         if rgb is not None and camera in self.detect:
             raw = detect_markers(rgb, compiled=self.compiled)
             self._marker_points(camera_entity(camera), MARKERS, raw, truth=False)
@@ -155,6 +165,19 @@ class _Replay:
         self.summary.frames[camera] = self.summary.frames.get(camera, 0) + 1
         if sum(self.summary.frames.values()) % FLUSH_EVERY == 0:
             self.rec.flush()
+
+    def _split_image(self, message: Message, msg: Any) -> None:
+        """A side-by-side frame: its left half is the left camera's image, its right half the
+        right camera's (an odd width is a ``LogError``)."""
+        where = f"{self.summary.path}: {message.topic}"
+        if not hasattr(msg, "format") and str(msg.encoding).lower() not in ENCODINGS:
+            self.summary.skipped[message.topic] = f"image encoding {msg.encoding!r} not shown"
+            return
+        rgb = image_rgb(msg, where)
+        halves = split_side_by_side(rgb, f"{where}, frame at {message.stamp_ns / 1e9:.3f} s")
+        for camera, half in zip(CAMERAS, halves, strict=True):
+            self.rec.log(f"{camera_entity(camera)}/image", rr.Image(half))
+            self._shown(camera, half)
 
     def camera_info(self, message: Message, msg: Any) -> None:
         camera = self.names.get(message.topic) or camera_name(message.topic)
@@ -387,6 +410,7 @@ def log_scene_log(
     skip: Collection[str] = (),
     names: Mapping[str, str] | None = None,
     tolerance_ns: int | None = None,
+    split: Collection[str] | None = None,
 ) -> SceneSummary:
     """Stream every message of the log at ``path`` that can be shown into ``rec``.
 
@@ -397,7 +421,9 @@ def log_scene_log(
     (``vision.markers``), and both cameras' markers are triangulated into ``world/markers``.
     Topics in ``skip`` are left out (e.g. overlays the caller draws itself); ``names`` maps
     topics to camera names (the log selection's pair), else names say; ``tolerance_ns`` is
-    the stereo pairing tolerance (None: ``FrameClock``'s, from the frame period). Returns what
+    the stereo pairing tolerance (None: ``FrameClock``'s, from the frame period). ``split``
+    topics hold both cameras side by side: each frame is shown as the left and right cameras'
+    images (None: the side-by-side topic discovery finds, ``ingest.discover``). Returns what
     was shown and which topics were skipped.
     """
     summary = SceneSummary(Path(path))
@@ -416,10 +442,12 @@ def log_scene_log(
             summary.skipped.setdefault("cameras", "no image topics in the log")
         tracked = {side_of(t) for t, i in reader.topics.items() if _is_tracker(t, i.msgtype)}
         named = dict(names or {})
-        cameras = {named.get(t) or camera_name(t) for t in images}
+        split = set(_discovered_split(Path(path), reader.topics) if split is None else split)
+        cameras = {named.get(t) or camera_name(t) for t in images if t not in split}
+        cameras |= set(CAMERAS) if split & set(images) else set()
         detected = cameras - tracked if detect else set()
         compiled = kernel_pays(sum(reader.topics[t].count for t in images))
-        replay = _Replay(rec, summary, has_images, detected, named, tolerance_ns, compiled)
+        replay = _Replay(rec, summary, has_images, detected, named, tolerance_ns, compiled, split)
         total = sum(reader.topics[t].count for t in shown)
         for done, message in enumerate(reader.messages(shown), start=1):
             replay.handle(message, reader.decode(message))
@@ -434,3 +462,12 @@ def log_scene_log(
             "log", rr.TextLog(f"skipped {topic}: {why}", level=rr.TextLogLevel.WARN), static=False
         )
     return summary
+
+
+def _discovered_split(path: Path, topics: Mapping[str, Any]) -> tuple[str, ...]:
+    """The side-by-side topic discovery reads in a log of no stereo pair, if any."""
+    try:
+        found = discover(path, topics).side_by_side
+    except LogError:
+        return ()
+    return (found,) if found else ()
