@@ -33,7 +33,8 @@ def test_every_log_reading_command_takes_the_same_selection_options() -> None:
     commands = _commands()
     names = ["--" + name.replace("_", "-") for name, _, _ in SELECTION]
     assert names == [
-        "--left", "--right", "--config", "--calibration", "--markers", "--pair-tolerance-ms"
+        "--left", "--right", "--side-by-side", "--config", "--calibration", "--markers",
+        "--pair-tolerance-ms",
     ]  # fmt: skip
     first = _options(commands[READERS[0]])
     for name in READERS:

@@ -257,6 +257,10 @@ def test_a_left_right_pair_is_read_before_a_side_by_side_topic_unless_it_is_name
         discover(
             path, _topics(**log), Overrides(side_by_side=SBS, left=f"{NS}/left/image_rect_color")
         )
+    packed = {SBS: DISCOVER_IMAGE, f"{SBS}/compressed": "sensor_msgs/msg/CompressedImage"}
+    assert discover(path, _topics(**packed)).side_by_side == SBS  # Image over CompressedImage
+    packed = {f"{SBS}/compressed": "sensor_msgs/msg/CompressedImage"}
+    assert discover(path, _topics(**packed)).side_by_side == f"{SBS}/compressed"
     two = {SBS: DISCOVER_IMAGE, "/rear/zed_node/stereo/image_rect_color": DISCOVER_IMAGE}
     with pytest.raises(AmbiguousTopicsError, match="2 side-by-side image topics fit equally"):
         discover(path, _topics(**two))

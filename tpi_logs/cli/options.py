@@ -125,7 +125,7 @@ def log_selection(command: Callable[..., None]) -> Callable[..., None]:
     def parsed(*args: Any, **kwargs: Any) -> None:
         from tpi_logs.ingest.config import config_from_options
 
-        chosen = {name: kwargs.pop(name) for name, _, _ in SELECTION}
+        chosen = {name: kwargs.pop(name, default) for name, _, default in SELECTION}
         kwargs["selection"] = config_from_options(
             chosen["config"],
             chosen["left"],
