@@ -41,6 +41,13 @@ class Schema:
     definition: str  # ros2msg, ros2idl or ros1msg text, dependencies included
     digest: str = ""  # ROS 2: RIHS01 hash (may be empty), ROS 1: md5sum
     schema_encoding: str = ""  # how ``definition`` is written; "": ros1msg or ros2msg
+    data: bytes = b""  # the schema's own bytes, for a channel tpi-logs only copies (json, ...)
+
+    @property
+    def readable(self) -> bool:
+        """Whether tpi-logs decodes these messages (CDR or ROS 1). Other MCAP channels (json,
+        protobuf, flatbuffer, schemaless ones) are listed and copied byte for byte, never read."""
+        return self.encoding in ("cdr", "ros1")
 
     @property
     def definition_encoding(self) -> str:

@@ -185,6 +185,15 @@ def detect_format(path: Path) -> LogFormat:
     raise LogError(path, "not a log: neither MCAP, ROS 1 bag nor ROS 2 bag folder")
 
 
+def _listed(schema: Schema) -> str:
+    """A topic's type as ``TopicInfo`` lists it: the ROS type, or for a channel that is only
+    copied its schema and encoding, e.g. ``foxglove.Log (protobuf, not read)`` (so no camera or
+    contract topic is ever taken for one)."""
+    if schema.readable:
+        return schema.msgtype
+    return f"{schema.msgtype or 'no schema'} ({schema.encoding or 'no encoding'}, not read)"
+
+
 def _damaged(fmt: str, exc: Exception) -> str:
     """The problem of a log a reader failed on: its words, or its kind when it has none (mcap's
     ``EndOfFile()``: the file ends inside a record)."""
@@ -298,10 +307,22 @@ class LogReader(Closing):
         self.metadata = {m.name: dict(m.metadata) for m in self._mcap.iter_metadata()}
 
     def _add_mcap_channel(self, channel: McapChannel, schema: McapSchema | None) -> None:
-        """Check one MCAP channel and remember its ``Schema`` (message type, encodings)."""
-        if schema is None:
-            raise LogError(self.path, f"topic {channel.topic} has no schema")
-        allowed = MCAP_ENCODINGS.get(channel.message_encoding, ())
+        """Check one MCAP channel and remember its ``Schema`` (message type, encodings).
+
+        A channel of another encoding (json, protobuf, ...; a schemaless one) is kept as it is,
+        to be listed and copied, never decoded: an MCAP file may mix them with ROS channels.
+        A CDR or ROS 1 channel whose schema is not a ROS definition is refused.
+        """
+        allowed = MCAP_ENCODINGS.get(channel.message_encoding)
+        if allowed is None or schema is None:
+            self._schemas[channel.topic] = Schema(
+                schema.name if schema else "",
+                channel.message_encoding,
+                "",
+                schema_encoding=schema.encoding if schema else "",
+                data=bytes(schema.data) if schema else b"",
+            )
+            return
         if schema.encoding not in allowed:
             raise LogError(
                 self.path,
@@ -384,11 +405,11 @@ class LogReader(Closing):
 
     def _add_topic(self, topic: str, count: int, schema: Schema) -> None:
         have = self.topics.get(topic)
-        if have is not None and have.msgtype != schema.msgtype:
+        if have is not None and have.msgtype != _listed(schema):
             raise LogError(
                 self.path, f"topic {topic} has two types, {have.msgtype} and {schema.msgtype}"
             )
-        self.topics[topic] = TopicInfo(topic, schema.msgtype, count + (have.count if have else 0))
+        self.topics[topic] = TopicInfo(topic, _listed(schema), count + (have.count if have else 0))
         self._schemas[topic] = schema
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[Message]:
@@ -463,6 +484,8 @@ class LogReader(Closing):
 
     def decode(self, message: Message) -> object:
         """The message as a :func:`typestore` object (ROS 2 shaped, for every format)."""
+        if not message.schema.readable:
+            raise LogError(self.path, f"{message.topic}: {_listed(message.schema)}")
         types = typestore()
         if message.msgtype not in types.fielddefs:
             raise LogError(self.path, f"{message.topic}: type {message.msgtype} is unknown")

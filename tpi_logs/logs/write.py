@@ -53,6 +53,17 @@ class _McapBackend:
         self._schemas: dict[Schema, int] = {}
 
     def channel(self, topic: str, schema: Schema) -> int:
+        if not schema.readable:  # copied as it came: its own schema bytes, or none
+            if schema not in self._schemas:
+                named = schema.msgtype or schema.schema_encoding or schema.data
+                self._schemas[schema] = (
+                    self._writer.register_schema(
+                        schema.msgtype, schema.schema_encoding, schema.data
+                    )
+                    if named
+                    else 0
+                )
+            return self._writer.register_channel(topic, schema.encoding, self._schemas[schema])
         if schema not in self._schemas:
             name = schema.msgtype
             if schema.encoding == "ros1":
@@ -299,7 +310,7 @@ class LogWriter:
             )
         channel = self._channel(message.topic, message.schema)
         self._backend.write(channel, message.stamp_ns, message.raw)  # type: ignore[union-attr]
-        if message.msgtype == DEMO_INFO:
+        if message.msgtype == DEMO_INFO and message.schema.readable:
             raw = message.raw
             if message.schema.encoding == "ros1":
                 raw = typestore().ros1_to_cdr(raw, DEMO_INFO)
