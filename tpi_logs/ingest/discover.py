@@ -29,6 +29,7 @@ is the half frame's.
 
 from __future__ import annotations
 
+import posixpath
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
@@ -296,6 +297,8 @@ def discover(
         markers = named(getattr(ov, f"{side}_markers"), (TRACKED,), f"{side}_markers")
         markers = markers or _pick_near(side, image, of_type(TRACKED))
         cameras[side] = CameraStreams(image=image, info=info, markers=markers)
+    if split is None and not calibrated_by_file:
+        cameras = _infos_by_name(cameras, infos)
     source = ov.marker_source
     if source == "auto":
         have_images = all(c.image for c in cameras.values())
@@ -368,6 +371,24 @@ def _pick_image(path: Path, side: str, images: list[TopicInfo]) -> str | None:
             f"several {side} image topics ({best.name}, {', '.join(ties)}); name one with --{side}",
         )
     return best.name
+
+
+def _infos_by_name(
+    cameras: dict[str, CameraStreams], infos: list[TopicInfo]
+) -> dict[str, CameraStreams]:
+    """Both cameras' CameraInfo when neither sits in its image's namespace but the log's
+    CameraInfo topics under the images' common namespace make exactly one pair by name
+    (``/camera_info_left`` and ``/camera_info_right`` beside ``/image_left`` and
+    ``/image_right``; never another rig's, e.g. ``/rear/...`` for ``/front/...`` images)."""
+    images = [c.image for c in cameras.values()]
+    if any(c.info for c in cameras.values()) or None in images:
+        return cameras
+    common = posixpath.commonpath([str(i) for i in images]).rstrip("/") + "/"
+    pairs = stereo_pairs([t for t in infos if t.name.startswith(common)])
+    if len(pairs) != 1:
+        return cameras
+    found = {"left": pairs[0].left, "right": pairs[0].right}
+    return {side: replace(c, info=found[side]) for side, c in cameras.items()}
 
 
 def _pick_info(image: str | None, namespace: str | None, infos: list[TopicInfo]) -> str | None:
