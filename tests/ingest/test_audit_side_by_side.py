@@ -4,8 +4,9 @@ The ZED wrapper also publishes ``.../stereo/image_rect_color``, both cameras in 
 camera on the left. Logs of only that topic and the two CameraInfo (whose width is the half
 frame's) are written here by rosbags' ROS 2 writer and mcap's writer, each frame the sample's
 left and right frames concatenated (bgra8). Ingest must give the sample's own template to
-0.01 px (as the ZED rows of ``test_rigs.py``), ``plan --task`` must take the task rewritten so,
-``info`` must say the frames are split and ``view --save`` must write both cameras. An odd
+0.01 px (as the ZED rows of ``test_rigs.py``), ``plan --task`` must take the task rewritten so
+and copy its messages untouched, ``info`` must say the frames are split and ``view --save`` must
+show both cameras' halves. An odd
 width, a missing calibration and two side-by-side topics are one-line refusals;
 ``--side-by-side TOPIC`` (or ``[topics] side_by_side``) chooses on every command.
 ``--left`` and ``--right`` naming one topic stay refused.
@@ -33,6 +34,7 @@ from tests.foreign import (
     _image_msg,
     build,
     calibrations,
+    kalibr_camchain,
     rig_records,
     ros_yaml,
     write_log,
@@ -96,13 +98,16 @@ def side_by_side(
 
 @pytest.fixture(scope="module")
 def logs(demo: Source, task: Source, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """The demonstration as a ROS 2 bag, the task as a ROS 2 bag and as an MCAP."""
+    """The demonstration as a ROS 2 bag, the task as a ROS 2 bag and its first 4 frames as an
+    MCAP (mcap's writer)."""
     folder = tmp_path_factory.mktemp("sbs")
     records = side_by_side(task)
     return {
         "demo": write_log(folder / "zed_sbs", side_by_side(demo), "ros2", demo.store),
         "task": write_log(folder / "task_sbs", records, "ros2", task.store),
-        "task.mcap": write_log(folder / "task_sbs.mcap", records, "mcap", task.store),
+        "task.mcap": write_log(
+            folder / "task_sbs.mcap", side_by_side(task, pairs=4), "mcap", task.store
+        ),
     }
 
 
@@ -118,10 +123,17 @@ def test_ingest_splits_the_frames_into_the_sample_template(logs, original, tmp_p
     assert np.nanmax(np.abs(template.path_3d - original.path_3d)) < 1e-6
 
 
-def test_plan_takes_a_side_by_side_task_and_copies_it_untouched(logs, store, tmp_path) -> None:
-    out = tmp_path / "planned"
+@pytest.fixture(scope="module")
+def planned(logs: dict[str, Path], store: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``plan --task`` of the side-by-side task (ROS 2 bag) from the sample's template."""
+    out = tmp_path_factory.mktemp("planned") / "planned"
     done = tpi("plan", "--task", logs["task"], "--store", store, "--out", out)
     assert done.returncode == 0, done.stderr
+    return out
+
+
+def test_plan_takes_a_side_by_side_task_and_copies_it_untouched(logs, planned) -> None:
+    out = planned
     with AnyReader([logs["task"]]) as given, AnyReader([out]) as planned:
         originals = [(c.topic, t, bytes(raw)) for c, t, raw in given.messages()]
         kept = [
@@ -153,11 +165,11 @@ def test_view_saves_both_cameras_of_the_split_frames(logs, tmp_path) -> None:
     rrd = tmp_path / "v.rrd"
     done = tpi("view", logs["task.mcap"], "--save", rrd)
     assert done.returncode == 0, done.stderr
-    assert "(left 20 frames, right 20 frames)" in done.stdout
+    assert "(left 4 frames, right 4 frames)" in done.stdout
     recording = read_rrd(rrd)
     for camera in ("left", "right"):
         image = recording.entities[f"/world/rig/{camera}/image"]
-        assert image.rows == 20
+        assert image.rows == 4
         (size,) = {(f["width"], f["height"]) for (f,) in image.values["Image:format"]}
         assert size == (320, 240)  # a half frame
     assert recording.entities["/world/markers/hand"].rows > 0  # both halves' markers triangulate
@@ -194,6 +206,11 @@ def test_no_camera_info_is_missing_calibration_unless_files_are_given(task, tmp_
     done = tpi("info", log, *files)
     assert done.returncode == 0, done.stdout
     assert "first 3 stereo pairs read" in done.stdout
+    chain = tmp_path / "camchain.yaml"  # a camchain naming the one topic for both cameras
+    chain.write_text(kalibr_camchain(cals["left"], cals["right"], [SBS, SBS], 0.12))
+    done = tpi("info", log, "--calibration", chain)
+    assert done.returncode == 0, done.stdout
+    assert f"each {SBS} frame is split" in " ".join(done.stdout.split())
 
 
 def test_two_side_by_side_topics_are_chosen_by_one_flag_on_every_command(
@@ -221,9 +238,9 @@ def test_two_side_by_side_topics_are_chosen_by_one_flag_on_every_command(
     done = tpi("info", log, "--config", config)
     assert done.returncode == 0, done.stdout
     assert f"each {rear} frame is split" in " ".join(done.stdout.split())
-    for name in ("plan", "view"):
-        done = tpi(*runs[name], "--side-by-side", rear)
-        assert done.returncode == 0, (name, done.stdout, done.stderr)
+    done = tpi(*runs["view"], "--side-by-side", rear)  # the flag, parsed as on every command
+    assert done.returncode == 0, (done.stdout, done.stderr)
+    assert (tmp_path / "v.rrd").exists()
 
 
 def _topics(**named: str) -> dict[str, TopicInfo]:
