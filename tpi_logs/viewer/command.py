@@ -164,7 +164,10 @@ def view(
             template = opened.get(template_id)
     build = scene_builder(logs, template, echo, selection)
     if serve_web:
-        return serve(build, save=save, overwrite=overwrite, bind=bind, port=port, web_port=web_port)
+        if save is not None:  # written first; the server is sent a quiet second replay
+            save_rrd(save, build, overwrite=overwrite)
+            build = scene_builder(logs, template, lambda line: None, selection)
+        return serve(build, bind=bind, port=port, web_port=web_port)
     if save is not None:
         echo(f"wrote {save_rrd(save, build, overwrite=overwrite)}")
         return 0

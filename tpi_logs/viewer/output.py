@@ -115,6 +115,17 @@ def rerun_executable() -> list[str]:
     return [path]
 
 
+def _host(bind: str) -> str:
+    """The address of ``bind`` to connect to: a wildcard (0.0.0.0, ::) as 127.0.0.1."""
+    host = "127.0.0.1" if bind in ("", "0.0.0.0", "::") else bind
+    return f"[{host}]" if ":" in host else host
+
+
+def proxy_url(bind: str = DEFAULT_BIND, *, port: int = DEFAULT_GRPC_PORT) -> str:
+    """The gRPC proxy of the rerun server on ``port``: ``rerun+http://HOST:PORT/proxy``."""
+    return f"rerun+http://{_host(bind)}:{port}/proxy"
+
+
 def viewer_url(
     bind: str = DEFAULT_BIND, *, port: int = DEFAULT_GRPC_PORT, web_port: int = DEFAULT_WEB_PORT
 ) -> str:
@@ -126,20 +137,19 @@ def viewer_url(
     """
     from urllib.parse import quote
 
-    host = "127.0.0.1" if bind in ("", "0.0.0.0", "::") else bind
-    host = f"[{host}]" if ":" in host else host
-    proxy = quote(f"rerun+http://{host}:{port}/proxy", safe="")
-    return f"http://{host}:{web_port}/?url={proxy}"
+    proxy = quote(proxy_url(bind, port=port), safe="")
+    return f"http://{_host(bind)}:{web_port}/?url={proxy}"
 
 
 def serve_command(
-    rrd: Path,
+    rrd: Path | None,
     *,
     bind: str = DEFAULT_BIND,
     port: int = DEFAULT_GRPC_PORT,
     web_port: int = DEFAULT_WEB_PORT,
 ) -> list[str]:
-    """The rerun command line that hosts ``rrd`` in the bundled web viewer on ``bind``."""
+    """The rerun command line that hosts ``rrd`` in the bundled web viewer on ``bind``; with
+    ``rrd`` None a proxy that serves what is sent to it (``proxy_url``)."""
     return [
         *rerun_executable(),
         "--serve-web",
@@ -149,7 +159,7 @@ def serve_command(
         str(port),
         "--web-viewer-port",
         str(web_port),
-        str(rrd),
+        *([] if rrd is None else [str(rrd)]),
     ]
 
 
@@ -192,24 +202,28 @@ def serve(
     web_port: int = DEFAULT_WEB_PORT,
     startup_timeout: float = 60.0,
 ) -> int:
-    """Record to ``save`` (or a temporary file) and serve it on the web viewer until stopped.
+    """Serve the recording on the web viewer until stopped (with ``save``, written there first:
+    the builder then runs twice, once for the file and once for the server).
 
-    Both ports are checked first (a taken one is an ``OutputError``); the URL is printed only
-    once the server accepts connections. The server dies with this process: Ctrl-C, SIGTERM,
-    SIGHUP, and on Linux a ``kill -9`` too (``PR_SET_PDEATHSIG``). Blocks until the server
-    exits; returns its exit code (0 after Ctrl-C).
+    Both ports are checked first (a taken one is an ``OutputError``). The rerun server starts
+    as a proxy without a file and the recording is sent to it over gRPC, where it stays for
+    every viewer that connects: rerun 0.41 serving a file (``--serve-web FILE.rrd``, or the file
+    on stdin) keeps a core busy for as long as it runs, a proxy that was sent the same
+    recording idles. The URL is printed only once the server accepts connections and holds the
+    recording. The server dies with this process: Ctrl-C, SIGTERM, SIGHUP, and on Linux a
+    ``kill -9`` too (``PR_SET_PDEATHSIG``). Blocks until the server exits; returns its exit code
+    (0 after Ctrl-C).
     """
     for name, number in (("--port", port), ("--web-port", web_port)):
         if port_taken(bind, number):
             raise OutputError(f"{bind}:{number}", f"port in use, choose another {name}")
+    if save is not None:
+        save_rrd(save, build, overwrite=overwrite)
     with tempfile.TemporaryDirectory(prefix="tpi-logs-view-") as folder:
-        rrd = save_rrd(
-            save if save is not None else Path(folder) / "view.rrd", build, overwrite=overwrite
-        )
         server_log = open(Path(folder) / "server.log", "wb")  # noqa: SIM115 - closed below
         with terminate_on_signals(), server_log:
             server = subprocess.Popen(  # its own banner names other URLs: kept out of the terminal
-                serve_command(rrd, bind=bind, port=port, web_port=web_port),
+                serve_command(None, bind=bind, port=port, web_port=web_port),
                 stdout=server_log,
                 stderr=subprocess.STDOUT,
                 preexec_fn=die_with_parent if sys.platform.startswith("linux") else None,
@@ -230,6 +244,9 @@ def serve(
                             f"the rerun server did not listen within {startup_timeout:.0f} s",
                         )
                     time.sleep(0.1)
+                rec = new_recording()
+                rec.connect_grpc(proxy_url(bind, port=port))
+                _record(rec, build)
                 url = viewer_url(bind, port=port, web_port=web_port)
                 print(f"open {url} in a browser (Ctrl-C to stop)", file=sys.stderr)
                 return server.wait()
