@@ -39,6 +39,10 @@ def find_logs(paths: Iterable[Path | str]) -> list[Path]:
         if not given.exists():
             raise LogError(given, "no such file or directory")
         if given.is_file():
+            if is_ros2_bag(given.parent):
+                raise LogError(
+                    given, f"is a file of the ROS 2 bag {given.parent}; give the bag folder instead"
+                )
             if not is_log_name(given):
                 raise LogError(given, "not a log (expected .mcap, .bag or a ROS 2 bag folder)")
             found.setdefault(given.resolve(), given)

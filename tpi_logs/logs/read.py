@@ -171,6 +171,10 @@ def detect_format(path: Path) -> LogFormat:
         if storage not in formats:
             raise LogError(path, f"ROS 2 bag with unsupported storage {storage!r}")
         return formats[storage]
+    if path.is_file() and (path.parent / "metadata.yaml").is_file():  # a ROS 2 bag's file
+        raise LogError(
+            path, f"is a file of the ROS 2 bag {path.parent}; give the bag folder instead"
+        )
     try:
         with path.open("rb") as f:
             head = f.read(len(BAG1_MAGIC))
