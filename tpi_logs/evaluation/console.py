@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from rich.console import Console
 from rich.progress import Progress
 
 from tpi_logs.evaluation.cases import StudyOptions
@@ -22,8 +23,11 @@ def evaluate_with_progress(
     scheduler: str | None = None,
     force: bool = False,
 ) -> list[str]:
-    """Run the study under a transient bar; warnings, the summary and what was written."""
-    with Progress(transient=True) as bar:
+    """Run the study under a transient bar on stderr (none where stderr is no terminal: the
+    bar's closing newline would precede a one-line error); warnings, the summary and what was
+    written."""
+    console = Console(stderr=True)
+    with Progress(console=console, transient=True, disable=not console.is_terminal) as bar:
         task = bar.add_task("cross-validation", total=None)
         done = evaluate(
             store,

@@ -1,0 +1,31 @@
+"""``evaluate``'s refusals are one line on stderr and nothing on stdout.
+
+Its progress bar lived on stdout and, where stdout was no terminal (a pipe, a CI log), its
+closing newline came out before every refusal: an empty line on stdout, then the error.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tests.commands import tpi_process
+
+
+@pytest.mark.parametrize(
+    ("args", "problem"),
+    [
+        (("--workers", "0"), "--workers 0: must be between 1 and 1024"),
+        ((), "no template store here (ingest a demonstration)"),
+    ],
+    ids=["bad flag", "missing store"],
+)
+def test_evaluate_refusals_print_one_line_only(tmp_path: Path, args: tuple, problem: str) -> None:
+    store = tmp_path / "none.sqlite"
+    ran = tpi_process("evaluate", "--store", store, "--out", tmp_path / "ev", *args)
+    assert ran.returncode == 1
+    assert ran.stdout == ""
+    (line,) = ran.stderr.splitlines()
+    assert line.startswith("error: ") and line.endswith(problem), line
+    assert not (tmp_path / "ev").exists() and not store.exists()
