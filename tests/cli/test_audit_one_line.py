@@ -29,3 +29,11 @@ def test_evaluate_refusals_print_one_line_only(tmp_path: Path, args: tuple, prob
     (line,) = ran.stderr.splitlines()
     assert line.startswith("error: ") and line.endswith(problem), line
     assert not (tmp_path / "ev").exists() and not store.exists()
+
+
+def test_ingest_of_a_missing_path_prints_one_line_only(tmp_path: Path) -> None:
+    missing = tmp_path / "no_such_folder"
+    ran = tpi_process("ingest", missing, "--store", tmp_path / "s.sqlite")
+    assert ran.returncode == 1
+    assert ran.stdout == ""
+    assert ran.stderr.splitlines() == [f"error: {missing}: no such file or directory"]

@@ -33,7 +33,10 @@ def ingest_with_progress(
         MofNCompleteColumn(),
         TimeElapsedColumn(),
     )
-    with Progress(*columns, console=console, transient=True) as bars:
+    # no bars where the console is no terminal: their closing newline would precede the output
+    with Progress(
+        *columns, console=console, transient=True, disable=not console.is_terminal
+    ) as bars:
         overall = bars.add_task("logs", total=None)
         current = bars.add_task("", total=None)
 
