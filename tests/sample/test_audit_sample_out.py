@@ -19,9 +19,10 @@ def test_sample_onto_an_existing_log_name_writes_nothing(tmp_path: Path) -> None
     (out / "notes.txt").write_text("notes")
     ran = tpi_process("sample", out, "--experiments", "1", "--subjects", "2")
     assert ran.returncode == 1
-    assert ran.stderr.strip() == (
+    assert ran.stdout == ""  # no blank line from a progress bar either
+    assert ran.stderr.splitlines() == [
         f"error: {mine}: exists; sample never replaces a file (choose another folder)"
-    )
+    ]
     assert "--force" not in ran.stderr + ran.stdout
     assert sorted(p.name for p in out.iterdir()) == ["exp1_subj02.mcap", "notes.txt"]
     assert mine.read_bytes() == b"the user's own recording\n"

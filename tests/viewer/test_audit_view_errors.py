@@ -44,7 +44,7 @@ def test_view_save_of_a_log_it_cannot_show_is_one_line(uncalibrated: Path, tmp_p
     out = tmp_path / "review.rrd"
     ran = tpi_process("view", uncalibrated, "--save", out)
     assert ran.returncode == 1
-    (line,) = ran.stderr.strip().splitlines()
+    (line,) = ran.stderr.splitlines()  # no blank line from a progress bar either
     assert line.startswith(f"error: {uncalibrated}: /stereo/")
     assert "CameraInfo has no calibration" in line and "--calibration FILE" in line
     assert list(tmp_path.iterdir()) == []

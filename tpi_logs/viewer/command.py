@@ -33,7 +33,8 @@ from tpi_logs.viewer.scene import SceneSummary, log_scene_log
 @contextmanager
 def progress_bar(label: str) -> Iterator[OnProgress]:
     """A transient progress bar on stderr (silent when stderr is not a terminal)."""
-    with Progress(console=Console(stderr=True), transient=True) as bar:
+    console = Console(stderr=True)  # off a terminal, a bar's closing newline precedes errors
+    with Progress(console=console, transient=True, disable=not console.is_terminal) as bar:
         task = bar.add_task(label, total=None)
         yield lambda done, total: bar.update(task, completed=done, total=total)
 
