@@ -230,7 +230,7 @@ def serve(
             )
             try:
                 deadline = time.monotonic() + startup_timeout
-                while not _listening(bind, web_port):
+                while not (_listening(bind, web_port) and _listening(bind, port)):
                     if server.poll() is not None:
                         said = _last_line(Path(folder) / "server.log")
                         raise OutputError(
