@@ -66,10 +66,6 @@ def test_ros_yaml_files_are_read_as_given_and_ordered_by_camera_name(tmp_path) -
             {"l.yaml": ros_yaml(side(), "left"), "r.yaml": ros_yaml(side(tx=19.0), "right")},
             "wrong-signed baseline",
         ),
-        (
-            {"c.yaml": kalibr_camchain(side(), side(), ["/a", "/b"], -0.1)},
-            "wrong-signed baseline",
-        ),
         ({"c.yaml": kalibr_camchain(side(), side(), ["/a", "/b"], 0.0)}, "zero baseline"),
         (
             {"c.yaml": kalibr_camchain(side(), side(), ["/a", "/b"], 0.1).replace("radtan", "fov")},

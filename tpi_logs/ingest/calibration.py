@@ -7,7 +7,8 @@ Two file formats, chosen by content:
   wins over the order). ``rectification_matrix`` and ``projection_matrix`` are used as given.
 - Kalibr camchain YAML (``cam0``, ``cam1``; ``camera_model: pinhole`` with
   ``distortion_model: radtan`` or ``equidistant``; ``T_cn_cnm1`` maps cam0 points into cam1).
-  cam0 is the left camera. Kalibr gives no rectification, so it is computed:
+  cam0 is the left camera, unless ``T_cn_cnm1`` puts cam1 to its left (Kalibr numbers cameras,
+  it has no sides): then cam1 is. Kalibr gives no rectification, so it is computed:
   ``cv2.stereoRectify`` (radtan) or ``cv2.fisheye.stereoRectify`` (equidistant), with zero
   disparity at infinity. ``rostopic`` entries name the image topics when no ``--left/--right``
   is given.
@@ -178,6 +179,28 @@ def _kalibr_camera(
     return K, D, model, (width, height)
 
 
+def _rectify(
+    model: str,
+    K1: np.ndarray,
+    D1: np.ndarray,
+    K2: np.ndarray,
+    D2: np.ndarray,
+    size: tuple[int, int],
+    R: np.ndarray,
+    t: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``R1, R2, P1, P2`` of the pair (zero disparity at infinity; no black border)."""
+    if model == "equidistant":
+        R1, R2, P1, P2, _ = cv2.fisheye.stereoRectify(
+            K1, D1, K2, D2, size, R, t, flags=cv2.CALIB_ZERO_DISPARITY, balance=0.0, fov_scale=1.0
+        )
+    else:
+        R1, R2, P1, P2, *_ = cv2.stereoRectify(
+            K1, D1, K2, D2, size, R, t, flags=cv2.CALIB_ZERO_DISPARITY, alpha=0
+        )
+    return R1, R2, P1, P2
+
+
 def _kalibr(path: Path, data: dict[str, Any]) -> CalibrationFiles:
     (K1, D1, m1, size1), (K2, D2, m2, size2) = (
         _kalibr_camera(path, name, data[name]) for name in ("cam0", "cam1")
@@ -192,20 +215,18 @@ def _kalibr(path: Path, data: dict[str, Any]) -> CalibrationFiles:
         raise CalibrationFileError(path, "T_cn_cnm1 does not hold a rotation")
     if not np.any(t):
         raise CalibrationFileError(path, "zero baseline: T_cn_cnm1 has no translation")
-    if m1 == "equidistant":
-        R1, R2, P1, P2, _ = cv2.fisheye.stereoRectify(
-            K1, D1, K2, D2, size1, R, t, flags=cv2.CALIB_ZERO_DISPARITY, balance=0.0, fov_scale=1.0
-        )
-    else:
-        R1, R2, P1, P2, *_ = cv2.stereoRectify(
-            K1, D1, K2, D2, size1, R, t, flags=cv2.CALIB_ZERO_DISPARITY, alpha=0
-        )
+    names = ("cam0", "cam1")
+    R1, R2, P1, P2 = _rectify(m1, K1, D1, K2, D2, size1, R, t)
+    if P2[0, 3] > 0:  # cam1 is the left camera (Kalibr numbers cameras, it has no sides)
+        names, (K1, D1, K2, D2) = ("cam1", "cam0"), (K2, D2, K1, D1)
+        R, t = np.ascontiguousarray(R.T), np.ascontiguousarray(-R.T @ t)
+        R1, R2, P1, P2 = _rectify(m1, K1, D1, K2, D2, size1, R, t)
     width, height = size1
-    left = Calibration(width, height, K1, D1, R1, P1, m1, "cam0")
-    right = Calibration(width, height, K2, D2, R2, P2, m2, "cam1")
+    left = Calibration(width, height, K1, D1, R1, P1, m1, names[0])
+    right = Calibration(width, height, K2, D2, R2, P2, m2, names[1])
     topics = {
         side: str(data[name]["rostopic"])
-        for side, name in zip(CAMERAS, ("cam0", "cam1"), strict=True)
+        for side, name in zip(CAMERAS, names, strict=True)
         if "rostopic" in data[name]
     }
     return CalibrationFiles(StereoCalibration(left, right), topics, (str(path),))
