@@ -211,6 +211,14 @@ def _read_log(
         )
         warnings.insert(0, Note("frames without a stereo partner", text, unpaired))
     warnings[:0] = obs.notes
+    baseline = obs.calibration.baseline
+    if baseline > MAX_BASELINE_M:
+        text = (
+            f"baseline {baseline:g} m: a stereo camera's is centimetres, so the calibration is "
+            "likely in millimetres (3-D paths and metrics are then 1000x too large); recalibrate "
+            "with the target's size in metres"
+        )
+        warnings.insert(0, Note(IMPLAUSIBLE_BASELINE, text, None))
     if obs.labels is None:
         text = "no /tpi/demo_info: labels unknown (experiment, subject, trial = 0)"
         warnings.insert(0, Note("no DemoInfo (labels 0)", text, None))
@@ -218,6 +226,11 @@ def _read_log(
     onset = motion_onset(track, threshold_px=threshold, hand=config.stream.hand)
     settings = settings_of(config, streams, given)
     return Reading(streams, obs, track, obs.labels or UNKNOWN, onset, warnings, settings)
+
+
+MAX_BASELINE_M = 5.0
+"""A baseline beyond this many metres is taken for a calibration in another unit (a warning)."""
+IMPLAUSIBLE_BASELINE = "implausible baseline"
 
 
 def _start(track: Track) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -278,7 +291,7 @@ def read_scene(
     hand = config.stream.marker_names[config.stream.hand]
     reading = read_log(path, config, progress=progress, essential=(hand,))
     for note in reading.warnings:
-        if note.label == NEVER_FOUND:
+        if note.label in (NEVER_FOUND, IMPLAUSIBLE_BASELINE):
             python_warnings.warn(f"{path}: {note}", SceneWarning, stacklevel=2)
     obs, track = reading.observations, reading.track
     start, start_3d = _start(track)
