@@ -5,9 +5,9 @@ camera on the left. Logs of only that topic and the two CameraInfo (whose width 
 frame's) are written here by rosbags' ROS 2 writer and mcap's writer, each frame the sample's
 left and right frames concatenated (bgra8). Ingest must give the sample's own template to
 0.01 px (as the ZED rows of ``test_rigs.py``), ``plan --task`` must take the task rewritten so
-and copy its messages untouched, ``info`` must say the frames are split and ``view --save`` must
-show both cameras' halves. An odd
-width, a missing calibration and two side-by-side topics are one-line refusals;
+and copy its messages untouched (adding ``/tpi/plan/side_by_side/annotations``: the right
+camera's overlay moved by the half frame), ``info`` must say the frames are split and
+``view --save`` must show both cameras' halves. An odd width, a missing calibration and two side-by-side topics are one-line refusals;
 ``--side-by-side TOPIC`` (or ``[topics] side_by_side``) chooses on every command.
 ``--left`` and ``--right`` naming one topic stay refused.
 """
@@ -147,6 +147,45 @@ def test_plan_takes_a_side_by_side_task_and_copies_it_untouched(logs, planned) -
     assert {"/tpi/plan/path", "/tpi/plan/left/annotations", "/tpi/plan/right/annotations"} <= (
         plan_topics
     )
+
+
+def _xy(shapes: list) -> list[np.ndarray]:
+    """Each annotation's points (``PointsAnnotation``) or position (``CircleAnnotation``,
+    ``TextAnnotation``) as an (n, 2) array."""
+    out = []
+    for shape in shapes:
+        points = shape.points if hasattr(shape, "points") else [shape.position]
+        out.append(np.array([(p.x, p.y) for p in points], dtype=float).reshape(-1, 2))
+    return out
+
+
+def test_plan_draws_both_cameras_on_the_side_by_side_frames(planned) -> None:
+    """``/tpi/plan/side_by_side/annotations``: at each stamp the left camera's shapes as they
+    are, then the right camera's moved right by the half frame, so Foxglove draws both in
+    place on the one image topic there is."""
+    topics = [f"/tpi/plan/{name}/annotations" for name in ("left", "right", "side_by_side")]
+    decoded: dict[str, dict[int, object]] = {t: {} for t in topics}
+    with AnyReader([planned]) as reader:
+        (frame,) = [c for c in reader.connections if c.topic == SBS]
+        _, _, raw = next(reader.messages([frame]))
+        half = reader.deserialize(raw, frame.msgtype).width // 2  # the left half's width
+        overlays = [c for c in reader.connections if c.topic in topics]
+        for conn, stamp, raw in reader.messages(overlays):
+            decoded[conn.topic][stamp] = reader.deserialize(raw, conn.msgtype)
+    left, right, both = (decoded[t] for t in topics)
+    assert half == 320 and len(both) > 1
+    assert set(both) == set(left) == set(right)  # the per-camera channels' stamps
+    shift = np.array([half, 0.0])
+    for stamp, message in both.items():
+        for kind in ("circles", "points", "labels"):
+            lefts, rights = _xy(getattr(left[stamp], kind)), _xy(getattr(right[stamp], kind))
+            drawn = _xy(getattr(message, kind))
+            assert len(drawn) == len(lefts) + len(rights) > 0, kind
+            for got, want in zip(drawn, lefts + [xy + shift for xy in rights], strict=True):
+                np.testing.assert_array_equal(got, want)  # exactly: left as is, right + W/2
+    texts = {stamp: [t.text for t in m.labels] for stamp, m in both.items()}
+    assert all(len(set(t)) == 1 for t in texts.values())  # one step's label on each half
+    assert any(np.any(xy[:, 0] > half) for xy in _xy(both[min(both)].points))
 
 
 def test_info_says_the_frames_are_split(logs) -> None:

@@ -125,6 +125,7 @@ def test_planned_log_keeps_every_message_and_decodes_everywhere(
     steps = len(done.plan.stamps)
     assert new["/tpi/plan/pose"].count == new["/tpi/plan/left/annotations"].count == steps
     assert "/tpi/plan/alternatives/2/path" in new
+    assert "/tpi/plan/side_by_side/annotations" not in new  # two image topics: none to overlay
 
     decoded = {}
     with AnyReader([out]) as reader:  # no typestore: only the definitions embedded in the file

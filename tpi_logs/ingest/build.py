@@ -289,11 +289,17 @@ def read_scene(
     """
     config = config or IngestConfig()
     hand = config.stream.marker_names[config.stream.hand]
-    reading = read_log(path, config, progress=progress, essential=(hand,))
+    return task_scene_of(read_log(path, config, progress=progress, essential=(hand,)))
+
+
+def task_scene_of(reading: Reading) -> tuple[Scene, Track | None, Labels]:
+    """``read_scene`` of a log already read (with only the hand essential): the scene, the
+    human track if the hand moves, the labels; markers never found and an implausible stereo
+    baseline are ``SceneWarning``s."""
+    obs, track = reading.observations, reading.track
     for note in reading.warnings:
         if note.label in (NEVER_FOUND, IMPLAUSIBLE_BASELINE):
-            python_warnings.warn(f"{path}: {note}", SceneWarning, stacklevel=2)
-    obs, track = reading.observations, reading.track
+            python_warnings.warn(f"{obs.path}: {note}", SceneWarning, stacklevel=3)
     start, start_3d = _start(track)
     scene, _ = scene_of(
         obs.rest_images, obs.calibration, start, start_3d, waypoints_msg=obs.waypoints

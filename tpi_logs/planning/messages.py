@@ -98,17 +98,37 @@ def _points_annotation(
     out.float64(size)
 
 
-def annotations(
+@dataclass(frozen=True)
+class Overlay:
+    """What one camera's annotations draw, in its raw px (``dx`` added to every x)."""
+
+    positions: np.ndarray  # (p, m, 2) every marker per step, NaN where not planned
+    paths: list[np.ndarray]  # per marker (n, 2): its whole planned path, finite points only
+    clouds: list[np.ndarray]  # per step (c, 2): the step's candidate cloud, finite points only
+    control: np.ndarray  # (k, 2) the task's control points, finite only
+    dx: float = 0.0  # px: where the camera's image starts in the frame drawn on
+
+    def shifted(self, dx: float) -> Overlay:
+        """The same overlay drawn ``dx`` px to the right (the right half of a side-by-side
+        frame)."""
+        move = np.array([dx, 0.0])
+        return Overlay(
+            self.positions + move,
+            [p + move for p in self.paths],
+            [c + move for c in self.clouds],
+            self.control + move,
+            self.dx + dx,
+        )
+
+
+def overlay(
     plan: TaskPlan,
     camera: str,
     cal: Calibration,
     candidates: tuple[np.ndarray, np.ndarray] | None = None,
-) -> Iterator[Outgoing]:
-    """Per step: every marker's planned path, the step's cloud and positions, the task's control
-    points, in raw px of ``camera``, stamped along the plan's timeline.
+) -> Overlay:
+    """``camera``'s planned paths, step clouds and control points in its raw px.
 
-    Each message is ``foxglove_msgs/msg/ImageAnnotations`` built as CDR bytes from the arrays
-    (the paths and control points every step repeats are made once per camera).
     ``candidates``: as for ``step_clouds``.
     """
     raw = distort_points(plan.paths[camera], cal)  # (p, m, 2)
@@ -118,31 +138,78 @@ def annotations(
     raw_clouds = np.split(flat, np.cumsum(sizes)[:-1]) if clouds else []
     corr = plan.correspondences.get(camera)
     control = distort_points(corr.task_points, cal) if corr is not None else np.zeros((0, 2))
+    return Overlay(
+        raw,
+        [_finite(raw[:, m]) for m in range(raw.shape[1])],
+        [_finite(c) for c in raw_clouds],
+        _finite(control),
+    )
+
+
+def annotations(
+    plan: TaskPlan,
+    camera: str,
+    cal: Calibration,
+    candidates: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Iterator[Outgoing]:
+    """Per step: every marker's planned path, the step's cloud and positions, the task's control
+    points, in raw px of ``camera``, stamped along the plan's timeline, on
+    ``/tpi/plan/<camera>/annotations``.
+
+    Each message is ``foxglove_msgs/msg/ImageAnnotations`` built as CDR bytes from the arrays
+    (the paths and control points every step repeats are made once per camera).
+    ``candidates``: as for ``step_clouds``. ``side_by_side_annotations`` draws both cameras on
+    a side-by-side frame.
+    """
+    drawn = overlay(plan, camera, cal, candidates)
+    yield from _image_annotations(plan, f"{ROOT}/{camera}/annotations", [drawn])
+
+
+def side_by_side_annotations(plan: TaskPlan, overlays: dict[str, Overlay]) -> Iterator[Outgoing]:
+    """Both cameras' ``annotations`` in one message per step, on
+    ``/tpi/plan/side_by_side/annotations``, for a task whose frames hold both cameras side by
+    side (``plan.side_by_side``): the left camera's shapes as they are, then the right
+    camera's moved right by the left half's width (``calibration.left.width`` px, the width of
+    either half), so that overlaid on the side-by-side topic both halves are drawn in place.
+
+    ``overlays``: each camera's ``overlay`` (unshifted); same stamps as the per-camera channels.
+    """
+    shift = float(plan.calibration.left.width)
+    drawn = [overlays["left"], overlays["right"].shifted(shift)]
+    yield from _image_annotations(plan, f"{ROOT}/side_by_side/annotations", drawn)
+
+
+def _image_annotations(plan: TaskPlan, topic: str, overlays: list[Overlay]) -> Iterator[Outgoing]:
+    """One ``ImageAnnotations`` per step of the plan holding every overlay's shapes in turn
+    (circles, then points, then labels, each overlay's in its order)."""
     colours = [float64_bytes(*_marker_rgba(n)) for n in plan.marker_names]
-    topic = f"{ROOT}/{camera}/annotations"
-    paths = [_finite(raw[:, m]) for m in range(len(colours))]
-    control_points = _finite(control)
     clear, cloud_rgba, control_rgba = (
         float64_bytes(*c) for c in ((0, 0, 0, 0), CLOUD_RGBA, CONTROL_RGBA)
     )
     white, shade = float64_bytes(1, 1, 1, 1), float64_bytes(0, 0, 0, 0.5)
-    label_at = float64_bytes(4.0, 12.0)
     for step, stamp in enumerate(plan.stamps):
         when = int(stamp)
         out = CdrBuilder()
-        seen = [m for m in range(len(colours)) if np.isfinite(raw[step, m]).all()]
-        out.count(len(seen))  # circles: the step's marker positions
-        for m in seen:
-            out.time(when).float64s(raw[step, m].astype("<f8").tobytes()).float64(6.0).float64(1.5)
-            out.float64s(clear).float64s(colours[m])
-        out.count(len(colours) + 2)  # points: the marker paths, the cloud, the control points
-        for m, rgba in enumerate(colours):
-            _points_annotation(out, when, 3, paths[m], rgba, clear, 1.0)
-        _points_annotation(out, when, 1, _finite(raw_clouds[step]), cloud_rgba, cloud_rgba, 1.0)
-        _points_annotation(out, when, 1, control_points, control_rgba, control_rgba, 3.0)
-        out.count(1)  # labels
-        out.time(when).float64s(label_at).string(f"plan {plan.template_id} step {step}")
-        out.float64(10.0).float64s(white).float64s(shade)
+        seen = [
+            [m for m in range(len(colours)) if np.isfinite(o.positions[step, m]).all()]
+            for o in overlays
+        ]
+        out.count(sum(map(len, seen)))  # circles: the step's marker positions
+        for o, marks in zip(overlays, seen, strict=True):
+            for m in marks:
+                out.time(when).float64s(o.positions[step, m].astype("<f8").tobytes())
+                out.float64(6.0).float64(1.5).float64s(clear).float64s(colours[m])
+        out.count(len(overlays) * (len(colours) + 2))  # points: paths, the cloud, control
+        for o in overlays:
+            for m, rgba in enumerate(colours):
+                _points_annotation(out, when, 3, o.paths[m], rgba, clear, 1.0)
+            _points_annotation(out, when, 1, o.clouds[step], cloud_rgba, cloud_rgba, 1.0)
+            _points_annotation(out, when, 1, o.control, control_rgba, control_rgba, 3.0)
+        out.count(len(overlays))  # labels
+        for o in overlays:
+            out.time(when).float64s(float64_bytes(4.0 + o.dx, 12.0))
+            out.string(f"plan {plan.template_id} step {step}")
+            out.float64(10.0).float64s(white).float64s(shade)
         yield Outgoing(topic, "foxglove_msgs/msg/ImageAnnotations", out.data(), when)
 
 
@@ -232,7 +299,13 @@ def markers_3d(plan: TaskPlan, frame_id: str) -> Iterator[Outgoing]:
 
 
 def plan_messages(plan: TaskPlan) -> Iterator[Outgoing]:
-    """All new channels of a plan, its alternatives under ``/tpi/plan/alternatives/<rank>``."""
+    """All new channels of a plan, its alternatives under ``/tpi/plan/alternatives/<rank>``.
+
+    ``/tpi/plan/<camera>/annotations`` per camera (``annotations``); a task whose frames hold
+    both cameras side by side (``plan.side_by_side``) also gets
+    ``/tpi/plan/side_by_side/annotations`` (``side_by_side_annotations``), the one overlay
+    Foxglove can draw on that topic.
+    """
     cals = plan.calibration.cameras
     frame = plan.calibration.left.frame_id or "stereo_left_optical"
     yield plan_info(plan)
@@ -241,10 +314,16 @@ def plan_messages(plan: TaskPlan) -> Iterator[Outgoing]:
     yield from markers_3d(plan, frame)
     world = plan.plans.get(WORLD)
     candidates = cloud_candidates(world.cloud) if world is not None else None
-    for camera in CAMERAS:
-        yield from annotations(
+    overlays = {
+        camera: overlay(
             plan, camera, cals[camera], candidates if camera not in plan.plans else None
         )
+        for camera in CAMERAS
+    }
+    for camera in CAMERAS:
+        yield from _image_annotations(plan, f"{ROOT}/{camera}/annotations", [overlays[camera]])
+    if plan.side_by_side:
+        yield from side_by_side_annotations(plan, overlays)
     for rank, alternative in enumerate(plan.alternatives, start=2):
         prefix = f"{ROOT}/alternatives/{rank}"
         yield plan_info(alternative, f"{prefix}/info")

@@ -15,8 +15,9 @@ from threadpoolctl import threadpool_limits
 
 from tpi_logs import compiled
 from tpi_logs.errors import NoTemplateError
-from tpi_logs.ingest.build import SceneWarning, read_scene
+from tpi_logs.ingest.build import SceneWarning, read_log, task_scene_of
 from tpi_logs.ingest.config import IngestConfig
+from tpi_logs.ingest.discover import StreamSet
 from tpi_logs.ingest.reduce import Track
 from tpi_logs.logs.read import LogReader
 from tpi_logs.planning.task import PlanOptions, TaskPlan, plan_task
@@ -44,29 +45,35 @@ class PlanRun:
 
 @dataclass
 class TaskInput:
-    """A task log read: its scene, the human motion in it (if any), labels, first stamp."""
+    """A task log read: its scene, the human motion in it (if any), labels, first stamp, and
+    the topics it was read from (``streams.side_by_side``: both cameras in one topic's frames)."""
 
     scene: Scene
     human: Track | None
     labels: Labels
     t_start: int
+    streams: StreamSet
     notes: list[str] = field(default_factory=list)  # what reading the scene warned about
 
 
 def read_task(task_path: Path, config: IngestConfig | None = None) -> TaskInput:
     """The task scene (and human motion) of a log, with the stamp the plan's timeline starts at.
 
-    ``config`` selects the log's topics, calibration and marker colours as for ingest.
+    ``config`` selects the log's topics, calibration and marker colours as for ingest; only
+    the hand must be seen (``read_scene``).
     """
+    config = config or IngestConfig()
+    hand = config.stream.marker_names[config.stream.hand]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SceneWarning)
-        scene, human, labels = read_scene(Path(task_path), config)
+        reading = read_log(Path(task_path), config, essential=(hand,))
+        scene, human, labels = task_scene_of(reading)
     with LogReader(Path(task_path)) as reader:
         t_start = reader.start_ns
     notes = [str(w.message) for w in caught if issubclass(w.category, SceneWarning)]
     for other in (w for w in caught if not issubclass(w.category, SceneWarning)):
         warnings.warn_explicit(other.message, other.category, other.filename, other.lineno)
-    return TaskInput(scene, human, labels, t_start, notes)
+    return TaskInput(scene, human, labels, t_start, reading.streams, notes)
 
 
 def load_templates(store_path: Path, template_id: str | None = None) -> list[Template]:
@@ -131,6 +138,7 @@ def _run_plan(
     except NoTemplateError as exc:  # name the task: the store is named where it is the cause
         raise NoTemplateError(f"{task_path}: {exc}") from None
     plan.warnings[:0] = task.notes
+    plan.side_by_side = task.streams.side_by_side
     if template_id and max(options.top, options.fuse) > 1:
         plan.warnings.append(f"template {template_id}: only that template, no top or fuse")
     clock = time.perf_counter()

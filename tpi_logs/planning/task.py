@@ -95,6 +95,8 @@ class TaskPlan:
     ``plans`` holds the planner's ``Plan`` per camera (space "image") or under ``"world"``;
     ``paths`` are always per camera (undistorted px; in world space the projections of the 3-D
     plan) and ``path_3d`` always in metres, so the write-back does not care how it was made.
+    ``side_by_side`` is set by the caller that read the task log (``plan_task`` sees only its
+    scene): the write-back then also overlays both cameras on that one topic's frames.
     """
 
     template_ids: tuple[str, ...]  # the template planned from (several when fused)
@@ -118,6 +120,8 @@ class TaskPlan:
     timings: dict[str, float] = field(default_factory=dict)  # s: matching (scoring), planning
     evidence: Evidence = "features"  # what the control pairs rest on (correspond.EVIDENCE)
     confidence: float = 1.0  # of a plan resting on that evidence (correspond.CONFIDENCE)
+    side_by_side: str | None = None  # the task log's topic of both cameras' frames, left half
+    # the left camera (``StreamSet.side_by_side``); None when each camera has its own topic
 
     @property
     def template_id(self) -> str:
