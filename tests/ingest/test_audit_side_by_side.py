@@ -7,9 +7,10 @@ left and right frames concatenated (bgra8). Ingest must give the sample's own te
 0.01 px (as the ZED rows of ``test_rigs.py``), ``plan --task`` must take the task rewritten so
 and copy its messages untouched (adding ``/tpi/plan/side_by_side/annotations``: the right
 camera's overlay moved by the half frame), ``info`` must say the frames are split and
-``view --save`` must show both cameras' halves. An odd width, a missing calibration and two side-by-side topics are one-line refusals;
-``--side-by-side TOPIC`` (or ``[topics] side_by_side``) chooses on every command.
-``--left`` and ``--right`` naming one topic stay refused.
+``view --save`` must show both cameras' halves. An odd width, a missing calibration and two
+side-by-side topics are one-line refusals; ``--side-by-side TOPIC`` (or ``[topics]
+side_by_side``) chooses on every command. ``--left`` and ``--right`` naming one topic stay
+refused.
 """
 
 from __future__ import annotations
