@@ -739,6 +739,12 @@ def mcap_without_summary(src: Path, dst: Path) -> Path:
         return _copy_mcap(src, dst, writer)
 
 
+def mcap_compressed(src: Path, dst: Path, compression: CompressionType) -> Path:
+    """``src`` rewritten by mcap's writer with ``compression`` chunks (lz4, zstd, none)."""
+    with dst.open("wb") as out:
+        return _copy_mcap(src, dst, McapWriter(out, compression=compression))
+
+
 def mcap_ros2idl(src: Path, dst: Path, idl: dict[str, str] | None = None) -> Path:
     """``src`` with the schemas named in ``idl`` (default: CompressedImage) given as ros2idl."""
     with dst.open("wb") as out:

@@ -12,35 +12,16 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType
 
 from tests.commands import tpi, tpi_process
-from tests.foreign import SAMPLES
+from tests.foreign import SAMPLES, mcap_compressed
 
 
 @pytest.fixture(scope="module")
 def lz4_log(tmp_path_factory: pytest.TempPathFactory) -> bytes:
     path = tmp_path_factory.mktemp("lz4") / "lz4.mcap"
-    with open(SAMPLES / "exp1_subj01.mcap", "rb") as src, open(path, "wb") as out:
-        writer = Writer(out, compression=CompressionType.LZ4)
-        writer.start(profile="ros2", library="mcap writer")
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
-        for schema, channel, message in make_reader(src).iter_messages(log_time_order=False):
-            if channel.id not in channels:
-                if schema.id not in schemas:
-                    schemas[schema.id] = writer.register_schema(
-                        schema.name, schema.encoding, schema.data
-                    )
-                channels[channel.id] = writer.register_channel(
-                    channel.topic, channel.message_encoding, schemas[schema.id]
-                )
-            writer.add_message(
-                channels[channel.id], message.log_time, message.data, message.publish_time
-            )
-        writer.finish()
-    return path.read_bytes()
+    return mcap_compressed(SAMPLES / "exp1_subj01.mcap", path, CompressionType.LZ4).read_bytes()
 
 
 @pytest.mark.parametrize("keep", [8, 30, -1, -7, -40, 0.5])

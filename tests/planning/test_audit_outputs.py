@@ -39,14 +39,33 @@ def _tree(folder: Path) -> dict[str, str]:
     }
 
 
-@pytest.mark.parametrize("name", ["plan.mcap", "sub/plan", "task_ros2.planned"])
-def test_plan_out_inside_the_task_bag_is_refused(task_bag: Path, tmp_path: Path, name: str) -> None:
+INSIDE = {  # command, the output inside the bag, how the log is named, the flag to change
+    "plan --out": ("plan", "plan.mcap", "the task log", "--out"),
+    "plan --out sub/": ("plan", "sub/plan", "the task log", "--out"),
+    "plan --out .planned": ("plan", "task_ros2.planned", "the task log", "--out"),
+    "plan --save-rrd": ("plan", "plan.rrd", "the task log", "--save-rrd"),
+    "view --save": ("view", "review.rrd", "the log", "--save"),
+    "ingest --store": ("ingest", "templates.sqlite", "the log", "--store"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(INSIDE))
+def test_an_output_inside_the_bag_given_as_input_is_refused(task_bag, tmp_path, case) -> None:
+    command, name, what, flag = INSIDE[case]
     before = _tree(task_bag)
     out = task_bag / name
-    ran = tpi("plan", "--task", task_bag, "--out", out, "--store", tmp_path / "none.sqlite")
+    store = ("--store", tmp_path / "none.sqlite")
+    args = {
+        "plan": ("plan", "--task", task_bag, *store),
+        "view": ("view", task_bag),
+        "ingest": ("ingest", task_bag),
+    }[command]
+    if flag == "--save-rrd":
+        args = (*args, "--out", tmp_path / "out")
+    ran = tpi(*args, flag, out)
     assert ran.returncode == 1
-    problem = f"is inside the task log {task_bag} (a ROS 2 bag folder); choose another --out"
-    assert ran.stderr.strip().splitlines() == [f"error: {out}: {problem}"]
+    problem = f"is inside {what} {task_bag} (a ROS 2 bag folder); choose another {flag}"
+    assert ran.stderr.splitlines() == [f"error: {out}: {problem}"]
     assert _tree(task_bag) == before
 
 
@@ -60,17 +79,6 @@ def test_plan_out_inside_the_task_bag_through_a_link_is_refused(
     assert ran.returncode == 1
     assert len(ran.stderr.strip().splitlines()) == 1
     assert "is inside the task log" in ran.stderr and "Traceback" not in ran.stderr
-    assert _tree(task_bag) == before
-
-
-def test_view_save_inside_a_bag_it_shows_is_refused(task_bag: Path) -> None:
-    before = _tree(task_bag)
-    out = task_bag / "review.rrd"
-    ran = tpi("view", task_bag, "--save", out)
-    assert ran.returncode == 1
-    assert ran.stderr.strip().splitlines() == [
-        f"error: {out}: is inside the log {task_bag} (a ROS 2 bag folder); choose another --save"
-    ]
     assert _tree(task_bag) == before
 
 
@@ -106,26 +114,3 @@ def test_a_bag_plan_never_replaces_a_users_file_or_link_even_with_force(
     )
     assert mine.read_text() == "the user's notes"
     assert out.is_symlink() == (kind == "link")
-
-
-def test_plan_save_rrd_inside_the_task_bag_is_refused(task_bag: Path, tmp_path: Path) -> None:
-    before = _tree(task_bag)
-    rrd = task_bag / "plan.rrd"
-    ran = tpi(
-        "plan", "--task", task_bag, "--out", tmp_path / "out", "--save-rrd", rrd,
-        "--store", tmp_path / "none.sqlite",
-    )  # fmt: skip
-    assert ran.returncode == 1
-    problem = f"is inside the task log {task_bag} (a ROS 2 bag folder); choose another --save-rrd"
-    assert ran.stderr.strip().splitlines() == [f"error: {rrd}: {problem}"]
-    assert _tree(task_bag) == before
-
-
-def test_ingest_store_inside_a_bag_it_reads_is_refused(task_bag: Path) -> None:
-    before = _tree(task_bag)
-    store = task_bag / "templates.sqlite"
-    ran = tpi("ingest", task_bag, "--store", store)
-    assert ran.returncode == 1
-    problem = f"is inside the log {task_bag} (a ROS 2 bag folder); choose another --store"
-    assert ran.stderr.strip().splitlines() == [f"error: {store}: {problem}"]
-    assert _tree(task_bag) == before
