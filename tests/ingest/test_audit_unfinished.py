@@ -65,3 +65,21 @@ def test_upper_case_log_suffixes_are_logs(tmp_path: Path) -> None:
         (tmp_path / name).write_bytes(b"")
     assert [p.name for p in find_logs([tmp_path])] == ["A.MCAP", "b.Bag", "c.bag.active"]
     assert find_logs([tmp_path / "A.MCAP"]) == [tmp_path / "A.MCAP"]
+
+
+def test_a_ros2_bag_left_without_metadata_is_named_with_its_repair(tmp_path: Path) -> None:
+    """``ros2 bag record`` writes metadata.yaml when it stops; killed, it leaves only the .db3,
+    which folder ingest skipped without a word ("paths hold no logs")."""
+    source = sample_records(SAMPLES / "exp1_subj01.mcap")
+    source.records = source.records[:12]
+    bag = build(tmp_path / "recordings" / "rec", source, STEREO, "ros2")
+    (bag / "metadata.yaml").unlink()
+    before = {p.name: p.read_bytes() for p in bag.iterdir()}
+    ran = tpi("ingest", tmp_path / "recordings", "--store", tmp_path / "s.sqlite")
+    assert ran.returncode == 1
+    (failed,) = [t for t in ran.stdout.splitlines() if t.startswith("failed:")]
+    assert failed == (
+        f"failed: {bag}: a ROS 2 bag without metadata.yaml: a recording that did not finish; "
+        "`ros2 bag reindex` writes it"
+    )
+    assert {p.name: p.read_bytes() for p in bag.iterdir()} == before

@@ -57,7 +57,7 @@ def _walk(folder: Path, visited: set[Path]) -> Iterable[Path]:
     if real in visited:
         return
     visited.add(real)
-    if is_ros2_bag(folder):
+    if is_ros2_bag(folder) or any(folder.glob("*.db3")):  # a bag, or one left unfinished
         yield folder
         return
     for child in sorted(folder.iterdir()):

@@ -62,6 +62,12 @@ def _bag2_metadata(path: Path) -> dict[str, Any]:
         data = YAML(typ="safe").load((path / "metadata.yaml").read_text(encoding="utf-8"))
         return dict(data["rosbag2_bagfile_information"])
     except FileNotFoundError:
+        if any(path.glob("*.db3")):  # what `ros2 bag record` leaves when it is killed
+            raise LogError(
+                path,
+                "a ROS 2 bag without metadata.yaml: a recording that did not finish; "
+                "`ros2 bag reindex` writes it",
+            ) from None
         raise LogError(path, "a folder without metadata.yaml is not a ROS 2 bag") from None
     except Exception as exc:
         raise LogError(path, f"unreadable ROS 2 bag metadata.yaml ({exc})") from None
