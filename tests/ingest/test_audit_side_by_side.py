@@ -189,6 +189,26 @@ def test_plan_draws_both_cameras_on_the_side_by_side_frames(planned) -> None:
     assert any(np.any(xy[:, 0] > half) for xy in _xy(both[min(both)].points))
 
 
+def test_view_of_the_planned_log_draws_each_cameras_overlay_not_the_side_by_side_one(
+    planned, tmp_path
+) -> None:
+    """``view`` shows the split frames as two cameras with their own overlays; the overlay of
+    the whole side-by-side frame has no camera there and is skipped, not drawn in 3-D."""
+    rrd = tmp_path / "p.rrd"
+    done = tpi("view", planned, "--save", rrd)
+    assert done.returncode == 0, done.stderr
+    assert "skipped /tpi/plan/side_by_side/annotations (image annotations of no left" in (
+        " ".join(done.stdout.split())
+    )
+    entities = read_rrd(rrd).entities
+    assert not [e for e in entities if "side_by_side" in e]
+    with AnyReader([planned]) as reader:
+        steps = {c.topic: c.msgcount for c in reader.connections}
+    for camera in ("left", "right"):
+        rows = entities[f"/world/rig/{camera}/plan/annotations/points"].rows
+        assert rows == steps[f"/tpi/plan/{camera}/annotations"] > 1  # one per step
+
+
 def test_info_says_the_frames_are_split(logs) -> None:
     done = tpi("info", logs["task.mcap"])
     assert done.returncode == 0, done.stdout

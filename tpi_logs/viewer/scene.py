@@ -419,7 +419,9 @@ def log_scene_log(
     own ``ground_truth`` entity), plan topics become plan entities and metrics. With ``detect``
     the markers are found in the images of each camera that has no tracker topic
     (``vision.markers``), and both cameras' markers are triangulated into ``world/markers``.
-    Topics in ``skip`` are left out (e.g. overlays the caller draws itself); ``names`` maps
+    Topics in ``skip`` are left out (e.g. overlays the caller draws itself), and so are image
+    annotations naming neither camera (``/tpi/plan/side_by_side/annotations``, drawn on a
+    side-by-side frame the viewer shows as its two cameras with their own overlays); ``names`` maps
     topics to camera names (the log selection's pair), else names say; ``tolerance_ns`` is
     the stereo pairing tolerance (None: ``FrameClock``'s, from the frame period). ``split``
     topics hold both cameras side by side: each frame is shown as the left and right cameras'
@@ -432,7 +434,9 @@ def log_scene_log(
         for topic, info in reader.topics.items():
             if topic in skip:
                 continue
-            if info.msgtype in HANDLERS:
+            if HANDLERS.get(info.msgtype) == "annotations" and side_of(topic) is None:
+                summary.skipped[topic] = "image annotations of no left or right camera's image"
+            elif info.msgtype in HANDLERS:
                 shown.append(topic)
             else:
                 summary.skipped[topic] = f"{info.msgtype} is not shown"
