@@ -138,7 +138,8 @@ def _run_plan(
     except NoTemplateError as exc:  # name the task: the store is named where it is the cause
         raise NoTemplateError(f"{task_path}: {exc}") from None
     plan.warnings[:0] = task.notes
-    plan.side_by_side = task.streams.side_by_side
+    for made in (plan, *plan.alternatives):  # the task's frames, whichever template planned
+        made.side_by_side = task.streams.side_by_side
     if template_id and max(options.top, options.fuse) > 1:
         plan.warnings.append(f"template {template_id}: only that template, no top or fuse")
     clock = time.perf_counter()
