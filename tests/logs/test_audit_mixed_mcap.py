@@ -104,3 +104,43 @@ def test_a_cdr_channel_with_a_non_ros_schema_is_still_refused(tmp_path: Path) ->
     log = mixed(SAMPLES / "task_exp1_subj01.mcap", tmp_path / "bad.mcap", cdr_jsonschema=True)
     with pytest.raises(LogError, match="message encoding 'cdr' with 'jsonschema' schemas"):
         LogReader(log).__enter__()
+
+
+def without_definition(src: Path, dst: Path) -> Path:
+    """``src`` plus a channel of a type rosbag2 found no definition for: Jazzy's
+    SequentialWriter then writes an empty schema (no encoding, no text), e.g. for actions or a
+    vendor's messages (realsense2_camera_msgs/msg/Metadata) not installed where it recorded."""
+    with open(src, "rb") as f, open(dst, "wb") as out:
+        w = Writer(out, compression=CompressionType.ZSTD)
+        w.start(profile="ros2", library="mcap writer")
+        meta = w.register_channel(
+            "/camera/color/metadata", "cdr", w.register_schema(METADATA, "", b"")
+        )
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+        for schema, channel, m in make_reader(f).iter_messages():
+            if channel.id not in channels:
+                if schema.id not in schemas:
+                    schemas[schema.id] = w.register_schema(
+                        schema.name, schema.encoding, schema.data
+                    )
+                channels[channel.id] = w.register_channel(
+                    channel.topic, channel.message_encoding, schemas[schema.id]
+                )
+            w.add_message(channels[channel.id], m.log_time, m.data, m.publish_time)
+            w.add_message(meta, m.log_time, b"\x00\x01\x00\x00\x02\x00\x00\x00a\x00", m.log_time)
+        w.finish()
+    return dst
+
+
+METADATA = "realsense2_camera_msgs/msg/Metadata"
+
+
+def test_a_type_recorded_without_its_definition_is_read_and_copied(store, tmp_path):
+    log = without_definition(SAMPLES / "task_exp1_subj01.mcap", tmp_path / "task.mcap")
+    with LogReader(log) as reader:
+        assert reader.topics["/camera/color/metadata"].msgtype == METADATA
+    out = tmp_path / "task.planned.mcap"
+    ran = tpi("plan", "--task", log, "--store", store, "--out", out)
+    assert ran.returncode == 0, ran.stderr
+    assert channels(out) == channels(log)  # the empty schema stays empty

@@ -333,7 +333,9 @@ class LogReader(Closing):
                 data=bytes(schema.data) if schema else b"",
             )
             return
-        if schema.encoding not in allowed:
+        # rosbag2 gives a type it found no definition for an empty schema (no encoding, no
+        # text: Jazzy's action types, a vendor's messages): read it by name, like a Humble bag
+        if schema.encoding not in allowed and (schema.encoding or schema.data):
             raise LogError(
                 self.path,
                 f"topic {channel.topic}: message encoding {channel.message_encoding!r} with "

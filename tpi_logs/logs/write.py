@@ -68,9 +68,10 @@ class _McapBackend:
             name = schema.msgtype
             if schema.encoding == "ros1":
                 name = name.replace("/msg/", "/")
+            encoding = schema.definition_encoding if schema.definition else schema.schema_encoding
             self._schemas[schema] = self._writer.register_schema(
-                name, schema.definition_encoding, schema.definition.encode()
-            )
+                name, encoding, schema.definition.encode()
+            )  # a channel without a definition keeps its empty schema (see LogReader)
         return self._writer.register_channel(topic, schema.encoding, self._schemas[schema])
 
     def write(self, channel: int, stamp_ns: int, data: bytes | memoryview) -> None:
