@@ -11,6 +11,7 @@ committed task scene and three foreign channels.
 from __future__ import annotations
 
 import json
+import sqlite3
 from pathlib import Path
 
 import pytest
@@ -19,7 +20,7 @@ from mcap.writer import CompressionType, Writer
 
 from tests.commands import tpi
 from tests.conftest import SampleLogs
-from tests.foreign import SAMPLES
+from tests.foreign import SAMPLES, STEREO, build, sample_records
 from tpi_logs.errors import LogError
 from tpi_logs.logs.read import LogReader
 
@@ -144,3 +145,24 @@ def test_a_type_recorded_without_its_definition_is_read_and_copied(store, tmp_pa
     ran = tpi("plan", "--task", log, "--store", store, "--out", out)
     assert ran.returncode == 0, ran.stderr
     assert channels(out) == channels(log)  # the empty schema stays empty
+
+
+def test_a_sqlite3_bag_with_an_empty_definition_is_one_line_saying_why(tmp_path):
+    """The same in a sqlite3 bag: rosbags (0.11) cannot open it at all; the refusal says why
+    and what reads it, not "corrupt or truncated ros2 log ('')"."""
+    source = sample_records(SAMPLES / "task_exp1_subj01.mcap")
+    source.records = source.records[:12]
+    bag = build(tmp_path / "task_ros2", source, STEREO, "ros2")
+    (db3,) = bag.glob("*.db3")
+    with sqlite3.connect(db3) as db:  # what rosbag2 stores for a type it found no definition of
+        db.execute(
+            "UPDATE message_definitions SET encoding = '', encoded_message_definition = '' "
+            "WHERE topic_type = 'sensor_msgs/msg/CameraInfo'"
+        )
+    ran = tpi("info", bag)
+    assert ran.returncode == 1
+    assert ran.stderr.strip().splitlines() == [
+        f"error: {bag}: a type was recorded without its message definition (rosbag2 leaves it "
+        "empty where the recorder lacks the type's package), and rosbags cannot open such a "
+        "sqlite3 bag; record with -s mcap, or convert the bag to mcap storage (ros2 bag convert)"
+    ]

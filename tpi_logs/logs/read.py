@@ -213,6 +213,12 @@ def _damaged(fmt: str, exc: Exception) -> str:
             "corrupt or truncated ros1 log (no readable index: a recording that did not finish, "
             "e.g. a .bag.active; `rosbag reindex` rebuilds the index)"
         )
+    if fmt.startswith("ros2") and isinstance(exc, KeyError) and exc.args in (("",), ("unknown",)):
+        return (
+            "a type was recorded without its message definition (rosbag2 leaves it empty where "
+            "the recorder lacks the type's package), and rosbags cannot open such a sqlite3 bag; "
+            "record with -s mcap, or convert the bag to mcap storage (ros2 bag convert)"
+        )
     if isinstance(exc, OSError) and exc.errno == errno.EINVAL:  # a seek before the file's start
         return f"corrupt or truncated {fmt} log (too short to hold its header and footer)"
     cause = " ".join(str(exc).split()) or {"EndOfFile": "the file ends inside a record"}.get(
