@@ -12,10 +12,13 @@ from __future__ import annotations
 
 import json
 import sqlite3
+from collections.abc import Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 import pytest
 from mcap.reader import make_reader
+from mcap.records import Message
 from mcap.writer import CompressionType, Writer
 
 from tests.commands import tpi
@@ -23,6 +26,22 @@ from tests.conftest import SampleLogs
 from tests.foreign import SAMPLES, STEREO, build, sample_records
 from tpi_logs.errors import LogError
 from tpi_logs.logs.read import LogReader
+
+
+def copied(src: BinaryIO, w: Writer) -> Iterator[Message]:
+    """Copy every message of the MCAP ``src`` into ``w`` (its schemas and channels registered
+    on first use), yielding each once it is written."""
+    schemas: dict[int, int] = {}
+    channels: dict[int, int] = {}
+    for schema, channel, m in make_reader(src).iter_messages():
+        if channel.id not in channels:
+            if schema.id not in schemas:
+                schemas[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
+            channels[channel.id] = w.register_channel(
+                channel.topic, channel.message_encoding, schemas[schema.id]
+            )
+        w.add_message(channels[channel.id], m.log_time, m.data, m.publish_time)
+        yield m
 
 
 def mixed(src: Path, dst: Path, *, cdr_jsonschema: bool = False) -> Path:
@@ -39,18 +58,7 @@ def mixed(src: Path, dst: Path, *, cdr_jsonschema: bool = False) -> Path:
             "/foxglove/log": w.register_channel("/foxglove/log", "protobuf", log_schema),
             "/raw": w.register_channel("/raw", "", 0),
         }
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
-        for i, (schema, channel, m) in enumerate(make_reader(f).iter_messages()):
-            if channel.id not in channels:
-                if schema.id not in schemas:
-                    schemas[schema.id] = w.register_schema(
-                        schema.name, schema.encoding, schema.data
-                    )
-                channels[channel.id] = w.register_channel(
-                    channel.topic, channel.message_encoding, schemas[schema.id]
-                )
-            w.add_message(channels[channel.id], m.log_time, m.data, m.publish_time)
+        for i, m in enumerate(copied(f, w)):
             if i % 10 == 0:
                 w.add_message(
                     extra["/diagnostics"], m.log_time, json.dumps({"i": i}).encode(), m.log_time
@@ -117,18 +125,7 @@ def without_definition(src: Path, dst: Path) -> Path:
         meta = w.register_channel(
             "/camera/color/metadata", "cdr", w.register_schema(METADATA, "", b"")
         )
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
-        for schema, channel, m in make_reader(f).iter_messages():
-            if channel.id not in channels:
-                if schema.id not in schemas:
-                    schemas[schema.id] = w.register_schema(
-                        schema.name, schema.encoding, schema.data
-                    )
-                channels[channel.id] = w.register_channel(
-                    channel.topic, channel.message_encoding, schemas[schema.id]
-                )
-            w.add_message(channels[channel.id], m.log_time, m.data, m.publish_time)
+        for m in copied(f, w):
             w.add_message(meta, m.log_time, b"\x00\x01\x00\x00\x02\x00\x00\x00a\x00", m.log_time)
         w.finish()
     return dst
