@@ -222,6 +222,24 @@ def test_kalibr_camchain_is_rectified_by_us(lens, demo, task, original, native, 
 # -- refusals: one line naming the problem ----------------------------------------------------
 
 
+def test_a_camchain_naming_topics_the_log_lacks_says_which_cameras_were_taken(demo, tmp_path):
+    """A camchain whose ``rostopic`` names are not in the log (one of another recording, or
+    topics renamed since): the pair discovery finds is used, and the reading says so, naming
+    the absent topics and the cameras taken, instead of a silent fallback."""
+    cals = calibrations(rig_records(demo, STEREO))
+    chain = tmp_path / "camchain.yaml"
+    absent = ["/cam0/image_raw", "/cam1/image_raw"]
+    chain.write_text(kalibr_camchain(cals["left"], cals["right"], absent, 0.068))
+    log = build(tmp_path / "named.mcap", demo, replace(STEREO, infos=NO_INFO))
+    config = config_from_options(None, None, None, "auto", calibration=[chain])
+    notes = [n for n in read_log(log, config).warnings if "calibration file names" in n.text]
+    assert len(notes) == 1
+    taken = ["/stereo/left/image_raw", "/stereo/right/image_raw"]  # STEREO's names
+    assert all(t in notes[0].text for t in absent + taken), notes[0].text
+    config = config_from_options(None, taken[0], None, "auto", calibration=[chain])
+    assert not [n for n in read_log(log, config).warnings if "calibration file" in n.text]
+
+
 @pytest.mark.slow
 def test_realsense_infrared_is_found_and_refused_as_grey(demo, tmp_path):
     """infra1/infra2 are a stereo pair, but grey: colour markers cannot be found in them."""

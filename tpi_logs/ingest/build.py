@@ -180,6 +180,7 @@ def _read_log(
 ) -> Reading:
     with LogReader(path) as reader:
         streams, files = select_streams(reader, config)
+        absent = _absent_file_topics(files, config.overrides, reader.topics, streams)
         total = sum(reader.topics[t].count for t in streams.topics())
         report = (lambda n: progress(n, total)) if progress else None
         given = files.stereo if files is not None else None
@@ -211,6 +212,8 @@ def _read_log(
         )
         warnings.insert(0, Note("frames without a stereo partner", text, unpaired))
     warnings[:0] = obs.notes
+    if absent is not None:
+        warnings.insert(0, absent)
     baseline = obs.calibration.baseline
     if baseline > MAX_BASELINE_M:
         text = (
@@ -227,6 +230,31 @@ def _read_log(
     settings = settings_of(config, streams, given)
     return Reading(streams, obs, track, obs.labels or UNKNOWN, onset, warnings, settings)
 
+
+def _absent_file_topics(
+    files: CalibrationFiles | None,
+    overrides: Overrides,
+    topics: Collection[str],
+    streams: StreamSet,
+) -> Note | None:
+    """The note for a Kalibr camchain whose ``rostopic`` names are not in the log while no topic
+    was named by the user: the cameras were then found by discovery, which the user should know
+    (the camchain may belong to another recording)."""
+    named = overrides.left or overrides.right or overrides.side_by_side
+    if files is None or not files.topics or named:
+        return None
+    absent = sorted({t for t in files.topics.values() if t not in topics})
+    if not absent:
+        return None
+    chosen = dict.fromkeys(cam.image for cam in streams.cameras.values() if cam.image)
+    text = (
+        f"the calibration file names {', '.join(absent)}, not in this log: the cameras are "
+        f"{' and '.join(chosen)}, found by their names (name them with --left/--right)"
+    )
+    return Note(CALIBRATION_TOPICS_ABSENT, text, None)
+
+
+CALIBRATION_TOPICS_ABSENT = "calibration file's topics absent"
 
 MAX_BASELINE_M = 5.0
 """A baseline beyond this many metres is taken for a calibration in another unit (a warning)."""
@@ -298,7 +326,7 @@ def task_scene_of(reading: Reading) -> tuple[Scene, Track | None, Labels]:
     baseline are ``SceneWarning``s."""
     obs, track = reading.observations, reading.track
     for note in reading.warnings:
-        if note.label in (NEVER_FOUND, IMPLAUSIBLE_BASELINE):
+        if note.label in (NEVER_FOUND, IMPLAUSIBLE_BASELINE, CALIBRATION_TOPICS_ABSENT):
             python_warnings.warn(f"{obs.path}: {note}", SceneWarning, stacklevel=3)
     start, start_3d = _start(track)
     scene, _ = scene_of(
