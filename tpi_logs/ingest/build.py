@@ -138,7 +138,7 @@ def select_streams(
     config = config or IngestConfig()
     overrides = config.overrides
     files = load_calibration(overrides.calibration) if overrides.calibration else None
-    if files is not None and not (overrides.left or overrides.right or overrides.side_by_side):
+    if files is not None and not _cameras_named(overrides):
         named = {s: t for s, t in files.topics.items() if t in reader.topics}
         if len(named) == 2 and named["left"] == named["right"]:  # one side-by-side topic
             overrides = Overrides(side_by_side=named["left"]).merged(overrides)
@@ -147,6 +147,12 @@ def select_streams(
     streams = discover(reader.path, reader.topics, overrides, probe=probe_encodings(reader))
     require_stereo(reader.path, streams, reader.topics)
     return streams, files
+
+
+def _cameras_named(overrides: Overrides) -> bool:
+    """Whether the user named the cameras' image topics (``--left/--right/--side-by-side``),
+    which a calibration file's ``rostopic`` names then do not replace."""
+    return bool(overrides.left or overrides.right or overrides.side_by_side)
 
 
 def read_log(
@@ -240,8 +246,7 @@ def _absent_file_topics(
     """The note for a Kalibr camchain whose ``rostopic`` names are not in the log while no topic
     was named by the user: the cameras were then found by discovery, which the user should know
     (the camchain may belong to another recording)."""
-    named = overrides.left or overrides.right or overrides.side_by_side
-    if files is None or not files.topics or named:
+    if files is None or not files.topics or _cameras_named(overrides):
         return None
     absent = sorted({t for t in files.topics.values() if t not in topics})
     if not absent:

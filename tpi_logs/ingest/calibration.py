@@ -124,29 +124,33 @@ def _ros_camera(path: Path, data: dict[str, Any]) -> Calibration:
         else np.zeros(5)
     )
     model = str(data.get("distortion_model", "plumb_bob"))
-    _check_model(path, model, D)
-    if model != "equidistant":
-        D = pinhole_coefficients(D)
+    D = _coefficients(path, model, D)
     width, height = int(data["image_width"]), int(data["image_height"])
     if width <= 0 or height <= 0 or K[0, 0] <= 0 or P[0, 0] <= 0:
         raise CalibrationFileError(path, "image size or focal length is zero")
     return Calibration(width, height, K, D, R, P, model, str(data.get("camera_name", "")))
 
 
-def _check_model(path: Path | str, model: str, D: np.ndarray) -> None:
+def _coefficients(path: Path | str, model: str, D: np.ndarray) -> np.ndarray:
+    """``D`` of a file's lens ``model`` as OpenCV takes it (a pinhole list zero-padded,
+    ``undistort.pinhole_coefficients``); a model or length no lens has is refused."""
     if model not in MODELS:
         raise CalibrationFileError(
             path, f"distortion model {model!r} not one of {', '.join(MODELS)}"
         )
-    if model == "equidistant" and D.size != 4:
-        raise CalibrationFileError(
-            path, f"equidistant distortion needs 4 coefficients, got {D.size}"
-        )
-    if model != "equidistant" and pinhole_coefficients(D) is None:
+    if model == "equidistant":
+        if D.size != 4:
+            raise CalibrationFileError(
+                path, f"equidistant distortion needs 4 coefficients, got {D.size}"
+            )
+        return D
+    pinhole = pinhole_coefficients(D)
+    if pinhole is None:
         raise CalibrationFileError(
             path,
             f"{model} distortion with {D.size} coefficients (the pinhole model has at most 14)",
         )
+    return pinhole
 
 
 def _kalibr_camera(
@@ -174,7 +178,7 @@ def _kalibr_camera(
         ) from None
     if model == "plumb_bob":
         D = np.concatenate([D, np.zeros(max(0, 5 - D.size))])[:5]
-    _check_model(path, model, D)
+    D = _coefficients(path, model, D)
     K = np.array([[fu, 0, pu], [0, fv, pv], [0, 0, 1]], dtype=np.float64)
     return K, D, model, (width, height)
 
