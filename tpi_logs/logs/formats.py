@@ -22,6 +22,11 @@ class LogFormat(StrEnum):
         """How messages are serialised in this format: ``"cdr"`` or ``"ros1"``."""
         return "ros1" if self is LogFormat.ROS1 else "cdr"
 
+    @property
+    def is_folder(self) -> bool:
+        """Whether a log of this format is a folder (a ROS 2 bag), not one file."""
+        return self in (LogFormat.ROS2, LogFormat.ROS2_MCAP)
+
 
 COMPRESSIONS: dict[LogFormat, tuple[str, ...]] = {
     LogFormat.MCAP: ("zstd", "lz4", "none"),

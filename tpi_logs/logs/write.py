@@ -220,7 +220,7 @@ class LogWriter:
             self.path,
             overwrite=self.overwrite,
             replaceable=is_bag_folder,
-            folder=self.format in (LogFormat.ROS2, LogFormat.ROS2_MCAP),
+            folder=self.format.is_folder,
         )
         tmp = self._atomic.__enter__()
         try:

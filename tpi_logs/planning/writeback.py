@@ -43,8 +43,7 @@ def check_output(task_path: Path, out_path: Path, *, force: bool) -> None:
     atomic.check_outside(out_path, [task_path], what="the task log", flag="--out")
     fmt = detect_format(task_path)
     _check_suffix(out_path, fmt)
-    folder = fmt in (LogFormat.ROS2, LogFormat.ROS2_MCAP)
-    atomic.check_output(out_path, overwrite=force, replaceable=is_bag_folder, folder=folder)
+    atomic.check_output(out_path, overwrite=force, replaceable=is_bag_folder, folder=fmt.is_folder)
 
 
 _NAMED = {".mcap": "an MCAP file", ".bag": "a ROS 1 bag", ".db3": "a ROS 2 bag's database"}
