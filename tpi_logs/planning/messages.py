@@ -146,22 +146,15 @@ def overlay(
     )
 
 
-def annotations(
-    plan: TaskPlan,
-    camera: str,
-    cal: Calibration,
-    candidates: tuple[np.ndarray, np.ndarray] | None = None,
-) -> Iterator[Outgoing]:
+def annotations(plan: TaskPlan, camera: str, drawn: Overlay) -> Iterator[Outgoing]:
     """Per step: every marker's planned path, the step's cloud and positions, the task's control
-    points, in raw px of ``camera``, stamped along the plan's timeline, on
-    ``/tpi/plan/<camera>/annotations``.
+    points, in raw px of ``camera`` (its ``overlay``, ``drawn``), stamped along the plan's
+    timeline, on ``/tpi/plan/<camera>/annotations``.
 
     Each message is ``foxglove_msgs/msg/ImageAnnotations`` built as CDR bytes from the arrays
     (the paths and control points every step repeats are made once per camera).
-    ``candidates``: as for ``step_clouds``. ``side_by_side_annotations`` draws both cameras on
-    a side-by-side frame.
+    ``side_by_side_annotations`` draws both cameras on a side-by-side frame.
     """
-    drawn = overlay(plan, camera, cal, candidates)
     yield from _image_annotations(plan, f"{ROOT}/{camera}/annotations", [drawn])
 
 
@@ -321,7 +314,7 @@ def plan_messages(plan: TaskPlan) -> Iterator[Outgoing]:
         for camera in CAMERAS
     }
     for camera in CAMERAS:
-        yield from _image_annotations(plan, f"{ROOT}/{camera}/annotations", [overlays[camera]])
+        yield from annotations(plan, camera, overlays[camera])
     if plan.side_by_side:
         yield from side_by_side_annotations(plan, overlays)
     for rank, alternative in enumerate(plan.alternatives, start=2):
