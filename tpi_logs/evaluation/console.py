@@ -6,11 +6,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rich.console import Console
-from rich.progress import Progress
 
 from tpi_logs.evaluation.cases import StudyOptions
 from tpi_logs.evaluation.command import evaluate
 from tpi_logs.evaluation.report import summary_lines
+from tpi_logs.progress import transient_bar
 
 
 def evaluate_with_progress(
@@ -27,7 +27,7 @@ def evaluate_with_progress(
     bar's closing newline would precede a one-line error); warnings, the summary and what was
     written."""
     console = Console(stderr=True)
-    with Progress(console=console, transient=True, disable=not console.is_terminal) as bar:
+    with transient_bar(console) as bar:
         task = bar.add_task("cross-validation", total=None)
         done = evaluate(
             store,

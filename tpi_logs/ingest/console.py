@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from tpi_logs.ingest.config import IngestConfig
@@ -16,6 +16,7 @@ from tpi_logs.ingest.notes import summary
 from tpi_logs.ingest.pairing import PERIOD_FRACTION
 from tpi_logs.ingest.planned import PlanFacts, plan_lines
 from tpi_logs.ingest.run import FAILED, INGESTED, PRESENT, SKIPPED, Outcome, ingest_paths
+from tpi_logs.progress import transient_bar
 
 
 def ingest_with_progress(
@@ -33,10 +34,7 @@ def ingest_with_progress(
         MofNCompleteColumn(),
         TimeElapsedColumn(),
     )
-    # no bars where the console is no terminal: their closing newline would precede the output
-    with Progress(
-        *columns, console=console, transient=True, disable=not console.is_terminal
-    ) as bars:
+    with transient_bar(console, *columns) as bars:
         overall = bars.add_task("logs", total=None)
         current = bars.add_task("", total=None)
 

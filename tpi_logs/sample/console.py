@@ -7,8 +7,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rich.console import Console
-from rich.progress import Progress
 
+from tpi_logs.progress import transient_bar
 from tpi_logs.sample.record import Job, summary, write_sample_set
 
 
@@ -16,7 +16,7 @@ def write_with_progress(out_dir: Path, jobs: Sequence[Job]) -> str:
     """Write ``jobs`` into ``out_dir`` under a transient bar; what was written, in one line."""
     start = time.perf_counter()
     console = Console(stderr=True)  # off a terminal, a bar's closing newline precedes errors
-    with Progress(console=console, transient=True, disable=not console.is_terminal) as bar:
+    with transient_bar(console) as bar:
         task = bar.add_task("sample logs", total=len(jobs))
         written = write_sample_set(out_dir, jobs, progress=lambda _: bar.advance(task))
     return summary(written, time.perf_counter() - start) + f" into {out_dir}"

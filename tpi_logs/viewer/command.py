@@ -9,11 +9,11 @@ from pathlib import Path
 import rerun as rr
 import rerun.blueprint as rrb
 from rich.console import Console
-from rich.progress import Progress
 
 from tpi_logs.atomic import check_outside
 from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.ingest.config import IngestConfig
+from tpi_logs.progress import transient_bar
 from tpi_logs.store import TemplateStore, default_store_path
 from tpi_logs.template import Template
 from tpi_logs.viewer.layout import blueprint, log_legend
@@ -34,7 +34,7 @@ from tpi_logs.viewer.scene import SceneSummary, log_scene_log
 def progress_bar(label: str) -> Iterator[OnProgress]:
     """A transient progress bar on stderr (silent when stderr is not a terminal)."""
     console = Console(stderr=True)  # off a terminal, a bar's closing newline precedes errors
-    with Progress(console=console, transient=True, disable=not console.is_terminal) as bar:
+    with transient_bar(console) as bar:
         task = bar.add_task(label, total=None)
         yield lambda done, total: bar.update(task, completed=done, total=total)
 
