@@ -85,8 +85,8 @@ most of the suite needs them all; a smaller one loads only what its tests call."
 @pytest.fixture(scope="session", autouse=True)
 def _kernels_in_numbas_cache(request: pytest.FixtureRequest) -> None:
     """Every compiled kernel loaded in this process, and so in numba's cache, before the first
-    test: each pytest-xdist worker compiles its share first (worker k starts k halves along
-    ``KERNEL_MODULES``) and then loads the rest, waiting for the worker that compiles it
+    test: each pytest-xdist worker compiles its share first (worker k starts at half k mod 2
+    of ``KERNEL_MODULES``) and then loads the rest, waiting for the worker that compiles it
     (``compiled.compile_lock``, one per module). So no test runs a kernel's numpy twin while the
     kernel compiles in the background, and no command a test starts compiles, which would
     otherwise happen in the command a test times or kills (``tests/faults/test_kill.py``)."""
@@ -222,8 +222,9 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for k, head in enumerate(heads):  # xdist deals slice k len(pending) // (workers - k) tests
         size = left // (workers - k)
         take = max(0, size - len(head))
-        order += head + quick[:take]
+        dealt = head + quick[:take]
         del quick[:take]
-        left -= max(size, len(head) + take)
+        order += dealt
+        left -= len(dealt)
     order += quick
     items[:] = order
