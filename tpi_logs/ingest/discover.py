@@ -4,8 +4,9 @@ Discovery goes by structure first and names second. A stereo pair is two image t
 (``Image`` or ``CompressedImage``) whose names differ only in the camera: a ``left``/``right``
 word (``/stereo/left/image_raw``, ``/zed2/zed_node/left/image_rect_color``) or a camera number
 (``/cam0``/``/cam1`` as Kalibr and EuRoC name them, ``/camera/infra1``/``infra2`` as RealSense
-does; the lower number is the left camera). Depth, disparity and confidence topics are never
-cameras. When a log holds several pairs (``ros2 bag record -a``), the preference is, in order:
+does; the lower number is the left camera). Depth, disparity and confidence topics, and
+image_transport's ``compressedDepth`` beside an image, are never cameras. When a log holds
+several pairs (``ros2 bag record -a``), the preference is, in order:
 
 1. calibrated (each side has a CameraInfo in its namespace, or a calibration file is given);
 2. colour over grey (grey: a mono encoding in the first message, else a gray/grey/mono name);
@@ -139,7 +140,9 @@ class Overrides:
 
 _WORD = r"(?<![A-Za-z0-9])({word})(?![A-Za-z0-9])"
 _NUMBERED = re.compile(r"^(?P<stem>.*?[A-Za-z_])(?P<n>\d+)$")
-_NOT_CAMERAS = frozenset({"depth", "disparity", "confidence", "disp", "points"})
+_NOT_CAMERAS = frozenset({"depth", "disparity", "confidence", "disp", "points", "compresseddepth"})
+"""Words of topics that are never cameras; ``compressedDepth`` is image_transport's depth plugin,
+advertised beside every image (and left empty on a colour one)."""
 _GREY_WORDS = frozenset({"gray", "grey", "mono"})
 
 
