@@ -104,12 +104,17 @@ class StampPairer(Generic[T]):
                 self.unpaired["right"] += 1
         return pairs
 
-    def finish(self) -> list[tuple[int, T, T]]:
-        """The last pairs; the frames still waiting at the end of the log count as unpaired."""
+    def finish(self, *, end: bool = True) -> list[tuple[int, T, T]]:
+        """The last pairs; the frames still waiting at the end of the log count as unpaired.
+
+        ``end`` False: the reading stops before the log ends (``info``'s look at its first
+        frames), so a waiting frame's partner may still come (a camera logged later than the
+        other); those frames are dropped without being counted.
+        """
         if self.tolerance is None:
             self._measure(final=True)
         pairs = self._pairs()
         for side, queue in self._queues.items():
-            self.unpaired[side] += len(queue)
+            self.unpaired[side] += len(queue) if end else 0
             queue.clear()
         return pairs

@@ -430,13 +430,15 @@ class _Pass:
         self.stamps.append(stamp)
         self.rectified.add(False)
 
-    def result(self) -> Observations:
-        for stamp, left, right in self.images.finish():
+    def result(self, *, end: bool = True) -> Observations:
+        """The pass's observations; ``end`` False when the reading stopped before the log's end
+        (frames still waiting for a partner are then not counted as unpaired)."""
+        for stamp, left, right in self.images.finish(end=end):
             if not (self.tracking and self.rest.done):
                 self._frame(stamp, left, right)
         while self.ahead:
             self._take_next()
-        for stamp, left, right in self.tracker.finish():
+        for stamp, left, right in self.tracker.finish(end=end):
             self._tracked(stamp, left, right)
         for side in CAMERAS:
             if side not in self.calibration:
@@ -550,13 +552,15 @@ def _observe(
     run: _Pass, progress: Callable[[int], None] | None, max_pairs: int | None
 ) -> Observations:
     try:
+        end = True
         for n, message in enumerate(run.reader.messages(run.streams.topics()), start=1):
             run.feed(message)
             if progress is not None and n % 16 == 0:
                 progress(n)
             if max_pairs is not None and len(run.stamps) + len(run.ahead) >= max_pairs:
+                end = False
                 break
-        return run.result()
+        return run.result(end=end)
     finally:
         run.close()
 
