@@ -8,6 +8,7 @@ whatever the format. Any problem with the file is a one-line :class:`LogError`.
 from __future__ import annotations
 
 import errno
+import heapq
 import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -270,7 +271,8 @@ class LogReader(Closing):
         self._bag: Bag1Reader | Bag2Reader | None = None
         self._connections: dict[str, list[Any]] = {}
         self._checked: set[str] = set()
-        self._sequential = False  # an MCAP without summary: messages in file order
+        self._sequential = False  # an MCAP without summary: messages read from the file start
+        self._lateness = 0  # ns, how far its messages come after later-logged ones at most
 
     def __enter__(self) -> LogReader:
         try:
@@ -304,7 +306,8 @@ class LogReader(Closing):
 
         A file whose footer is missing (cut short while recording) raises in ``get_summary``
         and is refused as truncated. A complete file written without a summary, statistics
-        or chunk index (a streaming writer) is read sequentially, in file order.
+        or chunk index (a streaming writer) is read sequentially, its messages sorted by log
+        time as they pass (``_scan_mcap``, ``_stream_sequential``).
         """
         self._file = self.path.open("rb")
         check_mcap_summary(self.path, self._file)
@@ -358,7 +361,9 @@ class LogReader(Closing):
         )
 
     def _scan_mcap(self) -> None:
-        """Read a summary-less MCAP once, start to end, for its channels, counts and times."""
+        """Read a summary-less MCAP once, start to end, for its channels, counts and times, and
+        how late its messages come at most: ``_lateness``, the largest step back in log time
+        from the latest message before one to it (0: the file is in log-time order)."""
         assert self._file is not None
         self._file.seek(0)
         self._sequential = True
@@ -372,11 +377,10 @@ class LogReader(Closing):
                 if channel is None:
                     raise LogError(self.path, f"message on unknown channel {record.channel_id}")
                 counts[channel.topic] += 1
-                times = (
-                    [min(times[0], record.log_time), max(times[1], record.log_time)]
-                    if (times)
-                    else [record.log_time, record.log_time]
-                )
+                if not times:
+                    times = [record.log_time, record.log_time]
+                self._lateness = max(self._lateness, times[1] - record.log_time)
+                times = [min(times[0], record.log_time), max(times[1], record.log_time)]
             elif isinstance(record, McapSchema):
                 schemas[record.id] = record
             elif isinstance(record, McapChannel) and record.id not in channels:
@@ -474,18 +478,36 @@ class LogReader(Closing):
             raise LogError(self.path, _damaged(self.format, exc)) from None
 
     def _stream_sequential(self, wanted: set[str]) -> Iterator[Message]:
-        """Messages of a summary-less MCAP in file order (a recorder writes them as they come)."""
+        """Messages of a summary-less MCAP in log-time order (ties in file order).
+
+        MCAP allows messages out of log-time order (a writer of several threads), and without
+        the summary's index nothing sorts them but the reader. No message comes more than
+        ``_lateness`` after one logged later (measured by the scan), so a message is certain
+        of its place once the file has passed that far beyond it: only the messages of that
+        window are held (none for a file in order).
+        """
         assert self._file is not None
         self._file.seek(0)
         channels: dict[int, str] = {}
-        for record in StreamReader(self._file, validate_crcs=True).records:
+        held: list[tuple[int, int, str, bytes]] = []  # (log time, file order, topic, bytes)
+        latest = None
+        for n, record in enumerate(StreamReader(self._file, validate_crcs=True).records):
             if isinstance(record, McapChannel):
                 channels[record.id] = record.topic
             elif isinstance(record, McapMessage):
+                latest = record.log_time if latest is None else max(latest, record.log_time)
                 topic = channels[record.channel_id]
                 if topic in wanted:
-                    schema = self._schemas[topic]
-                    yield Message(topic, schema.msgtype, record.log_time, record.data, schema)
+                    heapq.heappush(held, (record.log_time, n, topic, record.data))
+                while held and held[0][0] <= latest - self._lateness:
+                    yield self._held(heapq.heappop(held))
+        while held:
+            yield self._held(heapq.heappop(held))
+
+    def _held(self, entry: tuple[int, int, str, bytes]) -> Message:
+        stamp, _, topic, data = entry
+        schema = self._schemas[topic]
+        return Message(topic, schema.msgtype, stamp, data, schema)
 
     def _check_definition(self, topic: str, schema: Schema) -> None:
         """Refuse to decode a topic whose embedded definition differs from the contract's."""
