@@ -117,12 +117,20 @@ def test_recording_and_report_open(demo_run: tuple[DemoResult, list[str]]) -> No
 def test_the_demo_store_serves_the_evaluate_command(
     demo_run: tuple[DemoResult, list[str]], tmp_path: Path
 ) -> None:
+    """``evaluate --no-plots`` on the demo's store: the demo drew this store's figures already
+    (``result.evaluation_files``); this run writes the same study without them."""
     result, _ = demo_run
     out = tmp_path / "report"
     args = ["evaluate", "--out", str(out), "--store", str(result.store), "--no-baseline"]
-    done = tpi(*args, "--workers", "1")
+    done = tpi(*args, "--workers", "1", "--no-plots")
     assert done.returncode == 0, done.stderr
     last = done.stdout.splitlines()[-1]
     assert last.startswith("3 templates x 3 tasks, 9 cells in ")
-    assert last.endswith(f"files into {out}")
-    assert "## Table I" in (out / "report.md").read_text()
+    assert last.endswith(f"wrote 6 files into {out}")
+    report = (out / "report.md").read_text()
+    assert "## Table I" in report
+    assert "## Figures" not in report and ".png" not in report
+    plotted = sorted(p.name for p in result.report.parent.iterdir())  # the demo's evaluation
+    assert sorted(p.name for p in out.iterdir()) == [n for n in plotted if not n.endswith(".png")]
+    assert len(plotted) - len(list(out.iterdir())) == 13  # its figures
+    assert "## Figures" in result.report.read_text()

@@ -1,8 +1,9 @@
 """A full disk: every command stops with one line, leaves no partial output and a consistent store.
 
 The disk is a real, small tmpfs mounted for the test (root on Linux; skipped with a message
-elsewhere). The commands run as the user runs them, in a subprocess, and must end in bounded
-time: rerun's own file sink hangs on a full disk, which is why recordings are written by Python.
+elsewhere). The commands run through the console entry point in this process (``tests.commands
+.tpi``); ``view --save`` runs in a subprocess, which must end in bounded time: rerun's own file
+sink hangs on a full disk, which is why recordings are written by Python.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+from tests import commands
 from tests.conftest import SampleLogs
 from tests.viewer.viewer_samples import write_scene_log
 from tpi_logs.errors import StoreError
@@ -64,6 +66,12 @@ def small_disk(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Small
 
 
 def tpi(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """``tpi-logs ARGS`` in this process, at home in ``cwd`` (no default store of the user's)."""
+    return commands.tpi(*args, cwd=cwd, env={"HOME": str(cwd)})
+
+
+def tpi_process(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """``tpi-logs ARGS`` in a subprocess that must end within 5 minutes (a hung sink fails)."""
     return subprocess.run(
         [sys.executable, "-m", "tpi_logs", *args],
         capture_output=True,
@@ -92,7 +100,7 @@ def test_view_save_on_a_full_disk_is_refused_not_truncated(
 ) -> None:
     log = write_scene_log(tmp_path / "s.mcap", frames=8, compressed=False)
     out = small_disk.path / "v.rrd"
-    result = tpi("view", str(log), "--save", str(out), cwd=tmp_path)
+    result = tpi_process("view", str(log), "--save", str(out), cwd=tmp_path)
     one_line_error(result, str(out), "No space left on device")
     assert "wrote" not in result.stdout
     assert only(small_disk) == []  # neither the file nor its temporary

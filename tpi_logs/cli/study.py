@@ -135,6 +135,10 @@ def evaluate(
         bool, typer.Option("--force", help="Replace an earlier evaluation in --out.")
     ] = False,
     route: RouteOption = "dp",
+    plots: Annotated[
+        bool,
+        typer.Option("--plots/--no-plots", help="Draw the figures (heatmaps and Fig. 3)."),
+    ] = True,
 ) -> None:
     """The paper's N×N cross-validation of the stored templates (Tables I–IV, plots)."""
     from tpi_logs.evaluation.cases import StudyOptions
@@ -151,6 +155,7 @@ def evaluate(
         task_paths=tasks or [],
         workers=workers,
         scheduler=scheduler,
+        plots=plots,
         force=force,
     )
     for line in lines:

@@ -21,6 +21,7 @@ def evaluate_with_progress(
     task_paths: Sequence[Path] = (),
     workers: int | None = None,
     scheduler: str | None = None,
+    plots: bool = True,
     force: bool = False,
 ) -> list[str]:
     """Run the study under a transient bar on stderr (none where stderr is no terminal: the
@@ -36,6 +37,7 @@ def evaluate_with_progress(
             task_paths=task_paths,
             workers=workers,
             scheduler=scheduler,
+            plots=plots,
             force=force,
             progress=lambda n, total: bar.update(task, completed=n, total=total),
             phase=lambda words: bar.update(task, description=words, completed=0, total=None),
