@@ -616,6 +616,27 @@ def dropped(records: Sequence[Record], side: str, frame: int) -> list[Record]:
     ]
 
 
+def first_frames(source: Source, frames: int) -> Source:
+    """``source`` cut after each side's first ``frames`` frames (an image and the CameraInfo of
+    its header stamp); the messages that are no frames (DemoInfo) are all kept. A shorter
+    recording of the same rig, for tests whose assertion does not depend on a log's length."""
+    kept: dict[str, set[int]] = {}
+    for side in SIDES:
+        stamps = sorted(
+            {_stamp_ns(r.msg) for r in source.records
+             if r.msgtype in FRAME_TYPES and _side(r.topic) == side}
+        )  # fmt: skip
+        kept[side] = set(stamps[:frames])
+    records = [
+        r
+        for r in source.records
+        if r.msgtype not in FRAME_TYPES
+        or _side(r.topic) is None
+        or _stamp_ns(r.msg) in kept[_side(r.topic)]
+    ]
+    return Source(records, source.store)
+
+
 def resampled(source: Source, rate_hz: float) -> list[Record]:
     """The sample (20 Hz) as a ``rate_hz`` camera would have recorded the same motion.
 

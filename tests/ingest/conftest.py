@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import SampleLogs, load_marker_kernel
-from tests.foreign import SAMPLES, Source, sample_records
+from tests.foreign import SAMPLES, Source, first_frames, sample_records, write_log
 from tpi_logs.evaluation.ground_truth import read_ground_truth
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.logs.read import LogReader
@@ -79,6 +79,35 @@ def task() -> Source:
 def original(sample_logs: SampleLogs) -> Template:
     """The template ingest makes of the committed sample_logs/exp1_subj01.mcap (``demo``)."""
     return sample_logs.template(1, 1)
+
+
+SHORT_FRAMES = 30
+"""Frames per camera of ``short_demo``: 1.5 s of the sample's 3.1 (its 0.4 s of rest and most
+of the reach), more than the 20 stereo pairs ``info`` predicts from (``ingest.info``)."""
+
+
+@dataclass(frozen=True)
+class Short:
+    """The sample demonstration's first ``SHORT_FRAMES`` frames: the decoded records for
+    ``tests/foreign.py`` to rewrite, the log they make as the sample writes it (mcap's writer,
+    the sample's topics, messages and JPEG frames) and the template ingest makes of that log."""
+
+    source: Source
+    log: Path
+    template: Template
+
+
+@pytest.fixture(scope="session")
+def short(demo: Source, tmp_path_factory: pytest.TempPathFactory) -> Short:
+    """``Short`` for a test whose assertion holds at any length (a rig rewritten, a refusal, a
+    flag): a rewrite of it costs half the full demonstration's CPU to write and to ingest.
+    The full ``demo`` stays for what compares with the ground truth or needs the whole motion.
+    Made once per worker."""
+    load_marker_kernel()
+    source = first_frames(demo, SHORT_FRAMES)
+    log = write_log(tmp_path_factory.mktemp("short") / "exp1_subj01.mcap", source.records,
+                    "mcap", source.store)  # fmt: skip
+    return Short(source, log, template_of(read_log(log))[0])
 
 
 @dataclass(frozen=True)

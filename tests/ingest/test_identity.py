@@ -1,4 +1,7 @@
-"""A template's identity covers its log and every setting that shaped it (issue 10, row 8)."""
+"""A template's identity covers its log and every setting that shaped it (issue 10, row 8).
+
+The logs are the sample demonstration's first 30 frames (``short``): identity is a property of
+the log and the settings, not of the log's length."""
 
 from __future__ import annotations
 
@@ -6,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.foreign import KALIBR, STEREO, Source, build, calibrations, kalibr_camchain, rig_records
+from tests.foreign import KALIBR, STEREO, build, calibrations, kalibr_camchain, rig_records
+from tests.ingest.conftest import Short
 from tpi_logs.ingest.config import config_from_options, load_config
 from tpi_logs.ingest.run import INGESTED, PRESENT, ingest_paths
 from tpi_logs.store import TemplateStore
@@ -19,10 +23,10 @@ def config(tmp_path: Path, name: str, text: str) -> Path:
 
 
 def test_a_different_config_is_a_new_template_and_the_same_one_is_present(
-    logs: dict[str, Path], tmp_path: Path
+    short: Short, tmp_path: Path
 ) -> None:
     store = tmp_path / "store.sqlite"
-    log = logs["mcap"]
+    log = short.log
     (first,) = ingest_paths([log], store)
     assert first.status == INGESTED
     wider = load_config(config(tmp_path, "wider", "[pairing]\ntolerance_ms = 9.0\n"))
@@ -38,12 +42,10 @@ def test_a_different_config_is_a_new_template_and_the_same_one_is_present(
         assert len(opened) == 3
 
 
-def test_naming_what_discovery_picks_is_no_new_setting(
-    logs: dict[str, Path], tmp_path: Path
-) -> None:
+def test_naming_what_discovery_picks_is_no_new_setting(short: Short, tmp_path: Path) -> None:
     """Topics count as resolved: spelling out the discovered ones gives the same template."""
     store = tmp_path / "store.sqlite"
-    (first,) = ingest_paths([logs["mcap"]], store)
+    (first,) = ingest_paths([short.log], store)
     explicit = load_config(
         config(
             tmp_path,
@@ -52,20 +54,20 @@ def test_naming_what_discovery_picks_is_no_new_setting(
             'right = "/stereo/right/image_raw/compressed"\n',
         )
     )
-    (second,) = ingest_paths([logs["mcap"]], store, explicit)
+    (second,) = ingest_paths([short.log], store, explicit)
     assert (second.status, second.id) == (PRESENT, first.id)
 
 
 @pytest.mark.slow
 def test_calibration_files_count_by_their_contents_not_their_paths(
-    demo: Source, tmp_path: Path
+    short: Short, tmp_path: Path
 ) -> None:
     """The same camchain moved (and with a comment added) gives the same template; one number
     edited gives a new one."""
-    cals = calibrations(rig_records(demo, STEREO))
+    cals = calibrations(rig_records(short.source, STEREO))
     topics = ["/cam0/image_raw", "/cam1/image_raw"]
     text = kalibr_camchain(cals["left"], cals["right"], topics, 0.068)
-    log = build(tmp_path / "kalibr.mcap", demo, KALIBR)
+    log = build(tmp_path / "kalibr.mcap", short.source, KALIBR)
     store = tmp_path / "store.sqlite"
 
     def ingest_with(chain: Path, content: str) -> tuple[str, str]:

@@ -16,6 +16,7 @@ import pytest
 
 from tests import foreign
 from tests.foreign import SAMPLES, Source, build, write_log
+from tests.ingest.conftest import Short
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.info import describe, predict
 from tpi_logs.ingest.run import FAILED, INGESTED, PRESENT, SKIPPED, ingest_log
@@ -65,8 +66,8 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
     "right 8 ms late": _records(lambda s: foreign.lagged(s, "right", 8 * MS)),
     "header stamps zero": _records(lambda s: foreign.header_stamps(s, "zero")),
     "header stamps zero, a dropped frame": _records(
-        lambda s: foreign.dropped(foreign.header_stamps(s, "zero"), "right", 30)
-    ),
+        lambda s: foreign.dropped(foreign.header_stamps(s, "zero"), "right", 25)
+    ),  # after the 20 pairs info reads
     "header stamps constant": _records(lambda s: foreign.header_stamps(s, "constant")),
     "header stamps backwards": _records(lambda s: foreign.header_stamps(s, "backwards")),
     "right on a clock of its own": _records(lambda s: foreign.own_clock(s, "right")),
@@ -80,11 +81,20 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
 }
 
 
+FULL_LENGTH = {"right on a clock of its own"}
+"""Rows rewritten from the whole demonstration: the right camera's clock is 2 s ahead, less than
+the 3.1 s demonstration lasts (some frames still pair by header stamp), more than the short one.
+The others are rewritten from its first 30 frames (``short``): the verdict holds at any length
+above the 20 pairs ``info`` reads, and the rows of the MCAP variants copy committed files."""
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("row", list(CORPUS))
-def test_info_verdict_is_what_ingest_does(row: str, demo: Source, tmp_path: Path) -> None:
+def test_info_verdict_is_what_ingest_does(
+    row: str, demo: Source, short: Short, tmp_path: Path
+) -> None:
     name = log_name(row)
-    path = CORPUS[row](demo, tmp_path / name)
+    path = CORPUS[row](demo if row in FULL_LENGTH else short.source, tmp_path / name)
     try:
         info = describe(path)  # predicts, unless discovery already failed
         problem, prediction = info.problem, info.prediction

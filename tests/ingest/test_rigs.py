@@ -2,11 +2,13 @@
 fisheye lenses.
 
 Each log is a sample-world log rewritten by ``tests/foreign.py`` (mcap's writer or rosbags' bag
-writers, never ours). Ingest must give the template of the log it was rewritten from to 0.01 px
-(after rescaling where the resolution differs), or the documented one-line refusal; a rig the
-committed sample cannot show (a fisheye lens) is rendered natively by the sample world first.
-Where the rig itself destroys information (a Bayer mosaic), the template is held against the
-sample world's ground truth instead. ``plan`` must take the task log rewritten the same way.
+writers, never ours): of the sample demonstration's first 30 frames (``short``) where the
+assertion holds at any length, of the whole of it where it is held against the ground truth.
+Ingest must give the template of the log it was rewritten from to 0.01 px (after rescaling where
+the resolution differs), or the documented one-line refusal; a rig the committed sample cannot
+show (a fisheye lens) is rendered natively by the sample world first. Where the rig itself
+destroys information (a Bayer mosaic), the template is held against the sample world's ground
+truth instead. ``plan`` must take the task log rewritten the same way.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from tests.foreign import (
     rig_records,
     ros_yaml,
 )
-from tests.ingest.conftest import Native, accuracy, assert_near_the_original, deviation
+from tests.ingest.conftest import Native, Short, accuracy, assert_near_the_original, deviation
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.config import config_from_options
@@ -63,12 +65,13 @@ SAME_PIXELS = {
 
 
 @pytest.mark.parametrize("row", sorted(SAME_PIXELS))
-def test_same_pixels_give_the_same_template(row, demo, original, tmp_path):
+def test_same_pixels_give_the_same_template(row, short: Short, tmp_path):
     fmt = "ros2" if "ros2" in row else "mcap"
-    log = build(tmp_path / ("log" if fmt == "ros2" else "log.mcap"), demo, SAME_PIXELS[row], fmt)
+    name = "log" if fmt == "ros2" else "log.mcap"
+    log = build(tmp_path / name, short.source, SAME_PIXELS[row], fmt)
     template = ingest(log)
-    assert len(template.stamps) == len(original.stamps)
-    assert deviation(template, original) <= 0.01
+    assert len(template.stamps) == len(short.template.stamps)
+    assert deviation(template, short.template) <= 0.01
 
 
 @pytest.mark.parametrize(
@@ -129,13 +132,14 @@ def test_bayer_rggb8_is_held_against_the_ground_truth(demo, original, tmp_path):
     assert_near_the_original(template, original, truth, BAYER_PX)
 
 
-def test_a_640x480_rig_gives_the_template_scaled(demo, task, original, tmp_path):
+def test_a_640x480_rig_gives_the_template_scaled(short: Short, task, tmp_path):
     """Nearest-neighbour 2x frames: the path is the sample's x2 (+0.5 px of pixel centres) to
-    0.01 px of the 640 image (measured 0.0007: the marker margin is grown on the reference
-    grid, so only the coverage percentile's interpolation differs). The planner takes
-    templates of the task's own camera, so the 640 task plans from the 640 template."""
-    rig = replace(ZED, scale=2)
-    log = build(tmp_path / "big.mcap", demo, rig)
+    0.01 px of the 640 image (measured 0.0006 on the short demo, 0.0007 on the whole: the marker
+    margin is grown on the reference grid, so only the coverage percentile's interpolation
+    differs). The planner takes templates of the task's own camera, so the 640 task plans from
+    the 640 template."""
+    rig, original = replace(ZED, scale=2), short.template
+    log = build(tmp_path / "big.mcap", short.source, rig)
     config = config_from_options(None, None, None, "auto")  # as ``ingest`` reads it
     (outcome,) = ingest_paths([log], tmp_path / "big.db", config)
     assert outcome.status == INGESTED
@@ -173,30 +177,30 @@ def test_a_fisheye_rig_gives_its_native_template(native, original, store, tmp_pa
 # -- calibration from files -------------------------------------------------------------------
 
 
-def test_ros_calibration_yaml_per_camera_replaces_camera_info(demo, original, tmp_path):
-    cals = calibrations(rig_records(demo, STEREO))
+def test_ros_calibration_yaml_per_camera_replaces_camera_info(short: Short, tmp_path):
+    cals = calibrations(rig_records(short.source, STEREO))
     files = []
     for side in ("right", "left"):  # given in the wrong order: camera_name says which is which
         files.append(tmp_path / f"{side}.yaml")
         files[-1].write_text(ros_yaml(cals[side], f"stereo_{side}"))
-    log = build(tmp_path / "nocaminfo.mcap", demo, replace(STEREO, infos=NO_INFO))
+    log = build(tmp_path / "nocaminfo.mcap", short.source, replace(STEREO, infos=NO_INFO))
     with pytest.raises(LogError, match=r"missing calibration: .* pass --calibration FILE"):
         ingest(log)
     template = ingest(log, calibration=files)
-    assert deviation(template, original) <= 1e-9  # the YAML's decimal round trip
+    assert deviation(template, short.template) <= 1e-9  # the YAML's decimal round trip
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("lens", ["plumb_bob", "equidistant"])
-def test_kalibr_camchain_is_rectified_by_us(lens, demo, task, original, native, tmp_path):
+def test_kalibr_camchain_is_rectified_by_us(lens, short: Short, task, native, tmp_path):
     """cam0/cam1 without CameraInfo; the camchain's rostopic names the pair; stereoRectify's P
     differs from the CameraInfo's (f 186 px radtan, 183 px fisheye, not 190), so paths are
     compared through both projections. The rectified thresholds follow P's focal length
     (``vision.units.rectified_scale``), so the pair is the source log's template mapped: to
     0.01 px (measured 3e-13 both; 0.0103 radtan when the smoothing bound ignored P)."""
     if lens == "plumb_bob":
-        source, expected = demo, original
-    else:  # a fisheye pair, rendered natively
+        source, expected = short.source, short.template
+    else:  # a fisheye pair, rendered natively (the whole demonstration: shared with the test above)
         fisheye = native(lens="equidistant")
         source, expected = fisheye.source, fisheye.template
     cals = calibrations(rig_records(source, STEREO))
@@ -222,15 +226,17 @@ def test_kalibr_camchain_is_rectified_by_us(lens, demo, task, original, native, 
 # -- refusals: one line naming the problem ----------------------------------------------------
 
 
-def test_a_camchain_naming_topics_the_log_lacks_says_which_cameras_were_taken(demo, tmp_path):
+def test_a_camchain_naming_topics_the_log_lacks_says_which_cameras_were_taken(
+    short: Short, tmp_path
+):
     """A camchain whose ``rostopic`` names are not in the log (one of another recording, or
     topics renamed since): the pair discovery finds is used, and the reading says so, naming
     the absent topics and the cameras taken, instead of a silent fallback."""
-    cals = calibrations(rig_records(demo, STEREO))
+    cals = calibrations(rig_records(short.source, STEREO))
     chain = tmp_path / "camchain.yaml"
     absent = ["/cam0/image_raw", "/cam1/image_raw"]
     chain.write_text(kalibr_camchain(cals["left"], cals["right"], absent, 0.068))
-    log = build(tmp_path / "named.mcap", demo, replace(STEREO, infos=NO_INFO))
+    log = build(tmp_path / "named.mcap", short.source, replace(STEREO, infos=NO_INFO))
     config = config_from_options(None, None, None, "auto", calibration=[chain])
     notes = [n for n in read_log(log, config).warnings if "calibration file names" in n.text]
     assert len(notes) == 1
@@ -241,9 +247,9 @@ def test_a_camchain_naming_topics_the_log_lacks_says_which_cameras_were_taken(de
 
 
 @pytest.mark.slow
-def test_realsense_infrared_is_found_and_refused_as_grey(demo, tmp_path):
+def test_realsense_infrared_is_found_and_refused_as_grey(short: Short, tmp_path):
     """infra1/infra2 are a stereo pair, but grey: colour markers cannot be found in them."""
-    log = build(tmp_path / "realsense.mcap", demo, REALSENSE)
+    log = build(tmp_path / "realsense.mcap", short.source, REALSENSE)
     message = (
         "/camera/infra1/image_rect_raw is mono8: colour markers need colour images "
         "(record a colour stream, or give the markers on a TrackedMarkers topic and pass "
@@ -261,15 +267,15 @@ def test_realsense_infrared_is_found_and_refused_as_grey(demo, tmp_path):
     ("factor", "problem"),
     [(0.0, "zero baseline: the right camera's P[0,3] is 0"), (-1.0, "wrong-signed baseline")],
 )
-def test_a_zero_or_wrong_signed_baseline_is_named(factor, problem, demo, tmp_path):
-    log = build(tmp_path / "baseline.mcap", demo, replace(ZED, baseline=factor))
+def test_a_zero_or_wrong_signed_baseline_is_named(factor, problem, short: Short, tmp_path):
+    log = build(tmp_path / "baseline.mcap", short.source, replace(ZED, baseline=factor))
     with pytest.raises(LogError, match=problem.replace("[", r"\[").replace("]", r"\]")):
         ingest(log)
 
 
 @pytest.mark.slow
 def test_two_rigs_are_ambiguous_and_the_same_flags_work_on_every_command(
-    demo, task, store, tmp_path
+    short: Short, task, store, tmp_path
 ):
     """Two ZED heads in one bag, calibrated by files: info, ingest, plan and view all refuse
     with the same line, and all take the same --left/--right/--calibration."""
@@ -281,12 +287,12 @@ def test_two_rigs_are_ambiguous_and_the_same_flags_work_on_every_command(
         for side in CAMERAS
     }
     rig = Rig(images=images, infos=NO_INFO)
-    cals = calibrations(rig_records(demo, STEREO))
+    cals = calibrations(rig_records(short.source, STEREO))
     files = []
     for side in CAMERAS:
         files.append(tmp_path / f"{side}.yaml")
         files[-1].write_text(ros_yaml(cals[side], side))
-    demo_log = build(tmp_path / "two.mcap", demo, rig)
+    demo_log = build(tmp_path / "two.mcap", short.source, rig)
     task_log = build(tmp_path / "two_task.mcap", task, rig)
     calibration = [a for f in files for a in ("--calibration", f)]
     flags = [
@@ -319,7 +325,7 @@ def test_two_rigs_are_ambiguous_and_the_same_flags_work_on_every_command(
 
 
 @pytest.mark.slow
-def test_view_refuses_an_ambiguous_log_like_ingest_and_takes_the_same_flags(demo, tmp_path):
+def test_view_refuses_an_ambiguous_log_like_ingest_and_takes_the_same_flags(short: Short, tmp_path):
     """Two ZED heads, each with its CameraInfo: view without flags refuses in the same one line
     as ingest (the candidates and the flags to pass), and shows only the chosen pair with them."""
     heads = ("front", "rear")
@@ -328,7 +334,7 @@ def test_view_refuses_an_ambiguous_log_like_ingest_and_takes_the_same_flags(demo
         for side in CAMERAS
     }
     infos = {side: tuple(f"/{h}/zed_node/{side}/camera_info" for h in heads) for side in CAMERAS}
-    log = build(tmp_path / "two.mcap", demo, Rig(images=images, infos=infos))
+    log = build(tmp_path / "two.mcap", short.source, Rig(images=images, infos=infos))
     refusals = {
         name: tpi(*args)
         for name, args in {
@@ -349,5 +355,5 @@ def test_view_refuses_an_ambiguous_log_like_ingest_and_takes_the_same_flags(demo
     rear = ["--left", "/rear/zed_node/left/image_rect_color"]
     done = tpi("view", log, "--save", tmp_path / "v.rrd", *rear)
     assert done.returncode == 0, done.stderr
-    assert "(left 62 frames, right 62 frames)" in done.stdout  # one head's, not both (124)
+    assert "(left 30 frames, right 30 frames)" in done.stdout  # one head's, not both (60)
     assert (tmp_path / "v.rrd").stat().st_size > 0

@@ -3,14 +3,14 @@
 The ZED wrapper also publishes ``.../stereo/image_rect_color``, both cameras in one frame, left
 camera on the left. Logs of only that topic and the two CameraInfo (whose width is the half
 frame's) are written here by rosbags' ROS 2 writer and mcap's writer, each frame the sample's
-left and right frames concatenated (bgra8). Ingest must give the sample's own template to
-0.01 px (as the ZED rows of ``test_rigs.py``), ``plan --task`` must take the task rewritten so
-and copy its messages untouched (adding ``/tpi/plan/side_by_side/annotations``: the right
-camera's overlay moved by the half frame), ``info`` must say the frames are split and
-``view --save`` must show both cameras' halves. An odd width, a missing calibration and two
-side-by-side topics are one-line refusals; ``--side-by-side TOPIC`` (or ``[topics]
-side_by_side``) chooses on every command. ``--left`` and ``--right`` naming one topic stay
-refused.
+left and right frames concatenated (bgra8). Ingest must give the template of the sample frames
+it joins (the demonstration's first 30) to 0.01 px (as the ZED rows of ``test_rigs.py``),
+``plan --task`` must take the task rewritten so and copy its messages untouched (adding
+``/tpi/plan/side_by_side/annotations``: the right camera's overlay moved by the half frame),
+``info`` must say the frames are split and ``view --save`` must show both cameras' halves. An
+odd width, a missing calibration and two side-by-side topics are one-line refusals;
+``--side-by-side TOPIC`` (or ``[topics] side_by_side``) chooses on every command. ``--left`` and
+``--right`` naming one topic stay refused.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from tests.foreign import (
     ros_yaml,
     write_log,
 )
-from tests.ingest.conftest import deviation
+from tests.ingest.conftest import Short, deviation
 from tests.viewer.viewer_samples import read_rrd
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.discover import CAMERA_INFO as DISCOVER_INFO
@@ -98,11 +98,12 @@ def side_by_side(
 
 
 @pytest.fixture(scope="module")
-def logs(demo: Source, task: Source, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """The demonstration as a ROS 2 bag, the task as a ROS 2 bag and its first 4 frames as an
-    MCAP (mcap's writer)."""
+def logs(short: Short, task: Source, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The demonstration (its first 30 frames, ``short``) as a ROS 2 bag, the task as a ROS 2 bag
+    and its first 4 frames as an MCAP (mcap's writer)."""
     folder = tmp_path_factory.mktemp("sbs")
     records = side_by_side(task)
+    demo = short.source
     return {
         "demo": write_log(folder / "zed_sbs", side_by_side(demo), "ros2", demo.store),
         "task": write_log(folder / "task_sbs", records, "ros2", task.store),
@@ -112,7 +113,8 @@ def logs(demo: Source, task: Source, tmp_path_factory: pytest.TempPathFactory) -
     }
 
 
-def test_ingest_splits_the_frames_into_the_sample_template(logs, original, tmp_path) -> None:
+def test_ingest_splits_the_frames_into_the_sample_template(logs, short: Short, tmp_path) -> None:
+    original = short.template
     store = tmp_path / "s.sqlite"
     done = tpi("ingest", "--store", store, logs["demo"])
     assert done.returncode == 0, done.stdout

@@ -1,7 +1,8 @@
 """Time as real rigs record it: a lagging right camera, broken header stamps, 15-60 Hz cameras.
 
 Each log is a sample-world log rewritten by ``tests/foreign.py`` (mcap's writer, rosbags'
-messages). Ingest must give the template of the log it was rewritten from to 0.01 px (a 15 or
+messages): the sample demonstration's first 30 frames (``short``) unless a row needs the whole
+of it. Ingest must give the template of the log it was rewritten from to 0.01 px (a 15 or
 60 Hz camera: the sample world renders the motion natively at that rate first), and ``plan``
 must take the task log rewritten the same way.
 """
@@ -24,7 +25,7 @@ from tests.foreign import (
     resampled,
     write_log,
 )
-from tests.ingest.conftest import accuracy, deviation
+from tests.ingest.conftest import Short, accuracy, deviation
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.pairing import PERIOD_FRACTION
 from tpi_logs.planning.run import run_plan
@@ -43,9 +44,18 @@ ROWS = {
 }
 
 
+FULL_LENGTH = {"header stamps of the right on a clock of its own"}
+"""Rows rewritten from the whole demonstration: 2 s ahead is less than its 3.1 s (some frames
+still pair by header stamp), more than the short one's 1.5 s. The others hold at any length
+("going backwards" steps back after 20 frames of each side, 10 before the short one ends)."""
+
+
 @pytest.mark.parametrize("row", list(ROWS))
-def test_same_template_as_the_sample(row: str, demo, original, tmp_path: Path) -> None:
-    path = write_log(tmp_path / "log.mcap", ROWS[row](demo), "mcap", demo.store)
+def test_same_template_as_the_sample(
+    row: str, demo: Source, original, short: Short, tmp_path: Path
+) -> None:
+    source, original = (demo, original) if row in FULL_LENGTH else (short.source, short.template)
+    path = write_log(tmp_path / "log.mcap", ROWS[row](source), "mcap", source.store)
     reading = read_log(path)
     template, warnings = template_of(reading)
     np.testing.assert_array_equal(template.stamps, original.stamps)
@@ -72,14 +82,16 @@ def _at_common_stamps(template, original):
     return common, mine, theirs
 
 
-def test_zero_stamps_with_a_dropped_frame_do_not_shift_the_pairs(demo, original, tmp_path):
+def test_zero_stamps_with_a_dropped_frame_do_not_shift_the_pairs(short: Short, tmp_path):
     """Paired by position (all stamps 0), one dropped right frame shifted every later pair by a
-    frame (67 mm off); paired by log time, only the dropped frame's pair is missing."""
-    records = dropped(header_stamps(demo, "zero"), "right", 30)
-    path = write_log(tmp_path / "log.mcap", records, "mcap", demo.store)
+    frame (67 mm off); paired by log time, only the dropped frame's pair is missing (measured
+    0.9 mm at most off the template without the drop, frame 20 of 30 as frame 30 of 62)."""
+    original = short.template
+    records = dropped(header_stamps(short.source, "zero"), "right", 20)
+    path = write_log(tmp_path / "log.mcap", records, "mcap", short.source.store)
     template, warnings = template_of(read_log(path))
     assert len(template.stamps) == len(original.stamps) - 1
-    assert original.stamps[30] not in template.stamps
+    assert original.stamps[20] not in template.stamps
     _, mine, theirs = _at_common_stamps(template, original)
     assert len(mine) == len(template.stamps)
     off = np.linalg.norm(template.path_3d[mine] - original.path_3d[theirs], axis=-1)
@@ -119,11 +131,12 @@ def test_frame_rates_of_real_cameras(
     assert run_plan(build(tmp_path / "task.mcap", at_rate, ZED), store).out_path.exists()
 
 
-def test_pair_tolerance_is_settable_on_the_command_line(demo, tmp_path: Path) -> None:
+def test_pair_tolerance_is_settable_on_the_command_line(short: Short, tmp_path: Path) -> None:
     from typer.testing import CliRunner
 
     from tpi_logs.cli import app
 
+    demo = short.source
     path = write_log(tmp_path / "lag.mcap", lagged(demo, "right", 8 * MS), "mcap", demo.store)
     runner = CliRunner()
     strict = runner.invoke(app, ["info", str(path), "--pair-tolerance-ms", "5"])
