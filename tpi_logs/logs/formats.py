@@ -1,4 +1,5 @@
-"""The log formats of the contract, how a channel's messages are defined, one stored message."""
+"""The log formats of the contract, how a channel's messages are defined, one stored message,
+one attachment."""
 
 from __future__ import annotations
 
@@ -79,3 +80,14 @@ class Message:
     stamp_ns: int  # log time
     raw: bytes
     schema: Schema
+
+
+@dataclass(frozen=True)
+class Attachment:
+    """A file an MCAP log carries beside its messages (a calibration, notes), kept as it is."""
+
+    name: str  # e.g. "camchain.yaml"
+    media_type: str  # e.g. "application/yaml"; may be empty
+    data: bytes
+    create_time: int = 0  # ns; 0 when the writer did not know it
+    log_time: int = 0  # ns

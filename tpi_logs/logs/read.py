@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
 from mcap.reader import SeekingReader
+from mcap.records import Attachment as McapAttachment
 from mcap.records import Channel as McapChannel
 from mcap.records import DataEnd
 from mcap.records import Message as McapMessage
@@ -28,7 +29,7 @@ from rosbags.serde import SerdeError
 
 from tpi_logs.closing import Closing
 from tpi_logs.errors import LogError
-from tpi_logs.logs.formats import LogFormat, Message, Schema, schema_for
+from tpi_logs.logs.formats import Attachment, LogFormat, Message, Schema, schema_for
 from tpi_logs.logs.schemas import msgdef, parse_definition, ros1_msgdef, ros1_typestore, typestore
 
 if TYPE_CHECKING:  # imported where a bag is opened: an MCAP reader needs neither
@@ -508,6 +509,50 @@ class LogReader(Closing):
         stamp, _, topic, data = entry
         schema = self._schemas[topic]
         return Message(topic, schema.msgtype, stamp, data, schema)
+
+    def attachments(self) -> Iterator[Attachment]:
+        """The files an MCAP log carries beside its messages, in file order (none for bags).
+
+        Read from the summary's attachment index where it lists them all, else by one pass over
+        the file's top-level records (chunks are skipped, not decompressed). Call it outside a
+        :meth:`messages` loop: both read the one file.
+        """
+        if self._file is None or self.format is not LogFormat.MCAP:
+            return
+        try:
+            yield from self._mcap_attachments()
+        except LogError:
+            raise
+        except CRCValidationError as exc:
+            raise LogError(self.path, _crc_problem(exc)) from None
+        except Exception as exc:
+            raise LogError(self.path, _damaged(self.format, exc)) from None
+
+    def _mcap_attachments(self) -> Iterator[Attachment]:
+        assert self._file is not None
+        summary = None if self._sequential or self._mcap is None else self._mcap.get_summary()
+        indexes = summary.attachment_indexes if summary is not None else []
+        stats = summary.statistics if summary is not None else None
+        if stats is not None and stats.attachment_count == len(indexes):
+            offsets = [index.offset for index in indexes]
+        else:
+            offsets = [0]  # not all indexed: read the file from its start
+        for offset in offsets:
+            self._file.seek(offset)
+            records = StreamReader(
+                self._file, skip_magic=offset > 0, emit_chunks=True, validate_crcs=True
+            ).records
+            for record in records:
+                if isinstance(record, McapAttachment):
+                    yield Attachment(
+                        record.name,
+                        record.media_type,
+                        bytes(record.data),
+                        record.create_time,
+                        record.log_time,
+                    )
+                    if offset:
+                        break  # the one record this index entry points at
 
     def _check_definition(self, topic: str, schema: Schema) -> None:
         """Refuse to decode a topic whose embedded definition differs from the contract's."""

@@ -20,7 +20,7 @@ from rosbags.typesys import Stores, get_typestore
 from tpi_logs import __version__
 from tpi_logs.atomic import atomic_path
 from tpi_logs.errors import LogError, TpiError
-from tpi_logs.logs.formats import COMPRESSIONS, LogFormat, Message, Schema, schema_for
+from tpi_logs.logs.formats import COMPRESSIONS, Attachment, LogFormat, Message, Schema, schema_for
 from tpi_logs.logs.schemas import parse_definition, typestore
 
 DEMO_INFO = "tpi_msgs/msg/DemoInfo"
@@ -79,6 +79,10 @@ class _McapBackend:
 
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
         self._writer.add_metadata(name, dict(data))
+
+    def attach(self, attachment: Attachment) -> None:
+        a = attachment
+        self._writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
 
     def close(self) -> None:
         try:
@@ -317,6 +321,12 @@ class LogWriter:
                 raw = typestore().ros1_to_cdr(raw, DEMO_INFO)
             decoded = typestore().deserialize_cdr(raw, DEMO_INFO)
             self.set_metadata(LABELS_METADATA, demo_info_labels(decoded))
+
+    def attach(self, attachment: Attachment) -> None:
+        """Add a file beside the messages (MCAP only: the bag formats hold none)."""
+        if not isinstance(self._backend, _McapBackend):
+            raise TpiError(f"{self.path}: only an MCAP log (open, in a `with` block) holds files")
+        self._backend.attach(attachment)
 
     def set_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """Record key/value strings: an MCAP metadata record, ROS 2 ``custom_data`` (name.key).

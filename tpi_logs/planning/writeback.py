@@ -1,4 +1,5 @@
-"""The planned log: every message of the task log copied byte for byte, plus the plan channels.
+"""The planned log: every message of the task log copied byte for byte (its metadata and an MCAP
+task's attachments too), plus the plan channels.
 
 The output has the input's format (MCAP, ROS 2 bag, ROS 1 bag), appears only when complete
 (``LogWriter`` writes to a temporary sibling and publishes it exclusively, :mod:`tpi_logs.atomic`),
@@ -82,6 +83,8 @@ def write_planned_log(task_path: Path, out_path: Path, task_plan: TaskPlan, *, f
         for name, data in reader.metadata.items():
             if not (labelled and name == LABELS_METADATA):  # copying DemoInfo rewrote it
                 writer.set_metadata(name, data)
+        for attachment in reader.attachments():  # an MCAP task's files (bags hold none)
+            writer.attach(attachment)
         for out in plan_messages(task_plan):
             if isinstance(out.message, bytes):
                 writer.write_cdr(out.topic, out.msgtype, out.message, out.stamp_ns)
