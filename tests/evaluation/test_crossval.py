@@ -113,8 +113,12 @@ def test_process_pool_and_dask_cluster_equal_the_local_run(
     distributed = pytest.importorskip("dask.distributed")
     pooled = study(sample["store"], tmp_path / "pool", workers=2, chunk_rows=2)
     assert list(read_cells(pooled)) == local
+    # one Dask worker process: the rows still travel to it (scatter, pickled templates and
+    # scenes) and back; two of them cost another ~3.7 s of CPU (a spawned interpreter, its
+    # imports and kernels) and test no other code of ours: the out-of-order completion of
+    # chunks is run_jobs', which the 2-process pool above runs
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
         on_dask = study(
             sample["store"], tmp_path / "dask", scheduler=cluster.scheduler_address, chunk_rows=2

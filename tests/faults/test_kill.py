@@ -4,7 +4,8 @@ Each command runs in a subprocess carrying a token in its environment, which eve
 starts inherits; after the kill no process may carry it (no orphaned workers), the outputs are
 whole or absent (never partial, never a mix of two runs), the store passes SQLite's integrity
 check and every template in it loads, and what the killed run left is recognisably its own
-(the next run's cleaning removes it; ingest is run again to the end to show it).
+(the next run's cleaning removes it; ingest is run again to the end to show it, through the
+console entry point in this process: only the killed run needs a process of its own).
 The kill points are drawn from a seeded generator over the command's own measured run time.
 """
 
@@ -24,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.commands import tpi
 from tests.conftest import SampleLogs
 from tpi_logs.atomic import clean_leftovers
 from tpi_logs.evaluation.command import MANIFEST
@@ -135,7 +137,8 @@ def test_kill_ingest(logs: Path, ingest_seconds: float, tmp_path: Path, seed: in
     assert_no_orphans(token)
     if store.exists():
         assert store_is_consistent(store) <= len(INGESTED)
-    run_to_end(args, tmp_path, token)  # the next run completes the store and cleans up
+    again = tpi(*args, cwd=tmp_path)  # the next run (here in this process) completes the store
+    assert again.returncode == 0, again.stderr
     assert store_is_consistent(store) == len(INGESTED)
     assert temporaries(store.parent) == []
 
