@@ -55,6 +55,32 @@ class Track:
     gaps: dict[str, list[Gap]]  # per camera, every gap found (filled or bridged)
 
 
+def pause_notes(stamps: np.ndarray, max_gap_s: float = MAX_GAP_S) -> list[Note]:
+    """A warning for each step between consecutive stereo pairs longer than ``max_gap_s`` and
+    than two frame periods: the cameras stopped, or the clock stepped (chrony or ntpd setting it
+    while recording moves header stamps and log times alike). Either way the template keeps
+    that time; only the recording can tell which it was."""
+    stamps = np.asarray(stamps, dtype=np.int64)
+    steps = np.diff(stamps)
+    positive = steps[steps > 0]
+    if not positive.size:
+        return []
+    period = float(np.median(positive)) * 1e-9
+    limit = max(max_gap_s, 2 * period)
+    notes = []
+    for i in np.flatnonzero(steps * 1e-9 > limit):
+        t = (stamps[i] - stamps[0]) * 1e-9
+        notes.append(
+            Note(
+                f"pauses longer than {max_gap_s:g} s between stereo frames",
+                f"no stereo frames for {steps[i] * 1e-9:.2f} s after {t:.2f} s (the frame period "
+                f"is {period * 1e3:.0f} ms): the cameras stopped or the clock stepped; the "
+                "template keeps that time",
+            )
+        )
+    return notes
+
+
 def _gap_note(camera: str, gap: Gap, stamps: np.ndarray, max_gap: int) -> Note:
     t = (stamps[gap.start] - stamps[0]) * 1e-9
     return Note(
@@ -164,7 +190,8 @@ def track_of(
 
     Gaps up to ``max_gap`` frames (None: ``MAX_GAP_S`` at the frame rate of ``stamps``) are
     interpolated over the stamps; longer ones are bridged too (a template
-    needs a whole path) and each one is returned as a warning. An ``essential`` marker (all
+    needs a whole path) and each one is returned as a warning, as is each pause between stereo
+    pairs (``pause_notes``). An ``essential`` marker (all
     when None) that one camera never finds, or that never triangulates, raises ``LogError``
     naming it (and the camera); any other such marker is a warning and NaN in the track.
     ``smoothing_px`` (default ``SMOOTHING_PX``) and the epipolar tolerance are reference
@@ -183,7 +210,7 @@ def track_of(
     pixels["left"], pixels["right"], dropped = stereo_consistent(
         pixels["left"], pixels["right"], max_dy=MAX_EPIPOLAR_PX * scale
     )
-    notes: list[Note] = []
+    notes: list[Note] = pause_notes(stamps)
     if dropped:
         notes.append(
             Note(
