@@ -1,11 +1,12 @@
-"""The log formats of the contract, how a channel's messages are defined, one stored message,
-one attachment."""
+"""The log formats of the contract, how a channel's messages are defined and were published, one
+stored message, one attachment."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
 from functools import cache
+from typing import Any
 
 from tpi_logs.logs.schemas import msgdef, ros1_msgdef, typestore
 
@@ -59,6 +60,17 @@ class Schema:
     def definition_encoding(self) -> str:
         """The MCAP schema encoding of ``definition``: ros2msg, ros2idl or ros1msg."""
         return self.schema_encoding or ("ros1msg" if self.encoding == "ros1" else "ros2msg")
+
+
+@dataclass(frozen=True)
+class Publishing:
+    """How a channel's messages were published, beside their definition: what a copy keeps so a
+    player publishes them alike (a latched ``/tf_static`` stays latched for late subscribers)."""
+
+    qos: tuple[Any, ...] = ()  # ROS 2 bags: rosbags' ``Qos`` profiles the publishers offered
+    callerid: str | None = None  # ROS 1 bags: the publishing node
+    latching: int | None = None  # ROS 1 bags: 1 for a latched topic
+    metadata: tuple[tuple[str, str], ...] = ()  # MCAP: the channel's own key/value metadata
 
 
 @cache

@@ -29,7 +29,7 @@ from rosbags.serde import SerdeError
 
 from tpi_logs.closing import Closing
 from tpi_logs.errors import LogError
-from tpi_logs.logs.formats import Attachment, LogFormat, Message, Schema, schema_for
+from tpi_logs.logs.formats import Attachment, LogFormat, Message, Publishing, Schema, schema_for
 from tpi_logs.logs.schemas import msgdef, parse_definition, ros1_msgdef, ros1_typestore, typestore
 
 if TYPE_CHECKING:  # imported where a bag is opened: an MCAP reader needs neither
@@ -94,6 +94,13 @@ def _check_sqlite_size(bag: Path) -> None:
             raise LogError(
                 bag, f"{db.name} is truncated ({db.stat().st_size} of {page_size * pages} bytes)"
             )
+
+
+def _bag_publishing(ext: Any) -> Publishing:
+    """A bag connection's ``Publishing``: ROS 2 QoS profiles, or ROS 1 caller id and latching."""
+    if hasattr(ext, "offered_qos_profiles"):
+        return Publishing(qos=tuple(ext.offered_qos_profiles))
+    return Publishing(callerid=ext.callerid, latching=ext.latching)
 
 
 def _crc32(f: IO[bytes], start: int, stop: int) -> int:
@@ -255,8 +262,9 @@ def _differing_type(definition: str, msgtype: str, definition_encoding: str, enc
 class LogReader(Closing):
     """Read one log of any format; a context manager. Messages are streamed, never all loaded.
 
-    ``topics`` (name → :class:`TopicInfo`), ``start_ns``/``end_ns`` (first and last log time)
-    and ``metadata`` (name → key/value strings; empty for ROS 1 bags) are known after opening.
+    ``topics`` (name → :class:`TopicInfo`), ``start_ns``/``end_ns`` (first and last log time),
+    ``metadata`` (name → key/value strings; empty for ROS 1 bags) and ``publishing`` (topic →
+    :class:`Publishing`, how its channel was published) are known after opening.
     """
 
     def __init__(self, path: Path) -> None:
@@ -266,6 +274,7 @@ class LogReader(Closing):
         self.start_ns = 0
         self.end_ns = 0
         self.metadata: dict[str, dict[str, str]] = {}
+        self.publishing: dict[str, Publishing] = {}
         self._schemas: dict[str, Schema] = {}
         self._file: IO[bytes] | None = None
         self._mcap: SeekingReader | None = None
@@ -333,6 +342,10 @@ class LogReader(Closing):
         to be listed and copied, never decoded: an MCAP file may mix them with ROS channels.
         A CDR or ROS 1 channel whose schema is not a ROS definition is refused.
         """
+        if channel.metadata:
+            self.publishing.setdefault(
+                channel.topic, Publishing(metadata=tuple(sorted(channel.metadata.items())))
+            )
         allowed = MCAP_ENCODINGS.get(channel.message_encoding)
         if allowed is None or schema is None:
             self._schemas[channel.topic] = Schema(
@@ -415,6 +428,7 @@ class LogReader(Closing):
         self._bag = bag
         for conn in bag.connections:
             self._connections.setdefault(conn.topic, []).append(conn)
+            self.publishing.setdefault(conn.topic, _bag_publishing(conn.ext))
             idl = conn.msgdef.format is MessageDefinitionFormat.IDL
             schema = Schema(
                 conn.msgtype, encoding, conn.msgdef.data, conn.digest, "ros2idl" if idl else ""

@@ -20,7 +20,15 @@ from rosbags.typesys import Stores, get_typestore
 from tpi_logs import __version__
 from tpi_logs.atomic import atomic_path
 from tpi_logs.errors import LogError, TpiError
-from tpi_logs.logs.formats import COMPRESSIONS, Attachment, LogFormat, Message, Schema, schema_for
+from tpi_logs.logs.formats import (
+    COMPRESSIONS,
+    Attachment,
+    LogFormat,
+    Message,
+    Publishing,
+    Schema,
+    schema_for,
+)
 from tpi_logs.logs.schemas import parse_definition, typestore
 
 DEMO_INFO = "tpi_msgs/msg/DemoInfo"
@@ -30,7 +38,7 @@ LIBRARY = f"tpi-logs {__version__}"
 
 
 class _Backend(Protocol):
-    def channel(self, topic: str, schema: Schema) -> Any: ...
+    def channel(self, topic: str, schema: Schema, publishing: Publishing) -> Any: ...
     def write(self, channel: Any, stamp_ns: int, data: bytes | memoryview) -> None: ...
     def metadata(self, name: str, data: Mapping[str, str]) -> None: ...
     def close(self) -> None: ...
@@ -52,7 +60,8 @@ class _McapBackend:
         self._writer.start(profile="ros2", library=LIBRARY)
         self._schemas: dict[Schema, int] = {}
 
-    def channel(self, topic: str, schema: Schema) -> int:
+    def channel(self, topic: str, schema: Schema, publishing: Publishing) -> int:
+        metadata = dict(publishing.metadata)
         if not schema.readable:  # copied as it came: its own schema bytes, or none
             if schema not in self._schemas:
                 named = schema.msgtype or schema.schema_encoding or schema.data
@@ -63,7 +72,9 @@ class _McapBackend:
                     if named
                     else 0
                 )
-            return self._writer.register_channel(topic, schema.encoding, self._schemas[schema])
+            return self._writer.register_channel(
+                topic, schema.encoding, self._schemas[schema], metadata
+            )
         if schema not in self._schemas:
             name = schema.msgtype
             if schema.encoding == "ros1":
@@ -72,7 +83,9 @@ class _McapBackend:
             self._schemas[schema] = self._writer.register_schema(
                 name, encoding, schema.definition.encode()
             )  # a channel without a definition keeps its empty schema (see LogReader)
-        return self._writer.register_channel(topic, schema.encoding, self._schemas[schema])
+        return self._writer.register_channel(
+            topic, schema.encoding, self._schemas[schema], metadata
+        )
 
     def write(self, channel: int, stamp_ns: int, data: bytes | memoryview) -> None:
         self._writer.add_message(channel, stamp_ns, bytes(data), stamp_ns)
@@ -116,9 +129,13 @@ class _Bag2Backend:
             self._bag.set_compression(mode, CompressionFormat.ZSTD)
         self._bag.open()
 
-    def channel(self, topic: str, schema: Schema) -> Any:
+    def channel(self, topic: str, schema: Schema, publishing: Publishing) -> Any:
         return self._bag.add_connection(
-            topic, schema.msgtype, msgdef=schema.definition, rihs01=schema.digest or _rihs01(schema)
+            topic,
+            schema.msgtype,
+            msgdef=schema.definition,
+            rihs01=schema.digest or _rihs01(schema),
+            offered_qos_profiles=list(publishing.qos),
         )
 
     def write(self, channel: Any, stamp_ns: int, data: bytes | memoryview) -> None:
@@ -143,9 +160,14 @@ class _Bag1Backend:
             self._bag.set_compression(Bag1Writer.CompressionFormat[compression.upper()])
         self._bag.open()
 
-    def channel(self, topic: str, schema: Schema) -> Any:
+    def channel(self, topic: str, schema: Schema, publishing: Publishing) -> Any:
         return self._bag.add_connection(
-            topic, schema.msgtype, msgdef=schema.definition, md5sum=schema.digest
+            topic,
+            schema.msgtype,
+            msgdef=schema.definition,
+            md5sum=schema.digest,
+            callerid=publishing.callerid,
+            latching=publishing.latching,
         )
 
     def write(self, channel: Any, stamp_ns: int, data: bytes | memoryview) -> None:
@@ -254,12 +276,12 @@ class LogWriter:
             raise
         atomic.__exit__(exc_type, exc, tb)
 
-    def _channel(self, topic: str, schema: Schema) -> Any:
+    def _channel(self, topic: str, schema: Schema, publishing: Publishing | None = None) -> Any:
         if self._backend is None:
             raise TpiError(f"{self.path}: LogWriter used outside its `with` block")
         have = self._channels.get(topic)
         if have is None:
-            have = (schema, self._backend.channel(topic, schema))
+            have = (schema, self._backend.channel(topic, schema, publishing or Publishing()))
             self._channels[topic] = have
         elif have[0].msgtype != schema.msgtype:
             raise LogError(
@@ -300,10 +322,12 @@ class LogWriter:
         channel = self._channel(topic, schema_for(msgtype, self.format.encoding))
         self._backend.write(channel, int(stamp_ns), data)  # type: ignore[union-attr]
 
-    def write_raw(self, message: Message) -> None:
+    def write_raw(self, message: Message, publishing: Publishing | None = None) -> None:
         """Copy a message read by :class:`~tpi_logs.logs.read.LogReader` byte for byte.
 
-        The copy keeps the original's definition and encodings. A bag holds one message
+        The copy keeps the original's definition and encodings, and the first message of a
+        topic gives its channel ``publishing`` (``LogReader.publishing``: QoS, latching, MCAP
+        channel metadata), if given. A bag holds one message
         encoding, which the input must have; an MCAP file holds any mix (the plan output is
         written in the format of its input).
         """
@@ -313,7 +337,7 @@ class LogWriter:
                 f"{message.topic}: cannot copy {message.schema.encoding} bytes into a "
                 f"{self.format} log",
             )
-        channel = self._channel(message.topic, message.schema)
+        channel = self._channel(message.topic, message.schema, publishing)
         self._backend.write(channel, message.stamp_ns, message.raw)  # type: ignore[union-attr]
         if message.msgtype == DEMO_INFO and message.schema.readable:
             raw = message.raw

@@ -1,5 +1,5 @@
-"""The planned log: every message of the task log copied byte for byte (its metadata and an MCAP
-task's attachments too), plus the plan channels.
+"""The planned log: every message of the task log copied byte for byte (its metadata, how each
+channel was published, and an MCAP task's attachments too), plus the plan channels.
 
 The output has the input's format (MCAP, ROS 2 bag, ROS 1 bag), appears only when complete
 (``LogWriter`` writes to a temporary sibling and publishes it exclusively, :mod:`tpi_logs.atomic`),
@@ -77,8 +77,8 @@ def write_planned_log(task_path: Path, out_path: Path, task_plan: TaskPlan, *, f
     check_output(task_path, out_path, force=force)
     fmt = detect_format(task_path)
     with LogReader(task_path) as reader, LogWriter(out_path, fmt, overwrite=force) as writer:
-        for message in reader.messages():
-            writer.write_raw(message)
+        for message in reader.messages():  # each channel as it was published (QoS, latching)
+            writer.write_raw(message, reader.publishing.get(message.topic))
         labelled = any(t.msgtype == DEMO_INFO for t in reader.topics.values())
         for name, data in reader.metadata.items():
             if not (labelled and name == LABELS_METADATA):  # copying DemoInfo rewrote it
