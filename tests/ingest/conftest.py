@@ -75,6 +75,18 @@ def task() -> Source:
     return sample_records(SAMPLES / "task_exp1_subj01.mcap")
 
 
+SHORT_TASK_FRAMES = 10
+"""Frames per camera of ``short_task``: 0.5 s of the task scene's 1 s at rest."""
+
+
+@pytest.fixture(scope="session")
+def short_task(task: Source) -> Source:
+    """The task scene's first ``SHORT_TASK_FRAMES`` frames, for a test whose assertion holds at
+    any length (``plan`` takes a rig's task, or refuses it in one line): the plan reads and
+    writes back half the frames."""
+    return first_frames(task, SHORT_TASK_FRAMES)
+
+
 @pytest.fixture(scope="session")
 def original(sample_logs: SampleLogs) -> Template:
     """The template ingest makes of the committed sample_logs/exp1_subj01.mcap (``demo``)."""

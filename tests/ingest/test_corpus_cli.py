@@ -1,6 +1,7 @@
-"""Every row of the foreign corpus through the commands a user types: ``ingest`` over a folder
-of them all, and ``plan --task`` on each row's task log. No Python traceback on any; a log that
-cannot be used is one line naming it, and every other one ingests and plans."""
+"""Every row of the foreign corpus through the commands a user types: ``plan --task`` on each
+row's task log (the task scene's first 10 frames, ``short_task``, rewritten as the row says). No
+Python traceback on any; a log that cannot be used is one line naming it, and every other one
+plans."""
 
 from __future__ import annotations
 
@@ -45,14 +46,16 @@ TASK_LOGS = {
     "mcap ros2idl": lambda s, p: foreign.mcap_ros2idl(TASK, p),
     "mcap truncated": lambda s, p: _truncated(TASK, p),
     "header stamps zero, a dropped frame": lambda s, p: foreign.write_log(
-        p, foreign.dropped(foreign.header_stamps(s, "zero"), "right", 10), "mcap", s.store
-    ),  # a task log has 20 frames
+        p, foreign.dropped(foreign.header_stamps(s, "zero"), "right", 5), "mcap", s.store
+    ),  # of the short task's 10 frames
 }
 
 
 @pytest.mark.parametrize("row", list(TASK_LOGS))
-def test_plan_takes_every_row_as_the_task(row: str, task: Source, store: Path, tmp_path) -> None:
-    log = TASK_LOGS[row](task, tmp_path / log_name(row))
+def test_plan_takes_every_row_as_the_task(
+    row: str, short_task: Source, store: Path, tmp_path
+) -> None:
+    log = TASK_LOGS[row](short_task, tmp_path / log_name(row))
     out = tmp_path / ("planned" + (log.suffix if log.is_file() else ""))  # the task's format
     done = tpi("plan", "--task", log, "--store", store, "--out", out)
     if row in PLAN_REFUSED:

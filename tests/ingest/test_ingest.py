@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import SampleLogs
+from tests.ingest.conftest import Short
 from tpi_logs.evaluation.ground_truth import read_ground_truth as ground_truth
 from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, read_log, read_scene, template_of
 from tpi_logs.ingest.run import INGESTED, PRESENT, SKIPPED, ingest_log, ingest_paths
@@ -124,9 +125,11 @@ def test_store_round_trip_and_idempotency(
 
 
 @pytest.mark.slow
-def test_concurrent_ingests_store_one_template(logs: dict[str, Path], tmp_path: Path) -> None:
+def test_concurrent_ingests_store_one_template(short: Short, tmp_path: Path) -> None:
+    """Two processes ingest one log (the demonstration's first 30 frames: what is shared is the
+    store, at any length of the log) into one store: one adds it, the other finds it there."""
     store = tmp_path / "shared.sqlite"
-    command = [sys.executable, "-m", "tpi_logs", "ingest", "--store", str(store), str(logs["mcap"])]
+    command = [sys.executable, "-m", "tpi_logs", "ingest", "--store", str(store), str(short.log)]
     runs = [
         subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         for _ in range(2)
@@ -160,10 +163,13 @@ def test_a_task_log_gives_a_scene_not_a_template(logs: dict[str, Path], tmp_path
 @pytest.mark.slow
 @pytest.mark.parametrize(("names", "kernel"), [(("mcap",), False), (("mcap", "exp5"), True)])
 def test_the_marker_kernel_is_loaded_when_it_repays_its_loading(
-    names: tuple[str, ...], kernel: bool, logs: dict[str, Path], tmp_path: Path
+    names: tuple[str, ...], kernel: bool, logs: dict[str, Path], sample_logs: SampleLogs, tmp_path
 ) -> None:
     """One short log is read by the kernel's numpy twin (numba's import and the kernel's loading
-    cost more); a process reading several logs loads the kernel. The templates are the same."""
+    cost more); a process reading several logs loads the kernel. The templates are the same:
+    each log's stored one against the other implementation's once (the twin-read mcap against
+    the session's kernel-read template, the kernel-read exp5 against the twin read here), the
+    kernel-read mcap against the session's template."""
     from tests.commands import tpi_process
 
     folder = tmp_path / "logs"
@@ -180,5 +186,8 @@ def test_the_marker_kernel_is_loaded_when_it_repays_its_loading(
     with TemplateStore(store) as opened:
         stored = {t.provenance.source.rsplit("/", 1)[-1]: t for t in opened.load_all()}
     for name in names:
-        made, _ = template_of(read_log(logs[name], compiled=not kernel))
+        if kernel and name == "exp5":
+            made, _ = template_of(read_log(logs[name], compiled=False))
+        else:  # read once per worker by the compiled kernel (tests/conftest.py)
+            made = sample_logs.template(*{"mcap": (1, 1), "exp5": (5, 2)}[name])
         np.testing.assert_array_equal(stored[logs[name].name].paths["left"], made.paths["left"])

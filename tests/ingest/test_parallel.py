@@ -1,5 +1,9 @@
 """Several logs read in worker processes: the same store as one by one, a dying worker costs
-only its own log."""
+only its own log.
+
+The logs: demonstration (5, 2), a task scene, and the demonstration (1, 1)'s first 30 frames
+(``short``) as an MCAP and as a ROS 1 bag (rosbags' writer): what is checked is where each log
+is read and what the store ends with, at any length of the logs."""
 
 import os
 from pathlib import Path
@@ -7,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.foreign import write_log
+from tests.ingest.conftest import Short
 from tpi_logs.ingest import run
 from tpi_logs.ingest.run import FAILED, INGESTED, SKIPPED, ingest_paths
 from tpi_logs.store import TemplateStore
@@ -15,6 +21,15 @@ from tpi_logs.store import TemplateStore
 def _stored(path: Path) -> dict[str, object]:
     with TemplateStore(path) as store:
         return {s.id: store.get(s.id) for s in store.summaries()}
+
+
+@pytest.fixture(scope="module")
+def logs(logs: dict[str, Path], short: Short, tmp_path_factory) -> dict[str, Path]:
+    """``exp5`` and ``task`` of the session's logs; ``mcap`` and ``ros1``: ``short``."""
+    source = short.source
+    bag = write_log(tmp_path_factory.mktemp("ros1") / "exp1_subj01.bag", source.records, "ros1",
+                    source.store)  # fmt: skip
+    return {"exp5": logs["exp5"], "task": logs["task"], "mcap": short.log, "ros1": bag}
 
 
 def test_workers_fill_the_store_as_one_process_does(logs, tmp_path):

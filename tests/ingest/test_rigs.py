@@ -8,7 +8,8 @@ Ingest must give the template of the log it was rewritten from to 0.01 px (after
 the resolution differs), or the documented one-line refusal; a rig the committed sample cannot
 show (a fisheye lens) is rendered natively by the sample world first. Where the rig itself
 destroys information (a Bayer mosaic), the template is held against the sample world's ground
-truth instead. ``plan`` must take the task log rewritten the same way.
+truth instead. ``plan`` must take the task log rewritten the same way (the task scene's first 10
+frames, ``short_task``).
 """
 
 from __future__ import annotations
@@ -88,8 +89,9 @@ def test_same_pixels_give_the_same_template(row, short: Short, tmp_path):
         "compressed:jpeg",
     ],
 )
-def test_every_colour_encoding_decodes_to_the_sample_pixels(encoding, task, tmp_path):
+def test_every_colour_encoding_decodes_to_the_sample_pixels(encoding, short_task, tmp_path):
     """Bit-identical frames make a bit-identical template (ingest reads nothing else)."""
+    task = short_task
     log = build(tmp_path / "enc.mcap", task, STEREO.with_encoding(encoding))
     expected = [
         cv2.imdecode(np.frombuffer(bytes(r.msg.data), np.uint8), cv2.IMREAD_COLOR)[..., ::-1]
@@ -99,13 +101,13 @@ def test_every_colour_encoding_decodes_to_the_sample_pixels(encoding, task, tmp_
     with LogReader(log) as reader:
         topic = next(t for t in reader.topics if t.startswith("/stereo/left/image"))
         got = [decode.image_rgb(reader.decode(m), topic) for m in reader.messages([topic])]
-    assert len(got) == len(expected) == 20
+    assert len(got) == len(expected) == 10
     for a, b in zip(got, expected, strict=True):
         np.testing.assert_array_equal(a, b)
 
 
-def test_a_zed_task_plans_without_flags(task, store, tmp_path):
-    log = build(tmp_path / "task.mcap", task, ZED_RECORD_ALL)
+def test_a_zed_task_plans_without_flags(short_task, store, tmp_path):
+    log = build(tmp_path / "task.mcap", short_task, ZED_RECORD_ALL)
     done = run_plan(log, store, out_path=tmp_path / "planned.mcap")
     assert done.out_path.exists()
     assert np.isfinite(done.plan.path_3d[:, -1]).all()
@@ -132,7 +134,7 @@ def test_bayer_rggb8_is_held_against_the_ground_truth(demo, original, tmp_path):
     assert_near_the_original(template, original, truth, BAYER_PX)
 
 
-def test_a_640x480_rig_gives_the_template_scaled(short: Short, task, tmp_path):
+def test_a_640x480_rig_gives_the_template_scaled(short: Short, short_task, tmp_path):
     """Nearest-neighbour 2x frames: the path is the sample's x2 (+0.5 px of pixel centres) to
     0.01 px of the 640 image (measured 0.0006 on the short demo, 0.0007 on the whole: the marker
     margin is grown on the reference grid, so only the coverage percentile's interpolation
@@ -151,7 +153,7 @@ def test_a_640x480_rig_gives_the_template_scaled(short: Short, task, tmp_path):
     for cam in CAMERAS:
         back = (template.paths[cam] - 0.5) / 2
         assert np.nanmax(np.abs(back - original.paths[cam])) <= 0.005
-    task_log = build(tmp_path / "task.mcap", task, rig)
+    task_log = build(tmp_path / "task.mcap", short_task, rig)
     done = run_plan(task_log, tmp_path / "big.db", out_path=tmp_path / "p.mcap")
     assert np.isfinite(done.plan.path_3d[:, -1]).all()
 
@@ -192,7 +194,7 @@ def test_ros_calibration_yaml_per_camera_replaces_camera_info(short: Short, tmp_
 
 @pytest.mark.slow
 @pytest.mark.parametrize("lens", ["plumb_bob", "equidistant"])
-def test_kalibr_camchain_is_rectified_by_us(lens, short: Short, task, native, tmp_path):
+def test_kalibr_camchain_is_rectified_by_us(lens, short: Short, short_task, native, tmp_path):
     """cam0/cam1 without CameraInfo; the camchain's rostopic names the pair; stereoRectify's P
     differs from the CameraInfo's (f 186 px radtan, 183 px fisheye, not 190), so paths are
     compared through both projections. The rectified thresholds follow P's focal length
@@ -218,7 +220,7 @@ def test_kalibr_camchain_is_rectified_by_us(lens, short: Short, task, native, tm
         own = tmp_path / "kalibr.db"
         done = tpi("ingest", "--store", own, "--calibration", chain, log)
         assert done.returncode == 0, done.stdout
-        task_log = build(tmp_path / "task.mcap", task, KALIBR)
+        task_log = build(tmp_path / "task.mcap", short_task, KALIBR)
         done = tpi("plan", "--task", task_log, "--store", own, "--calibration", chain)
         assert done.returncode == 0, done.stderr
 
@@ -275,7 +277,7 @@ def test_a_zero_or_wrong_signed_baseline_is_named(factor, problem, short: Short,
 
 @pytest.mark.slow
 def test_two_rigs_are_ambiguous_and_the_same_flags_work_on_every_command(
-    short: Short, task, store, tmp_path
+    short: Short, short_task, store, tmp_path
 ):
     """Two ZED heads in one bag, calibrated by files: info, ingest, plan and view all refuse
     with the same line, and all take the same --left/--right/--calibration."""
@@ -293,7 +295,7 @@ def test_two_rigs_are_ambiguous_and_the_same_flags_work_on_every_command(
         files.append(tmp_path / f"{side}.yaml")
         files[-1].write_text(ros_yaml(cals[side], side))
     demo_log = build(tmp_path / "two.mcap", short.source, rig)
-    task_log = build(tmp_path / "two_task.mcap", task, rig)
+    task_log = build(tmp_path / "two_task.mcap", short_task, rig)
     calibration = [a for f in files for a in ("--calibration", f)]
     flags = [
         "--left",

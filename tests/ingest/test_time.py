@@ -4,7 +4,7 @@ Each log is a sample-world log rewritten by ``tests/foreign.py`` (mcap's writer,
 messages): the sample demonstration's first 30 frames (``short``) unless a row needs the whole
 of it. Ingest must give the template of the log it was rewritten from to 0.01 px (a 15 or
 60 Hz camera: the sample world renders the motion natively at that rate first), and ``plan``
-must take the task log rewritten the same way.
+must take the task log rewritten the same way (the task scene's first 10 frames, ``short_task``).
 """
 
 from __future__ import annotations
@@ -70,7 +70,8 @@ def test_same_template_as_the_sample(
 
 
 @pytest.mark.parametrize("row", list(ROWS))
-def test_plan_takes_the_task_log(row: str, task, store: Path, tmp_path: Path) -> None:
+def test_plan_takes_the_task_log(row: str, short_task, store: Path, tmp_path: Path) -> None:
+    task = short_task
     path = write_log(tmp_path / "task.mcap", ROWS[row](task), "mcap", task.store)
     run = run_plan(path, store)
     assert run.out_path.exists()
@@ -102,7 +103,7 @@ def test_zero_stamps_with_a_dropped_frame_do_not_shift_the_pairs(short: Short, t
 
 @pytest.mark.parametrize("rate", [15, 60])  # fewer frames than the sample's 20 Hz, and more
 def test_frame_rates_of_real_cameras(
-    rate: int, native, task, sample_logs, original, store, tmp_path
+    rate: int, native, short_task, sample_logs, original, store, tmp_path
 ) -> None:
     """The sample's motion rendered natively at ``rate`` Hz (``tpi-logs sample --rate``) and
     rewritten as a ZED records it: the native log's template to 0.01 px (measured 7e-15), its
@@ -127,7 +128,7 @@ def test_frame_rates_of_real_cameras(
     )
     truth_20 = accuracy(original, sample_logs.log(1, 1))
     assert accuracy(expected, rendered.log).median_px <= truth_20.median_px + 0.03
-    at_rate = Source(resampled(task, rate), task.store)
+    at_rate = Source(resampled(short_task, rate), short_task.store)
     assert run_plan(build(tmp_path / "task.mcap", at_rate, ZED), store).out_path.exists()
 
 
@@ -149,12 +150,13 @@ def test_pair_tolerance_is_settable_on_the_command_line(short: Short, tmp_path: 
     assert done.exit_code == 0, done.output
 
 
-def test_pair_tolerance_reaches_plan_and_view(task, store: Path, tmp_path: Path) -> None:
+def test_pair_tolerance_reaches_plan_and_view(short_task, store: Path, tmp_path: Path) -> None:
     from typer.testing import CliRunner
 
     from tests.viewer.viewer_samples import read_rrd
     from tpi_logs.cli import app
 
+    task = short_task
     path = write_log(tmp_path / "lag.mcap", lagged(task, "right", 8 * MS), "mcap", task.store)
     runner = CliRunner()
     plan = ["plan", "--task", str(path), "--store", str(store), "--force"]
@@ -168,5 +170,5 @@ def test_pair_tolerance_reaches_plan_and_view(task, store: Path, tmp_path: Path)
         shown = runner.invoke(app, args)
         assert shown.exit_code == 0, shown.output
         frames[ms] = sorted(read_rrd(rrd).entities["/world/rig/right/image"].times["frame"])
-    assert frames["9"] == list(range(20))  # the right images share the left's frames
-    assert frames["5"] == list(range(1, 40, 2))  # 8 ms > 5 ms: each opens a frame of its own
+    assert frames["9"] == list(range(10))  # the right images share the left's frames
+    assert frames["5"] == list(range(1, 20, 2))  # 8 ms > 5 ms: each opens a frame of its own
