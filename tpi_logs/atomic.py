@@ -270,7 +270,10 @@ def atomic_path(
     The caller writes a file or creates a folder at the yielded path. On an exception the
     temporary is removed and ``final`` is left as it was; see :func:`publish` for when ``final``
     may be replaced (``folder``: the caller will make a folder, see :func:`check_output`).
-    Leftovers of killed runs beside ``final`` are removed first.
+    Leftovers of killed runs beside ``final`` are removed first. A full disk or quota met while
+    writing (an ``OSError`` that names no file, as ``write`` and ``flush`` raise it) is an
+    :class:`OutputError` naming ``final``, or for a file inside another output's temporary
+    folder (an evaluation's figures) that output's name.
     """
     final = Path(final)
     check_output(final, overwrite=overwrite, replaceable=replaceable, folder=folder)
@@ -281,5 +284,14 @@ def atomic_path(
     try:
         yield tmp
         publish(tmp, final, overwrite=overwrite, replaceable=replaceable)
+    except OSError as exc:
+        within = any(_TEMP.match(part) for part in final.parent.parts)  # an output's own file
+        if exc.filename is not None or exc.errno not in _DISK_FULL or within:
+            raise
+        raise OutputError(final, f"cannot write it ({exc.strerror})") from None
     finally:
         shutil.rmtree(root, ignore_errors=True)
+
+
+_DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+"""The errors of a write that found no room: the disk, the user's quota, the largest file."""

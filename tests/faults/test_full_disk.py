@@ -114,7 +114,7 @@ def test_plan_out_on_a_full_disk_leaves_nothing(
     out = small_disk.path / "p.mcap"
     args = ["plan", "--task", str(task), "--store", str(store), "--out", str(out)]
     result = tpi(*args, cwd=tmp_path)
-    one_line_error(result, "No space left on device")
+    one_line_error(result, str(out), "No space left on device")
     assert only(small_disk) == []
 
 
@@ -175,5 +175,5 @@ def test_evaluate_out_on_a_full_disk_leaves_nothing(
     out = small_disk.path / "ev"
     args = ["evaluate", "--store", str(store), "--out", str(out), "--workers", "1"]
     result = tpi(*args, "--no-baseline", cwd=tmp_path)
-    one_line_error(result, "No space left on device")
+    one_line_error(result, str(out), "No space left on device")
     assert only(small_disk) == []
