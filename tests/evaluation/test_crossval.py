@@ -139,7 +139,8 @@ def test_one_template_gives_its_self_mapping_and_says_so(
     one = tmp_path / "one.sqlite"
     with TemplateStore(sample["store"], create=False) as full, TemplateStore(one) as single:
         single.add(full.load_all()[0])
-    done = evaluate(one, tmp_path / "out", StudyOptions(fuse=2), workers=1)
+    # without figures: a one-template study's (a 1 x 1 heatmap, one path) are test_report's
+    done = evaluate(one, tmp_path / "out", StudyOptions(fuse=2), workers=1, plots=False)
     assert any("only one template" in w for w in done.warnings)
     cells = list(read_cells(done.study.cells_path))
     tpi = [c for c in cells if c["method"] == "tpi"]
@@ -156,6 +157,7 @@ def test_tasks_without_a_human_path_are_planned_with_metrics_missing(
         StudyOptions(baseline=False),
         task_paths=[sample["task"]],
         workers=1,
+        plots=False,  # a blind study's figures ("no data" cells, no hull) are test_report's
     )
     assert any("have no human path" in w for w in done.warnings)
     cells = list(read_cells(done.study.cells_path))

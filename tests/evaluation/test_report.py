@@ -142,6 +142,62 @@ def test_heatmap_units_contrast_and_missing_cells() -> None:
             assert t.get_color() == ("black" if light else "white")
 
 
+def test_a_one_template_study_draws_its_single_cell_and_path() -> None:
+    """The figures of ``evaluate`` on a one-template store: each heatmap is a 1 x 1 grid of the
+    self-mapping's value, coloured in a range widened from the single value (no division by a
+    zero range), and Fig. 3 one panel of one human path and one generated path."""
+    import matplotlib.pyplot as plt
+
+    from tpi_logs.labels import fixed
+
+    cells = [c for c in _cells((1,), dmp=False) if c["template"] == c["task"] == "e1s2"]
+    summary = summarise(cells)
+    for metric, space, basis in (
+        ("apd", "left", "time"),
+        ("msd", "3d", "arc"),
+        ("r2", "left", "arc"),
+    ):
+        fig = heatmap_figure(summary, metric, space=space, basis=basis)
+        ax = fig.axes[0]
+        want = cells[0][metric_key(metric, basis, space)]
+        assert [t.get_text() for t in ax.texts] == [fixed(want, metric)]
+        low, high = ax.images[0].get_clim()
+        assert low <= want <= high and high > low
+        fig.canvas.draw()
+        plt.close(fig)
+    hand = np.c_[np.linspace(50, 200, 30), np.linspace(100, 150, 30)]
+    fig = paths_figure([(1, hand)], [(1, 1, hand + 2)], experiments=(1,))
+    assert len(fig.axes) == 1 and "no data" not in [t.get_text() for t in fig.axes[0].texts]
+    fig.canvas.draw()
+    plt.close(fig)
+
+
+def test_a_study_without_human_paths_draws_no_data_cells_and_the_plans_alone() -> None:
+    """The figures of ``evaluate --tasks`` on task logs without a human path: every heatmap
+    cell "no data" (no value to take a colour range from), and Fig. 3 the generated paths
+    without a bounding polygon."""
+    import matplotlib.pyplot as plt
+
+    from tpi_logs.evaluation.cells import METRIC_KEYS, NO_HUMAN
+
+    cells = [c | {k: None for k in METRIC_KEYS} | {"status": NO_HUMAN}
+             for c in _cells((5,), dmp=False)]  # fmt: skip
+    summary = summarise(cells)
+    for metric in METRICS:
+        fig = heatmap_figure(summary, metric)
+        ax = fig.axes[0]
+        assert [t.get_text() for t in ax.texts] == ["no data"] and len(ax.patches) == 1
+        fig.canvas.draw()
+        plt.close(fig)
+    plan = np.c_[np.linspace(50, 200, 30), np.linspace(100, 150, 30)]
+    fig = paths_figure([], [(5, 5, plan), (5, 5, plan + 3)], experiments=(5,))
+    ax = fig.axes[0]
+    assert len(ax.collections) == 1 and not ax.patches and not ax.lines  # red points only
+    assert "no data" not in [t.get_text() for t in ax.texts]
+    fig.canvas.draw()
+    plt.close(fig)
+
+
 def test_fig3_axes_and_one_shared_legend() -> None:
     hand = np.c_[np.linspace(50, 200, 30), np.linspace(100, 150, 30)]
     fig = paths_figure([(1, hand), (1, hand + 5), (2, hand)], [(1, 1, hand + 2), (1, 2, hand)],
