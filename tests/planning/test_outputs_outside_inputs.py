@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.commands import tpi, tpi_process
+from tests.commands import tpi
 from tests.foreign import SAMPLES, STEREO, build, sample_records
 
 
@@ -75,7 +75,7 @@ def test_plan_out_inside_the_task_bag_through_a_link_is_refused(
     before = _tree(task_bag)
     link = tmp_path / "link"
     link.symlink_to(task_bag)
-    ran = tpi_process("plan", "--task", task_bag, "--out", link / "plan", "--store", tmp_path / "s")
+    ran = tpi("plan", "--task", task_bag, "--out", link / "plan", "--store", tmp_path / "s")
     assert ran.returncode == 1
     assert len(ran.stderr.strip().splitlines()) == 1
     assert "is inside the task log" in ran.stderr and "Traceback" not in ran.stderr

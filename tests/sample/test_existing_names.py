@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tests.commands import tpi_process
+from tests.commands import tpi
 
 
 def test_sample_onto_an_existing_log_name_writes_nothing(tmp_path: Path) -> None:
@@ -17,7 +17,7 @@ def test_sample_onto_an_existing_log_name_writes_nothing(tmp_path: Path) -> None
     mine = out / "exp1_subj02.mcap"
     mine.write_bytes(b"the user's own recording\n")
     (out / "notes.txt").write_text("notes")
-    ran = tpi_process("sample", out, "--experiments", "1", "--subjects", "2")
+    ran = tpi("sample", out, "--experiments", "1", "--subjects", "2")
     assert ran.returncode == 1
     assert ran.stdout == ""  # no blank line from a progress bar either
     assert ran.stderr.splitlines() == [
