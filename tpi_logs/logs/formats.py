@@ -92,6 +92,8 @@ class Message:
     stamp_ns: int  # log time
     raw: bytes
     schema: Schema
+    publish_ns: int | None = None  # MCAP: when it was sent (None: the log time, as in bags)
+    sequence: int = 0  # MCAP: the publisher's sequence number (0: none)
 
 
 @dataclass(frozen=True)

@@ -474,10 +474,7 @@ class LogReader(Closing):
                 yield from self._stream_sequential(set(wanted))
             elif self._mcap is not None:
                 for _, channel, record in self._mcap.iter_messages(topics=wanted):
-                    schema = self._schemas[channel.topic]
-                    yield Message(
-                        channel.topic, schema.msgtype, record.log_time, record.data, schema
-                    )
+                    yield self._mcap_message(channel.topic, record)
             elif self._bag is not None:
                 connections = [c for t in wanted for c in self._connections[t]]
                 for conn, stamp, raw in self._bag.messages(connections=connections):
@@ -504,7 +501,7 @@ class LogReader(Closing):
         assert self._file is not None
         self._file.seek(0)
         channels: dict[int, str] = {}
-        held: list[tuple[int, int, str, bytes]] = []  # (log time, file order, topic, bytes)
+        held: list[tuple[int, int, str, McapMessage]] = []  # (log time, file order, ...)
         latest = None
         for n, record in enumerate(StreamReader(self._file, validate_crcs=True).records):
             if isinstance(record, McapChannel):
@@ -513,16 +510,25 @@ class LogReader(Closing):
                 latest = record.log_time if latest is None else max(latest, record.log_time)
                 topic = channels[record.channel_id]
                 if topic in wanted:
-                    heapq.heappush(held, (record.log_time, n, topic, record.data))
+                    heapq.heappush(held, (record.log_time, n, topic, record))
                 while held and held[0][0] <= latest - self._lateness:
-                    yield self._held(heapq.heappop(held))
+                    _, _, held_topic, held_record = heapq.heappop(held)
+                    yield self._mcap_message(held_topic, held_record)
         while held:
-            yield self._held(heapq.heappop(held))
+            _, _, held_topic, held_record = heapq.heappop(held)
+            yield self._mcap_message(held_topic, held_record)
 
-    def _held(self, entry: tuple[int, int, str, bytes]) -> Message:
-        stamp, _, topic, data = entry
+    def _mcap_message(self, topic: str, record: McapMessage) -> Message:
         schema = self._schemas[topic]
-        return Message(topic, schema.msgtype, stamp, data, schema)
+        return Message(
+            topic,
+            schema.msgtype,
+            record.log_time,
+            record.data,
+            schema,
+            record.publish_time,
+            record.sequence,
+        )
 
     def attachments(self) -> Iterator[Attachment]:
         """The files an MCAP log carries beside its messages, in file order (none for bags).

@@ -39,7 +39,14 @@ LIBRARY = f"tpi-logs {__version__}"
 
 class _Backend(Protocol):
     def channel(self, topic: str, schema: Schema, publishing: Publishing) -> Any: ...
-    def write(self, channel: Any, stamp_ns: int, data: bytes | memoryview) -> None: ...
+    def write(
+        self,
+        channel: Any,
+        stamp_ns: int,
+        data: bytes | memoryview,
+        publish_ns: int | None = None,
+        sequence: int = 0,
+    ) -> None: ...
     def metadata(self, name: str, data: Mapping[str, str]) -> None: ...
     def close(self) -> None: ...
 
@@ -87,8 +94,16 @@ class _McapBackend:
             topic, schema.encoding, self._schemas[schema], metadata
         )
 
-    def write(self, channel: int, stamp_ns: int, data: bytes | memoryview) -> None:
-        self._writer.add_message(channel, stamp_ns, bytes(data), stamp_ns)
+    def write(
+        self,
+        channel: int,
+        stamp_ns: int,
+        data: bytes | memoryview,
+        publish_ns: int | None = None,
+        sequence: int = 0,
+    ) -> None:
+        publish = stamp_ns if publish_ns is None else publish_ns
+        self._writer.add_message(channel, stamp_ns, bytes(data), publish, sequence)
 
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
         self._writer.add_metadata(name, dict(data))
@@ -138,7 +153,15 @@ class _Bag2Backend:
             offered_qos_profiles=list(publishing.qos),
         )
 
-    def write(self, channel: Any, stamp_ns: int, data: bytes | memoryview) -> None:
+    def write(
+        self,
+        channel: Any,
+        stamp_ns: int,
+        data: bytes | memoryview,
+        publish_ns: int | None = None,
+        sequence: int = 0,
+    ) -> None:
+        """A bag keeps one time per message, the log time (``publish_ns``, ``sequence``: none)."""
         self._bag.write(channel, stamp_ns, data)
 
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
@@ -170,7 +193,15 @@ class _Bag1Backend:
             latching=publishing.latching,
         )
 
-    def write(self, channel: Any, stamp_ns: int, data: bytes | memoryview) -> None:
+    def write(
+        self,
+        channel: Any,
+        stamp_ns: int,
+        data: bytes | memoryview,
+        publish_ns: int | None = None,
+        sequence: int = 0,
+    ) -> None:
+        """A bag keeps one time per message, the log time (``publish_ns``, ``sequence``: none)."""
         self._bag.write(channel, stamp_ns, data)
 
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
@@ -325,11 +356,11 @@ class LogWriter:
     def write_raw(self, message: Message, publishing: Publishing | None = None) -> None:
         """Copy a message read by :class:`~tpi_logs.logs.read.LogReader` byte for byte.
 
-        The copy keeps the original's definition and encodings, and the first message of a
-        topic gives its channel ``publishing`` (``LogReader.publishing``: QoS, latching, MCAP
-        channel metadata), if given. A bag holds one message
-        encoding, which the input must have; an MCAP file holds any mix (the plan output is
-        written in the format of its input).
+        The copy keeps the original's definition and encodings (and in an MCAP file its publish
+        time and sequence number), and the first message of a topic gives its channel
+        ``publishing`` (``LogReader.publishing``: QoS, latching, MCAP channel metadata), if
+        given. A bag holds one message encoding, which the input must have; an MCAP file holds
+        any mix (the plan output is written in the format of its input).
         """
         if self.format is not LogFormat.MCAP and message.schema.encoding != self.format.encoding:
             raise LogError(
@@ -338,7 +369,9 @@ class LogWriter:
                 f"{self.format} log",
             )
         channel = self._channel(message.topic, message.schema, publishing)
-        self._backend.write(channel, message.stamp_ns, message.raw)  # type: ignore[union-attr]
+        self._backend.write(  # type: ignore[union-attr]
+            channel, message.stamp_ns, message.raw, message.publish_ns, message.sequence
+        )
         if message.msgtype == DEMO_INFO and message.schema.readable:
             raw = message.raw
             if message.schema.encoding == "ros1":
