@@ -125,11 +125,12 @@ def ingest_paths(
     A store that cannot be written stops the run with one ``StoreError`` saying how far
     it got (what was committed before stays).
     """
+    paths = list(paths)
     logs = find_logs(paths)
     if not logs:
-        raise InvalidArgumentError(
-            "paths hold no logs (.mcap, .bag or ROS 2 bag folders)", argument="paths"
-        )
+        named = ", ".join(map(str, paths)) or "paths"
+        hold = "holds" if len(paths) == 1 else "hold"
+        raise LogError(named, f"{hold} no logs (.mcap, .bag or ROS 2 bag folders)")
     if jobs is not None and jobs < 1:
         raise InvalidArgumentError(f"jobs must be at least 1, got {jobs}", argument="jobs")
     check_outside(store_path, logs, what="the log", flag="--store")  # inputs stay as they are
