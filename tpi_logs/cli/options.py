@@ -40,10 +40,20 @@ ConfigOption = Annotated[
     typer.Option("--config", help="Log config file (TOML): topics, colours, pairing, calibration."),
 ]
 LeftOption = Annotated[
-    str | None, typer.Option("--left", metavar="TOPIC", help="Left camera image topic.")
+    str | None,
+    typer.Option(
+        "--left",
+        metavar="TOPIC",
+        help="Left camera image topic (found by name when not given: README, Your own rig).",
+    ),
 ]
 RightOption = Annotated[
-    str | None, typer.Option("--right", metavar="TOPIC", help="Right camera image topic.")
+    str | None,
+    typer.Option(
+        "--right",
+        metavar="TOPIC",
+        help="Right camera image topic (found by name when not given: README, Your own rig).",
+    ),
 ]
 SideBySideOption = Annotated[
     str | None,
@@ -65,7 +75,13 @@ CalibrationOption = Annotated[
 ]
 MarkersOption = Annotated[
     str,
-    typer.Option("--markers", help="Where markers come from: " + ", ".join(MARKER_SOURCES) + "."),
+    typer.Option(
+        "--markers",
+        help="Where markers come from: "
+        + ", ".join(MARKER_SOURCES)
+        + " (auto: tracker when the log has TrackedMarkers topics and no images, else images: "
+        "colour markers found in the frames).",
+    ),
 ]
 PairToleranceOption = Annotated[
     float | None,
@@ -77,7 +93,13 @@ PairToleranceOption = Annotated[
 ]
 
 RadiusOption = Annotated[
-    float, typer.Option("--radius", help="Candidate cloud radius around each mapped point, in px.")
+    float | None,
+    typer.Option(
+        "--radius",
+        help="Candidate cloud radius around each mapped point (image space, px; default 2; "
+        "plan --space world uses 4 mm).",
+        show_default=False,
+    ),
 ]
 RouteOption = Annotated[
     str,

@@ -34,11 +34,25 @@ def plan(
     experiment: Annotated[
         int | None, typer.Option("--experiment", help="Prefer templates of this experiment.")
     ] = None,
-    top: Annotated[int, typer.Option("--top", help="Also write the N best as alternatives.")] = 1,
+    top: Annotated[
+        int,
+        typer.Option(
+            "--top",
+            help="Plans from the N best templates (1: the plan only; the others as "
+            "/tpi/plan/alternatives/<rank>).",
+        ),
+    ] = 1,
     fuse: Annotated[
         int, typer.Option("--fuse", help="Fuse the K best templates into one plan (1: no fusion).")
     ] = 1,
-    space: Annotated[str, typer.Option("--space", help=" or ".join(SPACES) + ".")] = "image",
+    space: Annotated[
+        str,
+        typer.Option(
+            "--space",
+            help="image: plan in each camera's pixels, then triangulate; world: one 3-D warp in "
+            "metres.",
+        ),
+    ] = "image",
     out: Annotated[
         Path | None,
         typer.Option(
@@ -48,12 +62,22 @@ def plan(
     force: Annotated[
         bool, typer.Option("--force", help="Overwrite an existing output (and --save-rrd file).")
     ] = False,
-    lam: Annotated[float, typer.Option("--lam", help="Warp regularisation lambda.")] = 0.0,
-    radius: RadiusOption = 2.0,
+    lam: Annotated[
+        float,
+        typer.Option(
+            "--lam",
+            help="Thin-plate-spline regularisation lambda (0: the warp passes through every "
+            "match; larger: smoother, passing near them).",
+        ),
+    ] = 0.0,
+    radius: RadiusOption = None,
     route: RouteOption = "dp",
     show: Annotated[bool, typer.Option("--rerun", help="Show the planning in rerun.")] = False,
     save_rrd: Annotated[
-        Path | None, typer.Option("--save-rrd", metavar="FILE", help="Save it as a .rrd file.")
+        Path | None,
+        typer.Option(
+            "--save-rrd", metavar="FILE", help="Save the planning's rerun recording (FILE.rrd)."
+        ),
     ] = None,
     as_json: JsonOption = False,
     *,
@@ -62,14 +86,21 @@ def plan(
     """Plan a task log from the stored templates and write the plan into a new log."""
     from tpi_logs.planning import PlanOptions, run_plan, summary_lines
 
+    space = check("space", space, SPACES)
+    if radius is not None and space == "world":
+        world = PlanOptions().world_radius * 1000
+        raise TpiError(
+            f"--radius is the image-space cloud radius in px; --space world plans with a "
+            f"{world:g} mm cloud (leave --radius out)"
+        )
     options = PlanOptions(
         experiment=experiment,
         top=top,
         fuse=fuse,
-        space=check("space", space, SPACES),
+        space=space,
         lam=lam,
-        radius=radius,
         route=check("route", route, ROUTES),
+        **({} if radius is None else {"radius": radius}),
     )
     options.check()
     if save_rrd is not None and save_rrd.suffix != ".rrd":
