@@ -3,8 +3,8 @@
 ``camera_calibration`` and Kalibr take the target's square size in metres; given millimetres,
 the right camera's ``P[0,3] = -fx * baseline`` is 1000x too large, and every 3-D path, APD and
 MSD with it, while everything in pixels stays right. A baseline beyond 5 m now draws a warning
-in ingest and info. The log is the sample demonstration as a ZED writes it (mcap's writer),
-with the right CameraInfo's ``P[0,3]`` in millimetres.
+in ingest and info. The log is the sample demonstration (its first 30 frames, ``short``) as a
+ZED writes it (mcap's writer), with the right CameraInfo's ``P[0,3]`` in millimetres.
 """
 
 from __future__ import annotations
@@ -15,13 +15,15 @@ import numpy as np
 
 from tests.commands import tpi
 from tests.foreign import CAMERA_INFO, SAMPLES, ZED, Record, rig_records, write_log
+from tests.ingest.conftest import Short
 
 WARNING = (
     "baseline 68 m: a stereo camera's is centimetres, so the calibration is likely in millimetres"
 )
 
 
-def test_a_baseline_in_millimetres_is_warned_about(demo, tmp_path):
+def test_a_baseline_in_millimetres_is_warned_about(short: Short, tmp_path):
+    demo = short.source
     records = []
     for r in rig_records(demo, ZED):
         if r.msgtype == CAMERA_INFO and "/right/" in r.topic:

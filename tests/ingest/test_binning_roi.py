@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from tests.foreign import CAMERA_INFO, STEREO, Record, rig_records, write_log
-from tests.ingest.conftest import deviation
+from tests.ingest.conftest import Short, deviation
 from tpi_logs.errors import LogError
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.logs import decode
@@ -65,8 +65,10 @@ def _rig(demo, binning, offset, margin) -> list[Record]:
     ids=["binned 2x2", "cropped and binned"],
 )
 def test_a_binned_or_cropped_camera_gives_the_sample_template(
-    demo, original, tmp_path, binning, offset, margin
+    short: Short, tmp_path, binning, offset, margin
 ):
+    """The demonstration's first 30 frames (``short``): the same template at any length."""
+    demo, original = short.source, short.template
     log = write_log(
         tmp_path / "binned.mcap", _rig(demo, binning, offset, margin), "mcap", demo.store
     )

@@ -3,7 +3,8 @@
 Some drivers name a stereo pair's topics ``/image_left``, ``/image_right``,
 ``/camera_info_left``, ``/camera_info_right``: no camera namespace to share. The pair was found
 and then refused as "missing calibration: no CameraInfo for the left camera" though both were
-there. The log is the sample demonstration under those names (mcap's writer).
+there. The log is the sample demonstration (its first 30 frames, ``short``) under those names
+(mcap's writer).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from tests.foreign import Rig, Stream, build
-from tests.ingest.conftest import deviation
+from tests.ingest.conftest import Short, deviation
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.discover import discover
 from tpi_logs.logs.read import TopicInfo
@@ -22,7 +23,8 @@ BESIDE = Rig(
 )
 
 
-def test_camera_info_named_beside_the_images_gives_the_sample_template(demo, original, tmp_path):
+def test_camera_info_named_beside_the_images_gives_the_sample_template(short: Short, tmp_path):
+    demo, original = short.source, short.template
     log = build(tmp_path / "beside.mcap", demo, BESIDE)
     template = template_of(read_log(log))[0]
     assert deviation(template, original) < 1e-9

@@ -23,7 +23,7 @@ from tests.foreign import (
     ros_yaml,
     write_log,
 )
-from tests.ingest.conftest import deviation
+from tests.ingest.conftest import Short, deviation
 from tpi_logs.errors import TpiError
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.calibration import load_calibration
@@ -44,8 +44,10 @@ def _with_d(records: list[Record], size: int, model: str) -> list[Record]:
     return out
 
 
-def test_a_six_coefficient_rational_polynomial_gives_the_same_template(demo, original, tmp_path):
-    """The sample's lens (k3 = 0) as rational_polynomial with k4, k5 and no k6: the same lens."""
+def test_a_six_coefficient_rational_polynomial_gives_the_same_template(short: Short, tmp_path):
+    """The sample's lens (k3 = 0) as rational_polynomial with k4, k5 and no k6: the same lens
+    (the demonstration's first 30 frames: the same template at any length)."""
+    demo, original = short.source, short.template
     records = _with_d(rig_records(demo, STEREO), 6, "rational_polynomial")
     log = write_log(tmp_path / "six.mcap", records, "mcap", demo.store)
     template = template_of(read_log(log))[0]

@@ -3,8 +3,9 @@
 Kalibr numbers cameras in the order of the topics it was given; it has no left and right. With
 cam0 the right camera, ``T_cn_cnm1`` holds a positive x translation and the pair was refused
 as "wrong-signed baseline ... left and right are swapped", which the user cannot fix: the
-camchain, not a flag, says which calibration is cam0. The log is the sample demonstration with
-its right frames on /cam0 and its left ones on /cam1 (mcap's writer), the camchain says so.
+camchain, not a flag, says which calibration is cam0. The log is the sample demonstration (its
+first 30 frames, ``short``) with its right frames on /cam0 and its left ones on /cam1 (mcap's
+writer), the camchain says so.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 import pytest
 
 from tests.foreign import STEREO, Rig, Stream, build, calibrations, kalibr_camchain, rig_records
-from tests.ingest.conftest import deviation
+from tests.ingest.conftest import Short, deviation
 from tests.ingest.test_calibration_files import side
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.ingest.calibration import load_calibration
@@ -29,7 +30,8 @@ SWAPPED = Rig(
 )
 
 
-def test_a_camchain_with_cam0_on_the_right_gives_the_sample_template(demo, original, tmp_path):
+def test_a_camchain_with_cam0_on_the_right_gives_the_sample_template(short: Short, tmp_path):
+    demo, original = short.source, short.template
     cals = calibrations(rig_records(demo, STEREO))
     chain = tmp_path / "camchain.yaml"  # cam0 = the right camera; cam1 sits 0.068 m to its left
     chain.write_text(
