@@ -98,17 +98,17 @@ def test_every_format_gives_the_same_paths(templates: dict[str, Template]) -> No
 
 
 def test_store_round_trip_and_idempotency(
-    logs: dict[str, Path], templates: dict[str, Template], tmp_path: Path
+    logs: dict[str, Path], templates: dict[str, Template], short: Short, tmp_path: Path
 ) -> None:
     store_path = tmp_path / "templates.sqlite"
-    first = ingest_paths([logs["exp5"], logs["mcap"]], store_path)
+    first = ingest_paths([logs["exp5"], short.log], store_path)  # short: any length will do
     assert [o.status for o in first] == [INGESTED, INGESTED]
     ids = {o.path.name: o.id for o in first}
     folder = tmp_path / "again" / "deeper"
     folder.mkdir(parents=True)
-    (folder / "copy.mcap").symlink_to(logs["mcap"])
+    (folder / "copy.mcap").symlink_to(short.log)
     again = ingest_paths([tmp_path / "again"], store_path)  # folders are searched recursively
-    assert [(o.status, o.id) for o in again] == [(PRESENT, ids[logs["mcap"].name])]
+    assert [(o.status, o.id) for o in again] == [(PRESENT, ids[short.log.name])]
     with TemplateStore(store_path) as store:
         assert len(store) == 2
         stored = store.get(ids[logs["exp5"].name])
@@ -161,21 +161,29 @@ def test_a_task_log_gives_a_scene_not_a_template(logs: dict[str, Path], tmp_path
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("names", "kernel"), [(("mcap",), False), (("mcap", "exp5"), True)])
+@pytest.mark.parametrize(("names", "kernel"), [(("short",), False), (("short", "exp5"), True)])
 def test_the_marker_kernel_is_loaded_when_it_repays_its_loading(
-    names: tuple[str, ...], kernel: bool, logs: dict[str, Path], sample_logs: SampleLogs, tmp_path
+    names: tuple[str, ...],
+    kernel: bool,
+    logs: dict[str, Path],
+    short: Short,
+    sample_logs: SampleLogs,
+    tmp_path: Path,
 ) -> None:
     """One short log is read by the kernel's numpy twin (numba's import and the kernel's loading
     cost more); a process reading several logs loads the kernel. The templates are the same:
-    each log's stored one against the other implementation's once (the twin-read mcap against
-    the session's kernel-read template, the kernel-read exp5 against the twin read here), the
-    kernel-read mcap against the session's template."""
+    each log's stored one against the other implementation's once (the twin-read short
+    demonstration against its kernel-read template, the kernel-read exp5 against the twin read
+    here), the kernel-read short one against that template too. ``short`` is demonstration
+    (1, 1)'s first 30 frames: which implementation reads is decided by the number of logs."""
     from tests.commands import tpi_process
 
+    paths = {**logs, "short": short.log}
+    kernel_read = {"short": short.template, "exp5": sample_logs.template(5, 2)}  # once per worker
     folder = tmp_path / "logs"
     folder.mkdir()
     for name in names:
-        (folder / logs[name].name).write_bytes(logs[name].read_bytes())
+        (folder / paths[name].name).write_bytes(paths[name].read_bytes())
     store = tmp_path / "s.sqlite"
     result = tpi_process(
         "ingest", folder, "--store", store, "--jobs", "1", env={"PYTHONPROFILEIMPORTTIME": "1"}
@@ -187,7 +195,7 @@ def test_the_marker_kernel_is_loaded_when_it_repays_its_loading(
         stored = {t.provenance.source.rsplit("/", 1)[-1]: t for t in opened.load_all()}
     for name in names:
         if kernel and name == "exp5":
-            made, _ = template_of(read_log(logs[name], compiled=False))
-        else:  # read once per worker by the compiled kernel (tests/conftest.py)
-            made = sample_logs.template(*{"mcap": (1, 1), "exp5": (5, 2)}[name])
-        np.testing.assert_array_equal(stored[logs[name].name].paths["left"], made.paths["left"])
+            made, _ = template_of(read_log(paths[name], compiled=False))
+        else:
+            made = kernel_read[name]
+        np.testing.assert_array_equal(stored[paths[name].name].paths["left"], made.paths["left"])

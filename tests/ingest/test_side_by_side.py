@@ -98,10 +98,14 @@ def side_by_side(
 
 
 @pytest.fixture(scope="module")
-def logs(short: Short, task: Source, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """The demonstration (its first 30 frames, ``short``) as a ROS 2 bag, the task as a ROS 2 bag
-    and its first 4 frames as an MCAP (mcap's writer)."""
+def logs(
+    short: Short, short_task: Source, tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, Path]:
+    """The demonstration (its first 30 frames, ``short``) as a ROS 2 bag, the task (its first
+    10 frames, ``short_task``) as a ROS 2 bag and its first 4 frames as an MCAP (mcap's
+    writer)."""
     folder = tmp_path_factory.mktemp("sbs")
+    task = short_task
     records = side_by_side(task)
     demo = short.source
     return {
@@ -145,7 +149,7 @@ def test_plan_takes_a_side_by_side_task_and_copies_it_untouched(logs, planned) -
             if not c.topic.startswith("/tpi/plan")
         ]
         plan_topics = {c.topic for c in planned.connections if c.topic.startswith("/tpi/plan")}
-    assert len(kept) == len(originals) == 20 + 2 * 20 + 1
+    assert len(kept) == len(originals) == 10 + 2 * 10 + 1
     assert kept == originals  # every original message, byte for byte, in order
     assert {"/tpi/plan/path", "/tpi/plan/left/annotations", "/tpi/plan/right/annotations"} <= (
         plan_topics
