@@ -6,7 +6,7 @@ import fcntl
 import functools
 import os
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -122,6 +122,10 @@ def short(demo: Source, tmp_path_factory: pytest.TempPathFactory) -> Short:
     return Short(source, log, template_of(read_log(log))[0])
 
 
+FRAME_FIELDS = ("stamps", "stamps_right", "markers")
+"""The per-frame fields of a ``sample.world.Demonstration``."""
+
+
 @dataclass(frozen=True)
 class Native:
     """A demonstration the sample world rendered for a rig (``tpi-logs sample --rate/--lens``):
@@ -139,23 +143,35 @@ class Native:
 
 @pytest.fixture(scope="session")
 def native(sample_logs: SampleLogs) -> Callable[..., Native]:
-    """``native(rate_hz=20.0, lens="plumb_bob", task=False)``: demonstration (1, 1) rendered
-    natively, once per run: in the session's sample-logs folder that the pytest-xdist workers
-    share (written by one worker under a file lock, into a temporary name renamed into place),
-    decoded once per worker."""
+    """``native(rate_hz=20.0, lens="plumb_bob", task=False, seconds=None)``: demonstration
+    (1, 1) rendered natively (with ``seconds``: its first ``seconds`` only, the frames the whole
+    render starts with), once per run: in the session's sample-logs folder that the
+    pytest-xdist workers share (written by one worker under a file lock, into a temporary name
+    renamed into place), decoded once per worker."""
     folder = sample_logs.root / "native"
     folder.mkdir(exist_ok=True)
-    made: dict[tuple[float, str, bool], Native] = {}
+    made: dict[tuple[float, str, bool, float | None], Native] = {}
 
-    def render(rate_hz: float = 20.0, lens: str = "plumb_bob", task: bool = False) -> Native:
-        key = (rate_hz, lens, task)
+    def render(
+        rate_hz: float = 20.0,
+        lens: str = "plumb_bob",
+        task: bool = False,
+        seconds: float | None = None,
+    ) -> Native:
+        key = (rate_hz, lens, task, seconds)
         if key not in made:
-            path = folder / f"{'task_' if task else ''}exp1_subj01_{rate_hz:g}hz_{lens}.mcap"
+            cut = "" if seconds is None else f"_{seconds:g}s"
+            name = f"{'task_' if task else ''}exp1_subj01_{rate_hz:g}hz_{lens}{cut}.mcap"
+            path = folder / name
             with open(folder / f".{path.name}.lock", "w") as lock:
                 fcntl.flock(lock, fcntl.LOCK_EX)  # another worker may be rendering it
                 if not path.exists():
                     partial = folder / f".partial-{os.getpid()}-{path.name}"
                     demo = make_demonstration(1, 1, rate_hz=rate_hz, lens=lens)
+                    if seconds is not None:  # as Demonstration.task cuts its frames
+                        n = round(seconds * rate_hz)
+                        frames = {k: getattr(demo, k)[:n] for k in FRAME_FIELDS}
+                        demo = replace(demo, **frames)
                     write_sample_log(partial, demo, "mcap", task=task)
                     partial.rename(path)
             made[key] = Native(path, sample_records(path))
@@ -186,10 +202,11 @@ class Accuracy:
     median_m: float
 
 
-def accuracy(template: Template, truth_log: Path) -> Accuracy:
+def accuracy(template: Template, truth_log: Path, frames: int | None = None) -> Accuracy:
     """``template`` against the ground truth recorded in ``truth_log`` (a sample-world log of
-    the same camera: its raw pixels mapped through the template's own calibration)."""
-    truth = read_ground_truth(truth_log)
+    the same camera: its raw pixels mapped through the template's own calibration); with
+    ``frames``, the truth's first ``frames`` frames (a template of the log's first frames)."""
+    truth = {k: v[:frames] for k, v in read_ground_truth(truth_log).items()}
     cals = template.scene.calibration
     errors = np.concatenate(
         [

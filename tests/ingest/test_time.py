@@ -101,19 +101,28 @@ def test_zero_stamps_with_a_dropped_frame_do_not_shift_the_pairs(short: Short, t
     assert gap == 1
 
 
+SECONDS = {15: None, 60: 1.5}
+"""How much of the motion each rate renders: 15 Hz the whole of it (3.1 s, against the whole
+20 Hz sample), 60 Hz its first 1.5 s (the rest and most of the reach; half the render and
+reading of the whole), against the sample's first 1.5 s (``short``: the frames a native 20 Hz
+render of those seconds has, its template to 7e-15 px)."""
+
+
 @pytest.mark.parametrize("rate", [15, 60])  # fewer frames than the sample's 20 Hz, and more
 def test_frame_rates_of_real_cameras(
-    rate: int, native, short_task, sample_logs, original, store, tmp_path
+    rate: int, native, short, short_task, sample_logs, original, store, tmp_path
 ) -> None:
-    """The sample's motion rendered natively at ``rate`` Hz (``tpi-logs sample --rate``) and
-    rewritten as a ZED records it: the native log's template to 0.01 px (measured 7e-15), its
-    frame period measured and the pairing tolerance a fraction of it; the motion lasts as long
-    as at 20 Hz, and the template is as near the ground truth as the 20 Hz sample's (median px
-    within 0.03: measured 0.087 and 0.053 px at 15 and 60 Hz against 0.069, with fewer or
+    """The sample's motion rendered natively at ``rate`` Hz (``tpi-logs sample --rate``; for
+    ``SECONDS``) and rewritten as a ZED records it: the native log's template to 0.01 px
+    (measured 7e-15), its frame period measured and the pairing tolerance a fraction of it; the
+    motion lasts as long as at 20 Hz, and the template is as near the ground truth as the 20 Hz
+    sample's over the same seconds (median px within 0.03: measured 0.087 px at 15 Hz against
+    0.069 over 3.1 s, 0.067 at 60 Hz against 0.079 over 1.5 s (0.053 over 3.1 s), with fewer or
     more frames under the 0.15 s smoothing kernel). The task, a scene at rest, is the sample's
     resampled to ``rate`` Hz (``foreign.resampled``: its frames repeated or dropped on the new
     clock) and rewritten the same way: ``plan`` takes it."""
-    rendered = native(rate_hz=rate)
+    rendered = native(rate_hz=rate, seconds=SECONDS[rate])
+    at_20 = original if SECONDS[rate] is None else short.template  # the same seconds at 20 Hz
     expected = rendered.template
     reading = read_log(build(tmp_path / "zed.mcap", rendered.source, ZED))
     template, warnings = template_of(reading)
@@ -124,9 +133,9 @@ def test_frame_rates_of_real_cameras(
     np.testing.assert_array_equal(template.stamps, expected.stamps)
     assert deviation(template, expected) <= 0.01
     assert template.stamps[-1] - template.stamps[0] == pytest.approx(
-        original.stamps[-1] - original.stamps[0], abs=1e9 / min(rate, 20)
+        at_20.stamps[-1] - at_20.stamps[0], abs=1e9 / min(rate, 20)
     )
-    truth_20 = accuracy(original, sample_logs.log(1, 1))
+    truth_20 = accuracy(at_20, sample_logs.log(1, 1), frames=len(at_20.stamps))
     assert accuracy(expected, rendered.log).median_px <= truth_20.median_px + 0.03
     at_rate = Source(resampled(short_task, rate), short_task.store)
     assert run_plan(build(tmp_path / "task.mcap", at_rate, ZED), store).out_path.exists()
