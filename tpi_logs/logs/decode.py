@@ -39,9 +39,16 @@ ENCODINGS: dict[str, int] = {
     "yuyv": 2,
     "mono8": 1,
     "mono16": 1,
+    "8uc1": 1,
+    "8uc3": 3,
+    "8uc4": 4,
 }
 """Raw ``Image`` encodings ingest reads, with their bytes per pixel (16-bit ones are scaled to 8;
-the 4:2:2 ones hold two bytes a pixel, a chroma sample shared by each pair of pixels)."""
+the 4:2:2 ones hold two bytes a pixel, a chroma sample shared by each pair of pixels). OpenCV's
+type names (``8UC3``, ``8UC4``: what ``cv_bridge.cv2_to_imgmsg`` writes without an encoding) are
+OpenCV's channel order, BGR and BGRA, as cv_bridge and Foxglove read them; ``8UC1`` is grey."""
+
+_BGR_ORDER = frozenset({"bgr8", "bgra8", "bgr16", "8uc3", "8uc4"})
 
 MONO: frozenset[str] = frozenset({"mono8", "mono16", "8uc1", "16uc1"})
 """Grey encodings: fine for the scene, useless for colour markers."""
@@ -123,7 +130,8 @@ def image_rgb(
     """An ``Image`` or ``CompressedImage`` as RGB (H, W, 3) uint8; grey frames as grey RGB.
 
     ``Image``: the encodings of ``ENCODINGS`` (Bayer demosaiced by OpenCV, 4:2:2 YUV converted
-    by OpenCV, 16 bit scaled to 8, alpha dropped, ``is_bigendian`` honoured).
+    by OpenCV, 16 bit scaled to 8, alpha dropped, ``is_bigendian`` honoured, ``8UC3``/``8UC4``
+    in OpenCV's BGR order).
     ``CompressedImage``: jpeg or png under any image_transport format string (the bytes say
     which). Frames larger than ``max_size`` ``(width, height)`` are refused before they are
     decoded. Whether grey frames will do is the caller's question (``is_mono``,
@@ -168,7 +176,7 @@ def image_rgb(
         return cv2.cvtColor(np.ascontiguousarray(pixels[..., 0]), _BAYER[encoding])
     if channels == 1:
         return cv2.cvtColor(np.ascontiguousarray(pixels[..., 0]), cv2.COLOR_GRAY2RGB)
-    if encoding.startswith("bgr"):
+    if encoding in _BGR_ORDER:
         return np.ascontiguousarray(pixels[..., 2::-1])
     return np.ascontiguousarray(pixels[..., :3])
 
