@@ -73,9 +73,9 @@ class StampPairer(Generic[T]):
     def push(self, side: str, stamp: int, item: T) -> list[tuple[int, T, T]]:
         """Add one frame of ``side``; return the ``(left stamp, left, right)`` pairs now certain."""
         self._queues[side].append((stamp, item))
+        if len(self._first[side]) < PERIOD_FRAMES:
+            self._first[side].append(stamp)
         if self.tolerance is None:
-            if len(self._first[side]) < PERIOD_FRAMES:
-                self._first[side].append(stamp)
             self._measure(final=False)
             if self.tolerance is None:
                 return []
@@ -103,6 +103,17 @@ class StampPairer(Generic[T]):
                 right.popleft()
                 self.unpaired["right"] += 1
         return pairs
+
+    def offset(self) -> int | None:
+        """How much later (ns) the right camera's first frames come than the left frames nearest
+        them, the median; None before both cameras have a frame. A fixed offset beyond the
+        tolerance is two cameras that are not synchronised."""
+        left, right = self._first["left"], self._first["right"]
+        if not left or not right:
+            return None
+        lefts = np.asarray(left, dtype=np.int64)
+        nearest = [int(r - lefts[np.argmin(np.abs(lefts - r))]) for r in right]
+        return int(np.median(nearest))
 
     def finish(self, *, end: bool = True) -> list[tuple[int, T, T]]:
         """The last pairs; the frames still waiting at the end of the log count as unpaired.

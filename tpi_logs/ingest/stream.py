@@ -464,7 +464,8 @@ class _Pass:
             raise LogError(
                 self.path,
                 f"no stereo frame pairs within {tolerance / 1e6:g} ms "
-                f"({unpaired['left']} left and {unpaired['right']} right frames unpaired)",
+                f"({unpaired['left']} left and {unpaired['right']} right frames unpaired"
+                f"{_offset_hint(self.pairer)})",
             )
         if len(self.rectified) > 1:
             raise LogError(self.path, "tracker mixes raw and rectified marker pixels")
@@ -563,6 +564,21 @@ def _observe(
         return run.result(end=end)
     finally:
         run.close()
+
+
+def _offset_hint(pairer: StampPairer[Any]) -> str:
+    """What the cameras' offset says of a log where no frame paired: how far apart they are and
+    the ``--pair-tolerance-ms`` that pairs them (below half a frame period), if one does."""
+    offset = pairer.offset()
+    if not offset:
+        return ""
+    first, second = ("right", "left") if offset > 0 else ("left", "right")
+    ms = abs(offset) / 1e6
+    hint = f"; the {first} camera's frames come {ms:.0f} ms after the {second}'s"
+    need = int(np.ceil(ms)) + 1  # a millisecond to spare for the stamps' jitter
+    if pairer.period is None or need < pairer.period / 2e6:
+        return f"{hint}: cameras not synchronised? pass --pair-tolerance-ms {need}"
+    return f"{hint}, half a frame period: the cameras are not synchronised"
 
 
 def _at(message: Message) -> str:
