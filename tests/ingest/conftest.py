@@ -168,7 +168,9 @@ def native(sample_logs: SampleLogs) -> Callable[..., Native]:
                 if not path.exists():
                     partial = folder / f".partial-{os.getpid()}-{path.name}"
                     demo = make_demonstration(1, 1, rate_hz=rate_hz, lens=lens)
-                    if seconds is not None:  # as Demonstration.task cuts its frames
+                    if task and seconds is not None:  # the scene at rest for ``seconds``
+                        demo, task = demo.task(seconds), False
+                    elif seconds is not None:  # as Demonstration.task cuts its frames
                         n = round(seconds * rate_hz)
                         frames = {k: getattr(demo, k)[:n] for k in FRAME_FIELDS}
                         demo = replace(demo, **frames)

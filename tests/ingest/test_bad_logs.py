@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tests.commands import tpi
-from tests.ingest.conftest import rewrite
+from tests.ingest.conftest import Short, rewrite
 from tpi_logs.ingest.run import FAILED, INGESTED, ingest_paths
 from tpi_logs.logs.schemas import typestore
 
@@ -94,25 +94,26 @@ def _info_on_image_topics(topic: str, msgtype: str, msg: Any) -> list[tuple[str,
 )
 @pytest.mark.parametrize("fmt", ["mcap", "ros1"])
 def test_unusable_logs_name_the_problem(
-    transform: Any, reason: str, fmt: str, logs: dict[str, Path], tmp_path: Path
+    transform: Any, reason: str, fmt: str, short: Short, tmp_path: Path
 ) -> None:
-    log = rewrite(
-        logs["mcap"], tmp_path / f"bad.{'bag' if fmt == 'ros1' else 'mcap'}", fmt, transform
-    )
+    """The demonstration's first 30 frames (``short``) rewritten: the problems hold at any
+    length."""
+    log = rewrite(short.log, tmp_path / f"bad.{'bag' if fmt == 'ros1' else 'mcap'}", fmt, transform)
     assert reason in failure(log, tmp_path)
 
 
 @pytest.mark.slow
 def test_the_cli_reports_failures_in_one_line_and_goes_on(
-    logs: dict[str, Path], tmp_path: Path
+    logs: dict[str, Path], short: Short, tmp_path: Path
 ) -> None:
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(logs["mcap"].read_bytes()[:50_000])
-    result = tpi("ingest", "--store", tmp_path / "s.sqlite", cut, logs["exp5"])
+    good = short.log  # the demonstration's first 30 frames: any good log will do
+    result = tpi("ingest", "--store", tmp_path / "s.sqlite", cut, good)
     assert result.returncode == 1
     assert "Traceback" not in result.stdout + result.stderr
     assert "1 ingested, 1 failed" in result.stdout
     [line] = [ln for ln in result.stdout.splitlines() if ln.startswith("failed:")]
     assert str(cut) in line and "truncated" in line
-    outcomes = ingest_paths([logs["exp5"]], tmp_path / "s.sqlite")
+    outcomes = ingest_paths([good], tmp_path / "s.sqlite")
     assert outcomes[0].status != INGESTED  # the good file went in despite the bad one

@@ -45,6 +45,11 @@ TASK_LOGS = {
     "mcap without summary": lambda s, p: foreign.mcap_without_summary(TASK, p),
     "mcap ros2idl": lambda s, p: foreign.mcap_ros2idl(TASK, p),
     "mcap truncated": lambda s, p: _truncated(TASK, p),
+    # the task as a ROS 1 bag (rosbags' writer) copied into a ros1-profile MCAP, as the
+    # demonstration's row copies the committed bag
+    "mcap ros1": lambda s, p: foreign.mcap_ros1(
+        foreign.write_log(p.with_suffix(".bag"), s.records, "ros1", s.store), p
+    ),
     "header stamps zero, a dropped frame": lambda s, p: foreign.write_log(
         p, foreign.dropped(foreign.header_stamps(s, "zero"), "right", 5), "mcap", s.store
     ),  # of the short task's 10 frames

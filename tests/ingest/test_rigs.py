@@ -171,7 +171,8 @@ def test_a_fisheye_rig_gives_its_native_template(native, original, store, tmp_pa
     assert deviation(template, expected) <= 0.01
     sample = accuracy(original, SAMPLES / "exp1_subj01.mcap")
     assert accuracy(expected, fisheye.log).median_px <= sample.median_px + 0.01
-    task = build(tmp_path / "task.mcap", native(lens="equidistant", task=True).source, STEREO)
+    rest = native(lens="equidistant", task=True, seconds=0.5)  # 10 frames, as short_task
+    task = build(tmp_path / "task.mcap", rest.source, STEREO)
     done = run_plan(task, store, out_path=tmp_path / "p.mcap")
     assert np.isfinite(done.plan.path_3d[:, -1]).all()
 

@@ -30,9 +30,9 @@ LEFT_IMAGES = "/stereo/left/image_raw/compressed"
 
 
 @pytest.fixture(scope="module")
-def original():
-    template, _ = template_of(read_log(SAMPLES / "exp1_subj01.mcap"))
-    return template
+def original(sample_logs):
+    """The template of the committed exp1_subj01.mcap (the session's: read once per worker)."""
+    return sample_logs.template(1, 1)
 
 
 def same_template(path: Path, original) -> None:
