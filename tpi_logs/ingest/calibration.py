@@ -1,6 +1,6 @@
 """Stereo calibration from files, and the check that a calibration is a rectified stereo pair.
 
-Two file formats, chosen by content:
+Three file formats, chosen by content:
 
 - ROS ``camera_calibration`` YAML (what ``cameracalibrator.py`` and ``camera_info_manager``
   write), one file per camera, left then right (a ``camera_name`` with a ``left``/``right`` word
@@ -12,6 +12,11 @@ Two file formats, chosen by content:
   ``cv2.stereoRectify`` (radtan) or ``cv2.fisheye.stereoRectify`` (equidistant), with zero
   disparity at infinity. ``rostopic`` entries name the image topics when no ``--left/--right``
   is given.
+- OpenCV ``cv2.FileStorage`` YAML of ``cv2.stereoCalibrate``'s results (``!!opencv-matrix``):
+  ``K1 D1 K2 D2`` (or the ``stereo_calib`` sample's ``M1 D1 M2 D2``), ``R T`` (camera-1 points
+  into camera 2, as Kalibr's ``T_cn_cnm1``), ``image_width``/``image_height``; in one file or
+  two (the sample's intrinsics.yml and extrinsics.yml). Rectified as a camchain (OpenCV's
+  pinhole model).
 
 A rectified pair has ``R``, ``P`` per camera with the right ``P[0, 3] = -fx * baseline``,
 ``baseline > 0`` in metres when the right camera is to the right of the left one.
@@ -85,8 +90,13 @@ def _load_yaml(path: Path) -> Any:
         text = text.split("\n", 1)[1] if "\n" in text else ""
     from ruamel.yaml import YAML, YAMLError  # lazily: only a calibration file needs it
 
+    yaml = YAML(typ="safe", pure=True)
+    for kind in ("opencv-matrix", "opencv-nd-matrix"):  # OpenCV's: rows/cols or sizes, dt, data
+        yaml.constructor.add_constructor(
+            f"tag:yaml.org,2002:{kind}", lambda c, node: c.construct_mapping(node, deep=True)
+        )
     try:
-        data = YAML(typ="safe", pure=True).load(text)
+        data = yaml.load(text)
     except YAMLError as exc:
         first = str(exc).splitlines()[0]
         raise CalibrationFileError(path, f"not YAML ({first})") from None
@@ -215,34 +225,97 @@ def _kalibr(path: Path, data: dict[str, Any]) -> CalibrationFiles:
         raise CalibrationFileError(path, "cam1 has no T_cn_cnm1 (the transform from cam0)")
     T = _matrix(path, data["cam1"], "T_cn_cnm1", (4, 4))
     R, t = np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3].reshape(3, 1))
-    if abs(np.linalg.det(R) - 1) > 1e-3:
-        raise CalibrationFileError(path, "T_cn_cnm1 does not hold a rotation")
-    if not np.any(t):
-        raise CalibrationFileError(path, "zero baseline: T_cn_cnm1 has no translation")
-    names = ("cam0", "cam1")
-    R1, R2, P1, P2 = _rectify(m1, K1, D1, K2, D2, size1, R, t)
-    if P2[0, 3] > 0:  # cam1 is the left camera (Kalibr numbers cameras, it has no sides)
-        names, (K1, D1, K2, D2) = ("cam1", "cam0"), (K2, D2, K1, D1)
-        R, t = np.ascontiguousarray(R.T), np.ascontiguousarray(-R.T @ t)
-        R1, R2, P1, P2 = _rectify(m1, K1, D1, K2, D2, size1, R, t)
-    width, height = size1
-    left = Calibration(width, height, K1, D1, R1, P1, m1, names[0])
-    right = Calibration(width, height, K2, D2, R2, P2, m2, names[1])
+    stereo, names = _rectified_pair(
+        path, (K1, D1, K2, D2), m1, size1, R, t, ("cam0", "cam1"), "T_cn_cnm1"
+    )
     topics = {
         side: str(data[name]["rostopic"])
         for side, name in zip(CAMERAS, names, strict=True)
         if "rostopic" in data[name]
     }
-    return CalibrationFiles(StereoCalibration(left, right), topics, (str(path),))
+    return CalibrationFiles(stereo, topics, (str(path),))
+
+
+def _rectified_pair(
+    path: Path,
+    cameras: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    model: str,
+    size: tuple[int, int],
+    R: np.ndarray,
+    t: np.ndarray,
+    names: tuple[str, str],
+    transform: str,
+) -> tuple[StereoCalibration, tuple[str, str]]:
+    """The rectified pair of two cameras ``(K1, D1, K2, D2)`` and ``R, t`` (camera-1 points into
+    camera 2), with the camera names in left, right order: the second camera is the left one
+    when ``t`` puts it to the first's left (the files number cameras, they have no sides)."""
+    if abs(np.linalg.det(R) - 1) > 1e-3:
+        raise CalibrationFileError(path, f"{transform} does not hold a rotation")
+    if not np.any(t):
+        raise CalibrationFileError(path, f"zero baseline: {transform} has no translation")
+    K1, D1, K2, D2 = cameras
+    R1, R2, P1, P2 = _rectify(model, K1, D1, K2, D2, size, R, t)
+    if P2[0, 3] > 0:  # the second camera is the left one
+        names, (K1, D1, K2, D2) = (names[1], names[0]), (K2, D2, K1, D1)
+        R, t = np.ascontiguousarray(R.T), np.ascontiguousarray(-R.T @ t)
+        R1, R2, P1, P2 = _rectify(model, K1, D1, K2, D2, size, R, t)
+    width, height = size
+    left = Calibration(width, height, K1, D1, R1, P1, model, names[0])
+    right = Calibration(width, height, K2, D2, R2, P2, model, names[1])
+    return StereoCalibration(left, right), names
+
+
+_OPENCV_KEYS = (("K1", "M1"), ("D1",), ("K2", "M2"), ("D2",), ("R",), ("T",))
+"""The matrices of an OpenCV stereo calibration, each under its names (``cv2.stereoCalibrate``'s
+arguments, the ``stereo_calib`` sample's)."""
+
+
+def _is_opencv(data: dict[str, Any]) -> bool:
+    return any(name in data for names in _OPENCV_KEYS for name in names)
+
+
+def _opencv(paths: Sequence[Path], data: dict[str, Any]) -> CalibrationFiles:
+    """An OpenCV stereo calibration (module doc) from the merged keys of its files."""
+    path = paths[0]
+    found = {}
+    for names in _OPENCV_KEYS:
+        name = next((n for n in names if n in data), None)
+        if name is None:
+            raise CalibrationFileError(
+                path, f"an OpenCV stereo calibration without {' or '.join(names)}"
+            )
+        found[names[0]] = name
+    if "image_width" not in data or "image_height" not in data:
+        raise CalibrationFileError(
+            path,
+            "an OpenCV stereo calibration without the image size: add image_width and "
+            "image_height (pixels) to it",
+        )
+    K1, K2, R = (_matrix(path, data, found[k], (3, 3)) for k in ("K1", "K2", "R"))
+    t = _matrix(path, data, found["T"], (3, 1))
+    D1, D2 = (
+        _coefficients(path, "plumb_bob", _matrix(path, data, found[k], (1, -1))[0])
+        for k in ("D1", "D2")
+    )
+    size = (int(data["image_width"]), int(data["image_height"]))
+    if min(size) <= 0 or K1[0, 0] <= 0 or K2[0, 0] <= 0:
+        raise CalibrationFileError(path, "image size or focal length is zero")
+    stereo, _ = _rectified_pair(
+        path, (K1, D1, K2, D2), "plumb_bob", size, R, t, ("camera 1", "camera 2"), "R, T"
+    )
+    return CalibrationFiles(stereo, {}, tuple(map(str, paths)))
 
 
 def load_calibration(paths: Sequence[Path | str]) -> CalibrationFiles:
-    """The stereo calibration in ``paths``: one Kalibr camchain, or two ROS YAML files."""
+    """The stereo calibration in ``paths``: one Kalibr camchain, an OpenCV stereo calibration
+    (one file or two), or two ROS YAML files."""
     paths = [Path(p) for p in paths]
     if len(paths) == 1:
         data = _load_yaml(paths[0])
         if "cam0" in data and "cam1" in data:
             files = _kalibr(paths[0], data)
+        elif _is_opencv(data):
+            files = _opencv(paths, data)
         elif "camera_matrix" in data:
             raise CalibrationFileError(
                 paths[0], "one ROS camera calibration: pass both cameras' files (left, then right)"
@@ -250,9 +323,11 @@ def load_calibration(paths: Sequence[Path | str]) -> CalibrationFiles:
         else:
             raise CalibrationFileError(paths[0], "neither a Kalibr camchain nor a ROS calibration")
     elif len(paths) == 2:
+        both = [_load_yaml(path) for path in paths]
+        if all(_is_opencv(data) for data in both):  # the sample's intrinsics.yml, extrinsics.yml
+            return _checked(_opencv(paths, {**both[0], **both[1]}))
         cams = []
-        for path in paths:
-            data = _load_yaml(path)
+        for path, data in zip(paths, both, strict=True):
             if "camera_matrix" not in data:
                 raise CalibrationFileError(
                     path, "not a ROS camera_calibration YAML (no camera_matrix)"
@@ -265,7 +340,12 @@ def load_calibration(paths: Sequence[Path | str]) -> CalibrationFiles:
         files = CalibrationFiles(StereoCalibration(*cams), {}, tuple(map(str, paths)))
     else:
         raise TpiError(
-            f"--calibration takes one Kalibr camchain or two ROS YAML files, got {len(paths)}"
+            f"--calibration takes one Kalibr camchain or OpenCV stereo file, or two ROS YAML "
+            f"files, got {len(paths)}"
         )
+    return _checked(files)
+
+
+def _checked(files: CalibrationFiles) -> CalibrationFiles:
     check_baseline(", ".join(files.sources), files.stereo)
     return files
