@@ -1,7 +1,8 @@
 """Pixels of the synthetic world: a ray-cast static scene per camera plus the arm drawn per frame.
 
 The static scene (table, strip, waypoint patch, textured target, support box, background poster)
-is ray-cast through the lens model once per log, so distortion is exact; the arm's links and the
+is ray-cast through the lens model once per log (the wall poster and the table, the same in every
+scene, once per camera and lens in a process), so distortion is exact; the arm's links and the
 markers are drawn on top in depth order, markers as anti-aliased discs centred exactly on their
 ground-truth projections. Sensor noise is seeded per (seed, experiment, subject, frame, camera).
 """
@@ -125,11 +126,13 @@ def _in_patch(p: np.ndarray, patch: world.Patch) -> np.ndarray:
     return (np.abs(lx) <= patch.size[0] / 2) & (np.abs(ly) <= patch.size[1] / 2)
 
 
-def render_static(demo: Demonstration, camera: str) -> StaticView:
-    """Ray-cast the static scene of ``demo`` as seen by ``camera``."""
+@lru_cache(maxsize=4)
+def _backdrop(camera: str, lens: str) -> tuple[np.ndarray, ...]:
+    """What every scene shows through ``camera`` and ``lens`` (read-only, cast once): the wall
+    poster and the table, as image (H, W, 3) float32, labels and depth (H, W), and the
+    table-plane hit point (H, W, 3) of each pixel with the mask (H, W) of those on the table."""
     tex = _textures()
-    o, d = _rays(camera, demo.calibration.camera(camera).distortion_model)
-    scene = demo.scene
+    o, d = _rays(camera, lens)
     h, w = d.shape[:2]
     rgb = np.zeros((h, w, 3), np.float32)
     labels = np.full((h, w), Label.WALL, np.uint8)
@@ -152,6 +155,23 @@ def render_static(demo: Demonstration, camera: str) -> StaticView:
     rgb[on] = table[on]
     labels[on] = Label.TABLE
     depth[on] = t_tab[on]
+    v, u = np.mgrid[0:h, 0:w]
+    vignette = 1.0 - 0.25 * (((u - w / 2) / w) ** 2 + ((v - h / 2) / h) ** 2) * 2
+    out = (rgb, labels, depth, p, on, vignette[..., None].astype(np.float32))
+    for array in out:
+        array.flags.writeable = False
+    return out
+
+
+def render_static(demo: Demonstration, camera: str) -> StaticView:
+    """Ray-cast the static scene of ``demo`` as seen by ``camera``: the objects of its scene in
+    front of the backdrop (``_backdrop``) that every scene shares."""
+    lens = demo.calibration.camera(camera).distortion_model
+    o, d = _rays(camera, lens)
+    backdrop, wall_or_table, backdrop_depth, p, on, vignette = _backdrop(camera, lens)
+    tex = _textures()
+    scene = demo.scene
+    rgb, labels, depth = backdrop.copy(), wall_or_table.copy(), backdrop_depth.copy()
     for patch, label in ((scene.strip, Label.STRIP), (scene.patch, Label.PATCH)):
         if patch is None:
             continue
@@ -179,9 +199,7 @@ def render_static(demo: Demonstration, camera: str) -> StaticView:
         labels[hit] = label
         depth[hit] = t[hit]
 
-    v, u = np.mgrid[0:h, 0:w]
-    vignette = 1.0 - 0.25 * (((u - w / 2) / w) ** 2 + ((v - h / 2) / h) ** 2) * 2
-    rgb *= vignette[..., None].astype(np.float32)
+    rgb *= vignette
     return StaticView(np.clip(rgb + 0.5, 0, 255).astype(np.uint8), labels, depth)
 
 
