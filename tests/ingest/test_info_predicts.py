@@ -70,7 +70,8 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
     ),  # after the 20 pairs info reads
     "header stamps constant": _records(lambda s: foreign.header_stamps(s, "constant")),
     "header stamps backwards": _records(lambda s: foreign.header_stamps(s, "backwards")),
-    "right on a clock of its own": _records(lambda s: foreign.own_clock(s, "right")),
+    # 1 s ahead: a third of the short demonstration's frames still pair by header stamp
+    "right on a clock of its own": _records(lambda s: foreign.own_clock(s, "right", 10**9)),
     "60 Hz": _records(lambda s: foreign.resampled(s, 60)),
     "15 Hz": _records(lambda s: foreign.resampled(s, 15)),
     "mcap without summary": lambda s, p: foreign.mcap_without_summary(DEMO, p),
@@ -81,20 +82,14 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
 }
 
 
-FULL_LENGTH = {"right on a clock of its own"}
-"""Rows rewritten from the whole demonstration: the right camera's clock is 2 s ahead, less than
-the 3.1 s demonstration lasts (some frames still pair by header stamp), more than the short one.
-The others are rewritten from its first 30 frames (``short``): the verdict holds at any length
-above the 20 pairs ``info`` reads, and the rows of the MCAP variants copy committed files."""
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("row", list(CORPUS))
-def test_info_verdict_is_what_ingest_does(
-    row: str, demo: Source, short: Short, tmp_path: Path
-) -> None:
+def test_info_verdict_is_what_ingest_does(row: str, short: Short, tmp_path: Path) -> None:
+    """Each row rewritten from the demonstration's first 30 frames (``short``): the verdict holds
+    at any length above the 20 pairs ``info`` reads; the MCAP variants' rows copy committed
+    files."""
     name = log_name(row)
-    path = CORPUS[row](demo if row in FULL_LENGTH else short.source, tmp_path / name)
+    path = CORPUS[row](short.source, tmp_path / name)
     try:
         info = describe(path)  # predicts, unless discovery already failed
         problem, prediction = info.problem, info.prediction

@@ -1,10 +1,11 @@
 """Time as real rigs record it: a lagging right camera, broken header stamps, 15-60 Hz cameras.
 
 Each log is a sample-world log rewritten by ``tests/foreign.py`` (mcap's writer, rosbags'
-messages): the sample demonstration's first 30 frames (``short``) unless a row needs the whole
-of it. Ingest must give the template of the log it was rewritten from to 0.01 px (a 15 or
-60 Hz camera: the sample world renders the motion natively at that rate first), and ``plan``
-must take the task log rewritten the same way (the task scene's first 10 frames, ``short_task``).
+messages): the sample demonstration's first 30 frames (``short``), or a native render for
+another frame rate. Ingest must give the template of the log it was rewritten from to 0.01 px
+(a 15 or 60 Hz camera: the sample world renders the motion natively at that rate first), and
+``plan`` must take the task log rewritten the same way (the task scene's first 10 frames,
+``short_task``).
 """
 
 from __future__ import annotations
@@ -39,22 +40,18 @@ ROWS = {
     "header stamps zero": lambda s: header_stamps(s, "zero"),
     "header stamps constant": lambda s: header_stamps(s, "constant"),
     "header stamps going backwards": lambda s: header_stamps(s, "backwards"),
-    "header stamps of the right on a clock of its own": lambda s: own_clock(s, "right"),
+    # 1 s ahead: less than the short demonstration's 1.5 s, so a third of its frames still pair
+    # by header stamp (as 2 s of the whole 3.1 s), none of the task's 0.5 s
+    "header stamps of the right on a clock of its own": lambda s: own_clock(s, "right", 10**9),
     "header stamps of the right since boot": lambda s: own_clock(s, "right", -1_699 * 10**15),
 }
 
 
-FULL_LENGTH = {"header stamps of the right on a clock of its own"}
-"""Rows rewritten from the whole demonstration: 2 s ahead is less than its 3.1 s (some frames
-still pair by header stamp), more than the short one's 1.5 s. The others hold at any length
-("going backwards" steps back after 20 frames of each side, 10 before the short one ends)."""
-
-
 @pytest.mark.parametrize("row", list(ROWS))
-def test_same_template_as_the_sample(
-    row: str, demo: Source, original, short: Short, tmp_path: Path
-) -> None:
-    source, original = (demo, original) if row in FULL_LENGTH else (short.source, short.template)
+def test_same_template_as_the_sample(row: str, short: Short, tmp_path: Path) -> None:
+    """Every row holds at any length ("going backwards" steps back after 20 frames of each
+    side, 10 before the short demonstration ends)."""
+    source, original = short.source, short.template
     path = write_log(tmp_path / "log.mcap", ROWS[row](source), "mcap", source.store)
     reading = read_log(path)
     template, warnings = template_of(reading)
