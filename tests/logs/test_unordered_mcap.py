@@ -15,11 +15,12 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
-from mcap.writer import CompressionType, IndexType
+from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
 from tests.commands import tpi
 from tests.foreign import SAMPLES
+from tests.mcap_copies import STREAMING, ChannelCopies
 from tpi_logs.logs.read import LogReader
 
 SAMPLE = SAMPLES / "exp1_subj01.mcap"
@@ -41,29 +42,16 @@ def unordered(src: Path, dst: Path) -> Path:
         rows = list(make_reader(f).iter_messages(log_time_order=True))
     jitter = random.Random(0)
     rows.sort(key=lambda row: row[2].log_time + jitter.randrange(JITTER_NS))
-    options = {  # a streaming writer's: no index, no summary
-        "index_types": IndexType.NONE,
-        "repeat_channels": False,
-        "repeat_schemas": False,
-        "use_statistics": False,
-        "use_summary_offsets": False,
-    }
     with dst.open("wb") as out:
-        writer = McapWriter(out, compression=CompressionType.ZSTD, **options)
+        writer = McapWriter(out, compression=CompressionType.ZSTD, **STREAMING)
         writer.start(profile="ros2", library="tests (mcap writer, several threads)")
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
+        copies = ChannelCopies(writer)
         for schema, channel, message in rows:
-            if channel.id not in channels:
-                if schema.id not in schemas:
-                    schemas[schema.id] = writer.register_schema(
-                        schema.name, schema.encoding, schema.data
-                    )
-                channels[channel.id] = writer.register_channel(
-                    channel.topic, channel.message_encoding, schemas[schema.id]
-                )
             writer.add_message(
-                channels[channel.id], message.log_time, message.data, message.publish_time
+                copies.channel(schema, channel),
+                message.log_time,
+                message.data,
+                message.publish_time,
             )
         writer.finish()
     return dst

@@ -13,24 +13,17 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
-from mcap.writer import IndexType
 from mcap.writer import Writer as McapWriter
 
 from tests.commands import tpi
 from tests.foreign import SAMPLES
+from tests.mcap_copies import STREAMING, ChannelCopies
 
 TASK = SAMPLES / "task_exp5_subj02.mcap"
 ATTACHED = [  # (name, media type, bytes, create time, log time)
     ("camchain.yaml", "application/yaml", b"cam0:\n  camera_model: pinhole\n", 1, 1_700_000_000),
     ("notes.txt", "text/plain", "Versuch 3, Tisch für Zwei\n".encode(), 0, 1_700_000_500),
 ]
-STREAMING = {
-    "index_types": IndexType.NONE,
-    "repeat_channels": False,
-    "repeat_schemas": False,
-    "use_statistics": False,
-    "use_summary_offsets": False,
-}
 
 
 def with_attachments(dst: Path, *, summary: bool) -> Path:
@@ -39,19 +32,13 @@ def with_attachments(dst: Path, *, summary: bool) -> Path:
         reader = make_reader(src)
         writer = McapWriter(out, **({} if summary else STREAMING))
         writer.start(profile="ros2", library="tests (mcap writer)")
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
+        copies = ChannelCopies(writer)
         for schema, channel, message in reader.iter_messages(log_time_order=False):
-            if channel.id not in channels:
-                if schema.id not in schemas:
-                    schemas[schema.id] = writer.register_schema(
-                        schema.name, schema.encoding, schema.data
-                    )
-                channels[channel.id] = writer.register_channel(
-                    channel.topic, channel.message_encoding, schemas[schema.id]
-                )
             writer.add_message(
-                channels[channel.id], message.log_time, message.data, message.publish_time
+                copies.channel(schema, channel),
+                message.log_time,
+                message.data,
+                message.publish_time,
             )
         for name, media_type, data, created, logged in ATTACHED:
             writer.add_attachment(created, logged, name, media_type, data)

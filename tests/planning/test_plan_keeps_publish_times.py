@@ -17,6 +17,7 @@ from mcap.writer import Writer as McapWriter
 
 from tests.commands import tpi
 from tests.foreign import SAMPLES
+from tests.mcap_copies import ChannelCopies
 
 TASK = SAMPLES / "task_exp5_subj02.mcap"
 LATENCY_NS = 3_000_000
@@ -26,21 +27,12 @@ def sent_early(dst: Path) -> Path:
     with TASK.open("rb") as src, dst.open("wb") as out:
         writer = McapWriter(out)
         writer.start(profile="ros2", library="tests (mcap writer)")
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
+        copies = ChannelCopies(writer)
         sequence: dict[int, int] = {}
         for schema, channel, message in make_reader(src).iter_messages(log_time_order=True):
-            if channel.id not in channels:
-                if schema.id not in schemas:
-                    schemas[schema.id] = writer.register_schema(
-                        schema.name, schema.encoding, schema.data
-                    )
-                channels[channel.id] = writer.register_channel(
-                    channel.topic, channel.message_encoding, schemas[schema.id]
-                )
             sequence[channel.id] = sequence.get(channel.id, 0) + 2  # every other one recorded
             writer.add_message(
-                channels[channel.id],
+                copies.channel(schema, channel),
                 message.log_time,
                 message.data,
                 message.log_time - LATENCY_NS,

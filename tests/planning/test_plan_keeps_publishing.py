@@ -32,6 +32,7 @@ from rosbags.rosbag2 import Writer as Bag2Writer
 
 from tests.commands import tpi
 from tests.foreign import SAMPLES, Source, as_ros1, ros1_typestore, sample_records
+from tests.mcap_copies import ChannelCopies
 
 TASK = SAMPLES / "task_exp5_subj02.mcap"
 NEVER = QosTime(0, 0)
@@ -89,20 +90,14 @@ def mcap_task(path: Path) -> Path:
     with TASK.open("rb") as src, path.open("wb") as out:
         writer = McapWriter(out)
         writer.start(profile="ros2", library="tests (mcap writer)")
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
+        copies = ChannelCopies(writer)
         for schema, channel, message in make_reader(src).iter_messages(log_time_order=False):
-            if channel.id not in channels:
-                if schema.id not in schemas:
-                    schemas[schema.id] = writer.register_schema(
-                        schema.name, schema.encoding, schema.data
-                    )
-                metadata = {"durability": "transient_local"} if latched(channel.topic) else {}
-                channels[channel.id] = writer.register_channel(
-                    channel.topic, channel.message_encoding, schemas[schema.id], metadata
-                )
+            metadata = {"durability": "transient_local"} if latched(channel.topic) else {}
             writer.add_message(
-                channels[channel.id], message.log_time, message.data, message.publish_time
+                copies.channel(schema, channel, metadata),
+                message.log_time,
+                message.data,
+                message.publish_time,
             )
         writer.finish()
     return path

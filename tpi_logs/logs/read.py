@@ -14,7 +14,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any, TypeVar
 
 from mcap.reader import SeekingReader
 from mcap.records import Attachment as McapAttachment
@@ -35,6 +35,8 @@ from tpi_logs.logs.schemas import msgdef, parse_definition, ros1_msgdef, ros1_ty
 if TYPE_CHECKING:  # imported where a bag is opened: an MCAP reader needs neither
     from rosbags.rosbag1 import Reader as Bag1Reader
     from rosbags.rosbag2 import Reader as Bag2Reader
+
+T = TypeVar("T")
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 BAG1_MAGIC = b"#ROSBAG V2.0\n"
@@ -469,25 +471,32 @@ class LogReader(Closing):
                 )
 
     def _stream(self, wanted: list[str]) -> Iterator[Message]:
+        yield from self._in_words(self._read(wanted))
+
+    def _in_words(self, items: Iterator[T]) -> Iterator[T]:
+        """``items`` as they come; what a reader library raises on the way is a ``LogError``."""
         try:
-            if self._mcap is not None and self._sequential:
-                yield from self._stream_sequential(set(wanted))
-            elif self._mcap is not None:
-                for _, channel, record in self._mcap.iter_messages(topics=wanted):
-                    yield self._mcap_message(channel.topic, record)
-            elif self._bag is not None:
-                connections = [c for t in wanted for c in self._connections[t]]
-                for conn, stamp, raw in self._bag.messages(connections=connections):
-                    schema = self._schemas[conn.topic]
-                    yield Message(conn.topic, schema.msgtype, stamp, bytes(raw), schema)
-            else:
-                raise LogError(self.path, "LogReader used outside its `with` block")
+            yield from items
         except LogError:
             raise
         except CRCValidationError as exc:
             raise LogError(self.path, _crc_problem(exc)) from None
         except Exception as exc:
             raise LogError(self.path, _damaged(self.format, exc)) from None
+
+    def _read(self, wanted: list[str]) -> Iterator[Message]:
+        if self._mcap is not None and self._sequential:
+            yield from self._stream_sequential(set(wanted))
+        elif self._mcap is not None:
+            for _, channel, record in self._mcap.iter_messages(topics=wanted):
+                yield self._mcap_message(channel.topic, record)
+        elif self._bag is not None:
+            connections = [c for t in wanted for c in self._connections[t]]
+            for conn, stamp, raw in self._bag.messages(connections=connections):
+                schema = self._schemas[conn.topic]
+                yield Message(conn.topic, schema.msgtype, stamp, bytes(raw), schema)
+        else:
+            raise LogError(self.path, "LogReader used outside its `with` block")
 
     def _stream_sequential(self, wanted: set[str]) -> Iterator[Message]:
         """Messages of a summary-less MCAP in log-time order (ties in file order).
@@ -539,14 +548,7 @@ class LogReader(Closing):
         """
         if self._file is None or self.format is not LogFormat.MCAP:
             return
-        try:
-            yield from self._mcap_attachments()
-        except LogError:
-            raise
-        except CRCValidationError as exc:
-            raise LogError(self.path, _crc_problem(exc)) from None
-        except Exception as exc:
-            raise LogError(self.path, _damaged(self.format, exc)) from None
+        yield from self._in_words(self._mcap_attachments())
 
     def _mcap_attachments(self) -> Iterator[Attachment]:
         assert self._file is not None

@@ -126,7 +126,27 @@ def _rihs01(schema: Schema) -> str:
     return store.hash_rihs01(schema.msgtype)
 
 
-class _Bag2Backend:
+class _BagBackend:
+    """What rosbags' two bag writers share: one time per message, closing."""
+
+    _bag: Any
+
+    def write(
+        self,
+        channel: Any,
+        stamp_ns: int,
+        data: bytes | memoryview,
+        publish_ns: int | None = None,
+        sequence: int = 0,
+    ) -> None:
+        """A bag keeps one time per message, the log time (``publish_ns``, ``sequence``: none)."""
+        self._bag.write(channel, stamp_ns, data)
+
+    def close(self) -> None:
+        self._bag.close()
+
+
+class _Bag2Backend(_BagBackend):
     """A ROS 2 bag directory (rosbag2 version 9) with sqlite3 or mcap storage."""
 
     def __init__(self, path: Path, storage: str, compression: str) -> None:
@@ -153,26 +173,12 @@ class _Bag2Backend:
             offered_qos_profiles=list(publishing.qos),
         )
 
-    def write(
-        self,
-        channel: Any,
-        stamp_ns: int,
-        data: bytes | memoryview,
-        publish_ns: int | None = None,
-        sequence: int = 0,
-    ) -> None:
-        """A bag keeps one time per message, the log time (``publish_ns``, ``sequence``: none)."""
-        self._bag.write(channel, stamp_ns, data)
-
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
         for key, value in data.items():
             self._bag.set_custom_data(f"{name}.{key}", value)
 
-    def close(self) -> None:
-        self._bag.close()
 
-
-class _Bag1Backend:
+class _Bag1Backend(_BagBackend):
     """A ROS 1 bag (format 2.0) carrying ROS 1 definitions and md5sums."""
 
     def __init__(self, path: Path, compression: str) -> None:
@@ -193,22 +199,8 @@ class _Bag1Backend:
             latching=publishing.latching,
         )
 
-    def write(
-        self,
-        channel: Any,
-        stamp_ns: int,
-        data: bytes | memoryview,
-        publish_ns: int | None = None,
-        sequence: int = 0,
-    ) -> None:
-        """A bag keeps one time per message, the log time (``publish_ns``, ``sequence``: none)."""
-        self._bag.write(channel, stamp_ns, data)
-
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
         """ROS 1 bags have no metadata records: the labels travel on /tpi/demo_info only."""
-
-    def close(self) -> None:
-        self._bag.close()
 
 
 def _open_backend(path: Path, fmt: LogFormat, compression: str) -> _Backend:
