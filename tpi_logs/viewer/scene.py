@@ -419,7 +419,8 @@ def log_scene_log(
     own ``ground_truth`` entity), plan topics become plan entities and metrics. With ``detect``
     the markers are found in the images of each camera that has no tracker topic
     (``vision.markers``), and both cameras' markers are triangulated into ``world/markers``.
-    Topics in ``skip`` are left out (e.g. overlays the caller draws itself), and so are image
+    Topics in ``skip`` are left out (e.g. overlays the caller draws itself; image topics there,
+    the other cameras of a record-all log, are named in the summary), and so are image
     annotations naming neither camera (``/tpi/plan/side_by_side/annotations``, drawn on a
     side-by-side frame the viewer shows as its two cameras with their own overlays); ``names`` maps
     topics to camera names (the log selection's pair), else names say; ``tolerance_ns`` is
@@ -433,6 +434,9 @@ def log_scene_log(
         shown = []
         for topic, info in reader.topics.items():
             if topic in skip:
+                if info.msgtype in IMAGE_TYPES:  # another camera of a record-all log
+                    why = "an image topic beside the stereo pair; --left/--right choose"
+                    summary.skipped[topic] = why
                 continue
             if HANDLERS.get(info.msgtype) == "annotations" and side_of(topic) is None:
                 summary.skipped[topic] = "image annotations of no left or right camera's image"
