@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from tests.commands import tpi
+from tests.foreign import SAMPLES
 
 
 def _help(*command: str) -> str:
@@ -21,13 +22,11 @@ def _help(*command: str) -> str:
     return " ".join(ran.stdout.split())  # one line, whatever the wrapping
 
 
-def test_radius_with_world_space_is_refused_in_one_line(
-    samples: dict[str, Path], store: Path, tmp_path: Path
-) -> None:
+def test_radius_with_world_space_is_refused_in_one_line(tmp_path: Path) -> None:
     out = tmp_path / "plan.mcap"
     ran = tpi(
-        "plan", "--task", samples["exp5_subj02"], "--store", store, "--space", "world",
-        "--radius", "5", "--out", out,
+        "plan", "--task", SAMPLES / "task_exp5_subj02.mcap", "--store", tmp_path / "s.sqlite",
+        "--space", "world", "--radius", "5", "--out", out,
     )  # fmt: skip
     assert ran.returncode != 0
     lines = ran.stderr.splitlines()
