@@ -10,6 +10,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, replace
+from itertools import product
 from pathlib import Path
 
 from tpi_logs.atomic import atomic_path, check_output
@@ -210,7 +211,9 @@ class _Figures:
         return told
 
     def start(self, plans: Path | None) -> None:
-        """Submit Fig. 3 of ``plans`` and the heatmaps of the rows' summary so far."""
+        """Submit Fig. 3 of ``plans`` and the heatmaps of the rows' summary so far. Drawn in
+        this process (no pool), the figures stop at the first that fails: the run fails with
+        it at ``files()``, so the others would be drawn for nothing."""
         if self.thread is not None:
             self.thread.join()
         if not self.plots:
@@ -232,20 +235,15 @@ class _Figures:
                                 self.out_dir / "fig3_paths.png", image_size=size)
             )  # fmt: skip
         reuse = self.executor is not None  # the pool's workers keep one heatmap figure each
-        self.pending = [
-            executor.submit(
-                figures_of.heatmap,
-                summary,
-                self.out_dir,
-                m,
-                space=space,
-                basis=basis,
-                reuse=reuse,
-            )
-            for space in ("left", "3d")
-            for basis in BASES
-            for m in METRICS
-        ] + figure3
+        heatmaps: list[Future[Path]] = []
+        for space, basis, m in product(("left", "3d"), BASES, METRICS):
+            if any(f.done() and f.exception() for f in figure3 + heatmaps[-1:]):
+                break  # one drawn here failed (a full disk): files() raises it
+            heatmaps.append(
+                executor.submit(figures_of.heatmap, summary, self.out_dir, m, space=space,
+                                basis=basis, reuse=reuse)
+            )  # fmt: skip
+        self.pending = heatmaps + figure3
 
     def files(self) -> list[Path]:
         """The figures' files, once drawn (the heatmaps, then Fig. 3)."""
