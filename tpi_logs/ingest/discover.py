@@ -10,8 +10,11 @@ several pairs (``ros2 bag record -a``), the preference is, in order:
 
 1. calibrated (each side has a CameraInfo in its namespace, or a calibration file is given);
 2. colour over grey (grey: a mono encoding in the first message, else a gray/grey/mono name);
-3. rectified (``rect`` in the name) over raw;
-4. ``Image`` (lossless) over ``CompressedImage``.
+3. rectified (``rect`` in the name) over raw, unless the rectified pair's CameraInfo topics are
+   a raw pair's too (image_proc's ``image_rect_color`` beside ``image_raw`` and the camera's one
+   ``camera_info``, which calibrates the raw frames): then raw first;
+4. ``Image`` (lossless) over ``CompressedImage``;
+5. the driver's ``image_raw`` over other frames of the same kind (image_proc's ``image_color``).
 
 Pairs still tied are ambiguous: the one-line error lists them and the flags that choose one.
 Each camera's ``CameraInfo`` is the one that shares most of the image topic's namespace.
@@ -334,14 +337,29 @@ def _best_pair(
 ) -> Pair:
     """The preferred pair (see the module docstring); ties are a ``LogError`` naming them."""
 
+    def infos(pair: Pair) -> tuple[str | None, str | None]:
+        return info_of(pair.left), info_of(pair.right)
+
+    def rectified(pair: Pair) -> bool:
+        return all("rect" in t.lower() for t in (pair.left, pair.right))
+
+    # the CameraInfo topics that a raw pair has too: they calibrate its raw frames (image_proc
+    # publishes image_rect* beside image_raw and the camera's one camera_info)
+    raw_infos = {infos(p) for p in pairs if not rectified(p) and None not in infos(p)}
+
     def rank(pair: Pair) -> tuple[int, ...]:
         calibrated = calibrated_by_file or all(info_of(t) for t in (pair.left, pair.right))
         msgtypes_raw = all("compressed" not in t.split("/")[-1] for t in (pair.left, pair.right))
+        if not rectified(pair):
+            frames = 1
+        else:  # rectified by its own CameraInfo (a ZED's), or by the raw camera's (image_proc)
+            frames = 2 if not calibrated_by_file and infos(pair) in raw_infos else 0
         return (
             0 if calibrated else 1,
             1 if any(_grey(t, encoding(t)) for t in (pair.left, pair.right)) else 0,
-            0 if all("rect" in t.lower() for t in (pair.left, pair.right)) else 1,
+            frames,
             0 if msgtypes_raw else 1,
+            0 if all("image_raw" in t for t in (pair.left, pair.right)) else 1,
         )
 
     ranked = sorted(pairs, key=lambda p: (rank(p), p.text()))
