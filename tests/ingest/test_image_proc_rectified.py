@@ -70,3 +70,22 @@ def test_the_raw_frames_the_camera_info_calibrates_are_read(record_all: Path) ->
 def test_its_template_is_the_raw_frames_template(record_all: Path, short: Short) -> None:
     template, _ = template_of(read_log(record_all))
     assert deviation(template, short.template) < 1e-9
+
+
+def test_rectified_frames_alone_with_the_raw_camera_info_draw_a_warning(
+    short: Short, tmp_path: Path
+) -> None:
+    """Only image_proc's output recorded: nothing says the frames were rectified but the name,
+    and their CameraInfo (with the lens's distortion) calibrates raw frames. The template is
+    made as from raw frames (off by the lens's distortion), so ingest says so."""
+    records = [r for r in rectified(short.source) if "image_raw" not in r.topic]
+    log = write_log(tmp_path / "rect_only.mcap", records, "mcap", short.source.store)
+    ran = tpi("ingest", "--json", log, "--store", tmp_path / "s.sqlite")
+    assert ran.returncode == 0, ran.stdout + ran.stderr
+    (row,) = json.loads(ran.stdout)
+    said = [w for w in row["warnings"] if "named rectified" in w]
+    assert said == [
+        "/stereo/left/image_rect_color and /stereo/right/image_rect_color are named rectified, "
+        "but their CameraInfo has lens distortion: it calibrates raw frames, so the markers are "
+        "undistorted as if these were raw; record the raw frames (image_raw) beside them"
+    ]

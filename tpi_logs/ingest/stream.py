@@ -492,6 +492,7 @@ class _Pass:
             period_ns=self.pairer.period,
             clock=self.clock,
         )
+        observations.notes += _rectified_by_name(self.streams, stereo)
         if self.clock == "header" and min(unpaired.values()) > len(self.stamps):
             why = "leave more frames of both cameras unpaired than they pair"
             raise _HeaderStampsError(topic, why, observations)  # the log time may do better
@@ -564,6 +565,30 @@ def _observe(
         return run.result(end=end)
     finally:
         run.close()
+
+
+def _rectified_by_name(streams: StreamSet, stereo: StereoCalibration) -> list[Note]:
+    """A warning when both image topics are named rectified (``image_rect_color``) but their
+    CameraInfo describes a lens (distortion, or a rectification R): by ROS's convention it then
+    calibrates raw frames (image_proc's output recorded without ``image_raw``), and the markers
+    of these frames are undistorted and rectified as if they were raw."""
+    images = [streams.cameras[c].image or "" for c in CAMERAS]
+    if streams.calibration_files or streams.side_by_side or streams.marker_source != "images":
+        return []
+    if not all("rect" in image.lower() for image in images):
+        return []
+    lens = [np.any(c.D != 0) or not np.allclose(c.R, np.eye(3)) for c in stereo.cameras.values()]
+    if not any(lens):
+        return []
+    return [
+        Note(
+            "rectified frames with a raw camera's CameraInfo",
+            f"{images[0]} and {images[1]} are named rectified, but their CameraInfo has lens "
+            "distortion: it calibrates raw frames, so the markers are undistorted as if these "
+            "were raw; record the raw frames (image_raw) beside them",
+            None,
+        )
+    ]
 
 
 def _offset_hint(pairer: StampPairer[Any]) -> str:
