@@ -94,7 +94,7 @@ def original(sample_logs: SampleLogs) -> Template:
 
 
 SHORT_FRAMES = 30
-"""Frames per camera of ``short_demo``: 1.5 s of the sample's 3.1 (its 0.4 s of rest and most
+"""Frames per camera of ``short``: 1.5 s of the sample's 3.1 (its 0.4 s of rest and most
 of the reach), more than the 20 stereo pairs ``info`` predicts from (``ingest.info``)."""
 
 
@@ -112,7 +112,9 @@ class Short:
 @pytest.fixture(scope="session")
 def short(demo: Source, tmp_path_factory: pytest.TempPathFactory) -> Short:
     """``Short`` for a test whose assertion holds at any length (a rig rewritten, a refusal, a
-    flag): a rewrite of it costs half the full demonstration's CPU to write and to ingest.
+    flag): a rewrite of it costs about half the whole demonstration's CPU to write and to
+    ingest (measured 0.20 s against 0.34 s to ingest a ZED rewrite, 0.1 s against 0.24 s to
+    write it).
     The full ``demo`` stays for what compares with the ground truth or needs the whole motion.
     Made once per worker."""
     load_marker_kernel()
@@ -169,12 +171,12 @@ def native(sample_logs: SampleLogs) -> Callable[..., Native]:
                     partial = folder / f".partial-{os.getpid()}-{path.name}"
                     demo = make_demonstration(1, 1, rate_hz=rate_hz, lens=lens)
                     if task and seconds is not None:  # the scene at rest for ``seconds``
-                        demo, task = demo.task(seconds), False
+                        demo = demo.task(seconds)
                     elif seconds is not None:  # as Demonstration.task cuts its frames
                         n = round(seconds * rate_hz)
                         frames = {k: getattr(demo, k)[:n] for k in FRAME_FIELDS}
                         demo = replace(demo, **frames)
-                    write_sample_log(partial, demo, "mcap", task=task)
+                    write_sample_log(partial, demo, "mcap", task=task and seconds is None)
                     partial.rename(path)
             made[key] = Native(path, sample_records(path))
         return made[key]
