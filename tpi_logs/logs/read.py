@@ -10,12 +10,14 @@ from __future__ import annotations
 import errno
 import heapq
 import zlib
+from array import array
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, TypeVar
 
+import numpy as np
 from mcap.reader import SeekingReader
 from mcap.records import Attachment as McapAttachment
 from mcap.records import Channel as McapChannel
@@ -285,6 +287,7 @@ class LogReader(Closing):
         self._checked: set[str] = set()
         self._sequential = False  # an MCAP without summary: messages read from the file start
         self._lateness = 0  # ns, how far its messages come after later-logged ones at most
+        self._order: tuple[list[str], array, array] | None = None  # topics, topic ids, times
 
     def __enter__(self) -> LogReader:
         try:
@@ -379,7 +382,9 @@ class LogReader(Closing):
     def _scan_mcap(self) -> None:
         """Read a summary-less MCAP once, start to end, for its channels, counts and times, and
         how late its messages come at most: ``_lateness``, the largest step back in log time
-        from the latest message before one to it (0: the file is in log-time order)."""
+        from the latest message before one to it (0: the file is in log-time order). For a file
+        out of order, each message's topic and log time are kept (10 bytes a message) to measure
+        the window of the topics a stream reads (``reorder_window_ns``)."""
         assert self._file is not None
         self._file.seek(0)
         self._sequential = True
@@ -387,12 +392,16 @@ class LogReader(Closing):
         channels: dict[int, McapChannel] = {}
         counts: dict[str, int] = {}
         times: list[int] = []
+        names: dict[str, int] = {}
+        order_topics, order_times = array("H"), array("q")
         for record in StreamReader(self._file, validate_crcs=True).records:
             if isinstance(record, McapMessage):
                 channel = channels.get(record.channel_id)
                 if channel is None:
                     raise LogError(self.path, f"message on unknown channel {record.channel_id}")
                 counts[channel.topic] += 1
+                order_topics.append(names.setdefault(channel.topic, len(names)))
+                order_times.append(record.log_time)
                 if not times:
                     times = [record.log_time, record.log_time]
                 self._lateness = max(self._lateness, times[1] - record.log_time)
@@ -408,6 +417,24 @@ class LogReader(Closing):
         for topic, count in counts.items():
             self._add_topic(topic, count, self._schemas[topic])
         self.start_ns, self.end_ns = times or (0, 0)
+        if self._lateness:
+            self._order = (list(names), order_topics, order_times)
+
+    def reorder_window_ns(self, topics: Iterable[str] | None) -> int:
+        """How far back in log time (ns) a message of ``topics`` (all when None) comes at most
+        after a later-logged one of them in file order: the window a summary-less MCAP is sorted
+        with while read (0: in order, or a file with a summary, whose index sorts it)."""
+        if self._order is None:
+            return 0
+        names, ids, stamps = self._order
+        chosen = None if topics is None else set(topics)
+        wanted = [i for i, name in enumerate(names) if chosen is None or name in chosen]
+        times = np.frombuffer(stamps, dtype=np.int64)[
+            np.isin(np.frombuffer(ids, dtype=np.uint16), wanted)
+        ]
+        if not times.size:
+            return 0
+        return int(np.max(np.maximum.accumulate(times) - times))
 
     def _open_bag(self) -> None:
         # the bag readers are imported when a bag is read (~0.1 s of CPU for both)
@@ -502,12 +529,13 @@ class LogReader(Closing):
         """Messages of a summary-less MCAP in log-time order (ties in file order).
 
         MCAP allows messages out of log-time order (a writer of several threads), and without
-        the summary's index nothing sorts them but the reader. No message comes more than
-        ``_lateness`` after one logged later (measured by the scan), so a message is certain
-        of its place once the file has passed that far beyond it: only the messages of that
-        window are held (none for a file in order).
+        the summary's index nothing sorts them but the reader. No message of ``wanted`` comes
+        more than ``reorder_window_ns(wanted)`` after one of them logged later, so a message is
+        certain of its place once the stream has passed that far beyond it: only the messages
+        of that window are held (none for topics in order, whatever the other topics do).
         """
         assert self._file is not None
+        window = self.reorder_window_ns(wanted)
         self._file.seek(0)
         channels: dict[int, str] = {}
         held: list[tuple[int, int, str, McapMessage]] = []  # (log time, file order, ...)
@@ -516,11 +544,12 @@ class LogReader(Closing):
             if isinstance(record, McapChannel):
                 channels[record.id] = record.topic
             elif isinstance(record, McapMessage):
-                latest = record.log_time if latest is None else max(latest, record.log_time)
                 topic = channels[record.channel_id]
-                if topic in wanted:
-                    heapq.heappush(held, (record.log_time, n, topic, record))
-                while held and held[0][0] <= latest - self._lateness:
+                if topic not in wanted:
+                    continue
+                latest = record.log_time if latest is None else max(latest, record.log_time)
+                heapq.heappush(held, (record.log_time, n, topic, record))
+                while held and held[0][0] <= latest - window:
                     _, _, held_topic, held_record = heapq.heappop(held)
                     yield self._mcap_message(held_topic, held_record)
         while held:
