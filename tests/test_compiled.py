@@ -50,32 +50,55 @@ def _hold(module: str) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(not Path("/proc/self/wchan").exists(), reason="needs Linux's /proc wchan")
-@pytest.mark.parametrize(
-    ("code", "module"), [(WARM, PLANNER), (FIRST_CALL, MARKERS)], ids=["warm-up", "first call"]
-)
-def test_compiling_waits_for_the_process_that_holds_the_compile_lock(code: str, module: str):
-    with _hold(module):
-        warming = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
-        try:
-            assert _waits_for_a_lock(warming.pid)  # waiting: neither compiling nor done
-            assert warming.poll() is None
-        except BaseException:
-            warming.kill()
-            raise
-    out, _ = warming.communicate(timeout=600)
+def _warming(code: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+
+
+def _waiting(warming: subprocess.Popen[str]) -> None:
+    """Assert that ``warming`` is seen blocked on a lock, neither compiling nor done."""
+    try:
+        assert _waits_for_a_lock(warming.pid)
+        assert warming.poll() is None
+    except BaseException:
+        warming.kill()
+        raise
+
+
+def _warm(warming: subprocess.Popen[str], timeout: float = 600) -> None:
+    """Assert that ``warming`` ends within ``timeout`` s, having loaded its kernels."""
+    try:
+        out, _ = warming.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        warming.kill()
+        raise
     assert warming.returncode == 0 and out.strip() == "warm"
 
 
+LINUX_WCHAN = pytest.mark.skipif(
+    not Path("/proc/self/wchan").exists(), reason="needs Linux's /proc wchan"
+)
+
+
 @pytest.mark.slow
-def test_another_modules_kernels_do_not_wait_for_a_held_lock() -> None:
-    """The planner's kernels being compiled elsewhere does not hold up the marker kernel."""
+@LINUX_WCHAN
+def test_the_planners_warm_up_waits_for_the_process_that_holds_its_compile_lock() -> None:
     with _hold(PLANNER):
-        run = subprocess.run(
-            [sys.executable, "-c", FIRST_CALL], capture_output=True, text=True, timeout=600
-        )
-    assert run.returncode == 0 and run.stdout.strip() == "warm", run.stderr
+        warming = _warming(WARM)
+        _waiting(warming)
+    _warm(warming)
+
+
+@pytest.mark.slow
+@LINUX_WCHAN
+def test_a_kernels_first_call_waits_for_its_own_lock_and_not_for_another_modules() -> None:
+    """The marker kernel's first call waits while its module's lock is held elsewhere, and
+    finishes while the planner's kernels are still being compiled elsewhere (one process sees
+    both: were it waiting for the planner's lock too, it would not end while that is held)."""
+    with _hold(PLANNER):
+        with _hold(MARKERS):
+            warming = _warming(FIRST_CALL)
+            _waiting(warming)
+        _warm(warming, timeout=300)  # the planner's lock still held
 
 
 def test_the_lock_is_reentrant_in_a_thread_and_held_against_other_threads() -> None:

@@ -9,20 +9,20 @@ from pathlib import Path
 
 import pytest
 
-from tests.commands import tpi, tpi_process
+from tests.commands import tpi
 from tpi_logs import __version__
 
 pytestmark = pytest.mark.slow  # end-to-end: whole commands
 
 
 def test_version_prints_the_package_version() -> None:
-    result = tpi_process("--version")
+    result = tpi("--version")
     assert result.returncode == 0
     assert result.stdout.strip() == f"tpi-logs {__version__}"
 
 
 def test_help_lists_the_program() -> None:
-    result = tpi_process("--help")
+    result = tpi("--help")
     assert result.returncode == 0
     assert "Template path imitation" in result.stdout
 
@@ -66,10 +66,13 @@ def test_the_program_waits_for_a_thread_that_is_not_a_daemon(tmp_path: Path) -> 
 
 
 def test_the_program_under_cprofile_writes_the_profile(tmp_path: Path) -> None:
+    """``python -m tpi_logs`` (the package's ``__main__``) under cProfile: the command's output,
+    then the profile written after the interpreter's teardown."""
     out = tmp_path / "tpi.prof"
     command = [sys.executable, "-m", "cProfile", "-o", str(out), "-m", "tpi_logs", "--version"]
     done = subprocess.run(command, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == f"tpi-logs {__version__}" and done.stderr == ""
     assert pstats.Stats(str(out)).total_calls > 0
 
 

@@ -1,7 +1,9 @@
 """``evaluate``'s refusals are one line on stderr and nothing on stdout.
 
 Its progress bar lived on stdout and, where stdout was no terminal (a pipe, a CI log), its
-closing newline came out before every refusal: an empty line on stdout, then the error.
+closing newline came out before every refusal: an empty line on stdout, then the error. The
+commands run in this process (``tests.commands.tpi``), whose stdout and stderr are streams that
+are no terminal, as a pipe is; rich's console writes to the ``sys.stdout`` of the moment.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.commands import tpi_process
+from tests.commands import tpi
 
 
 @pytest.mark.parametrize(
@@ -23,7 +25,7 @@ from tests.commands import tpi_process
 )
 def test_evaluate_refusals_print_one_line_only(tmp_path: Path, args: tuple, problem: str) -> None:
     store = tmp_path / "none.sqlite"
-    ran = tpi_process("evaluate", "--store", store, "--out", tmp_path / "ev", *args)
+    ran = tpi("evaluate", "--store", store, "--out", tmp_path / "ev", *args)
     assert ran.returncode == 1
     assert ran.stdout == ""
     (line,) = ran.stderr.splitlines()
@@ -33,7 +35,7 @@ def test_evaluate_refusals_print_one_line_only(tmp_path: Path, args: tuple, prob
 
 def test_ingest_of_a_missing_path_prints_one_line_only(tmp_path: Path) -> None:
     missing = tmp_path / "no_such_folder"
-    ran = tpi_process("ingest", missing, "--store", tmp_path / "s.sqlite")
+    ran = tpi("ingest", missing, "--store", tmp_path / "s.sqlite")
     assert ran.returncode == 1
     assert ran.stdout == ""
     assert ran.stderr.splitlines() == [f"error: {missing}: no such file or directory"]

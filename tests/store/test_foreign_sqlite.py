@@ -15,7 +15,7 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Bag2Writer
 from rosbags.typesys import Stores, get_typestore
 
-from tests.commands import tpi, tpi_process
+from tests.commands import tpi
 from tests.foreign import SAMPLES
 
 
@@ -61,8 +61,7 @@ def test_a_bag_db3_as_store_is_refused_unchanged(bag_db3: Path, args: tuple) -> 
 
 def test_ingest_into_a_bag_db3_is_one_line_and_changes_nothing(bag_db3: Path) -> None:
     before = _digest(bag_db3.parent)
-    ran = tpi_process("ingest", SAMPLES / "task_exp1_subj01.mcap", "--store", bag_db3)
-    assert ran.returncode == 1
+    ran = tpi("ingest", SAMPLES / "task_exp1_subj01.mcap", "--store", bag_db3)
+    assert ran.returncode == 1  # an exception escaping the command would raise here
     assert ran.stderr.strip() == f"error: {bag_db3}: an SQLite file, but not a tpi-logs store"
-    assert "Traceback" not in ran.stdout + ran.stderr
     assert _digest(bag_db3.parent) == before

@@ -41,25 +41,21 @@ def _home(tmp_path: Path) -> dict[str, str]:
     )
 
 
-def test_view_log_save(tmp_path: Path) -> None:
-    log = write_scene_log(tmp_path / "s.mcap", frames=3, compressed=True)
-    result = tpi(tmp_path, "view", str(log), "--save", str(tmp_path / "out.rrd"))
-    assert result.returncode == 0, result.stderr
-    assert "left 3 frames" in result.stdout
-    rec = read_rrd(tmp_path / "out.rrd")
-    assert rec.frames("/world/rig/left/image") == [0, 1, 2]
-    assert "/viewport" in rec.blueprint_entities
-
-
-def test_viewing_a_short_log_loads_no_numba(tmp_path: Path) -> None:
-    """Its markers are found by the kernel's numpy twin: numba's import and the kernel's loading
-    (or, on a cold cache, compiling) would cost more than a few frames (``-X importtime``)."""
+def test_view_log_save_in_the_program_loads_no_numba(tmp_path: Path) -> None:
+    """``view --save`` of a short log, as the program: the recording holds its frames and the
+    blueprint. Its markers are found by the kernel's numpy twin: numba's import and the kernel's
+    loading (or, on a cold cache, compiling) would cost more than a few frames
+    (``-X importtime`` lists every module imported)."""
     log = write_scene_log(tmp_path / "s.mcap", frames=3, compressed=True)
     result = tpi_process(
         "view", log, "--save", tmp_path / "out.rrd", cwd=tmp_path,
         env={**process_env(tmp_path), "PYTHONPROFILEIMPORTTIME": "1"},
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
+    assert "left 3 frames" in result.stdout
+    rec = read_rrd(tmp_path / "out.rrd")
+    assert rec.frames("/world/rig/left/image") == [0, 1, 2]
+    assert "/viewport" in rec.blueprint_entities
     loaded = {line.rsplit("|", 1)[-1].strip() for line in result.stderr.splitlines()}
     assert "tpi_logs.vision.blobs" in loaded  # the markers were looked for
     assert not {m for m in loaded if m.split(".")[0] == "numba"}
