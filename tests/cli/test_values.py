@@ -42,7 +42,8 @@ def test_every_plain_option_converts_as_typer_converts(tmp_path: Path) -> None:
     unreadable = tmp_path / "locked"
     unreadable.write_text("")
     unreadable.chmod(0)
-    typer_made = _params(typer.main.get_command(app))
+    root = typer.main.get_command(app)  # ~9 ms to build: once, not once per option
+    typer_made = _params(root)
     light = _params(light_values(typer.main.get_command(app)))
     assert typer_made.keys() == light.keys()
     compared = 0
@@ -53,7 +54,7 @@ def test_every_plain_option_converts_as_typer_converts(tmp_path: Path) -> None:
         if kind is Path and os.geteuid() != 0:  # root reads anything
             samples = [*samples, str(unreadable)]
         multi = param.multiple or param.nargs == -1
-        ctx = typer.Context(typer.main.get_command(app))
+        ctx = typer.Context(root)
         for value in [None, *samples]:
             given = (value,) if multi and value is not None else value
             mine = _outcome(param, ctx, given)

@@ -30,9 +30,12 @@ def _oracle(plan: TaskPlan, camera: str, cal: Calibration) -> list[bytes]:
     def color(rgba: tuple[float, ...]) -> object:
         return t["foxglove_msgs/msg/Color"](*rgba)
 
+    point2 = t["foxglove_msgs/msg/Point2"]
+
     def points2(xy: np.ndarray) -> list[object]:
-        point2 = t["foxglove_msgs/msg/Point2"]
-        return [point2(x=float(x), y=float(y)) for x, y in xy if np.isfinite(x) and np.isfinite(y)]
+        """One ``Point2`` per point whose x and y are both finite (``tolist``: Python floats)."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        return [point2(x=x, y=y) for x, y in xy[np.isfinite(xy).all(axis=1)].tolist()]
 
     raw = distort_points(plan.paths[camera], cal)
     clouds = [points2(distort_points(c, cal)) for c in step_clouds(plan, camera, cal)]

@@ -238,15 +238,14 @@ def test_a_template_whose_target_matches_nothing_is_planned_from_the_layout(
     on the console, and still follows the human reach (R² > 0.7 in both cameras)."""
     store = sample_logs.store(tmp_path / "exp3.sqlite", [(3, 1)])
     demo = sample_logs.log(4, 1)
-    task = read_task(demo)
-    templates = load_templates(store)
-    plan = plan_task(task.scene, templates, PlanOptions(), t_start=task.t_start, human=task.human)
+    out = tmp_path / "planned.mcap"
+    done = run_plan(demo, store, out_path=out)  # plans the demonstration against its human path
+    assert done.human
+    plan = done.plan
     assert (plan.evidence, plan.confidence) == ("layout", CONFIDENCE["layout"])
     for camera in CAMERAS:
         assert plan.correspondences[camera].matched == 0
         assert plan.metrics[f"r2_time_{camera}"] > 0.7, plan.metrics
-    out = tmp_path / "planned.mcap"
-    run_plan(demo, store, out_path=out)
     with LogReader(out) as reader:
         (info,) = [reader.decode(m) for m in reader.messages(["/tpi/plan/info"])]
     assert (info.evidence, info.confidence) == ("layout", CONFIDENCE["layout"])
