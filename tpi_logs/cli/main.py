@@ -1,6 +1,7 @@
 """The program: the command tree run with one-line errors, and the fast exit after it."""
 
 import atexit
+import functools
 import os
 import sqlite3
 import sys
@@ -15,6 +16,13 @@ from tpi_logs.cli.values import light_values
 from tpi_logs.errors import TpiError
 
 
+@functools.cache
+def _command() -> "typer.core.TyperGroup":
+    """The command tree with the light value converters and type labels, built once per process
+    (~10 ms; click makes a new context for each ``main`` call, the tree holds no state of one)."""
+    return type_labels(light_values(typer.main.get_command(app)))
+
+
 def run() -> None:
     """The command line (``program`` runs it as a program): any error becomes one line on stderr
     and a non-zero exit code.
@@ -24,7 +32,7 @@ def run() -> None:
     traceback instead.
     """
     try:
-        command = type_labels(light_values(typer.main.get_command(app)))
+        command = _command()
         code = command.main(prog_name="tpi-logs", standalone_mode=False)
     except typer.Abort:
         typer.echo("error: aborted", err=True)
