@@ -68,31 +68,25 @@ class _McapBackend:
         self._schemas: dict[Schema, int] = {}
 
     def channel(self, topic: str, schema: Schema, publishing: Publishing) -> int:
-        metadata = dict(publishing.metadata)
-        if not schema.readable:  # copied as it came: its own schema bytes, or none
-            if schema not in self._schemas:
-                named = schema.msgtype or schema.schema_encoding or schema.data
-                self._schemas[schema] = (
-                    self._writer.register_schema(
-                        schema.msgtype, schema.schema_encoding, schema.data
-                    )
-                    if named
-                    else 0
-                )
-            return self._writer.register_channel(
-                topic, schema.encoding, self._schemas[schema], metadata
-            )
         if schema not in self._schemas:
-            name = schema.msgtype
-            if schema.encoding == "ros1":
-                name = name.replace("/msg/", "/")
-            encoding = schema.definition_encoding if schema.definition else schema.schema_encoding
-            self._schemas[schema] = self._writer.register_schema(
-                name, encoding, schema.definition.encode()
-            )  # a channel without a definition keeps its empty schema (see LogReader)
+            self._schemas[schema] = self._register_schema(schema)
         return self._writer.register_channel(
-            topic, schema.encoding, self._schemas[schema], metadata
+            topic, schema.encoding, self._schemas[schema], dict(publishing.metadata)
         )
+
+    def _register_schema(self, schema: Schema) -> int:
+        """The id of ``schema`` in the file (0: a channel copied without a schema)."""
+        if not schema.readable:  # copied as it came: its own schema bytes, or none
+            named = schema.msgtype or schema.schema_encoding or schema.data
+            if not named:
+                return 0
+            return self._writer.register_schema(schema.msgtype, schema.schema_encoding, schema.data)
+        name = schema.msgtype
+        if schema.encoding == "ros1":
+            name = name.replace("/msg/", "/")
+        encoding = schema.definition_encoding if schema.definition else schema.schema_encoding
+        # a channel without a definition keeps its empty schema (see LogReader)
+        return self._writer.register_schema(name, encoding, schema.definition.encode())
 
     def write(
         self,
