@@ -28,6 +28,7 @@ from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.reduce import NEVER_FOUND, Track, motion_onset, track_of
 from tpi_logs.ingest.scene import scene_of
 from tpi_logs.ingest.stream import Observations, observe
+from tpi_logs.ingest.tf_baseline import TF_BASELINE, tf_calibration
 from tpi_logs.logs import decode
 from tpi_logs.logs.compressed import MAX_IMAGE_SIZE
 from tpi_logs.logs.read import LogReader
@@ -65,7 +66,8 @@ def settings_of(
     (pairing, colour classes, gap rule, ...) is taken whole, so a setting added to
     ``IngestConfig`` later is covered without a change here. The frame size limit is left
     out: it refuses logs but never changes a template. A calibration read from files counts
-    by what the files say (``calibration``: every number of both cameras), not where they lie:
+    by what the files say (``calibration``: every number of both cameras; or the log's pair with
+    the baseline ``/tf_static`` gives), not where they lie:
     an edited file is a new setting, the same file moved or renamed is not.
     """
     settings = {
@@ -190,13 +192,14 @@ def _read_log(
         total = sum(reader.topics[t].count for t in streams.topics())
         report = (lambda n: progress(n, total)) if progress else None
         given = files.stereo if files is not None else None
+        from_tf = tf_calibration(reader, streams) if given is None else None
         obs = observe(
             reader,
             streams,
             config.stream,
             progress=report,
             max_pairs=max_pairs,
-            calibration=given,
+            calibration=given or (from_tf.stereo if from_tf else None),
             compiled=compiled,
         )
     names = config.stream.marker_names
@@ -218,6 +221,8 @@ def _read_log(
         )
         warnings.insert(0, Note("frames without a stereo partner", text, unpaired))
     warnings[:0] = obs.notes
+    if from_tf is not None:
+        warnings.insert(0, from_tf.note)
     if absent is not None:
         warnings.insert(0, absent)
     baseline = obs.calibration.baseline
@@ -233,7 +238,7 @@ def _read_log(
         warnings.insert(0, Note("no DemoInfo (labels 0)", text, None))
     threshold = rectified_px(config.stream.onset_px, obs.calibration.left)
     onset = motion_onset(track, threshold_px=threshold, hand=config.stream.hand)
-    settings = settings_of(config, streams, given)
+    settings = settings_of(config, streams, given or (from_tf.stereo if from_tf else None))
     return Reading(streams, obs, track, obs.labels or UNKNOWN, onset, warnings, settings)
 
 
@@ -264,6 +269,8 @@ CALIBRATION_TOPICS_ABSENT = "calibration file's topics absent"
 MAX_BASELINE_M = 5.0
 """A baseline beyond this many metres is taken for a calibration in another unit (a warning)."""
 IMPLAUSIBLE_BASELINE = "implausible baseline"
+SCENE_WARNINGS = (NEVER_FOUND, IMPLAUSIBLE_BASELINE, CALIBRATION_TOPICS_ABSENT, TF_BASELINE)
+"""The notes ``plan`` shows of a task log (``task_scene_of``)."""
 
 
 def _start(track: Track) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -331,7 +338,7 @@ def task_scene_of(reading: Reading) -> tuple[Scene, Track | None, Labels]:
     baseline are ``SceneWarning``s."""
     obs, track = reading.observations, reading.track
     for note in reading.warnings:
-        if note.label in (NEVER_FOUND, IMPLAUSIBLE_BASELINE, CALIBRATION_TOPICS_ABSENT):
+        if note.label in SCENE_WARNINGS:
             python_warnings.warn(f"{obs.path}: {note}", SceneWarning, stacklevel=3)
     start, start_3d = _start(track)
     scene, _ = scene_of(

@@ -25,7 +25,7 @@ A rectified pair has ``R``, ``P`` per camera with the right ``P[0, 3] = -fx * ba
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -62,21 +62,46 @@ class CalibrationFiles:
 
 
 def check_baseline(where: Path | str, stereo: StereoCalibration) -> float:
-    """The baseline in metres; a zero or wrong-signed right ``P[0, 3]`` is a ``LogError``."""
+    """The baseline in metres; a zero or wrong-signed right ``P[0, 3]`` is a ``LogError``.
+
+    The pair is taken as ``normalised`` (a left ``P[0, 3]`` moved onto the right camera's).
+    """
+    stereo = normalised(stereo)
     tx, fx = float(stereo.right.P[0, 3]), float(stereo.right.P[0, 0])
     if tx == 0.0:
         raise LogError(
             where,
             "zero baseline: the right camera's P[0,3] is 0, so the pair is not a rectified stereo "
-            "pair (P[0,3] = -fx * baseline); use a stereo calibration (--calibration FILE)",
+            "pair (P[0,3] = -fx * baseline), and no /tf_static transform between the cameras' "
+            "frames gives the baseline; use a stereo calibration (--calibration FILE)",
         )
     if tx > 0:
         raise LogError(
             where,
             f"wrong-signed baseline: the right camera's P[0,3] is +{tx:g} (baseline "
-            f"{-tx / fx:g} m); left and right are swapped (try --left and --right the other way)",
+            f"{-tx / fx:g} m), so by its calibration it sits left of the left camera: either the "
+            "cameras are named the other way round (try --left and --right the other way), or "
+            "the driver wrote the sign wrong (realsense-ros 2.2.20 to 2.2.24 did for infra2; "
+            "with its /tf_static recorded the sign is corrected); else use a stereo calibration "
+            "(--calibration FILE)",
         )
     return -tx / fx
+
+
+def normalised(stereo: StereoCalibration) -> StereoCalibration:
+    """The pair with the left ``P[0, 3]``, ``P[1, 3]`` zero: a left camera whose ``P`` carries an
+    offset (``P[0, 3] = -fx * x``: the rig's origin is another camera, e.g. a pair calibrated
+    with the names the other way round and then swapped by ``--left``/``--right``) has it moved
+    onto the right camera's ``P``, the same rectified geometry seen from the left camera. A
+    pair whose ``P`` differ in focal length is left as it is (not one rectified pair)."""
+    left, right = stereo.left, stereo.right
+    offset = left.P[:2, 3]
+    if not offset.any() or not np.allclose(left.P[:, :3], right.P[:, :3], rtol=1e-6, atol=0):
+        return stereo
+    P_left, P_right = left.P.copy(), right.P.copy()
+    P_left[:2, 3] = 0.0
+    P_right[:2, 3] = right.P[:2, 3] - offset
+    return StereoCalibration(replace(left, P=P_left), replace(right, P=P_right))
 
 
 def _load_yaml(path: Path) -> Any:

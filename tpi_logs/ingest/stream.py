@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from tpi_logs.errors import LogError
-from tpi_logs.ingest.calibration import check_baseline
+from tpi_logs.ingest.calibration import check_baseline, normalised
 from tpi_logs.ingest.discover import CAMERA_INFO, DEMO_INFO, TRACKED, WAYPOINTS, StreamSet
 from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.pairing import StampPairer
@@ -266,6 +266,7 @@ class _Pass:
             self.calibration.setdefault(side, self.first_info[side])
             self.use(message)
             if len(self.calibration) == len(CAMERAS):  # name a bad baseline before the pass
+                self.calibration = normalised(StereoCalibration(**self.calibration)).cameras
                 check_baseline(self.path, StereoCalibration(**self.calibration))
             return
         if what == "tracker":
@@ -452,7 +453,7 @@ class _Pass:
                     f"{side} frames are {size[0]}x{size[1]} but CameraInfo says "
                     f"{cal.width}x{cal.height}",
                 )
-        stereo = StereoCalibration(self.calibration["left"], self.calibration["right"])
+        stereo = normalised(StereoCalibration(**self.calibration))
         check_baseline(self.path, stereo)
         unpaired = self.pairer.unpaired
         tolerance = self.pairer.tolerance or 0

@@ -13,6 +13,7 @@ from rich.console import Console
 from tpi_logs.atomic import check_outside
 from tpi_logs.errors import InvalidArgumentError, TpiError
 from tpi_logs.ingest.config import IngestConfig
+from tpi_logs.ingest.tf_baseline import TfBaseline, tf_calibration
 from tpi_logs.progress import transient_bar
 from tpi_logs.store import TemplateStore, default_store_path
 from tpi_logs.template import Template
@@ -41,9 +42,11 @@ def progress_bar(label: str) -> Iterator[OnProgress]:
 
 def selected_cameras(
     log: Path, selection: IngestConfig | None
-) -> tuple[dict[str, str], set[str], tuple[str, ...] | None]:
-    """``(topic -> camera, topics to leave out, side-by-side topics)`` of the stereo pair the
-    selection picks (the last None where discovery made no pair: ``log_scene_log`` decides).
+) -> tuple[dict[str, str], set[str], tuple[str, ...] | None, TfBaseline | None]:
+    """``(topic -> camera, topics to leave out, side-by-side topics, baseline from /tf_static)``
+    of the stereo pair the selection picks (the third None where discovery made no pair:
+    ``log_scene_log`` decides; the last None unless the right CameraInfo lacks the baseline
+    that the log's ``/tf_static`` gives, as ingest reads it: ``ingest.tf_baseline``).
 
     The other image and CameraInfo topics of a record-all log are left out. A log whose
     topics fit several stereo pairs equally is refused as ingest, plan and info refuse it
@@ -65,7 +68,11 @@ def selected_cameras(
         except TpiError:
             if asked:
                 raise
-            return {}, set(), None
+            return {}, set(), None, None
+        try:
+            from_tf = tf_calibration(reader, streams)
+        except TpiError:  # shown as the log has it, as a zero baseline is
+            from_tf = None
         kinds = (IMAGE, COMPRESSED, CAMERA_INFO)
         cameras = {t: i.msgtype for t, i in reader.topics.items() if i.msgtype in kinds}
     names = {}
@@ -76,7 +83,8 @@ def selected_cameras(
     split = (streams.side_by_side,) if streams.side_by_side else ()
     for topic in split:
         del names[topic]  # both cameras': not one camera's name
-    return names, {t for t in cameras if t not in names and t not in split}, split
+    left_out = {t for t in cameras if t not in names and t not in split}
+    return names, left_out, split, from_tf
 
 
 def scene_builder(
@@ -92,7 +100,12 @@ def scene_builder(
         log_legend(rec)
         summaries: list[SceneSummary] = []
         for log in logs:
-            names, skip, split = chosen[log]
+            names, skip, split, from_tf = chosen[log]
+            projections = {}
+            if from_tf is not None:
+                echo(f"note: {log}: {from_tf.note}")
+                right = next(t for t, side in names.items() if side == "right" and "info" in t)
+                projections[right] = from_tf.stereo.right.P
             with progress_bar(f"replaying {log}") as progress:
                 tolerance = selection.stream.tolerance_ns if selection is not None else None
                 summaries.append(
@@ -104,6 +117,7 @@ def scene_builder(
                         skip=skip,
                         tolerance_ns=tolerance,
                         split=split,
+                        projections=projections,
                     )
                 )
             echo(summaries[-1].describe())

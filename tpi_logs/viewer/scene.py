@@ -11,7 +11,7 @@ from __future__ import annotations
 import re
 from collections import deque
 from collections.abc import Callable, Collection, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -107,8 +107,10 @@ class _Replay:
         tolerance_ns: int | None = None,
         compiled: bool = True,
         split: Collection[str] = (),
+        projections: Mapping[str, np.ndarray] | None = None,
     ) -> None:
         self.names = dict(names or {})  # topic -> camera, from the log selection
+        self.projections = dict(projections or {})  # CameraInfo topic -> P replacing its own
         self.split = set(split)  # side-by-side topics: left half the left camera, right the right
         self.rec = rec
         self.summary = summary
@@ -182,6 +184,8 @@ class _Replay:
     def camera_info(self, message: Message, msg: Any) -> None:
         camera = self.names.get(message.topic) or camera_name(message.topic)
         calib = calibration(msg, f"{self.summary.path}: {message.topic}")
+        if message.topic in self.projections:  # the baseline /tf_static gives
+            calib = replace(calib, P=np.asarray(self.projections[message.topic]))
         key = np.concatenate([calib.K.ravel(), calib.P.ravel(), [calib.width, calib.height]])
         if camera not in self.pinholes or not np.array_equal(self.pinholes[camera], key):
             self.rec.log("world", rr.ViewCoordinates.RDF, static=True)
@@ -411,6 +415,7 @@ def log_scene_log(
     names: Mapping[str, str] | None = None,
     tolerance_ns: int | None = None,
     split: Collection[str] | None = None,
+    projections: Mapping[str, np.ndarray] | None = None,
 ) -> SceneSummary:
     """Stream every message of the log at ``path`` that can be shown into ``rec``.
 
@@ -426,8 +431,9 @@ def log_scene_log(
     topics to camera names (the log selection's pair), else names say; ``tolerance_ns`` is
     the stereo pairing tolerance (None: ``FrameClock``'s, from the frame period). ``split``
     topics hold both cameras side by side: each frame is shown as the left and right cameras'
-    images (None: the side-by-side topic discovery finds, ``ingest.discover``). Returns what
-    was shown and which topics were skipped.
+    images (None: the side-by-side topic discovery finds, ``ingest.discover``).
+    ``projections`` replace the ``P`` of the CameraInfo topics they name (a baseline from
+    ``/tf_static``). Returns what was shown and which topics were skipped.
     """
     summary = SceneSummary(Path(path))
     with LogReader(Path(path)) as reader:
@@ -455,7 +461,9 @@ def log_scene_log(
         cameras |= set(CAMERAS) if split & set(images) else set()
         detected = cameras - tracked if detect else set()
         compiled = kernel_pays(sum(reader.topics[t].count for t in images))
-        replay = _Replay(rec, summary, has_images, detected, named, tolerance_ns, compiled, split)
+        replay = _Replay(
+            rec, summary, has_images, detected, named, tolerance_ns, compiled, split, projections
+        )
         total = sum(reader.topics[t].count for t in shown)
         for done, message in enumerate(reader.messages(shown), start=1):
             replay.handle(message, reader.decode(message))
