@@ -7,6 +7,7 @@ whatever the format. Any problem with the file is a one-line :class:`LogError`.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import heapq
 import zlib
@@ -375,6 +376,10 @@ class LogReader(Closing):
             package, _, name = msgtype.partition("/")
             msgtype = f"{package}/msg/{name}"  # ROS 1 names have no /msg/; rosbags' have
         definition = schema.data.decode("utf-8")
+        if not definition and msgtype in typestore().fielddefs:  # a type we know: its definition
+            with contextlib.suppress(KeyError):  # (a ROS 1 spelling Noetic lacks stays empty)
+                self._schemas[channel.topic] = schema_for(msgtype, channel.message_encoding)
+                return
         self._schemas[channel.topic] = Schema(
             msgtype, channel.message_encoding, definition, "", schema.encoding
         )

@@ -8,6 +8,7 @@ every definition. The output appears only when the writer closes without an exce
 from __future__ import annotations
 
 import contextlib
+import sqlite3
 from collections.abc import Mapping
 from pathlib import Path
 from types import TracebackType
@@ -141,7 +142,15 @@ class _BagBackend:
 
 
 class _Bag2Backend(_BagBackend):
-    """A ROS 2 bag directory (rosbag2 version 9) with sqlite3 or mcap storage."""
+    """A ROS 2 bag directory (rosbag2 version 9) with sqlite3 or mcap storage.
+
+    A type that came without a definition our typestore could fill in (a Humble bag's vendor
+    type, ``LogReader``) is declared as the input declared it: with none. In sqlite3 storage it
+    gets no ``message_definitions`` row and an empty ``type_description_hash``, which rosbags'
+    reader and rosbag2 read as a type without a definition (not an empty type, whose hash would
+    be another's); mcap storage has a schema for every channel (rosbags' writer: ``ros2msg``,
+    empty).
+    """
 
     def __init__(self, path: Path, storage: str, compression: str) -> None:
         # the bag writers are imported when a bag is written (~0.1 s of CPU for both)
@@ -150,6 +159,8 @@ class _Bag2Backend(_BagBackend):
         from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
         plugin = StoragePlugin[storage]
+        self._path, self._sqlite = path, plugin == StoragePlugin.SQLITE3
+        self._undefined: set[str] = set()  # types declared without a definition
         self._bag = Bag2Writer(path, version=9, storage_plugin=plugin)
         if compression == "zstd":
             mode = (
@@ -159,17 +170,42 @@ class _Bag2Backend(_BagBackend):
         self._bag.open()
 
     def channel(self, topic: str, schema: Schema, publishing: Publishing) -> Any:
+        undefined = self._sqlite and not schema.definition
+        if undefined:
+            self._undefined.add(schema.msgtype)
+            self._bag.added_types.add(schema.msgtype)  # rosbags then writes no definition row
         return self._bag.add_connection(
             topic,
             schema.msgtype,
             msgdef=schema.definition,
-            rihs01=schema.digest or _rihs01(schema),
+            rihs01=schema.digest or (_UNDEFINED if undefined else _rihs01(schema)),
             offered_qos_profiles=list(publishing.qos),
         )
 
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
         for key, value in data.items():
             self._bag.set_custom_data(f"{name}.{key}", value)
+
+    def close(self) -> None:
+        """Close the bag; the types without a definition get an empty hash (class doc)."""
+        if not self._undefined:
+            self._bag.close()
+            return
+        self._bag.connections = [  # what metadata.yaml lists: written at close
+            c._replace(digest="") if c.digest == _UNDEFINED else c for c in self._bag.connections
+        ]
+        self._bag.close()
+        for db in self._path.glob("*.db3"):
+            with contextlib.closing(sqlite3.connect(db)) as conn, conn:
+                conn.execute(
+                    "UPDATE topics SET type_description_hash = '' WHERE type_description_hash = ?",
+                    (_UNDEFINED,),
+                )
+
+
+_UNDEFINED = "RIHS01_" + "0" * 64
+"""The placeholder hash of a type without a definition while the bag is written (rosbags'
+writer takes none empty); replaced by an empty hash when it closes."""
 
 
 class _Bag1Backend(_BagBackend):
