@@ -174,11 +174,21 @@ def _digests(folder: Path) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def evaluation(sample_logs: SampleLogs, tmp_path_factory: pytest.TempPathFactory) -> tuple:
+    """(args, run time by ``plots``, a complete evaluation with figures). Each killed run draws
+    its kill point from the measured run time of its own kind: with figures (a figure pool of
+    two workers besides the study's two; the figures are most of the run) or ``--no-plots``."""
     work = tmp_path_factory.mktemp("evaluate-timing")
     store = sample_logs.store(work / "s.sqlite", [(1, 1), (2, 1), (5, 1)])
     args = ["evaluate", "--store", str(store), "--workers", "2", "--no-baseline"]
-    seconds = run_to_end([*args, "--out", str(work / "ev")], work, "timing")
-    return args, seconds, work / "ev"
+    seconds = {}
+    for plots in (True, False):
+        out = ["--out", str(work / f"ev-{plots}")]
+        seconds[plots] = run_to_end([*args, *_plotting(plots), *out], work, "timing")
+    return args, seconds, work / "ev-True"
+
+
+def _plotting(plots: bool) -> list[str]:
+    return [] if plots else ["--no-plots"]
 
 
 def _whole_evaluation(folder: Path, old: dict[str, str], cells: int) -> None:
@@ -191,9 +201,12 @@ def _whole_evaluation(folder: Path, old: dict[str, str], cells: int) -> None:
     assert (folder / "cells.jsonl").read_text().count("\n") == cells
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-def test_kill_evaluate(evaluation: tuple, tmp_path: Path, seed: int) -> None:
-    args, seconds, reference = evaluation
+@pytest.mark.parametrize(("seed", "plots"), [(0, True), (1, False), (2, False)])
+def test_kill_evaluate(evaluation: tuple, tmp_path: Path, seed: int, plots: bool) -> None:
+    """Seed 0 kills a run with its figure pool alive, 64 % into it (measured: the rows are in and
+    the figures being drawn); seeds 1 and 2 kill ``--no-plots`` runs, 51 % and 26 % into them."""
+    args, timed, reference = evaluation
+    args, seconds = [*args, *_plotting(plots)], timed[plots]
     out = tmp_path / "ev"
     token = f"evaluate-{seed}-{os.getpid()}"
     shutil.copytree(reference, out)  # an earlier complete evaluation
@@ -207,11 +220,13 @@ def test_kill_evaluate(evaluation: tuple, tmp_path: Path, seed: int) -> None:
     assert_leftovers_are_ours(tmp_path)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize(("sig", "plots"), [(signal.SIGTERM, True), (signal.SIGINT, False)])
 def test_stopping_evaluate_stops_its_workers_and_removes_its_temporaries(
-    evaluation: tuple, tmp_path: Path, sig: int
+    evaluation: tuple, tmp_path: Path, sig: int, plots: bool
 ) -> None:
-    args, seconds, _ = evaluation
+    """SIGTERM stops a run with its figure pool alive, SIGINT a ``--no-plots`` run."""
+    args, timed, _ = evaluation
+    args, seconds = [*args, *_plotting(plots)], timed[plots]
     token = f"evaluate-{sig}-{os.getpid()}"
     out = tmp_path / "ev"
     clock = time.monotonic()
