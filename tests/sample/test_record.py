@@ -21,6 +21,7 @@ from tpi_logs.sample.record import (
     log_name,
     sample_jobs,
     write_log,
+    write_logs,
     write_sample_set,
 )
 from tpi_logs.sample.render import render
@@ -158,25 +159,40 @@ TASK_S = 0.5
 as in a full log (the properties below hold frame by frame)."""
 
 
+@pytest.fixture(scope="module")
+def task_logs(tmp_path_factory: pytest.TempPathFactory) -> dict[LogFormat, Path]:
+    """Task (2, 3) in every format, written together from one rendering (``write_logs``)."""
+    folder = tmp_path_factory.mktemp("together")
+    task = make_demonstration(2, 3).task(seconds=TASK_S)
+    return write_logs({fmt: folder / log_name(2, 3, fmt, task=True) for fmt in LogFormat}, task)
+
+
 @pytest.mark.parametrize("fmt", list(LogFormat))
-def test_same_seed_identical_bytes(tmp_path: Path, fmt: LogFormat) -> None:
+def test_same_seed_identical_bytes(tmp_path: Path, fmt: LogFormat, task_logs) -> None:
+    """The same seed is the same log, byte for byte: written alone (a new world and renderer)
+    and written with the other formats from one rendering (``task_logs``)."""
     task = make_demonstration(2, 3).task(seconds=TASK_S)
     a = write_log(tmp_path / "a" / log_name(2, 3, fmt, task=True), task, fmt)
-    b = write_log(tmp_path / "b" / log_name(2, 3, fmt, task=True), task, fmt)
-    assert digest(a) == digest(b)
+    assert a.name == task_logs[fmt].name
+    assert digest(a) == digest(task_logs[fmt])
     if fmt is LogFormat.ROS1:  # and another seed is another log
         other = make_demonstration(2, 3, seed=1).task(seconds=TASK_S)
         assert digest(write_log(tmp_path / "c" / a.name, other, fmt)) != digest(a)
 
 
 def test_committed_samples_regenerate_bit_for_bit(tmp_path: Path) -> None:
-    """Two of the committed files, regenerated the way sample_logs/README.md says."""
-    names = {"task_exp3_subj02.mcap", "exp1_subj01.bag"}
+    """Three of the committed files, regenerated the way sample_logs/README.md says: a task and
+    one demonstration in two formats (one rendering for both)."""
+    names = {"task_exp3_subj02.mcap", "exp1_subj01.bag", "exp1_subj01_ros2"}
     jobs = sample_jobs(range(1, 6), 2, "mcap", 0, tasks=True, also=["ros1", "ros2"])
     chosen = [j for j in jobs if log_name(j.experiment, j.subject, j.fmt, task=j.task) in names]
-    assert len(chosen) == 2
-    for written in write_sample_set(tmp_path, chosen, workers=1):
-        assert digest(written.path) == digest(SAMPLE_LOGS / written.path.name)
+    assert len(chosen) == 3
+    written = write_sample_set(tmp_path, chosen, workers=1)
+    assert [w.path.name for w in written] == [
+        log_name(j.experiment, j.subject, j.fmt, task=j.task) for j in chosen
+    ]
+    for log in written:
+        assert digest(log.path) == digest(SAMPLE_LOGS / log.path.name)
 
 
 @pytest.mark.slow

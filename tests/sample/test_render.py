@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 import pytest
@@ -29,18 +32,57 @@ def centroid(image: np.ndarray, near: np.ndarray, colour: tuple[int, int, int]) 
     return np.array([xs.mean() + max(x0, 0), ys.mean() + max(y0, 0)])
 
 
+@dataclass(frozen=True)
+class Seen:
+    """A rendered frame as the logs carry it (JPEG bytes) with its ground-truth marker pixels
+    (4, 2) and visibility (4,); read-only."""
+
+    jpeg: np.ndarray
+    gt: np.ndarray
+    visible: np.ndarray
+
+    def image(self) -> np.ndarray:
+        """The frame JPEG-decoded back to RGB."""
+        return cv2.cvtColor(cv2.imdecode(self.jpeg, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+
+
+SEEN_SUBJECTS, SEEN_STEP = (2, 11), 4
+"""The frames the marker tests check: subjects 2 and 11, every 4th frame, both cameras."""
+
+
+@pytest.fixture(scope="module")
+def seen() -> Callable[[int], list[Seen]]:
+    """``seen(experiment)``: the frames of ``SEEN_SUBJECTS`` in ``experiment`` (every
+    ``SEEN_STEP``-th, both cameras), rendered and JPEG-encoded once per module for every test
+    that checks the markers on them (each only reads them)."""
+    made: dict[int, list[Seen]] = {}
+
+    def frames(experiment: int) -> list[Seen]:
+        if experiment not in made:
+            out = []
+            for subject in SEEN_SUBJECTS:
+                demo = make_demonstration(experiment, subject)
+                renderer = Renderer(demo)
+                for frame in range(0, demo.frames, SEEN_STEP):
+                    for camera in ("left", "right"):
+                        image, gt, visible = renderer.render(frame, camera)
+                        arrays = (encode_jpeg(image), gt, visible)
+                        for array in arrays:
+                            array.flags.writeable = False
+                        out.append(Seen(*arrays))
+            made[experiment] = out
+        return made[experiment]
+
+    return frames
+
+
 @pytest.mark.parametrize("experiment", EXPERIMENTS)
-def test_marker_centroids_on_ground_truth_after_jpeg(experiment: int) -> None:
+def test_marker_centroids_on_ground_truth_after_jpeg(experiment: int, seen) -> None:
     errors = []
-    for subject in (2, 11):
-        demo = make_demonstration(experiment, subject)
-        renderer = Renderer(demo)
-        for frame in range(0, demo.frames, 4):
-            for camera in ("left", "right"):
-                image, gt, visible = renderer.render(frame, camera)
-                image = jpeg(image)
-                for m in np.flatnonzero(visible):
-                    errors.append(np.linalg.norm(centroid(image, gt[m], MARKER_RGB[m]) - gt[m]))
+    for frame in seen(experiment):
+        image = frame.image()
+        for m in np.flatnonzero(frame.visible):
+            errors.append(np.linalg.norm(centroid(image, frame.gt[m], MARKER_RGB[m]) - frame.gt[m]))
     assert len(errors) > 100
     assert max(errors) < 0.5, f"max {max(errors):.3f} px"
 
@@ -108,19 +150,16 @@ def test_background_is_far_and_task_frames_are_demo_frames() -> None:
     assert not np.array_equal(renderer.render(1, "left")[0], renderer.render(2, "left")[0])  # noise
 
 
-def test_the_project_marker_detector_finds_every_visible_marker() -> None:
-    """The world works with the real downstream step: vision's colour segmentation on JPEG."""
+def test_the_project_marker_detector_finds_every_visible_marker(seen) -> None:
+    """The world works with the real downstream step: vision's colour segmentation on JPEG (the
+    frames the centroid test checks, ``seen``)."""
     from tpi_logs.vision.markers import detect_markers
 
     errors = []
     for experiment in EXPERIMENTS:
-        demo = make_demonstration(experiment, 12)
-        renderer = Renderer(demo)
-        for frame in range(0, demo.frames, 3):
-            for camera in ("left", "right"):
-                image, gt, visible = renderer.render(frame, camera)
-                found = detect_markers(jpeg(image))
-                errors += list(np.linalg.norm(found[visible] - gt[visible], axis=1))
+        for frame in seen(experiment):
+            found = detect_markers(frame.image())
+            errors += list(np.linalg.norm(found[frame.visible] - frame.gt[frame.visible], axis=1))
     errors = np.array(errors)
     assert len(errors) > 500 and not np.isnan(errors).any()
     assert np.median(errors) < 0.1 and errors.max() < 0.75

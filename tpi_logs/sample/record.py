@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -128,18 +128,35 @@ def image_topic(camera: str, compressed: bool) -> str:
 def write_log(path: Path, demo: Demonstration, fmt: LogFormat | str, *, task: bool = False,
               compressed: bool = True) -> Path:  # fmt: skip
     """Record ``demo`` (its task scene when ``task``) into a log at ``path``; atomic."""
+    fmt = LogFormat(fmt)
+    return write_logs({fmt: path}, demo, task=task, compressed=compressed)[fmt]
+
+
+def write_logs(paths: Mapping[LogFormat | str, Path], demo: Demonstration, *, task: bool = False,
+               compressed: bool = True) -> dict[LogFormat, Path]:  # fmt: skip
+    """Record ``demo`` (its task scene when ``task``) into one log per format, at ``paths[fmt]``;
+    each atomic. Every frame is rendered (and JPEG-encoded) and every message serialised once
+    for all the formats: each log holds the bytes :func:`write_log` writes into it alone."""
+    targets = {LogFormat(fmt): Path(path) for fmt, path in paths.items()}
     if task:
         demo = demo.task()
     renderer = Renderer(demo)
     image_type = "sensor_msgs/msg/" + ("CompressedImage" if compressed else "Image")
     markers_type = "tpi_msgs/msg/TrackedMarkers"
     cals = demo.calibration.cameras
-    with LogWriter(Path(path), fmt) as log:
+    types = typestore()
+    with contextlib.ExitStack() as stack:
+        logs = [stack.enter_context(LogWriter(path, fmt)) for fmt, path in targets.items()]
+
+        def write(topic: str, msgtype: str, message: object, stamp: int) -> None:
+            data = types.serialize_cdr(message, msgtype)
+            for log in logs:
+                log.write_cdr(topic, msgtype, data, stamp)
+
         t0 = int(min(demo.stamps[0], demo.stamps_right[0]))
-        log.write("/tpi/demo_info", "tpi_msgs/msg/DemoInfo", _demo_info(demo, t0), t0)
+        write("/tpi/demo_info", "tpi_msgs/msg/DemoInfo", _demo_info(demo, t0), t0)
         if len(demo.waypoint):
-            log.write("/tpi/ground_truth/waypoint", "tpi_msgs/msg/Waypoints",
-                      _waypoints(demo, t0), t0)  # fmt: skip
+            write("/tpi/ground_truth/waypoint", "tpi_msgs/msg/Waypoints", _waypoints(demo, t0), t0)
         for i in range(demo.frames):
             stamps = {"left": int(demo.stamps[i]), "right": int(demo.stamps_right[i])}
             out: list[tuple[int, str, str, object]] = []
@@ -159,8 +176,8 @@ def write_log(path: Path, demo: Demonstration, fmt: LogFormat | str, *, task: bo
                         markers_message(demo.markers[i], np.ones(len(MARKERS), bool), stamp,
                                         cals["left"].frame_id)))  # fmt: skip
             for stamp, topic, msgtype, message in sorted(out, key=lambda m: m[0]):
-                log.write(topic, msgtype, message, stamp)
-    return Path(path)
+                write(topic, msgtype, message, stamp)
+    return targets
 
 
 def log_name(experiment: int, subject: int, fmt: LogFormat | str, *, task: bool = False) -> str:
@@ -221,13 +238,20 @@ def _size(path: Path) -> int:
     return path.stat().st_size
 
 
-def _run(args: tuple[Path, Job]) -> Written:
-    out_dir, job = args
+def _demonstration(job: Job) -> tuple[object, ...]:
+    """What a job records, whatever its format: jobs alike in it share one rendering."""
+    return (job.experiment, job.subject, job.task, job.seed, job.compressed, job.rate_hz, job.lens)
+
+
+def _run(args: tuple[Path, Sequence[Job]]) -> list[Written]:
+    """Write the logs of ``jobs`` (one demonstration in several formats) in one rendering."""
+    out_dir, jobs = args
+    job = jobs[0]
     demo = make_demonstration(job.experiment, job.subject, job.seed, job.rate_hz, job.lens)
-    path = out_dir / log_name(job.experiment, job.subject, job.fmt, task=job.task)
-    write_log(path, demo, job.fmt, task=job.task, compressed=job.compressed)
+    paths = {j.fmt: out_dir / log_name(j.experiment, j.subject, j.fmt, task=j.task) for j in jobs}
+    write_logs(paths, demo, task=job.task, compressed=job.compressed)
     frames = demo.task().frames if job.task else demo.frames
-    return Written(path, frames, _size(path))
+    return [Written(paths[j.fmt], frames, _size(paths[j.fmt])) for j in jobs]
 
 
 def _format(name: LogFormat | str) -> LogFormat:
@@ -255,6 +279,9 @@ def sample_jobs(experiments: Iterable[int], subjects: int, fmt: LogFormat | str,
         raise TpiError(f"--rate {rate_hz:g}: must be between 1 and 240 (frames per second)")
     if lens not in LENSES:
         raise TpiError(f"--lens {lens!r}: must be one of {', '.join(LENSES)}")
+    for k, extra in enumerate(also):
+        if extra is fmt or extra in also[:k]:
+            raise TpiError(f"--also {extra.value}: that log is written in {extra.value} already")
     jobs = [Job(e, s, fmt, task, seed, compressed, rate_hz, lens)
             for task in (False, True)[: 1 + tasks]
             for e in experiments for s in range(1, subjects + 1)]  # fmt: skip
@@ -265,7 +292,11 @@ def sample_jobs(experiments: Iterable[int], subjects: int, fmt: LogFormat | str,
 def write_sample_set(out_dir: Path, jobs: Sequence[Job],
                      progress: Callable[[Written], None] | None = None,
                      workers: int | None = None) -> list[Written]:  # fmt: skip
-    """Write ``jobs`` into ``out_dir`` (in parallel processes); each log appears atomically."""
+    """Write ``jobs`` into ``out_dir`` (in parallel processes); each log appears atomically.
+
+    The jobs of one demonstration (its formats) are written together, each frame rendered once
+    for all of them. ``progress`` is called as each log is written; the result is in the order of
+    ``jobs``."""
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -274,20 +305,30 @@ def write_sample_set(out_dir: Path, jobs: Sequence[Job],
         probe.unlink()
     except OSError as exc:
         raise TpiError(f"{out_dir}: cannot write there ({exc.strerror})") from None
+    named: set[Path] = set()
     for job in jobs:  # all names checked before any log is written: none or all appear
         path = out_dir / log_name(job.experiment, job.subject, job.fmt, task=job.task)
         if os.path.lexists(path):
             raise OutputError(path, "exists; sample never replaces a file (choose another folder)")
-    workers = workers or min(len(jobs), os.cpu_count() or 1)
-    args = [(out_dir, job) for job in jobs]
+        if path in named:
+            raise OutputError(path, "is named by two jobs (a format given twice?)")
+        named.add(path)
+    groups: dict[tuple[object, ...], list[Job]] = {}
+    for job in jobs:  # each demonstration rendered once for all the formats it is written in
+        groups.setdefault(_demonstration(job), []).append(job)
+    workers = workers or min(len(groups), os.cpu_count() or 1)
+    args = [(out_dir, group) for group in groups.values()]
     done: list[Written] = []
     with (
         ProcessPoolExecutor(workers, initializer=pool_worker)
         if workers > 1
         else contextlib.nullcontext() as pool
     ):
-        for written in pool.map(_run, args) if pool else map(_run, args):
-            done.append(written)
-            if progress:
-                progress(written)
-    return done
+        for group in pool.map(_run, args) if pool else map(_run, args):
+            for written in group:
+                done.append(written)
+                if progress:
+                    progress(written)
+    order = {out_dir / log_name(j.experiment, j.subject, j.fmt, task=j.task): k
+             for k, j in enumerate(jobs)}  # fmt: skip
+    return sorted(done, key=lambda w: order[w.path])
