@@ -4,7 +4,7 @@
 the messages of the log contract into MCAP, ROS 2 and ROS 1 logs.
 """
 
-from tpi_logs.sample.record import sample_jobs, write_log, write_sample_set
+from tpi_logs.sample.record import sample_jobs, write_log, write_logs, write_sample_set
 from tpi_logs.sample.render import Renderer, render
 from tpi_logs.sample.world import Demonstration, make_demonstration
 
@@ -15,5 +15,6 @@ __all__ = [
     "render",
     "sample_jobs",
     "write_log",
+    "write_logs",
     "write_sample_set",
 ]
