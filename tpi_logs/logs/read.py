@@ -49,8 +49,18 @@ _MCAP_DATA_END_OPCODE = 0x0F
 _MCAP_FOOTER_OPCODE = 0x02
 _CRC_BLOCK = 1 << 20
 
+MAX_REORDER_BYTES = 1 << 30
+"""Bytes of messages a summary-less MCAP out of log-time order may make the reader hold while it
+sorts them (``LogReader.max_reorder_bytes``): beyond it the file is refused with the ``mcap``
+commands that rewrite it in order, rather than held whole in memory."""
+
 MCAP_ENCODINGS: dict[str, tuple[str, ...]] = {"cdr": ("ros2msg", "ros2idl"), "ros1": ("ros1msg",)}
 """MCAP message encodings ingest decodes, with the schema encodings each may come with."""
+
+
+def _size(n: int) -> str:
+    """``n`` bytes in MiB or GiB, three digits."""
+    return f"{n / 2**30:.3g} GiB" if n >= 2**30 else f"{n / 2**20:.3g} MiB"
 
 
 @dataclass(frozen=True)
@@ -272,8 +282,9 @@ class LogReader(Closing):
     :class:`Publishing`, how its channel was published) are known after opening.
     """
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, *, max_reorder_bytes: int = MAX_REORDER_BYTES) -> None:
         self.path = Path(path)
+        self.max_reorder_bytes = max_reorder_bytes  # see MAX_REORDER_BYTES
         self.format = detect_format(self.path)
         self.topics: dict[str, TopicInfo] = {}
         self.start_ns = 0
@@ -537,14 +548,15 @@ class LogReader(Closing):
         the summary's index nothing sorts them but the reader. No message of ``wanted`` comes
         more than ``reorder_window_ns(wanted)`` after one of them logged later, so a message is
         certain of its place once the stream has passed that far beyond it: only the messages
-        of that window are held (none for topics in order, whatever the other topics do).
+        of that window are held (none for topics in order, whatever the other topics do), up to
+        ``max_reorder_bytes`` of them: more is a ``LogError`` that says how to sort the file.
         """
         assert self._file is not None
         window = self.reorder_window_ns(wanted)
         self._file.seek(0)
         channels: dict[int, str] = {}
         held: list[tuple[int, int, str, McapMessage]] = []  # (log time, file order, ...)
-        latest = None
+        held_bytes, latest = 0, None
         for n, record in enumerate(StreamReader(self._file, validate_crcs=True).records):
             if isinstance(record, McapChannel):
                 channels[record.id] = record.topic
@@ -554,12 +566,26 @@ class LogReader(Closing):
                     continue
                 latest = record.log_time if latest is None else max(latest, record.log_time)
                 heapq.heappush(held, (record.log_time, n, topic, record))
+                held_bytes += len(record.data)
                 while held and held[0][0] <= latest - window:
                     _, _, held_topic, held_record = heapq.heappop(held)
+                    held_bytes -= len(held_record.data)
                     yield self._mcap_message(held_topic, held_record)
+                if held_bytes > self.max_reorder_bytes:
+                    raise LogError(self.path, self._unsortable(window))
         while held:
             _, _, held_topic, held_record = heapq.heappop(held)
             yield self._mcap_message(held_topic, held_record)
+
+    def _unsortable(self, window: int) -> str:
+        """Why a summary-less MCAP is not sorted while read, and the commands that sort it."""
+        name = self.path.name
+        return (
+            f"messages out of log-time order by up to {window / 1e9:.3g} s: sorting them while "
+            f"reading would hold over {_size(self.max_reorder_bytes)} of them (a file "
+            f"without an index); rewrite it in order: `mcap recover {name} -o indexed.mcap`, "
+            "then `mcap sort indexed.mcap -o sorted.mcap`"
+        )
 
     def _mcap_message(self, topic: str, record: McapMessage) -> Message:
         schema = self._schemas[topic]
