@@ -306,8 +306,15 @@ def _opencv(paths: Sequence[Path], data: dict[str, Any]) -> CalibrationFiles:
     for names in _OPENCV_KEYS:
         name = next((n for n in names if n in data), None)
         if name is None:
+            where = (
+                " (one half of the two-file form? pass both: --calibration intrinsics.yml "
+                "--calibration extrinsics.yml, the matrices K1/M1 D1 K2/M2 D2 in one, R T in the "
+                "other)"
+                if len(paths) == 1
+                else f" in {' or '.join(p.name for p in paths)}"
+            )
             raise CalibrationFileError(
-                path, f"an OpenCV stereo calibration without {' or '.join(names)}"
+                path, f"an OpenCV stereo calibration without {' or '.join(names)}{where}"
             )
         found[names[0]] = name
     if "image_width" not in data or "image_height" not in data:
@@ -331,6 +338,15 @@ def _opencv(paths: Sequence[Path], data: dict[str, Any]) -> CalibrationFiles:
     return CalibrationFiles(stereo, {}, tuple(map(str, paths)))
 
 
+ACCEPTED = (
+    "one Kalibr camchain (cam0, cam1); one OpenCV cv2.FileStorage stereo calibration (K1 D1 K2 "
+    "D2 R T, image_width, image_height), or two (the stereo_calib sample's intrinsics.yml with "
+    "M1 D1 M2 D2 and extrinsics.yml with R T); or two ROS camera_calibration YAML files, left "
+    "then right"
+)
+"""The forms ``--calibration`` takes, as its refusals list them."""
+
+
 def load_calibration(paths: Sequence[Path | str]) -> CalibrationFiles:
     """The stereo calibration in ``paths``: one Kalibr camchain, an OpenCV stereo calibration
     (one file or two), or two ROS YAML files."""
@@ -346,16 +362,30 @@ def load_calibration(paths: Sequence[Path | str]) -> CalibrationFiles:
                 paths[0], "one ROS camera calibration: pass both cameras' files (left, then right)"
             )
         else:
-            raise CalibrationFileError(paths[0], "neither a Kalibr camchain nor a ROS calibration")
+            raise CalibrationFileError(
+                paths[0],
+                "neither a Kalibr camchain nor a ROS calibration nor an OpenCV stereo calibration "
+                f"(--calibration takes {ACCEPTED})",
+            )
     elif len(paths) == 2:
         both = [_load_yaml(path) for path in paths]
         if all(_is_opencv(data) for data in both):  # the sample's intrinsics.yml, extrinsics.yml
             return _checked(_opencv(paths, {**both[0], **both[1]}))
+        opencv = [_is_opencv(data) for data in both]
+        if any(opencv):  # one half of an OpenCV pair: the other file is not its partner
+            half, other = paths[opencv.index(True)], paths[opencv.index(False)]
+            raise CalibrationFileError(
+                other,
+                f"not the other half of the OpenCV stereo calibration {half.name} (K1/M1 D1 K2/M2 "
+                f"D2 in one file, R T in the other); --calibration takes {ACCEPTED}",
+            )
         cams = []
         for path, data in zip(paths, both, strict=True):
             if "camera_matrix" not in data:
                 raise CalibrationFileError(
-                    path, "not a ROS camera_calibration YAML (no camera_matrix)"
+                    path,
+                    f"not a ROS camera_calibration YAML (no camera_matrix); --calibration takes "
+                    f"{ACCEPTED}",
                 )
             cams.append(_ros_camera(path, data))
         named = [side_of(c.frame_id) for c in cams]
@@ -364,10 +394,7 @@ def load_calibration(paths: Sequence[Path | str]) -> CalibrationFiles:
             paths.reverse()
         files = CalibrationFiles(StereoCalibration(*cams), {}, tuple(map(str, paths)))
     else:
-        raise TpiError(
-            f"--calibration takes one Kalibr camchain or OpenCV stereo file, or two ROS YAML "
-            f"files, got {len(paths)}"
-        )
+        raise TpiError(f"--calibration takes {ACCEPTED}; got {len(paths)} files")
     return _checked(files)
 
 

@@ -21,6 +21,7 @@ from typing import Any
 from tpi_logs.atomic import check_outside
 from tpi_logs.errors import InvalidArgumentError, LogError, StoreError, TpiError
 from tpi_logs.ingest.build import NOT_A_DEMONSTRATION, log_kind, read_log, template_of
+from tpi_logs.ingest.calibration import load_calibration
 from tpi_logs.ingest.config import IngestConfig
 from tpi_logs.ingest.notes import Note
 from tpi_logs.ingest.paths import find_logs
@@ -134,6 +135,8 @@ def ingest_paths(
     if jobs is not None and jobs < 1:
         raise InvalidArgumentError(f"jobs must be at least 1, got {jobs}", argument="jobs")
     check_outside(store_path, logs, what="the log", flag="--store")  # inputs stay as they are
+    if config is not None and config.overrides.calibration:  # one refusal for every log, no store
+        load_calibration(config.overrides.calibration)
     jobs = min(jobs or default_jobs(), len(logs))
     # a process that reads several logs repays the marker kernel's loading; one log, by its length
     compiled = True if len(logs) > jobs else None
