@@ -95,7 +95,8 @@ def _rays(camera: str, lens: str = "plumb_bob") -> tuple[np.ndarray, np.ndarray]
 
 
 def _hit_box(o: np.ndarray, d: np.ndarray, box: Box) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Ray/box slab test: distance (inf on a miss), face axis (0-2), hit point in box frame."""
+    """Ray/box slab test: distance (inf on a miss), face axis (0-2; ``argmax`` of the entry
+    distances, what a hit's face is, NaN-free there), hit point in box frame."""
     rot = box.rotation()
     centre = box.base + np.array([0.0, 0.0, box.size[2] / 2])
     ol = (o - centre) @ rot
@@ -105,11 +106,13 @@ def _hit_box(o: np.ndarray, d: np.ndarray, box: Box) -> tuple[np.ndarray, np.nda
         t1 = (-half - ol) / dl
         t2 = (half - ol) / dl
     tmin, tmax = np.minimum(t1, t2), np.maximum(t1, t2)
-    near = tmin.max(axis=-1)
-    far = tmax.min(axis=-1)
+    lo, hi = (np.moveaxis(a, -1, 0) for a in (tmin, tmax))  # the three slabs, elementwise: a
+    near = np.maximum(np.maximum(lo[0], lo[1]), lo[2])  # reduction over a last axis of 3 is
+    far = np.minimum(np.minimum(hi[0], hi[1]), hi[2])  # ~5x slower, the same values (NaN too)
     hit = (near <= far) & (near > 0)
     t = np.where(hit, near, np.inf)
-    return t, tmin.argmax(axis=-1), ol + np.where(hit, near, 0.0)[..., None] * dl
+    axis = np.where((lo[0] >= lo[1]) & (lo[0] >= lo[2]), 0, np.where(lo[1] >= lo[2], 1, 2))
+    return t, axis, ol + np.where(hit, near, 0.0)[..., None] * dl
 
 
 def _sample(tex: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -179,23 +182,23 @@ def render_static(demo: Demonstration, camera: str) -> StaticView:
         rgb[inside] = np.array(patch.colour, np.float32)
         labels[inside] = label
 
-    normals = np.eye(3)
     for box, label in ((scene.support, Label.SUPPORT), (scene.target, Label.TARGET)):
         if box is None:
             continue
         t, axis, q = _hit_box(o, d, box)
         hit = t < depth
         sign = np.sign(np.take_along_axis(q, axis[..., None], -1)[..., 0])
-        n_w = (normals[axis] * sign[..., None]) @ box.rotation().T
+        n_w = sign[..., None] * box.rotation().T[axis]  # the face's normal (one-hot) rotated
         lit = (0.55 + 0.45 * np.clip(n_w @ LIGHT, 0.0, 1.0)).astype(np.float32)[..., None]
         if label == Label.SUPPORT:
-            face = np.array([150.0, 140.0, 128.0], np.float32) * np.ones_like(rgb)
-        else:
-            uvs = (q + box.size / 2) / box.size.max()
-            top = _sample(tex["target_top"], uvs[..., 0], uvs[..., 1])
-            side = _sample(tex["target_side"], uvs[..., 0] + uvs[..., 1], 1.0 - uvs[..., 2])
-            face = np.where((axis == 2)[..., None], top, side)
-        rgb[hit] = (face * lit)[hit]
+            face = np.array([150.0, 140.0, 128.0], np.float32)
+        else:  # textured where the box is seen (a texture lookup is per pixel)
+            uvs = (q[hit] + box.size / 2) / box.size.max()
+            top = _sample(tex["target_top"], uvs[None, :, 0], uvs[None, :, 1])[0]
+            side = _sample(tex["target_side"], uvs[None, :, 0] + uvs[None, :, 1],
+                           1.0 - uvs[None, :, 2])[0]  # fmt: skip
+            face = np.where((axis[hit] == 2)[:, None], top, side)
+        rgb[hit] = face * lit[hit]
         labels[hit] = label
         depth[hit] = t[hit]
 
