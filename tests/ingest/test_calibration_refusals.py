@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from tests.commands import tpi
+from tests.foreign import SideCalibration, ros_yaml
 from tpi_logs.errors import TpiError
 from tpi_logs.ingest.calibration import load_calibration
 
@@ -97,3 +98,26 @@ def test_ingest_says_it_in_one_line(halves: tuple[Path, Path], tmp_path: Path) -
     assert "pass both: --calibration intrinsics.yml --calibration extrinsics.yml" in out
     assert "Traceback" not in done.stdout + done.stderr
     assert not (tmp_path / "s.db").exists()
+
+
+def test_two_ros_files_given_the_other_way_round_are_told_so_and_read_swapped(
+    tmp_path: Path,
+) -> None:
+    """camera_calibration's files of a pair, passed right camera first: the second file's P[0,3]
+    is +fx * baseline (it sits left of the first). The refusal says to swap the files; swapped,
+    they are the pair (the first file's offset moved onto the second camera's P)."""
+    P = np.array([[190.0, 0, 160, 0.0], [0, 190.0, 120, 0], [0, 0, 1, 0]])
+    first, second = P.copy(), P.copy()
+    second[0, 3] = 190.0 * 0.068
+    paths = []
+    for name, proj in (("cam_a", first), ("cam_b", second)):
+        paths.append(tmp_path / f"{name}.yaml")
+        paths[-1].write_text(
+            ros_yaml(SideCalibration(320, 240, K, D, np.eye(3), proj, "plumb_bob"), name)
+        )
+    text = refusal(paths)
+    assert "wrong-signed baseline" in text
+    assert "the files are given the other way round (pass the other camera's file first)" in text
+    files = load_calibration(paths[::-1])
+    assert files.stereo.baseline == pytest.approx(0.068)
+    np.testing.assert_array_equal(files.stereo.left.P[:, 3], 0.0)

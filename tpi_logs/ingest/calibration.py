@@ -61,10 +61,11 @@ class CalibrationFiles:
     sources: tuple[str, ...] = ()
 
 
-def check_baseline(where: Path | str, stereo: StereoCalibration) -> float:
+def check_baseline(where: Path | str, stereo: StereoCalibration, *, files: bool = False) -> float:
     """The baseline in metres; a zero or wrong-signed right ``P[0, 3]`` is a ``LogError``.
 
     The pair is taken as ``normalised`` (a left ``P[0, 3]`` moved onto the right camera's).
+    ``files``: the pair comes from calibration files (the hints speak of them, not of topics).
     """
     stereo = normalised(stereo)
     tx, fx = float(stereo.right.P[0, 3]), float(stereo.right.P[0, 0])
@@ -74,6 +75,14 @@ def check_baseline(where: Path | str, stereo: StereoCalibration) -> float:
             "zero baseline: the right camera's P[0,3] is 0, so the pair is not a rectified stereo "
             "pair (P[0,3] = -fx * baseline), and no /tf_static transform between the cameras' "
             "frames gives the baseline; use a stereo calibration (--calibration FILE)",
+        )
+    if tx > 0 and files:
+        raise LogError(
+            where,
+            f"wrong-signed baseline: the right camera's P[0,3] is +{tx:g} (baseline "
+            f"{-tx / fx:g} m), so by its calibration it sits left of the left camera: the files "
+            "are given the other way round (pass the other camera's file first), or their "
+            "camera_name says left and right the other way round",
         )
     if tx > 0:
         raise LogError(
@@ -399,5 +408,6 @@ def load_calibration(paths: Sequence[Path | str]) -> CalibrationFiles:
 
 
 def _checked(files: CalibrationFiles) -> CalibrationFiles:
-    check_baseline(", ".join(files.sources), files.stereo)
-    return files
+    """``files`` with their pair ``normalised``, once its baseline is checked."""
+    check_baseline(", ".join(files.sources), files.stereo, files=True)
+    return replace(files, stereo=normalised(files.stereo))

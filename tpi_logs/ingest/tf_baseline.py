@@ -49,6 +49,7 @@ class TfBaseline:
 
     stereo: StereoCalibration
     note: Note
+    right_info: str  # the right camera's CameraInfo topic, whose P it replaces
 
 
 def tf_topics(topics: Mapping[str, TopicInfo]) -> list[str]:
@@ -194,7 +195,7 @@ def tf_calibration(reader: LogReader, streams: StreamSet) -> TfBaseline | None:
     P = right.P.copy()
     P[0, 3] = -fx * baseline if tx == 0 else -tx
     stereo = StereoCalibration(left, replace(right, P=P))
-    return TfBaseline(stereo, Note(TF_BASELINE, text, None))
+    return TfBaseline(stereo, Note(TF_BASELINE, text, None), str(infos[1]))
 
 
 def _not_side_by_side(pose: np.ndarray, names: str) -> str:

@@ -104,8 +104,7 @@ def scene_builder(
             projections = {}
             if from_tf is not None:
                 echo(f"note: {log}: {from_tf.note}")
-                right = next(t for t, side in names.items() if side == "right" and "info" in t)
-                projections[right] = from_tf.stereo.right.P
+                projections[from_tf.right_info] = from_tf.stereo.right.P
             with progress_bar(f"replaying {log}") as progress:
                 tolerance = selection.stream.tolerance_ns if selection is not None else None
                 summaries.append(
