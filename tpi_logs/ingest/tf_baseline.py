@@ -1,11 +1,12 @@
 """The stereo baseline from ``/tf_static``, where a driver leaves it out of the right CameraInfo.
 
 A rectified pair's right CameraInfo carries the baseline in ``P[0, 3] = -fx * baseline``.
-realsense-ros before 2.2.20 (its PR #1242, 2020; issues #427, #1310) published the infra2
-CameraInfo as a camera of its own: ``P[0, 3] = 0``, frame ``camera_infra2_optical_frame``, and
-the baseline only in ``/tf_static`` (``camera_link`` → ``camera_infraN_frame`` →
-``camera_infraN_optical_frame``). Releases 2.2.20 to 2.2.24 wrote ``P[0, 3] = +fx * baseline``,
-the sign of a right camera to the left of the left one, beside the same ``/tf_static``.
+realsense-ros before 2.2.20 (ROS 1; its PR #1242, 2020; issues #427, #1310) and before 3.2.0
+(its ROS 2 wrapper) published the infra2 CameraInfo as a camera of its own: ``P[0, 3] = 0``,
+frame ``camera_infra2_optical_frame``, and the baseline only in ``/tf_static``
+(``camera_link`` → ``camera_infraN_frame`` → ``camera_infraN_optical_frame``). Releases
+2.2.20 to 2.2.24 wrote ``P[0, 3] = +fx * baseline``, the sign of a right camera to the left
+of the left one, beside the same ``/tf_static``.
 
 For such a log, ``tf_calibration`` composes the transforms of the log's ``tf_static`` topics
 (``tf2_msgs/TFMessage``, a tree read in either direction) between the two CameraInfo frames:
@@ -175,8 +176,8 @@ def tf_calibration(reader: LogReader, streams: StreamSet) -> TfBaseline | None:
     via = " -> ".join(chain)
     if tx == 0:
         text = (
-            f"the right camera's P[0,3] is 0 (as realsense-ros before 2.2.20 publishes infra2's): "
-            f"baseline {baseline:.6g} m taken from /tf_static ({via})"
+            "the right camera's P[0,3] is 0 (as realsense-ros before 2.2.20, or 3.2.0 for ROS 2, "
+            f"publishes infra2's): baseline {baseline:.6g} m taken from /tf_static ({via})"
         )
     else:
         given = tx / fx
