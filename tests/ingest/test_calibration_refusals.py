@@ -10,12 +10,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 
 from tests.commands import tpi
 from tests.foreign import SideCalibration, ros_yaml
+from tests.ingest.test_opencv_calibration import storage  # cv2.FileStorage's writer
 from tpi_logs.errors import TpiError
 from tpi_logs.ingest.calibration import load_calibration
 
@@ -24,14 +24,6 @@ D = np.array([-0.26, 0.065, 4e-4, -3e-4, 0.0])
 TWO_FILE_FORM = (
     "or two (the stereo_calib sample's intrinsics.yml with M1 D1 M2 D2 and extrinsics.yml with R T)"
 )
-
-
-def storage(path: Path, values: dict[str, object]) -> Path:
-    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
-    for name, value in values.items():
-        fs.write(name, value)
-    fs.release()
-    return path
 
 
 @pytest.fixture
