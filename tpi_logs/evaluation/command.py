@@ -163,15 +163,15 @@ def is_evaluation(folder: Path) -> bool:
 @contextmanager
 def _figure_pool(plots: bool, workers: int) -> Iterator[Executor | None]:
     """A process pool for the figures when there are several processes (else None), its
-    workers started now: each imports matplotlib and loads its fonts (``plots.warm_up_aside``,
+    workers started now: each imports matplotlib and loads its fonts (``plots.figure_worker``,
     at a low priority) while this process reads the store, imports the DMP and loads the
     compiled kernels, so none of that lands on the study's workers or this process."""
     if not (plots and workers > 1):
         yield None
         return
-    from tpi_logs.evaluation.plots import warm_up_aside
+    from tpi_logs.evaluation.plots import figure_worker
 
-    with open_executor(None, workers=min(workers, 16), setup=warm_up_aside) as (pool, _, _):
+    with open_executor(None, workers=min(workers, 16), setup=figure_worker) as (pool, _, _):
         pool.submit(int)  # a fork pool starts all its workers at the first call
         yield pool
 

@@ -208,19 +208,50 @@ def warm_up() -> None:
     plt.close(fig)
 
 
-def warm_up_aside() -> None:
+def warm_up_aside(*, property_docs: bool = True) -> None:
     """``warm_up`` in a thread of this process at a low priority (nice 5: on Linux a thread's
     own), returning at once; the figure functions wait for it. For figure workers started while
-    the study starts: their warm-up takes an idle core's time, not the study's."""
+    the study starts: their warm-up takes an idle core's time, not the study's. Without
+    ``property_docs`` matplotlib is imported without its artists' property lists in their
+    docstrings (``_without_property_docs``; a process that only draws)."""
 
     def run() -> None:
         with contextlib.suppress(OSError, AttributeError):
             os.nice(5)
+        if not property_docs:
+            _without_property_docs()
         warm_up()
 
     thread = threading.Thread(target=run, name="tpi_logs.plots.warm_up", daemon=True)
     _warming.append(thread)
     thread.start()
+
+
+def figure_worker() -> None:
+    """The setup of a figure pool's worker, a process that only draws: ``warm_up_aside``
+    without the property docstrings."""
+    warm_up_aside(property_docs=False)
+
+
+def _without_property_docs() -> None:
+    """Before matplotlib's artists are imported: their docstrings' property lists left empty.
+
+    Importing an ``Artist`` subclass builds its ``set()`` docstring, and every
+    ``%(Line2D:kwdoc)s``-style substitution, by inspecting every property setter
+    (``matplotlib.artist.kwdoc``): a quarter of ``warm_up``'s CPU in a fresh process (0.66 s with
+    it, 0.51 s without, load 6). Only docstrings use it (what ``help()`` shows), never a drawing:
+    a process that only draws skips it. Nothing when matplotlib's artists are imported already
+    (their docstrings are built then) or matplotlib is missing (the figures say so)."""
+    import sys
+
+    if "matplotlib.artist" in sys.modules:
+        return
+    try:
+        from matplotlib import artist
+    except ImportError:
+        return
+    if callable(getattr(artist, "kwdoc", None)):
+        artist.kwdoc = lambda _: ""
 
 
 def figure3_file(
