@@ -297,7 +297,9 @@ def rig_records(source: Source, rig: Rig) -> list[Record]:
             jpeg = bytes(record.msg.data)
             rgb = _decoded(jpeg)
             if rig.scale != 1:
-                rgb = np.repeat(np.repeat(rgb, rig.scale, axis=0), rig.scale, axis=1)
+                rgb = cv2.resize(  # exact s x s blocks (the same as np.repeat, 3x faster)
+                    rgb, None, fx=rig.scale, fy=rig.scale, interpolation=cv2.INTER_NEAREST_EXACT
+                )
                 jpeg = None
             header = copy.copy(record.msg.header)
             header.frame_id = rig.frame_ids[side]

@@ -56,11 +56,12 @@ def test_scaled_mcap_scales_pixels_and_intrinsics(source, tmp_path):
         "/stereo/right/camera_info",
         "/tpi/demo_info",
     }
-    infos = [
-        r.msg
-        for r in rig_records(source, replace(STEREO, scale=2))
-        if r.topic.endswith("right/camera_info")
-    ]
+    records = rig_records(source, replace(STEREO, scale=2))
+    image = next(r.msg for r in records if r.topic == "/stereo/left/image_raw")
+    pixels = np.asarray(image.data).reshape(image.height, image.width, 3)
+    small = _first_jpeg(source, "left")  # each pixel a 2 x 2 block, exactly
+    np.testing.assert_array_equal(pixels, np.repeat(np.repeat(small, 2, axis=0), 2, axis=1))
+    infos = [r.msg for r in records if r.topic.endswith("right/camera_info")]
     orig = next(r.msg for r in source.records if r.topic.endswith("right/camera_info"))
     assert infos[0].width == 2 * orig.width
     assert infos[0].p[3] == pytest.approx(2 * orig.p[3])
