@@ -11,6 +11,7 @@ hold it. Hypothesis runs derandomized (the ``suite`` profile).
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import functools
 import importlib
@@ -26,7 +27,7 @@ from hypothesis import settings
 from tpi_logs import compiled
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.logs.formats import LogFormat
-from tpi_logs.sample.record import log_name, write_log
+from tpi_logs.sample.record import log_name, write_logs
 from tpi_logs.sample.world import Demonstration, make_demonstration
 from tpi_logs.store import TemplateStore
 from tpi_logs.template import Template
@@ -123,38 +124,62 @@ class SampleLogs:
     ) -> Path:
         """The demonstration (or with ``task`` its task log) of ``experiment``/``subject``."""
         fmt = LogFormat(fmt)
-        key = (experiment, subject, fmt, task, compressed)
-        if key not in self._logs:
+        return self.logs(experiment, subject, [fmt], task=task, compressed=compressed)[fmt]
+
+    def logs(
+        self,
+        experiment: int,
+        subject: int,
+        fmts: Iterable[LogFormat | str],
+        *,
+        task: bool = False,
+        compressed: bool = True,
+    ) -> dict[LogFormat, Path]:
+        """``log`` in each of ``fmts``; those recorded here (not copied) are recorded together,
+        from one rendering (``write_logs``)."""
+        paths = {}
+        for fmt in map(LogFormat, fmts):
             name = log_name(experiment, subject, fmt, task=task)
-            path = self.root / (fmt.value + ("" if compressed else "-raw")) / name
-            path.parent.mkdir(parents=True, exist_ok=True)
+            paths[fmt] = self.root / (fmt.value + ("" if compressed else "-raw")) / name
+        todo = [f for f in paths if (experiment, subject, f, task, compressed) not in self._logs]
+        if todo:
             locks = self.root / ".locks"  # beside the logs' folders, never in them
             locks.mkdir(exist_ok=True)
-            with open(locks / f"{path.parent.name}-{name}", "w") as lock:
-                fcntl.flock(lock, fcntl.LOCK_EX)  # another worker may be writing it
-                if not path.exists():
-                    self._write(path, experiment, subject, fmt, task=task, compressed=compressed)
-            self._logs[key] = path
-        return self._logs[key]
+            with contextlib.ExitStack() as held:
+                for fmt in sorted(todo, key=lambda f: f.value):  # one order: no two workers
+                    path = paths[fmt]  # each holding a lock the other waits for
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    lock = held.enter_context(open(locks / f"{path.parent.name}-{path.name}", "w"))
+                    fcntl.flock(lock, fcntl.LOCK_EX)  # another worker may be writing it
+                missing = {f: paths[f] for f in todo if not paths[f].exists()}
+                if missing:
+                    self._write(missing, experiment, subject, task=task, compressed=compressed)
+            for fmt in todo:
+                self._logs[(experiment, subject, fmt, task, compressed)] = paths[fmt]
+        return paths
 
     @staticmethod
     def _write(
-        path: Path, experiment: int, subject: int, fmt: LogFormat, *, task: bool, compressed: bool
+        paths: dict[LogFormat, Path], experiment: int, subject: int, *, task: bool, compressed: bool
     ) -> None:
-        """Copy the committed log or record it, under a temporary name renamed to ``path``."""
-        scratch = path.parents[1] / f".partial-{os.getpid()}" / path.parent.name
-        scratch.mkdir(parents=True, exist_ok=True)
-        partial = scratch / path.name  # the real name: a ROS 2 bag names its files after it
-        committed = SAMPLE_LOGS / path.name
-        if compressed and committed.exists():
-            if committed.is_dir():
-                shutil.copytree(committed, partial)
+        """Copy the committed logs, record the others (together), each under a temporary name
+        renamed to its path."""
+        partial, record = {}, {}
+        for fmt, path in paths.items():
+            scratch = path.parents[1] / f".partial-{os.getpid()}" / path.parent.name
+            scratch.mkdir(parents=True, exist_ok=True)
+            partial[fmt] = scratch / path.name  # the real name: a bag names its files after it
+            committed = SAMPLE_LOGS / path.name
+            if compressed and committed.exists():
+                copy = shutil.copytree if committed.is_dir() else shutil.copyfile
+                copy(committed, partial[fmt])
             else:
-                shutil.copyfile(committed, partial)
-        else:
+                record[fmt] = partial[fmt]
+        if record:
             demo = demonstration(experiment, subject)
-            write_log(partial, demo, fmt, task=task, compressed=compressed)
-        partial.rename(path)
+            write_logs(record, demo, task=task, compressed=compressed)
+        for fmt, path in paths.items():
+            partial[fmt].rename(path)
 
     def folder(self, name: str, keys: Iterable[Key]) -> Path:
         """A folder ``name`` holding copies of the MCAP demonstrations of ``keys``."""

@@ -23,8 +23,8 @@ def samples(sample_logs: SampleLogs) -> dict[str, Path]:
         for experiment in (1, 5)
         for subject in (1, 2)
     }
-    for fmt in LogFormat:
-        out[f"task_exp5_subj02.{fmt.value}"] = sample_logs.log(5, 2, fmt, task=True)
+    for fmt, path in sample_logs.logs(5, 2, LogFormat, task=True).items():  # one rendering
+        out[f"task_exp5_subj02.{fmt.value}"] = path
     return out
 
 
