@@ -262,7 +262,7 @@ def test_reused_heatmap_figure_writes_a_new_figures_bytes(tmp_path: Path) -> Non
         a = heatmap(summary, fresh_dir, metric, space=space, basis=basis)
         b = heatmap(summary, reused_dir, metric, space=space, basis=basis, reuse=True)
         assert a.read_bytes() == b.read_bytes(), (metric, space, basis, cells is gappy)
-        kept.append(plots._kept.get("heatmap"))
+        kept.append(plots._kept.heatmap)
     assert kept[4] is kept[3] and len({id(f) for f in kept}) == 1  # refilled, gap drawn anew
 
 

@@ -183,8 +183,9 @@ class _Figures:
     matplotlib warmed up in a thread of this process once the study's workers run (after the
     first chunk: a fork never sees an import half done). When the rows are in (``start``, the
     study's ``rows_done``) Fig. 3 and the heatmaps are submitted: they show the
-    single-template plans only, which no later (fused) cell changes. ``files()`` waits for
-    them."""
+    single-template plans only, which no later (fused) cell changes; each worker (or this
+    thread) refills one heatmap figure for the next (``plots.heatmap(reuse=True)``).
+    ``files()`` waits for them."""
 
     def __init__(
         self, plots: bool, pool: Executor | None, tasks: list[TaskCase], out_dir: Path,
@@ -234,14 +235,13 @@ class _Figures:
                 executor.submit(figures_of.figure3_file, human, plans,
                                 self.out_dir / "fig3_paths.png", image_size=size)
             )  # fmt: skip
-        reuse = self.executor is not None  # the pool's workers keep one heatmap figure each
         heatmaps: list[Future[Path]] = []
         for space, basis, m in product(("left", "3d"), BASES, METRICS):
             if any(f.done() and f.exception() for f in figure3 + heatmaps[-1:]):
                 break  # one drawn here failed (a full disk): files() raises it
             heatmaps.append(
                 executor.submit(figures_of.heatmap, summary, self.out_dir, m, space=space,
-                                basis=basis, reuse=reuse)
+                                basis=basis, reuse=True)
             )  # fmt: skip
         self.pending = heatmaps + figure3
 
@@ -254,6 +254,10 @@ class _Figures:
 
     def __exit__(self, *exc: object) -> None:
         self.pool.__exit__(*exc)  # an error stops the plotting workers now
+        if self.plots and self.executor is None:  # drawn in this thread: its kept heatmap goes
+            from tpi_logs.evaluation.plots import forget_kept
+
+            forget_kept()
 
 
 def _write_report(

@@ -11,7 +11,6 @@ import os
 import threading
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -29,7 +28,7 @@ FIG3_POINTS = 4000
 
 
 _warming: list[threading.Thread] = []  # this process's ``warm_up_aside`` thread, if any
-_kept: dict[str, Any] = {}  # this process's reusable figures (``heatmap(reuse=True)``)
+_kept = threading.local()  # .heatmap: this thread's reusable figure (``heatmap(reuse=True)``)
 
 
 def _pyplot():
@@ -167,10 +166,11 @@ def heatmap(summary: Summary, out_dir: Path, metric: str, *, method: str = "tpi"
             space: str = "left", basis: str = "time", reuse: bool = False) -> Path:  # fmt: skip
     """``heatmap_<metric>_<space>_<basis>.png`` (see ``heatmap_figure``). ``reuse``: keep the
     figure in this process and refill it for the next heatmap when both grids have no gaps
-    (the same PNG bytes; ~25 % less drawing time), e.g. in a pool of figure workers."""
+    (the same PNG bytes; ~25 % less drawing time), e.g. in a pool of figure workers. The figure
+    is this thread's (``forget_kept`` drops it)."""
     plt = _pyplot()
     path = out_dir / f"heatmap_{metric}_{space}_{basis}.png"
-    kept = _kept.get("heatmap") if reuse else None
+    kept = getattr(_kept, "heatmap", None) if reuse else None
     if kept is not None and _refill_heatmap(kept, summary, metric, method, space, basis):
         _save(kept, path)
         return path
@@ -179,10 +179,18 @@ def heatmap(summary: Summary, out_dir: Path, metric: str, *, method: str = "tpi"
     if reuse and not fig.axes[0].patches:
         if kept is not None:
             plt.close(kept)
-        _kept["heatmap"] = fig
+        _kept.heatmap = fig
     else:
         plt.close(fig)
     return path
+
+
+def forget_kept() -> None:
+    """Close and drop this thread's figure kept by ``heatmap(reuse=True)``, if any."""
+    kept = getattr(_kept, "heatmap", None)
+    if kept is not None:
+        _pyplot().close(kept)
+        _kept.heatmap = None
 
 
 def load_matplotlib() -> None:
