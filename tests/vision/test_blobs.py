@@ -12,17 +12,22 @@ from tpi_logs.vision.markers import DEFAULT_MARKER_CLASSES, ColourClass, _tables
 def test_class_bits_equal_opencv_masks_for_every_colour():
     """One table pass gives each class exactly its ``cv2.inRange`` mask, for all 2^24 colours."""
     classes = (*DEFAULT_MARKER_CLASSES, ColourClass("grey", (40, 200), (118, 138), (118, 138)))
+    assert len(classes) <= 8  # the masks' bits are compared as one uint8 per colour
     luts, _ = _tables(classes)
-    codes = np.arange(2**24, dtype=np.uint32)
-    for chunk in np.split(codes, 8):
-        rgb = np.stack([chunk >> 16, (chunk >> 8) & 255, chunk & 255], axis=-1).astype(np.uint8)
+    level = np.arange(256, dtype=np.uint8)
+    for red in np.split(level, 8):  # every colour, red-major: 1024 x 2048 frames
+        rgb = np.empty((len(red), 256, 256, 3), np.uint8)
+        rgb[..., 0], rgb[..., 1], rgb[..., 2] = red[:, None, None], level[:, None], level
         rgb = rgb.reshape(1024, -1, 3)
         rgb.flags.writeable = False  # as detect_markers passes frames: one compiled specialisation
         bits = blobs.class_bits(rgb, luts)
+        assert bits.max() < 2 ** len(classes)  # no bit beyond the classes'
         yuv = cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV)
+        want = np.zeros(bits.shape, np.uint8)
         for k, cls in enumerate(classes):
-            mine = (bits >> np.uint64(k)) & np.uint64(1)
-            assert np.array_equal(mine.astype(bool), cls.mask(yuv) > 0), cls.name
+            want |= cls.mask(yuv) & np.uint8(1 << k)  # 255 inside the box: bit k
+        wrong = np.bitwise_or.reduce(bits.astype(np.uint8) ^ want, axis=None)
+        assert not wrong, [cls.name for k, cls in enumerate(classes) if wrong >> k & 1]
 
 
 _SHAPES = [  # four pixels each: squares, lines, L and S shapes, diagonals (8-connected)
