@@ -223,7 +223,7 @@ def _add_in_process(path: str, seeds: list[int], barrier: object, results: objec
 
 
 def test_concurrent_adds_into_a_new_store_neither_corrupt_nor_duplicate(store_path: Path) -> None:
-    ctx = multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("fork")  # separate processes, without a fresh interpreter
     workers = 3
     barrier, results = ctx.Barrier(workers), ctx.Queue()
     seeds = [[20, 21, 30 + w] for w in range(workers)]  # 20 and 21 are added by every worker
