@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import fcntl
 import functools
+import hashlib
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -14,7 +15,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import SampleLogs, load_marker_kernel
-from tests.foreign import SAMPLES, Source, first_frames, sample_records, write_log
+from tests.foreign import SAMPLES, Rig, Source, build, first_frames, sample_records, write_log
 from tpi_logs.evaluation.ground_truth import read_ground_truth
 from tpi_logs.ingest.build import read_log, template_of
 from tpi_logs.logs.read import LogReader
@@ -122,6 +123,40 @@ def short(demo: Source, tmp_path_factory: pytest.TempPathFactory) -> Short:
     log = write_log(tmp_path_factory.mktemp("short") / "exp1_subj01.mcap", source.records,
                     "mcap", source.store)  # fmt: skip
     return Short(source, log, template_of(read_log(log))[0])
+
+
+RIG_SUFFIX = {"mcap": ".mcap", "mcap-ros1": ".mcap", "ros1": ".bag", "ros2": "", "ros2-mcap": ""}
+"""File name ending of a ``tests/foreign.py`` log per format (ROS 2 bags are folders)."""
+
+
+@pytest.fixture(scope="session")
+def rig_log(sample_logs: SampleLogs, short: Short, short_task: Source) -> Callable[..., Path]:
+    """``rig_log(rig, fmt="mcap", task=False)``: ``short``'s records (with ``task``:
+    ``short_task``'s) rewritten for ``rig`` into a ``fmt`` log (``foreign.build``), once per run
+    for every test that reads that log (the rig rows of ``test_info_predicts`` and
+    ``test_corpus_cli``, ``test_rigs``, ``test_identity``): in the session's sample-logs folder
+    that the pytest-xdist workers share, by one worker under a file lock, into a temporary name
+    renamed into place. A test may read it, never change it."""
+    folder = sample_logs.root / "rigs"
+    folder.mkdir(exist_ok=True)
+    made: dict[str, Path] = {}
+
+    def built(rig: Rig, fmt: str = "mcap", *, task: bool = False) -> Path:
+        key = f"{'task' if task else 'demo'} {fmt} {rig!r}"
+        if key not in made:
+            digest = hashlib.sha256(key.encode()).hexdigest()[:16]
+            name = f"{'task' if task else 'demo'}_{digest}{RIG_SUFFIX[fmt]}"
+            path = folder / name
+            with open(folder / f".{name}.lock", "w") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)  # another worker may be writing it
+                if not path.exists():
+                    partial = folder / f".partial-{os.getpid()}" / name  # bags name files after it
+                    partial.parent.mkdir(exist_ok=True)
+                    build(partial, short_task if task else short.source, rig, fmt).rename(path)
+            made[key] = path
+        return made[key]
+
+    return built
 
 
 FRAME_FIELDS = ("stamps", "stamps_right", "markers")

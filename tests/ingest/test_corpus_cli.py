@@ -12,7 +12,7 @@ import pytest
 from tests import foreign
 from tests.commands import tpi
 from tests.foreign import SAMPLES, Source
-from tests.ingest.test_info_predicts import CORPUS, log_name
+from tests.ingest.test_info_predicts import CORPUS, RigRow, log_name
 
 pytestmark = pytest.mark.slow  # whole commands, one per row
 
@@ -58,9 +58,13 @@ TASK_LOGS = {
 
 @pytest.mark.parametrize("row", list(TASK_LOGS))
 def test_plan_takes_every_row_as_the_task(
-    row: str, short_task: Source, store: Path, tmp_path
+    row: str, short_task: Source, store: Path, rig_log, tmp_path
 ) -> None:
-    log = TASK_LOGS[row](short_task, tmp_path / log_name(row))
+    make = TASK_LOGS[row]
+    if isinstance(make, RigRow):  # written once per run (``rig_log``)
+        log = rig_log(make.rig, make.fmt, task=True)
+    else:
+        log = make(short_task, tmp_path / log_name(row))
     out = tmp_path / ("planned" + (log.suffix if log.is_file() else ""))  # the task's format
     done = tpi("plan", "--task", log, "--store", store, "--out", out)
     if row in PLAN_REFUSED:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.foreign import KALIBR, STEREO, build, calibrations, kalibr_camchain, rig_records
+from tests.foreign import KALIBR, STEREO, calibrations, kalibr_camchain, rig_records
 from tests.ingest.conftest import Short
 from tpi_logs.ingest.config import config_from_options, load_config
 from tpi_logs.ingest.run import INGESTED, PRESENT, ingest_paths
@@ -60,14 +60,14 @@ def test_naming_what_discovery_picks_is_no_new_setting(short: Short, tmp_path: P
 
 @pytest.mark.slow
 def test_calibration_files_count_by_their_contents_not_their_paths(
-    short: Short, tmp_path: Path
+    short: Short, rig_log, tmp_path: Path
 ) -> None:
     """The same camchain moved (and with a comment added) gives the same template; one number
     edited gives a new one."""
     cals = calibrations(rig_records(short.source, STEREO))
     topics = ["/cam0/image_raw", "/cam1/image_raw"]
     text = kalibr_camchain(cals["left"], cals["right"], topics, 0.068)
-    log = build(tmp_path / "kalibr.mcap", short.source, KALIBR)
+    log = rig_log(KALIBR)
     store = tmp_path / "store.sqlite"
 
     def ingest_with(chain: Path, content: str) -> tuple[str, str]:

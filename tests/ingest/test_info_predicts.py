@@ -9,7 +9,7 @@ must agree on success, skip or failure, and a failure must carry ingest's own wo
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pytest
@@ -26,8 +26,20 @@ MS = 1_000_000
 DEMO = SAMPLES / "exp1_subj01.mcap"
 
 
-def _rig(rig: foreign.Rig, fmt: str = "mcap") -> Callable[[Source, Path], Path]:
-    return lambda source, path: build(path, source, rig, fmt)
+@dataclass(frozen=True)
+class RigRow:
+    """A row that is the source rewritten for ``rig`` (``foreign.build``): the tests take it
+    from ``rig_log``, written once per run for every test that reads it."""
+
+    rig: foreign.Rig
+    fmt: str = "mcap"
+
+    def __call__(self, source: Source, path: Path) -> Path:
+        return build(path, source, self.rig, self.fmt)
+
+
+def _rig(rig: foreign.Rig, fmt: str = "mcap") -> RigRow:
+    return RigRow(rig, fmt)
 
 
 def _records(make: Callable[[Source], list]) -> Callable[[Source, Path], Path]:
@@ -84,12 +96,15 @@ CORPUS: dict[str, Callable[[Source, Path], Path]] = {
 
 @pytest.mark.slow
 @pytest.mark.parametrize("row", list(CORPUS))
-def test_info_verdict_is_what_ingest_does(row: str, short: Short, tmp_path: Path) -> None:
+def test_info_verdict_is_what_ingest_does(row: str, short: Short, rig_log, tmp_path: Path) -> None:
     """Each row rewritten from the demonstration's first 30 frames (``short``): the verdict holds
     at any length above the 20 pairs ``info`` reads; the MCAP variants' rows copy committed
     files."""
-    name = log_name(row)
-    path = CORPUS[row](short.source, tmp_path / name)
+    make = CORPUS[row]
+    if isinstance(make, RigRow):
+        path = rig_log(make.rig, make.fmt)
+    else:
+        path = make(short.source, tmp_path / log_name(row))
     try:
         info = describe(path)  # predicts, unless discovery already failed
         problem, prediction = info.problem, info.prediction

@@ -66,10 +66,8 @@ SAME_PIXELS = {
 
 
 @pytest.mark.parametrize("row", sorted(SAME_PIXELS))
-def test_same_pixels_give_the_same_template(row, short: Short, tmp_path):
-    fmt = "ros2" if "ros2" in row else "mcap"
-    name = "log" if fmt == "ros2" else "log.mcap"
-    log = build(tmp_path / name, short.source, SAME_PIXELS[row], fmt)
+def test_same_pixels_give_the_same_template(row, short: Short, rig_log):
+    log = rig_log(SAME_PIXELS[row], "ros2" if "ros2" in row else "mcap")
     template = ingest(log)
     assert len(template.stamps) == len(short.template.stamps)
     assert deviation(template, short.template) <= 0.01
@@ -89,10 +87,10 @@ def test_same_pixels_give_the_same_template(row, short: Short, tmp_path):
         "compressed:jpeg",
     ],
 )
-def test_every_colour_encoding_decodes_to_the_sample_pixels(encoding, short_task, tmp_path):
+def test_every_colour_encoding_decodes_to_the_sample_pixels(encoding, short_task, rig_log):
     """Bit-identical frames make a bit-identical template (ingest reads nothing else)."""
     task = short_task
-    log = build(tmp_path / "enc.mcap", task, STEREO.with_encoding(encoding))
+    log = rig_log(STEREO.with_encoding(encoding), task=True)
     expected = [
         cv2.imdecode(np.frombuffer(bytes(r.msg.data), np.uint8), cv2.IMREAD_COLOR)[..., ::-1]
         for r in task.records
@@ -134,14 +132,14 @@ def test_bayer_rggb8_is_held_against_the_ground_truth(demo, original, tmp_path):
     assert_near_the_original(template, original, truth, BAYER_PX)
 
 
-def test_a_640x480_rig_gives_the_template_scaled(short: Short, short_task, tmp_path):
+def test_a_640x480_rig_gives_the_template_scaled(short: Short, rig_log, tmp_path):
     """Nearest-neighbour 2x frames: the path is the sample's x2 (+0.5 px of pixel centres) to
     0.01 px of the 640 image (measured 0.0006 on the short demo, 0.0007 on the whole: the marker
     margin is grown on the reference grid, so only the coverage percentile's interpolation
     differs). The planner takes templates of the task's own camera, so the 640 task plans from
     the 640 template."""
     rig, original = replace(ZED, scale=2), short.template
-    log = build(tmp_path / "big.mcap", short.source, rig)
+    log = rig_log(rig)
     config = config_from_options(None, None, None, "auto")  # as ``ingest`` reads it
     (outcome,) = ingest_paths([log], tmp_path / "big.db", config)
     assert outcome.status == INGESTED
@@ -153,7 +151,7 @@ def test_a_640x480_rig_gives_the_template_scaled(short: Short, short_task, tmp_p
     for cam in CAMERAS:
         back = (template.paths[cam] - 0.5) / 2
         assert np.nanmax(np.abs(back - original.paths[cam])) <= 0.005
-    task_log = build(tmp_path / "task.mcap", short_task, rig)
+    task_log = rig_log(rig, task=True)
     done = run_plan(task_log, tmp_path / "big.db", out_path=tmp_path / "p.mcap")
     assert np.isfinite(done.plan.path_3d[:, -1]).all()
 
@@ -195,7 +193,7 @@ def test_ros_calibration_yaml_per_camera_replaces_camera_info(short: Short, tmp_
 
 @pytest.mark.slow
 @pytest.mark.parametrize("lens", ["plumb_bob", "equidistant"])
-def test_kalibr_camchain_is_rectified_by_us(lens, short: Short, short_task, native, tmp_path):
+def test_kalibr_camchain_is_rectified_by_us(lens, short: Short, native, rig_log, tmp_path):
     """cam0/cam1 without CameraInfo; the camchain's rostopic names the pair; stereoRectify's P
     differs from the CameraInfo's (f 186 px radtan, 183 px fisheye, not 190), so paths are
     compared through both projections. The rectified thresholds follow P's focal length
@@ -212,7 +210,7 @@ def test_kalibr_camchain_is_rectified_by_us(lens, short: Short, short_task, nati
     chain.write_text(
         kalibr_camchain(cals["left"], cals["right"], ["/cam0/image_raw", "/cam1/image_raw"], 0.068)
     )
-    log = build(tmp_path / "kalibr.mcap", source, KALIBR)
+    log = rig_log(KALIBR) if lens == "plumb_bob" else build(tmp_path / "k.mcap", source, KALIBR)
     template = ingest(log, calibration=[chain])
     assert template.scene.calibration.baseline == pytest.approx(0.068)
     assert deviation(template, expected) <= 0.01
@@ -221,7 +219,7 @@ def test_kalibr_camchain_is_rectified_by_us(lens, short: Short, short_task, nati
         own = tmp_path / "kalibr.db"
         done = tpi("ingest", "--store", own, "--calibration", chain, log)
         assert done.returncode == 0, done.stdout
-        task_log = build(tmp_path / "task.mcap", short_task, KALIBR)
+        task_log = rig_log(KALIBR, task=True)
         done = tpi("plan", "--task", task_log, "--store", own, "--calibration", chain)
         assert done.returncode == 0, done.stderr
 
@@ -250,9 +248,9 @@ def test_a_camchain_naming_topics_the_log_lacks_says_which_cameras_were_taken(
 
 
 @pytest.mark.slow
-def test_realsense_infrared_is_found_and_refused_as_grey(short: Short, tmp_path):
+def test_realsense_infrared_is_found_and_refused_as_grey(rig_log, tmp_path):
     """infra1/infra2 are a stereo pair, but grey: colour markers cannot be found in them."""
-    log = build(tmp_path / "realsense.mcap", short.source, REALSENSE)
+    log = rig_log(REALSENSE)
     message = (
         "/camera/infra1/image_rect_raw is mono8: colour markers need colour images "
         "(record a colour stream, or give the markers on a TrackedMarkers topic and pass "
