@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import select
 import subprocess
 import sys
 import time
@@ -17,20 +18,23 @@ from tpi_logs.compiled import lock_path
 
 PLANNER = "tpi_logs.imitation.kernels"
 MARKERS = "tpi_logs.vision.blobs"
-WARM = "import tpi_logs.imitation.fast, tpi_logs.compiled as c; c.ready(wait=True); print('warm')"
-"""The planner's kernels warmed up (in compiled's background thread)."""
-FIRST_CALL = (
-    "import numpy as np; from tpi_logs.vision.markers import detect_markers; "
-    "detect_markers(np.zeros((240, 320, 3), np.uint8), compiled=True); print('warm')"
+BOTH = (
+    "import numpy as np, tpi_logs.imitation.fast, tpi_logs.compiled as c; "
+    "from tpi_logs.vision.markers import detect_markers; c.ready(); "
+    "detect_markers(np.zeros((240, 320, 3), np.uint8), compiled=True); "
+    "print('markers', flush=True); c.ready(wait=True); print('planner')"
 )
-"""A deferred kernel's first call (the marker kernel's, with no warm-up)."""
+"""The planner's kernels warmed up in compiled's background thread while the main thread makes a
+deferred kernel's first call (the marker kernel's, with no warm-up)."""
 
 
-def _waits_for_a_lock(pid: int, within: float = 120.0) -> bool:
-    """Whether a thread of the process is seen blocked in flock within ``within`` s (Linux)."""
+def _waits_for_a_lock(pid: int, within: float = 120.0, *, main: bool = False) -> bool:
+    """Whether a thread of the process (``main``: its main thread) is seen blocked in flock
+    within ``within`` s (Linux)."""
     deadline = time.monotonic() + within
     while time.monotonic() < deadline:
-        for task in Path(f"/proc/{pid}/task").iterdir():
+        tasks = [Path(f"/proc/{pid}/task/{pid}")] if main else Path(f"/proc/{pid}/task").iterdir()
+        for task in tasks:
             with contextlib.suppress(OSError):  # a thread that ended meanwhile
                 if (task / "wchan").read_text().strip() == "locks_lock_inode_wait":
                     return True
@@ -54,24 +58,36 @@ def _warming(code: str) -> subprocess.Popen[str]:
     return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
 
 
-def _waiting(warming: subprocess.Popen[str]) -> None:
-    """Assert that ``warming`` is seen blocked on a lock, neither compiling nor done."""
+def _waiting(warming: subprocess.Popen[str], *, main: bool = False) -> None:
+    """Assert that ``warming`` (``main``: its main thread) is seen blocked on a lock, the process
+    not done."""
     try:
-        assert _waits_for_a_lock(warming.pid)
+        assert _waits_for_a_lock(warming.pid, main=main)
         assert warming.poll() is None
     except BaseException:
         warming.kill()
         raise
 
 
-def _warm(warming: subprocess.Popen[str], timeout: float = 600) -> None:
-    """Assert that ``warming`` ends within ``timeout`` s, having loaded its kernels."""
+def _says(warming: subprocess.Popen[str], line: str, timeout: float = 300) -> None:
+    """Assert that ``warming`` prints ``line`` next, within ``timeout`` s, and goes on."""
+    try:
+        assert select.select([warming.stdout], [], [], timeout)[0], f"no {line!r} in {timeout} s"
+        assert warming.stdout.readline().strip() == line  # type: ignore[union-attr]
+        assert warming.poll() is None
+    except BaseException:
+        warming.kill()
+        raise
+
+
+def _warm(warming: subprocess.Popen[str], said: str, timeout: float = 600) -> None:
+    """Assert that ``warming`` ends within ``timeout`` s, having printed ``said`` last."""
     try:
         out, _ = warming.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
         warming.kill()
         raise
-    assert warming.returncode == 0 and out.strip() == "warm"
+    assert warming.returncode == 0 and out.strip() == said
 
 
 LINUX_WCHAN = pytest.mark.skipif(
@@ -81,24 +97,21 @@ LINUX_WCHAN = pytest.mark.skipif(
 
 @pytest.mark.slow
 @LINUX_WCHAN
-def test_the_planners_warm_up_waits_for_the_process_that_holds_its_compile_lock() -> None:
-    with _hold(PLANNER):
-        warming = _warming(WARM)
-        _waiting(warming)
-    _warm(warming)
-
-
-@pytest.mark.slow
-@LINUX_WCHAN
-def test_a_kernels_first_call_waits_for_its_own_lock_and_not_for_another_modules() -> None:
-    """The marker kernel's first call waits while its module's lock is held elsewhere, and
-    finishes while the planner's kernels are still being compiled elsewhere (one process sees
-    both: were it waiting for the planner's lock too, it would not end while that is held)."""
+def test_each_kernel_module_waits_for_its_own_compile_lock_and_not_for_another_modules() -> None:
+    """A process started while another holds the planner's and the marker kernel's compile
+    locks: the marker kernel's first call (its main thread) waits while its module's lock is
+    held, and finishes while the planner's is still held (were it waiting for the planner's lock
+    too, it would not end while that is held); the planner's warm-up (compiled's background
+    thread, started first) waits for the process that holds its lock, and finishes once that is
+    released. One process for both: an interpreter start and numba's import, ~1.5 s of CPU,
+    fewer than one process each."""
     with _hold(PLANNER):
         with _hold(MARKERS):
-            warming = _warming(FIRST_CALL)
-            _waiting(warming)
-        _warm(warming, timeout=300)  # the planner's lock still held
+            warming = _warming(BOTH)
+            _waiting(warming, main=True)
+        _says(warming, "markers")  # the planner's lock still held
+        _waiting(warming)  # the warm-up thread
+    _warm(warming, "planner")
 
 
 def test_the_lock_is_reentrant_in_a_thread_and_held_against_other_threads() -> None:
