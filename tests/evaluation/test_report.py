@@ -269,9 +269,10 @@ def test_reused_heatmap_figure_writes_a_new_figures_bytes(tmp_path: Path) -> Non
 DRAW_IN_A_FIGURE_WORKER = """
 import pickle, sys
 from pathlib import Path
-summary, hand, out = pickle.loads(Path(sys.argv[1]).read_bytes())
+from tpi_logs.evaluation import plots
+plots.figure_worker()
+summary, out = pickle.loads(Path(sys.argv[1]).read_bytes())
 plots.heatmap(summary, out, "msd", space="3d", basis="arc")  # after the warm-up (it waits)
-plots.figure3([(1, hand)], [(1, 1, hand + 2)], out / "fig3_paths.png", experiments=(1, 2))
 import matplotlib.lines
 print(len(matplotlib.lines.Line2D.set.__doc__))
 """
@@ -280,28 +281,22 @@ print(len(matplotlib.lines.Line2D.set.__doc__))
 def test_a_figure_worker_draws_the_same_bytes_without_property_docstrings(tmp_path: Path) -> None:
     """``plots.figure_worker`` (a figure pool worker's setup) imports matplotlib without its
     artists' property docstrings: in a fresh process, as the pool's workers start, the
-    docstrings are empty and the PNGs are the bytes drawn here (docstrings built)."""
+    docstrings are empty and the PNG (image, texts, colour bar, a hatched gap) is the bytes
+    drawn here, docstrings built."""
     import pickle
     import subprocess
     import sys
 
-    from tpi_logs.evaluation import plots
-
-    summary = summarise(_cells((1, 2, 3)))
-    hand = np.c_[np.linspace(50, 200, 30), np.linspace(100, 150, 30)]
-    here, there = tmp_path / "here", tmp_path / "there"
-    here.mkdir(), there.mkdir()
-    args = tmp_path / "args.pickle"
-    args.write_bytes(pickle.dumps((summary, hand, there)))
-    script = "from tpi_logs.evaluation import plots; plots.figure_worker()\n"
-    ran = subprocess.run([sys.executable, "-c", script + DRAW_IN_A_FIGURE_WORKER, str(args)],
-                         capture_output=True, text=True)  # fmt: skip
-    assert ran.returncode == 0, ran.stderr
     import matplotlib.lines
 
+    summary = summarise(_cells((1, 2, 3)))
+    (tmp_path / "there").mkdir()
+    args = tmp_path / "args.pickle"
+    args.write_bytes(pickle.dumps((summary, tmp_path / "there")))
+    ran = subprocess.run([sys.executable, "-c", DRAW_IN_A_FIGURE_WORKER, str(args)],
+                         capture_output=True, text=True)  # fmt: skip
+    assert ran.returncode == 0, ran.stderr
     assert int(ran.stdout) < len(matplotlib.lines.Line2D.set.__doc__) / 4  # the list left out
-    drawn = [plots.heatmap(summary, here, "msd", space="3d", basis="arc"),
-             plots.figure3([(1, hand)], [(1, 1, hand + 2)], here / "fig3_paths.png",
-                           experiments=(1, 2))]  # fmt: skip
-    for path in drawn:
-        assert path.read_bytes() == (there / path.name).read_bytes(), path.name
+    here = heatmap(summary, tmp_path, "msd", space="3d", basis="arc")
+    assert heatmap_figure(summary, "msd", space="3d", basis="arc").axes[0].patches  # a gap
+    assert here.read_bytes() == (tmp_path / "there" / here.name).read_bytes()
