@@ -21,19 +21,21 @@ process id is no longer alive (:func:`clean_leftovers`).
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import errno
+import functools
 import os
 import re
-import secrets
 import shutil
 import sys
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tpi_logs.errors import OutputError
+
+if TYPE_CHECKING:
+    import ctypes
 
 __all__ = [
     "Recognise",
@@ -64,7 +66,7 @@ def new_temp(final: Path, *, folder: bool) -> Path:
     """Create (exclusively) and return a temporary sibling of ``final``, recognisably ours."""
     final = Path(final)
     while True:
-        tmp = final.with_name(f".{final.name}.tpi-tmp-{os.getpid()}-{secrets.token_hex(4)}")
+        tmp = final.with_name(f".{final.name}.tpi-tmp-{os.getpid()}-{os.urandom(4).hex()}")
         try:
             if folder:
                 tmp.mkdir()
@@ -152,9 +154,16 @@ def check_outside(final: Path, logs: Iterable[Path], *, what: str, flag: str) ->
             )
 
 
+@functools.cache
 def _libc() -> ctypes.CDLL | None:
+    """The C library with ``renameat2``, loaded on first use (ctypes' import and its search for
+    the library, a ``ldconfig`` process, are paid only by a command that publishes a folder or
+    cannot hard-link), None where there is none."""
     if not sys.platform.startswith("linux"):
         return None
+    import ctypes
+    import ctypes.util
+
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
         libc.renameat2  # noqa: B018 - glibc >= 2.28
@@ -163,15 +172,15 @@ def _libc() -> ctypes.CDLL | None:
     return libc
 
 
-_LIBC = _libc()
-
-
 def _renameat2(src: Path, dst: Path, flags: int) -> bool:
     """``renameat2`` with ``flags``; False where the platform or file system lacks it."""
-    if _LIBC is None:
+    libc = _libc()
+    if libc is None:
         return False
-    if _LIBC.renameat2(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
+    if libc.renameat2(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
         return True
+    import ctypes
+
     err = ctypes.get_errno()
     if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
         return False

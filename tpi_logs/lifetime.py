@@ -9,8 +9,6 @@ parent receives it, stops the pool and exits, instead of every worker printing a
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import ctypes.util
 import os
 import signal
 import sys
@@ -43,6 +41,9 @@ def die_with_parent(sig: int = signal.SIGTERM) -> None:
     """
     if not sys.platform.startswith("linux"):
         return
+    import ctypes  # here: only a child process pays for it
+    import ctypes.util
+
     parent = _forker if _forker != os.getpid() else os.getppid()
     with contextlib.suppress(OSError, AttributeError):
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)

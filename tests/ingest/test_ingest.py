@@ -191,6 +191,9 @@ def test_the_marker_kernel_is_loaded_when_it_repays_its_loading(
     assert result.returncode == 0, result.stderr
     loaded = {line.rsplit("|", 1)[-1].strip() for line in result.stderr.splitlines()}
     assert ("numba" in loaded) is kernel
+    # nor do --jobs' bounds load pydantic (cli/values.py), nor does reading load mcap's writer
+    assert not {m for m in loaded if m.split(".")[0] == "pydantic"}
+    assert "mcap.writer" not in loaded
     with TemplateStore(store) as opened:
         stored = {t.provenance.source.rsplit("/", 1)[-1]: t for t in opened.load_all()}
     for name in names:

@@ -59,6 +59,7 @@ def test_view_log_save_in_the_program_loads_no_numba(tmp_path: Path) -> None:
     loaded = {line.rsplit("|", 1)[-1].strip() for line in result.stderr.splitlines()}
     assert "tpi_logs.vision.blobs" in loaded  # the markers were looked for
     assert not {m for m in loaded if m.split(".")[0] == "numba"}
+    assert "mcap.writer" not in loaded  # nor mcap's writer (tpi_logs.logs imports on first use)
 
 
 def test_view_template_from_store(tmp_path: Path) -> None:

@@ -3,13 +3,14 @@
 typer (0.29) converts every option's value, defaults included, with a pydantic ``TypeAdapter``
 built on first use: importing pydantic and building the adapters of one command cost ~0.3 s of
 CPU, a third of a short ``tpi-logs plan``. ``light_values`` gives the options whose type is
-plain (``str``, ``bool``, ``int``, ``float``, ``Path`` or a list of them, no bounds, no parser) a
+plain (``str``, ``bool``, ``int``, ``float``, ``Path`` or a list of them, no parser) a
 converter that handles the unambiguous cases itself, with typer's results: a string as it is,
-a decimal integer or float by ``int``/``float``, a path by ``Path`` and then typer's own checks
-(``coerce_cli_path``: existence, readability, as the option asks). Anything else (a value that
-is not plainly a number, an empty path) goes to typer's own converter, which gives typer's
-result and typer's error message. Where typer's internals are not as expected the command is
-left as typer made it.
+a decimal integer or float by ``int``/``float`` (inside the option's ``min``/``max``, if any),
+a path by ``Path`` and then typer's own checks (``coerce_cli_path``: existence, readability,
+as the option asks). Anything else (a value that is not plainly a number, a number outside the
+bounds, an empty path) goes to typer's own converter, which gives typer's result (clamped, if
+the option clamps) and typer's error message. Where typer's internals are not as expected the
+command is left as typer made it.
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ def _give(param: Any, light: type) -> None:
     item = annotation.__args__[0] if getattr(annotation, "__origin__", None) is list else None
     if (item or annotation) not in (str, bool, int, float, Path) or descriptor.is_file:
         return
-    if info.min is not None or info.max is not None or info.parser is not None:
+    bounded = info.min is not None or info.max is not None
+    if info.parser is not None or (bounded and (item or annotation) not in (int, float)):
         return
     param._runtime_param = light(parameter_info=info, annotation=annotation)
 
@@ -96,14 +98,20 @@ def _light_class(runtime_param: type, build_runtime_param: Any, coerce_cli_path:
                 )
             if kind is bool:
                 return value if isinstance(value, bool) else _UNSURE
+            number: Any = _UNSURE
             if isinstance(value, kind) and not isinstance(value, bool):
-                return value
-            if isinstance(value, str):
+                number = value
+            elif isinstance(value, str):
                 if kind is int and _INT.fullmatch(value):
-                    return int(value)
-                if kind is float and _FLOAT.fullmatch(value):
-                    return float(value)
-            return _UNSURE
+                    number = int(value)
+                elif kind is float and _FLOAT.fullmatch(value):
+                    number = float(value)
+            return number if number is _UNSURE or self._within(number) else _UNSURE
+
+        def _within(self, number: float) -> bool:
+            """``number`` inside the option's bounds (typer's ``ge``/``le``: inclusive)."""
+            low, high = self.parameter_info.min, self.parameter_info.max
+            return (low is None or number >= low) and (high is None or number <= high)
 
         def _typer(self, value: Any, param: Any, ctx: Any) -> Any:
             """typer's own conversion (pydantic), for values not plainly of the type."""

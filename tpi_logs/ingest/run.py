@@ -9,14 +9,11 @@ read again one by one, each in a fresh process, and the one that kills its proce
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tpi_logs.atomic import check_outside
 from tpi_logs.errors import InvalidArgumentError, LogError, StoreError, TpiError
@@ -28,6 +25,9 @@ from tpi_logs.ingest.paths import find_logs
 from tpi_logs.lifetime import pool_worker
 from tpi_logs.store import TemplateStore
 from tpi_logs.template import Labels, Template
+
+if TYPE_CHECKING:
+    from concurrent.futures import Future, ProcessPoolExecutor
 
 INGESTED, PRESENT, SKIPPED, FAILED = "ingested", "already present", "skipped", "failed"
 
@@ -165,7 +165,10 @@ def _pool(workers: int) -> ProcessPoolExecutor:
     # fork: workers start with the readers already imported and need no ``__main__`` guard in
     # the caller's script; they are forked before the store is opened and touch nothing but
     # the log they read (OpenCV's thread pool survives the fork; cv2.setNumThreads in the
-    # child would hang)
+    # child would hang); multiprocessing is imported here, by the commands that start workers
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
     context = multiprocessing.get_context("fork")
     return ProcessPoolExecutor(workers, mp_context=context, initializer=pool_worker)
 
@@ -175,6 +178,8 @@ def _in_workers(
 ) -> Iterator[Outcome | tuple[Template, list[Note]]]:
     """``_read`` of each log in worker processes, yielded in the order of ``logs``; the workers
     are started on the first ``next``."""
+    from concurrent.futures.process import BrokenProcessPool
+
     with _pool(jobs) as pool:
         futures: list[Future[Any]] = [
             pool.submit(_read, path, config, None, compiled) for path in logs
@@ -191,6 +196,8 @@ def _alone(
     path: Path, config: IngestConfig | None, compiled: bool | None
 ) -> Outcome | tuple[Template, list[Note]]:
     """``_read`` of one log in a process of its own: if the process dies, the log is to blame."""
+    from concurrent.futures.process import BrokenProcessPool
+
     with _pool(1) as pool:
         try:
             return pool.submit(_read, path, config, None, compiled).result()
