@@ -7,8 +7,8 @@ RPY(-pi/2, 0, -pi/2)); 2.2.20 to 2.2.24 wrote ``P[0,3] = +fx * baseline``. The l
 the sample demonstration as such a driver would have published it, written by mcap's writer
 and by rosbags' ROS 1 writer, ``/tf_static`` as the driver's one latched ``TFMessage``. The
 infra pair is written rgb8 (a colour stand-in for a tracked mono pair: the calibration is read
-the same way), so its template must be the one of the same rig with the baseline in its
-CameraInfo.
+the same way), so its template must be the sample log's own, which the same rig with the
+baseline in its CameraInfo gives bit for bit.
 """
 
 from __future__ import annotations
@@ -21,7 +21,16 @@ import numpy as np
 import pytest
 
 from tests.commands import tpi
-from tests.foreign import CAMERA_INFO, REALSENSE, Record, Rig, Source, rig_records, write_log
+from tests.foreign import (
+    CAMERA_INFO,
+    REALSENSE,
+    Record,
+    Rig,
+    Source,
+    first_frames,
+    rig_records,
+    write_log,
+)
 from tests.ingest.conftest import Short
 from tests.viewer.viewer_samples import read_rrd
 from tpi_logs.errors import LogError
@@ -75,11 +84,12 @@ def realsense_log(
     return write_log(path, ([tf] if tf else []) + records, fmt, source.store)
 
 
-@pytest.fixture(scope="module")
-def reference(short: Short, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
-    """The template of the rig whose infra2 CameraInfo carries the baseline (2.3.0 and later)."""
-    log = realsense_log(tmp_path_factory.mktemp("rs") / "rs.mcap", short.source, RIG)
-    return template_of(read_log(log))[0]
+@pytest.fixture
+def reference(short: Short):  # type: ignore[no-untyped-def]
+    """The template ingest makes of the sample's own log (``short``), which the rig with the
+    baseline in its infra2 CameraInfo (2.3.0 and later) gives bit for bit: its rgb8 frames are
+    the sample's decoded JPEG frames, its CameraInfo the sample's."""
+    return short.template
 
 
 def assert_same_template(template, reference) -> None:  # type: ignore[no-untyped-def]
@@ -132,11 +142,13 @@ def test_a_positive_right_p03_is_read_with_its_sign_turned_where_tf_static_agree
 def test_a_baseline_tf_static_cannot_give_is_refused_saying_why(
     factor, tf, problem, short: Short, tmp_path
 ):
+    """Refused from the CameraInfo and ``/tf_static``, whatever the frames: a log of two."""
+    source = first_frames(short.source, 2)
     frames = ("camera_infra1_optical_frame", "other_optical_frame") if tf == "unlinked" else None
-    baseline = {"swapped": -0.05, "far": 0.1}.get(tf or "", sample_baseline(short.source))
-    record = tf_static(short.source, baseline, frames) if tf else None
+    baseline = {"swapped": -0.05, "far": 0.1}.get(tf or "", sample_baseline(source))
+    record = tf_static(source, baseline, frames) if tf else None
     rig = replace(RIG, baseline=factor)
-    log = realsense_log(tmp_path / "rs.mcap", short.source, rig, tf=record)
+    log = realsense_log(tmp_path / "rs.mcap", source, rig, tf=record)
     with pytest.raises(LogError) as refused:
         read_log(log)
     assert problem in str(refused.value)
