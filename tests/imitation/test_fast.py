@@ -435,11 +435,15 @@ def test_two_threads_give_the_bits_of_one(monkeypatch) -> None:
     """A large batch runs on two threads (split by work), its plans made while the second thread
     still plans: they are those of one thread, and of the numpy path (every field, the types of
     the costs too), also for the degenerate items the core leaves in either part."""
-    paths, points, tasks = _batch_of(300)
+    paths, points, tasks = _batch_of(60)
     line = np.outer(np.linspace(0, 1, 8), [1.0, 2.0]) * 50  # collinear: left to numpy
-    for i in (3, 250):
+    for i in (3, 50):
         points[i], tasks[i] = line, line + 1.0
-    steps = 300 * max(map(len, paths))
+    # a fifth of the thresholds, for a fifth of 300 items: the same five ranges (20, 13, 11,
+    # 11 and 5 items; 300 items take 100, 66, 56, 56, 22), the numpy path's oracle 5x cheaper
+    monkeypatch.setattr(fast, "_SPLIT_STEPS", fast._SPLIT_STEPS // 5)
+    monkeypatch.setattr(fast, "_CHUNK_STEPS", fast._CHUNK_STEPS // 5)
+    steps = 60 * max(map(len, paths))
     assert steps >= fast._SPLIT_STEPS  # the split is taken here
     monkeypatch.setattr(fast, "_cores", lambda: 2)  # also on a one-core machine
     threads = []
@@ -449,7 +453,7 @@ def test_two_threads_give_the_bits_of_one(monkeypatch) -> None:
     )
     two, slow, spy = both(monkeypatch, lambda: imitate_batch(paths, points, tasks))
     assert len(threads) == 1 and not threads[0].is_alive()  # joined before returning
-    assert spy.left == 2 and spy.planned == 298
+    assert spy.left == 2 and spy.planned == 58
     monkeypatch.setattr(fast, "_SPLIT_STEPS", 10**12)
     one = imitate_batch(paths, points, tasks)
     assert len(threads) == 1
