@@ -11,8 +11,9 @@ SUPERSAMPLE = 8
 def background(rng: np.random.Generator, shape: tuple[int, int] = (240, 320)) -> np.ndarray:
     """A low-saturation, smoothly varying grey-brown table, float RGB."""
     h, w = shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    base = 120 + 40 * np.sin(xx / 37.0 + rng.uniform(0, 6)) * np.cos(yy / 23.0)
+    # a row of sines times a column of cosines: the arithmetic of each pixel of the full grid's
+    xx, yy = np.arange(w)[None, :], np.arange(h)[:, None]
+    base = 120 + (40 * np.sin(xx / 37.0 + rng.uniform(0, 6))) * np.cos(yy / 23.0)
     tint = np.array([1.05, 1.0, 0.92])
     return base[..., None] * tint
 
