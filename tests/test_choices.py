@@ -7,6 +7,7 @@ from typing import get_args
 import numpy as np
 import pytest
 
+from tests.factories import template_scene
 from tpi_logs import choices
 from tpi_logs.errors import InvalidArgumentError, NoTemplateError, TpiError
 from tpi_logs.evaluation.cases import StudyOptions
@@ -58,10 +59,8 @@ def test_a_bad_choice_is_an_invalid_argument_named_without_a_flag(call, argument
     assert str(caught.value).startswith(argument) and "--" not in str(caught.value)
 
 
-def test_an_empty_template_list_is_no_template_error(sample_logs) -> None:  # type: ignore[no-untyped-def]
-    from tpi_logs.planning.run import read_task
-
-    task = read_task(sample_logs.log(5, 2, task=True))
-    assert isinstance(task.scene, Scene)
+def test_an_empty_template_list_is_no_template_error() -> None:
+    scene = template_scene(np.random.default_rng(0))  # any scene: refused before it is read
+    assert isinstance(scene, Scene)
     with pytest.raises(NoTemplateError, match="store is empty"):
-        plan_task(task.scene, [], PlanOptions())
+        plan_task(scene, [], PlanOptions())
