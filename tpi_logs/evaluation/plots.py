@@ -259,7 +259,7 @@ def _without_property_docs() -> None:
     except ImportError:
         return
     if callable(getattr(artist, "kwdoc", None)):
-        artist.kwdoc = lambda _: ""
+        artist.kwdoc = lambda *_args, **_kwargs: ""  # any signature a later matplotlib calls
 
 
 def figure3_file(
