@@ -96,4 +96,5 @@ def test_plan_loads_neither_numba_nor_scipy_nor_pydantic_nor_numpy_ma(
         assert "tpi_logs.planning.run" in loaded
         heavy = {m for m in loaded if m.split(".")[0] in ("numba", "scipy", "pydantic")}
         heavy |= {m for m in loaded if m.split(".")[:2] == ["numpy", "ma"]}  # np.median, np.unique
+        heavy |= {"tomllib", "multiprocessing", "tpi_logs.ingest.run"} & loaded  # no --config, pool
         assert not heavy, sorted(heavy)[:5]

@@ -20,7 +20,6 @@ files = ["left.yaml", "right.yaml"]   # relative to this file
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -105,6 +104,8 @@ SOURCES = ("auto", "images", "tracker")
 def load_config(path: Path) -> IngestConfig:
     """Read a config file; an unreadable file, an unknown key or a value of the wrong type or
     range is a one-line ``TpiError`` naming the file and the key."""
+    import tomllib  # here: only a command given --config parses TOML
+
     try:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:

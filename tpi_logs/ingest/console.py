@@ -7,7 +7,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from tpi_logs.ingest.config import IngestConfig
@@ -16,7 +15,6 @@ from tpi_logs.ingest.notes import summary
 from tpi_logs.ingest.pairing import PERIOD_FRACTION
 from tpi_logs.ingest.planned import PlanFacts, plan_lines
 from tpi_logs.ingest.run import FAILED, INGESTED, PRESENT, SKIPPED, Outcome, ingest_paths
-from tpi_logs.progress import transient_bar
 
 
 def ingest_with_progress(
@@ -28,6 +26,10 @@ def ingest_with_progress(
     jobs: int | None = None,
 ) -> list[Outcome]:
     """Ingest with a bar for all files and one for the current file (hidden when not a tty)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+
+    from tpi_logs.progress import transient_bar  # here: ``info`` draws no bar
+
     columns = (
         TextColumn("{task.description}"),
         BarColumn(),
