@@ -472,7 +472,9 @@ def test_a_forked_worker_plans_on_two_threads_as_its_parent(monkeypatch) -> None
     import multiprocessing
 
     monkeypatch.setattr(fast, "_cores", lambda: 2)
-    paths, points, tasks = _batch_of(300)
+    monkeypatch.setattr(fast, "_SPLIT_STEPS", fast._SPLIT_STEPS // 5)  # as above, inherited
+    monkeypatch.setattr(fast, "_CHUNK_STEPS", fast._CHUNK_STEPS // 5)
+    paths, points, tasks = _batch_of(60)
     mine = np.array([p.path for p in imitate_batch(paths, points, tasks)], dtype=object)
     with multiprocessing.get_context("fork").Pool(1) as pool:
         theirs = pool.apply(_plan_paths, (paths, points, tasks), {})
