@@ -16,6 +16,7 @@ from tests.foreign import (
     ZED,
     build,
     encode,
+    first_frames,
     rig_records,
     sample_records,
     write_log,
@@ -24,7 +25,8 @@ from tests.foreign import (
 
 @pytest.fixture(scope="module")
 def source():
-    return sample_records(SAMPLES / "task_exp1_subj01.mcap")
+    """The committed task log's first two stereo frames: the tests read the first one back."""
+    return first_frames(sample_records(SAMPLES / "task_exp1_subj01.mcap"), 2)
 
 
 def _first_jpeg(source, side):
