@@ -7,6 +7,7 @@ import ast
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -36,11 +37,21 @@ def test_the_import_contracts_are_kept() -> None:
     assert "0 broken" in result.stdout
 
 
+def _statements(body: list[ast.AST]) -> Iterator[ast.AST]:
+    """Every statement of ``body`` and of the bodies nested in it (functions, classes, ``if``,
+    ``try`` and its handlers, loops, ``with``, ``match`` cases), where an import may stand; the
+    expressions, most of a module's nodes, are not walked."""
+    for node in body:
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            yield from _statements(getattr(node, field, ()))
+
+
 def test_no_module_imports_a_private_name_of_another_package() -> None:
     found = []
     for path in _modules():
         module = ".".join(path.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        for node in _statements(ast.parse(path.read_text(encoding="utf-8")).body):
             if not isinstance(node, ast.ImportFrom) or not (node.module or "").startswith(
                 "tpi_logs"
             ):
