@@ -1,3 +1,5 @@
+import functools
+
 import cv2
 import numpy as np
 import pytest
@@ -39,6 +41,15 @@ def test_sub_pixel_centroids(jpeg, radius, limit):
     assert np.percentile(errors, 95) < 2 * limit + 0.3
 
 
+@functools.cache
+def _enlarged_frames() -> tuple[np.ndarray, ...]:
+    """The frames both factors enlarge, drawn once (read-only: a test cannot change them)."""
+    frames = tuple(img for img, _ in _frames(90, 2.5, n=10, seed=4))
+    for img in frames:
+        img.flags.writeable = False
+    return frames
+
+
 @pytest.mark.parametrize("factor", [2, 3])
 def test_an_enlarged_image_gives_the_enlarged_positions(factor):
     """Pixels repeated ``factor`` times hold the same information: the positions are the
@@ -47,7 +58,7 @@ def test_an_enlarged_image_gives_the_enlarged_positions(factor):
     pixels or factor^2 n). The margin and ring are grown on the reference grid; grown as a disc
     of scaled radius on the image grid they missed this by 0.04 px (JPEG ringing at its edge)."""
     worst = 0.0
-    for img, _ in _frames(90, 2.5, n=10, seed=4):
+    for img in _enlarged_frames():
         big = np.ascontiguousarray(np.repeat(np.repeat(img, factor, 0), factor, 1))
         back = (detect_markers(big) - (factor - 1) / 2) / factor
         worst = max(worst, float(np.max(np.abs(back - detect_markers(img)))))
