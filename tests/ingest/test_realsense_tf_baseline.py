@@ -195,12 +195,14 @@ def test_info_ingest_plan_and_view_take_the_baseline_from_tf_static(
     task = realsense_log(
         tmp_path / "task.mcap", short_task, rig, tf=tf_static(short_task, baseline)
     )
+    glance = first_frames(short.source, 2)  # the viewer's rig pose needs no more frames
+    shown = realsense_log(tmp_path / "shown.mcap", glance, rig, tf=tf_static(glance, baseline))
     said = f"baseline {baseline:.6g} m taken from /tf_static"
     runs = {
         "info": ["info", demo],
         "ingest": ["ingest", "-v", "--store", tmp_path / "s.db", demo],
         "plan": ["plan", "--task", task, "--store", store, "--out", tmp_path / "planned.mcap"],
-        "view": ["view", demo, "--save", tmp_path / "v.rrd"],
+        "view": ["view", shown, "--save", tmp_path / "v.rrd"],
     }
     for name, args in runs.items():
         done = tpi(*args)
