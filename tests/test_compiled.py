@@ -58,35 +58,36 @@ def _warming(code: str) -> subprocess.Popen[str]:
     return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
 
 
-def _waiting(warming: subprocess.Popen[str], *, main: bool = False) -> None:
-    """Assert that ``warming`` (``main``: its main thread) is seen blocked on a lock, the process
-    not done."""
+@contextlib.contextmanager
+def _killed_on_failure(warming: subprocess.Popen[str]) -> Iterator[None]:
+    """Kill ``warming`` when the block fails (an assertion, a timeout), then let it fail."""
     try:
-        assert _waits_for_a_lock(warming.pid, main=main)
-        assert warming.poll() is None
+        yield
     except BaseException:
         warming.kill()
         raise
+
+
+def _waiting(warming: subprocess.Popen[str], *, main: bool = False) -> None:
+    """Assert that ``warming`` (``main``: its main thread) is seen blocked on a lock, the process
+    not done."""
+    with _killed_on_failure(warming):
+        assert _waits_for_a_lock(warming.pid, main=main)
+        assert warming.poll() is None
 
 
 def _says(warming: subprocess.Popen[str], line: str, timeout: float = 300) -> None:
     """Assert that ``warming`` prints ``line`` next, within ``timeout`` s, and goes on."""
-    try:
+    with _killed_on_failure(warming):
         assert select.select([warming.stdout], [], [], timeout)[0], f"no {line!r} in {timeout} s"
         assert warming.stdout.readline().strip() == line  # type: ignore[union-attr]
         assert warming.poll() is None
-    except BaseException:
-        warming.kill()
-        raise
 
 
 def _warm(warming: subprocess.Popen[str], said: str, timeout: float = 600) -> None:
     """Assert that ``warming`` ends within ``timeout`` s, having printed ``said`` last."""
-    try:
+    with _killed_on_failure(warming):
         out, _ = warming.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        warming.kill()
-        raise
     assert warming.returncode == 0 and out.strip() == said
 
 
