@@ -305,14 +305,14 @@ def write_sample_set(out_dir: Path, jobs: Sequence[Job],
         probe.unlink()
     except OSError as exc:
         raise TpiError(f"{out_dir}: cannot write there ({exc.strerror})") from None
-    named: set[Path] = set()
+    order: dict[Path, int] = {}  # each log's place in ``jobs``
     for job in jobs:  # all names checked before any log is written: none or all appear
         path = out_dir / log_name(job.experiment, job.subject, job.fmt, task=job.task)
         if os.path.lexists(path):
             raise OutputError(path, "exists; sample never replaces a file (choose another folder)")
-        if path in named:
+        if path in order:
             raise OutputError(path, "is named by two jobs (a format given twice?)")
-        named.add(path)
+        order[path] = len(order)
     groups: dict[tuple[object, ...], list[Job]] = {}
     for job in jobs:  # each demonstration rendered once for all the formats it is written in
         groups.setdefault(_demonstration(job), []).append(job)
@@ -329,6 +329,4 @@ def write_sample_set(out_dir: Path, jobs: Sequence[Job],
                 done.append(written)
                 if progress:
                     progress(written)
-    order = {out_dir / log_name(j.experiment, j.subject, j.fmt, task=j.task): k
-             for k, j in enumerate(jobs)}  # fmt: skip
     return sorted(done, key=lambda w: order[w.path])
